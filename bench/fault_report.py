@@ -30,7 +30,7 @@ from std_msgs.msg import Float64  # noqa: E402
 from fjedr_ros.bags import typestore  # noqa: E402
 from fjedr_ros.launcher import NodeProcess, stop_processes  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
-from fjedr_ros.nodes.plant_simulator import VOLTAGE_COMMANDS  # noqa: E402
+from fjedr_ros.nodes.actuator_node import VOLTAGE_COMMANDS  # noqa: E402
 from benchlib import publish  # noqa: E402
 
 TOPIC = common.voltage_command_topic('joint1')

@@ -23,7 +23,7 @@ from fjedr_ros.core.config import CONTROLLER_NODES, ExperimentConfig, build_cont
 from fjedr_ros.core.sensing import Measurement  # noqa: E402
 from fjedr_ros.core.trajectory import Reference as CoreReference  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
-from fjedr_ros.nodes.plant_simulator import VOLTAGE_COMMANDS  # noqa: E402
+from fjedr_ros.nodes.actuator_node import VOLTAGE_COMMANDS  # noqa: E402
 
 U_MAX = 12.0
 JOINT_TOPIC = common.voltage_command_topic('joint1')

@@ -26,3 +26,16 @@ def command_problem(value, limit):
     if abs(value) > limit:
         return f'is {value:g} V, beyond the command limit of {limit:g} V'
     return None
+
+
+class Actuator:
+    """The amplifier seen from the command: v = sat(u + phi(t)), eq. (10), for a disturbance phi
+    that enters before the limiter (the paper's software-injected step). The plant and the rig
+    bridge share it, so there is one limiter."""
+
+    def __init__(self, u_max, command_disturbance):
+        self.u_max = float(u_max)
+        self.command_disturbance = command_disturbance
+
+    def __call__(self, t, u):
+        return saturate(np.asarray(u, dtype=float) + self.command_disturbance(t), self.u_max)

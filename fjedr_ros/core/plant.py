@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .actuator import saturate
+from .actuator import Actuator
 from .disturbance import NO_DISTURBANCE
 from .errors import SimulationError
 from .integration import ETDRK4
@@ -42,6 +42,7 @@ class FJEDRPlant:
         self.u_max = float(u_max)
         self.armature_disturbance = armature_disturbance
         self.command_disturbance = command_disturbance
+        self.actuate_command = Actuator(u_max, command_disturbance)
         self.substeps = int(substeps)
         self._steppers = {}
 
@@ -83,7 +84,7 @@ class FJEDRPlant:
     # -- actuator and time stepping ----------------------------------------------------------
     def actuate(self, t, u):
         """The voltage the amplifier applies for command u: sat(u + phi_command(t)), eq. (10)."""
-        return saturate(np.asarray(u, dtype=float) + self.command_disturbance(t), self.u_max)
+        return self.actuate_command(t, u)
 
     def _stepper(self, x, h):
         """The ETDRK4 coefficients and the matrix A they were made for."""

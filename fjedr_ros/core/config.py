@@ -138,6 +138,61 @@ DAFC_PARAMS = (
     Param('initial_weight', 'double[]', 'Initial value of every fuzzy weight', 'V', None, None, False, 'n'),
 )
 
+# -- the physical rig (fjedr_ros.rig): the bridge node, and the emulator that stands in for a board
+BRIDGE_NODE = 'hardware_bridge'
+EMULATOR_SECTION = 'rig_emulator'     # not a ROS node: fjedr-rig-emulator reads it from the same files
+_BY_NAME = {p.name: p for p in PLANT_PARAMS}
+_DIRECTION = 'must be +1.0 or -1.0'
+
+
+def _direction(name, description):
+    return Param(name, 'double[]', f'{description} (+1.0 or -1.0)', '', -1.0, 1.0, False, 'n')
+
+
+BRIDGE_PARAMS = (
+    JOINT_NAMES, SAMPLE_PERIOD, _BY_NAME['u_max'], _BY_NAME['duration'], _BY_NAME['autostart'],
+    _BY_NAME['command_timeout'], _BY_NAME['command_limit'], _BY_NAME['sensor.velocity_cutoff'],
+    _BY_NAME['disturbance.kind'], _BY_NAME['disturbance.amplitude'], _BY_NAME['disturbance.time'],
+    _BY_NAME['disturbance.frequency'],
+    Param('port', 'string', 'Serial device of the motor-controller board (e.g. /dev/ttyUSB0)'),
+    Param('baud', 'integer', 'Serial baud rate', 'bit/s', 1200, 4000000),
+    Param('reply_timeout', 'double', 'Longest wait for a sample reply; a later one counts as missed', 's',
+          0.0, 1.0, True),
+    Param('device_watchdog', 'double', 'The board zeroes the duty when no valid duty frame came for this long',
+          's', 0.001, 65.0),
+    Param('reconnect_period', 'double', 'Time between attempts to reopen a lost port', 's', 0.0, None, True),
+    Param('calibration.joint_gain', 'double[]', 'Joint potentiometer gain', 'rad/count', 0.0, None, True, 'n'),
+    Param('calibration.joint_zero', 'double[]', 'Joint potentiometer counts at q = 0', 'count', None, None, False, 'n'),
+    _direction('calibration.joint_direction', 'Sign of q per count'),
+    Param('calibration.motor_gain', 'double[]', 'Motor potentiometer gain in rotor angle (pot gain / r)',
+          'rad/count', 0.0, None, True, 'n'),
+    Param('calibration.motor_zero', 'double[]', 'Motor potentiometer counts at theta_m = 0', 'count', None, None,
+          False, 'n'),
+    _direction('calibration.motor_direction', 'Sign of theta_m per count'),
+    Param('calibration.amplifier_volts', 'double', 'Armature voltage at full PWM duty', 'V', 0.0, None, True),
+    _direction('calibration.voltage_direction', 'Sign of duty that drives q positive'),
+)
+
+EMULATOR_PARAMS = (
+    Param('adc_bits', 'integer', 'ADC resolution', 'bit', 8, 16),
+    Param('adc_noise', 'double', 'Standard deviation of the ADC noise', 'count', 0.0),
+    Param('joint_pot.rad_per_count', 'double[]', 'Joint potentiometer: link radians per count', 'rad/count',
+          0.0, None, True, 'n'),
+    Param('joint_pot.zero_count', 'double[]', 'Joint potentiometer counts at q = 0', 'count', 0.0, None, False, 'n'),
+    _direction('joint_pot.direction', 'Sign of counts per radian of q'),
+    Param('motor_pot.rad_per_count', 'double[]', 'Motor potentiometer (gearbox output): radians per count',
+          'rad/count', 0.0, None, True, 'n'),
+    Param('motor_pot.zero_count', 'double[]', 'Motor potentiometer counts at theta_m = 0', 'count', 0.0, None,
+          False, 'n'),
+    _direction('motor_pot.direction', 'Sign of counts per radian of r theta_m'),
+    Param('amplifier_volts', 'double', 'Armature voltage at full PWM duty', 'V', 0.0, None, True),
+    _direction('voltage_direction', 'Sign of duty that drives q positive'),
+    Param('duty_full_scale', 'integer', 'Duty value of 100 %', '', 1, 32767),
+    Param('step', 'double', 'Integration step of the emulated plant (events are resolved to it)', 's',
+          0.0, 0.01, True),
+    Param('seed', 'integer', 'Seed of the ADC noise', '', 0),
+)
+
 RECORDER_NODE = 'recorder'
 STORAGE_FORMATS = ('mcap', 'sqlite3')
 RECORDER_PARAMS = (
@@ -174,7 +229,8 @@ def node_specs(node, values):
         return TRAJECTORY_PARAMS + tuple(
             Param(k, p.kind, p.description, p.units, p.low, p.high, p.low_open) for k, p in per_joint.items())
     return {PLANT_NODE: PLANT_PARAMS, DAFC_NODE: DAFC_PARAMS, FAT_NODE: FAT_PARAMS,
-            METRICS_NODE: METRICS_PARAMS, RECORDER_NODE: RECORDER_PARAMS}[node]
+            METRICS_NODE: METRICS_PARAMS, RECORDER_NODE: RECORDER_PARAMS, BRIDGE_NODE: BRIDGE_PARAMS,
+            EMULATOR_SECTION: EMULATOR_PARAMS}[node]
 
 
 def validate_node(node, values, sources):
@@ -189,6 +245,17 @@ def validate_node(node, values, sources):
     if node == METRICS_NODE and checked['window_end'] <= checked['window_start']:
         raise ParameterError(f'{node}.window_end', 'must be later than window_start',
                              sources.get('window_end'))
+    for spec in node_specs(node, values):
+        if spec.name in checked and spec.description.endswith('(+1.0 or -1.0)'):
+            for i, value in enumerate(checked[spec.name]):
+                if value not in (1.0, -1.0):
+                    raise ParameterError(f'{node}.{spec.name}[{i}]', f'{_DIRECTION}, not {value:g}',
+                                         sources.get(spec.name))
+    if node == BRIDGE_NODE:
+        if checked['u_max'] > checked['calibration.amplifier_volts']:
+            raise ParameterError(f'{node}.u_max', f'is {checked["u_max"]:g} V, more than the amplifier gives at '
+                                 f'full duty (calibration.amplifier_volts = '
+                                 f'{checked["calibration.amplifier_volts"]:g} V)', sources.get('u_max'))
     return n, checked
 
 
@@ -204,8 +271,10 @@ def build_robot(p):
                      _arr(p, 'robot.com_inertias'))
 
 
-def build_disturbance(p, entry):
-    if p['disturbance.kind'] == 'none' or p['disturbance.entry'] != entry:
+def build_disturbance(p, entry=None):
+    """phi(t) of a node's disturbance.* parameters; NO_DISTURBANCE unless it enters at `entry`
+    (None: the node has no choice of entry, as the bridge, which adds it to the command)."""
+    if p['disturbance.kind'] == 'none' or (entry is not None and p['disturbance.entry'] != entry):
         return NO_DISTURBANCE
     return Disturbance(p['disturbance.kind'], _arr(p, 'disturbance.amplitude'),
                        _arr(p, 'disturbance.time'), p['disturbance.frequency'])
@@ -286,6 +355,10 @@ class ExperimentConfig:
             if not values:
                 raise ParameterError(node, 'has no section in the parameter files', ', '.join(map(str, paths)))
             _, nodes[node] = validate_node(node, values, sources)
+        for node in (BRIDGE_NODE, EMULATOR_SECTION):    # present only where a rig is used
+            values, sources = params.section(node)
+            if node in params.values:
+                _, nodes[node] = validate_node(node, values, sources)
         unknown = set(params.values) - set(nodes) - {RECORDER_NODE}   # the recorder's are its own
         if unknown:
             name = sorted(unknown)[0]

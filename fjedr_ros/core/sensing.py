@@ -21,6 +21,31 @@ class Measurement:
     theta_m_dot: np.ndarray
 
 
+class VelocityFilter:
+    """Filtered backward difference of sampled positions (the formula above), one entry per signal."""
+
+    def __init__(self, cutoff_hz):
+        self.cutoff_hz = float(cutoff_hz)
+        self.reset()
+
+    def reset(self):
+        self._last_positions = None
+        self._velocities = None
+
+    def update(self, positions, dt, initial_velocities):
+        """The velocities at these positions, dt seconds after the previous ones; the first call (or
+        dt <= 0) returns initial_velocities, from which the filter starts."""
+        positions = np.asarray(positions, dtype=float)
+        if self._last_positions is None or dt <= 0:
+            velocities = np.asarray(initial_velocities, dtype=float)
+        else:
+            a = np.exp(-2 * np.pi * self.cutoff_hz * dt)
+            velocities = a * self._velocities + (1 - a) * (positions - self._last_positions) / dt
+        self._last_positions = positions
+        self._velocities = velocities
+        return velocities
+
+
 class Sensor:
     def __init__(self, n, resolution=0.0, noise=0.0, velocity='filtered', cutoff_hz=20.0, seed=0):
         if velocity not in VELOCITY_MODES:
@@ -31,8 +56,7 @@ class Sensor:
         self.velocity = velocity
         self.cutoff_hz = float(cutoff_hz)
         self._rng = np.random.default_rng(seed)
-        self._last_positions = None
-        self._velocities = None
+        self._filter = VelocityFilter(cutoff_hz)
 
     def _adc(self, p):
         if self.noise > 0:
@@ -42,22 +66,14 @@ class Sensor:
         return p
 
     def reset(self):
-        self._last_positions = None
+        self._filter.reset()
 
     def measure(self, x, dt):
         """The measurement of state x, dt seconds after the previous one."""
         q, qd, th, thd, _ = np.asarray(x, dtype=float).reshape(5, self.n)
         positions = self._adc(np.concatenate([q, th]))
         exact = np.concatenate([qd, thd])
-        if self.velocity == 'exact':
-            velocities = exact
-        elif self._last_positions is None or dt <= 0:
-            # first sample: the filter starts from the true velocity (the rig starts at rest)
-            velocities = exact
-        else:
-            a = np.exp(-2 * np.pi * self.cutoff_hz * dt)
-            velocities = a * self._velocities + (1 - a) * (positions - self._last_positions) / dt
-        self._last_positions = positions
-        self._velocities = velocities
+        # the filter starts from the true velocity (the rig starts at rest)
+        velocities = exact if self.velocity == 'exact' else self._filter.update(positions, dt, exact)
         n = self.n
         return Measurement(positions[:n], velocities[:n], positions[n:], velocities[n:])

@@ -30,6 +30,8 @@ setup(
             'fjedr-bounds = fjedr_ros.bounds_cli:main',
             'fjedr-bag-recover = fjedr_ros.journal:main',
             'fjedr-sweep = fjedr_ros.sweep_cli:main',
+            'fjedr-rig-emulator = fjedr_ros.rig.emulator:main',
+            'fjedr-calibrate = fjedr_ros.rig.calibrate:main',
         ],
     },
 )

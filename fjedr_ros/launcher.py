@@ -24,14 +24,16 @@ from pathlib import Path
 
 import yaml
 
-from .core.config import (CONTROLLER_NODES, FAT_NODE, METRICS_NODE, PLANT_NODE, RECORDER_NODE,
-                          STORAGE_FORMATS, TRAJECTORY_NODE, ExperimentConfig, build_trajectory,
-                          fourier_periods)
+from .core.config import (BRIDGE_NODE, CONTROLLER_NODES, EMULATOR_SECTION, FAT_NODE, METRICS_NODE,
+                          PLANT_NODE, RECORDER_NODE, STORAGE_FORMATS, TRAJECTORY_NODE, ExperimentConfig,
+                          build_trajectory, fourier_periods)
+from .core.parameters import load_parameter_files
 from .core.errors import ParameterError
 from .core.simulation import effective_window
-from .sim import CONTROLLERS, SCENARIOS, default_params, disturbance_overrides
+from .sim import CONTROLLERS, SCENARIOS, default_params, disturbance_overrides, params_dir
 from .tables import format_table1_markdown
 
+RIGS = ('simulator', 'emulator', 'serial')
 GRACE_SIGINT = 5.0
 GRACE_SIGTERM = 3.0
 MATCH_TIMEOUT = 60.0
@@ -66,6 +68,9 @@ class Run:
     sample_period: float
     bag: Path = None          # None: not recorded
     storage: str = 'mcap'
+    rig: str = 'simulator'    # simulator: plant_simulator; emulator or serial: hardware_bridge
+    rig_port: str = None      # the emulator's pseudo-terminal link
+    truth_topic: str = None   # what the metrics node measures the error on
     processes: list = field(default_factory=list)
 
 
@@ -92,6 +97,31 @@ def _override_file(directory, overrides):
     return path
 
 
+def rig_param_files(rig, paths):
+    """The user's parameter files, with the shipped rig files added where a rig run needs sections
+    they lack (hardware_bridge; rig_emulator for the emulator)."""
+    paths = [str(p) for p in paths]
+    sections = set(load_parameter_files(paths).values)
+    if rig != 'simulator' and BRIDGE_NODE not in sections:
+        paths.append(str(params_dir() / 'rig.yaml'))
+    if rig == 'emulator' and EMULATOR_SECTION not in sections:
+        paths.append(str(params_dir() / 'rig_emulator.yaml'))
+    return paths
+
+
+def bridge_overrides(plant, duration, port):
+    """The bridge runs the experiment the plant simulator would: its duration and disturbance."""
+    if plant['disturbance.kind'] != 'none' and plant['disturbance.entry'] != 'command':
+        raise ParameterError('--disturbance-entry', "is 'armature', which a rig cannot inject; the bridge adds "
+                             "the disturbance to the command (entry 'command')")
+    out = {k: plant[k] for k in ('disturbance.kind', 'disturbance.amplitude', 'disturbance.time',
+                                 'disturbance.frequency')}
+    out.update({'duration': duration, 'autostart': False})
+    if port is not None:
+        out['port'] = port
+    return out
+
+
 def plan_run(scenario, controller, args, base_paths, work_dir):
     """The parameter files of one run: the user's, then the launcher's overrides. Validated here,
     so that a bad parameter stops the launcher before any node starts."""
@@ -115,17 +145,49 @@ def plan_run(scenario, controller, args, base_paths, work_dir):
     run_dir.mkdir(parents=True, exist_ok=True)
     files = [str(p) for p in base_paths] + [str(_override_file(run_dir, overrides))]
     config = ExperimentConfig.from_files(files)
+    port = None
+    if args.rig != 'simulator':
+        port = str((run_dir / 'rig.pty').resolve()) if args.rig == 'emulator' else None
+        overrides[BRIDGE_NODE] = bridge_overrides(config.nodes[PLANT_NODE], float(args.duration), port)
+        files[-1] = str(_override_file(run_dir, overrides))
+        config = ExperimentConfig.from_files(files)
     p = config.nodes[PLANT_NODE]
     bag = None if args.no_record else Path(work_dir) / 'bags' / f'{scenario}_{controller}'
     if bag is not None and bag.exists():
         raise ParameterError('--out', f'holds a bag {bag} already; the recorder does not overwrite: '
                              'choose another folder')
+    sample_period = config.nodes[BRIDGE_NODE]['sample_period'] if args.rig != 'simulator' else p['sample_period']
     return Run(scenario, controller, files, args.timing, float(args.duration), p['joint_names'],
-               p['sample_period'], bag, args.storage), run_dir
+               sample_period, bag, args.storage, rig=args.rig, rig_port=port,
+               truth_topic=config.nodes[METRICS_NODE]['joint_state_topic']), run_dir
+
+
+def start_emulator(run, run_dir, env):
+    """The device emulator for a run, a fresh board with the plant at rest; waits for its port."""
+    cmd = [sys.executable, '-m', 'fjedr_ros.rig.emulator', '--port', run.rig_port,
+           '--log', str(run_dir / 'rig_emulator_duty.jsonl')]
+    for f in run.param_files:
+        cmd += ['--params', f]
+    log_path = run_dir / 'rig_emulator.log'
+    with open(log_path, 'w', encoding='utf-8') as log:
+        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+                                start_new_session=True)
+    run.processes.append(NodeProcess('rig_emulator', proc, log_path))
+    deadline = time.monotonic() + MATCH_TIMEOUT
+    while not os.path.islink(run.rig_port):
+        check_alive(run)
+        if time.monotonic() > deadline:
+            raise LaunchError(f'the device emulator did not open {run.rig_port}; its log ({log_path}):\n'
+                              f'{run.processes[-1].log_tail()}')
+        time.sleep(0.05)
 
 
 def start_nodes(run, run_dir, env):
-    nodes = [(PLANT_NODE, 'plant_simulator', False, []), (TRAJECTORY_NODE, 'trajectory_generator', True, []),
+    plant = (PLANT_NODE, 'plant_simulator', False, []) if run.rig == 'simulator' else \
+        (BRIDGE_NODE, 'hardware_bridge', False, [])
+    if run.rig == 'emulator':
+        start_emulator(run, run_dir, env)
+    nodes = [plant, (TRAJECTORY_NODE, 'trajectory_generator', True, []),
              (CONTROLLER_NODES[run.controller], f'{run.controller}_controller', True, []),
              (METRICS_NODE, 'metrics', True, [])]
     if run.bag is not None:   # first, so that it sees every topic appear
@@ -181,9 +243,12 @@ class Supervisor:
         """(topic, publishers, subscribers) once every node is up; the recorder adds one reader."""
         c = self.common
         rec = 0 if run.bag is None else 1
-        topics = [(c.JOINT_STATES, 1, 1 + rec), (c.GROUND_TRUTH, 1, 1 + rec), (c.ACTUATOR, 1, 1 + rec),
+        measured_by_metrics = 1 if run.truth_topic == c.JOINT_STATES else 0
+        topics = [(c.JOINT_STATES, 1, 1 + measured_by_metrics + rec), (c.ACTUATOR, 1, 1 + rec),
                   (c.REFERENCE, 1, 2 + rec), (c.START, 1, 1), (c.INDEXES, 1, 1 + rec), (c.CLOCK, 1, 1 + rec),
                   (f'/{CONTROLLER_NODES[run.controller]}/state', 1, rec)]
+        if run.rig == 'simulator':
+            topics.append((c.GROUND_TRUTH, 1, 1 - measured_by_metrics + rec))
         topics += [(c.voltage_command_topic(j), 1, 1 + rec) for j in run.joint_names]
         topics += [(c.applied_voltage_topic(j), 1, rec) for j in run.joint_names]
         return topics
@@ -247,7 +312,7 @@ def _progress(run, t, wall):
 
 def run_experiments(args, out_dir, progress=_progress):
     """Every (scenario, controller) run in turn; returns {scenario: {controller: indexes}}."""
-    base_paths = args.params or [str(p) for p in default_params()]
+    base_paths = rig_param_files(args.rig, args.params or default_params())
     # --domain-id, else the caller's ROS_DOMAIN_ID (a test run's own), else a random one
     env_domain = os.environ.get('ROS_DOMAIN_ID', '').strip()
     domain = (args.domain_id if args.domain_id is not None else
@@ -279,7 +344,11 @@ def build_parser():
     p.add_argument('--controller', choices=CONTROLLERS + ('both',), default='both')
     p.add_argument('--params', action='append', metavar='FILE',
                    help='ROS 2 parameter file (repeatable; later files override; default: params/single_link.yaml)')
-    p.add_argument('--timing', choices=('lockstep', 'realtime'), default='lockstep')
+    p.add_argument('--timing', choices=('lockstep', 'realtime'),
+                   help='lockstep (default with the simulator) or realtime (the only timing of a rig)')
+    p.add_argument('--rig', choices=RIGS, default='simulator',
+                   help='simulator: plant_simulator; emulator: hardware_bridge to fjedr-rig-emulator; '
+                        'serial: hardware_bridge to the board on hardware_bridge.port (docs/hardware.md)')
     p.add_argument('--duration', type=float, default=30.0, metavar='S')
     p.add_argument('--scenario', choices=SCENARIOS + ('both',), default='both',
                    help='nominal (no disturbance), disturbance, or both')
@@ -300,6 +369,9 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if not args.duration > 0:
         parser.error('--duration must be positive')
+    if args.rig != 'simulator' and args.timing == 'lockstep':
+        parser.error(f'--timing lockstep is not possible with --rig {args.rig}: a rig runs in real time')
+    args.timing = args.timing or ('lockstep' if args.rig == 'simulator' else 'realtime')
     args.controllers = CONTROLLERS if args.controller == 'both' else (args.controller,)
     args.scenarios = SCENARIOS if args.scenario == 'both' else (args.scenario,)
     out = Path(args.out) if args.out else Path('results') / time.strftime('%Y%m%d-%H%M%S')

@@ -18,7 +18,7 @@ from rosbags.highlevel import AnyReader
 
 from .bags import typestore
 from .core.metrics import IndexAccumulator
-from .topics import ACTUATOR, GROUND_TRUTH, INDEXES, REFERENCE
+from .topics import ACTUATOR, GROUND_TRUTH, INDEXES, JOINT_STATES, REFERENCE
 from .tables import format_table1_markdown, write_table1
 
 
@@ -67,18 +67,20 @@ def read_run(bag):
     bag = Path(bag)
     if not (bag / 'metadata.yaml').is_file():
         raise ReportError(f'{bag} is not a rosbag2 bag (no metadata.yaml)')
-    wanted = {ACTUATOR, GROUND_TRUTH, REFERENCE, INDEXES}
+    wanted = {ACTUATOR, GROUND_TRUTH, JOINT_STATES, REFERENCE, INDEXES}
     messages = {}
     with AnyReader([bag], default_typestore=typestore()) as reader:
         connections = [c for c in reader.connections if c.topic in wanted or c.topic.endswith('_controller/state')]
         for conn, _, raw in reader.messages(connections=connections):
             key = 'controller' if conn.topic.endswith('_controller/state') else conn.topic
             messages.setdefault(key, []).append(reader.deserialize(raw, conn.msgtype))
-    missing = [t for t in (GROUND_TRUTH, ACTUATOR, REFERENCE, 'controller') if t not in messages]
+    # the simulator's ground truth; a rig has none, and its error is the measured one
+    position_topic = GROUND_TRUTH if GROUND_TRUTH in messages else JOINT_STATES
+    missing = [t for t in (position_topic, ACTUATOR, REFERENCE, 'controller') if t not in messages]
     if missing:
         raise ReportError(f'{bag} lacks {", ".join(missing)}: record the experiment with fjedr-experiment '
                           'or the recorder node')
-    truth, act, ref, ctrl = (_by_stamp(messages[k]) for k in (GROUND_TRUTH, ACTUATOR, REFERENCE, 'controller'))
+    truth, act, ref, ctrl = (_by_stamp(messages[k]) for k in (position_topic, ACTUATOR, REFERENCE, 'controller'))
     stamps = sorted(set(truth) & set(act) & set(ref) & set(ctrl))
     if len(stamps) < 2:
         raise ReportError(f'{bag} has fewer than two complete samples')

@@ -174,6 +174,7 @@ BRIDGE_PARAMS = (
 )
 
 EMULATOR_PARAMS = (
+    JOINT_NAMES,
     Param('adc_bits', 'integer', 'ADC resolution', 'bit', 8, 16),
     Param('adc_noise', 'double', 'Standard deviation of the ADC noise', 'count', 0.0),
     Param('joint_pot.rad_per_count', 'double[]', 'Joint potentiometer: link radians per count', 'rad/count',

@@ -72,7 +72,7 @@ class EmulatedBoard:
         self.last_duty_time = 0.0
         self.last_duty_seq = None
         self.flags = 0
-        self.reader = proto.FrameReader(proto.HOST_TYPES)
+        self.reader = proto.FrameReader(proto.host_frames(self.n))
         self._skipped = 0
         self.rng = np.random.default_rng(seed)
         self.log = log                     # callable(event dict) or None

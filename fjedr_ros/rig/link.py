@@ -34,7 +34,7 @@ class DeviceLink:
             self.port = serial.Serial(port, baud, timeout=0, write_timeout=reply_timeout, exclusive=True)
         except (serial.SerialException, OSError, ValueError) as exc:
             raise DeviceError(f'cannot open the board on {port}: {exc}') from None
-        self.reader = proto.FrameReader(proto.DEVICE_TYPES)
+        self.reader = proto.FrameReader(proto.device_frames(channels))
         self.stats = LinkStats()
         self._queue = []
         try:

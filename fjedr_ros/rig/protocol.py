@@ -27,8 +27,6 @@ STOP = 0x04             # no payload: zero duty on every channel until the next 
 HELLO_REPLY = 0x81      # version u8, channels u8, adc_bits u8, duty_full_scale u16, watchdog_ms u16
 SAMPLE = 0x82           # per channel: motor u16, joint u16, applied duty i16; flags u8; device time us u32
 
-HOST_TYPES = (HELLO, SAMPLE_REQUEST, DUTY, STOP)
-DEVICE_TYPES = (HELLO_REPLY, SAMPLE)
 
 # SAMPLE flags: each latched on the device until the SAMPLE that reports it
 FLAG_WATCHDOG = 0x01      # no valid DUTY for watchdog_ms: the duty went to zero
@@ -43,6 +41,16 @@ _HELLO_REPLY = struct.Struct('<BBBHH')
 _CHANNEL = struct.Struct('<HHh')
 _SAMPLE_TAIL = struct.Struct('<BI')
 _I16 = struct.Struct('<h')
+
+
+def host_frames(channels):
+    """What a board accepts: each host frame type with its payload length."""
+    return {HELLO: 2, SAMPLE_REQUEST: 0, DUTY: channels * _I16.size, STOP: 0}
+
+
+def device_frames(channels):
+    """What a host accepts: each board frame type with its payload length."""
+    return {HELLO_REPLY: _HELLO_REPLY.size, SAMPLE: channels * _CHANNEL.size + _SAMPLE_TAIL.size}
 
 
 class ProtocolError(ValueError):
@@ -77,7 +85,7 @@ class ReaderStats:
     frames: int = 0
     skipped_bytes: int = 0     # bytes that were not part of a valid frame
     bad_checksums: int = 0
-    unknown_types: int = 0
+    unknown_types: int = 0      # a sync pair followed by a header of no expected type or length
     partial_frames: int = 0
 
     def as_dict(self):
@@ -87,9 +95,13 @@ class ReaderStats:
 @dataclass
 class FrameReader:
     """Bytes in, whole valid frames out. Partial frames wait for the rest; anything else that is
-    not a valid frame of an expected type is skipped and counted."""
+    not a valid frame of an expected type is skipped and counted.
 
-    accept: tuple
+    accept maps each expected type to its payload length (None: any): a header with another type
+    or length is known to be no frame at once, so a false sync pair in garbage cannot make the
+    reader wait for bytes that would swallow the next real frame."""
+
+    accept: dict
     buffer: bytearray = field(default_factory=bytearray)
     stats: ReaderStats = field(default_factory=ReaderStats)
 
@@ -110,17 +122,19 @@ class FrameReader:
             if len(self.buffer) < len(SYNC) + HEADER.size:
                 return frames
             kind, seq, length = HEADER.unpack_from(self.buffer, len(SYNC))
+            if kind not in self.accept or self.accept[kind] not in (None, length):
+                self.stats.unknown_types += 1
+                self.stats.skipped_bytes += len(SYNC)
+                del self.buffer[:len(SYNC)]
+                continue
             end = len(SYNC) + HEADER.size + length + CRC.size
             if len(self.buffer) < end:
                 return frames
             body = bytes(self.buffer[len(SYNC):end - CRC.size])
             (crc,) = CRC.unpack_from(self.buffer, end - CRC.size)
-            if crc != crc16(body) or kind not in self.accept:
+            if crc != crc16(body):
                 # not a frame: skip this sync pair only, a real frame may start inside it
-                if crc != crc16(body):
-                    self.stats.bad_checksums += 1
-                else:
-                    self.stats.unknown_types += 1
+                self.stats.bad_checksums += 1
                 self.stats.skipped_bytes += len(SYNC)
                 del self.buffer[:len(SYNC)]
                 continue

@@ -1,9 +1,6 @@
 """The rig without ROS: the protocol, the calibration, the emulated board, and the serial link to
 the emulator on a real pseudo-terminal (faults injected, counted, never a wrong duty)."""
-import json
 import re
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -11,14 +8,13 @@ import time
 import numpy as np
 import pytest
 
-from conftest import PARAMS, SINGLE_LINK
+from emulator import RIG_FILES, Emulator
 from fjedr_ros.core.config import BRIDGE_NODE, ExperimentConfig
 from fjedr_ros.core.errors import ParameterError
 from fjedr_ros.rig import protocol as proto
 from fjedr_ros.rig.calibration import Calibration
 from fjedr_ros.rig.emulator import build_board
 
-RIG_FILES = [SINGLE_LINK, PARAMS / 'rig.yaml', PARAMS / 'rig_emulator.yaml']
 
 
 # -- protocol -------------------------------------------------------------------------------------
@@ -157,31 +153,6 @@ def test_the_watchdog_zeroes_the_duty_when_the_host_stops_talking(board):
 
 
 # -- the link to the emulator process, on a pseudo-terminal ---------------------------------------
-class Emulator:
-    def __init__(self, tmp_path, *args, params=()):
-        self.port = str(tmp_path / 'rig.pty')
-        self.log = tmp_path / 'duty.jsonl'
-        cmd = [sys.executable, '-m', 'fjedr_ros.rig.emulator', '--port', self.port, '--log', str(self.log), *args]
-        for f in [*RIG_FILES, *params]:
-            cmd += ['--params', str(f)]
-        self.out = open(tmp_path / 'emulator.out', 'w')
-        self.proc = subprocess.Popen(cmd, stdout=self.out, stderr=subprocess.STDOUT, start_new_session=True)
-        deadline = time.monotonic() + 20
-        while not os.path.islink(self.port):
-            assert self.proc.poll() is None, (tmp_path / 'emulator.out').read_text()
-            assert time.monotonic() < deadline, 'the emulator did not open its port'
-            time.sleep(0.05)
-
-    def events(self):
-        return [json.loads(line) for line in self.log.read_text().splitlines()]
-
-    def stop(self):
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            self.proc.wait(10)
-        self.out.close()
-
-
 @pytest.fixture
 def emulator(tmp_path, request):
     args = getattr(request, 'param', ())

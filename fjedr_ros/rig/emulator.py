@@ -13,7 +13,7 @@ support), so that an experiment through the emulator starts where the simulator'
 For tests and demonstrations: --inject KIND@N corrupts the N-th sample reply (garbage before it,
 a partial frame, a bad checksum, an old sequence number, or the reply sent twice); SIGUSR1 unplugs
 the board for --unplug-seconds (the port vanishes, then returns); --log writes every duty change
-(JSON lines: device time, duty, cause).
+(JSON lines: device time, duty, volts, cause), every duty frame included.
 """
 import argparse
 import json
@@ -112,9 +112,11 @@ class EmulatedBoard:
                 adc(q, m.joint_rad_per_count, m.joint_zero, m.joint_direction))
 
     def _set_duty(self, duty, cause):
-        if np.array_equal(duty, self.duty) and cause == 'command':
-            return
         self.duty = np.asarray(duty, dtype=int)
+        self.note(cause)
+
+    def note(self, cause):
+        """Log the duty in effect now, and why (a change, or an event such as an unplugging)."""
         if self.log:
             self.log({'t': round(self.t, 6), 'duty': [int(d) for d in self.duty],
                       'volts': [float(v) for v in self.volts()], 'cause': cause})
@@ -213,6 +215,7 @@ def serve(board, port, unplug_seconds, stop, unplug_requests, out=sys.stdout):
                 os.unlink(port)
                 os.close(master)
                 os.close(slave)
+                board.note('unplugged')
                 print(f'fjedr-rig-emulator: unplugged for {unplug_seconds:g} s', file=out, flush=True)
                 back = now() + unplug_seconds
                 while now() < back and not stop:
@@ -220,6 +223,7 @@ def serve(board, port, unplug_seconds, stop, unplug_requests, out=sys.stdout):
                     time.sleep(board.step)
                 master, slave, name = open_pty()
                 _link(port, name)
+                board.note('plugged')
                 print(f'fjedr-rig-emulator: plugged in again on {port} -> {name}', file=out, flush=True)
             ready, _, _ = select.select([master], [], [], board.step)
             if ready:

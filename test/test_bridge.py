@@ -1,0 +1,200 @@
+"""hardware_bridge through the device emulator, at topic level: the port vanishing and coming back,
+faults on the line, the board's watchdog, bad parameters, and the paper's experiment end to end."""
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+import graph  # noqa: F401  (this run's ROS domain)
+from emulator import RIG_FILES, Emulator
+from graph import nodes, ros_args, spin_until, wait_matched
+
+rclpy = pytest.importorskip('rclpy')
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from fjedr_msgs.msg import ActuatorState  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+
+from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig  # noqa: E402
+from fjedr_ros.core.simulation import run_experiment  # noqa: E402
+from fjedr_ros.nodes import common  # noqa: E402
+
+BRIDGE = 'hardware_bridge'
+FULL_SCALE = 10000     # rig_emulator.yaml
+AMPLIFIER_VOLTS = 12.0
+
+
+class Answerer:
+    """The test as the controller: answers every joint state with a fixed voltage while `on`."""
+
+    def __init__(self, ros, volts):
+        self.on, self.volts = True, volts
+        self.states, self.actuator, self.diagnostics = [], [], []
+        self.pub = ros.create_publisher(Float64, common.voltage_command_topic('joint1'), common.DATA_QOS)
+        self.subs = [ros.create_subscription(JointState, common.JOINT_STATES, self._state, common.DATA_QOS),
+                     ros.create_subscription(ActuatorState, common.ACTUATOR, self.actuator.append, common.DATA_QOS),
+                     ros.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 10)]
+        self.ros = ros
+
+    def _state(self, msg):
+        self.states.append(msg)
+        if self.on:
+            self.pub.publish(Float64(data=self.volts))
+
+    def _diag(self, msg):
+        for status in msg.status:
+            if status.name.startswith(BRIDGE):
+                self.diagnostics.append(status)
+
+    def values(self):
+        return {kv.key: kv.value for kv in self.diagnostics[-1].values} if self.diagnostics else {}
+
+    def close(self):
+        self.ros.destroy_publisher(self.pub)
+        for s in self.subs:
+            self.ros.destroy_subscription(s)
+
+
+def _bridge_args(emulator, **params):
+    params = {'port': emulator.port, 'autostart': 'true', 'duration': 0.0, **params}
+    return ros_args(*RIG_FILES, node=BRIDGE, **params)
+
+
+def _duty(volts):
+    return round(volts / AMPLIFIER_VOLTS * FULL_SCALE)
+
+
+def test_the_port_vanishing_holds_zero_volts_and_recovers_with_zero_until_a_fresh_command(ros, tmp_path):
+    emulator = Emulator(tmp_path, '--unplug-seconds', '1.0')
+    a = Answerer(ros, 4.0)
+    try:
+        # command_timeout 0 (never): what keeps zero volts after the reconnect is the bridge's
+        # rule "fresh command first", not the stale-command timeout
+        with nodes(tmp_path, ('hardware_bridge', _bridge_args(emulator, command_timeout=0.0))) as procs:
+            wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
+            spin_until(ros, lambda: len(a.states) > 50, processes=procs)
+            a.on = False                                   # the controller goes quiet, then the port goes
+            emulator.proc.send_signal(signal.SIGUSR1)
+            spin_until(ros, lambda: a.values().get('connected') == 'False', timeout=5, processes=procs)
+            lost = a.diagnostics[-1]
+            spin_until(ros, lambda: a.values().get('reconnects') == '1', timeout=10, processes=procs)
+            back = len(a.states)
+            spin_until(ros, lambda: len(a.states) > back + 30, processes=procs)   # sampling, nobody answering
+            a.on = True
+            resumed = len(a.actuator)
+            spin_until(ros, lambda: any(m.applied[0] > 0 for m in a.actuator[resumed:]), processes=procs)
+            log = procs[0].log_path.read_text()
+    finally:
+        a.close()
+        emulator.stop()
+    assert lost.level in (2, b'\x02') and 'board not connected' in lost.message        # ERROR, named
+    assert 'lost the board' in log and 'the board is back' in log
+    events = emulator.events()
+    causes = [e['cause'] for e in events]
+    unplugged = causes.index('unplugged')
+    assert events[unplugged]['duty'] == [_duty(4.0)]          # the held command, until ...
+    trip = events[unplugged + 1]
+    assert trip['cause'] == 'watchdog' and trip['duty'] == [0]
+    assert trip['t'] - events[unplugged]['t'] <= 0.05 + 0.003   # ... the board's 50 ms watchdog
+    plugged = causes.index('plugged')
+    after = events[plugged + 1:]
+    first_nonzero = next(i for i, e in enumerate(after) if e['duty'] != [0])
+    assert after[0]['cause'] == 'hello' and first_nonzero >= 1
+    # zero until the test answered again: the first nonzero duty is 4 V, after the resumption
+    assert after[first_nonzero]['duty'] == [_duty(4.0)]
+    zero_samples = [m for m in a.actuator[:resumed] if m.header.stamp.sec * 1e9 + m.header.stamp.nanosec > 0][-20:]
+    assert len(zero_samples) == 20 and all(list(m.applied) == [0.0] for m in zero_samples)
+
+
+@pytest.mark.parametrize('how', ['kill', 'interrupt'])
+def test_the_board_stops_the_motor_when_the_bridge_stops_talking(ros, tmp_path, how):
+    emulator = Emulator(tmp_path)
+    a = Answerer(ros, 6.0)
+    try:
+        with nodes(tmp_path, ('hardware_bridge', _bridge_args(emulator))) as procs:
+            wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
+            spin_until(ros, lambda: any(list(m.applied) == [6.0] for m in a.actuator), processes=procs)
+            procs[0].process.send_signal(signal.SIGKILL if how == 'kill' else signal.SIGINT)
+            procs[0].process.wait(10)
+            time.sleep(0.3)
+    finally:
+        a.close()
+        emulator.stop()
+    events = emulator.events()
+    last_command = max(e['t'] for e in events if e['cause'] == 'command')
+    assert events[-1]['duty'] == [0]
+    if how == 'kill':        # nobody said stop: the watchdog did, 50 ms after the last duty frame
+        assert events[-1]['cause'] == 'watchdog'
+        assert 0.05 - 1e-6 <= events[-1]['t'] - last_command <= 0.05 + 0.003    # the board's 1 ms steps
+    else:                    # a clean shutdown says STOP at once
+        assert events[-1]['cause'] == 'stop'
+        assert events[-1]['t'] - last_command <= 0.05
+
+
+@pytest.mark.parametrize('emulator_args', [('--inject', 'garbage@40', '--inject', 'partial@50', '--inject', 'bad_crc@60',
+                                            '--inject', 'old_seq@70', '--inject', 'duplicate@80')])
+def test_line_faults_are_counted_reported_and_never_a_wrong_voltage(ros, tmp_path, emulator_args):
+    emulator = Emulator(tmp_path, *emulator_args)
+    a = Answerer(ros, 3.0)
+    try:
+        with nodes(tmp_path, ('hardware_bridge', _bridge_args(emulator))) as procs:
+            wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
+            spin_until(ros, lambda: len(a.states) > 150, processes=procs)
+            seen = len(a.diagnostics)
+            spin_until(ros, lambda: len(a.diagnostics) > seen, timeout=5, processes=procs)
+            values = a.values()
+            assert procs[0].process.poll() is None                  # no crash
+    finally:
+        a.close()
+        emulator.stop()
+    assert int(values['link_bad_checksums']) >= 1
+    assert int(values['link_out_of_order']) == 2                  # the old sequence number and the duplicate
+    assert int(values['link_skipped_bytes']) >= 16
+    assert int(values['missed_samples']) >= 3                     # partial, bad checksum, old sequence number
+    assert a.diagnostics[-1].level in (1, b'\x01') and 'link faults' in a.diagnostics[-1].message
+    assert {tuple(m.applied) for m in a.actuator} <= {(0.0,), (3.0,)}
+    commanded = [e['duty'] for e in emulator.events() if e['cause'] == 'command']
+    first = commanded.index([_duty(3.0)])       # zero volts before the first valid command, then:
+    assert set(map(tuple, commanded[:first])) <= {(0,)}     # (while the graph was connecting)
+    assert set(map(tuple, commanded[first:])) == {(_duty(3.0),)}   # every duty frame the one commanded
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in a.states]
+    assert stamps == sorted(set(stamps))                          # each sample once, in order
+
+
+def test_the_bridge_refuses_to_start_on_a_bad_calibration(tmp_path):
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.nodes.hardware_bridge',
+                        *ros_args(*RIG_FILES, node=BRIDGE, **{'calibration.voltage_direction': '[0.0]'})],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2
+    assert "'hardware_bridge.calibration.voltage_direction[0]' must be +1.0 or -1.0, not 0" in p.stderr
+
+
+def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path):
+    """fjedr-experiment --rig emulator, both controllers with the disturbance, then fjedr-report.
+
+    Tolerance 5 % of each index. Two things differ from the lock-step simulator: the error is
+    measured through a 12-bit ADC (1.45 mrad a count, 0.5 count of noise) on indexes of 0.1-2.4 rad,
+    which alone moves them by 0.2 % (a batch run with that ADC); and each command reaches the plant
+    1-5 ms after its sample instead of at it, a delay the saturated, slower DAFC feels most (about
+    1.5 % when measured). 5 % leaves room for the scheduling of two cores and still fails on a real
+    fault: a calibration off by tens of counts, samples lost every period, a wrong sign."""
+    out = tmp_path / 'run'
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--rig', 'emulator', '--scenario', 'disturbance',
+                        '--out', str(out)], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr[-3000:]
+    got = json.loads(p.stdout.strip().splitlines()[-1])['results']['disturbance']
+    config = ExperimentConfig.from_files(RIG_FILES[:1], {PLANT_NODE: {'disturbance.kind': 'step'}})
+    for controller in ('fat', 'dafc'):
+        _, expected, _ = run_experiment(config, controller, 30.0)
+        for index in ('max_abs_e', 'rms_e'):
+            assert got[controller][index][0] == pytest.approx(expected[index][0], rel=0.05), (controller, index)
+    r = subprocess.run([sys.executable, '-m', 'fjedr_ros.report', *sorted(str(b) for b in (out / 'bags').iterdir()),
+                        '--out', str(out)], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    runs = json.loads(r.stdout.strip().splitlines()[-1])['runs']
+    for run in runs:    # the report, from the bags, agrees with the metrics node of the run
+        assert run['indexes']['max_abs_e'][0] == pytest.approx(run['metrics_node']['max_abs_e'][0], rel=1e-6)
+    assert (out / 'table1.md').is_file() and len(list(out.glob('*.png'))) >= 4

@@ -3,6 +3,8 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 SOURCES := $(shell find fjedr_ros params scripts -type f -not -name '*.pyc') setup.py setup.cfg package.xml
+# make experiment RIG=emulator: the same experiment through hardware_bridge and the device emulator
+RIG ?= simulator
 ifndef RESULTS
 RESULTS := results/$(shell date +%Y%m%d-%H%M%S)
 endif
@@ -29,7 +31,7 @@ $(VENV)/.installed: $(VENV)/.interfaces $(SOURCES)
 
 # The paper's experiment over the ROS graph, recorded; then Table 1 and Figures 4-11 from the bags
 experiment: $(VENV)/.installed
-	$(VENV)/bin/fjedr-experiment --out $(RESULTS)
+	$(VENV)/bin/fjedr-experiment --rig $(RIG) --out $(RESULTS)
 	$(VENV)/bin/fjedr-report $(RESULTS)/bags/* --out $(RESULTS)
 	@echo "make experiment: bags, Table 1 and Figures 4-11 in $(RESULTS)/"
 

@@ -37,6 +37,8 @@ RIGS = ('simulator', 'emulator', 'serial')
 GRACE_SIGINT = 5.0
 GRACE_SIGTERM = 3.0
 MATCH_TIMEOUT = 60.0
+END_QUIET = 3.0        # s without new indexes after a real-time run's end: it is over
+STALL_TIMEOUT = 60.0   # s without new indexes: the graph is stuck
 
 
 class LaunchError(RuntimeError):
@@ -268,11 +270,16 @@ class Supervisor:
         raise LaunchError(f'the graph did not connect within {MATCH_TIMEOUT:g} s: {what}')
 
     def follow(self, run, progress):
-        """Start the plant and spin until the metrics have the last sample; returns its Indexes."""
+        """Start the plant and spin until the metrics have the last sample; returns its Indexes.
+
+        Never forever: in real time the last samples may be missed (a rig's reply lost), so once
+        the run's time is past and the indexes stop coming for END_QUIET s the last ones are taken
+        (and said); a graph that makes no progress for STALL_TIMEOUT s is an error."""
         self.latest = None
         last_ns = round(run.duration / run.sample_period) * round(run.sample_period * 1e9)
         started = time.monotonic()
         next_start, next_report = 0.0, 0.0
+        last_change, last_seen = 0.0, None
         while True:
             check_alive(run)
             now = time.monotonic() - started
@@ -280,7 +287,18 @@ class Supervisor:
                 self.start_pub.publish(self.empty())   # again until the plant answers; it starts once
                 next_start = now + 0.5
             self.rclpy.spin_once(self.node, timeout_sec=0.05)
+            if self.latest is not last_seen:
+                last_seen, last_change = self.latest, now
             t_ns = self.common.ns_from_time(self.latest.header.stamp) if self.latest else 0
+            if run.timing == 'realtime' and self.latest is not None and now > run.duration \
+                    and now - last_change > END_QUIET:
+                print(f'\nfjedr-experiment: {run.controller}/{run.scenario}: the run ended at t = {t_ns * 1e-9:g} s '
+                      f'of {run.duration:g} s (its last samples were missed); indexes up to there',
+                      file=sys.stderr)
+                return self.latest
+            if now - last_change > STALL_TIMEOUT:
+                raise LaunchError(f'{run.controller}/{run.scenario}: no progress for {STALL_TIMEOUT:g} s at '
+                                  f't = {t_ns * 1e-9:g} s; see the node logs in {run.processes[0].log_path.parent}')
             if progress and now >= next_report:
                 progress(run, t_ns * 1e-9, now)
                 next_report = now + 1.0

@@ -1,6 +1,7 @@
 """hardware_bridge through the device emulator, at topic level: the port vanishing and coming back,
 faults on the line, the board's watchdog, bad parameters, and the paper's experiment end to end."""
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -182,10 +183,21 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
     1.5 % when measured). 5 % leaves room for the scheduling of two cores and still fails on a real
     fault: a calibration off by tens of counts, samples lost every period, a wrong sign."""
     out = tmp_path / 'run'
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--rig', 'emulator', '--scenario', 'disturbance',
-                        '--out', str(out)], capture_output=True, text=True, timeout=300)
-    assert p.returncode == 0, p.stderr[-3000:]
-    got = json.loads(p.stdout.strip().splitlines()[-1])['results']['disturbance']
+    launcher = subprocess.Popen([sys.executable, '-m', 'fjedr_ros.launcher', '--rig', 'emulator', '--scenario',
+                                 'disturbance', '--out', str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                text=True)
+    try:
+        stdout, stderr = launcher.communicate(timeout=300)
+    except subprocess.TimeoutExpired:
+        launcher.send_signal(signal.SIGINT)       # it stops its nodes, which must not outlive the test
+        launcher.communicate(timeout=60)
+        raise
+    assert launcher.returncode == 0, stderr[-3000:]
+    got = json.loads(stdout.strip().splitlines()[-1])['results']['disturbance']
+    for controller in ('fat', 'dafc'):            # a healthy link: the comparison is of the loop, not of faults
+        log = (out / 'logs' / f'disturbance_{controller}' / 'hardware_bridge.log').read_text()
+        missed = int(re.search(r'finished at t = 30 s \(3001 samples, (\d+) missed', log).group(1))
+        assert 'lost the board' not in log and missed <= 30, log[-2000:]
     config = ExperimentConfig.from_files(RIG_FILES[:1], {PLANT_NODE: {'disturbance.kind': 'step'}})
     for controller in ('fat', 'dafc'):
         _, expected, _ = run_experiment(config, controller, 30.0)

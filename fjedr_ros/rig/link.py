@@ -14,6 +14,9 @@ import serial
 from . import protocol as proto
 
 
+WRITE_TIMEOUT = 1.0   # s: a board that takes no byte for this long is lost
+
+
 class DeviceError(RuntimeError):
     """The board cannot be talked to: the port is missing or failed, or the board does not answer
     as the protocol says. The message says what to check."""
@@ -31,7 +34,9 @@ class DeviceLink:
     def __init__(self, port, baud, channels, watchdog_s, reply_timeout):
         self.port_name, self.channels, self.reply_timeout = port, channels, reply_timeout
         try:
-            self.port = serial.Serial(port, baud, timeout=0, write_timeout=reply_timeout, exclusive=True)
+            # write_timeout: pyserial raises it when the whole write() took longer, even when every byte
+            # went out; a preempted process must not mistake that for a lost board
+            self.port = serial.Serial(port, baud, timeout=0, write_timeout=WRITE_TIMEOUT, exclusive=True)
         except (serial.SerialException, OSError, ValueError) as exc:
             raise DeviceError(f'cannot open the board on {port}: {exc}') from None
         self.reader = proto.FrameReader(proto.device_frames(channels))

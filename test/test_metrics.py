@@ -39,3 +39,23 @@ def test_empty_window_is_an_error():
     acc.update(1.0, [0.1], [1.0])
     with pytest.raises(ValueError, match='window'):
         acc.result()
+
+
+def test_a_missed_sample_does_not_rescale_the_whole_rms():
+    """Samples fed one by one with their own intervals, as the metrics node does on a rig: with
+    one sample of the window missing, e = 1 throughout gives what eq. (62) gives on every sample
+    (the neighbour stands for both), where weighting the whole sum by the last interval (20 ms)
+    made the RMS sqrt(2) times larger."""
+    acc = IndexAccumulator(1, 12.0, 0.0, (15.0, 30.0))
+    stamps = [k for k in range(1400, 3001) if k != 2999]      # sample 29.99 s never came
+    previous = None
+    for k in stamps:
+        interval = 0.0 if previous is None else (k - previous) * 0.01
+        acc.update(k * 0.01, [1.0], [0.0], interval=interval)
+        previous = k
+    r = acc.result()
+    t = np.arange(1400, 3001) * 0.01
+    full = compute_indexes(t, np.ones((len(t), 1)), np.zeros((len(t), 1)), 12.0, 0.01, (15.0, 30.0))
+    assert r['rms_e'][0] == pytest.approx(full['rms_e'][0], rel=1e-12)
+    assert r['iae'][0] == pytest.approx(full['iae'][0], rel=1e-12)
+    assert r['rms_e'][0] == pytest.approx(np.sqrt(1501 * 0.01 / 15.0), rel=1e-12)

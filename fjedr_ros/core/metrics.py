@@ -4,6 +4,9 @@ the fraction of samples in saturation.
 Eq. (62): RMS = sqrt((1/T) sum_k e(k h)^2 h), T the window length, h the sample period, the sum over
 the samples with window_start <= t <= window_end. The accumulator takes samples one at a time (the
 metrics node) or in blocks (the batch simulator, the report): the same code serves all three.
+Each sample may carry its own interval (the time since the previous sample) in place of h: a
+sample missed on a rig then leaves its neighbour to stand for both, as the integral that eq. (62)
+approximates would, instead of the whole sum being weighted by one interval.
 """
 import numpy as np
 
@@ -26,12 +29,14 @@ class IndexAccumulator:
         self._sum_v2 = np.zeros(n)
         self._saturated = np.zeros(n)
 
-    def update(self, t, e, v, saturated=None):
+    def update(self, t, e, v, saturated=None, interval=None):
         """Add samples: t scalar with e, v of shape (n,), or t of shape (k,) with (k, n).
 
         saturated: which samples the actuator limited; by default |v| >= u_max.
+        interval: the time each sample stands for (scalar or (k,)); by default the sample period.
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
+        w = np.broadcast_to(np.asarray(self.h if interval is None else interval, dtype=float), t.shape)
         e = np.asarray(e, dtype=float).reshape(len(t), self.n)
         v = np.asarray(v, dtype=float).reshape(len(t), self.n)
         if saturated is None:
@@ -42,13 +47,13 @@ class IndexAccumulator:
         inside = self.inside(t)
         if not np.any(inside):
             return
-        e, v, saturated = e[inside], v[inside], saturated[inside]
+        e, v, saturated, w = e[inside], v[inside], saturated[inside], w[inside][:, None]
         self.count += len(e)
         self._max_e = np.maximum(self._max_e, np.max(np.abs(e), axis=0))
-        self._sum_e2 += np.sum(e ** 2, axis=0)
-        self._sum_abs_e += np.sum(np.abs(e), axis=0)
+        self._sum_e2 += np.sum(w * e ** 2, axis=0)
+        self._sum_abs_e += np.sum(w * np.abs(e), axis=0)
         self._max_v = np.maximum(self._max_v, np.max(np.abs(v), axis=0))
-        self._sum_v2 += np.sum(v ** 2, axis=0)
+        self._sum_v2 += np.sum(w * v ** 2, axis=0)
         self._saturated += np.sum(saturated, axis=0)
 
     def inside(self, t):
@@ -65,10 +70,10 @@ class IndexAccumulator:
             raise ValueError(f'no sample fell in the index window {self.window} s')
         values = {
             'max_abs_e': self._max_e,
-            'rms_e': np.sqrt(self._sum_e2 * self.h / length),
-            'iae': self._sum_abs_e * self.h,
+            'rms_e': np.sqrt(self._sum_e2 / length),
+            'iae': self._sum_abs_e,
             'peak_abs_v': self._max_v,
-            'rms_v': np.sqrt(self._sum_v2 * self.h / length),
+            'rms_v': np.sqrt(self._sum_v2 / length),
             'saturation_fraction': self._saturated / self.count,
         }
         return {k: [float(x) for x in values[k]] for k in INDEX_NAMES}

@@ -72,10 +72,11 @@ class Metrics(Node):
 
     def add(self, stamp, e, v, saturated):
         t = stamp * 1e-9
-        if self.last_stamp is not None:
-            self.acc.h = (stamp - self.last_stamp) * 1e-9   # eq. (62)'s h: the sample period
+        # eq. (62)'s h, per sample: the time since the previous one (2 h after a missed sample;
+        # the very first sample, with no interval known, stands for none)
+        interval = 0.0 if self.last_stamp is None else (stamp - self.last_stamp) * 1e-9
         self.last_stamp = stamp
-        self.acc.update(t, e, v, saturated)
+        self.acc.update(t, e, v, saturated, interval)
         self.publish(t)
 
     def publish(self, t):
@@ -86,7 +87,7 @@ class Metrics(Node):
         msg.window_start, msg.window_end = (float(w) for w in self.window)
         msg.sample_count = int(self.acc.count)
         msg.complete = complete
-        if self.acc.count and self.acc.h > 0:
+        if self.acc.count:
             for key, values in self.acc.result().items():
                 setattr(msg, key, [float(x) for x in values])
         self.pub.publish(msg)

@@ -47,8 +47,10 @@ class RecordedRun:
     metrics: dict      # the metrics node's last Indexes message, as indexes
 
     def indexes(self):
+        """As the metrics node computes them: each sample stands for the time since the previous one
+        (the first for none), so samples a rig missed are accounted for the same way."""
         acc = IndexAccumulator(len(self.names), None, self.sample_period, self.window)
-        acc.update(self.t, self.e, self.v, self.saturated)
+        acc.update(self.t, self.e, self.v, self.saturated, np.diff(self.t, prepend=self.t[0]))
         return acc.result()
 
     def signals(self):

@@ -208,5 +208,6 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
     assert r.returncode == 0, r.stderr
     runs = json.loads(r.stdout.strip().splitlines()[-1])['runs']
     for run in runs:    # the report, from the bags, agrees with the metrics node of the run
-        assert run['indexes']['max_abs_e'][0] == pytest.approx(run['metrics_node']['max_abs_e'][0], rel=1e-6)
+        for index in ('max_abs_e', 'rms_e', 'iae'):
+            assert run['indexes'][index][0] == pytest.approx(run['metrics_node'][index][0], rel=1e-9)
     assert (out / 'table1.md').is_file() and len(list(out.glob('*.png'))) >= 4

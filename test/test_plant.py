@@ -137,3 +137,21 @@ def test_disturbance_kinds():
     np.testing.assert_array_equal(Disturbance('none', [60.0], [0.0])(100.0), [0.0])
     with pytest.raises(ValueError, match='ramp'):
         Disturbance('ramp', [1.0], [0.0])
+
+
+@pytest.mark.parametrize('entry', ['armature', 'command'])
+def test_the_low_rank_integrator_is_the_general_one_for_a_constant_inertia(single_link_config, entry):
+    """The single link's fast path (only gravity and the armature input as ETDRK4's nonlinear part)
+    is the same scheme as the general one (rhs - A x): 30 s of a sine voltage, with a 3 V sine
+    disturbance in the armature circuit or none there, agree to rounding."""
+    p = {'disturbance.kind': 'sine', 'disturbance.entry': entry, 'disturbance.amplitude': [3.0],
+         'disturbance.frequency': 0.7}
+    fast, general = plant_from(single_link_config, **p), plant_from(single_link_config, **p)
+    general.low_rank = False
+    x_general, _ = fast.rest_state(np.array([1.26]))
+    x_fast = x_general
+    for k in range(3000):
+        v = np.array([8.0 * np.sin(0.02 * k)])
+        x_fast = fast.advance(k * H, x_fast, v, H)
+        x_general = general.advance(k * H, x_general, v, H)
+    np.testing.assert_allclose(x_fast, x_general, rtol=1e-10, atol=1e-10)

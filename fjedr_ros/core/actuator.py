@@ -5,7 +5,8 @@ import numpy as np
 def saturate(u, u_max):
     """sat(u) = clip(u, -u_max, u_max), eq. (10). Non-finite input is not a voltage: it maps to 0 V."""
     u = np.asarray(u, dtype=float)
-    return np.where(np.isfinite(u), np.clip(u, -u_max, u_max), 0.0)
+    # minimum/maximum rather than np.clip: the same values, a fraction of the cost on small arrays
+    return np.where(np.isfinite(u), np.minimum(np.maximum(u, -u_max), u_max), 0.0)
 
 
 def dead_zone(u, u_max):

@@ -16,13 +16,14 @@ class Disturbance:
         self.amplitude = np.atleast_1d(np.asarray(amplitude, dtype=float))
         self.time = np.atleast_1d(np.asarray(time, dtype=float))
         self.frequency = float(frequency)
+        self._start = self.time - _TIME_TOL
 
     def __call__(self, t):
         if self.kind == 'none':
             return np.zeros_like(self.amplitude)
-        active = t >= self.time - _TIME_TOL
+        active = t >= self._start
         if self.kind == 'step':
-            return np.where(active, self.amplitude, 0.0)
+            return self.amplitude * active
         return np.where(active, self.amplitude * np.sin(2 * np.pi * self.frequency * (t - self.time)), 0.0)
 
 

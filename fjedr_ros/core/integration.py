@@ -57,3 +57,37 @@ def _matvec(m, x):
 
 def _stacked_matvec(m, x):
     return np.einsum('rij,rj->ri', m, x)
+
+
+class LowRankETDRK4:
+    """ETDRK4 for x' = A x + G w(t, x) + G_u u, where w has few entries (G is m x r, r < m) and
+    u is held constant over the step (a zero-order-hold input).
+
+    The same scheme as ETDRK4, with each phi-coefficient multiplied by G once, here: a step then
+    costs three m x m products and a few m x r ones, and w is evaluated on what it depends on.
+    The scheme is linear in its forcing and exact for a constant one, so u's part is one product
+    per stage with coefficients folded in advance (at the end, f1 + 2 f2 + f3 = h phi_1)."""
+
+    def __init__(self, a, g, h, g_u=None):
+        full = ETDRK4(a, h)
+        self.h = h
+        self.e_half, self.e_full = full.e_half, full.e_full
+        self.half_phi1 = full.half_phi1 @ g
+        self.f1, self.f2, self.f3 = full.f1 @ g, full.f2 @ g, full.f3 @ g
+        if g_u is not None:
+            self.u_stage = full.half_phi1 @ g_u                  # in a, b and c alike
+            self.u_end = (full.f1 + 2 * full.f2 + full.f3) @ g_u
+
+    def step(self, t, x, w, u=None):
+        h = self.h
+        ku = 0.0 if u is None else self.u_stage @ u
+        wx = w(t, x)
+        ex = self.e_half @ x + ku
+        a = ex + self.half_phi1 @ wx
+        wa = w(t + h / 2, a)
+        b = ex + self.half_phi1 @ wa
+        wb = w(t + h / 2, b)
+        c = self.e_half @ a + self.half_phi1 @ (2 * wb - wx) + ku
+        wc = w(t + h, c)
+        out = self.e_full @ x + self.f1 @ wx + self.f2 @ (wa + wb) + self.f3 @ wc
+        return out if u is None else out + self.u_end @ u

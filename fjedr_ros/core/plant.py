@@ -12,7 +12,7 @@ import numpy as np
 from .actuator import Actuator
 from .disturbance import NO_DISTURBANCE
 from .errors import SimulationError
-from .integration import ETDRK4
+from .integration import ETDRK4, LowRankETDRK4
 
 
 @dataclass(frozen=True)
@@ -34,7 +34,7 @@ class FJEDRPlant:
 
     def __init__(self, robot, motors, link_friction, u_max,
                  armature_disturbance=NO_DISTURBANCE, command_disturbance=NO_DISTURBANCE,
-                 substeps=1):
+                 substeps=1, low_rank=True):
         self.robot = robot
         self.n = robot.n
         self.motors = motors
@@ -44,6 +44,7 @@ class FJEDRPlant:
         self.command_disturbance = command_disturbance
         self.actuate_command = Actuator(u_max, command_disturbance)
         self.substeps = int(substeps)
+        self.low_rank = bool(low_rank)   # False: the general path, for a test to compare
         self._steppers = {}
 
     # -- the model ---------------------------------------------------------------------------
@@ -86,6 +87,46 @@ class FJEDRPlant:
         """The voltage the amplifier applies for command u: sat(u + phi_command(t)), eq. (10)."""
         return self.actuate_command(t, u)
 
+    def input_matrix(self):
+        """G with rhs = A x + G w for a robot of constant inertia (so C = 0, eq. (1)):
+        w = [g(q), v - phi_armature(t)], entering q_ddot through -D^-1 and I_a_dot through 1/L."""
+        n = self.n
+        g = np.zeros((5 * n, 2 * n))
+        g[n:2 * n, :n] = -np.linalg.inv(self.robot.inertia(np.zeros(n)))
+        g[4 * n:, n:] = np.diag(1.0 / self.motors.inductance)
+        return g
+
+    def _low_rank_stepper(self, h):
+        key = ('low_rank', h)
+        if key not in self._steppers:
+            n, g = self.n, self.input_matrix()
+            a = self.linear_part(np.zeros(n))
+            if self.armature_disturbance.kind == 'none':   # v is then a constant input over the step
+                made = LowRankETDRK4(a, g[:, :n], h / self.substeps, g_u=g[:, n:])
+            else:
+                made = LowRankETDRK4(a, g, h / self.substeps)
+            self._steppers[key] = made
+        return self._steppers[key]
+
+    def _gravity_of_state(self, t, x):
+        return self.robot.gravity(x[:self.n])
+
+    def _advance_low_rank(self, t, x, v, h):
+        """advance() for a robot of constant inertia: the same ETDRK4, with only gravity (and a
+        time-varying armature disturbance) as its nonlinear part."""
+        stepper = self._low_rank_stepper(h)
+        n, gravity = self.n, self.robot.gravity
+        if self.armature_disturbance.kind == 'none':
+            w, u = self._gravity_of_state, v
+        else:
+            def w(tau, y):
+                return np.concatenate([gravity(y[:n]), v - self.armature_disturbance(tau)])
+            u = None
+        hs = h / self.substeps
+        for i in range(self.substeps):
+            x = stepper.step(t + i * hs, x, w, u)
+        return x
+
     def _stepper(self, x, h):
         """The ETDRK4 coefficients and the matrix A they were made for."""
         if self.robot.constant_inertia and h in self._steppers:
@@ -101,15 +142,20 @@ class FJEDRPlant:
         """The state after h seconds with v held (zero-order hold)."""
         x = np.asarray(x, dtype=float)
         v = np.asarray(v, dtype=float)
-        stepper, a = self._stepper(x, h)
+        if v.shape != (self.n,):
+            v = np.full(self.n, v)
+        if self.robot.constant_inertia and self.low_rank:
+            x = self._advance_low_rank(t, x, v, h)
+        else:
+            stepper, a = self._stepper(x, h)
 
-        def nonlinear(tau, y):
-            return self.rhs(tau, y, v) - a @ y
+            def nonlinear(tau, y):
+                return self.rhs(tau, y, v) - a @ y
 
-        hs = h / self.substeps
-        for i in range(self.substeps):
-            x = stepper.step(t + i * hs, x, nonlinear)
-        if not np.all(np.isfinite(x)):
+            hs = h / self.substeps
+            for i in range(self.substeps):
+                x = stepper.step(t + i * hs, x, nonlinear)
+        if not np.isfinite(x).all():
             raise SimulationError(f'the plant state became non-finite at t = {t + h:.6g} s')
         return x
 

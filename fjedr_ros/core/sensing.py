@@ -26,6 +26,7 @@ class VelocityFilter:
 
     def __init__(self, cutoff_hz):
         self.cutoff_hz = float(cutoff_hz)
+        self._dt = self._a = None
         self.reset()
 
     def reset(self):
@@ -39,7 +40,9 @@ class VelocityFilter:
         if self._last_positions is None or dt <= 0:
             velocities = np.asarray(initial_velocities, dtype=float)
         else:
-            a = np.exp(-2 * np.pi * self.cutoff_hz * dt)
+            if dt != self._dt:
+                self._dt, self._a = dt, np.exp(-2 * np.pi * self.cutoff_hz * dt)
+            a = self._a
             velocities = a * self._velocities + (1 - a) * (positions - self._last_positions) / dt
         self._last_positions = positions
         self._velocities = velocities
@@ -57,6 +60,9 @@ class Sensor:
         self.cutoff_hz = float(cutoff_hz)
         self._rng = np.random.default_rng(seed)
         self._filter = VelocityFilter(cutoff_hz)
+        # where q, theta_m and their rates sit in the state [q, q_dot, theta_m, theta_m_dot, I_a]
+        self._positions = np.r_[0:n, 2 * n:3 * n]
+        self._rates = self._positions + n
 
     def _adc(self, p):
         if self.noise > 0:
@@ -70,9 +76,9 @@ class Sensor:
 
     def measure(self, x, dt):
         """The measurement of state x, dt seconds after the previous one."""
-        q, qd, th, thd, _ = np.asarray(x, dtype=float).reshape(5, self.n)
-        positions = self._adc(np.concatenate([q, th]))
-        exact = np.concatenate([qd, thd])
+        x = np.asarray(x, dtype=float)
+        positions = self._adc(x[self._positions])
+        exact = x[self._rates]
         # the filter starts from the true velocity (the rig starts at rest)
         velocities = exact if self.velocity == 'exact' else self._filter.update(positions, dt, exact)
         n = self.n

@@ -11,6 +11,7 @@ import numpy as np
 from .config import (METRICS_NODE, PLANT_NODE, TRAJECTORY_NODE, CONTROLLER_NODES, build_controller,
                      build_plant, build_sensor, build_trajectory)
 from .metrics import compute_indexes
+from .trajectory import Reference
 
 
 @dataclass
@@ -36,32 +37,29 @@ def simulate(plant, controller, trajectory, sensor, duration, h, initial_positio
     steps = int(round(duration / h))
     x, _ = plant.rest_state(initial_positions, hold_current=hold_current)
     n = plant.n
-    rec = {k: np.empty((steps + 1, n)) for k in ('q_d', 'q', 'u', 'v', 'estimate', 'weight_norm', 'e', 'edot')}
+    rec = {k: np.empty((steps + 1, n)) for k in ('u', 'v', 'estimate', 'e', 'edot')}
     states = np.empty((steps + 1, 5 * n))
     weights = np.empty((steps + 1,) + controller.weights.shape)
     t = np.arange(steps + 1) * h
     sensor.reset()
     controller.reset()
+    q_d, qd_d, qdd_d = trajectory.sample(t)
+    us, vs, estimates, es, edots = (rec[k] for k in ('u', 'v', 'estimate', 'e', 'edot'))
     for k in range(steps + 1):
+        tk = float(t[k])       # a Python float: cheaper than a numpy scalar in every use below
         dt = h if k else 0.0
-        ref = trajectory(t[k])
         meas = sensor.measure(x, dt)
-        u = controller.step(t[k], dt, ref, meas)
-        v = plant.actuate(t[k], u)
-        rec['q_d'][k] = ref.q
-        rec['q'][k] = x[:n]
-        rec['u'][k] = u
-        rec['v'][k] = v
-        rec['estimate'][k] = controller.state.estimate
-        rec['weight_norm'][k] = controller.state.weight_norm
-        rec['e'][k] = controller.state.e
-        rec['edot'][k] = controller.state.edot
+        u = controller.step(tk, dt, Reference(q_d[k], qd_d[k], qdd_d[k]), meas)
+        v = plant.actuate(tk, u)
+        state = controller.state
+        us[k], vs[k], estimates[k], es[k], edots[k] = u, v, state.estimate, state.e, state.edot
         weights[k] = controller.weights
         states[k] = x
         if k < steps:
-            x = plant.advance(t[k], x, v, h)
-    return SimulationResult(t, rec['q_d'], rec['q'], rec['q_d'] - rec['q'], rec['u'], rec['v'],
-                            rec['estimate'], rec['weight_norm'], states, rec['e'], rec['edot'], weights)
+            x = plant.advance(tk, x, v, h)
+    q = states[:, :n]
+    return SimulationResult(t, q_d, q, q_d - q, rec['u'], rec['v'], rec['estimate'],
+                            np.linalg.norm(weights, axis=2), states, rec['e'], rec['edot'], weights)
 
 
 def effective_window(window, duration):

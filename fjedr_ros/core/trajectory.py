@@ -66,11 +66,18 @@ class Trajectory:
         self._step_size = np.array([j.step_size for j in self.joints], dtype=float)
         self._step_time = np.array([j.step_time for j in self.joints], dtype=float)
 
-    def __call__(self, t):
+    def sample(self, times):
+        """q_d, q_d_dot, q_d_ddot at many instants at once, each of shape (len(times), n): the
+        reference depends on time only, so a batch run evaluates it once, vectorized."""
+        t = np.asarray(times, dtype=float)[:, None, None]
         arg = self._omega * t + self._phase
         s, c = np.sin(arg), np.cos(arg)
-        step = np.where(t >= self._step_time - _TIME_TOL, self._step_size, 0.0)
-        q = self._offset + step + np.sum(self._amp * s, axis=1)
-        qd = np.sum(self._amp * self._omega * c, axis=1)
-        qdd = -np.sum(self._amp * self._omega ** 2 * s, axis=1)
-        return Reference(q, qd, qdd)
+        step = np.where(t[:, :, 0] >= self._step_time - _TIME_TOL, self._step_size, 0.0)
+        q = self._offset + step + np.sum(self._amp * s, axis=2)
+        qd = np.sum(self._amp * self._omega * c, axis=2)
+        qdd = -np.sum(self._amp * self._omega ** 2 * s, axis=2)
+        return q, qd, qdd
+
+    def __call__(self, t):
+        q, qd, qdd = self.sample([t])
+        return Reference(q[0], qd[0], qdd[0])

@@ -26,7 +26,13 @@ class ControllerState:
     edot: np.ndarray
     u: np.ndarray
     estimate: np.ndarray      # FAT: the uncertainty estimate; DAFC: the fuzzy output
-    weight_norm: np.ndarray   # the norm of the adaptive weights
+    weights: np.ndarray       # the adaptive weights (n, Y) used for this step
+
+    @property
+    def weight_norm(self):
+        """The norm of the adaptive weights, per joint (computed when asked: a batch run
+        takes it from all the weights at once)."""
+        return np.linalg.norm(self.weights, axis=1)
 
 
 class AdaptiveController:
@@ -78,4 +84,4 @@ class AdaptiveController:
         return self._p21 * x1 + self._p22 * x2
 
     def _record(self, e, edot, u, estimate):
-        self.state = ControllerState(e, edot, u, estimate, np.linalg.norm(self.weights, axis=1))
+        self.state = ControllerState(e, edot, u, estimate, self.weights)

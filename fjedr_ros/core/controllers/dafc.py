@@ -28,6 +28,12 @@ class DAFCController(AdaptiveController):
         self.centres_2 = np.asarray(centres_2, dtype=float).reshape(n, -1)
         self.width = float(width)
         self.inputs = inputs
+        if self.centres_1.shape != self.centres_2.shape:
+            raise ValueError(f'centres_1 {self.centres_1.shape} and centres_2 {self.centres_2.shape} must give '
+                             'each input the same number of memberships')
+        # both inputs' centres, in units of the width: (n, 2, memberships)
+        self._centres = np.stack([self.centres_1, self.centres_2], axis=1) / self.width
+        self._z = np.empty((n, 2))
         rules = self.centres_1.shape[1] * self.centres_2.shape[1]
         super().__init__(n, rules, (kp, kd), lyapunov_q, adapt, initial_weight)
 
@@ -41,13 +47,17 @@ class DAFCController(AdaptiveController):
             self.error_integral = self.error_integral + dt * self._last_error
 
     def basis(self, z1, z2):
-        """Psi per joint: normalized rule strengths, shape (n, rules)."""
-        d1 = ((z1[:, None] - self.centres_1) / self.width) ** 2
-        d2 = ((z2[:, None] - self.centres_2) / self.width) ** 2
-        log_strength = -0.5 * (d1[:, :, None] + d2[:, None, :]).reshape(self.n, -1)
-        # normalize in the log domain: far from every centre the strengths underflow to 0
-        strength = np.exp(log_strength - np.max(log_strength, axis=1, keepdims=True))
-        return strength / np.sum(strength, axis=1, keepdims=True)
+        """Psi per joint: normalized rule strengths, shape (n, rules). With product inference the
+        sum over the rules of mu1 * mu2 is (sum mu1)(sum mu2), so Psi is the outer product of
+        the two inputs' memberships, each normalized to sum to one. They are normalized in the log
+        domain (the nearest centre's exponent is 0): far from every centre they would underflow."""
+        z = self._z
+        z[:, 0], z[:, 1] = z1, z2
+        d = z[:, :, None] / self.width - self._centres
+        d = d * d
+        m = np.exp(-0.5 * (d - d.min(axis=2, keepdims=True)))
+        m = m / m.sum(axis=2, keepdims=True)
+        return (m[:, 0, :, None] * m[:, 1, None, :]).reshape(self.n, -1)
 
     def step(self, t, dt, reference, measurement):
         self._advance(dt)
@@ -59,11 +69,10 @@ class DAFCController(AdaptiveController):
             psi = self.basis(x1, x2)
         else:
             psi = self.basis(measurement.q, measurement.qdot)
-        u = np.sum(self.weights * psi, axis=1)
+        u = (self.weights * psi).sum(axis=1)
         self._last_error = e
         if self.adapt:
             s = self._error_gradient(x1, x2)
-            self._weight_rate = self.alpha[:, None] * psi * s[:, None] \
-                - self.leakage[:, None] * self.weights
+            self._weight_rate = psi * (self.alpha * s)[:, None] - self.leakage[:, None] * self.weights
         self._record(e, edot, u, u)
         return u

@@ -40,7 +40,7 @@ class FATController(AdaptiveController):
         e = reference.q - measurement.q
         edot = reference.qd - measurement.qdot
         z = self.basis(t)
-        estimate = np.sum(self.weights * z, axis=1)
+        estimate = (self.weights * z).sum(axis=1)
         u = reference.qdd + self.gamma_d * edot + self.gamma_p * e + estimate
         if self.adapt:
             s = self._error_gradient(e, edot)

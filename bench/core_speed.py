@@ -5,7 +5,8 @@
 Side by side in one run: the closed loop on the core (plant + controller + sensor, each
 controller), and the plant alone integrated two ways over the same voltages: the core's
 exponential integrator and scipy's LSODA at the tolerance that gives the same accuracy
-(1e-6 rad against a tight reference). Issue 6's target is 200x real time for one single-link run.
+(1e-6 rad against a tight reference), and the core's general integrator path beside the low-rank
+one the single link takes. Issue 6's target is 200x real time for one single-link run.
 """
 import argparse
 import platform
@@ -66,10 +67,16 @@ def main():
             out.append(x)
         return np.array(out)
     core_wall, core_x = best_of(args.repeat, core)
+    plant.low_rank = False           # the general path: ETDRK4 on rhs - A x, as for an arm
+    general_wall, general_x = best_of(args.repeat, core)
+    plant.low_rank = True
     reference = lsoda(plant, x0, voltages, 1e-11, 1e-13)
     core_err = np.max(np.abs(core_x[:, 0] - reference[:, 0]))
     say(f'plant alone, exponential integrator: {core_wall:.3f} s = {DURATION / core_wall:.0f}x real time, '
           f'max error {core_err:.1e} rad')
+    say(f'plant alone, the same integrator on the general path (rhs - A x every stage): {general_wall:.3f} s = '
+        f'{DURATION / general_wall:.0f}x real time; the low-rank path is {general_wall / core_wall:.1f}x faster '
+        f'and differs from it by {np.max(np.abs(general_x - core_x)):.1e}')
     for rtol in (1e-6, 1e-8):
         wall, x = best_of(1, lambda: lsoda(plant, x0, voltages, rtol, rtol * 1e-2))
         err = np.max(np.abs(x[:, 0] - reference[:, 0]))

@@ -74,6 +74,21 @@ class Run:
     rig_port: str = None      # the emulator's pseudo-terminal link
     truth_topic: str = None   # what the metrics node measures the error on
     processes: list = field(default_factory=list)
+    wall_seconds: float = None     # from the start to the last indexes
+    cpu_seconds: dict = None       # per node, over the same span
+
+
+def cpu_seconds(pid):
+    """User + system CPU time of a process so far (Linux /proc), or None where there is no /proc."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def cpu_snapshot(run):
+    return {p.name: cpu_seconds(p.process.pid) for p in run.processes}
 
 
 def stop_processes(processes):
@@ -277,6 +292,7 @@ class Supervisor:
         (and said); a graph that makes no progress for STALL_TIMEOUT s is an error."""
         self.latest = None
         last_ns = round(run.duration / run.sample_period) * round(run.sample_period * 1e9)
+        cpu_before = cpu_snapshot(run)
         started = time.monotonic()
         next_start, next_report = 0.0, 0.0
         last_change, last_seen = 0.0, None
@@ -295,7 +311,7 @@ class Supervisor:
                 print(f'\nfjedr-experiment: {run.controller}/{run.scenario}: the run ended at t = {t_ns * 1e-9:g} s '
                       f'of {run.duration:g} s (its last samples were missed); indexes up to there',
                       file=sys.stderr)
-                return self.latest
+                return self._finish(run, started, cpu_before)
             if now - last_change > STALL_TIMEOUT:
                 raise LaunchError(f'{run.controller}/{run.scenario}: no progress for {STALL_TIMEOUT:g} s at '
                                   f't = {t_ns * 1e-9:g} s; see the node logs in {run.processes[0].log_path.parent}')
@@ -305,7 +321,15 @@ class Supervisor:
             if self.latest is not None and t_ns >= last_ns:
                 if progress:
                     progress(run, t_ns * 1e-9, now)
-                return self.latest
+                return self._finish(run, started, cpu_before)
+
+    def _finish(self, run, started, cpu_before):
+        """The run's wall time and each node's CPU time over it (what bench/lockstep_graph.py reads)."""
+        run.wall_seconds = time.monotonic() - started
+        after = cpu_snapshot(run)
+        run.cpu_seconds = {name: round(after[name] - cpu_before[name], 3) for name in after
+                           if after[name] is not None and cpu_before.get(name) is not None}
+        return self.latest
 
     def close(self):
         self.node.destroy_node()
@@ -354,7 +378,9 @@ def run_experiments(args, out_dir, progress=_progress):
                 stop_processes([p for p in run.processes if p.name == RECORDER_NODE])
     finally:
         supervisor.close()
-    return results, domain, [run.bag for run, _ in plans if run.bag is not None]
+    runs = [{'scenario': run.scenario, 'controller': run.controller, 'wall_seconds': run.wall_seconds,
+             'cpu_seconds': run.cpu_seconds} for run, _ in plans]
+    return results, domain, [run.bag for run, _ in plans if run.bag is not None], runs
 
 
 def build_parser():
@@ -394,7 +420,7 @@ def main(argv=None):
     args.scenarios = SCENARIOS if args.scenario == 'both' else (args.scenario,)
     out = Path(args.out) if args.out else Path('results') / time.strftime('%Y%m%d-%H%M%S')
     try:
-        results, domain, bags = run_experiments(args, out)
+        results, domain, bags, runs = run_experiments(args, out)
     except ParameterError as exc:
         print(f'fjedr-experiment: error: {exc}', file=sys.stderr)
         return 2
@@ -409,7 +435,7 @@ def main(argv=None):
         print(format_table1_markdown(results))
     print(f'node logs: {out / "logs"}' + (f'; bags: {out / "bags"}' if bags else ''), file=sys.stderr)
     print(json.dumps({'timing': args.timing, 'domain_id': domain, 'bags': [str(b) for b in bags],
-                      'results': results}))
+                      'results': results, 'runs': runs}))
     return 0
 
 

@@ -66,16 +66,21 @@ def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
         wait_matched(ros, [sub, clock], processes=procs)
         for ns in times_ns:
             clock.publish(Clock(clock=common.time_from_ns(ns)))
-        spin_until(ros, lambda: len(refs) >= len(times_ns), processes=procs)
+        # each clock's own stamp, and from the second clock on one interval ahead as well
+        expected = [0, 10_000_000, 20_000_000, 1_234_560_000, 2_459_120_000, 15_000_000_000, 28_765_440_000,
+                    29_990_000_000, 44_980_000_000]
+        spin_until(ros, lambda: len(refs) >= len(expected), processes=procs)
+        time.sleep(0.2)
+        rclpy.spin_once(ros, timeout_sec=0.05)
+    ros.destroy_subscription(sub)
+    ros.destroy_publisher(clock)
+    assert [common.ns_from_time(m.header.stamp) for m in refs] == expected     # each once, in order
     w = 2 * math.pi / 5
-    for msg, ns in zip(refs, times_ns):
-        t = ns * 1e-9
-        assert common.ns_from_time(msg.header.stamp) == ns
+    for msg in refs:
+        t = common.ns_from_time(msg.header.stamp) * 1e-9
         assert msg.position[0] == pytest.approx(1.26 - 0.63 * math.sin(w * t), abs=1e-12)
         assert msg.velocity[0] == pytest.approx(-0.63 * w * math.cos(w * t), abs=1e-12)
         assert msg.acceleration[0] == pytest.approx(0.63 * w * w * math.sin(w * t), abs=1e-12)
-    ros.destroy_subscription(sub)
-    ros.destroy_publisher(clock)
 
 
 @pytest.mark.parametrize('kind', ['dafc', 'fat'])

@@ -165,9 +165,9 @@ class ActuatorNode(Node):
         return self.commands.copy()
 
     # -- outputs --------------------------------------------------------------------------------
-    def publish_actuator(self, u, v, phi, u_max):
+    def publish_actuator(self, u, v, phi, u_max, stamp=None):
         msg = ActuatorState()
-        msg.header.stamp = self.stamp()
+        msg.header.stamp = self.stamp() if stamp is None else stamp
         msg.name = list(self.names)
         msg.u_max = u_max
         msg.command = [float(x) for x in u]

@@ -134,6 +134,17 @@ def finite_vector(values, n):
     return out if all(math.isfinite(x) for x in out) else None
 
 
+def make_executor():
+    """rclpy's EventsExecutor (experimental in Jazzy, C++): it halves the CPU each message costs a
+    node against the SingleThreadedExecutor, which FJEDR_EXECUTOR=single brings back
+    (docs/lockstep_graph.md has both, measured)."""
+    import os
+    if os.environ.get('FJEDR_EXECUTOR', 'events') == 'single':
+        return rclpy.executors.SingleThreadedExecutor()
+    from rclpy.experimental import EventsExecutor
+    return EventsExecutor()
+
+
 def run_node(make_node, name, args=None):
     """init / try / finally destroy_node() and try_shutdown(), as ros2/demos' demo_nodes_py.
 
@@ -150,7 +161,7 @@ def run_node(make_node, name, args=None):
     status = 0
     try:
         node = make_node()
-        executor = rclpy.executors.SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         while not stop:
             executor.spin_once(timeout_sec=0.1)

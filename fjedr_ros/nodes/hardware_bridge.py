@@ -49,6 +49,7 @@ class HardwareBridge(ActuatorNode):
         self.sent_duty = None              # the last duty sent, which the next sample should echo
         self.fresh_needed = False          # after a reconnect: zero volts until a fresh answer
         self.last_sampled_k = None
+        self.deferred = None               # this sample's clock and motor state, sent after the duty
         self._next_connect = 0.0
         self.timer = None
         self.connect()
@@ -111,6 +112,7 @@ class HardwareBridge(ActuatorNode):
         if self.finished:
             return
         self.tick_period()
+        self.publish_deferred()
         if self.awaiting:              # no complete answer this period: hold (or zero) the duty
             self.late_steps += 1
             self.apply()
@@ -120,17 +122,19 @@ class HardwareBridge(ActuatorNode):
         self.sample()
 
     def sample(self):
-        self.pub_clock.publish(Clock(clock=self.stamp()))
+        clock = Clock(clock=self.stamp())
         if self.link is None and self._wall() >= self._next_connect:
             self.connect()
         if self.link is None:
             self.missed_samples += 1
-            return
+            return self.pub_clock.publish(clock)
         try:
             s = self.link.sample(self.k)
         except DeviceError as exc:
+            self.pub_clock.publish(clock)
             return self.lose_link(exc)
         if s is None:
+            self.pub_clock.publish(clock)
             self.missed_samples += 1
             self.warn('missed', f'no valid reply for sample {self.k}: the duty is held '
                                 f'({self.link.counters()})')
@@ -147,14 +151,23 @@ class HardwareBridge(ActuatorNode):
         velocities = self.velocity.update(np.concatenate([q, theta_m]), dt, np.zeros(2 * self.n))
         stamp = self.stamp()
         self.begin_sample()
-        self.pub_motors.publish(common.joint_state(stamp, self.names, theta_m, velocities[self.n:]))
+        # the controller's input first; the clock and the motor state once its command is sent
         self.pub_joints.publish(common.joint_state(stamp, self.names, q, velocities[:self.n]))
+        self.deferred = (clock, common.joint_state(stamp, self.names, theta_m, velocities[self.n:]))
+
+    def publish_deferred(self):
+        if self.deferred is not None:
+            clock, motors = self.deferred
+            self.deferred = None
+            self.pub_clock.publish(clock)
+            self.pub_motors.publish(motors)
 
     def commands_complete(self):
         if self.fresh_needed:
             self.fresh_needed = False
             self.get_logger().info('a fresh command: applying commands again')
         self.apply()
+        self.publish_deferred()
 
     def apply(self):
         """sat(u_k + phi(t_k)) as a PWM duty, sent at once; zero when stale or not yet fresh."""
@@ -176,6 +189,7 @@ class HardwareBridge(ActuatorNode):
         self.publish_actuator(u, applied, self.actuator.command_disturbance(t), self.actuator.u_max)
 
     def finish(self):
+        self.publish_deferred()
         self.finished = True
         self.timer.cancel()
         if self.link is not None:

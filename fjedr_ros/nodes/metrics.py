@@ -2,7 +2,8 @@
 
 Pairs the joint states (joint_state_topic; by default the simulator's ground truth), the reference
 and the actuator's applied voltage of each sample by stamp (the reference: the latest one when not
-on sim time), and feeds the core's IndexAccumulator. When the window is covered it logs the table.
+on sim time), and feeds the core's IndexAccumulator. It publishes the indexes every 10 samples and
+at every sample from the one that completes the window (which it logs as a table).
 """
 import sys
 
@@ -31,6 +32,7 @@ class Metrics(Node):
         self.last_stamp = None
         self.done = False
         self.lost = 0
+        self.samples = 0
         qos = common.DATA_QOS
         self.pub = self.create_publisher(Indexes, common.INDEXES, qos)
         self.create_subscription(JointState, p['joint_state_topic'], lambda m: self.on(self.states, m), qos)
@@ -70,6 +72,8 @@ class Metrics(Node):
             self.add(stamp, np.array(ref.position) - np.array(state.position), np.array(act.applied),
                      np.array(act.saturated, dtype=bool))
 
+    PUBLISH_EVERY = 10    # samples between Indexes messages (and the one that completes the window)
+
     def add(self, stamp, e, v, saturated):
         t = stamp * 1e-9
         # eq. (62)'s h, per sample: the time since the previous one (2 h after a missed sample;
@@ -77,7 +81,12 @@ class Metrics(Node):
         interval = 0.0 if self.last_stamp is None else (stamp - self.last_stamp) * 1e-9
         self.last_stamp = stamp
         self.acc.update(t, e, v, saturated, interval)
-        self.publish(t)
+        self.samples += 1
+        complete = bool(self.acc.complete(t))
+        # a message per sample would cost the graph more than the index computation; once the
+        # window is complete every sample is published, so that a follower sees the run's end
+        if complete or self.samples % self.PUBLISH_EVERY == 0:
+            self.publish(t)
 
     def publish(self, t):
         complete = bool(self.acc.complete(t))

@@ -37,6 +37,8 @@ class PlantSimulator(ActuatorNode):
         self.pub_truth = self.create_publisher(JointState, common.GROUND_TRUTH, common.DATA_QOS)
         self.timer = None
         self.pending = None          # the messages of the sample awaiting its commands
+        self.actuation = None        # what the actuator did at the previous sample, not yet published
+        self.deferred = False        # the pending sample's messages after its joint state are not out yet
         self.progress = 0
         self._seen_progress = -1
         if self.lockstep:
@@ -64,17 +66,36 @@ class PlantSimulator(ActuatorNode):
         self._publish_pending()
 
     def _publish_pending(self):
-        clock, truth, motors, joints = self.pending
+        """The controller's input first. In lock-step the rest follows at once (the previous
+        sample's actuator state, this sample's clock, truth and motor state), while the controller
+        computes; in real time it waits until the commands are in (or the next tick), so that the
+        plant is free to take them the moment they come."""
+        self.pub_joints.publish(self.pending[3])
+        self.deferred = True
+        if self.lockstep:
+            self._publish_deferred()
+
+    def _publish_deferred(self):
+        if not self.deferred:
+            return
+        self.deferred = False
+        clock, truth, motors, _ = self.pending
+        self._publish_actuation()
         self.pub_clock.publish(clock)
         self.pub_truth.publish(truth)
         self.pub_motors.publish(motors)
-        self.pub_joints.publish(joints)
+
+    def _publish_actuation(self):
+        if self.actuation is not None:
+            self.publish_actuator(*self.actuation)
+            self.actuation = None
 
     def reannounce(self):
         """Lock-step: publish the pending sample again if nothing has answered it for a second."""
         if self.started and self.awaiting and not self.finished and self.progress == self._seen_progress:
             self.get_logger().info(f'no commands yet for t = {self.k * self.h:g} s: publishing it again',
                                    throttle_duration_sec=5.0)
+            self.deferred = True
             self._publish_pending()
         self._seen_progress = self.progress
 
@@ -82,11 +103,14 @@ class PlantSimulator(ActuatorNode):
         if self.lockstep:
             self.apply()
             self.step()
+        else:
+            self._publish_deferred()
 
     def on_tick(self):
         if self.finished:
             return
         self.tick_period()
+        self._publish_deferred()
         if self.awaiting:
             if not all(self.received):
                 self.late_steps += 1
@@ -100,10 +124,13 @@ class PlantSimulator(ActuatorNode):
         phi = self.plant.command_disturbance(t) + self.plant.armature_disturbance(t)
         self.v = self.plant.actuate(t, u)
         self.awaiting = False
-        self.publish_actuator(u, self.v, phi, self.plant.u_max)
+        # published with the next sample, after its joint state (see _publish_pending)
+        self.actuation = (u, self.v, phi, self.plant.u_max, self.stamp())
 
     def step(self):
         if self.past_duration():
+            self._publish_deferred()
+            self._publish_actuation()
             self.finished = True
             if self.timer is not None:
                 self.timer.cancel()

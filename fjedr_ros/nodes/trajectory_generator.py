@@ -1,8 +1,13 @@
 """trajectory_generator: q_d, q_d_dot, q_d_ddot per joint on /fjedr/reference (fjedr_msgs/Reference).
 
-With use_sim_time it publishes the reference for every /clock message (one per lock-step sample);
-otherwise on a wall-clock timer every publish_period.
+With use_sim_time it publishes the reference for every /clock message (one per sample), and one
+sample ahead: on /clock t_k it also publishes the reference for t_k + (t_k - t_(k-1)), so that a
+controller has the reference of a sample before the sample's state comes, and the trajectory is
+off the critical path from a state to its command (in lock-step and in real time alike). A
+reference is published once per stamp. Without use_sim_time: on a wall-clock timer every
+publish_period.
 """
+from collections import deque
 import sys
 
 from fjedr_msgs.msg import Reference
@@ -20,12 +25,25 @@ class TrajectoryGenerator(Node):
         self.names = p['joint_names']
         self.trajectory = build_trajectory(p)
         self.pub = self.create_publisher(Reference, common.REFERENCE, common.DATA_QOS)
+        self.sent = deque(maxlen=8)     # the stamps (ns) published lately
+        self.last_clock = None
         if self.get_parameter('use_sim_time').value:
-            self.create_subscription(Clock, common.CLOCK, lambda msg: self.publish(msg.clock), common.DATA_QOS)
+            self.create_subscription(Clock, common.CLOCK, self.on_clock, common.DATA_QOS)
         else:
             self.create_timer(p['publish_period'], lambda: self.publish(self.get_clock().now().to_msg()))
 
+    def on_clock(self, msg):
+        now = common.ns_from_time(msg.clock)
+        if now not in self.sent:
+            self.publish(msg.clock)
+        if self.last_clock is not None and now > self.last_clock:
+            ahead = 2 * now - self.last_clock
+            if ahead not in self.sent:
+                self.publish(common.time_from_ns(ahead))
+        self.last_clock = now
+
     def publish(self, stamp):
+        self.sent.append(common.ns_from_time(stamp))
         r = self.trajectory(common.ns_from_time(stamp) * 1e-9)
         msg = Reference()
         msg.header.stamp = stamp

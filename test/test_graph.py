@@ -64,17 +64,18 @@ def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
         # its own /clock subscription and its time source's
         wait_counts(ros, {common.REFERENCE: (1, 1), common.CLOCK: (1, 2)}, processes=procs)
         wait_matched(ros, [sub, clock], processes=procs)
-        for ns in times_ns:
+        for ns in times_ns + [times_ns[-1]]:
             clock.publish(Clock(clock=common.time_from_ns(ns)))
-        # each clock's own stamp, and from the second clock on one interval ahead as well
+        # each clock's own stamp, and from the second clock on one interval ahead as well; the
+        # last clock comes twice (a plant re-announcing a sample): its reference goes out again
         expected = [0, 10_000_000, 20_000_000, 1_234_560_000, 2_459_120_000, 15_000_000_000, 28_765_440_000,
-                    29_990_000_000, 44_980_000_000]
+                    29_990_000_000, 44_980_000_000, 29_990_000_000]
         spin_until(ros, lambda: len(refs) >= len(expected), processes=procs)
         time.sleep(0.2)
         rclpy.spin_once(ros, timeout_sec=0.05)
     ros.destroy_subscription(sub)
     ros.destroy_publisher(clock)
-    assert [common.ns_from_time(m.header.stamp) for m in refs] == expected     # each once, in order
+    assert [common.ns_from_time(m.header.stamp) for m in refs] == expected     # in order
     w = 2 * math.pi / 5
     for msg in refs:
         t = common.ns_from_time(msg.header.stamp) * 1e-9

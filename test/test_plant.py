@@ -155,3 +155,22 @@ def test_the_low_rank_integrator_is_the_general_one_for_a_constant_inertia(singl
         x_fast = fast.advance(k * H, x_fast, v, H)
         x_general = general.advance(k * H, x_general, v, H)
     np.testing.assert_allclose(x_fast, x_general, rtol=1e-10, atol=1e-10)
+
+
+def test_an_arms_integrator_is_made_again_only_when_its_inertia_has_moved(two_link_config):
+    """The two-link arm over 3 s of sine voltages: with INERTIA_REFRESH the coefficients are made
+    far fewer times than once a period, and the motion stays within 1e-6 rad of LSODA and of the
+    arm integrated with coefficients made every period (tolerance 0)."""
+    t = np.arange(300) * H
+    fresh = plant_from(two_link_config)
+    fresh.INERTIA_REFRESH = 0.0
+    frozen = plant_from(two_link_config)
+    x0, v_hold = frozen.rest_state(np.array([0.8, 0.4]))
+    voltages = v_hold + np.stack([3 * np.sin(2 * t), -2 * np.cos(3 * t)], axis=1)
+    every_period = core_replay(fresh, x0, voltages, H)
+    reused = core_replay(frozen, x0, voltages, H)
+    reference = zoh_replay(frozen, x0, voltages, H)
+    assert fresh.refreshes == 300
+    assert frozen.refreshes < 100
+    assert np.max(np.abs(reused[:, :2] - every_period[:, :2])) <= 1e-6
+    assert np.max(np.abs(reused[:, :2] - reference[:, :2])) <= 1e-6

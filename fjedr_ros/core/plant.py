@@ -32,6 +32,8 @@ class MotorParameters:
 class FJEDRPlant:
     """Link, motor and armature dynamics with a saturating voltage actuator."""
 
+    INERTIA_REFRESH = 1e-3   # relative change of D(q) that makes an arm's integrator anew
+
     def __init__(self, robot, motors, link_friction, u_max,
                  armature_disturbance=NO_DISTURBANCE, command_disturbance=NO_DISTURBANCE,
                  substeps=1, low_rank=True):
@@ -46,6 +48,7 @@ class FJEDRPlant:
         self.substeps = int(substeps)
         self.low_rank = bool(low_rank)   # False: the general path, for a test to compare
         self._steppers = {}
+        self.refreshes = 0               # how many times the integrator was made (for the benchmarks)
 
     # -- the model ---------------------------------------------------------------------------
     def split(self, x):
@@ -128,15 +131,25 @@ class FJEDRPlant:
         return x
 
     def _stepper(self, x, h):
-        """The ETDRK4 coefficients and the matrix A they were made for."""
+        """The ETDRK4 coefficients and the matrix A they were made for.
+
+        D(q) changes with the configuration: A is frozen at D(q) of the start of a control period
+        and made again only once D has moved by more than INERTIA_REFRESH (relative, Frobenius)
+        from the D it was made for. N = rhs - A x is exact for any A, so a slightly stale A only
+        leaves a small stiff remainder to the explicit stages; the exponential of a 20n x 20n
+        matrix each period is what made an arm's step cost grow with n^3."""
         if self.robot.constant_inertia and h in self._steppers:
-            return self._steppers[h]
-        # D(q) changes with the configuration: it is frozen at the start of each control period
-        a = self.linear_part(self.split(x)[0])
-        made = (ETDRK4(a, h / self.substeps), a)
-        if self.robot.constant_inertia:
-            self._steppers[h] = made
-        return made
+            return self._steppers[h][:2]
+        q = self.split(x)[0]
+        d = self.robot.inertia(q)
+        made = self._steppers.get(h)
+        if made is not None and np.linalg.norm(d - made[2]) <= self.INERTIA_REFRESH * np.linalg.norm(made[2]):
+            return made[:2]
+        a = self.linear_part(q)
+        made = (ETDRK4(a, h / self.substeps), a, d)
+        self._steppers[h] = made
+        self.refreshes += 1
+        return made[:2]
 
     def advance(self, t, x, v, h):
         """The state after h seconds with v held (zero-order hold)."""

@@ -4,7 +4,8 @@ With use_sim_time it publishes the reference for every /clock message (one per s
 sample ahead: on /clock t_k it also publishes the reference for t_k + (t_k - t_(k-1)), so that a
 controller has the reference of a sample before the sample's state comes, and the trajectory is
 off the critical path from a state to its command (in lock-step and in real time alike). A
-reference is published once per stamp. Without use_sim_time: on a wall-clock timer every
+reference is published once per stamp, unless the same clock comes again (a lock-step plant
+re-announcing a sample nobody answered). Without use_sim_time: on a wall-clock timer every
 publish_period.
 """
 from collections import deque
@@ -34,7 +35,9 @@ class TrajectoryGenerator(Node):
 
     def on_clock(self, msg):
         now = common.ns_from_time(msg.clock)
-        if now not in self.sent:
+        # the same clock again is a lock-step plant re-announcing an unanswered sample: perhaps
+        # its reference went out before a controller had subscribed, so it goes out again
+        if now not in self.sent or now == self.last_clock:
             self.publish(msg.clock)
         if self.last_clock is not None and now > self.last_clock:
             ahead = 2 * now - self.last_clock

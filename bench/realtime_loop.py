@@ -4,10 +4,13 @@
 
 Runs plant (real time), trajectory generator, FAT controller and metrics with fjedr-experiment; reads
 the plant's own measurements: latency from publishing a state to having every joint's command
-(the trajectory hop and the controller included), and the error of the timer's period. Issue 6's
-targets at 100 Hz: p99 latency under 2 ms and no missed period.
+(the controller's hop: the trajectory publishes each reference a sample ahead), and the error of
+the timer's period. Side by side, each rate with rclpy's EventsExecutor (the nodes' default) and
+with its SingleThreadedExecutor. Issue 6's targets at 100 Hz: p99 latency under 2 ms and no
+missed period (one longer than 1.5 periods).
 """
 import argparse
+import os
 import platform
 import re
 import subprocess
@@ -21,14 +24,15 @@ from benchlib import publish  # noqa: E402
 REPO = Path(__file__).resolve().parent.parent
 
 
-def run(rate_hz, seconds):
+def run(rate_hz, seconds, executor):
     out = Path(tempfile.mkdtemp(prefix='fjedr-rt-'))
     override = out / 'rate.yaml'
     override.write_text(f'plant_simulator:\n  ros__parameters:\n    sample_period: {1.0 / rate_hz!r}\n')
     subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--controller', 'fat', '--scenario', 'nominal',
                     '--timing', 'realtime', '--duration', str(seconds), '--no-record', '--out', str(out),
                     '--params', str(REPO / 'params' / 'single_link.yaml'), '--params', str(override)],
-                   capture_output=True, text=True, cwd=REPO, check=True)
+                   capture_output=True, text=True, cwd=REPO, check=True,
+                   env={**os.environ, 'FJEDR_EXECUTOR': executor})
     log = (out / 'logs' / 'nominal_fat' / 'plant_simulator.log').read_text()
     return re.search(r'timing: (.*)', log).group(1)
 
@@ -41,7 +45,8 @@ def main():
     lines = [f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}, 2 cores, '
              f'{args.seconds:g} s per rate, plant, trajectory generator, FAT controller and metrics', '']
     for rate in (100, 1000):
-        lines.append(f'- {rate} Hz: {run(rate, args.seconds)}')
+        for executor in ('events', 'single'):
+            lines.append(f'- {rate} Hz, {executor} executor: {run(rate, args.seconds, executor)}')
     publish(lines, args.write, 'The real-time loop', 'realtime_loop.py')
 
 

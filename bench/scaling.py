@@ -18,6 +18,7 @@ from pathlib import Path
 import yaml
 
 from fjedr_ros.core.config import ExperimentConfig
+from fjedr_ros.core.plant import FJEDRPlant
 from fjedr_ros.core.simulation import run_experiment
 
 from benchlib import publish  # noqa: E402
@@ -64,21 +65,32 @@ def main():
     args = parser.parse_args()
     folder = Path(tempfile.mkdtemp(prefix='fjedr-scaling-'))
     lines = [f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}, 2 cores, '
-             f'{SECONDS:g} s lock-step runs, FAT', '', '| joints | core per step (us) | graph per step (us) | graph / core |',
-             '|---:|---:|---:|---:|']
+             f'{SECONDS:g} s lock-step runs, FAT', '',
+             '| joints | core per step, integrator made every period (us) | core per step (us) | '
+             'max difference of q (rad) | graph per step (us) | graph / core |',
+             '|---:|---:|---:|---:|---:|---:|']
     for n in (1, 2, 6, 12):
         path = arm_params(n, folder)
         config = ExperimentConfig.from_files([path])
-        started = time.perf_counter()
-        run_experiment(config, 'fat', SECONDS)
-        core = (time.perf_counter() - started) / (SECONDS / 0.01 + 1) * 1e6
+        runs = {}
+        for refresh in (0.0, FJEDRPlant.INERTIA_REFRESH):
+            saved, FJEDRPlant.INERTIA_REFRESH = FJEDRPlant.INERTIA_REFRESH, refresh
+            started = time.perf_counter()
+            result, _, _ = run_experiment(config, 'fat', SECONDS)
+            runs[refresh] = ((time.perf_counter() - started) / (SECONDS / 0.01 + 1) * 1e6, result.q)
+            FJEDRPlant.INERTIA_REFRESH = saved
+        (every, q_every), (core, q) = runs[0.0], runs[FJEDRPlant.INERTIA_REFRESH]
         p = subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--params', str(path), '--controller', 'fat',
                             '--scenario', 'nominal', '--duration', str(SECONDS), '--no-record',
                             '--out', str(folder / f'out_{n}')], capture_output=True, text=True, cwd=REPO, check=True)
         rate = float(re.findall(r'\(\s*([0-9.]+)x real time\)', p.stderr)[-1])
         graph = 0.01 / rate * 1e6
-        lines.append(f'| {n} | {core:.0f} | {graph:.0f} | {graph / core:.1f} |')
+        lines.append(f'| {n} | {every:.0f} | {core:.0f} | {abs(q - q_every).max():.1e} | {graph:.0f} | '
+                     f'{graph / core:.1f} |')
         print(lines[-1], flush=True)
+    lines += ['', f'The integrator of an arm is made again when D(q) has moved by more than '
+              f'{FJEDRPlant.INERTIA_REFRESH:g} (relative) since it was made (docs/design.md); the first '
+              'columns compare that with making it every period, on the same run.']
     publish(lines, args.write, 'Scaling with the number of joints', 'scaling.py')
 
 

@@ -174,3 +174,16 @@ def test_an_arms_integrator_is_made_again_only_when_its_inertia_has_moved(two_li
     assert frozen.refreshes < 100
     assert np.max(np.abs(reused[:, :2] - every_period[:, :2])) <= 1e-6
     assert np.max(np.abs(reused[:, :2] - reference[:, :2])) <= 1e-6
+
+
+def test_the_full_steps_phi_functions_by_doubling_equal_the_direct_ones():
+    """ETDRK4 takes one exponential at h/2 and doubles it; the direct exponential at h agrees."""
+    from fjedr_ros.core.integration import ETDRK4, phi_functions
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(25, 25)) * 3 - 40 * np.eye(25)
+    e, phi1, phi2, phi3 = phi_functions(a, H, order=3)
+    step = ETDRK4(a, H)
+    np.testing.assert_allclose(step.e_full, e, rtol=0, atol=1e-13 * np.abs(e).max())
+    np.testing.assert_allclose(step.f1, H * (phi1 - 3 * phi2 + 4 * phi3), rtol=0, atol=1e-13 * H)
+    np.testing.assert_allclose(step.f2, H * 2 * (phi2 - 2 * phi3), rtol=0, atol=1e-13 * H)
+    np.testing.assert_allclose(step.f3, H * (4 * phi3 - phi2), rtol=0, atol=1e-13 * H)

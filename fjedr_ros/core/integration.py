@@ -27,8 +27,13 @@ class ETDRK4:
 
     def __init__(self, a, h):
         self.h = h
-        e_half, phi1_half = phi_functions(a, h / 2, order=1)
-        e_full, phi1, phi2, phi3 = phi_functions(a, h, order=3)
+        # one exponential, at h/2; the full step's functions by the doubling formulas
+        # phi_k(2z) = 2^-k (e^z phi_k(z) + sum_j phi_j(z) / (k - j)!)  (Skaflestad & Wright 2009)
+        e_half, phi1_half, phi2_half, phi3_half = phi_functions(a, h / 2, order=3)
+        e_full = e_half @ e_half
+        phi1 = (e_half @ phi1_half + phi1_half) / 2
+        phi2 = (e_half @ phi2_half + phi1_half + phi2_half) / 4
+        phi3 = (e_half @ phi3_half + phi1_half / 2 + phi2_half + phi3_half) / 8
         self.e_half = e_half
         self.half_phi1 = (h / 2) * phi1_half
         self.e_full = e_full

@@ -24,22 +24,25 @@ class SimulationResult:
     v: np.ndarray          # (k, n) applied voltage
     estimate: np.ndarray   # (k, n) FAT: uncertainty estimate; DAFC: fuzzy output
     weight_norm: np.ndarray  # (k, n)
-    states: np.ndarray     # (k, 5n) plant state at each sample
+    states: np.ndarray     # (k, 5n) plant state at each sample (None when not kept)
     controller_e: np.ndarray     # (k, n) e and e_dot as the controller saw them (measured)
     controller_edot: np.ndarray
-    weights: np.ndarray    # (k, n, Y) the adaptive weights used at each sample
+    weights: np.ndarray    # (k, n, Y) the adaptive weights used at each sample (None when not kept)
 
     def indexes(self, u_max, sample_period, window):
         return compute_indexes(self.t, self.e, self.v, u_max, sample_period, window)
 
 
-def simulate(plant, controller, trajectory, sensor, duration, h, initial_positions, hold_current=False):
+def simulate(plant, controller, trajectory, sensor, duration, h, initial_positions, hold_current=False,
+             keep_states=True):
+    """keep_states=False keeps q rather than the whole state, and the weights' norms rather than
+    the weights: what a sweep of many runs needs, in a third of the memory."""
     steps = int(round(duration / h))
     x, _ = plant.rest_state(initial_positions, hold_current=hold_current)
     n = plant.n
     rec = {k: np.empty((steps + 1, n)) for k in ('u', 'v', 'estimate', 'e', 'edot')}
-    states = np.empty((steps + 1, 5 * n))
-    weights = np.empty((steps + 1,) + controller.weights.shape)
+    states = np.empty((steps + 1, 5 * n if keep_states else n))
+    weights = np.empty((steps + 1,) + (controller.weights.shape if keep_states else (n,)))
     t = np.arange(steps + 1) * h
     sensor.reset()
     controller.reset()
@@ -53,11 +56,16 @@ def simulate(plant, controller, trajectory, sensor, duration, h, initial_positio
         v = plant.actuate(tk, u)
         state = controller.state
         us[k], vs[k], estimates[k], es[k], edots[k] = u, v, state.estimate, state.e, state.edot
-        weights[k] = controller.weights
-        states[k] = x
+        if keep_states:
+            weights[k], states[k] = controller.weights, x
+        else:
+            weights[k], states[k] = state.weight_norm, x[:n]
         if k < steps:
             x = plant.advance(tk, x, v, h)
     q = states[:, :n]
+    if not keep_states:
+        return SimulationResult(t, q_d, q, q_d - q, rec['u'], rec['v'], rec['estimate'], weights, None,
+                                rec['e'], rec['edot'], None)
     return SimulationResult(t, q_d, q, q_d - q, rec['u'], rec['v'], rec['estimate'],
                             np.linalg.norm(weights, axis=2), states, rec['e'], rec['edot'], weights)
 

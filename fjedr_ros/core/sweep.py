@@ -105,10 +105,11 @@ def _widen(node, values, runs, variations):
     return out
 
 
-def run_sweep(config, kind, runs, variations, duration):
+def run_sweep(config, kind, runs, variations, duration, keep_states=False):
     """`runs` single-link experiments at once; variations: {node: {parameter: array of runs}}.
 
-    Returns {index name: array of runs}, the window used, and the simulation result.
+    Returns {index name: array of runs}, the window used, and the simulation result (without the
+    states and weights of every sample unless keep_states: a sweep needs the indexes).
     """
     if config.n != 1 or config.nodes[PLANT_NODE]['robot.model'] != 'single_link':
         raise ParameterError(f'{PLANT_NODE}.robot.model', 'must be single_link for a sweep (one run per joint)')
@@ -124,7 +125,7 @@ def run_sweep(config, kind, runs, variations, duration):
     controller = build_controller(kind, ctrl_p, trajectory)
     h = plant_p['sample_period']
     result = simulate(plant, controller, trajectory, build_sensor(plant_p), duration, h,
-                      plant_p['initial.positions'], plant_p['initial.hold_current'])
+                      plant_p['initial.positions'], plant_p['initial.hold_current'], keep_states=keep_states)
     m = config.nodes[METRICS_NODE]
     window = effective_window((m['window_start'], m['window_end']), duration)
     indexes = compute_indexes(result.t, result.e, result.v, single.u_max, h, window)

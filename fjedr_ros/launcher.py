@@ -39,6 +39,8 @@ GRACE_SIGTERM = 3.0
 MATCH_TIMEOUT = 60.0
 END_QUIET = 3.0        # s without new indexes after a real-time run's end: it is over
 STALL_TIMEOUT = 60.0   # s without new indexes: the graph is stuck
+RIG_START_TIMEOUT = 5.0   # s: a rig whose bridge reports an error and gives no sample by then
+DIAGNOSTIC_ERROR = 2
 
 
 class LaunchError(RuntimeError):
@@ -252,9 +254,19 @@ class Supervisor:
         self.empty = Empty
         self.latest = None
         self.node.create_subscription(Indexes, common.INDEXES, self._on_indexes, common.DATA_QOS)
+        from diagnostic_msgs.msg import DiagnosticArray
+        self.bridge_error = None
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
 
     def _on_indexes(self, msg):
         self.latest = msg
+
+    def _on_diagnostics(self, msg):
+        """The bridge's ERROR (its board not connected), to name when a rig run makes no progress."""
+        for status in msg.status:
+            if status.name.startswith(BRIDGE_NODE):
+                error = status.level in (DIAGNOSTIC_ERROR, bytes([DIAGNOSTIC_ERROR]))
+                self.bridge_error = status.message if error else None
 
     def expected_graph(self, run):
         """(topic, publishers, subscribers) once every node is up; the recorder adds one reader."""
@@ -312,6 +324,9 @@ class Supervisor:
                       f'of {run.duration:g} s (its last samples were missed); indexes up to there',
                       file=sys.stderr)
                 return self._finish(run, started, cpu_before)
+            if run.rig != 'simulator' and self.latest is None and now > RIG_START_TIMEOUT and self.bridge_error:
+                raise LaunchError(f'{run.controller}/{run.scenario}: no sample after {RIG_START_TIMEOUT:g} s: '
+                                  f'{BRIDGE_NODE} says: {self.bridge_error}')
             if now - last_change > STALL_TIMEOUT:
                 raise LaunchError(f'{run.controller}/{run.scenario}: no progress for {STALL_TIMEOUT:g} s at '
                                   f't = {t_ns * 1e-9:g} s; see the node logs in {run.processes[0].log_path.parent}')

@@ -211,3 +211,19 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
         for index in ('max_abs_e', 'rms_e', 'iae'):
             assert run['indexes'][index][0] == pytest.approx(run['metrics_node'][index][0], rel=1e-9)
     assert (out / 'table1.md').is_file() and len(list(out.glob('*.png'))) >= 4
+
+
+def test_a_rig_run_whose_board_is_absent_fails_naming_the_port(tmp_path):
+    """fjedr-experiment --rig serial with no board on the port: exit 1 within seconds, with the
+    bridge's own words, not a silent wait."""
+    absent = tmp_path / 'no_board'
+    override = tmp_path / 'port.yaml'
+    override.write_text(f'hardware_bridge:\n  ros__parameters:\n    port: {absent}\n')
+    started = time.monotonic()
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--rig', 'serial', '--controller', 'fat',
+                        '--scenario', 'nominal', '--duration', '2', '--no-record', '--out', str(tmp_path / 'run'),
+                        '--params', str(RIG_FILES[0]), '--params', str(RIG_FILES[1]), '--params', str(override)],
+                       capture_output=True, text=True, timeout=120)
+    assert p.returncode == 1, p.stderr[-2000:]
+    assert f'hardware_bridge says: board not connected (cannot open the board on {absent}' in p.stderr
+    assert time.monotonic() - started < 60

@@ -73,9 +73,9 @@ class PlantSimulator(ActuatorNode):
         self.pub_joints.publish(self.pending[3])
         self.deferred = True
         if self.lockstep:
-            self._publish_deferred()
+            self.publish_deferred()
 
-    def _publish_deferred(self):
+    def publish_deferred(self):
         if not self.deferred:
             return
         self.deferred = False
@@ -104,13 +104,13 @@ class PlantSimulator(ActuatorNode):
             self.apply()
             self.step()
         else:
-            self._publish_deferred()
+            self.publish_deferred()
 
     def on_tick(self):
         if self.finished:
             return
         self.tick_period()
-        self._publish_deferred()
+        self.publish_deferred()
         if self.awaiting:
             if not all(self.received):
                 self.late_steps += 1
@@ -129,7 +129,7 @@ class PlantSimulator(ActuatorNode):
 
     def step(self):
         if self.past_duration():
-            self._publish_deferred()
+            self.publish_deferred()
             self._publish_actuation()
             self.finished = True
             if self.timer is not None:

@@ -196,8 +196,9 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
     got = json.loads(stdout.strip().splitlines()[-1])['results']['disturbance']
     for controller in ('fat', 'dafc'):            # a healthy link: the comparison is of the loop, not of faults
         log = (out / 'logs' / f'disturbance_{controller}' / 'hardware_bridge.log').read_text()
-        missed = int(re.search(r'finished at t = 30 s \(3001 samples, (\d+) missed', log).group(1))
-        assert 'lost the board' not in log and missed <= 30, log[-2000:]
+        finished = re.search(r'finished at t = 30 s \(3001 samples, (\d+) missed', log)
+        assert finished, log[-2000:]
+        assert 'lost the board' not in log and int(finished.group(1)) <= 30, log[-2000:]
     config = ExperimentConfig.from_files(RIG_FILES[:1], {PLANT_NODE: {'disturbance.kind': 'step'}})
     for controller in ('fat', 'dafc'):
         _, expected, _ = run_experiment(config, controller, 30.0)

@@ -168,6 +168,10 @@ class HardwareBridge(ActuatorNode):
             self.get_logger().info('a fresh command: applying commands again')
         self.apply()
         self.publish_deferred()
+        if self.past_duration():
+            # the last sample is answered: finish now, in the callback that published its actuator
+            # state, so that a launcher stopping the graph on the last indexes finds the summary logged
+            self.finish()
 
     def apply(self):
         """sat(u_k + phi(t_k)) as a PWM duty, sent at once; zero when stale or not yet fresh."""
@@ -189,6 +193,8 @@ class HardwareBridge(ActuatorNode):
         self.publish_actuator(u, applied, self.actuator.command_disturbance(t), self.actuator.u_max)
 
     def finish(self):
+        if self.finished:
+            return
         self.publish_deferred()
         self.finished = True
         self.timer.cancel()

@@ -1,0 +1,54 @@
+"""The paper's experiment through hardware_bridge and the device emulator, against the simulator.
+
+    python bench/rig_vs_simulator.py [--write docs/rig_vs_simulator.md]
+
+Side by side in one run: the disturbed experiment for both controllers through
+`fjedr-experiment --rig emulator` (real time, the error measured through the emulated ADC) and on
+the core (the lock-step graph equals it), with each index's difference, and the bridge's own
+latency line (from the joint state to the duty sent) and missed samples.
+"""
+import argparse
+import json
+import platform
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from benchlib import publish  # noqa: E402
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--write', metavar='FILE')
+    args = parser.parse_args()
+    from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig
+    from fjedr_ros.core.simulation import run_experiment
+    out = Path(tempfile.mkdtemp(prefix='fjedr-rig-'))
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--rig', 'emulator', '--scenario', 'disturbance',
+                        '--no-record', '--out', str(out)], capture_output=True, text=True, cwd=REPO, check=True)
+    rig = json.loads(p.stdout.strip().splitlines()[-1])['results']['disturbance']
+    config = ExperimentConfig.from_files([REPO / 'params' / 'single_link.yaml'], {PLANT_NODE: {'disturbance.kind': 'step'}})
+    lines = [f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}, 2 cores; '
+             'disturbed experiment, 30 s, one run each', '',
+             '| controller | index | simulator | bridge + emulator | difference |', '|---|---|---:|---:|---:|']
+    notes = []
+    for controller in ('fat', 'dafc'):
+        _, sim, _ = run_experiment(config, controller, 30.0)
+        for index in ('max_abs_e', 'rms_e'):
+            a, b = sim[index][0], rig[controller][index][0]
+            lines.append(f'| {controller} | {index} (rad) | {a:.5f} | {b:.5f} | {100 * (b - a) / a:+.2f} % |')
+        log = (out / 'logs' / f'disturbance_{controller}' / 'hardware_bridge.log').read_text()
+        finished = re.search(r'finished at t = .*?\((.*?)\)', log).group(1)
+        timing = re.search(r'timing: (latency [^;]*)', log).group(1)
+        notes.append(f'- {controller}: {finished}; {timing}')
+    publish(lines + [''] + notes, args.write, 'Through the bridge and the emulator, against the simulator',
+            'rig_vs_simulator.py')
+
+
+if __name__ == '__main__':
+    main()

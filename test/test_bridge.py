@@ -179,9 +179,10 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
     Tolerance 5 % of each index. Two things differ from the lock-step simulator: the error is
     measured through a 12-bit ADC (1.45 mrad a count, 0.5 count of noise) on indexes of 0.1-2.4 rad,
     which alone moves them by 0.2 % (a batch run with that ADC); and each command reaches the plant
-    1-5 ms after its sample instead of at it, a delay the saturated, slower DAFC feels most (about
-    1.5 % when measured). 5 % leaves room for the scheduling of two cores and still fails on a real
-    fault: a calibration off by tens of counts, samples lost every period, a wrong sign."""
+    about 1 ms after its sample instead of at it (2-5 ms before the graph's latency work), a delay
+    the saturated DAFC feels most (0.4 % measured; 1.5 % at the older latency). 5 % leaves room for
+    the scheduling of two cores and still fails on a real fault: a calibration off by tens of
+    counts, samples lost every period, a wrong sign."""
     out = tmp_path / 'run'
     launcher = subprocess.Popen([sys.executable, '-m', 'fjedr_ros.launcher', '--rig', 'emulator', '--scenario',
                                  'disturbance', '--out', str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -139,10 +139,14 @@ def make_executor():
     node against the SingleThreadedExecutor, which FJEDR_EXECUTOR=single brings back
     (docs/lockstep_graph.md has both, measured)."""
     import os
-    if os.environ.get('FJEDR_EXECUTOR', 'events') == 'single':
-        return rclpy.executors.SingleThreadedExecutor()
-    from rclpy.experimental import EventsExecutor
-    return EventsExecutor()
+    if os.environ.get('FJEDR_EXECUTOR', 'events') != 'single':
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:   # an rclpy older than the pinned Jazzy 7.1.6 may lack it
+            pass
+        else:
+            return EventsExecutor()
+    return rclpy.executors.SingleThreadedExecutor()
 
 
 def run_node(make_node, name, args=None):

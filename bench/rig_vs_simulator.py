@@ -4,8 +4,10 @@
 
 Side by side in one run: the disturbed experiment for both controllers through
 `fjedr-experiment --rig emulator` (real time, the error measured through the emulated ADC) and on
-the core (the lock-step graph equals it), with each index's difference, and the bridge's own
-latency line (from the joint state to the duty sent) and missed samples.
+the core (the lock-step graph equals it), with each index's difference; the core again with the
+emulator's ADC (its resolution and noise as the simulator's sensor), which isolates what the
+quantization alone does; and the bridge's own latency line (from the joint state to the duty
+sent) and missed samples.
 """
 import argparse
 import json
@@ -35,13 +37,22 @@ def main():
     config = ExperimentConfig.from_files([REPO / 'params' / 'single_link.yaml'], {PLANT_NODE: {'disturbance.kind': 'step'}})
     lines = [f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}, 2 cores; '
              'disturbed experiment, 30 s, one run each', '',
-             '| controller | index | simulator | bridge + emulator | difference |', '|---|---|---:|---:|---:|']
+             '| controller | index | simulator | bridge + emulator | difference | simulator with the ADC | '
+             'difference |', '|---|---|---:|---:|---:|---:|---:|']
+    emulator = ExperimentConfig.from_files([REPO / 'params' / f for f in ('single_link.yaml', 'rig.yaml',
+                                                                           'rig_emulator.yaml')]).nodes['rig_emulator']
+    count = emulator['joint_pot.rad_per_count'][0]
+    adc = ExperimentConfig.from_files([REPO / 'params' / 'single_link.yaml'], {PLANT_NODE: {
+        'disturbance.kind': 'step', 'sensor.position_resolution': count,
+        'sensor.position_noise': emulator['adc_noise'] * count}})
     notes = []
     for controller in ('fat', 'dafc'):
         _, sim, _ = run_experiment(config, controller, 30.0)
+        _, sim_adc, _ = run_experiment(adc, controller, 30.0)
         for index in ('max_abs_e', 'rms_e'):
-            a, b = sim[index][0], rig[controller][index][0]
-            lines.append(f'| {controller} | {index} (rad) | {a:.5f} | {b:.5f} | {100 * (b - a) / a:+.2f} % |')
+            a, b, c = sim[index][0], rig[controller][index][0], sim_adc[index][0]
+            lines.append(f'| {controller} | {index} (rad) | {a:.5f} | {b:.5f} | {100 * (b - a) / a:+.2f} % | '
+                         f'{c:.5f} | {100 * (c - a) / a:+.2f} % |')
         log = (out / 'logs' / f'disturbance_{controller}' / 'hardware_bridge.log').read_text()
         finished = re.search(r'finished at t = .*?\((.*?)\)', log).group(1)
         timing = re.search(r'timing: (latency [^;]*)', log).group(1)

@@ -40,7 +40,6 @@ MATCH_TIMEOUT = 60.0
 END_QUIET = 3.0        # s without new indexes after a real-time run's end: it is over
 STALL_TIMEOUT = 60.0   # s without new indexes: the graph is stuck
 RIG_START_TIMEOUT = 5.0   # s: a rig whose bridge reports an error and gives no sample by then
-DIAGNOSTIC_ERROR = 2
 
 
 class LaunchError(RuntimeError):
@@ -254,7 +253,8 @@ class Supervisor:
         self.empty = Empty
         self.latest = None
         self.node.create_subscription(Indexes, common.INDEXES, self._on_indexes, common.DATA_QOS)
-        from diagnostic_msgs.msg import DiagnosticArray
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+        self.diagnostic_error = DiagnosticStatus.ERROR      # bytes in rclpy, as the message field
         self.bridge_error = None
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
 
@@ -265,8 +265,7 @@ class Supervisor:
         """The bridge's ERROR (its board not connected), to name when a rig run makes no progress."""
         for status in msg.status:
             if status.name.startswith(BRIDGE_NODE):
-                error = status.level in (DIAGNOSTIC_ERROR, bytes([DIAGNOSTIC_ERROR]))
-                self.bridge_error = status.message if error else None
+                self.bridge_error = status.message if status.level == self.diagnostic_error else None
 
     def expected_graph(self, run):
         """(topic, publishers, subscribers) once every node is up; the recorder adds one reader."""

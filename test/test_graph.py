@@ -1,5 +1,4 @@
 """Topic-level integration tests: real node processes, checked through topics with rclpy."""
-import json
 import math
 import os
 import signal

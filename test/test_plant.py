@@ -1,7 +1,6 @@
 """The plant: accuracy of the integrator against scipy, and the known limits of the model."""
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from conftest import SINGLE_LINK, core_replay, plant_from, zoh_replay
 from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig

@@ -1,13 +1,20 @@
 """A recording's write-ahead journal, so that a recorder killed with SIGKILL loses nothing it took.
 
 rosbags' writers keep data in memory until they close. The recorder therefore also appends every
-message to `<bag>/fjedr_journal.bin`, flushed to the operating system as it goes, and removes it
-when the bag closes cleanly. `fjedr-bag-recover BAG` turns a journal left behind into a bag.
+message to `<bag>/fjedr_journal.bin` and removes it when the bag closes cleanly. `fjedr-bag-recover
+BAG` turns a journal left behind into a bag.
+
+The journal is a shared memory map of the file: a record copied into it is in the operating
+system's page cache at once, so a SIGKILL loses nothing, and it costs no system call (an unbuffered
+write() per message was a sixth of a lock-step graph's CPU). The file grows in chunks, zero-filled
+past the last record; a clean close removes it.
 
 Records: b'C' id:u32 topic msgtype (each u16 length + UTF-8), b'M' id:u32 timestamp:u64 length:u32
-data. A record cut short by the kill is ignored.
+data. A record's kind byte is written last, so a record the kill cut short reads as the end.
 """
 import argparse
+import mmap
+import os
 import shutil
 import struct
 import sys
@@ -18,25 +25,38 @@ _MAGIC = b'FJEDRJ1\n'
 
 
 class Journal:
+    CHUNK = 4 << 20   # bytes the file grows by
+
     def __init__(self, bag_dir):
         self.path = Path(bag_dir) / JOURNAL
-        self.file = open(self.path, 'wb', buffering=0)   # unbuffered: each record reaches the OS
-        self.file.write(_MAGIC)
+        self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_TRUNC, 0o644)
+        os.ftruncate(self.fd, self.CHUNK)
+        self.map = mmap.mmap(self.fd, self.CHUNK)
+        self.map[:len(_MAGIC)] = _MAGIC
+        self.end = len(_MAGIC)
         self.ids = {}
+
+    def _append(self, record):
+        end = self.end + len(record)
+        if end > len(self.map):
+            self.map.resize(end + self.CHUNK)   # grows the file too (ftruncate)
+        self.map[self.end + 1:end] = record[1:]
+        self.map[self.end] = record[0]          # last: only a whole record is ever visible
+        self.end = end
 
     def connection(self, topic, msgtype):
         cid = len(self.ids)
         self.ids[topic] = cid
         t, m = topic.encode(), msgtype.encode()
-        self.file.write(b'C' + struct.pack('<IH', cid, len(t)) + t + struct.pack('<H', len(m)) + m)
+        self._append(b'C' + struct.pack('<IH', cid, len(t)) + t + struct.pack('<H', len(m)) + m)
 
     def message(self, topic, timestamp, data):
-        data = bytes(data)
-        self.file.write(b'M' + struct.pack('<IQI', self.ids[topic], timestamp, len(data)) + data)
+        self._append(b'M' + struct.pack('<IQI', self.ids[topic], timestamp, len(data)) + bytes(data))
 
     def discard(self):
         """The bag closed cleanly: the journal is not needed."""
-        self.file.close()
+        self.map.close()
+        os.close(self.fd)
         self.path.unlink(missing_ok=True)
 
 
@@ -64,7 +84,7 @@ def read_journal(path):
                 messages.append((cid, timestamp, raw[pos + 17:pos + 17 + n]))
                 pos += 17 + n
             else:
-                break
+                break   # the zero fill after the last record, or a record not yet complete
     except (struct.error, UnicodeDecodeError):
         pass   # the record the kill cut short
     return connections, messages

@@ -74,6 +74,7 @@ class Run:
     rig: str = 'simulator'    # simulator: plant_simulator; emulator or serial: hardware_bridge
     rig_port: str = None      # the emulator's pseudo-terminal link
     truth_topic: str = None   # what the metrics node measures the error on
+    container: bool = False   # every node in one process (fjedr_ros/nodes/container.py)
     processes: list = field(default_factory=list)
     wall_seconds: float = None     # from the start to the last indexes
     cpu_seconds: dict = None       # per node, over the same span
@@ -177,7 +178,7 @@ def plan_run(scenario, controller, args, base_paths, work_dir):
     sample_period = config.nodes[BRIDGE_NODE]['sample_period'] if args.rig != 'simulator' else p['sample_period']
     return Run(scenario, controller, files, args.timing, float(args.duration), p['joint_names'],
                sample_period, bag, args.storage, rig=args.rig, rig_port=port,
-               truth_topic=config.nodes[METRICS_NODE]['joint_state_topic']), run_dir
+               truth_topic=config.nodes[METRICS_NODE]['joint_state_topic'], container=args.container), run_dir
 
 
 def start_emulator(run, run_dir, env):
@@ -213,19 +214,30 @@ def start_nodes(run, run_dir, env):
         nodes.insert(0, (RECORDER_NODE, 'recorder', False,
                          # node-qualified: a node's own entry in a params file beats a plain -p
                          ['-p', f'{RECORDER_NODE}:output:={run.bag}', '-p', f'{RECORDER_NODE}:storage:={run.storage}']))
-    for name, module, sim_time, extra in nodes:
-        cmd = [sys.executable, '-m', f'fjedr_ros.nodes.{module}', '--ros-args']
-        for f in run.param_files:
-            cmd += ['--params-file', f]
+    if run.container:
+        # one process: the recorder first, so that it is the last to stop (common.run_nodes)
+        launch(run, run_dir, env, 'container', 'container', [n[0] for n in nodes], nodes)
+    else:
+        for node in nodes:
+            launch(run, run_dir, env, node[0], node[1], [], [node])
+
+
+def launch(run, run_dir, env, name, module, positional, nodes):
+    """Start one process of the graph: the module's executable for these nodes, with the run's
+    parameter files and each node's own -p arguments (node-qualified, so that one process can hold
+    several nodes)."""
+    cmd = [sys.executable, '-m', f'fjedr_ros.nodes.{module}', *positional, '--ros-args']
+    for f in run.param_files:
+        cmd += ['--params-file', f]
+    for node_name, _, sim_time, extra in nodes:
         if sim_time:   # the plant is the graph's clock in both timings
-            cmd += ['-p', 'use_sim_time:=true']
+            cmd += ['-p', f'{node_name}:use_sim_time:=true']
         cmd += extra
-        log_path = run_dir / f'{name}.log'
-        log = open(log_path, 'w', encoding='utf-8')
+    log_path = run_dir / f'{name}.log'
+    with open(log_path, 'w', encoding='utf-8') as log:
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 env=env, start_new_session=True)
-        log.close()
-        run.processes.append(NodeProcess(name, proc, log_path))
+    run.processes.append(NodeProcess(name, proc, log_path))
 
 
 def check_alive(run):
@@ -416,6 +428,9 @@ def build_parser():
     p.add_argument('--out', metavar='DIR',
                    help='folder for the bags and node logs (default: results/<date-time>)')
     p.add_argument('--no-record', action='store_true', help='do not record bags')
+    p.add_argument('--container', action='store_true',
+                   help='run every node in one process, as a ROS 2 component container does: the fastest '
+                        'lock-step graph; a fault in one node then stops them all (docs/lockstep_graph.md)')
     p.add_argument('--storage', choices=STORAGE_FORMATS, default='mcap', help='bag storage (default: mcap)')
     p.add_argument('--domain-id', type=int, metavar='N',
                    help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID if set, else a random one, 1-101)')

@@ -8,7 +8,8 @@ import pytest
 
 from conftest import REPO, SINGLE_LINK
 
-NODES = ('plant_simulator', 'hardware_bridge', 'trajectory_generator', 'dafc_controller', 'fat_controller', 'metrics')
+NODES = ('plant_simulator', 'hardware_bridge', 'trajectory_generator', 'dafc_controller', 'fat_controller', 'metrics',
+         'recorder', 'container')
 
 
 @pytest.fixture

@@ -150,34 +150,47 @@ def make_executor():
 
 
 def run_node(make_node, name, args=None):
-    """init / try / finally destroy_node() and try_shutdown(), as ros2/demos' demo_nodes_py.
+    """One node in its process (each node executable's main())."""
+    return run_nodes([(name, make_node)], args)
+
+
+def run_nodes(makers, args=None):
+    """init / try / finally destroy_node() and try_shutdown(), as ros2/demos' demo_nodes_py, for
+    the nodes that makers [(name, factory)] build, in one executor.
 
     SIGINT and SIGTERM only set a flag that the spin loop checks every 0.1 s: the executor is never
     interrupted in the middle of taking a message, so a node can still take what is queued and say
-    its last word in on_shutdown() (the plant: zero volts; the recorder: close its bag). Returns the
-    exit status: 2 when the node refused its parameters.
+    its last word in on_shutdown() (the plant: zero volts; the recorder: close its bag). The nodes
+    stop in the reverse order of makers: the first (a recorder) takes what the others said last.
+    Returns the exit status: 2 when a node refused its parameters (the ones made before it stop).
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, frame: stop.append(signum))
-    node = None
+    nodes = []
     status = 0
+    executor = None
     try:
-        node = make_node()
         executor = make_executor()
-        executor.add_node(node)
-        while not stop:
+        for name, make_node in makers:
+            try:
+                node = make_node()
+            except ParameterError as exc:
+                print(f'{name}: refusing to start: {exc}', file=sys.stderr, flush=True)
+                status = 2
+                break
+            nodes.append(node)
+            executor.add_node(node)
+        while not stop and status == 0:
             executor.spin_once(timeout_sec=0.1)
-    except ParameterError as exc:
-        print(f'{name}: refusing to start: {exc}', file=sys.stderr, flush=True)
-        status = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
+        for node in reversed(nodes):
             if hasattr(node, 'on_shutdown'):
                 node.on_shutdown()
+            executor.remove_node(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return status

@@ -1,0 +1,61 @@
+"""container: several fjedr_ros nodes in one process, as a ROS 2 component container holds components.
+
+    ros2 run fjedr_ros container recorder plant_simulator trajectory_generator fat_controller metrics \\
+        --ros-args --params-file params/single_link.yaml -p metrics:use_sim_time:=true ...
+
+Each node keeps its name, its parameters (from the files' sections; on the command line qualify
+them with the node's name, `-p node:name:=value`), its topics and its behaviour; they share one
+executor. Their messages to each other do not leave the process, which is what makes a lock-step
+graph fast (docs/lockstep_graph.md: delivering a message to another process costs its publisher
+more than the node's own work). The price: they share one Python interpreter, and an exception in
+any node stops them all (the nodes still stop in order: the plant applies zero volts). Run the
+nodes as separate processes to test a fault in one of them.
+
+The nodes are made in the order given and stop in the reverse order, so a recorder named first
+sees every topic appear and takes what the others said last. A node that refuses its parameters
+stops the container with status 2, naming the parameter.
+"""
+import sys
+
+from rclpy.utilities import remove_ros_args
+
+from ..core.config import BRIDGE_NODE, DAFC_NODE, FAT_NODE, METRICS_NODE, PLANT_NODE, RECORDER_NODE, TRAJECTORY_NODE
+from . import common
+
+USAGE = 'usage: container NODE [NODE ...] [--ros-args ...]'
+
+
+def factories():
+    """Node name (the same as its executable's) -> what makes it."""
+    from .controller import ControllerNode
+    from .hardware_bridge import HardwareBridge
+    from .metrics import Metrics
+    from .plant_simulator import PlantSimulator
+    from .recorder import Recorder
+    from .trajectory_generator import TrajectoryGenerator
+    return {PLANT_NODE: PlantSimulator, BRIDGE_NODE: HardwareBridge, TRAJECTORY_NODE: TrajectoryGenerator,
+            DAFC_NODE: lambda: ControllerNode('dafc'), FAT_NODE: lambda: ControllerNode('fat'),
+            METRICS_NODE: Metrics, RECORDER_NODE: Recorder}
+
+
+def main(args=None):
+    argv = sys.argv if args is None else args
+    names = remove_ros_args(argv)[1:]
+    known = factories()
+    problem = None
+    if not names:
+        problem = f'name the nodes to run, of {sorted(known)}'
+    elif set(names) - set(known):
+        problem = f'unknown node(s) {sorted(set(names) - set(known))}; it runs {sorted(known)}'
+    elif len(set(names)) != len(names):
+        problem = f'a node named twice in {names}: each runs once'
+    elif {PLANT_NODE, BRIDGE_NODE} <= set(names):
+        problem = f'{PLANT_NODE} and {BRIDGE_NODE} both drive the rig\'s topics: run one'
+    if problem:
+        print(f'container: {problem}\n{USAGE}', file=sys.stderr)
+        return 2
+    return common.run_nodes([(name, known[name]) for name in names], argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

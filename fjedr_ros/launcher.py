@@ -2,6 +2,7 @@
 
     fjedr-experiment                       # both controllers, without and with the disturbance
     fjedr-experiment --controller fat --timing realtime --duration 20
+    fjedr-experiment --container           # every node in one process (nodes/container.py)
 
 ROS `launch` is not available here, so this script does its job: it validates the parameters,
 starts every node with its parameter files in an isolated ROS_DOMAIN_ID (LOCALHOST discovery),

@@ -31,9 +31,13 @@ class DAFCController(AdaptiveController):
         if self.centres_1.shape != self.centres_2.shape:
             raise ValueError(f'centres_1 {self.centres_1.shape} and centres_2 {self.centres_2.shape} must give '
                              'each input the same number of memberships')
-        # both inputs' centres, in units of the width: (n, 2, memberships)
-        self._centres = np.stack([self.centres_1, self.centres_2], axis=1) / self.width
-        self._z = np.empty((n, 2))
+        # -((z - c) / width)^2 / 2 = z c / width^2 - c^2 / (2 width^2) - z^2 / (2 width^2): the last
+        # term is common to an input's memberships and cancels when they are normalized, so each
+        # membership's exponent is linear in z, slope * z + offset, with shape (n, 2, memberships)
+        centres = np.stack([self.centres_1, self.centres_2], axis=1)
+        self._slope = centres / self.width ** 2
+        self._offset = -0.5 * (centres / self.width) ** 2
+        self._z = np.empty((n, 2, 1))
         rules = self.centres_1.shape[1] * self.centres_2.shape[1]
         super().__init__(n, rules, (kp, kd), lyapunov_q, adapt, initial_weight)
 
@@ -50,13 +54,13 @@ class DAFCController(AdaptiveController):
         """Psi per joint: normalized rule strengths, shape (n, rules). With product inference the
         sum over the rules of mu1 * mu2 is (sum mu1)(sum mu2), so Psi is the outer product of
         the two inputs' memberships, each normalized to sum to one. They are normalized in the log
-        domain (the nearest centre's exponent is 0): far from every centre they would underflow."""
+        domain (the largest exponent is 0), as a softmax: far from every centre they would
+        underflow, and the linear exponents could overflow."""
         z = self._z
-        z[:, 0], z[:, 1] = z1, z2
-        d = z[:, :, None] / self.width - self._centres
-        d = d * d
-        m = np.exp(-0.5 * (d - d.min(axis=2, keepdims=True)))
-        m = m / m.sum(axis=2, keepdims=True)
+        z[:, 0, 0], z[:, 1, 0] = z1, z2
+        s = z * self._slope + self._offset
+        m = np.exp(s - np.maximum.reduce(s, axis=2, keepdims=True))
+        m = m / np.add.reduce(m, axis=2, keepdims=True)
         return (m[:, 0, :, None] * m[:, 1, None, :]).reshape(self.n, -1)
 
     def step(self, t, dt, reference, measurement):
@@ -69,7 +73,7 @@ class DAFCController(AdaptiveController):
             psi = self.basis(x1, x2)
         else:
             psi = self.basis(measurement.q, measurement.qdot)
-        u = (self.weights * psi).sum(axis=1)
+        u = np.add.reduce(self.weights * psi, axis=1)   # .sum(axis=1), without its Python layer
         self._last_error = e
         if self.adapt:
             s = self._error_gradient(x1, x2)

@@ -40,7 +40,7 @@ class FATController(AdaptiveController):
         e = reference.q - measurement.q
         edot = reference.qd - measurement.qdot
         z = self.basis(t)
-        estimate = (self.weights * z).sum(axis=1)
+        estimate = np.add.reduce(self.weights * z, axis=1)   # .sum(axis=1), without its Python layer
         u = reference.qdd + self.gamma_d * edot + self.gamma_p * e + estimate
         if self.adapt:
             s = self._error_gradient(e, edot)

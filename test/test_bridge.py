@@ -141,7 +141,9 @@ def test_line_faults_are_counted_reported_and_never_a_wrong_voltage(ros, tmp_pat
     emulator = Emulator(tmp_path, *emulator_args)
     a = Answerer(ros, 3.0)
     try:
-        with nodes(tmp_path, ('hardware_bridge', _bridge_args(emulator))) as procs:
+        # command_timeout 0 (never): a test process slow to answer for 50 ms would otherwise see the
+        # stale-command zero (test_safety's subject), and every duty frame must be the one commanded
+        with nodes(tmp_path, ('hardware_bridge', _bridge_args(emulator, command_timeout=0.0))) as procs:
             wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
             spin_until(ros, lambda: len(a.states) > 150, processes=procs)
             seen = len(a.diagnostics)

@@ -5,8 +5,12 @@
 Runs plant (real time), trajectory generator, FAT controller and metrics with fjedr-experiment; reads
 the plant's own measurements: latency from publishing a state to having every joint's command
 (the controller's hop: the trajectory publishes each reference a sample ahead), and the error of
-the timer's period. Side by side, each rate with rclpy's EventsExecutor (the nodes' default) and
-with its SingleThreadedExecutor. Issue 6's targets at 100 Hz: p99 latency under 2 ms and no
+the timer's period. Side by side, each rate with rclpy's EventsExecutor (the nodes' default), with
+its SingleThreadedExecutor, and with every node in one process (`--container`, EventsExecutor),
+where the plant's timer shares the interpreter with the other nodes. Before them, at each rate, a
+bare Python loop sleeping to the same period (no ROS) measures what the machine itself does to a
+periodic wake-up over the same time: a pause of the virtual machine misses periods in any program.
+Issue 6's targets at 100 Hz: p99 latency under 2 ms and no
 missed period (one longer than 1.5 periods).
 """
 import argparse
@@ -24,17 +28,37 @@ from benchlib import publish  # noqa: E402
 REPO = Path(__file__).resolve().parent.parent
 
 
-def run(rate_hz, seconds, executor):
+def run(rate_hz, seconds, executor, container=False):
     out = Path(tempfile.mkdtemp(prefix='fjedr-rt-'))
     override = out / 'rate.yaml'
     override.write_text(f'plant_simulator:\n  ros__parameters:\n    sample_period: {1.0 / rate_hz!r}\n')
     subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--controller', 'fat', '--scenario', 'nominal',
                     '--timing', 'realtime', '--duration', str(seconds), '--no-record', '--out', str(out),
-                    '--params', str(REPO / 'params' / 'single_link.yaml'), '--params', str(override)],
+                    '--params', str(REPO / 'params' / 'single_link.yaml'), '--params', str(override)]
+                   + (['--container'] if container else []),
                    capture_output=True, text=True, cwd=REPO, check=True,
                    env={**os.environ, 'FJEDR_EXECUTOR': executor})
-    log = (out / 'logs' / 'nominal_fat' / 'plant_simulator.log').read_text()
+    log = (out / 'logs' / 'nominal_fat' / ('container.log' if container else 'plant_simulator.log')).read_text()
     return re.search(r'timing: (.*)', log).group(1)
+
+
+def bare_loop(rate_hz, seconds):
+    """The machine's own wake-up jitter: sleep to each period's start, as the plant's timer does."""
+    period = 1.0 / rate_hz
+    periods, next_wake = [], time.perf_counter()
+    last = next_wake
+    for _ in range(int(seconds * rate_hz)):
+        next_wake += period
+        delay = next_wake - time.perf_counter()
+        if delay > 0:
+            time.sleep(delay)
+        now = time.perf_counter()
+        periods.append(now - last)
+        last = now
+    err = sorted(abs(x - period) * 1e6 for x in periods)
+    missed = sum(x > 1.5 * period for x in periods)
+    return (f'period error median {err[len(err) // 2]:.0f} us, p99 {err[int(0.99 * len(err))]:.0f} us, '
+            f'max {err[-1]:.0f} us; missed periods {missed}')
 
 
 def main():
@@ -45,8 +69,12 @@ def main():
     lines = [f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}, 2 cores, '
              f'{args.seconds:g} s per rate, plant, trajectory generator, FAT controller and metrics', '']
     for rate in (100, 1000):
+        lines.append(f'- {rate} Hz, bare Python loop (no ROS): {bare_loop(rate, args.seconds)}')
         for executor in ('events', 'single'):
             lines.append(f'- {rate} Hz, {executor} executor: {run(rate, args.seconds, executor)}')
+        lines.append(f'- {rate} Hz, container (events executor): {run(rate, args.seconds, "events", container=True)}')
+    lines += ['', 'A missed period is one longer than 1.5 periods. The bare loop\'s are the machine\'s own (a '
+              'pause of the virtual machine holds every process); the graph\'s beyond them are its work.']
     publish(lines, args.write, 'The real-time loop', 'realtime_loop.py')
 
 

@@ -9,7 +9,8 @@ the timer's period. Side by side, each rate with rclpy's EventsExecutor (the nod
 its SingleThreadedExecutor, and with every node in one process (`--container`, EventsExecutor),
 where the plant's timer shares the interpreter with the other nodes. Before them, at each rate, a
 bare Python loop sleeping to the same period (no ROS) measures what the machine itself does to a
-periodic wake-up over the same time: a pause of the virtual machine misses periods in any program.
+periodic wake-up over the same time, and another runs beside each graph run: a pause of the
+virtual machine misses periods in any program.
 Issue 6's targets at 100 Hz: p99 latency under 2 ms and no
 missed period (one longer than 1.5 periods).
 """
@@ -29,6 +30,9 @@ REPO = Path(__file__).resolve().parent.parent
 
 
 def run(rate_hz, seconds, executor, container=False):
+    """The plant's timing line, and what a bare loop beside the graph, over the same minute, did."""
+    beside = subprocess.Popen([sys.executable, __file__, '--bare', str(rate_hz), '--seconds', str(seconds)],
+                              stdout=subprocess.PIPE, text=True)
     out = Path(tempfile.mkdtemp(prefix='fjedr-rt-'))
     override = out / 'rate.yaml'
     override.write_text(f'plant_simulator:\n  ros__parameters:\n    sample_period: {1.0 / rate_hz!r}\n')
@@ -39,7 +43,8 @@ def run(rate_hz, seconds, executor, container=False):
                    capture_output=True, text=True, cwd=REPO, check=True,
                    env={**os.environ, 'FJEDR_EXECUTOR': executor})
     log = (out / 'logs' / 'nominal_fat' / ('container.log' if container else 'plant_simulator.log')).read_text()
-    return re.search(r'timing: (.*)', log).group(1)
+    bare = beside.communicate()[0].strip()
+    return f"{re.search(r'timing: (.*)', log).group(1)}; beside it, a bare loop: {bare.rsplit('; ', 1)[-1]}"
 
 
 def bare_loop(rate_hz, seconds):
@@ -65,7 +70,10 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--seconds', type=float, default=60.0)
     parser.add_argument('--write', metavar='FILE')
+    parser.add_argument('--bare', type=float, metavar='HZ', help='only run the bare loop at HZ and print it')
     args = parser.parse_args()
+    if args.bare:
+        return print(bare_loop(args.bare, args.seconds))
     lines = [f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}, 2 cores, '
              f'{args.seconds:g} s per rate, plant, trajectory generator, FAT controller and metrics', '']
     for rate in (100, 1000):
@@ -74,7 +82,9 @@ def main():
             lines.append(f'- {rate} Hz, {executor} executor: {run(rate, args.seconds, executor)}')
         lines.append(f'- {rate} Hz, container (events executor): {run(rate, args.seconds, "events", container=True)}')
     lines += ['', 'A missed period is one longer than 1.5 periods. The bare loop\'s are the machine\'s own (a '
-              'pause of the virtual machine holds every process); the graph\'s beyond them are its work.']
+              'pause of the virtual machine holds every process), alone and beside each graph run over the same '
+              'minute (started with the launcher, a few seconds before the plant); the graph\'s beyond them are '
+              'its work. At 1 kHz the bare loop beside the graph also waits for a core.']
     publish(lines, args.write, 'The real-time loop', 'realtime_loop.py')
 
 

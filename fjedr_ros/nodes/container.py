@@ -6,8 +6,8 @@
 Each node keeps its name, its parameters (from the files' sections; on the command line qualify
 them with the node's name, `-p node:name:=value`), its topics and its behaviour; they share one
 executor. Their messages to each other do not leave the process, which is what makes a lock-step
-graph fast (docs/lockstep_graph.md: delivering a message to another process costs its publisher
-more than the node's own work). The price: they share one Python interpreter, and an exception in
+graph fast (docs/lockstep_graph.md: the same nodes in one process need about a third of the CPU
+they need as processes). The price: they share one Python interpreter, and an exception in
 any node stops them all (the nodes still stop in order: the plant applies zero volts). Run the
 nodes as separate processes to test a fault in one of them.
 

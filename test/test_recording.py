@@ -156,6 +156,8 @@ def test_figures_are_drawn_from_the_bag_data(tmp_path):
     bag = out / 'bags' / 'disturbance_dafc'
     assert list(bag.glob('*.db3'))                  # --storage reached the recorder
     run = read_run(bag)
+    # whole: the nodes that stop before the recorder wait until it has acknowledged their last messages
+    assert len(run.t) == 401 and run.t[-1] == pytest.approx(4.0), (len(run.t), run.t[-1])
     _, _, figures = report([bag], tmp_path / 'report')
     by_name = {f.path.name: f for f in figures}
     x, y = by_name['fig08_disturbance_tracking.png'].lines['DAFC']
@@ -163,4 +165,4 @@ def test_figures_are_drawn_from_the_bag_data(tmp_path):
     np.testing.assert_array_equal(y, run.q[:, 0])
     _, v = by_name['fig10_disturbance_voltage.png'].lines['DAFC']
     np.testing.assert_array_equal(v, run.v[:, 0])
-    assert len(run.t) == 401 and run.disturbance_time == pytest.approx(2.0)
+    assert run.disturbance_time == pytest.approx(2.0)

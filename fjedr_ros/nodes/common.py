@@ -3,8 +3,10 @@ import array
 import math
 import signal
 import sys
+import time
 
 import rclpy
+import rclpy.duration
 import rclpy.executors
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException
@@ -154,6 +156,23 @@ def run_node(make_node, name, args=None):
     return run_nodes([(name, make_node)], args)
 
 
+# How long a stopping process waits, over all its nodes, for its reliable readers to acknowledge
+# what it published (well within the launcher's SIGINT grace period).
+DELIVERY_TIMEOUT = 3.0
+
+
+def wait_until_delivered(node, deadline):
+    """Before a node's publishers go, wait until every reliable reader has acknowledged what they
+    sent. A reader that lost a packet gets it again only while the writer lives: without this, a
+    controller that stops first takes its last commands with it, and the recorder's bag ends early."""
+    for pub in list(node.publishers):
+        left = max(0.0, deadline - time.monotonic())
+        if not pub.wait_for_all_acked(rclpy.duration.Duration(seconds=left)):
+            print(f'{node.get_name()}: not every reader acknowledged {pub.topic_name} within '
+                  f'{DELIVERY_TIMEOUT:g} s of the stop; a recorder may lack its last messages',
+                  file=sys.stderr, flush=True)
+
+
 def run_nodes(makers, args=None):
     """init / try / finally destroy_node() and try_shutdown(), as ros2/demos' demo_nodes_py, for
     the nodes that makers [(name, factory)] build, in one executor.
@@ -187,9 +206,11 @@ def run_nodes(makers, args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        deadline = time.monotonic() + DELIVERY_TIMEOUT
         for node in reversed(nodes):
             if hasattr(node, 'on_shutdown'):
                 node.on_shutdown()
+            wait_until_delivered(node, deadline)
             executor.remove_node(node)
             node.destroy_node()
         rclpy.try_shutdown()

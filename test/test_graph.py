@@ -113,10 +113,15 @@ def test_controller_answers_each_state_with_the_command_its_core_computes(ros, t
                           Measurement(np.array([q]), np.array([qd]), np.zeros(1), np.zeros(1)))
             expected.append(u[0])
             spin_until(ros, lambda: len(commands) > k, processes=procs)   # lock-step: one at a time
-        spin_until(ros, lambda: len(internal) >= steps, processes=procs)
+        last = (steps - 1) * h_ns
+        spin_until(ros, lambda: internal and common.ns_from_time(internal[-1].header.stamp) == last, processes=procs)
     np.testing.assert_allclose([c.data for c in commands], expected, rtol=1e-12, atol=1e-12)
-    assert [m.controller for m in internal] == [kind] * steps
-    np.testing.assert_allclose([m.command[0] for m in internal], expected, rtol=1e-12, atol=1e-12)
+    # The state topic's first messages may precede its writer's discovery of our reader (volatile
+    # QoS: those are never sent); from there on it is every step, in order, with the command sent.
+    got = [common.ns_from_time(m.header.stamp) // h_ns for m in internal]
+    assert got == list(range(steps - len(got), steps)) and len(got) >= steps // 2, got
+    assert [m.controller for m in internal] == [kind] * len(got)
+    np.testing.assert_allclose([m.command[0] for m in internal], expected[steps - len(got):], rtol=1e-12, atol=1e-12)
     for e in (sub_cmd, sub_state):
         ros.destroy_subscription(e)
     for e in (pub_state, pub_ref):

@@ -62,6 +62,20 @@ def spin_until(node, condition, timeout=30.0, processes=()):
                          '\n'.join(f'--- {p.name}\n{p.log_tail()}' for p in processes))
 
 
+def until_answered(node, publish, answered, processes=(), resend_every=1.0, timeout=30.0):
+    """publish(), then spin until answered(); publish() again every resend_every s meanwhile, as the
+    lock-step plant re-announces a sample. A node's first answers may go out before its writer has
+    discovered our reader (volatile QoS: they are never sent), and a node answers a repeated sample."""
+    deadline = time.monotonic() + timeout
+    while True:
+        publish()
+        try:
+            return spin_until(node, answered, min(resend_every, deadline - time.monotonic()), processes)
+        except AssertionError:
+            if time.monotonic() >= deadline:
+                raise
+
+
 def wait_matched(node, entities, timeout=30.0, processes=()):
     """Wait until every publisher has a subscriber and every subscription a publisher."""
     def ok():

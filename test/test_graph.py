@@ -11,7 +11,7 @@ import pytest
 
 import graph  # noqa: F401  (sets this run's ROS domain before rclpy starts)
 from conftest import REPO, SINGLE_LINK
-from graph import nodes, ros_args, spin_until, wait_counts, wait_matched
+from graph import nodes, ros_args, spin_until, until_answered, wait_counts, wait_matched
 
 rclpy = pytest.importorskip('rclpy')
 from builtin_interfaces.msg import Time  # noqa: E402
@@ -107,12 +107,12 @@ def test_controller_answers_each_state_with_the_command_its_core_computes(ros, t
             ref = Reference(name=['joint1'], position=[1.26 + 0.01 * k], velocity=[-0.5], acceleration=[0.2])
             ref.header.stamp = stamp
             pub_ref.publish(ref)
-            pub_state.publish(common.joint_state(stamp, ['joint1'], [q], [qd]))
+            state = common.joint_state(stamp, ['joint1'], [q], [qd])
             u = core.step(k * h_ns * 1e-9, h_ns * 1e-9 if k else 0.0,
                           CoreReference(np.array(ref.position), np.array(ref.velocity), np.array(ref.acceleration)),
                           Measurement(np.array([q]), np.array([qd]), np.zeros(1), np.zeros(1)))
             expected.append(u[0])
-            spin_until(ros, lambda: len(commands) > k, processes=procs)   # lock-step: one at a time
+            until_answered(ros, lambda: pub_state.publish(state), lambda: len(commands) > k, procs)   # lock-step
         last = (steps - 1) * h_ns
         spin_until(ros, lambda: internal and common.ns_from_time(internal[-1].header.stamp) == last, processes=procs)
     np.testing.assert_allclose([c.data for c in commands], expected, rtol=1e-12, atol=1e-12)

@@ -9,7 +9,7 @@ import pytest
 
 import graph  # noqa: F401  (this run's ROS domain)
 from conftest import SINGLE_LINK
-from graph import nodes, ros_args, spin_until, wait_counts, wait_matched
+from graph import nodes, ros_args, spin_until, until_answered, wait_counts, wait_matched
 
 rclpy = pytest.importorskip('rclpy')
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
@@ -154,11 +154,10 @@ def test_controller_rejects_bad_states_and_references_without_corrupting_its_wei
 
         def good(k):
             pub_ref.publish(ref(k))
-            pub_state.publish(state(k))
             expected.append(core.step(k * h * 1e-9, h * 1e-9 if k else 0.0,
                                       CoreReference(np.array([1.3]), np.array([0.1]), np.array([0.0])),
                                       Measurement(np.array([1.2]), np.array([0.05]), None, None))[0])
-            spin_until(ros, lambda: len(commands) == len(expected), processes=procs)
+            until_answered(ros, lambda: pub_state.publish(state(k)), lambda: len(commands) == len(expected), procs)
         for k in range(5):
             good(k)
         pub_state.publish(state(5, position=(math.nan,)))               # NaN position

@@ -163,8 +163,9 @@ DELIVERY_TIMEOUT = 3.0
 
 def wait_until_delivered(node, deadline):
     """Before a node's publishers go, wait until every reliable reader has acknowledged what they
-    sent. A reader that lost a packet gets it again only while the writer lives: without this, a
-    controller that stops first takes its last commands with it, and the recorder's bag ends early."""
+    sent. What a reader has not acknowledged can be sent again only while its writer lives: without
+    this, a controller that stops first takes its last commands with it and the recorder's bag ends
+    early."""
     for pub in list(node.publishers):
         left = max(0.0, deadline - time.monotonic())
         if not pub.wait_for_all_acked(rclpy.duration.Duration(seconds=left)):

@@ -1,5 +1,6 @@
 """The container: the graph's nodes in one process (fjedr_ros/nodes/container.py)."""
 import json
+import os
 import subprocess
 import sys
 
@@ -52,6 +53,17 @@ def test_a_container_refuses_a_node_with_an_invalid_parameter_and_names_it(tmp_p
                         *ros_args(SINGLE_LINK, bad)], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2, p.stderr
     assert 'metrics: refusing to start' in p.stderr and "'metrics.window_start'" in p.stderr
+
+
+@pytest.mark.parametrize('value', ['soon', '-1', 'nan', '61'])
+def test_nodes_refuse_a_delivery_timeout_that_is_not_seconds(value):
+    """FJEDR_DELIVERY_TIMEOUT: how long a stopping node waits for its readers; a bad one is named."""
+    env = {**os.environ, 'FJEDR_DELIVERY_TIMEOUT': value}
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.nodes.container', 'plant_simulator', 'metrics',
+                        *ros_args(SINGLE_LINK)], capture_output=True, text=True, timeout=60, env=env)
+    assert p.returncode == 2, p.stderr
+    assert 'plant_simulator, metrics: refusing to start' in p.stderr
+    assert f"FJEDR_DELIVERY_TIMEOUT is '{value}'" in p.stderr and 'from 0 to 60' in p.stderr
 
 
 @pytest.mark.parametrize('names, says', [

@@ -1,6 +1,7 @@
 """What every fjedr_ros node shares: parameters from the core's specs, topics, QoS, stamps, main()."""
 import array
 import math
+import os
 import signal
 import sys
 import time
@@ -140,7 +141,6 @@ def make_executor():
     """rclpy's EventsExecutor (experimental in Jazzy, C++): it halves the CPU each message costs a
     node against the SingleThreadedExecutor, which FJEDR_EXECUTOR=single brings back
     (docs/lockstep_graph.md has both, measured)."""
-    import os
     if os.environ.get('FJEDR_EXECUTOR', 'events') != 'single':
         try:
             from rclpy.experimental import EventsExecutor
@@ -157,20 +157,38 @@ def run_node(make_node, name, args=None):
 
 
 # How long a stopping process waits, over all its nodes, for its reliable readers to acknowledge
-# what it published (well within the launcher's SIGINT grace period).
+# what it published (well within the launcher's SIGINT grace period); FJEDR_DELIVERY_TIMEOUT sets it.
 DELIVERY_TIMEOUT = 3.0
+DELIVERY_TIMEOUT_MAX = 60.0
 
 
-def wait_until_delivered(node, deadline):
+def delivery_timeout():
+    """FJEDR_DELIVERY_TIMEOUT in seconds (0: do not wait), else DELIVERY_TIMEOUT; ValueError naming it."""
+    text = os.environ.get('FJEDR_DELIVERY_TIMEOUT', '').strip()
+    if not text:
+        return DELIVERY_TIMEOUT
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0.0 <= value <= DELIVERY_TIMEOUT_MAX:
+        raise ValueError(f"environment variable FJEDR_DELIVERY_TIMEOUT is '{text}': give the seconds a stopping "
+                         f"node waits for its readers' acknowledgements, from 0 to {DELIVERY_TIMEOUT_MAX:g}")
+    return value
+
+
+def wait_until_delivered(node, deadline, timeout):
     """Before a node's publishers go, wait until every reliable reader has acknowledged what they
     sent. What a reader has not acknowledged can be sent again only while its writer lives: without
     this, a controller that stops first takes its last commands with it and the recorder's bag ends
     early."""
+    if timeout <= 0.0:
+        return
     for pub in list(node.publishers):
         left = max(0.0, deadline - time.monotonic())
         if not pub.wait_for_all_acked(rclpy.duration.Duration(seconds=left)):
             print(f'{node.get_name()}: not every reader acknowledged {pub.topic_name} within '
-                  f'{DELIVERY_TIMEOUT:g} s of the stop; a recorder may lack its last messages',
+                  f'{timeout:g} s of the stop; a recorder may lack its last messages',
                   file=sys.stderr, flush=True)
 
 
@@ -184,6 +202,11 @@ def run_nodes(makers, args=None):
     stop in the reverse order of makers: the first (a recorder) takes what the others said last.
     Returns the exit status: 2 when a node refused its parameters (the ones made before it stop).
     """
+    try:
+        timeout = delivery_timeout()
+    except ValueError as exc:
+        print(f'{", ".join(name for name, _ in makers)}: refusing to start: {exc}', file=sys.stderr, flush=True)
+        return 2
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -207,11 +230,11 @@ def run_nodes(makers, args=None):
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        deadline = time.monotonic() + DELIVERY_TIMEOUT
+        deadline = time.monotonic() + timeout
         for node in reversed(nodes):
             if hasattr(node, 'on_shutdown'):
                 node.on_shutdown()
-            wait_until_delivered(node, deadline)
+            wait_until_delivered(node, deadline, timeout)
             executor.remove_node(node)
             node.destroy_node()
         rclpy.try_shutdown()

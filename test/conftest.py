@@ -23,8 +23,8 @@ def two_link_config():
 
 
 @pytest.fixture(scope='module')
-def ros():
-    """A probe node in this test run's ROS domain (graph.py sets it), for topic-level tests."""
+def probe_node():
+    """A probe node in this test run's ROS domain (graph.py sets it), shared by a module's tests."""
     import graph  # noqa: F401
     import rclpy
     rclpy.init()
@@ -32,6 +32,19 @@ def ros():
     yield node
     node.destroy_node()
     rclpy.try_shutdown()
+
+
+@pytest.fixture
+def ros(probe_node):
+    """The probe node for one topic-level test. The endpoints the test makes are destroyed when it
+    ends, passed or failed: one left behind would change the next test's graph counts."""
+    node = probe_node
+    kinds = ('publisher', 'subscription', 'client')
+    before = {kind: set(map(id, getattr(node, kind + 's'))) for kind in kinds}
+    yield node
+    for kind in kinds:
+        for entity in [e for e in getattr(node, kind + 's') if id(e) not in before[kind]]:
+            getattr(node, 'destroy_' + kind)(entity)
 
 
 def plant_from(config, **plant_overrides):

@@ -38,7 +38,6 @@ class Answerer:
         self.subs = [ros.create_subscription(JointState, common.JOINT_STATES, self._state, common.DATA_QOS),
                      ros.create_subscription(ActuatorState, common.ACTUATOR, self.actuator.append, common.DATA_QOS),
                      ros.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 10)]
-        self.ros = ros
 
     def _state(self, msg):
         self.states.append(msg)
@@ -52,11 +51,6 @@ class Answerer:
 
     def values(self):
         return {kv.key: kv.value for kv in self.diagnostics[-1].values} if self.diagnostics else {}
-
-    def close(self):
-        self.ros.destroy_publisher(self.pub)
-        for s in self.subs:
-            self.ros.destroy_subscription(s)
 
 
 def _bridge_args(emulator, **params):
@@ -89,7 +83,6 @@ def test_the_port_vanishing_holds_zero_volts_and_recovers_with_zero_until_a_fres
             spin_until(ros, lambda: any(m.applied[0] > 0 for m in a.actuator[resumed:]), processes=procs)
             log = procs[0].log_path.read_text()
     finally:
-        a.close()
         emulator.stop()
     assert lost.level in (2, b'\x02') and 'board not connected' in lost.message        # ERROR, named
     assert 'lost the board' in log and 'the board is back' in log
@@ -122,7 +115,6 @@ def test_the_board_stops_the_motor_when_the_bridge_stops_talking(ros, tmp_path, 
             procs[0].process.wait(10)
             time.sleep(0.3)
     finally:
-        a.close()
         emulator.stop()
     events = emulator.events()
     last_command = max(e['t'] for e in events if e['cause'] == 'command')
@@ -151,7 +143,6 @@ def test_line_faults_are_counted_reported_and_never_a_wrong_voltage(ros, tmp_pat
             values = a.values()
             assert procs[0].process.poll() is None                  # no crash
     finally:
-        a.close()
         emulator.stop()
     assert int(values['link_bad_checksums']) >= 1
     assert int(values['link_out_of_order']) == 2                  # the old sequence number and the duplicate

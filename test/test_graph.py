@@ -49,9 +49,6 @@ def test_plant_turns_a_20_V_command_into_12_V_applied(ros, tmp_path):
     assert applied[0].data == 12.0
     assert list(actuator[0].command) == [20.0] and list(actuator[0].applied) == [12.0]
     assert list(actuator[0].saturated) == [True]
-    for sub in (sub_applied, sub_act, sub_states):
-        ros.destroy_subscription(sub)
-    ros.destroy_publisher(command)
 
 
 def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
@@ -72,8 +69,6 @@ def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
         spin_until(ros, lambda: len(refs) >= len(expected), processes=procs)
         time.sleep(0.2)
         rclpy.spin_once(ros, timeout_sec=0.05)
-    ros.destroy_subscription(sub)
-    ros.destroy_publisher(clock)
     assert [common.ns_from_time(m.header.stamp) for m in refs] == expected     # in order
     w = 2 * math.pi / 5
     for msg in refs:
@@ -122,10 +117,6 @@ def test_controller_answers_each_state_with_the_command_its_core_computes(ros, t
     assert got == list(range(steps - len(got), steps)) and len(got) >= steps // 2, got
     assert [m.controller for m in internal] == [kind] * len(got)
     np.testing.assert_allclose([m.command[0] for m in internal], expected[steps - len(got):], rtol=1e-12, atol=1e-12)
-    for e in (sub_cmd, sub_state):
-        ros.destroy_subscription(e)
-    for e in (pub_state, pub_ref):
-        ros.destroy_publisher(e)
 
 
 @pytest.mark.parametrize('kind', ['dafc', 'fat'])
@@ -167,9 +158,6 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, kind):
     final = indexes[-1]
     for key, values in batch_indexes.items():
         assert getattr(final, key)[0] == pytest.approx(values[0], rel=1e-9, abs=1e-12)
-    for e in (sub_truth, sub_act, sub_idx):
-        ros.destroy_subscription(e)
-    ros.destroy_publisher(start)
 
 
 def test_node_refuses_an_invalid_parameter_and_names_it(tmp_path):

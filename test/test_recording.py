@@ -54,8 +54,6 @@ def _record(ros, tmp_path, storage, stop_signal, expect_clean=True):
         if expect_clean:
             assert procs[0].process.returncode == 0, procs[0].log_tail()
         log = procs[0].log_path.read_text()
-    for pub in pubs.values():
-        ros.destroy_publisher(pub)
     return bag, sent, log
 
 

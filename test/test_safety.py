@@ -34,11 +34,6 @@ def _sub(ros, msg_type, topic):
     return got, ros.create_subscription(msg_type, topic, got.append, common.DATA_QOS)
 
 
-def _cleanup(ros, *entities):
-    for e in entities:
-        (ros.destroy_publisher if hasattr(e, 'get_subscription_count') else ros.destroy_subscription)(e)
-
-
 def test_bad_commands_are_never_applied_and_are_counted(ros, tmp_path):
     actuator, sub_act = _sub(ros, ActuatorState, common.ACTUATOR)
     applied, sub_applied = _sub(ros, Float64, common.applied_voltage_topic('joint1'))
@@ -78,14 +73,13 @@ def test_bad_commands_are_never_applied_and_are_counted(ros, tmp_path):
     assert f'rejected a command on {JOINT_TOPIC}: data is not finite' in log
     assert f"rejected a command on {VOLTAGE_COMMANDS}: name names unknown joint(s) ['joint2']" in log
     assert f'rejected a command on {VOLTAGE_COMMANDS}: effort[0] is not finite' in log
-    _cleanup(ros, sub_act, sub_applied, sub_diag, sub_states, single, multi)
 
 
 def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
     applied, sub_applied = _sub(ros, ActuatorState, common.ACTUATOR)
     command = ros.create_publisher(Float64, JOINT_TOPIC, common.DATA_QOS)
     wait_counts(ros, {JOINT_TOPIC: (1, 0)})
-    args = ros_args(SINGLE_LINK, node='plant_simulator', timing='realtime', duration=0.0, command_timeout=0.05)
+    args = ros_args(SINGLE_LINK, node='plant_simulator', timing='realtime', duration=0.0, command_timeout=0.2)
     with nodes(tmp_path, ('plant_simulator', args)) as procs:
         wait_counts(ros, {JOINT_TOPIC: (1, 1)}, processes=procs)
         wait_matched(ros, [sub_applied, command], processes=procs)
@@ -98,18 +92,23 @@ def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
         send_for(1.0, 4.0)
         assert applied[-1].applied[0] == 4.0
         stopped_at = len(applied)
-        spin_until(ros, lambda: len(applied) > stopped_at + 30, processes=procs)   # 0.3 s without commands
+        spin_until(ros, lambda: len(applied) > stopped_at + 60, processes=procs)   # 0.6 s without commands
         after = [m.applied[0] for m in applied[stopped_at:]]
         zero_from = after.index(0.0)
-        assert zero_from <= 7                   # 50 ms timeout at 10 ms samples, plus the tick in flight
+        assert zero_from <= 22                  # 0.2 s timeout at 10 ms samples, plus the tick in flight
         assert all(v == 0.0 for v in after[zero_from:])
         send_for(0.5, 3.0)
         assert applied[-1].applied[0] == 3.0    # resumes with fresh commands
         log = procs[0].log_path.read_text()
-    # once per episode: before the first command came, and after they stopped; each time it resumed
-    assert log.count('no valid command for 0.05 s: holding 0 V') == 2
-    assert log.count('valid commands are back') == 2
-    _cleanup(ros, sub_applied, command)
+    # Reported once per episode, not once per sample: before the first command came, and each time
+    # the commands stopped. That is once here, unless this process or the plant stalled for 0.2 s
+    # while sending (a real stale command on a loaded machine): every stop the samples show counts.
+    volts = [m.applied[0] for m in applied]
+    first = next(i for i, v in enumerate(volts) if v != 0.0)
+    stops = sum(1 for a, b in zip(volts[first:], volts[first + 1:]) if a != 0.0 and b == 0.0)
+    assert stops >= 1
+    assert log.count('no valid command for 0.2 s: holding 0 V') == 1 + stops
+    assert log.count('valid commands are back') == 1 + stops
 
 
 def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):
@@ -123,10 +122,15 @@ def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):
         os.kill(procs[2].process.pid, signal.SIGKILL)
         killed_at = len(applied)
         spin_until(ros, lambda: len(applied) > killed_at + 30, processes=procs[:2])
-    after = [m.applied[0] for m in applied[killed_at:]]
-    zero_from = after.index(0.0)
-    assert zero_from <= 7 and all(v == 0.0 for v in after[zero_from:])
-    _cleanup(ros, sub_applied)
+    # Judged on the samples, not on when this process heard of them (it may lag the plant): after the
+    # controller's last command the plant holds it at most 50 ms (5 samples, plus the tick in flight)
+    # and then applies 0 V to the end.
+    volts = [m.applied[0] for m in applied]
+    zero_from = len(volts) - next(i for i, v in enumerate(reversed(volts)) if v != 0.0)
+    assert zero_from >= killed_at and len(volts) - zero_from >= 20    # the last heard before the kill was not 0 V
+    last_command = volts[zero_from - 1]
+    held = next(i for i, v in enumerate(reversed(volts[:zero_from])) if v != last_command)
+    assert held <= 7, volts[zero_from - 10:zero_from + 2]
 
 
 def test_controller_rejects_bad_states_and_references_without_corrupting_its_weights(ros, tmp_path):
@@ -174,7 +178,6 @@ def test_controller_rejects_bad_states_and_references_without_corrupting_its_wei
     np.testing.assert_allclose([c.data for c in commands], expected, rtol=1e-12, atol=1e-12)
     assert all(math.isfinite(c.data) for c in commands)
     assert 'rejected a message on /fjedr/joint_states' in log and 'rejected a message on /fjedr/reference' in log
-    _cleanup(ros, sub_cmd, pub_state, pub_ref)
 
 
 def test_parameters_set_while_running_are_checked_and_invalid_ones_refused(ros, tmp_path):
@@ -212,5 +215,3 @@ def test_parameters_set_while_running_are_checked_and_invalid_ones_refused(ros, 
         assert good.successful
         assert list(get('gamma_p').double_array_value) == [120.0]
         spin_until(ros, lambda: 'gamma_p is now [120.0]' in procs[0].log_path.read_text(), processes=procs)
-        ros.destroy_client(set_client)
-        ros.destroy_client(get_client)

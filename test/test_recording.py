@@ -110,6 +110,33 @@ def test_a_cleanly_closed_bag_keeps_no_journal(ros, tmp_path):
     assert not (bag / JOURNAL).exists()
 
 
+def test_the_recorder_takes_what_a_node_published_before_their_match(ros, tmp_path):
+    """The nodes' publishers offer transient-local, which the recorder asks for: what they published
+    before its reader matched is recorded too. A volatile publisher is still matched, from then on."""
+    bag = tmp_path / 'bag'
+    durable = ros.create_publisher(Float64, '/rt/durable', common.PUBLISH_QOS)
+    volatile = ros.create_publisher(Float64, '/rt/volatile', common.DATA_QOS)
+    wait_counts(ros, {'/rt/durable': (1, 0), '/rt/volatile': (1, 0)})
+    for k in range(5):              # nobody listens yet
+        durable.publish(Float64(data=float(k)))
+        volatile.publish(Float64(data=float(k)))
+    args = ros_args(node='recorder', output=str(bag), storage='mcap', topics="['/rt/*']", joint_names='[a]')
+    with nodes(tmp_path, ('recorder', args)) as procs:
+        spin_until(ros, lambda: durable.get_subscription_count() == 1 and volatile.get_subscription_count() == 1,
+                   processes=procs)
+        for k in range(5, 10):
+            durable.publish(Float64(data=float(k)))
+            volatile.publish(Float64(data=float(k)))
+        for pub in (durable, volatile):
+            assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
+        procs[0].process.send_signal(signal.SIGINT)
+        procs[0].process.wait(timeout=30)
+        assert procs[0].process.returncode == 0, procs[0].log_tail()
+    got = _read(bag)
+    assert [m.data for _, m in got['/rt/durable']] == [float(k) for k in range(10)]
+    assert [m.data for _, m in got['/rt/volatile']] == [float(k) for k in range(5, 10)]
+
+
 def test_the_recorder_refuses_to_overwrite_a_bag(tmp_path):
     existing = tmp_path / 'bag'
     existing.mkdir()

@@ -62,13 +62,13 @@ class ActuatorNode(Node):
         self.last_valid_command = None   # this node's clock at the last valid command (ns)
         self.timed_out = False
 
-        qos = common.DATA_QOS
-        self.pub_joints = self.create_publisher(JointState, common.JOINT_STATES, qos)
-        self.pub_motors = self.create_publisher(JointState, common.MOTOR_STATES, qos)
-        self.pub_actuator = self.create_publisher(ActuatorState, common.ACTUATOR, qos)
-        self.pub_applied = [self.create_publisher(Float64, common.applied_voltage_topic(j), qos)
+        qos, offered = common.DATA_QOS, common.PUBLISH_QOS
+        self.pub_joints = self.create_publisher(JointState, common.JOINT_STATES, offered)
+        self.pub_motors = self.create_publisher(JointState, common.MOTOR_STATES, offered)
+        self.pub_actuator = self.create_publisher(ActuatorState, common.ACTUATOR, offered)
+        self.pub_applied = [self.create_publisher(Float64, common.applied_voltage_topic(j), offered)
                             for j in self.names]
-        self.pub_clock = self.create_publisher(Clock, common.CLOCK, qos)
+        self.pub_clock = self.create_publisher(Clock, common.CLOCK, offered)
         for i, joint in enumerate(self.names):
             self.create_subscription(Float64, common.voltage_command_topic(joint),
                                      lambda msg, i=i: self.on_joint_command(i, msg), qos)

@@ -1,7 +1,8 @@
 """recorder: writes the experiment's topics into a rosbag2 bag with rosbags (MCAP or SQLite3).
 
 Subscribes, raw, to every topic that matches `topics` (names or shell patterns; new topics are
-picked up as they appear) with reliable, deep QoS, and writes the CDR bytes as they came, with the
+picked up once they have a publisher) with reliable, deep QoS, transient-local where every publisher
+offers it (as the fjedr_ros nodes do), and writes the CDR bytes as they came, with the
 message definitions (fjedr_msgs included) so that `ros2 bag info/play` and rosbags' AnyReader read
 the bag. It refuses an existing output folder. On SIGINT or SIGTERM it takes what DDS still holds,
 closes the bag (metadata.yaml) and says how many messages it recorded per topic. Every message also
@@ -15,6 +16,7 @@ from fnmatch import fnmatch
 from pathlib import Path
 
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from ..bags import typestore
@@ -29,6 +31,16 @@ STORAGE = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 def message_class(msgtype):
     package, _, name = msgtype.split('/')
     return getattr(importlib.import_module(f'{package}.msg'), name)
+
+
+def recording_qos(offered):
+    """The reader's QoS for a topic whose publishers offer these durabilities: transient-local when
+    all of them offer it (so that what they sent before the match is recorded too), else volatile,
+    which matches any publisher (a transient-local reader would not match a volatile writer)."""
+    durable = all(d == DurabilityPolicy.TRANSIENT_LOCAL for d in offered)
+    return QoSProfile(depth=common.DATA_QOS.depth, reliability=common.DATA_QOS.reliability,
+                      history=common.DATA_QOS.history,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if durable else DurabilityPolicy.VOLATILE)
 
 
 class Recorder(Node):
@@ -54,6 +66,9 @@ class Recorder(Node):
         for name, types in self.get_topic_names_and_types():
             if name in self.topics or not any(fnmatch(name, pattern) for pattern in self.patterns):
                 continue
+            offered = [info.qos_profile.durability for info in self.get_publishers_info_by_topic(name)]
+            if not offered:
+                continue   # only readers so far: nothing to record, and no QoS to match yet
             msgtype = types[0]
             try:
                 cls = message_class(msgtype)
@@ -65,7 +80,7 @@ class Recorder(Node):
             self.topics[name] = [connection, 0]
             self.journal.connection(name, msgtype)
             self.create_subscription(cls, name, lambda data, name=name: self.on_message(name, data),
-                                     common.DATA_QOS, raw=True)
+                                     recording_qos(offered), raw=True)
 
     def on_message(self, name, data):
         entry = self.topics[name]

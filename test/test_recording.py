@@ -114,7 +114,7 @@ def test_the_recorder_takes_what_a_node_published_before_their_match(ros, tmp_pa
     """The nodes' publishers offer transient-local, which the recorder asks for: what they published
     before its reader matched is recorded too. A volatile publisher is still matched, from then on."""
     bag = tmp_path / 'bag'
-    durable = ros.create_publisher(Float64, '/rt/durable', common.PUBLISH_QOS)
+    durable = ros.create_publisher(Float64, '/rt/durable', common.DURABLE_QOS)
     volatile = ros.create_publisher(Float64, '/rt/volatile', common.DATA_QOS)
     wait_counts(ros, {'/rt/durable': (1, 0), '/rt/volatile': (1, 0)})
     for k in range(5):              # nobody listens yet

@@ -62,7 +62,7 @@ class ActuatorNode(Node):
         self.last_valid_command = None   # this node's clock at the last valid command (ns)
         self.timed_out = False
 
-        qos, offered = common.DATA_QOS, common.PUBLISH_QOS
+        qos, offered = common.DATA_QOS, common.DURABLE_QOS
         self.pub_joints = self.create_publisher(JointState, common.JOINT_STATES, offered)
         self.pub_motors = self.create_publisher(JointState, common.MOTOR_STATES, offered)
         self.pub_actuator = self.create_publisher(ActuatorState, common.ACTUATOR, offered)

@@ -26,14 +26,14 @@ from ..topics import (ACTUATOR, CLOCK, GROUND_TRUTH, INDEXES, JOINT_STATES, MOTO
 # which are outside the loop and may fall behind under load, must lose nothing. Keep-last with a
 # depth of 10,000 samples (100 s at 100 Hz) keeps what a slow reader has not acknowledged, and
 # unlike keep-all it never makes publish() block and then fail, which would stop the plant.
-DATA_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+_DATA = dict(depth=10000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+DATA_QOS = QoSProfile(**_DATA)
 # What the nodes' publishers offer: the same, and transient-local. A writer can match a reader some
 # milliseconds after the reader's node saw the writer (discovery is not symmetric), and a volatile
 # writer never sends what it published before: the recorder, which asks for transient-local, gets
 # those first samples all the same. Every node's own subscription stays volatile (DATA_QOS): a
 # restarted plant must never act on old commands.
-PUBLISH_QOS = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+DURABLE_QOS = QoSProfile(**_DATA, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 _ROS_TYPES = {'double': Parameter.Type.DOUBLE, 'integer': Parameter.Type.INTEGER, 'bool': Parameter.Type.BOOL,
               'string': Parameter.Type.STRING, 'double[]': Parameter.Type.DOUBLE_ARRAY,

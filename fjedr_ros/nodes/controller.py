@@ -41,9 +41,9 @@ class ControllerNode(Node):
         self.rejected = 0
         self.warn = common.WarnEvery(self.get_logger())
         qos = common.DATA_QOS
-        self.pub_commands = [self.create_publisher(Float64, common.voltage_command_topic(j), common.PUBLISH_QOS)
+        self.pub_commands = [self.create_publisher(Float64, common.voltage_command_topic(j), common.DURABLE_QOS)
                              for j in self.names]
-        self.pub_state = self.create_publisher(ControllerState, '~/state', common.PUBLISH_QOS)
+        self.pub_state = self.create_publisher(ControllerState, '~/state', common.DURABLE_QOS)
         self.create_subscription(JointState, common.JOINT_STATES, self.on_state, qos)
         self.create_subscription(Reference, common.REFERENCE, self.on_reference, qos)
 

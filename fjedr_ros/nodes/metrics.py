@@ -34,7 +34,7 @@ class Metrics(Node):
         self.lost = 0
         self.samples = 0
         qos = common.DATA_QOS
-        self.pub = self.create_publisher(Indexes, common.INDEXES, common.PUBLISH_QOS)
+        self.pub = self.create_publisher(Indexes, common.INDEXES, common.DURABLE_QOS)
         self.create_subscription(JointState, p['joint_state_topic'], lambda m: self.on(self.states, m), qos)
         self.create_subscription(ActuatorState, common.ACTUATOR, lambda m: self.on(self.actuators, m), qos)
         self.create_subscription(Reference, common.REFERENCE, self.on_reference, qos)

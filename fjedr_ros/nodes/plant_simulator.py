@@ -34,7 +34,7 @@ class PlantSimulator(ActuatorNode):
         self.lockstep = p['timing'] == 'lockstep'
         self.x, _ = self.plant.rest_state(np.asarray(p['initial.positions'], dtype=float),
                                           hold_current=p['initial.hold_current'])
-        self.pub_truth = self.create_publisher(JointState, common.GROUND_TRUTH, common.PUBLISH_QOS)
+        self.pub_truth = self.create_publisher(JointState, common.GROUND_TRUTH, common.DURABLE_QOS)
         self.timer = None
         self.pending = None          # the messages of the sample awaiting its commands
         self.actuation = None        # what the actuator did at the previous sample, not yet published

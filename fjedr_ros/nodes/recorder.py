@@ -16,7 +16,7 @@ from fnmatch import fnmatch
 from pathlib import Path
 
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.qos import DurabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from ..bags import typestore
@@ -38,9 +38,7 @@ def recording_qos(offered):
     all of them offer it (so that what they sent before the match is recorded too), else volatile,
     which matches any publisher (a transient-local reader would not match a volatile writer)."""
     durable = all(d == DurabilityPolicy.TRANSIENT_LOCAL for d in offered)
-    return QoSProfile(depth=common.DATA_QOS.depth, reliability=common.DATA_QOS.reliability,
-                      history=common.DATA_QOS.history,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if durable else DurabilityPolicy.VOLATILE)
+    return common.DURABLE_QOS if durable else common.DATA_QOS
 
 
 class Recorder(Node):

@@ -25,7 +25,7 @@ class TrajectoryGenerator(Node):
         p = common.load_parameters(self, TRAJECTORY_NODE)
         self.names = p['joint_names']
         self.trajectory = build_trajectory(p)
-        self.pub = self.create_publisher(Reference, common.REFERENCE, common.PUBLISH_QOS)
+        self.pub = self.create_publisher(Reference, common.REFERENCE, common.DURABLE_QOS)
         self.sent = deque(maxlen=8)     # the stamps (ns) published lately
         self.last_clock = None
         if self.get_parameter('use_sim_time').value:

@@ -12,13 +12,13 @@ def test_indexes_equal_hand_computation_on_a_known_signal():
     idx = compute_indexes(t, e, v, 12.0, h, (15.0, 30.0))
     inside = (t >= 15) & (t <= 30)
     assert idx['max_abs_e'][0] == pytest.approx(0.2, abs=1e-9)
-    # eq. (62): sqrt(1/T sum e^2 h) with T = 15 s; for 15 whole periods of 0.2 sin: 0.2/sqrt(2)
+    # the discrete RMS over the N = 1501 samples, T = N h; for 15 whole periods of 0.2 sin: 0.2/sqrt(2)
     assert idx['rms_e'][0] == pytest.approx(0.2 / np.sqrt(2), rel=1e-3)
-    assert idx['rms_e'][0] == pytest.approx(np.sqrt(np.sum(e[inside] ** 2) * h / 15.0), rel=1e-12)
+    assert idx['rms_e'][0] == pytest.approx(np.sqrt(np.mean(e[inside] ** 2)), rel=1e-12)
     assert idx['iae'][0] == pytest.approx(np.sum(np.abs(e[inside])) * h, rel=1e-12)
     assert idx['iae'][0] == pytest.approx(15 * 0.2 * 2 / np.pi, rel=1e-3)
     assert idx['peak_abs_v'][0] == 12.0
-    assert idx['rms_v'][0] == pytest.approx(np.sqrt((500 * 9 + 1001 * 144) * h / 15), rel=1e-12)
+    assert idx['rms_v'][0] == pytest.approx(np.sqrt((500 * 9 + 1001 * 144) / 1501), rel=1e-12)
     assert idx['saturation_fraction'][0] == pytest.approx(1001 / 1501, rel=1e-12)
 
 
@@ -58,4 +58,14 @@ def test_a_missed_sample_does_not_rescale_the_whole_rms():
     full = compute_indexes(t, np.ones((len(t), 1)), np.zeros((len(t), 1)), 12.0, 0.01, (15.0, 30.0))
     assert r['rms_e'][0] == pytest.approx(full['rms_e'][0], rel=1e-12)
     assert r['iae'][0] == pytest.approx(full['iae'][0], rel=1e-12)
-    assert r['rms_e'][0] == pytest.approx(np.sqrt(1501 * 0.01 / 15.0), rel=1e-12)
+    assert r['rms_e'][0] == pytest.approx(1.0, rel=1e-12)      # the RMS of a constant is that constant
+
+
+def test_the_rms_of_a_constant_is_that_constant():
+    """12 V held over the whole window (1501 samples of 15 <= t <= 30 s) has RMS 12 V, not the
+    12.004 V that dividing by the window's 15 s gives; likewise for e."""
+    t = np.arange(0, 3001) * 0.01
+    idx = compute_indexes(t, np.full((3001, 1), -0.3), np.full((3001, 1), 12.0), 12.0, 0.01, (15.0, 30.0))
+    assert idx['rms_v'][0] == pytest.approx(12.0, rel=1e-12)
+    assert idx['rms_v'][0] <= idx['peak_abs_v'][0]
+    assert idx['rms_e'][0] == pytest.approx(0.3, rel=1e-12)

@@ -1,12 +1,15 @@
 """Performance indexes over a time window: max|e|, RMS e by eq. (62), IAE, peak |v|, RMS v and
 the fraction of samples in saturation.
 
-Eq. (62): RMS = sqrt((1/T) sum_k e(k h)^2 h), T the window length, h the sample period, the sum over
-the samples with window_start <= t <= window_end. The accumulator takes samples one at a time (the
+RMS is the discrete RMS over the samples taken: sqrt(sum_k e(k h)^2 h / T) with T = N h for the N
+samples with window_start <= t <= window_end, so that the RMS of a constant is that constant. Eq. (62)
+divides by the window's length instead (15 s for 1501 samples: a bias of +0.03 %); see
+docs/parameters.md. The accumulator takes samples one at a time (the
 metrics node) or in blocks (the batch simulator, the report): the same code serves all three.
 Each sample may carry its own interval (the time since the previous sample) in place of h: a
 sample missed on a rig then leaves its neighbour to stand for both, as the integral that eq. (62)
-approximates would, instead of the whole sum being weighted by one interval.
+approximates would, instead of the whole sum being weighted by one interval; T is then the sum of
+the intervals.
 """
 import numpy as np
 
@@ -24,6 +27,7 @@ class IndexAccumulator:
         self.count = 0
         self._max_e = np.zeros(n)
         self._sum_e2 = np.zeros(n)
+        self._time = 0.0            # T: the time the samples in the window stand for
         self._sum_abs_e = np.zeros(n)
         self._max_v = np.zeros(n)
         self._sum_v2 = np.zeros(n)
@@ -49,6 +53,7 @@ class IndexAccumulator:
             return
         e, v, saturated, w = e[inside], v[inside], saturated[inside], w[inside][:, None]
         self.count += len(e)
+        self._time += float(np.sum(w))
         self._max_e = np.maximum(self._max_e, np.max(np.abs(e), axis=0))
         self._sum_e2 += np.sum(w * e ** 2, axis=0)
         self._sum_abs_e += np.sum(w * np.abs(e), axis=0)
@@ -65,15 +70,14 @@ class IndexAccumulator:
 
     def result(self):
         """The indexes, each a list with one value per joint."""
-        length = self.window[1] - self.window[0]
         if self.count == 0:
             raise ValueError(f'no sample fell in the index window {self.window} s')
         values = {
             'max_abs_e': self._max_e,
-            'rms_e': np.sqrt(self._sum_e2 / length),
+            'rms_e': np.sqrt(self._sum_e2 / self._time),
             'iae': self._sum_abs_e,
             'peak_abs_v': self._max_v,
-            'rms_v': np.sqrt(self._sum_v2 / length),
+            'rms_v': np.sqrt(self._sum_v2 / self._time),
             'saturation_fraction': self._saturated / self.count,
         }
         return {k: [float(x) for x in values[k]] for k in INDEX_NAMES}

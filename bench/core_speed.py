@@ -58,12 +58,13 @@ def main():
         wall, (result, _, _) = best_of(args.repeat, lambda: run_experiment(config, kind, DURATION))
         say(f'closed loop, {kind}: {wall:.3f} s wall = {DURATION / wall:.0f}x real time')
     plant = build_plant(config.nodes[PLANT_NODE])
-    voltages, x0 = result.v[:-1], result.states[0]
+    # the core holds the commands (its amplifier applies sat(u - phi)); LSODA gets the applied voltages
+    commands, voltages, x0 = result.u[:-1], result.v[:-1], result.states[0]
 
     def core():
         x, out = x0, [x0]
-        for k, v in enumerate(voltages):
-            x = plant.advance(k * H, x, v, H)
+        for k, u in enumerate(commands):
+            x = plant.advance(k * H, x, u, H)
             out.append(x)
         return np.array(out)
     core_wall, core_x = best_of(args.repeat, core)

@@ -16,11 +16,10 @@ def test_integrator_matches_lsoda_over_the_30_s_experiment():
     result, _, _ = run_experiment(config, 'fat', 30.0)
     assert np.max(np.abs(result.v)) == 12.0       # the run saturates
     plant = plant_from(config)
-    voltages = result.v[:-1]
     x0 = result.states[0]
-    core = core_replay(plant, x0, voltages, H)
+    core = core_replay(plant, x0, result.u[:-1], H)       # the commands, held; the plant's amplifier limits
     np.testing.assert_array_equal(core, result.states)   # the replay is the run itself
-    reference = zoh_replay(plant, x0, voltages, H)
+    reference = zoh_replay(plant, x0, result.v[:-1], H)     # the applied voltages (the step is at a sample)
     assert np.max(np.abs(core[:, 0] - reference[:, 0])) <= 1e-6
 
 
@@ -106,13 +105,13 @@ def test_vanishing_inductance_approaches_the_reduced_model(single_link_config):
     assert gaps[1] < gaps[0] / 100
 
 
-def test_actuator_saturates_and_adds_a_command_disturbance_before_the_limiter(single_link_config):
+def test_actuator_saturates_and_subtracts_a_command_disturbance_before_the_limiter(single_link_config):
     plant = plant_from(single_link_config)
     np.testing.assert_array_equal(plant.actuate(0.0, [20.0]), [12.0])
     np.testing.assert_array_equal(plant.actuate(0.0, [-5.0]), [-5.0])
     disturbed = plant_from(single_link_config, **{'disturbance.kind': 'step', 'disturbance.entry': 'command'})
-    np.testing.assert_array_equal(disturbed.actuate(14.99, [-50.0]), [-12.0])
-    np.testing.assert_array_equal(disturbed.actuate(15.0, [-50.0]), [10.0])   # -50 + 60
+    np.testing.assert_array_equal(disturbed.actuate(14.99, [50.0]), [12.0])
+    np.testing.assert_array_equal(disturbed.actuate(15.0, [50.0]), [-10.0])   # eq. (3)'s sign: 50 - 60
 
 
 def test_armature_disturbance_enters_eq_3(single_link_config):

@@ -34,6 +34,22 @@ def test_each_run_of_a_sweep_equals_its_single_run(kind, gain):
             assert indexes[key][i] == pytest.approx(value[0], rel=1e-9, abs=1e-12), (i, key)
 
 
+@pytest.mark.parametrize('entry', ['armature', 'command'])
+def test_a_sweep_splits_its_periods_at_each_runs_disturbance_start(entry):
+    """Runs whose steps start at different instants, between samples and at one: the batch splits a
+    period at every run's start and each run still equals its single run."""
+    amplitude = 3.0 if entry == 'armature' else 60.0
+    plant = {'disturbance.kind': 'step', 'disturbance.entry': entry, 'disturbance.amplitude': [amplitude]}
+    config = ExperimentConfig.from_files([SINGLE_LINK], {PLANT_NODE: plant})
+    starts = np.array([12.345, 15.0, 16.0071])
+    indexes, _, _ = run_sweep(config, 'fat', 3, {PLANT_NODE: {'disturbance.time': starts}}, 20.0)
+    for i, start in enumerate(starts):
+        single = ExperimentConfig.from_files([SINGLE_LINK], {PLANT_NODE: {**plant, 'disturbance.time': [start]}})
+        _, expected, _ = run_experiment(single, 'fat', 20.0)
+        for key, value in expected.items():
+            assert indexes[key][i] == pytest.approx(value[0], rel=1e-9, abs=1e-12), (i, key)
+
+
 def test_a_sweep_refuses_what_it_cannot_vary():
     config = ExperimentConfig.from_files([SINGLE_LINK])
     with pytest.raises(ParameterError, match="'plant_simulator.u_max' cannot be varied"):

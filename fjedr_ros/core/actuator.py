@@ -1,11 +1,16 @@
 """The actuator limiter, eqs. (10)-(11): the one place where a voltage is saturated."""
+import math
+
 import numpy as np
 
 
 def saturate(u, u_max):
     """sat(u) = clip(u, -u_max, u_max), eq. (10). Non-finite input is not a voltage: it maps to 0 V."""
     u = np.asarray(u, dtype=float)
-    # minimum/maximum rather than np.clip: the same values, a fraction of the cost on small arrays
+    # minimum/maximum rather than np.clip, and a finite sum rather than isfinite for the usual case:
+    # the same values, a fraction of the cost on the small arrays of a control step
+    if math.isfinite(u.sum()):
+        return np.minimum(np.maximum(u, -u_max), u_max)
     return np.where(np.isfinite(u), np.minimum(np.maximum(u, -u_max), u_max), 0.0)
 
 
@@ -30,13 +35,14 @@ def command_problem(value, limit):
 
 
 class Actuator:
-    """The amplifier seen from the command: v = sat(u + phi(t)), eq. (10), for a disturbance phi
-    that enters before the limiter (the paper's software-injected step). The plant and the rig
-    bridge share it, so there is one limiter."""
+    """The amplifier seen from the command: v = sat(u - phi(t)), eq. (10), for a disturbance phi
+    that enters before the limiter (the paper's software-injected step), with eq. (3)'s sign: a
+    positive phi opposes a positive voltage at either entry. The plant and the rig bridge share
+    it, so there is one limiter."""
 
     def __init__(self, u_max, command_disturbance):
         self.u_max = float(u_max)
         self.command_disturbance = command_disturbance
 
     def __call__(self, t, u):
-        return saturate(np.asarray(u, dtype=float) + self.command_disturbance(t), self.u_max)
+        return saturate(np.asarray(u, dtype=float) - self.command_disturbance(t), self.u_max)

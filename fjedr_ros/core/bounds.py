@@ -168,7 +168,7 @@ def analyse_run(config, kind, result, t0=None):
         else:
             q, qd = result.states[:, j], result.states[:, n + j]
             psi = np.array([controller.basis(np.full(n, a), np.full(n, b))[j] for a, b in zip(q, qd)])
-        limiter_input = result.u[:, j] + np.array([plant.command_disturbance(tk)[j] for tk in result.t])
+        limiter_input = result.u[:, j] - np.array([plant.command_disturbance(tk)[j] for tk in result.t])
         checks.append(dafc_bounds(t, np.stack([x1, x2], axis=1)[keep], ideal[keep], psi[keep], p, q_lyap, k_v,
                                   limiter_input[keep], plant.u_max, joint=j))
     return checks

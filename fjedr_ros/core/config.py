@@ -73,8 +73,9 @@ PLANT_PARAMS = (
           'rad', None, None, False, 'n'),
     Param('initial.hold_current', 'bool', 'Start with the gravity-holding armature current (else 0 A)'),
     Param('disturbance.kind', 'string', 'External disturbance phi(t)', choices=DISTURBANCE_KINDS),
-    Param('disturbance.entry', 'string', 'Where phi enters: the armature circuit, eq. (3), or the '
-          'command before the limiter', choices=DISTURBANCE_ENTRIES),
+    Param('disturbance.entry', 'string', 'Where phi enters, with eq. (3)\'s sign at both: the armature '
+          'circuit (v - phi drives it, eq. 3), or the command before the limiter (v = sat(u - phi))',
+          choices=DISTURBANCE_ENTRIES),
     Param('disturbance.amplitude', 'double[]', 'Disturbance amplitude', 'V', None, None, False, 'n'),
     Param('disturbance.time', 'double[]', 'Disturbance start time', 's', 0.0, None, False, 'n'),
     Param('disturbance.frequency', 'double', 'Frequency of a sine disturbance', 'Hz', 0.0, None),

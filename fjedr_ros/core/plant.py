@@ -1,16 +1,19 @@
 """The n-link flexible-joint electrically driven robot, eqs. (1)-(3).
 
-State x = [q, q_dot, theta_m, theta_m_dot, I_a] (five blocks of n). Input: the applied armature
-voltage v, held constant over a control period (zero-order hold). The actuator (`actuate`) turns a
-command u into v through the one limiter, adding a disturbance that enters before it if configured;
-a disturbance that enters the armature circuit, eq. (3), is part of `rhs`.
+State x = [q, q_dot, theta_m, theta_m_dot, I_a] (five blocks of n). Input: the command u, held
+over a control period (zero-order hold). The amplifier applies v(t) = sat(u - phi_command(t)) at
+every instant (`actuate`: the one limiter); a disturbance that enters the armature circuit,
+eq. (3), is part of `rhs`. Both follow eq. (3)'s sign. A period is integrated in pieces split at
+every start of a disturbance inside it, so that no integration step crosses a discontinuity.
 """
+import math
+from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
 
-from .actuator import Actuator
-from .disturbance import NO_DISTURBANCE
+from .actuator import Actuator, saturate
+from .disturbance import NO_DISTURBANCE, TIME_TOL
 from .errors import SimulationError
 from .integration import ETDRK4, LowRankETDRK4
 
@@ -45,6 +48,10 @@ class FJEDRPlant:
         self.armature_disturbance = armature_disturbance
         self.command_disturbance = command_disturbance
         self.actuate_command = Actuator(u_max, command_disturbance)
+        self._smooth = command_disturbance.kind == 'none' and armature_disturbance.kind == 'none'
+        self._starts = sorted(set(command_disturbance.starts + armature_disturbance.starts))
+        self._constant_phi = command_disturbance.piecewise_constant and armature_disturbance.piecewise_constant
+        self._phi_between_starts = {}    # for a piecewise-constant phi: (command, armature) phi, None if 0
         self.substeps = int(substeps)
         self.low_rank = bool(low_rank)   # False: the general path, for a test to compare
         self._steppers = {}
@@ -57,6 +64,10 @@ class FJEDRPlant:
 
     def rhs(self, t, x, v):
         """dx/dt for the applied voltage v (already through the actuator)."""
+        return self.rhs_net(x, v - self.armature_disturbance(t))
+
+    def rhs_net(self, x, net_voltage):
+        """dx/dt for the net armature voltage v - phi_armature, eq. (3)."""
         m = self.motors
         q, qd, th, thd, ia = self.split(x)
         coupling = m.stiffness * (m.gear_ratio * th - q)
@@ -64,8 +75,7 @@ class FJEDRPlant:
                        - self.robot.coriolis(q, qd) @ qd - self.robot.gravity(q))
         qdd = np.linalg.solve(self.robot.inertia(q), link_torque)
         thdd = (m.torque_constant * ia - m.rotor_damping * thd - m.gear_ratio * coupling) / m.rotor_inertia
-        iad = (v - self.armature_disturbance(t) - m.resistance * ia
-               - m.back_emf_constant * thd) / m.inductance
+        iad = (net_voltage - m.resistance * ia - m.back_emf_constant * thd) / m.inductance
         return np.concatenate([qd, qdd, thd, thdd, iad])
 
     def linear_part(self, q):
@@ -87,8 +97,33 @@ class FJEDRPlant:
 
     # -- actuator and time stepping ----------------------------------------------------------
     def actuate(self, t, u):
-        """The voltage the amplifier applies for command u: sat(u + phi_command(t)), eq. (10)."""
+        """The voltage the amplifier applies at the instant t for command u: sat(u - phi_command(t)),
+        eq. (10) with eq. (3)'s sign of phi."""
         return self.actuate_command(t, u)
+
+    def breakpoints(self, start, end):
+        """The instants inside (start, end) where a disturbance starts, in order."""
+        return [s for s in self._starts if start + TIME_TOL < s < end - TIME_TOL]
+
+    def net_armature_voltage(self, start, u):
+        """v - phi_armature on a piece of time from `start` without breakpoints, with u held:
+        an array where it is constant there, else a function of time."""
+        command, armature = self.command_disturbance, self.armature_disturbance
+        if self._smooth:
+            return saturate(u, self.u_max)
+        if self._constant_phi:
+            # phi changes only at its starts: one pair of values per stretch between them
+            stretch = bisect_right(self._starts, start + TIME_TOL)
+            phi = self._phi_between_starts.get(stretch)
+            if phi is None:
+                phi = tuple(None if not np.any(value) else value for value in (
+                    command.constant_on_segment(start), armature.constant_on_segment(start)))
+                self._phi_between_starts[stretch] = phi
+            v = saturate(u if phi[0] is None else u - phi[0], self.u_max)
+            return v if phi[1] is None else v - phi[1]
+        phi_command, phi_armature = command.on_segment(start), armature.on_segment(start)
+        u_max = self.u_max
+        return lambda tau: saturate(u - phi_command(tau), u_max) - phi_armature(tau)
 
     def input_matrix(self):
         """G with rhs = A x + G w for a robot of constant inertia (so C = 0, eq. (1)):
@@ -99,12 +134,12 @@ class FJEDRPlant:
         g[4 * n:, n:] = np.diag(1.0 / self.motors.inductance)
         return g
 
-    def _low_rank_stepper(self, h):
-        key = ('low_rank', h)
+    def _low_rank_stepper(self, h, constant_input):
+        key = ('low_rank', h, constant_input)
         if key not in self._steppers:
             n, g = self.n, self.input_matrix()
             a = self.linear_part(np.zeros(n))
-            if self.armature_disturbance.kind == 'none':   # v is then a constant input over the step
+            if constant_input:    # the net voltage is a constant input over the step
                 made = LowRankETDRK4(a, g[:, :n], h / self.substeps, g_u=g[:, n:])
             else:
                 made = LowRankETDRK4(a, g, h / self.substeps)
@@ -114,17 +149,19 @@ class FJEDRPlant:
     def _gravity_of_state(self, t, x):
         return self.robot.gravity(x[:self.n])
 
-    def _advance_low_rank(self, t, x, v, h):
-        """advance() for a robot of constant inertia: the same ETDRK4, with only gravity (and a
-        time-varying armature disturbance) as its nonlinear part."""
-        stepper = self._low_rank_stepper(h)
+    def _advance_low_rank(self, t, x, net, h):
+        """A piece for a robot of constant inertia: the same ETDRK4, with only gravity (and a
+        time-varying net armature voltage) as its nonlinear part."""
         n, gravity = self.n, self.robot.gravity
-        if self.armature_disturbance.kind == 'none':
-            w, u = self._gravity_of_state, v
-        else:
+        if callable(net):
+            stepper = self._low_rank_stepper(h, False)
+
             def w(tau, y):
-                return np.concatenate([gravity(y[:n]), v - self.armature_disturbance(tau)])
+                return np.concatenate([gravity(y[:n]), net(tau)])
             u = None
+        else:
+            stepper = self._low_rank_stepper(h, True)
+            w, u = self._gravity_of_state, net
         hs = h / self.substeps
         for i in range(self.substeps):
             x = stepper.step(t + i * hs, x, w, u)
@@ -151,25 +188,41 @@ class FJEDRPlant:
         self.refreshes += 1
         return made[:2]
 
-    def advance(self, t, x, v, h):
-        """The state after h seconds with v held (zero-order hold)."""
+    def advance(self, t, x, u, h):
+        """The state after h seconds with the command u held (zero-order hold); the amplifier
+        applies sat(u - phi_command) at every instant, so an already saturated voltage may be
+        given for u when no disturbance enters at the command."""
         x = np.asarray(x, dtype=float)
-        v = np.asarray(v, dtype=float)
-        if v.shape != (self.n,):
-            v = np.full(self.n, v)
-        if self.robot.constant_inertia and self.low_rank:
-            x = self._advance_low_rank(t, x, v, h)
+        u = np.asarray(u, dtype=float)
+        if u.shape != (self.n,):
+            u = np.full(self.n, u)
+        cuts = self.breakpoints(t, t + h) if self._starts else None
+        if not cuts:
+            x = self.advance_piece(t, x, u, h)
         else:
-            stepper, a = self._stepper(x, h)
-
-            def nonlinear(tau, y):
-                return self.rhs(tau, y, v) - a @ y
-
-            hs = h / self.substeps
-            for i in range(self.substeps):
-                x = stepper.step(t + i * hs, x, nonlinear)
-        if not np.isfinite(x).all():
+            edges = [t] + cuts + [t + h]
+            for start, end in zip(edges[:-1], edges[1:]):
+                x = self.advance_piece(start, x, u, end - start)
+        if not math.isfinite(x.sum()) and not np.isfinite(x).all():   # the first test is the cheap one
             raise SimulationError(f'the plant state became non-finite at t = {t + h:.6g} s')
+        return x
+
+    def advance_piece(self, t, x, u, h):
+        """advance() over a piece of time that holds no breakpoint."""
+        net = self.net_armature_voltage(t, u)
+        if self.robot.constant_inertia and self.low_rank:
+            return self._advance_low_rank(t, x, net, h)
+        stepper, a = self._stepper(x, h)
+        rhs_net = self.rhs_net
+        if callable(net):
+            def nonlinear(tau, y):
+                return rhs_net(y, net(tau)) - a @ y
+        else:
+            def nonlinear(tau, y):
+                return rhs_net(y, net) - a @ y
+        hs = h / self.substeps
+        for i in range(self.substeps):
+            x = stepper.step(t + i * hs, x, nonlinear)
         return x
 
     # -- equilibria and initial states ---------------------------------------------------------

@@ -1,7 +1,8 @@
 """The closed loop, sample by sample: measure, control, actuate (zero-order hold), integrate.
 
 At sample k (t_k = k h): the sensor reads x_k, the controller computes u_k, the actuator applies
-v_k = sat(u_k [+ phi]), and the plant advances to x_(k+1) with v_k held. The ROS graph runs the same
+v_k = sat(u_k [- phi(t_k)]), and the plant advances to x_(k+1) with u_k held (the amplifier
+applies sat(u_k - phi(t)) throughout the period). The ROS graph runs the same
 sequence over topics in lock-step mode.
 """
 from dataclasses import dataclass
@@ -61,7 +62,7 @@ def simulate(plant, controller, trajectory, sensor, duration, h, initial_positio
         else:
             weights[k], states[k] = state.weight_norm, x[:n]
         if k < steps:
-            x = plant.advance(tk, x, v, h)
+            x = plant.advance(tk, x, u, h)
     q = states[:, :n]
     if not keep_states:
         return SimulationResult(t, q_d, q, q_d - q, rec['u'], rec['v'], rec['estimate'], weights, None,

@@ -44,13 +44,13 @@ class IndependentLinks:
 class SweepPlant(FJEDRPlant):
     """The FJEDR plant of independent links, integrated block by block."""
 
-    def rhs(self, t, x, v):
+    def rhs_net(self, x, net_voltage):
         m = self.motors
         q, qd, th, thd, ia = self.split(x)
         coupling = m.stiffness * (m.gear_ratio * th - q)
         qdd = (coupling - self.link_friction * qd - self.robot.gravity(q)) / self.robot.inertias
         thdd = (m.torque_constant * ia - m.rotor_damping * thd - m.gear_ratio * coupling) / m.rotor_inertia
-        iad = (v - self.armature_disturbance(t) - m.resistance * ia - m.back_emf_constant * thd) / m.inductance
+        iad = (net_voltage - m.resistance * ia - m.back_emf_constant * thd) / m.inductance
         return np.concatenate([qd, qdd, thd, thdd, iad])
 
     def linear_blocks(self):
@@ -61,16 +61,16 @@ class SweepPlant(FJEDRPlant):
                                     self.link_friction[i:i + 1], self.u_max).linear_part(np.zeros(1))
                          for i in range(self.n)])
 
-    def advance(self, t, x, v, h):
+    def advance_piece(self, t, x, u, h):
         if h not in self._steppers:
             blocks = self.linear_blocks()
             self._steppers[h] = (ETDRK4(blocks, h / self.substeps), blocks)
         stepper, blocks = self._steppers[h]
         n = self.n
-        v = np.asarray(v, dtype=float)
+        net = self.net_armature_voltage(t, u)
 
         def nonlinear(tau, y):
-            full = self.rhs(tau, y.T.reshape(-1), v).reshape(5, n).T
+            full = self.rhs_net(y.T.reshape(-1), net(tau) if callable(net) else net).reshape(5, n).T
             return full - np.einsum('rij,rj->ri', blocks, y)
 
         y = np.asarray(x, dtype=float).reshape(5, n).T

@@ -3,8 +3,8 @@
 It talks to the motor-controller board over a serial line (fjedr_ros.rig.protocol, docs/hardware.md):
 every sample_period it requests a sample, turns the potentiometer counts into radians with the
 calibration, publishes /clock, the joint and motor states, and, when the controller has answered,
-sends the PWM duty for sat(u + phi). The command path (rejection, stale-command timeout, zero volts
-on exit) is the plant simulator's (actuator_node.py); there is no ground truth on a rig.
+sends the PWM duty for sat(u - phi) (phi with eq. (3)'s sign, applied once per sample). The command
+path (rejection, stale-command timeout, zero volts on exit) is the plant simulator's (actuator_node.py); there is no ground truth on a rig.
 
 Faults go to zero volts and are reported on /diagnostics and in the log:
 - the port vanishes or fails: the board's watchdog stops the motor; the bridge retries every
@@ -174,7 +174,7 @@ class HardwareBridge(ActuatorNode):
             self.finish()
 
     def apply(self):
-        """sat(u_k + phi(t_k)) as a PWM duty, sent at once; zero when stale or not yet fresh."""
+        """sat(u_k - phi(t_k)) as a PWM duty, sent at once; zero when stale or not yet fresh."""
         self.awaiting = False
         t = self.k * self.h
         u = np.zeros(self.n) if self.fresh_needed else self.command_or_zero()

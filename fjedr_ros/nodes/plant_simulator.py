@@ -118,10 +118,11 @@ class PlantSimulator(ActuatorNode):
         self.step()
 
     def apply(self):
-        """The actuator takes the commands for sample k: v_k = sat(u_k [+ phi])."""
+        """The actuator takes the commands for sample k: v_k = sat(u_k [- phi])."""
         t = self.k * self.h
         u = self.command_or_zero(timeout_applies=not self.lockstep)
         phi = self.plant.command_disturbance(t) + self.plant.armature_disturbance(t)
+        self.u = u
         self.v = self.plant.actuate(t, u)
         self.awaiting = False
         # published with the next sample, after its joint state (see _publish_pending)
@@ -139,7 +140,7 @@ class PlantSimulator(ActuatorNode):
             if not self.lockstep:
                 self.get_logger().info(f'timing: {self.timing_summary()}')
             return
-        self.x = self.plant.advance(self.k * self.h, self.x, self.v, self.h)
+        self.x = self.plant.advance(self.k * self.h, self.x, self.u, self.h)
         self.k += 1
         self.publish_sample()
 

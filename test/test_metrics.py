@@ -69,3 +69,18 @@ def test_the_rms_of_a_constant_is_that_constant():
     assert idx['rms_v'][0] == pytest.approx(12.0, rel=1e-12)
     assert idx['rms_v'][0] <= idx['peak_abs_v'][0]
     assert idx['rms_e'][0] == pytest.approx(0.3, rel=1e-12)
+
+
+def test_samples_fed_one_by_one_from_the_first_of_a_run_equal_the_batch():
+    """As the metrics node feeds them: the run's first sample has no interval (none came before it)
+    and stands for the next one's, so a window that starts at t = 0 gives the batch's indexes."""
+    rng = np.random.default_rng(1)
+    t = np.arange(0, 1001) * 0.01
+    e, v = rng.normal(size=(1001, 1)), rng.uniform(-14, 14, (1001, 1))
+    batch = compute_indexes(t, e, v, 12.0, 0.01, (0.0, 10.0))
+    stream = IndexAccumulator(1, 12.0, 0.0, (0.0, 10.0))
+    for k in range(len(t)):
+        stream.update(t[k], e[k], v[k], interval=0.0 if k == 0 else 0.01)
+    for key, values in batch.items():
+        np.testing.assert_allclose(stream.result()[key], values, rtol=1e-12)
+    assert stream.result()['rms_e'][0] == pytest.approx(np.sqrt(np.mean(e ** 2)), rel=1e-12)

@@ -9,7 +9,8 @@ metrics node) or in blocks (the batch simulator, the report): the same code serv
 Each sample may carry its own interval (the time since the previous sample) in place of h: a
 sample missed on a rig then leaves its neighbour to stand for both, as the integral that eq. (62)
 approximates would, instead of the whole sum being weighted by one interval; T is then the sum of
-the intervals.
+the intervals. A sample that stands for no time (the first of a run: none came before it) stands
+for the interval of the sample after it, so that a stream fed sample by sample equals the batch.
 """
 import numpy as np
 
@@ -28,6 +29,7 @@ class IndexAccumulator:
         self._max_e = np.zeros(n)
         self._sum_e2 = np.zeros(n)
         self._time = 0.0            # T: the time the samples in the window stand for
+        self._pending = (np.zeros((0, n)), np.zeros((0, n)))   # e, v of samples awaiting an interval
         self._sum_abs_e = np.zeros(n)
         self._max_v = np.zeros(n)
         self._sum_v2 = np.zeros(n)
@@ -51,15 +53,28 @@ class IndexAccumulator:
         inside = self.inside(t)
         if not np.any(inside):
             return
-        e, v, saturated, w = e[inside], v[inside], saturated[inside], w[inside][:, None]
+        e, v, saturated, w = e[inside], v[inside], saturated[inside], w[inside]
         self.count += len(e)
-        self._time += float(np.sum(w))
         self._max_e = np.maximum(self._max_e, np.max(np.abs(e), axis=0))
+        self._max_v = np.maximum(self._max_v, np.max(np.abs(v), axis=0))
+        self._saturated += np.sum(saturated, axis=0)
+        # samples that stand for no time take the interval of the next sample that does
+        e = np.concatenate([self._pending[0], e])
+        v = np.concatenate([self._pending[1], v])
+        w = np.concatenate([np.zeros(len(self._pending[0])), w])
+        timed = np.flatnonzero(w > 0)
+        after = np.searchsorted(timed, np.arange(len(w)))      # the first timed sample at or after each
+        known = after < len(timed)
+        w = np.where(known, w[timed[np.minimum(after, len(timed) - 1)]] if len(timed) else 0.0, 0.0)
+        self._pending = (e[~known], v[~known])
+        self._add(e[known], v[known], w[known])
+
+    def _add(self, e, v, w):
+        w = w[:, None]
+        self._time += float(np.sum(w))
         self._sum_e2 += np.sum(w * e ** 2, axis=0)
         self._sum_abs_e += np.sum(w * np.abs(e), axis=0)
-        self._max_v = np.maximum(self._max_v, np.max(np.abs(v), axis=0))
         self._sum_v2 += np.sum(w * v ** 2, axis=0)
-        self._saturated += np.sum(saturated, axis=0)
 
     def inside(self, t):
         return (t >= self.window[0] - _TIME_TOL) & (t <= self.window[1] + _TIME_TOL)
@@ -72,6 +87,9 @@ class IndexAccumulator:
         """The indexes, each a list with one value per joint."""
         if self.count == 0:
             raise ValueError(f'no sample fell in the index window {self.window} s')
+        if len(self._pending[0]):    # nothing came after them: each stands for one sample period
+            self._add(*self._pending, np.full(len(self._pending[0]), self.h if self.h > 0 else 1.0))
+            self._pending = (self._pending[0][:0], self._pending[1][:0])
         values = {
             'max_abs_e': self._max_e,
             'rms_e': np.sqrt(self._sum_e2 / self._time),

@@ -24,14 +24,14 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'fjedr-sim = fjedr_ros.sim:main',
-            'fjedr-experiment = fjedr_ros.launcher:main',
-            'fjedr-report = fjedr_ros.report:main',
-            'fjedr-bounds = fjedr_ros.bounds_cli:main',
-            'fjedr-bag-recover = fjedr_ros.journal:main',
-            'fjedr-sweep = fjedr_ros.sweep_cli:main',
-            'fjedr-rig-emulator = fjedr_ros.rig.emulator:main',
-            'fjedr-calibrate = fjedr_ros.rig.calibrate:main',
+            'fjedr-sim = fjedr_ros.cli.sim:main',
+            'fjedr-experiment = fjedr_ros.cli.experiment:main',
+            'fjedr-report = fjedr_ros.cli.report:main',
+            'fjedr-bounds = fjedr_ros.cli.bounds:main',
+            'fjedr-bag-recover = fjedr_ros.cli.bag_recover:main',
+            'fjedr-sweep = fjedr_ros.cli.sweep:main',
+            'fjedr-rig-emulator = fjedr_ros.cli.rig_emulator:main',
+            'fjedr-calibrate = fjedr_ros.cli.calibrate:main',
         ],
     },
 )

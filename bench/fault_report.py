@@ -28,7 +28,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 from fjedr_ros.bags import typestore  # noqa: E402
-from fjedr_ros.launcher import NodeProcess, stop_processes  # noqa: E402
+from fjedr_ros.launch.processes import NodeProcess, stop_processes  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
 from fjedr_ros.nodes.actuator_node import VOLTAGE_COMMANDS  # noqa: E402
 from benchlib import publish  # noqa: E402
@@ -107,7 +107,7 @@ def _time_to_zero(samples, since=None):
 def killed_controller(log_dir):
     """fjedr-experiment in real time; the controller SIGKILLed 1.5 s in."""
     out = log_dir / 'killed'
-    launcher = subprocess.Popen([sys.executable, '-m', 'fjedr_ros.launcher', '--controller', 'fat', '--scenario',
+    launcher = subprocess.Popen([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--controller', 'fat', '--scenario',
                                  'nominal', '--timing', 'realtime', '--duration', '60', '--out', str(out)],
                                 cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                 start_new_session=True)

@@ -31,7 +31,7 @@ LAYOUTS = (('processes', 'single'), ('processes', 'events'), ('container', 'even
 
 def graph(layout, executor, record):
     out = Path(tempfile.mkdtemp(prefix='fjedr-bench-'))
-    cmd = [sys.executable, '-m', 'fjedr_ros.launcher', '--controller', 'fat', '--scenario', 'disturbance',
+    cmd = [sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--controller', 'fat', '--scenario', 'disturbance',
            '--out', str(out)] + ([] if record else ['--no-record']) + (['--container'] if layout == 'container' else [])
     env = {**__import__('os').environ, 'FJEDR_EXECUTOR': executor}
     p = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, check=True, env=env)

@@ -36,7 +36,7 @@ def run(rate_hz, seconds, executor, container=False):
     out = Path(tempfile.mkdtemp(prefix='fjedr-rt-'))
     override = out / 'rate.yaml'
     override.write_text(f'plant_simulator:\n  ros__parameters:\n    sample_period: {1.0 / rate_hz!r}\n')
-    subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--controller', 'fat', '--scenario', 'nominal',
+    subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--controller', 'fat', '--scenario', 'nominal',
                     '--timing', 'realtime', '--duration', str(seconds), '--no-record', '--out', str(out),
                     '--params', str(REPO / 'params' / 'single_link.yaml'), '--params', str(override)]
                    + (['--container'] if container else []),

@@ -26,7 +26,7 @@ def launcher(controller, timing):
     the next tick (the plant's log says)."""
     out = Path(tempfile.mkdtemp(prefix='fjedr-bench-'))
     started = time.monotonic()
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--controller', controller,
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--controller', controller,
                         '--scenario', 'disturbance', '--timing', timing, '--out', str(out), '--no-record'],
                        capture_output=True, text=True, cwd=REPO, check=True)
     wall = time.monotonic() - started
@@ -37,7 +37,7 @@ def launcher(controller, timing):
 
 
 def batch(controller):
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.sim', '--controller', controller, '--disturbance', '60'],
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.sim', '--controller', controller, '--disturbance', '60'],
                        capture_output=True, text=True, cwd=REPO, check=True)
     return json.loads(p.stdout.strip().splitlines()[-1])
 

@@ -31,7 +31,7 @@ def main():
     from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig
     from fjedr_ros.core.simulation import run_experiment
     out = Path(tempfile.mkdtemp(prefix='fjedr-rig-'))
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--rig', 'emulator', '--scenario', 'disturbance',
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--rig', 'emulator', '--scenario', 'disturbance',
                         '--no-record', '--out', str(out)], capture_output=True, text=True, cwd=REPO, check=True)
     rig = json.loads(p.stdout.strip().splitlines()[-1])['results']['disturbance']
     config = ExperimentConfig.from_files([REPO / 'params' / 'single_link.yaml'], {PLANT_NODE: {'disturbance.kind': 'step'}})

@@ -80,7 +80,7 @@ def main():
             runs[refresh] = ((time.perf_counter() - started) / (SECONDS / 0.01 + 1) * 1e6, result.q)
             FJEDRPlant.INERTIA_REFRESH = saved
         (every, q_every), (core, q) = runs[0.0], runs[FJEDRPlant.INERTIA_REFRESH]
-        p = subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--params', str(path), '--controller', 'fat',
+        p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--params', str(path), '--controller', 'fat',
                             '--scenario', 'nominal', '--duration', str(SECONDS), '--no-record',
                             '--out', str(folder / f'out_{n}')], capture_output=True, text=True, cwd=REPO, check=True)
         rate = float(re.findall(r'\(\s*([0-9.]+)x real time\)', p.stderr)[-1])

@@ -23,7 +23,7 @@ VARY = ['--vary', 'plant_simulator.motor.resistance=1.6:2.4', '--vary', 'plant_s
 
 
 def sweep(runs, controller, extra=()):
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.sweep_cli', '--runs', str(runs), '--controller', controller,
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.sweep', '--runs', str(runs), '--controller', controller,
                         '--disturbance', '60', *VARY, *extra], capture_output=True, text=True, cwd=REPO, check=True)
     return json.loads(p.stdout.strip().splitlines()[-1])
 

@@ -35,7 +35,7 @@ def one_run(timeout):
     from fjedr_ros.report import read_run
     out = Path(tempfile.mkdtemp(prefix='fjedr-bench-bags-'))
     env = {**os.environ, 'FJEDR_DELIVERY_TIMEOUT': timeout}
-    subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--controller', 'dafc', '--scenario', 'disturbance',
+    subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--controller', 'dafc', '--scenario', 'disturbance',
                     '--duration', '4', '--disturbance-time', '2', '--out', str(out)],
                    capture_output=True, text=True, cwd=REPO, check=True, env=env)
     return len(read_run(out / 'bags' / 'disturbance_dafc').t)

@@ -248,7 +248,7 @@ def weight_drift_section():
 
 
 def bounds_section():
-    from fjedr_ros.bounds_cli import figures as bound_figures, markdown, runs
+    from fjedr_ros.bounds_report import figures as bound_figures, markdown, runs
     lines = ['## The stability bounds against the runs (fjedr-bounds)', '']
     for label, sigma in (("the shipped parameters (FAT σ_φ = 0)", None), ('FAT with σ_φ = 0.01', 0.01)):
         rows = list(runs([PARAMS], ('dafc', 'fat'), ('nominal', 'disturbance'), sigma, 30.0))

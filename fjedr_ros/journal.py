@@ -5,19 +5,17 @@ message to `<bag>/fjedr_journal.bin` and removes it when the bag closes cleanly.
 BAG` turns a journal left behind into a bag.
 
 The journal is a shared memory map of the file: a record copied into it is in the operating
-system's page cache at once, so a SIGKILL loses nothing, and it costs no system call (an unbuffered
-write() per message was a sixth of a lock-step graph's CPU). The file grows in chunks, zero-filled
+system's page cache at once, so a SIGKILL loses nothing, and it costs no system call per message (what a
+write() each would cost a lock-step graph is in the commit that made the map). The file grows in chunks, zero-filled
 past the last record; a clean close removes it.
 
 Records: b'C' id:u32 topic msgtype (each u16 length + UTF-8), b'M' id:u32 timestamp:u64 length:u32
 data. A record's kind byte is written last, so a record the kill cut short reads as the end.
 """
-import argparse
 import mmap
 import os
 import shutil
 import struct
-import sys
 from pathlib import Path
 
 JOURNAL = 'fjedr_journal.bin'
@@ -112,23 +110,3 @@ def recover(bag, storage='mcap'):
         for cid, timestamp, data in messages:
             writer.write(conns[cid], timestamp, data)
     return len(messages)
-
-
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog='fjedr-bag-recover',
-                                     description='Rebuild a bag whose recorder was killed (SIGKILL) from its journal.')
-    parser.add_argument('bag')
-    parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
-    args = parser.parse_args(argv)
-    try:
-        count = recover(args.bag, args.storage)
-    except (FileNotFoundError, FileExistsError, ValueError) as exc:
-        print(f'fjedr-bag-recover: error: {exc}', file=sys.stderr)
-        return 2
-    print(f'fjedr-bag-recover: {args.bag} rebuilt with {count} messages; the broken files are in '
-          f'{args.bag}.partial')
-    return 0
-
-
-if __name__ == '__main__':
-    sys.exit(main())

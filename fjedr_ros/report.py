@@ -1,15 +1,10 @@
-"""fjedr-report: Table 1 and Figures 4-11 from recorded bags, not from an in-memory run.
-
-    fjedr-report results/<run>/bags/*  [--out DIR]
+"""Table 1 and Figures 4-11 from recorded bags (the library of fjedr-report).
 
 Each bag is one run (one controller, one scenario), as fjedr-experiment records them. The
 controller comes from its ControllerState messages, the scenario from the disturbance the actuator
 reports (none: nominal). Samples are aligned by header stamp; the indexes are recomputed with the
 core's accumulator over the window the metrics node used (recorded on /fjedr/indexes).
 """
-import argparse
-import json
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,9 +12,10 @@ import numpy as np
 from rosbags.highlevel import AnyReader
 
 from .bags import typestore
+from .messages import indexes_from_msg, ns_from_time
 from .core.metrics import IndexAccumulator
 from .topics import ACTUATOR, GROUND_TRUTH, INDEXES, JOINT_STATES, REFERENCE
-from .tables import format_table1_markdown, write_table1
+from .tables import write_table1
 
 
 class ReportError(ValueError):
@@ -61,7 +57,7 @@ def _by_stamp(messages):
     """{stamp ns: message}, the first of each stamp (a lock-step plant may publish a sample twice)."""
     out = {}
     for msg in messages:
-        out.setdefault(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec, msg)
+        out.setdefault(ns_from_time(msg.header.stamp), msg)
     return out
 
 
@@ -97,8 +93,7 @@ def read_run(bag):
     window = (indexes[-1].window_start, indexes[-1].window_end) if indexes else (15.0, 30.0)
     metrics = {}
     if indexes:
-        from .core.metrics import INDEX_NAMES
-        metrics = {k: [float(x) for x in getattr(indexes[-1], k)] for k in INDEX_NAMES}
+        metrics = indexes_from_msg(indexes[-1])
     return RecordedRun(bag, controller, 'disturbance' if disturbed.any() else 'nominal', list(first.name), t,
                        q_d, q, q_d - q, arr(act, 'command'), arr(act, 'applied'), arr(ctrl, 'estimate'),
                        arr(act, 'saturated').astype(bool), float(first.u_max), float(np.median(np.diff(t))),
@@ -125,28 +120,3 @@ def report(bags, out_dir):
     disturbance_time = next((r.disturbance_time for r in runs if r.disturbance_time is not None), None)
     figures = paper_figures(signals, out, runs[0].u_max, disturbance_time, joint_name=runs[0].names[0])
     return runs, results, figures
-
-
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog='fjedr-report', description=__doc__.split('\n\n')[0])
-    parser.add_argument('bags', nargs='+', metavar='BAG', help='rosbag2 bag folders, one per run')
-    parser.add_argument('--out', metavar='DIR', help='where to write (default: beside the bags)')
-    args = parser.parse_args(argv)
-    out = Path(args.out) if args.out else Path(args.bags[0]).resolve().parent.parent
-    try:
-        runs, results, figures = report(args.bags, out)
-    except (ReportError, FileNotFoundError) as exc:
-        print(f'fjedr-report: error: {exc}', file=sys.stderr)
-        return 2
-    table = format_table1_markdown(results)
-    if table.count('\n') > 1:
-        print(table)
-    print(f'Table 1 (table1.md, table1.csv) and {len(figures)} figures written to {out}/')
-    print(json.dumps({'out': str(out), 'runs': [{'bag': str(r.bag), 'controller': r.controller,
-                                                  'scenario': r.scenario, 'indexes': results[r.scenario][r.controller],
-                                                  'metrics_node': r.metrics} for r in runs]}))
-    return 0
-
-
-if __name__ == '__main__':
-    sys.exit(main())

@@ -1,29 +1,36 @@
-"""fjedr-sim: the paper's experiment on the numerical core, without ROS.
-
-    fjedr-sim --controller fat --disturbance 60 --csv run.csv
-    fjedr-sim --compare            # both controllers, with and without the disturbance: Table 1
-
-The indexes are printed as one JSON object on the last line of standard output. Invalid
-parameters stop the run with a message naming the parameter and its file, exit status 2.
+"""The paper's study, shared by the commands: its controllers and scenarios, the shipped parameter
+files, the disturbance options, and the experiment on the numerical core (fjedr-sim's library).
 """
-import argparse
-import json
+
 import sys
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from .core.config import PLANT_NODE, ExperimentConfig
-from .core.errors import ParameterError, SimulationError
-from .core.simulation import run_experiment
-from .tables import format_table1_markdown, write_table1
+from .core.simulation import SimulationResult, run_experiment
+from .tables import write_table1
 
 CONTROLLERS = ('dafc', 'fat')
 SCENARIOS = ('nominal', 'disturbance')
+PAPER_STEP_VOLTS = 60.0  # the paper's disturbance, when the parameter files configure none
+PathLike = Union[str, Path]
+Indexes = Dict[str, List[float]]
 
 
-def params_dir():
-    """The shipped params/: beside the package in a checkout, under share/fjedr_ros when installed."""
+@dataclass(frozen=True)
+class DisturbanceOptions:
+    """The command line's disturbance options; None keeps the parameter files' value."""
+
+    volts: Optional[float] = None  # a step of this amplitude (0: none)
+    time: Optional[float] = None
+    entry: Optional[str] = None
+
+
+def params_dir() -> Path:
+    """The shipped params/: beside the package in a checkout, in share/fjedr_ros when installed."""
     here = Path(__file__).resolve().parent
     for candidate in (here.parent / 'params', Path(sys.prefix) / 'share' / 'fjedr_ros' / 'params'):
         if (candidate / 'single_link.yaml').is_file():
@@ -31,131 +38,146 @@ def params_dir():
     raise FileNotFoundError('cannot find the fjedr_ros params/ folder; pass --params FILE')
 
 
-def default_params():
+def default_params() -> List[Path]:
     return [params_dir() / 'single_link.yaml']
 
 
-def disturbance_overrides(n, volts=None, time=None, entry=None):
+def disturbance_overrides(n: int, options: DisturbanceOptions) -> Dict[str, Any]:
     """Plant parameter overrides from the command-line disturbance options."""
-    out = {}
-    if volts is not None:
-        out['disturbance.kind'] = 'step' if volts != 0.0 else 'none'
-        out['disturbance.amplitude'] = [float(volts)] * n
-    if time is not None:
-        out['disturbance.time'] = [float(time)] * n
-    if entry is not None:
-        out['disturbance.entry'] = entry
+    out: Dict[str, Any] = {}
+    if options.volts is not None:
+        out['disturbance.kind'] = 'step' if options.volts != 0.0 else 'none'
+        out['disturbance.amplitude'] = [float(options.volts)] * n
+    if options.time is not None:
+        out['disturbance.time'] = [float(options.time)] * n
+    if options.entry is not None:
+        out['disturbance.entry'] = options.entry
     return out
 
 
-def load_config(paths, plant_overrides=None):
+def scenario_overrides(
+    base: ExperimentConfig, scenario: str, options: DisturbanceOptions
+) -> Dict[str, Any]:
+    """The plant's overrides for a scenario of the paper. Nominal: no disturbance; disturbance:
+    the options' step, else the files' disturbance, else the paper's 60 V step."""
+    plant = base.nodes[PLANT_NODE]
+    if scenario == 'nominal':
+        return {'disturbance.kind': 'none'}
+    if options.volts is None and plant['disturbance.kind'] == 'none':
+        options = DisturbanceOptions(PAPER_STEP_VOLTS, options.time, options.entry)
+    over = disturbance_overrides(base.n, options)
+    over.setdefault('disturbance.kind', plant['disturbance.kind'])
+    return over
+
+
+def load_config(
+    paths: Sequence[PathLike], plant_overrides: Optional[Dict[str, Any]] = None
+) -> ExperimentConfig:
     base = ExperimentConfig.from_files(paths)
     if not plant_overrides:
         return base
     return ExperimentConfig.from_files(paths, {PLANT_NODE: plant_overrides})
 
 
-def write_csv(path, result, joint_names):
+def write_csv(path: PathLike, result: SimulationResult, joint_names: Sequence[str]) -> None:
     columns = ['t']
     data = [result.t[:, None]]
-    for label, values in (('q_d', result.q_d), ('q', result.q), ('e', result.e), ('u', result.u),
-                          ('v', result.v), ('phi_hat', result.estimate)):
+    for label, values in (
+        ('q_d', result.q_d),
+        ('q', result.q),
+        ('e', result.e),
+        ('u', result.u),
+        ('v', result.v),
+        ('phi_hat', result.estimate),
+    ):
         columns += [f'{label}_{j}' for j in joint_names]
         data.append(values)
-    np.savetxt(path, np.hstack(data), delimiter=',', header=','.join(columns), comments='', fmt='%.10g')
+    np.savetxt(
+        path, np.hstack(data), delimiter=',', header=','.join(columns), comments='', fmt='%.10g'
+    )
 
 
-def _scenario_overrides(config, scenario, args):
-    """Nominal: no disturbance; disturbance: the configured one, or a 60 V step if none is."""
-    n = config.n
-    plant = config.nodes[PLANT_NODE]
-    if scenario == 'nominal':
-        return {'disturbance.kind': 'none'}
-    volts = args.disturbance if args.disturbance is not None else (
-        60.0 if plant['disturbance.kind'] == 'none' else None)
-    over = disturbance_overrides(n, volts, args.disturbance_time, args.disturbance_entry)
-    over.setdefault('disturbance.kind', plant['disturbance.kind'])
-    return over
+@dataclass
+class Comparison:
+    """Table 1's runs: {scenario: {controller: indexes}}, the window and the joint names."""
+
+    results: Dict[str, Dict[str, Indexes]]
+    window: Tuple[float, float]
+    joint_names: List[str]
+    figures: List[Path]
 
 
-def compare(args, paths):
+def compare(
+    paths: Sequence[PathLike],
+    duration: float,
+    options: DisturbanceOptions,
+    csv: Optional[PathLike] = None,
+    figures: Optional[PathLike] = None,
+) -> Comparison:
+    """Both controllers without and with the disturbance (Table 1).
+
+    Args:
+        csv: a file name; each run goes to <stem>_<controller>_<scenario>.csv beside it.
+        figures: a folder for Table 1 (Markdown, CSV) and Figures 4-11.
+    Raises:
+        ParameterError: a parameter file or an option is invalid.
+    """
     base = load_config(paths)
-    results, runs = {}, {}
+    results: Dict[str, Dict[str, Indexes]] = {}
+    runs: Dict[str, Dict[str, Dict[str, Any]]] = {}
+    window = (0.0, 0.0)
+    config = base
     for scenario in SCENARIOS:
-        config = load_config(paths, _scenario_overrides(base, scenario, args))
+        config = load_config(paths, scenario_overrides(base, scenario, options))
         results[scenario], runs[scenario] = {}, {}
         for controller in CONTROLLERS:
-            result, indexes, window = run_experiment(config, controller, args.duration)
+            result, indexes, window = run_experiment(config, controller, duration)
             results[scenario][controller] = indexes
             runs[scenario][controller] = vars(result)
-            if args.csv:
-                stem = Path(args.csv)
-                write_csv(stem.with_name(f'{stem.stem}_{controller}_{scenario}{stem.suffix or ".csv"}'),
-                          result, config.nodes[PLANT_NODE]['joint_names'])
-    print(f'Table 1: indexes over {window[0]:g} <= t <= {window[1]:g} s (joint '
-          f'{base.nodes[PLANT_NODE]["joint_names"][0]}); the paper reports the disturbance scenario')
-    print(format_table1_markdown(results))
-    if args.figures:
+            if csv:
+                stem = Path(csv)
+                write_csv(
+                    stem.with_name(f'{stem.stem}_{controller}_{scenario}{stem.suffix or ".csv"}'),
+                    result,
+                    config.nodes[PLANT_NODE]['joint_names'],
+                )
+    written: List[Path] = []
+    if figures:
         from .figures import paper_figures
-        out = Path(args.figures)
+
+        out = Path(figures)
         plant = config.nodes[PLANT_NODE]
-        paths = paper_figures(runs, out, plant['u_max'], plant['disturbance.time'][0],
-                              joint_name=plant['joint_names'][0])
+        written = paper_figures(
+            runs,
+            out,
+            plant['u_max'],
+            plant['disturbance.time'][0],
+            joint_name=plant['joint_names'][0],
+        )
         write_table1(out, results)
-        print(f'Table 1 and {len(paths)} figures written to {out}/')
-    summary = {'window': list(window), 'joint_names': base.nodes[PLANT_NODE]['joint_names'],
-               'results': results}
-    print(json.dumps(summary))
+    return Comparison(results, window, list(base.nodes[PLANT_NODE]['joint_names']), written)
 
 
-def single(args, paths):
+@dataclass
+class SingleRun:
+    controller: str
+    config: ExperimentConfig
+    result: SimulationResult
+    indexes: Indexes
+    window: Tuple[float, float]
+
+
+def single(
+    paths: Sequence[PathLike],
+    controller: str,
+    duration: float,
+    options: DisturbanceOptions,
+    csv: Optional[PathLike] = None,
+) -> SingleRun:
+    """One run of one controller, with the options' disturbance (if any) over the files'."""
     base = load_config(paths)
-    config = load_config(paths, disturbance_overrides(base.n, args.disturbance, args.disturbance_time,
-                                                      args.disturbance_entry))
-    result, indexes, window = run_experiment(config, args.controller, args.duration)
-    names = config.nodes[PLANT_NODE]['joint_names']
-    if args.csv:
-        write_csv(args.csv, result, names)
-    plant = config.nodes[PLANT_NODE]
-    print(f'{args.controller}: {args.duration:g} s, disturbance {plant["disturbance.kind"]} '
-          f'({plant["disturbance.entry"]} entry)', file=sys.stderr)
-    print(json.dumps({'controller': args.controller, 'joint_names': names, 'window': list(window), **indexes}))
-
-
-def build_parser():
-    p = argparse.ArgumentParser(prog='fjedr-sim', description=__doc__.split('\n\n')[0])
-    p.add_argument('--controller', choices=CONTROLLERS, default='fat')
-    p.add_argument('--params', action='append', metavar='FILE',
-                   help='ROS 2 parameter file (repeatable; later files override; '
-                        'default: the shipped params/single_link.yaml)')
-    p.add_argument('--duration', type=float, default=30.0, metavar='S')
-    p.add_argument('--disturbance', type=float, metavar='VOLTS', help='step disturbance amplitude (0: none)')
-    p.add_argument('--disturbance-time', type=float, metavar='S')
-    p.add_argument('--disturbance-entry', choices=('armature', 'command'))
-    p.add_argument('--csv', metavar='FILE', help='write one row per sample')
-    p.add_argument('--compare', action='store_true',
-                   help='both controllers, without and with the disturbance: Table 1')
-    p.add_argument('--figures', metavar='DIR',
-                   help='with --compare: write Table 1 (Markdown, CSV) and Figures 4-11 (PNG) into DIR')
-    return p
-
-
-def main(argv=None):
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if not (args.duration > 0 and np.isfinite(args.duration)):
-        parser.error('--duration must be a positive number of seconds')
-    try:
-        paths = args.params or default_params()
-        (compare if args.compare else single)(args, paths)
-    except ParameterError as exc:
-        print(f'fjedr-sim: error: {exc}', file=sys.stderr)
-        return 2
-    except (SimulationError, FileNotFoundError) as exc:
-        print(f'fjedr-sim: error: {exc}', file=sys.stderr)
-        return 1
-    return 0
-
-
-if __name__ == '__main__':
-    sys.exit(main())
+    config = load_config(paths, disturbance_overrides(base.n, options))
+    result, indexes, window = run_experiment(config, controller, duration)
+    if csv:
+        write_csv(csv, result, config.nodes[PLANT_NODE]['joint_names'])
+    return SingleRun(controller, config, result, indexes, window)

@@ -15,7 +15,7 @@ class Emulator:
     def __init__(self, tmp_path, *args, params=()):
         self.port = str(tmp_path / 'rig.pty')
         self.log = tmp_path / 'duty.jsonl'
-        cmd = [sys.executable, '-m', 'fjedr_ros.rig.emulator', '--port', self.port, '--log', str(self.log), *args]
+        cmd = [sys.executable, '-m', 'fjedr_ros.cli.rig_emulator', '--port', self.port, '--log', str(self.log), *args]
         for f in [*RIG_FILES, *params]:
             cmd += ['--params', str(f)]
         self.out_path = tmp_path / 'emulator.out'

@@ -6,7 +6,7 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
-from fjedr_ros.launcher import NodeProcess, stop_processes
+from fjedr_ros.launch.processes import NodeProcess, stop_processes
 
 # One domain per test run (so parallel runs never hear each other), set before rclpy starts.
 DOMAIN_ID = int(os.environ.get('FJEDR_TEST_DOMAIN_ID', 1 + os.getpid() % 101))

@@ -77,7 +77,7 @@ def test_dafc_delta_is_lemma_1s_and_beta_is_eq_32():
 
 
 def test_fjedr_bounds_reports_every_run():
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.bounds_cli', '--duration', '20', '--sigma', '0.01'],
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.bounds', '--duration', '20', '--sigma', '0.01'],
                        capture_output=True, text=True, cwd=REPO, timeout=300)
     assert p.returncode == 0, p.stderr
     rows = json.loads(p.stdout.strip().splitlines()[-1])

@@ -177,7 +177,7 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
     the scheduling of two cores and still fails on a real fault: a calibration off by tens of
     counts, samples lost every period, a wrong sign."""
     out = tmp_path / 'run'
-    launcher = subprocess.Popen([sys.executable, '-m', 'fjedr_ros.launcher', '--rig', 'emulator', '--scenario',
+    launcher = subprocess.Popen([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--rig', 'emulator', '--scenario',
                                  'disturbance', '--out', str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True)
     try:
@@ -198,7 +198,7 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
         _, expected, _ = run_experiment(config, controller, 30.0)
         for index in ('max_abs_e', 'rms_e'):
             assert got[controller][index][0] == pytest.approx(expected[index][0], rel=0.05), (controller, index)
-    r = subprocess.run([sys.executable, '-m', 'fjedr_ros.report', *sorted(str(b) for b in (out / 'bags').iterdir()),
+    r = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.report', '--json', *sorted(str(b) for b in (out / 'bags').iterdir()),
                         '--out', str(out)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     runs = json.loads(r.stdout.strip().splitlines()[-1])['runs']
@@ -215,7 +215,7 @@ def test_a_rig_run_whose_board_is_absent_fails_naming_the_port(tmp_path):
     override = tmp_path / 'port.yaml'
     override.write_text(f'hardware_bridge:\n  ros__parameters:\n    port: {absent}\n')
     started = time.monotonic()
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--rig', 'serial', '--controller', 'fat',
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--rig', 'serial', '--controller', 'fat',
                         '--scenario', 'nominal', '--duration', '2', '--no-record', '--out', str(tmp_path / 'run'),
                         '--params', str(RIG_FILES[0]), '--params', str(RIG_FILES[1]), '--params', str(override)],
                        capture_output=True, text=True, timeout=120)

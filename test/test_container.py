@@ -23,7 +23,7 @@ def test_the_experiment_in_a_container_equals_the_batch_simulator_and_is_recorde
     """Every node in one process: the same indexes and samples as the core, and the recorder,
     stopping last, has the plant's zero volts on exit."""
     out = tmp_path / 'exp'
-    launch = subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--container', '--controller', 'dafc',
+    launch = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--container', '--controller', 'dafc',
                              '--scenario', 'disturbance', '--duration', '10', '--disturbance-time', '5',
                              '--out', str(out)], capture_output=True, text=True, cwd=REPO, timeout=300)
     assert launch.returncode == 0, launch.stderr[-3000:]

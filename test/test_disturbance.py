@@ -1,22 +1,31 @@
-"""The external disturbance phi(t): one sign at both entries, and exact integration across its start.
+"""The external disturbance phi(t): one sign at both entries, exact integration across its start.
 
 The reference is written out here from eqs. (1)-(3) and integrated by scipy's LSODA at rtol 1e-10,
 the closed loop's commands held over each period, every period split at the disturbance's start,
 phi evaluated directly (a step by which side of its start a piece lies on, a sine at every
 instant). The core must agree with it to 1e-6 rad at every sample of a 30 s run.
 """
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 from conftest import SINGLE_LINK, TWO_LINK, core_replay, plant_from
-from fjedr_ros.core.config import (FAT_NODE, PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig, build_controller,
-                                   build_plant, build_sensor, build_trajectory)
+from fjedr_ros.core.config import (
+    FAT_NODE,
+    PLANT_NODE,
+    TRAJECTORY_NODE,
+    ExperimentConfig,
+    build_controller,
+    build_plant,
+    build_sensor,
+    build_trajectory,
+)
 from fjedr_ros.core.disturbance import Disturbance
 from fjedr_ros.core.simulation import simulate
 
 H = 0.01
-BOUND = 1e-6   # rad, the core's promise against LSODA
+BOUND = 1e-6  # rad, the core's promise against LSODA
 
 
 def reference_rhs(plant, phi_armature):
@@ -25,17 +34,24 @@ def reference_rhs(plant, phi_armature):
 
     def rhs(t, x, v):
         q, qd, th, thd, ia = x.reshape(5, n)
-        coupling = m.stiffness * (m.gear_ratio * th - q)                                  # K (r theta_m - q)
-        qdd = np.linalg.solve(robot.inertia(q), coupling - plant.link_friction * qd
-                              - robot.coriolis(q, qd) @ qd - robot.gravity(q))            # eq. (1)
-        thdd = (m.torque_constant * ia - m.rotor_damping * thd - m.gear_ratio * coupling) / m.rotor_inertia  # (2)
-        iad = (v - phi_armature(t) - m.resistance * ia - m.back_emf_constant * thd) / m.inductance        # (3)
+        coupling = m.stiffness * (m.gear_ratio * th - q)  # K (r theta_m - q)
+        qdd = np.linalg.solve(
+            robot.inertia(q),
+            coupling - plant.link_friction * qd - robot.coriolis(q, qd) @ qd - robot.gravity(q),
+        )  # eq. (1)
+        thdd = (
+            m.torque_constant * ia - m.rotor_damping * thd - m.gear_ratio * coupling
+        ) / m.rotor_inertia  # (2)
+        iad = (
+            v - phi_armature(t) - m.resistance * ia - m.back_emf_constant * thd
+        ) / m.inductance  # (3)
         return np.concatenate([qd, qdd, thd, thdd, iad])
+
     return rhs
 
 
 def phi_of(kind, amplitude, start, frequency):
-    """phi(t) on a piece of time [a, b] that does not hold `start`: (a + b) / 2 decides the side."""
+    """phi(t) on a piece [a, b] of time without `start`: (a + b) / 2 decides the side."""
     amplitude = np.asarray(amplitude, dtype=float)
 
     def on_piece(a, b):
@@ -43,6 +59,7 @@ def phi_of(kind, amplitude, start, frequency):
         if kind == 'step':
             return lambda t: amplitude * on
         return lambda t: amplitude * np.sin(2 * np.pi * frequency * (t - start)) * on
+
     return on_piece
 
 
@@ -66,6 +83,7 @@ def reference_run(plant, x0, commands, entry, phi_piece, start, u_max):
 
                 def f(t, y, rhs=rhs, phi=phi):
                     return rhs(t, y, np.clip(u - phi(t), -u_max, u_max))
+
             sol = solve_ivp(f, (lo, hi), x, method='LSODA', rtol=1e-10, atol=1e-12)
             assert sol.success, sol.message
             x = sol.y[:, -1]
@@ -85,19 +103,40 @@ CASES = {
 
 
 def _check(case, duration=30.0, low_rank=True):
-    """A closed-loop FAT run of the single link with the case's disturbance, against the reference."""
+    """A closed-loop FAT run of the single link with the case's disturbance, and the reference."""
     kind, entry, amplitude, start, frequency = CASES[case]
-    overrides = {'disturbance.kind': kind, 'disturbance.entry': entry, 'disturbance.amplitude': [amplitude],
-                 'disturbance.time': [start], 'disturbance.frequency': frequency, 'sensor.velocity': 'exact'}
+    overrides = {
+        'disturbance.kind': kind,
+        'disturbance.entry': entry,
+        'disturbance.amplitude': [amplitude],
+        'disturbance.time': [start],
+        'disturbance.frequency': frequency,
+        'sensor.velocity': 'exact',
+    }
     config = ExperimentConfig.from_files([SINGLE_LINK], {PLANT_NODE: overrides})
     p = config.nodes[PLANT_NODE]
     plant = build_plant(p)
     plant.low_rank = low_rank
     trajectory = build_trajectory(config.nodes[TRAJECTORY_NODE])
-    result = simulate(plant, build_controller('fat', config.nodes[FAT_NODE], trajectory), trajectory,
-                      build_sensor(p), duration, H, np.asarray(p['initial.positions']), p['initial.hold_current'])
-    reference = reference_run(plant, result.states[0], result.u[:-1], entry,
-                              phi_of(kind, [amplitude], start, frequency), start, plant.u_max)
+    result = simulate(
+        plant,
+        build_controller('fat', config.nodes[FAT_NODE], trajectory),
+        trajectory,
+        build_sensor(p),
+        duration,
+        H,
+        np.asarray(p['initial.positions']),
+        p['initial.hold_current'],
+    )
+    reference = reference_run(
+        plant,
+        result.states[0],
+        result.u[:-1],
+        entry,
+        phi_of(kind, [amplitude], start, frequency),
+        start,
+        plant.u_max,
+    )
     gap = np.max(np.abs(result.states[:, 0] - reference[:, 0]))
     return gap, result
 
@@ -105,7 +144,7 @@ def _check(case, duration=30.0, low_rank=True):
 @pytest.mark.parametrize('case', sorted(CASES))
 def test_the_single_link_is_exact_across_the_disturbance_start(case):
     gap, result = _check(case)
-    assert np.max(np.abs(result.e[1500:])) > 1e-3      # the disturbance did act
+    assert np.max(np.abs(result.e[1500:])) > 1e-3  # the disturbance did act
     assert gap <= BOUND, f'{case}: max |q - q_ref| = {gap:.2e} rad'
 
 
@@ -114,8 +153,14 @@ def test_the_general_integrator_path_is_exact_across_a_step_between_samples():
     assert gap <= BOUND
 
 
-ARM_CASES = [('step', 'armature', 1.2345), ('step', 'command', 1.2345), ('step', 'armature', 1.5),
-             ('step', 'command', 1.5), ('sine', 'armature', 1.005), ('sine', 'command', 1.005)]
+ARM_CASES = [
+    ('step', 'armature', 1.2345),
+    ('step', 'command', 1.2345),
+    ('step', 'armature', 1.5),
+    ('step', 'command', 1.5),
+    ('sine', 'armature', 1.005),
+    ('sine', 'command', 1.005),
+]
 
 
 @pytest.mark.parametrize('kind, entry, start', ARM_CASES)
@@ -126,28 +171,45 @@ def test_the_two_link_arm_is_exact_across_the_disturbance_start(kind, entry, sta
     even without a disturbance (docs/design.md, "Accuracy")."""
     config = ExperimentConfig.from_files([TWO_LINK])
     amplitude = [3.0, -3.0]
-    plant = plant_from(config, **{'disturbance.kind': kind, 'disturbance.entry': entry,
-                                  'disturbance.amplitude': amplitude, 'disturbance.time': [start, start],
-                                  'disturbance.frequency': 0.7})
+    plant = plant_from(
+        config,
+        **{
+            'disturbance.kind': kind,
+            'disturbance.entry': entry,
+            'disturbance.amplitude': amplitude,
+            'disturbance.time': [start, start],
+            'disturbance.frequency': 0.7,
+        },
+    )
     x0, v_hold = plant.rest_state(np.array([0.8, 0.4]))
     t = np.arange(300) * H
     commands = v_hold + np.stack([3 * np.sin(2 * t), -2 * np.cos(3 * t)], axis=1)
     core = core_replay(plant, x0, commands, H)
-    reference = reference_run(plant, x0, commands, entry, phi_of(kind, amplitude, start, 0.7), start, plant.u_max)
+    reference = reference_run(
+        plant, x0, commands, entry, phi_of(kind, amplitude, start, 0.7), start, plant.u_max
+    )
     undisturbed = core_replay(plant_from(config), x0, commands, H)
-    assert np.max(np.abs(core[:, :2] - undisturbed[:, :2])) > 1e-3     # the disturbance did act
+    assert np.max(np.abs(core[:, :2] - undisturbed[:, :2])) > 1e-3  # the disturbance did act
     assert np.max(np.abs(core[:, :2] - reference[:, :2])) <= BOUND
 
 
 def test_a_period_is_split_at_a_start_between_samples_and_not_at_a_sample():
-    plant = plant_from(ExperimentConfig.from_files([SINGLE_LINK]), **{
-        'disturbance.kind': 'step', 'disturbance.entry': 'armature', 'disturbance.time': [12.345]})
+    plant = plant_from(
+        ExperimentConfig.from_files([SINGLE_LINK]),
+        **{
+            'disturbance.kind': 'step',
+            'disturbance.entry': 'armature',
+            'disturbance.time': [12.345],
+        },
+    )
     assert plant.breakpoints(12.34, 12.35) == [12.345]
     assert plant.breakpoints(12.33, 12.34) == []
     at_sample = Disturbance('step', [1.0], [15.0])
-    assert at_sample.breakpoints(1499 * H, 1500 * H) == []        # 15 s is that period's end
-    assert at_sample.breakpoints(1500 * H, 1501 * H) == []        # and the next one's start
-    np.testing.assert_array_equal(at_sample.on_segment(1499 * H)(1500 * H), [0.0])   # not felt early
+    assert at_sample.breakpoints(1499 * H, 1500 * H) == []  # 15 s is that period's end
+    assert at_sample.breakpoints(1500 * H, 1501 * H) == []  # and the next one's start
+    np.testing.assert_array_equal(
+        at_sample.on_segment(1499 * H)(1500 * H), [0.0]
+    )  # not felt early
     np.testing.assert_array_equal(at_sample.on_segment(1500 * H)(1500 * H), [1.0])
 
 
@@ -156,8 +218,15 @@ def test_a_positive_phi_moves_the_link_the_same_way_at_both_entries(entry):
     """Eq. (3)'s sign at both entries: a positive phi opposes a positive voltage, so a positive
     step held on an open-loop plant at rest drives q down at either entry."""
     config = ExperimentConfig.from_files([SINGLE_LINK])
-    plant = plant_from(config, **{'disturbance.kind': 'step', 'disturbance.entry': entry,
-                                  'disturbance.amplitude': [3.0], 'disturbance.time': [0.0]})
+    plant = plant_from(
+        config,
+        **{
+            'disturbance.kind': 'step',
+            'disturbance.entry': entry,
+            'disturbance.amplitude': [3.0],
+            'disturbance.time': [0.0],
+        },
+    )
     x0, v_hold = plant.rest_state(np.array([1.26]), hold_current=True)
     x = x0
     for k in range(50):
@@ -171,8 +240,15 @@ def test_the_two_entries_move_the_link_alike_while_nothing_saturates():
     config = ExperimentConfig.from_files([SINGLE_LINK])
     runs = []
     for entry in ('armature', 'command'):
-        plant = plant_from(config, **{'disturbance.kind': 'step', 'disturbance.entry': entry,
-                                      'disturbance.amplitude': [2.0], 'disturbance.time': [0.1234]})
+        plant = plant_from(
+            config,
+            **{
+                'disturbance.kind': 'step',
+                'disturbance.entry': entry,
+                'disturbance.amplitude': [2.0],
+                'disturbance.time': [0.1234],
+            },
+        )
         x, _ = plant.rest_state(np.array([1.26]))
         for k in range(50):
             x = plant.advance(k * H, x, [3.0], H)

@@ -14,13 +14,12 @@ from conftest import REPO, SINGLE_LINK
 from graph import nodes, ros_args, spin_until, until_answered, wait_counts, wait_matched
 
 rclpy = pytest.importorskip('rclpy')
-from builtin_interfaces.msg import Time  # noqa: E402
 from fjedr_msgs.msg import ActuatorState, ControllerState, Reference  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from fjedr_ros.core.config import CONTROLLER_NODES, PLANT_NODE, ExperimentConfig, build_controller  # noqa: E402
+from fjedr_ros.core.config import CONTROLLER_NODES, ExperimentConfig, build_controller  # noqa: E402
 from fjedr_ros.core.sensing import Measurement  # noqa: E402
 from fjedr_ros.core.simulation import run_experiment  # noqa: E402
 from fjedr_ros.core.trajectory import Reference as CoreReference  # noqa: E402
@@ -172,7 +171,7 @@ def test_node_refuses_an_invalid_parameter_and_names_it(tmp_path):
 def test_launcher_names_a_node_that_dies_and_stops_the_rest(tmp_path):
     out = tmp_path / 'run'
     env = dict(os.environ)
-    launcher = subprocess.Popen([sys.executable, '-m', 'fjedr_ros.launcher', '--controller', 'fat',
+    launcher = subprocess.Popen([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--controller', 'fat',
                                  '--scenario', 'nominal', '--timing', 'realtime', '--duration', '60',
                                  '--out', str(out)], cwd=REPO, env=env, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True, start_new_session=True)
@@ -210,7 +209,7 @@ def test_launcher_names_a_node_that_dies_and_stops_the_rest(tmp_path):
 def test_launcher_refuses_invalid_parameters_before_starting_nodes(tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('fat_controller:\n  ros__parameters:\n    gamma_p: [0.0]\n')
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--params', str(SINGLE_LINK),
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--params', str(SINGLE_LINK),
                         '--params', str(bad), '--out', str(tmp_path / 'o')], capture_output=True, text=True,
                        timeout=60, cwd=REPO)
     assert p.returncode == 2 and 'fat_controller.gamma_p[0]' in p.stderr

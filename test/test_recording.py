@@ -94,7 +94,7 @@ def test_a_bag_killed_with_sigkill_is_recovered_from_its_journal(ros, tmp_path):
     from fjedr_ros.journal import JOURNAL
     bag, sent, _ = _record(ros, tmp_path, 'mcap', signal.SIGKILL, expect_clean=False)
     assert not (bag / 'metadata.yaml').exists() and (bag / JOURNAL).is_file()   # what SIGKILL leaves
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.journal', str(bag)], capture_output=True, text=True,
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.bag_recover', str(bag)], capture_output=True, text=True,
                        timeout=120)
     assert p.returncode == 0, p.stderr
     assert f'rebuilt with {3 * N} messages' in p.stdout
@@ -149,18 +149,18 @@ def test_the_recorder_refuses_to_overwrite_a_bag(tmp_path):
 
 def test_report_from_bags_equals_the_metrics_node_and_the_batch_simulator(tmp_path):
     out = tmp_path / 'exp'
-    launch = subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--controller', 'fat', '--scenario',
+    launch = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--controller', 'fat', '--scenario',
                              'disturbance', '--duration', '20', '--disturbance-time', '10', '--out', str(out)],
                             capture_output=True, text=True, cwd=REPO, timeout=300)
     assert launch.returncode == 0, launch.stderr[-3000:]
     metrics_node = json.loads(launch.stdout.strip().splitlines()[-1])['results']['disturbance']['fat']
     bag = out / 'bags' / 'disturbance_fat'
-    rep = subprocess.run([sys.executable, '-m', 'fjedr_ros.report', str(bag), '--out', str(tmp_path / 'report')],
+    rep = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.report', '--json', str(bag), '--out', str(tmp_path / 'report')],
                          capture_output=True, text=True, cwd=REPO, timeout=300)
     assert rep.returncode == 0, rep.stderr
     run = json.loads(rep.stdout.strip().splitlines()[-1])['runs'][0]
     assert (run['controller'], run['scenario']) == ('fat', 'disturbance')
-    sim = subprocess.run([sys.executable, '-m', 'fjedr_ros.sim', '--controller', 'fat', '--duration', '20',
+    sim = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.sim', '--controller', 'fat', '--duration', '20',
                           '--disturbance', '60', '--disturbance-time', '10'], capture_output=True, text=True,
                          cwd=REPO, timeout=300)
     batch = json.loads(sim.stdout.strip().splitlines()[-1])
@@ -174,7 +174,7 @@ def test_figures_are_drawn_from_the_bag_data(tmp_path):
     """The curves of Figs. 8 and 10 are the bag's q and v, sample for sample."""
     from fjedr_ros.report import read_run, report
     out = tmp_path / 'exp'
-    launch = subprocess.run([sys.executable, '-m', 'fjedr_ros.launcher', '--controller', 'dafc', '--scenario',
+    launch = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--controller', 'dafc', '--scenario',
                              'disturbance', '--duration', '4', '--disturbance-time', '2', '--out', str(out),
                              '--storage', 'sqlite3'], capture_output=True, text=True, cwd=REPO, timeout=300)
     assert launch.returncode == 0, launch.stderr[-3000:]

@@ -198,7 +198,7 @@ def test_calibration_finds_a_differently_mounted_board(tmp_path):
     e = Emulator(tmp_path, params=[mounted])
     out = tmp_path / 'calibration.yaml'
     try:
-        p = subprocess.run([sys.executable, '-m', 'fjedr_ros.rig.calibrate', '--port', e.port, '--out', str(out)],
+        p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.calibrate', '--port', e.port, '--out', str(out)],
                            capture_output=True, text=True, timeout=120)
     finally:
         e.stop()

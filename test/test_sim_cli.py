@@ -14,7 +14,7 @@ SIM = shutil.which('fjedr-sim', path=str(Path(sys.executable).parent))
 
 
 def run(*args, module=False):
-    cmd = [sys.executable, '-m', 'fjedr_ros.sim', *args] if module else [SIM, *args]
+    cmd = [sys.executable, '-m', 'fjedr_ros.cli.sim', *args] if module else [SIM, *args]
     return subprocess.run(cmd, capture_output=True, text=True, cwd=REPO, timeout=300)
 
 

@@ -58,7 +58,7 @@ def test_a_sweep_refuses_what_it_cannot_vary():
 
 def test_fjedr_sweep_writes_a_row_per_run_and_a_figure(tmp_path):
     csv, png = tmp_path / 'sweep.csv', tmp_path / 'sweep.png'
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.sweep_cli', '--runs', '20', '--duration', '20',
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.sweep', '--runs', '20', '--duration', '20',
                         '--disturbance', '60', '--vary', 'plant_simulator.motor.resistance=1.8:2.2',
                         '--csv', str(csv), '--figure', str(png)], capture_output=True, text=True, cwd=REPO,
                        timeout=300)
@@ -69,6 +69,6 @@ def test_fjedr_sweep_writes_a_row_per_run_and_a_figure(tmp_path):
     assert rows.shape == (20, 2 + 6)
     assert np.all((rows[:, 1] >= 1.8) & (rows[:, 1] <= 2.2))
     assert png.stat().st_size > 10_000
-    bad = subprocess.run([sys.executable, '-m', 'fjedr_ros.sweep_cli', '--vary', 'plant_simulator.u_max=1:2'],
+    bad = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.sweep', '--vary', 'plant_simulator.u_max=1:2'],
                          capture_output=True, text=True, cwd=REPO, timeout=120)
     assert bad.returncode == 2 and 'plant_simulator.u_max' in bad.stderr

@@ -8,21 +8,29 @@ Each --vary NODE.PARAMETER=LOW:HIGH draws the parameter uniformly per run (one v
 parameters only). Writes one row of indexes per run (CSV) and a figure of how they spread; the
 last line of standard output is a JSON summary with the wall time per run.
 """
+
 import argparse
 import json
 import sys
 import time
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from .core.config import ExperimentConfig
-from .core.errors import ParameterError
-from .core.metrics import INDEX_NAMES
-from .core.sweep import run_sweep
-from .sim import CONTROLLERS, default_params, disturbance_overrides, load_config
+from ..core.config import ExperimentConfig
+from ..core.errors import ParameterError
+from ..core.metrics import INDEX_NAMES
+from ..core.sweep import run_sweep
+from ..study import (
+    CONTROLLERS,
+    DisturbanceOptions,
+    default_params,
+    disturbance_overrides,
+    load_config,
+)
 
 
-def parse_variation(text):
+def parse_variation(text: str) -> Tuple[str, str, float, float]:
     try:
         name, bounds = text.split('=', 1)
         node, parameter = name.split('.', 1)
@@ -34,7 +42,7 @@ def parse_variation(text):
     return node, parameter, low, high
 
 
-def main(argv=None):
+def main(argv: Optional[List[str]] = None) -> int:
     p = argparse.ArgumentParser(prog='fjedr-sweep', description=__doc__.split('\n\n')[0])
     p.add_argument('--runs', type=int, default=100)
     p.add_argument('--controller', choices=CONTROLLERS, default='fat')
@@ -52,43 +60,70 @@ def main(argv=None):
     try:
         paths = args.params or default_params()
         base = ExperimentConfig.from_files(paths)
-        config = load_config(paths, disturbance_overrides(base.n, args.disturbance, args.disturbance_time))
+        options = DisturbanceOptions(args.disturbance, args.disturbance_time)
+        config = load_config(paths, disturbance_overrides(base.n, options))
         rng = np.random.default_rng(args.seed)
-        variations, columns = {}, []
+        variations: Dict[str, Dict[str, np.ndarray]] = {}
+        columns: List[Tuple[str, np.ndarray]] = []
         for text in args.vary:
             node, parameter, low, high = parse_variation(text)
             variations.setdefault(node, {})[parameter] = rng.uniform(low, high, args.runs)
             columns.append((f'{node}.{parameter}', variations[node][parameter]))
         started = time.perf_counter()
-        indexes, window, _ = run_sweep(config, args.controller, args.runs, variations, args.duration)
+        indexes, window, _ = run_sweep(
+            config, args.controller, args.runs, variations, args.duration
+        )
         wall = time.perf_counter() - started
     except ParameterError as exc:
         print(f'fjedr-sweep: error: {exc}', file=sys.stderr)
         return 2
     if args.csv:
         header = ['run'] + [c for c, _ in columns] + list(INDEX_NAMES)
-        data = np.column_stack([np.arange(args.runs)] + [v for _, v in columns] + [indexes[k] for k in INDEX_NAMES])
-        np.savetxt(args.csv, data, delimiter=',', header=','.join(header), comments='', fmt='%.10g')
+        data = np.column_stack(
+            [np.arange(args.runs)] + [v for _, v in columns] + [indexes[k] for k in INDEX_NAMES]
+        )
+        np.savetxt(
+            args.csv, data, delimiter=',', header=','.join(header), comments='', fmt='%.10g'
+        )
     if args.figure:
         import matplotlib
+
         matplotlib.use('Agg')
         import matplotlib.pyplot as plt
+
         fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
         for ax, key, label in zip(axes, ('max_abs_e', 'rms_e'), ('max |e| (rad)', 'RMS e (rad)')):
-            ax.hist(indexes[key], bins=min(50, max(5, args.runs // 10)), color='tab:blue', alpha=0.8)
+            ax.hist(
+                indexes[key], bins=min(50, max(5, args.runs // 10)), color='tab:blue', alpha=0.8
+            )
             ax.set_xlabel(f'{label}, {window[0]:g} ≤ t ≤ {window[1]:g} s')
             ax.set_ylabel('runs')
             ax.grid(alpha=0.3)
-        fig.suptitle(f'{args.controller.upper()}: {args.runs} runs, varied: '
-                     + (', '.join(c for c, _ in columns) or 'nothing'), fontsize=9)
+        fig.suptitle(
+            f'{args.controller.upper()}: {args.runs} runs, varied: '
+            + (', '.join(c for c, _ in columns) or 'nothing'),
+            fontsize=9,
+        )
         fig.savefig(args.figure, dpi=110)
         plt.close(fig)
-    summary = {'controller': args.controller, 'runs': args.runs, 'wall_s': wall, 'wall_per_run_ms': 1e3 * wall / args.runs,
-               'window': list(window)}
+    summary = {
+        'controller': args.controller,
+        'runs': args.runs,
+        'wall_s': wall,
+        'wall_per_run_ms': 1e3 * wall / args.runs,
+        'window': list(window),
+    }
     for key in ('max_abs_e', 'rms_e'):
         v = indexes[key]
-        summary[key] = {'min': float(v.min()), 'median': float(np.median(v)), 'max': float(v.max())}
-    print(f'{args.runs} runs of {args.duration:g} s in {wall:.2f} s ({summary["wall_per_run_ms"]:.2f} ms per run)')
+        summary[key] = {
+            'min': float(v.min()),
+            'median': float(np.median(v)),
+            'max': float(v.max()),
+        }
+    print(
+        f'{args.runs} runs of {args.duration:g} s in {wall:.2f} s '
+        f'({summary["wall_per_run_ms"]:.2f} ms per run)'
+    )
     print(json.dumps(summary))
     return 0
 

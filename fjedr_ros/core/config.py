@@ -2,7 +2,9 @@
 
 Node names are the ROS node names; the batch simulator reads the same sections of the same files.
 """
+import copy
 from dataclasses import dataclass
+from typing import Optional, Tuple
 
 import numpy as np
 
@@ -11,7 +13,7 @@ from .controllers.dafc import FUZZY_INPUTS
 from .disturbance import KINDS as DISTURBANCE_KINDS
 from .disturbance import NO_DISTURBANCE, Disturbance
 from .errors import ParameterError
-from .parameters import Param, load_parameter_files, validate_section
+from .parameters import Param, ParameterSet, load_parameter_files, validate_section
 from .plant import FJEDRPlant, MotorParameters
 from .robot import PlanarArm, SingleLink
 from .sensing import VELOCITY_MODES, Sensor
@@ -340,17 +342,29 @@ def build_controller(kind, p, trajectory):
 
 @dataclass
 class ExperimentConfig:
-    """Validated parameters of every node of one experiment."""
+    """Validated parameters of every node of one experiment, and the files they were read from."""
 
-    nodes: dict  # node name -> {parameter: value}
+    nodes: dict                               # node name -> {parameter: value}
+    raw: Optional[ParameterSet] = None        # the values as read, before validation
+    paths: Tuple[str, ...] = ()
 
     @classmethod
-    def from_files(cls, paths, overrides=None):
+    def from_files(cls, paths, overrides=None) -> 'ExperimentConfig':
         """Load and validate; `overrides` {node: {name: value}} win over every file."""
-        params = load_parameter_files(paths)
-        for node, values in (overrides or {}).items():
+        config = cls.from_parameter_set(load_parameter_files(paths), tuple(map(str, paths)))
+        return config.with_overrides(overrides) if overrides else config
+
+    def with_overrides(self, overrides, source='command line') -> 'ExperimentConfig':
+        """The same files with `overrides` {node: {name: value}} on top, validated again; no file
+        is read again. `source` is what an error names as the values' origin."""
+        params = copy.deepcopy(self.raw) if self.raw is not None else ParameterSet()
+        for node, values in overrides.items():
             params.values.setdefault(node, {}).update(values)
-            params.sources.setdefault(node, {}).update({k: 'command line' for k in values})
+            params.sources.setdefault(node, {}).update({k: str(source) for k in values})
+        return self.from_parameter_set(params, self.paths)
+
+    @classmethod
+    def from_parameter_set(cls, params: ParameterSet, paths: Tuple[str, ...]) -> 'ExperimentConfig':
         nodes = {}
         for node in (PLANT_NODE, TRAJECTORY_NODE, DAFC_NODE, FAT_NODE, METRICS_NODE):
             values, sources = params.section(node)
@@ -371,8 +385,8 @@ class ExperimentConfig:
             if values['joint_names'] != names:
                 raise ParameterError(f'{node}.joint_names', f'{values["joint_names"]} differs from '
                                      f'{PLANT_NODE}.joint_names {names}')
-        return cls(nodes)
+        return cls(nodes, params, paths)
 
     @property
-    def n(self):
+    def n(self) -> int:
         return len(self.nodes[PLANT_NODE]['joint_names'])

@@ -9,6 +9,7 @@ integrator must not step across a start: `breakpoints` lists the starts inside a
 `on_segment` gives phi on a piece of time that contains none, each joint on or off as at the
 piece's start. A start at a sample instant thus belongs to the period that begins there.
 """
+
 from bisect import bisect_right
 from typing import Callable, List
 
@@ -24,9 +25,11 @@ FloatArray = NDArray[np.float64]
 
 
 class Disturbance:
-    """phi(t) = amplitude * s(t - time), s a unit step or sin(2*pi*frequency*(t - time)), 0 before."""
+    """phi(t) = amplitude * s(t - time), a unit step or sin(2 pi f (t - time)); 0 before."""
 
-    def __init__(self, kind: str, amplitude: ArrayLike, time: ArrayLike, frequency: float = 0.0) -> None:
+    def __init__(
+        self, kind: str, amplitude: ArrayLike, time: ArrayLike, frequency: float = 0.0
+    ) -> None:
         if kind not in KINDS:
             raise ValueError(f'disturbance kind {kind!r} is not one of {KINDS}')
         self.kind = kind
@@ -36,7 +39,7 @@ class Disturbance:
         self._start = self.time - TIME_TOL
         self.starts: List[float] = sorted({float(s) for s in self.time}) if kind != 'none' else []
         self._zero = np.zeros_like(self.amplitude)
-        self._step_values: dict = {}   # a step's value on each stretch between its starts
+        self._step_values: dict = {}  # a step's value on each stretch between its starts
 
     @property
     def piecewise_constant(self) -> bool:
@@ -62,7 +65,9 @@ class Disturbance:
     def _value(self, t: float, active: NDArray[np.bool_]) -> FloatArray:
         if self.kind == 'step':
             return self.amplitude * active
-        return np.where(active, self.amplitude * np.sin(2 * np.pi * self.frequency * (t - self.time)), 0.0)
+        return np.where(
+            active, self.amplitude * np.sin(2 * np.pi * self.frequency * (t - self.time)), 0.0
+        )
 
     def breakpoints(self, start: float, end: float) -> List[float]:
         """The starts strictly inside (start, end), farther than TIME_TOL from either end."""

@@ -19,6 +19,7 @@ from sensor_msgs.msg import JointState
 from ..core.config import node_specs, validate_node
 from ..core.errors import ParameterError
 from ..core.parameters import check_value
+from ..messages import ns_from_time  # noqa: F401  (the nodes' name for it)
 from ..topics import (ACTUATOR, CLOCK, GROUND_TRUTH, INDEXES, JOINT_STATES, MOTOR_STATES,  # noqa: F401
                       REFERENCE, START, applied_voltage_topic, voltage_command_topic)
 
@@ -120,10 +121,6 @@ class WarnEvery:
 def time_from_ns(ns):
     from builtin_interfaces.msg import Time
     return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
-
-
-def ns_from_time(stamp):
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def joint_state(stamp, names, position, velocity, effort=()):

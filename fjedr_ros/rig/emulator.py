@@ -1,6 +1,5 @@
-"""fjedr-rig-emulator: the core plant behind the motor-controller board's protocol, on a pseudo-terminal.
-
-    fjedr-rig-emulator --params params/single_link.yaml --params params/rig_emulator.yaml --port /tmp/fjedr_rig
+"""The core plant behind the motor-controller board's protocol, on a pseudo-terminal (the library
+of fjedr-rig-emulator).
 
 The port is a symlink to the pseudo-terminal, so hardware_bridge opens it as it would /dev/ttyUSB0.
 The emulated board samples its potentiometers through an ADC (resolution, noise, clipping at the
@@ -15,11 +14,8 @@ a partial frame, a bad checksum, an old sequence number, or the reply sent twice
 the board for --unplug-seconds (the port vanishes, then returns); --log writes every duty change
 (JSON lines: device time, duty, volts, cause), every duty frame included.
 """
-import argparse
-import json
 import os
 import select
-import signal
 import sys
 import time
 import tty
@@ -30,6 +26,7 @@ import numpy as np
 from ..core.config import EMULATOR_SECTION, PLANT_NODE, build_plant, load_parameter_files, validate_node
 from ..core.errors import ParameterError
 from . import protocol as proto
+from . import require_command_entry
 
 FAULTS = ('garbage', 'partial', 'bad_crc', 'old_seq', 'duplicate')
 
@@ -257,60 +254,10 @@ def build_board(paths, seed=None, log=None):
             raise ParameterError(node, 'has no section in the parameter files', ', '.join(map(str, paths)))
         _, sections[node] = validate_node(node, values, sources)
     p = dict(sections[PLANT_NODE])
-    if p['disturbance.kind'] != 'none' and p['disturbance.entry'] == 'armature':
-        raise ParameterError(f'{PLANT_NODE}.disturbance.entry', "is 'armature': a rig has no way to inject a "
-                             "voltage into its armature circuit; use entry 'command' (the bridge adds it)")
+    require_command_entry(p, f'{PLANT_NODE}.disturbance.entry')
     p['disturbance.kind'] = 'none'      # a command-entry disturbance is the bridge's to add
     plant = build_plant(p)
     x0, _ = plant.rest_state(np.asarray(p['initial.positions'], dtype=float), hold_current=p['initial.hold_current'])
     e = sections[EMULATOR_SECTION]
     return EmulatedBoard(plant, x0, BoardModel.from_parameters(e), e['step'],
                          e['seed'] if seed is None else seed, log)
-
-
-def parse_fault(text):
-    kind, _, number = text.partition('@')
-    if kind not in FAULTS or not number.isdigit() or int(number) < 1:
-        raise argparse.ArgumentTypeError(f'{text!r}: expected KIND@N with KIND one of {", ".join(FAULTS)} '
-                                         'and N >= 1 (the N-th sample reply)')
-    return int(number), kind
-
-
-def main(argv=None):
-    parser = argparse.ArgumentParser(prog='fjedr-rig-emulator', description=__doc__.split('\n\n')[0])
-    parser.add_argument('--params', action='append', required=True, metavar='FILE',
-                        help='ROS 2 parameter files with plant_simulator (the physics) and rig_emulator sections')
-    parser.add_argument('--port', required=True, help='path of the symlink to create for the pseudo-terminal')
-    parser.add_argument('--log', metavar='FILE', help='write every duty change here (JSON lines)')
-    parser.add_argument('--inject', action='append', type=parse_fault, default=[], metavar='KIND@N',
-                        help=f'corrupt the N-th sample reply; KIND: {", ".join(FAULTS)} (repeatable)')
-    parser.add_argument('--unplug-seconds', type=float, default=1.0,
-                        help='how long SIGUSR1 unplugs the board (default 1 s)')
-    args = parser.parse_args(argv)
-    log_file = open(args.log, 'w', encoding='utf-8') if args.log else None
-
-    def log(event):
-        log_file.write(json.dumps(event) + '\n')
-        log_file.flush()
-
-    try:
-        board = build_board(args.params, log=log if log_file else None)
-    except ParameterError as exc:
-        print(f'fjedr-rig-emulator: error: {exc}', file=sys.stderr)
-        return 2
-    board.faults = dict(args.inject)
-    stop, unplug = [], []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.append(1))
-    signal.signal(signal.SIGUSR1, lambda *_: unplug.append(1))
-    try:
-        serve(board, args.port, args.unplug_seconds, stop, unplug)
-    finally:
-        if log_file:
-            log_file.close()
-    print(f'fjedr-rig-emulator: stopped; {board.replies} samples, {board.reader.stats.as_dict()}, {board.counts}')
-    return 0
-
-
-if __name__ == '__main__':
-    sys.exit(main())

@@ -1,0 +1,150 @@
+"""fjedr-experiment: the paper's experiment over real topics, each node its own OS process.
+
+    fjedr-experiment                       # both controllers, without and with the disturbance
+    fjedr-experiment --controller fat --timing realtime --duration 20
+    fjedr-experiment --container           # every node in one process (nodes/container.py)
+
+ROS `launch` is not available here, so this command does its job (fjedr_ros.launch): it validates
+the parameters, starts every node with its parameter files in an isolated ROS_DOMAIN_ID (LOCALHOST
+discovery), waits until every topic of the graph is matched, starts the plant, shows progress, and
+at the end stops every process (SIGINT, then SIGTERM, then SIGKILL). If a node dies it names it,
+shows the tail of its log and exits 1. Every run is recorded by the recorder node into a rosbag2
+bag: <out>/bags/<scenario>_<controller> (out: results/<date-time> unless --out), which fjedr-report
+reads. It prints Table 1 beside the paper's values and where the files are; --json adds every
+index as one JSON line.
+"""
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import List, Optional
+
+from ..core.config import STORAGE_FORMATS
+from ..core.errors import ParameterError
+from ..launch.experiment import run_experiments
+from ..launch.plan import RIGS, TIMINGS, ExperimentOptions
+from ..launch.processes import LaunchError
+from ..study import CONTROLLERS, SCENARIOS, DisturbanceOptions
+from ..tables import format_table1_markdown
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog='fjedr-experiment', description=__doc__.split('\n\n')[0])
+    p.add_argument('--controller', choices=CONTROLLERS + ('both',), default='both')
+    p.add_argument(
+        '--params',
+        action='append',
+        metavar='FILE',
+        help='ROS 2 parameter file (repeatable; later files override; '
+        'default: params/single_link.yaml)',
+    )
+    p.add_argument(
+        '--timing',
+        choices=TIMINGS,
+        help='lockstep (default with the simulator) or realtime (the only timing of a rig)',
+    )
+    p.add_argument(
+        '--rig',
+        choices=RIGS,
+        default='simulator',
+        help='simulator: plant_simulator; emulator: hardware_bridge to fjedr-rig-emulator; '
+        'serial: hardware_bridge to the board on hardware_bridge.port (docs/hardware.md)',
+    )
+    p.add_argument('--duration', type=float, default=30.0, metavar='S')
+    p.add_argument(
+        '--scenario',
+        choices=SCENARIOS + ('both',),
+        default='both',
+        help='nominal (no disturbance), disturbance, or both',
+    )
+    p.add_argument(
+        '--disturbance',
+        type=float,
+        metavar='VOLTS',
+        help='step amplitude for the disturbance scenario',
+    )
+    p.add_argument('--disturbance-time', type=float, metavar='S')
+    p.add_argument('--disturbance-entry', choices=('armature', 'command'))
+    p.add_argument(
+        '--out',
+        metavar='DIR',
+        help='folder for the bags and node logs (default: results/<date-time>)',
+    )
+    p.add_argument('--no-record', action='store_true', help='do not record bags')
+    p.add_argument(
+        '--container',
+        action='store_true',
+        help='run every node in one process, as a ROS 2 component container does: the fastest '
+        'lock-step graph; a fault in one node then stops them all (docs/lockstep_graph.md)',
+    )
+    p.add_argument(
+        '--storage', choices=STORAGE_FORMATS, default='mcap', help='bag storage (default: mcap)'
+    )
+    p.add_argument(
+        '--domain-id',
+        type=int,
+        metavar='N',
+        help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID if set, else a random one, 1-101)',
+    )
+    p.add_argument(
+        '--json', action='store_true', help='also print every index and run as one JSON line'
+    )
+    return p
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    out = Path(args.out) if args.out else Path('results') / time.strftime('%Y%m%d-%H%M%S')
+    try:
+        options = ExperimentOptions(
+            controllers=CONTROLLERS if args.controller == 'both' else (args.controller,),
+            scenarios=SCENARIOS if args.scenario == 'both' else (args.scenario,),
+            params=tuple(args.params or ()),
+            timing=args.timing,
+            rig=args.rig,
+            duration=args.duration,
+            disturbance=DisturbanceOptions(
+                args.disturbance, args.disturbance_time, args.disturbance_entry
+            ),
+            record=not args.no_record,
+            storage=args.storage,
+            container=args.container,
+            domain_id=args.domain_id,
+        )
+        outcome = run_experiments(options, out)
+    except ParameterError as exc:
+        print(f'fjedr-experiment: error: {exc}', file=sys.stderr)
+        return 2
+    except LaunchError as exc:
+        print(f'\nfjedr-experiment: error: {exc}', file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print('\nfjedr-experiment: interrupted; every node stopped', file=sys.stderr)
+        return 130
+    results = outcome.results
+    if set(results) == set(SCENARIOS) and all(
+        set(r) == set(CONTROLLERS) for r in results.values()
+    ):
+        print(f'Table 1 over the ROS graph ({outcome.timing}), indexes over the metrics window:')
+        print(format_table1_markdown(results))
+    print(f'node logs: {out / "logs"}' + (f'; bags: {out / "bags"}' if outcome.bags else ''))
+    if args.json:
+        print(
+            json.dumps(
+                {
+                    'timing': outcome.timing,
+                    'domain_id': outcome.domain_id,
+                    'bags': [str(b) for b in outcome.bags],
+                    'results': results,
+                    'runs': outcome.runs,
+                }
+            )
+        )
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,92 @@
+"""fjedr-rig-emulator: the core plant behind the board's protocol, on a pseudo-terminal.
+
+    fjedr-rig-emulator --params params/single_link.yaml --params params/rig_emulator.yaml \\
+        --port /tmp/fjedr_rig
+
+The port is a symlink to the pseudo-terminal, so hardware_bridge opens it as it would /dev/ttyUSB0
+(fjedr_ros.rig.emulator says what the board does). For tests and demonstrations: --inject KIND@N
+corrupts the N-th sample reply; SIGUSR1 unplugs the board for --unplug-seconds; --log writes every
+duty change (JSON lines).
+"""
+
+import argparse
+import json
+import signal
+import sys
+from typing import List, Optional, Tuple
+
+from ..core.errors import ParameterError
+from ..rig.emulator import FAULTS, build_board, serve
+
+
+def parse_fault(text: str) -> Tuple[int, str]:
+    kind, _, number = text.partition('@')
+    if kind not in FAULTS or not number.isdigit() or int(number) < 1:
+        raise argparse.ArgumentTypeError(
+            f'{text!r}: expected KIND@N with KIND one of {", ".join(FAULTS)} '
+            'and N >= 1 (the N-th sample reply)'
+        )
+    return int(number), kind
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog='fjedr-rig-emulator', description=__doc__.split('\n\n')[0]
+    )
+    parser.add_argument(
+        '--params',
+        action='append',
+        required=True,
+        metavar='FILE',
+        help='ROS 2 parameter files with plant_simulator (the physics) and rig_emulator sections',
+    )
+    parser.add_argument(
+        '--port', required=True, help='path of the symlink to create for the pseudo-terminal'
+    )
+    parser.add_argument('--log', metavar='FILE', help='write every duty change here (JSON lines)')
+    parser.add_argument(
+        '--inject',
+        action='append',
+        type=parse_fault,
+        default=[],
+        metavar='KIND@N',
+        help=f'corrupt the N-th sample reply; KIND: {", ".join(FAULTS)} (repeatable)',
+    )
+    parser.add_argument(
+        '--unplug-seconds',
+        type=float,
+        default=1.0,
+        help='how long SIGUSR1 unplugs the board (default 1 s)',
+    )
+    args = parser.parse_args(argv)
+    log_file = open(args.log, 'w', encoding='utf-8') if args.log else None
+
+    def log(event: dict) -> None:
+        assert log_file is not None  # only given to the board when there is a file
+        log_file.write(json.dumps(event) + '\n')
+        log_file.flush()
+
+    try:
+        board = build_board(args.params, log=log if log_file else None)
+    except ParameterError as exc:
+        print(f'fjedr-rig-emulator: error: {exc}', file=sys.stderr)
+        return 2
+    board.faults = dict(args.inject)
+    stop, unplug = [], []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.append(1))
+    signal.signal(signal.SIGUSR1, lambda *_: unplug.append(1))
+    try:
+        serve(board, args.port, args.unplug_seconds, stop, unplug)
+    finally:
+        if log_file:
+            log_file.close()
+    print(
+        f'fjedr-rig-emulator: stopped; {board.replies} samples, '
+        f'{board.reader.stats.as_dict()}, {board.counts}'
+    )
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,107 @@
+"""fjedr-sim: the paper's experiment on the numerical core, without ROS.
+
+    fjedr-sim --controller fat --disturbance 60 --csv run.csv
+    fjedr-sim --compare            # both controllers, with and without the disturbance: Table 1
+
+The indexes are printed as one JSON object on the last line of standard output. Invalid
+parameters stop the run with a message naming the parameter and its file, exit status 2.
+"""
+
+import argparse
+import json
+import sys
+from typing import List, Optional
+
+import numpy as np
+
+from ..core.config import PLANT_NODE
+from ..core.errors import ParameterError, SimulationError
+from ..study import CONTROLLERS, DisturbanceOptions, compare, default_params, single
+from ..tables import format_table1_markdown
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog='fjedr-sim', description=__doc__.split('\n\n')[0])
+    p.add_argument('--controller', choices=CONTROLLERS, default='fat')
+    p.add_argument(
+        '--params',
+        action='append',
+        metavar='FILE',
+        help='ROS 2 parameter file (repeatable; later files override; '
+        'default: the shipped params/single_link.yaml)',
+    )
+    p.add_argument('--duration', type=float, default=30.0, metavar='S')
+    p.add_argument(
+        '--disturbance', type=float, metavar='VOLTS', help='step disturbance amplitude (0: none)'
+    )
+    p.add_argument('--disturbance-time', type=float, metavar='S')
+    p.add_argument('--disturbance-entry', choices=('armature', 'command'))
+    p.add_argument('--csv', metavar='FILE', help='write one row per sample')
+    p.add_argument(
+        '--compare',
+        action='store_true',
+        help='both controllers, without and with the disturbance: Table 1',
+    )
+    p.add_argument(
+        '--figures',
+        metavar='DIR',
+        help='with --compare: write Table 1 (Markdown, CSV) and Figures 4-11 (PNG) into DIR',
+    )
+    return p
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not (args.duration > 0 and np.isfinite(args.duration)):
+        parser.error('--duration must be a positive number of seconds')
+    options = DisturbanceOptions(args.disturbance, args.disturbance_time, args.disturbance_entry)
+    try:
+        paths = args.params or default_params()
+        if args.compare:
+            table = compare(paths, args.duration, options, args.csv, args.figures)
+            print(
+                f'Table 1: indexes over {table.window[0]:g} <= t <= {table.window[1]:g} s (joint '
+                f'{table.joint_names[0]}); the paper reports the disturbance scenario'
+            )
+            print(format_table1_markdown(table.results))
+            if args.figures:
+                print(f'Table 1 and {len(table.figures)} figures written to {args.figures}/')
+            print(
+                json.dumps(
+                    {
+                        'window': list(table.window),
+                        'joint_names': table.joint_names,
+                        'results': table.results,
+                    }
+                )
+            )
+        else:
+            run = single(paths, args.controller, args.duration, options, args.csv)
+            plant = run.config.nodes[PLANT_NODE]
+            print(
+                f'{args.controller}: {args.duration:g} s, disturbance {plant["disturbance.kind"]} '
+                f'({plant["disturbance.entry"]} entry)',
+                file=sys.stderr,
+            )
+            print(
+                json.dumps(
+                    {
+                        'controller': args.controller,
+                        'joint_names': plant['joint_names'],
+                        'window': list(run.window),
+                        **run.indexes,
+                    }
+                )
+            )
+    except ParameterError as exc:
+        print(f'fjedr-sim: error: {exc}', file=sys.stderr)
+        return 2
+    except (SimulationError, FileNotFoundError) as exc:
+        print(f'fjedr-sim: error: {exc}', file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,132 @@
+"""Every run of an experiment in turn: start its nodes, wait for the graph, run, stop them."""
+
+import os
+import random
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Dict, List, Mapping, Optional
+
+from ..core.config import RECORDER_NODE
+from ..messages import indexes_from_msg
+from ..study import Indexes, default_params
+from .plan import ExperimentOptions, RunPlan, plan_experiment
+from .processes import LaunchError, check_alive, start_process, stop_processes
+from .supervisor import MATCH_TIMEOUT, Progress, Supervisor
+
+
+@dataclass
+class ExperimentOutcome:
+    results: Dict[str, Dict[str, Indexes]]  # {scenario: {controller: indexes}}
+    domain_id: int
+    timing: str
+    bags: List[Path]
+    runs: List[Dict[str, Any]]  # per run: wall and CPU seconds
+
+
+def choose_domain(requested: Optional[int], environment: Mapping[str, str]) -> int:
+    """The requested domain, else the caller's ROS_DOMAIN_ID (a test run's), else a random one."""
+    if requested is not None:
+        return requested
+    env_domain = environment.get('ROS_DOMAIN_ID', '').strip()
+    return int(env_domain) if env_domain.isdigit() else random.randint(1, 101)
+
+
+def show_progress(run: RunPlan, t: float, wall: float) -> None:
+    """One line per run on standard error: the plant's time and how fast it goes."""
+    rate = t / wall if wall > 0 else 0.0
+    line = f'{run.label}: t = {t:6.2f} / {run.duration:g} s ({rate:6.3g}x real time)'
+    done = t >= run.duration - 1e-9
+    if sys.stderr.isatty():
+        sys.stderr.write('\r' + line + ('\n' if done else ''))
+    elif done or int(wall) % 10 == 0:
+        sys.stderr.write(line + '\n')
+    sys.stderr.flush()
+
+
+def _start_emulator(run: RunPlan, env: Mapping[str, str]) -> None:
+    """The device emulator for a run, a fresh board with the plant at rest; waits for its port."""
+    import time
+
+    process = start_process(
+        'rig_emulator', run.emulator_command(), run.run_dir / 'rig_emulator.log', env
+    )
+    run.processes.append(process)
+    deadline = time.monotonic() + MATCH_TIMEOUT
+    while not os.path.islink(str(run.rig_port)):
+        check_alive(run.processes, run.label)
+        if time.monotonic() > deadline:
+            raise LaunchError(
+                f'the device emulator did not open {run.rig_port}; its log ({process.log_path}):\n'
+                f'{process.log_tail()}'
+            )
+        time.sleep(0.05)
+
+
+def start_nodes(run: RunPlan, env: Mapping[str, str]) -> None:
+    if run.rig == 'emulator':
+        _start_emulator(run, env)
+    nodes = run.node_commands()
+    if run.container:
+        # one process: the recorder first, so that it is the last to stop (common.run_nodes)
+        cmd = run.command('container', [n.node for n in nodes], nodes)
+        run.processes.append(start_process('container', cmd, run.run_dir / 'container.log', env))
+    else:
+        for n in nodes:
+            run.processes.append(
+                start_process(
+                    n.node, run.command(n.module, [], [n]), run.run_dir / f'{n.node}.log', env
+                )
+            )
+
+
+def run_experiments(
+    options: ExperimentOptions, out_dir: Path, progress: Optional[Progress] = show_progress
+) -> ExperimentOutcome:
+    """Every (scenario, controller) run of `options` in turn, bags and logs under `out_dir`.
+
+    Raises:
+        ParameterError: a parameter or option is invalid (before any node starts).
+        LaunchError: a node died, or the graph did not connect or stalled.
+    """
+    plans = plan_experiment(options, Path(out_dir), default_params())
+    domain = choose_domain(options.domain_id, os.environ)
+    env = {
+        **os.environ,
+        'ROS_DOMAIN_ID': str(domain),
+        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+    }
+    for run in plans:
+        if run.bag is not None:
+            run.bag.parent.mkdir(parents=True, exist_ok=True)
+    supervisor = Supervisor(domain)
+    results: Dict[str, Dict[str, Indexes]] = {}
+    try:
+        for run in plans:
+            start_nodes(run, env)
+            try:
+                supervisor.wait_for_graph(run)
+                msg = supervisor.follow(run, progress)
+                results.setdefault(run.scenario, {})[run.controller] = indexes_from_msg(msg)
+            finally:
+                # the recorder last, so that it has every message the others sent
+                stop_processes([p for p in run.processes if p.name != RECORDER_NODE])
+                stop_processes([p for p in run.processes if p.name == RECORDER_NODE])
+    finally:
+        supervisor.close()
+    runs = [
+        {
+            'scenario': run.scenario,
+            'controller': run.controller,
+            'wall_seconds': run.wall_seconds,
+            'cpu_seconds': run.cpu_seconds,
+        }
+        for run in plans
+    ]
+    return ExperimentOutcome(
+        results,
+        domain,
+        options.effective_timing,
+        [run.bag for run in plans if run.bag is not None],
+        runs,
+    )

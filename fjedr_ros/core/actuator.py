@@ -20,20 +20,6 @@ def dead_zone(u, u_max):
     return u - np.clip(u, -u_max, u_max)
 
 
-def command_problem(value, limit):
-    """Why a voltage command must not reach the actuator (None if it may): not a finite number,
-    or beyond `limit` in magnitude (a value no controller means; saturating it would hide a fault)."""
-    try:
-        value = float(value)
-    except (TypeError, ValueError):
-        return f'is not a number ({value!r})'
-    if not np.isfinite(value):
-        return f'is not finite ({value})'
-    if abs(value) > limit:
-        return f'is {value:g} V, beyond the command limit of {limit:g} V'
-    return None
-
-
 class Actuator:
     """The amplifier seen from the command: v = sat(u - phi(t)), eq. (10), for a disturbance phi
     that enters before the limiter (the paper's software-injected step), with eq. (3)'s sign: a

@@ -12,7 +12,6 @@ names the topic and the field. |v| <= u_max always (the core's one limiter). Aft
 without a valid command the voltage goes to zero; on shutdown the node applies zero volts.
 """
 import time
-from collections import Counter
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -22,10 +21,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64
 
-from ..core.actuator import command_problem
+from ..core.command_gate import CommandGate
 from . import common
 
 VOLTAGE_COMMANDS = '/fjedr/voltage_commands'   # all joints in one sensor_msgs/JointState (effort: V)
+_GATE_FIELDS = {'command_timeout': 'timeout', 'command_limit': 'command_limit'}
 
 
 class ActuatorNode(Node):
@@ -38,29 +38,25 @@ class ActuatorNode(Node):
         super().__init__(node_name)
         self.node_name = node_name
         p = common.load_parameters(self, node_name, ('command_timeout', 'command_limit'),
-                                   lambda name, value: setattr(self, name, value))
+                                   lambda name, value: setattr(self.gate, _GATE_FIELDS[name], value))
         self.p = p
         self.names = p['joint_names']
         self.n = len(self.names)
         self.h = p['sample_period']
         self.h_ns = round(self.h * 1e9)
         self.duration = p['duration']
-        self.command_timeout = p['command_timeout']
-        self.command_limit = p['command_limit']
+        # the command checks and the stale-command timeout live in the core (core/command_gate.py)
+        self.gate = CommandGate(self.names, p['command_limit'], p['command_timeout'])
         self.k = 0
-        self.commands = np.zeros(self.n)
         self.received = [False] * self.n
         self.awaiting = False
         self.started = False
         self.finished = False
-        self.rejections = Counter()   # reason -> count
         self.warn = common.WarnEvery(self.get_logger())
         self.late_steps = 0
         # real time: state published -> every command in (ns), and the timer's period (ns)
         self.latencies, self.periods = [], []
         self._published_at = self._last_tick = None
-        self.last_valid_command = None   # this node's clock at the last valid command (ns)
-        self.timed_out = False
 
         qos, offered = common.DATA_QOS, common.DURABLE_QOS
         self.pub_joints = self.create_publisher(JointState, common.JOINT_STATES, offered)
@@ -103,66 +99,49 @@ class ActuatorNode(Node):
         self._last_tick = now
 
     # -- commands -------------------------------------------------------------------------------
-    def reject(self, topic, field, problem, reason):
-        self.rejections[reason] += 1
-        total = sum(self.rejections.values())
-        self.warn((topic, field), f'rejected a command on {topic}: {field} {problem}; never applied '
-                                  f'({total} rejected so far)')
+    def reject(self, topic, rejected):
+        total = self.gate.reject(rejected)
+        self.warn((topic, rejected.field), f'rejected a command on {topic}: {rejected.field} {rejected.problem}; '
+                                           f'never applied ({total} rejected so far)')
 
     def on_joint_command(self, i, msg):
-        topic = common.voltage_command_topic(self.names[i])
-        problem = command_problem(msg.data, self.command_limit)
-        if problem:
-            return self.reject(topic, 'data', problem, 'non_finite' if 'finite' in problem else 'out_of_range')
-        self.accept({i: msg.data})
+        self._offer(common.voltage_command_topic(self.names[i]), self.gate.check_joint_command(i, msg.data))
 
     def on_joint_state_command(self, msg):
-        names, effort = list(msg.name), list(msg.effort)
-        if sorted(names) != sorted(self.names) or len(set(names)) != len(names):
-            unknown = sorted(set(names) - set(self.names))
-            what = f'names unknown joint(s) {unknown}' if unknown else f'has {len(names)} name(s) for {self.n} joint(s)'
-            return self.reject(VOLTAGE_COMMANDS, 'name', f'{what}; it must name each of {self.names} once',
-                               'malformed')
-        if len(effort) != len(names):
-            return self.reject(VOLTAGE_COMMANDS, 'effort', f'has {len(effort)} values for {len(names)} names',
-                               'malformed')
-        for k, value in enumerate(effort):
-            problem = command_problem(value, self.command_limit)
-            if problem:
-                return self.reject(VOLTAGE_COMMANDS, f'effort[{k}]', problem,
-                                   'non_finite' if 'finite' in problem else 'out_of_range')
-        self.accept({self.names.index(name): value for name, value in zip(names, effort)})
+        self._offer(VOLTAGE_COMMANDS, self.gate.check_arm_command(msg.name, msg.effort))
+
+    def _offer(self, topic, checked):
+        if isinstance(checked, dict):
+            self.accept(checked)
+        else:
+            self.reject(topic, checked)
 
     def accept(self, values):
         complete_before = all(self.received)
-        for i, value in values.items():
-            self.commands[i] = value
+        for i in values:
             self.received[i] = True
         complete = self.awaiting and all(self.received) and not complete_before
         if complete and self._published_at is not None:
             self.latencies.append(time.perf_counter_ns() - self._published_at)
-        self.last_valid_command = self.get_clock().now().nanoseconds
-        if self.timed_out:
-            self.timed_out = False
+        if self.gate.accept(values, self.get_clock().now().nanoseconds):
             self.get_logger().info('valid commands are back: applying them again')
         if complete:
             self.commands_complete()
 
-    def stale(self):
-        if self.command_timeout <= 0:
-            return False
-        now = self.get_clock().now().nanoseconds
-        started = self.last_valid_command
-        return started is None or (now - started) * 1e-9 > self.command_timeout
+    @property
+    def rejections(self):
+        return self.gate.rejections
+
+    @property
+    def timed_out(self):
+        return self.gate.timed_out
 
     def command_or_zero(self, timeout_applies=True):
         """The commands to apply now: the latest valid ones, or zero volts once they are stale."""
-        if timeout_applies and self.stale():
-            if not self.timed_out:
-                self.get_logger().warn(f'no valid command for {self.command_timeout:g} s: holding 0 V')
-            self.timed_out = True
-            return np.zeros(self.n)
-        return self.commands.copy()
+        u, began = self.gate.current(self.get_clock().now().nanoseconds, timeout_applies)
+        if began:
+            self.get_logger().warn(f'no valid command for {self.gate.timeout:g} s: holding 0 V')
+        return u
 
     # -- outputs --------------------------------------------------------------------------------
     def publish_actuator(self, u, v, phi, u_max, stamp=None):
@@ -182,7 +161,7 @@ class ActuatorNode(Node):
         """(problems, level, values) of this node; subclasses extend it."""
         problems = []
         if self.timed_out:
-            problems.append(f'no valid command for {self.command_timeout:g} s: holding 0 V')
+            problems.append(f'no valid command for {self.gate.timeout:g} s: holding 0 V')
         if self.rejections:
             problems.append(f'{sum(self.rejections.values())} command(s) rejected')
         values = {'sample': self.k, 'time': f'{self.k * self.h:.3f}', 'late_samples': self.late_steps,

@@ -15,6 +15,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from ..core.config import CONTROLLER_NODES, build_controller
+from ..core.pairing import StampPairer
 from ..core.sensing import Measurement
 from ..core.trajectory import Reference as CoreReference
 from . import common
@@ -32,10 +33,8 @@ class ControllerNode(Node):
         self.names = p['joint_names']
         self.n = len(self.names)
         self.controller = build_controller(kind, p, trajectory=None)
-        self.exact_pairing = bool(self.get_parameter('use_sim_time').value)
-        self.states = {}        # stamp (ns) -> JointState waiting for its reference
-        self.references = {}    # stamp (ns) -> Reference
-        self.latest_reference = None
+        # lock-step (use_sim_time): a state with the reference of its stamp; else the latest one
+        self.pairer = StampPairer(exact=bool(self.get_parameter('use_sim_time').value))
         self.last_stamp = None
         self.last_command = None
         self.rejected = 0
@@ -66,35 +65,20 @@ class ControllerNode(Node):
             return self.publish_commands(self.last_command)
         if self.last_stamp is not None and stamp < self.last_stamp:
             return self._reject(common.JOINT_STATES, 'its stamp is earlier than the previous one')
-        self.states[stamp] = msg
+        self.pairer.add_state(stamp, msg)
         self.try_steps()
 
     def on_reference(self, msg):
         fields = (msg.position, msg.velocity, msg.acceleration)
         if list(msg.name) != self.names or any(common.finite_vector(f, self.n) is None for f in fields):
             return self._reject(common.REFERENCE, f'it must name {self.names} with finite values')
-        self.latest_reference = msg
-        if self.exact_pairing:
-            self.references[common.ns_from_time(msg.header.stamp)] = msg
+        self.pairer.add_reference(common.ns_from_time(msg.header.stamp), msg)
+        if self.pairer.exact:
             self.try_steps()
 
     def try_steps(self):
-        for stamp in sorted(self.states):
-            if self.exact_pairing:
-                ref = self.references.pop(stamp, None)
-            else:
-                ref = self.latest_reference
-            if ref is None:
-                if self.exact_pairing and any(s > stamp for s in self.references):
-                    del self.states[stamp]   # a later reference came: this one will not (started late)
-                    continue
-                break
-            self.compute(stamp, self.states.pop(stamp), ref)
-        for old in sorted(self.states)[:-100]:   # nothing answers them: keep the wait bounded
-            del self.states[old]
-        if self.exact_pairing and self.last_stamp is not None:
-            for old in [s for s in self.references if s < self.last_stamp]:
-                del self.references[old]
+        for stamp, state, ref in self.pairer.ready(self.last_stamp):
+            self.compute(stamp, state, ref)
 
     def compute(self, stamp, state, ref):
         t = stamp * 1e-9

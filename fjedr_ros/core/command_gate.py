@@ -1,0 +1,126 @@
+"""The command path between a controller and an actuator, without ROS: which voltage commands may
+be applied, and when the last valid ones are too old to apply (then: zero volts).
+
+As ros2_control's limiters are: pure, unit tested, and only called by the nodes (plant_simulator,
+hardware_bridge). A command is rejected, never clipped, when it is not a finite number, is beyond
+`command_limit` in magnitude (a value no controller means; saturating it would hide a fault), or
+(a whole-arm command) does not name each joint once with one value each.
+"""
+
+import math
+from collections import Counter
+from dataclasses import dataclass
+from enum import Enum
+from typing import Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+class Rejection(Enum):
+    """Why a command was not applied (the diagnostics' rejected_<value> counts)."""
+
+    NON_FINITE = 'non_finite'
+    OUT_OF_RANGE = 'out_of_range'
+    MALFORMED = 'malformed'
+
+
+@dataclass(frozen=True)
+class Rejected:
+    reason: Rejection
+    field: str  # the message field: data, name, effort, effort[k]
+    problem: str  # what is wrong, for the log
+
+
+def check_command(value: object, limit: float, field: str = 'data') -> Optional[Rejected]:
+    """None if `value` may reach the actuator, else why not."""
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        return Rejected(Rejection.NON_FINITE, field, f'is not a number ({value!r})')
+    if not math.isfinite(number):
+        return Rejected(Rejection.NON_FINITE, field, f'is not finite ({number})')
+    if abs(number) > limit:
+        return Rejected(
+            Rejection.OUT_OF_RANGE,
+            field,
+            f'is {number:g} V, beyond the command limit of {limit:g} V',
+        )
+    return None
+
+
+class CommandGate:
+    """The latest valid command per joint, and the stale-command timeout.
+
+    Times are the caller's clock in integer nanoseconds. A timeout of 0 never times out.
+    """
+
+    def __init__(self, joint_names: Sequence[str], command_limit: float, timeout: float) -> None:
+        self.names: List[str] = list(joint_names)
+        self.n = len(self.names)
+        self.command_limit = float(command_limit)
+        self.timeout = float(timeout)
+        self.commands: NDArray[np.float64] = np.zeros(self.n)
+        self.last_valid_ns: Optional[int] = None
+        self.timed_out = False
+        self.rejections: Counter = Counter()  # Rejection value -> count
+
+    def check_joint_command(self, index: int, value: object) -> Union[Rejected, Dict[int, float]]:
+        """A command on joint `index`'s own topic: {index: value}, or why it is rejected."""
+        rejected = check_command(value, self.command_limit)
+        return rejected if rejected else {index: float(value)}  # type: ignore[arg-type]
+
+    def check_arm_command(
+        self, names: Sequence[str], effort: Sequence[object]
+    ) -> Union[Rejected, Dict[int, float]]:
+        """A whole-arm command (JointState: name, effort in volts): {index: value}, or why not."""
+        names = list(names)
+        if sorted(names) != sorted(self.names) or len(set(names)) != len(names):
+            unknown = sorted(set(names) - set(self.names))
+            what = (
+                f'names unknown joint(s) {unknown}'
+                if unknown
+                else f'has {len(names)} name(s) for {self.n} joint(s)'
+            )
+            return Rejected(
+                Rejection.MALFORMED, 'name', f'{what}; it must name each of {self.names} once'
+            )
+        if len(effort) != len(names):
+            return Rejected(
+                Rejection.MALFORMED, 'effort', f'has {len(effort)} values for {len(names)} names'
+            )
+        for k, value in enumerate(effort):
+            rejected = check_command(value, self.command_limit, f'effort[{k}]')
+            if rejected:
+                return rejected
+        return {self.names.index(name): float(value) for name, value in zip(names, effort)}  # type: ignore[arg-type]
+
+    def reject(self, rejected: Rejected) -> int:
+        """Count a rejection; returns how many there were so far."""
+        self.rejections[rejected.reason.value] += 1
+        return sum(self.rejections.values())
+
+    def accept(self, values: Mapping[int, float], now_ns: int) -> bool:
+        """Take valid commands; True if they end a timeout (valid commands are back)."""
+        for i, value in values.items():
+            self.commands[i] = value
+        self.last_valid_ns = now_ns
+        ended = self.timed_out
+        self.timed_out = False
+        return ended
+
+    def stale(self, now_ns: int) -> bool:
+        if self.timeout <= 0:
+            return False
+        return self.last_valid_ns is None or (now_ns - self.last_valid_ns) * 1e-9 > self.timeout
+
+    def current(
+        self, now_ns: int, timeout_applies: bool = True
+    ) -> Tuple[NDArray[np.float64], bool]:
+        """The commands to apply now and whether a timeout just began: the latest valid ones, or
+        zero volts once they are stale."""
+        if timeout_applies and self.stale(now_ns):
+            began = not self.timed_out
+            self.timed_out = True
+            return np.zeros(self.n), began
+        return self.commands.copy(), False

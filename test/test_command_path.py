@@ -1,0 +1,107 @@
+"""The command path without DDS: CommandGate (what may be applied, and the stale-command timeout)
+and StampPairer (a state with the reference of its stamp)."""
+
+import numpy as np
+import pytest
+
+from fjedr_ros.core.command_gate import CommandGate, Rejection, check_command
+from fjedr_ros.core.pairing import StampPairer
+
+MS = 1_000_000
+
+
+@pytest.mark.parametrize(
+    'value, reason',
+    [
+        (float('nan'), Rejection.NON_FINITE),
+        (float('inf'), Rejection.NON_FINITE),
+        ('3', None),
+        ('volts', Rejection.NON_FINITE),
+        (None, Rejection.NON_FINITE),
+        (100.0, None),
+        (100.5, Rejection.OUT_OF_RANGE),
+        (-1e308, Rejection.OUT_OF_RANGE),
+    ],
+)
+def test_a_command_is_rejected_for_its_own_reason(value, reason):
+    rejected = check_command(value, 100.0)
+    assert (rejected.reason if rejected else None) == reason
+
+
+def test_an_arm_command_must_name_each_joint_once():
+    gate = CommandGate(['a', 'b'], 100.0, 0.05)
+    assert gate.check_arm_command(['b', 'a'], [1.0, 2.0]) == {1: 1.0, 0: 2.0}
+    for names, effort, field in (
+        (['a'], [1.0], 'name'),
+        (['a', 'a'], [1.0, 2.0], 'name'),
+        (['a', 'c'], [1.0, 2.0], 'name'),
+        (['a', 'b'], [1.0], 'effort'),
+        (['a', 'b'], [1.0, float('nan')], 'effort[1]'),
+    ):
+        rejected = gate.check_arm_command(names, effort)
+        assert rejected.field == field, (names, effort)
+    assert gate.check_arm_command(['a', 'b'], [1.0, 2.0, 3.0]).reason is Rejection.MALFORMED
+
+
+def test_rejections_are_counted_by_reason_and_never_change_the_commands():
+    gate = CommandGate(['a'], 12.0, 0.05)
+    gate.accept(gate.check_joint_command(0, 5.0), 0)
+    for value in (float('nan'), 13.0, 14.0):
+        gate.reject(gate.check_joint_command(0, value))
+    assert dict(gate.rejections) == {'non_finite': 1, 'out_of_range': 2}
+    np.testing.assert_array_equal(gate.current(10 * MS)[0], [5.0])
+
+
+def test_a_stale_command_times_out_to_zero_volts_once_and_resumes():
+    gate = CommandGate(['a', 'b'], 12.0, 0.05)
+    assert gate.current(0) == (pytest.approx(np.zeros(2)), True)  # nothing valid yet: 0 V
+    gate.accept({0: 3.0, 1: -4.0}, 100 * MS)
+    u, began = gate.current(150 * MS)  # 50 ms: not yet stale
+    np.testing.assert_array_equal(u, [3.0, -4.0])
+    assert not began
+    u, began = gate.current(151 * MS)
+    np.testing.assert_array_equal(u, [0.0, 0.0])
+    assert began and gate.timed_out
+    assert gate.current(200 * MS)[1] is False  # the same episode
+    assert gate.accept({1: 1.0}, 210 * MS) is True  # it ends
+    np.testing.assert_array_equal(gate.current(220 * MS)[0], [3.0, 1.0])
+    np.testing.assert_array_equal(gate.current(999 * MS, timeout_applies=False)[0], [3.0, 1.0])
+
+
+def test_a_zero_timeout_never_times_out():
+    gate = CommandGate(['a'], 12.0, 0.0)
+    gate.accept({0: 2.0}, 0)
+    assert gate.current(10**15) == (pytest.approx([2.0]), False)
+
+
+def test_lock_step_pairs_each_state_with_the_reference_of_its_stamp():
+    pairer = StampPairer(exact=True)
+    pairer.add_state(10, 's10')
+    pairer.add_state(20, 's20')
+    assert pairer.ready(None) == []  # no reference yet: the states wait
+    pairer.add_reference(20, 'r20')
+    assert pairer.ready(None) == [(20, 's20', 'r20')]  # 10's reference will not come after 20's
+    assert pairer.states == {}
+    pairer.add_reference(30, 'r30')
+    pairer.add_reference(15, 'r15')  # older than what was answered: dropped
+    pairer.add_state(30, 's30')
+    assert pairer.ready(20) == [(30, 's30', 'r30')]
+    assert pairer.references == {}
+
+
+def test_real_time_pairs_each_state_with_the_latest_reference():
+    pairer = StampPairer(exact=False)
+    pairer.add_state(10, 's10')
+    assert pairer.ready(None) == []
+    pairer.add_reference(5, 'r5')
+    pairer.add_reference(7, 'r7')
+    pairer.add_state(20, 's20')
+    assert pairer.ready(None) == [(10, 's10', 'r7'), (20, 's20', 'r7')]
+
+
+def test_unanswered_states_are_bounded():
+    pairer = StampPairer(exact=True, keep=100)
+    for k in range(250):
+        pairer.add_state(k, k)
+    pairer.ready(None)
+    assert sorted(pairer.states) == list(range(150, 250))

@@ -13,9 +13,11 @@ endif
 
 venv: $(VENV)/.installed
 
-$(VENV)/.requirements: requirements.txt
+$(VENV)/.requirements: requirements.txt tools/activate_ament.sh
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	# `source .venv/bin/activate` also makes the venv an ament prefix, so ROS tools find the package
+	grep -q activate_ament $(VENV)/bin/activate || cat tools/activate_ament.sh >> $(VENV)/bin/activate
 	touch $@
 
 # The interface package msg_defs/ (fjedr_msgs), built with ament_cmake + rosidl into the venv.

@@ -94,7 +94,8 @@ def test_dafc_basis_is_a_partition_of_unity_even_far_from_every_centre():
 def test_dafc_basis_is_the_product_of_gaussians():
     dafc = _dafc(n=1, centres_1=[-1.0, 0.0, 1.0], centres_2=[-2.0, 0.0, 2.0], width=0.5)
     z1, z2 = 0.3, -0.7
-    g = lambda z, c: np.exp(-0.5 * ((z - c) / 0.5) ** 2)
+    def g(z, c):
+        return np.exp(-0.5 * ((z - c) / 0.5) ** 2)
     strengths = np.array([g(z1, a) * g(z2, b) for a in (-1, 0, 1) for b in (-2, 0, 2)])
     np.testing.assert_allclose(dafc.basis(np.array([z1]), np.array([z2]))[0],
                                strengths / strengths.sum(), rtol=1e-12)

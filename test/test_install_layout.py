@@ -54,3 +54,14 @@ def test_package_xml_declares_what_the_code_imports():
     for dep in ('rclpy', 'std_msgs', 'sensor_msgs', 'rosgraph_msgs', 'builtin_interfaces',
                 'ament_index_python', 'fjedr_msgs', 'python3-numpy', 'python3-scipy', 'python3-yaml'):
         assert f'<exec_depend>{dep}</exec_depend>' in text, dep
+
+
+def test_activating_the_venv_makes_it_an_ament_prefix():
+    """`source .venv/bin/activate` sets AMENT_PREFIX_PATH, so ament_index_python finds the package."""
+    activate = Path(sys.prefix) / 'bin' / 'activate'
+    env = {k: v for k, v in os.environ.items() if k != 'AMENT_PREFIX_PATH'}
+    code = 'from ament_index_python.packages import get_package_prefix; print(get_package_prefix("fjedr_ros"))'
+    p = subprocess.run(['bash', '-c', f'source "{activate}" && python -c \'{code}\''], capture_output=True,
+                       text=True, env=env, timeout=60)
+    assert p.returncode == 0, p.stderr
+    assert Path(p.stdout.strip()) == Path(sys.prefix)

@@ -61,7 +61,7 @@ class Param:
         if self.units:
             parts.append(f'[{self.units}]')
         if self.length:
-            parts.append(f'(one per joint)' if self.length == 'n' else f'(length {self.length})')
+            parts.append('(one per joint)' if self.length == 'n' else f'(length {self.length})')
         return ' '.join(parts)
 
     def range_text(self):

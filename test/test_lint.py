@@ -1,0 +1,98 @@
+"""The lint and type gate, as ament packages have (ament_flake8, mypy): part of `make test`.
+
+- ruff (pinned) with pycodestyle and pyflakes rules at 99 characters (ruff.toml) over the tree.
+  Long lines that predate the gate are counted per file in lint_baseline.json: a file may only
+  lose them; any other violation fails at once.
+- mypy (pinned, mypy.ini) on the typed modules; the list grows as modules are annotated.
+- the architecture: no command imports another command, no node imports a command, the core
+  never imports rclpy.
+"""
+
+import ast
+import json
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+
+from conftest import REPO
+
+TREES = ['fjedr_ros', 'test', 'bench', 'docs', 'tools']
+TYPED = [
+    'fjedr_ros/cli',
+    'fjedr_ros/launch',
+    'fjedr_ros/study.py',
+    'fjedr_ros/messages.py',
+    'fjedr_ros/core/command_gate.py',
+    'fjedr_ros/core/pairing.py',
+    'fjedr_ros/core/disturbance.py',
+]
+
+
+def _ruff(*args):
+    return subprocess.run(
+        [sys.executable, '-m', 'ruff', 'check', '--output-format', 'json', *args, *TREES],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=120,
+    )
+
+
+def test_ruff_finds_nothing_but_the_counted_long_lines():
+    p = _ruff()
+    found = json.loads(p.stdout)
+    others = [
+        f"{Path(x['filename']).relative_to(REPO)}:{x['location']['row']}: "
+        f"{x['code']} {x['message']}"
+        for x in found
+        if x['code'] != 'E501'
+    ]
+    assert not others, '\n'.join(others)
+    baseline = json.loads((REPO / 'test' / 'lint_baseline.json').read_text())
+    long_lines = Counter(
+        str(Path(x['filename']).relative_to(REPO)) for x in found if x['code'] == 'E501'
+    )
+    grown = {f: (n, baseline.get(f, 0)) for f, n in long_lines.items() if n > baseline.get(f, 0)}
+    assert not grown, f'lines over 99 characters (file: now, allowed): {grown}'
+
+
+def test_mypy_passes_on_the_typed_modules():
+    p = subprocess.run(
+        [sys.executable, '-m', 'mypy', '--follow-imports', 'silent', *TYPED],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stdout[-4000:]
+
+
+def _imports(path):
+    tree = ast.parse(path.read_text(encoding='utf-8'))
+    package = '.'.join(path.relative_to(REPO).with_suffix('').parts[:-1])
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            yield from (a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ''
+            if node.level:
+                parent = package.split('.')[: len(package.split('.')) - node.level + 1]
+                base = '.'.join(parent + ([base] if base else []))
+            yield base
+            yield from (f'{base}.{a.name}' for a in node.names)
+
+
+def test_no_command_imports_another_and_no_node_imports_a_command():
+    offenders = []
+    for folder in ('cli', 'nodes', 'core', 'launch', 'rig'):
+        for path in (REPO / 'fjedr_ros' / folder).glob('*.py'):
+            for name in _imports(path):
+                if name.startswith('fjedr_ros.cli.') and name.split('.')[2] != '__init__':
+                    offenders.append(f'{path.relative_to(REPO)} imports {name}')
+    assert not offenders, '\n'.join(offenders)
+
+
+def test_the_core_never_imports_rclpy():
+    for path in (REPO / 'fjedr_ros' / 'core').rglob('*.py'):
+        assert not any(n == 'rclpy' or n.startswith('rclpy.') for n in _imports(path)), path

@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig, build_plant
+from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig
+from fjedr_ros.core.builders import build_plant
 from fjedr_ros.core.simulation import run_experiment
 
 from benchlib import publish  # noqa: E402

@@ -17,7 +17,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from fjedr_ros.core.config import (DAFC_NODE, FAT_NODE, PLANT_NODE, TRAJECTORY_NODE,  # noqa: E402
-                                   ExperimentConfig, build_plant, build_trajectory)
+                                   ExperimentConfig)
+from fjedr_ros.core.builders import build_plant, build_trajectory
 from fjedr_ros.core.simulation import run_experiment  # noqa: E402
 from fjedr_ros.figures import paper_figures  # noqa: E402
 from fjedr_ros.tables import format_table1_markdown  # noqa: E402

@@ -4,7 +4,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig, build_plant
+from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig
+from fjedr_ros.core.builders import build_plant
 
 REPO = Path(__file__).resolve().parent.parent
 PARAMS = REPO / 'params'

@@ -11,16 +11,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from conftest import SINGLE_LINK, TWO_LINK, core_replay, plant_from
-from fjedr_ros.core.config import (
-    FAT_NODE,
-    PLANT_NODE,
-    TRAJECTORY_NODE,
-    ExperimentConfig,
-    build_controller,
-    build_plant,
-    build_sensor,
-    build_trajectory,
-)
+from fjedr_ros.core.config import FAT_NODE, PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
+from fjedr_ros.core.builders import build_controller, build_plant, build_sensor, build_trajectory
 from fjedr_ros.core.disturbance import Disturbance
 from fjedr_ros.core.simulation import simulate
 

@@ -19,7 +19,8 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from fjedr_ros.core.config import CONTROLLER_NODES, ExperimentConfig, build_controller  # noqa: E402
+from fjedr_ros.core.config import CONTROLLER_NODES, ExperimentConfig  # noqa: E402
+from fjedr_ros.core.builders import build_controller  # noqa: E402
 from fjedr_ros.core.sensing import Measurement  # noqa: E402
 from fjedr_ros.core.simulation import run_experiment  # noqa: E402
 from fjedr_ros.core.trajectory import Reference as CoreReference  # noqa: E402

@@ -64,4 +64,4 @@ def test_activating_the_venv_makes_it_an_ament_prefix():
     p = subprocess.run(['bash', '-c', f'source "{activate}" && python -c \'{code}\''], capture_output=True,
                        text=True, env=env, timeout=60)
     assert p.returncode == 0, p.stderr
-    assert Path(p.stdout.strip()) == Path(sys.prefix)
+    assert Path(p.stdout.strip()).resolve() == Path(sys.prefix).resolve()

@@ -3,7 +3,7 @@
 - ruff (pinned) with pycodestyle and pyflakes rules at 99 characters (ruff.toml) over the tree.
   Long lines that predate the gate are counted per file in lint_baseline.json: a file may only
   lose them; any other violation fails at once.
-- mypy (pinned, mypy.ini) on the typed modules; the list grows as modules are annotated.
+- mypy (pinned, mypy.ini) on the core, the commands and the launcher (check_untyped_defs).
 - the architecture: no command imports another command, no node imports a command, the core
   never imports rclpy.
 """
@@ -18,15 +18,8 @@ from pathlib import Path
 from conftest import REPO
 
 TREES = ['fjedr_ros', 'test', 'bench', 'docs', 'tools']
-TYPED = [
-    'fjedr_ros/cli',
-    'fjedr_ros/launch',
-    'fjedr_ros/study.py',
-    'fjedr_ros/messages.py',
-    'fjedr_ros/core/command_gate.py',
-    'fjedr_ros/core/pairing.py',
-    'fjedr_ros/core/disturbance.py',
-]
+TYPED = ['fjedr_ros/core', 'fjedr_ros/cli', 'fjedr_ros/launch', 'fjedr_ros/study.py',
+         'fjedr_ros/messages.py']
 
 
 def _ruff(*args):

@@ -19,7 +19,8 @@ from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from fjedr_ros.core.config import CONTROLLER_NODES, ExperimentConfig, build_controller  # noqa: E402
+from fjedr_ros.core.config import CONTROLLER_NODES, ExperimentConfig  # noqa: E402
+from fjedr_ros.core.builders import build_controller  # noqa: E402
 from fjedr_ros.core.sensing import Measurement  # noqa: E402
 from fjedr_ros.core.trajectory import Reference as CoreReference  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402

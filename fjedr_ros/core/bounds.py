@@ -17,6 +17,8 @@ Where a premise fails the result says so instead of giving a number.
 """
 from dataclasses import dataclass, field
 
+from typing import Optional
+
 import numpy as np
 
 
@@ -31,15 +33,15 @@ class BoundCheck:
     controller: str
     joint: int
     interval: tuple
-    holds: bool = None          # the run stays inside the bound (None: no bound)
-    premise: str = ''           # why there is no bound, if there is none
+    holds: Optional[bool] = None          # the run stays inside the bound (None: no bound)
+    premise: str = ''                     # why there is no bound, if there is none
     quantities: dict = field(default_factory=dict)
-    bound: float = None         # the ultimate bound (eq. 58 or beta)
-    observed: float = None      # the largest ||x|| (||X||) after the run entered the bound
-    entered_at: float = None
-    envelope: np.ndarray = None  # the bound over time (FAT: eq. 57; DAFC: beta)
-    norm: np.ndarray = None      # ||x(t)|| or ||X(t)|| over the interval
-    t: np.ndarray = None
+    bound: Optional[float] = None         # the ultimate bound (eq. 58 or beta)
+    observed: Optional[float] = None      # the largest ||x|| (||X||) after the run entered the bound
+    entered_at: Optional[float] = None
+    envelope: Optional[np.ndarray] = None  # the bound over time (FAT: eq. 57; DAFC: beta)
+    norm: Optional[np.ndarray] = None      # ||x(t)|| or ||X(t)|| over the interval
+    t: Optional[np.ndarray] = None
 
     @property
     def ratio(self):
@@ -133,7 +135,8 @@ def dafc_bounds(t, big_x, ideal_control, basis, p, q, k_v, limiter_input, u_max,
 def analyse_run(config, kind, result, t0=None):
     """The bound checks (one per joint) of a simulated run from `simulate`, over t >= t0
     (default: the disturbance's start if there is one, else 0)."""
-    from .config import CONTROLLER_NODES, PLANT_NODE, build_controller, build_plant, build_trajectory, TRAJECTORY_NODE
+    from .config import CONTROLLER_NODES, PLANT_NODE, TRAJECTORY_NODE
+    from .builders import build_controller, build_plant, build_trajectory
     plant_p = config.nodes[PLANT_NODE]
     plant = build_plant(plant_p)
     controller = build_controller(kind, config.nodes[CONTROLLER_NODES[kind]],

@@ -8,7 +8,8 @@ an integer (1500 rather than 1500.0) is refused with a message saying how to wri
 """
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import KW_ONLY, dataclass, field
+from typing import Optional, Tuple
 
 import yaml
 
@@ -30,32 +31,67 @@ _RosYamlLoader.add_implicit_resolver(
 
 
 @dataclass(frozen=True)
+class Validation:
+    """What a value must satisfy, declared beside it (as ros2_controllers' `validation:` blocks)."""
+
+    gt: Optional[float] = None          # greater than (a strictly positive value: gt=0.0)
+    ge: Optional[float] = None          # greater than or equal
+    le: Optional[float] = None          # lower than or equal
+    one_of: Tuple[str, ...] = ()        # a string's choices
+    sign: bool = False                  # each element +1.0 or -1.0
+    length: Optional[str] = None        # arrays: 'n' (one per joint), '3n', or a fixed count
+
+
+@dataclass(frozen=True)
 class Param:
+    """One parameter: its type (double, integer, bool, string, double[], string[]), what it is, its
+    units and its validation. `only_for` ('robot.model', 'single_link'): used only when that key
+    has that value."""
+
     name: str
-    kind: str                 # double, integer, bool, string, double[], string[]
+    kind: str
     description: str
+    _: KW_ONLY
     units: str = ''
-    low: float = None
-    high: float = None
-    low_open: bool = False    # low is excluded (a strictly positive value)
-    length: str = None        # for arrays: 'n' (one per joint), '3n', or a fixed number as text
-    choices: tuple = ()
-    only_for: tuple = ()      # ('robot.model', 'single_link'): used only when that key has that value
+    validation: Validation = Validation()
+    only_for: Optional[Tuple[str, str]] = None
+
+    # what the checks and the ROS descriptors read
+    @property
+    def low(self) -> Optional[float]:
+        return self.validation.gt if self.validation.gt is not None else self.validation.ge
 
     @property
-    def is_array(self):
+    def low_open(self) -> bool:
+        return self.validation.gt is not None
+
+    @property
+    def high(self) -> Optional[float]:
+        return self.validation.le
+
+    @property
+    def length(self) -> Optional[str]:
+        return self.validation.length
+
+    @property
+    def choices(self) -> Tuple[str, ...]:
+        return self.validation.one_of
+
+    @property
+    def is_array(self) -> bool:
         return self.kind.endswith('[]')
 
-    def expected_length(self, n):
-        if self.length is None:
+    def expected_length(self, n: int) -> Optional[int]:
+        length = self.length
+        if length is None:
             return None
-        if self.length == 'n':
+        if length == 'n':
             return n
-        if self.length.endswith('n'):
-            return int(self.length[:-1]) * n
-        return int(self.length)
+        if length.endswith('n'):
+            return int(length[:-1]) * n
+        return int(length)
 
-    def describe(self):
+    def describe(self) -> str:
         """The text ROS shows for this parameter (units and range included)."""
         parts = [self.description]
         if self.units:
@@ -64,9 +100,11 @@ class Param:
             parts.append('(one per joint)' if self.length == 'n' else f'(length {self.length})')
         return ' '.join(parts)
 
-    def range_text(self):
+    def range_text(self) -> str:
         if self.choices:
             return 'one of ' + ', '.join(self.choices)
+        if self.validation.sign:
+            return '+1.0 or -1.0'
         lo = '' if self.low is None else (f'> {self.low:g}' if self.low_open else f'>= {self.low:g}')
         hi = '' if self.high is None else f'<= {self.high:g}'
         return ' and '.join(p for p in (lo, hi) if p)
@@ -82,6 +120,8 @@ def _scalar_ok(param, value):
             return f'is the integer {value}; write it as a floating-point number ({value}.0)'
         if not math.isfinite(value):
             return f'must be finite, not {value}'
+        if param.validation.sign and value not in (1.0, -1.0):
+            return f'must be +1.0 or -1.0, not {value:g}'
         if param.low is not None and (value <= param.low if param.low_open else value < param.low):
             return f'must be {param.range_text()}, not {value:g}'
         if param.high is not None and value > param.high:
@@ -186,16 +226,15 @@ def load_parameter_files(paths, into=None):
     return params
 
 
-def validate_section(node, specs, values, sources, n, dynamic=None):
+def validate_section(node, specs, values, sources, n):
     """Check a node's values against its specs: every key known, every needed key present.
 
-    `dynamic(name)` may return a Param for a key not in `specs` (per-joint keys), or None.
     Returns {name: value} for the keys that apply.
     """
     by_name = {p.name: p for p in specs}
     checked = {}
     for name, value in values.items():
-        spec = by_name.get(name) or (dynamic(name) if dynamic else None)
+        spec = by_name.get(name)
         where = sources.get(name)
         if spec is None:
             raise ParameterError(f'{node}.{name}', 'is not a parameter of this node (unknown key)', where)

@@ -6,6 +6,8 @@ with cut-off f_c, discretized exactly: v_k = a v_(k-1) + (1 - a) (p_k - p_(k-1))
 """
 from dataclasses import dataclass
 
+from typing import Optional
+
 import numpy as np
 
 VELOCITY_MODES = ('filtered', 'exact')
@@ -26,12 +28,13 @@ class VelocityFilter:
 
     def __init__(self, cutoff_hz):
         self.cutoff_hz = float(cutoff_hz)
-        self._dt = self._a = None
+        self._dt: Optional[float] = None
+        self._a = 0.0
         self.reset()
 
     def reset(self):
-        self._last_positions = None
-        self._velocities = None
+        self._last_positions: Optional[np.ndarray] = None
+        self._velocities: Optional[np.ndarray] = None
 
     def update(self, positions, dt, initial_velocities):
         """The velocities at these positions, dt seconds after the previous ones; the first call (or
@@ -43,6 +46,7 @@ class VelocityFilter:
             if dt != self._dt:
                 self._dt, self._a = dt, np.exp(-2 * np.pi * self.cutoff_hz * dt)
             a = self._a
+            assert self._velocities is not None     # set with the positions, on the first call
             velocities = a * self._velocities + (1 - a) * (positions - self._last_positions) / dt
         self._last_positions = positions
         self._velocities = velocities

@@ -7,10 +7,12 @@ sequence over topics in lock-step mode.
 """
 from dataclasses import dataclass
 
+from typing import Optional
+
 import numpy as np
 
-from .config import (METRICS_NODE, PLANT_NODE, TRAJECTORY_NODE, CONTROLLER_NODES, build_controller,
-                     build_plant, build_sensor, build_trajectory)
+from .config import METRICS_NODE, PLANT_NODE, TRAJECTORY_NODE, CONTROLLER_NODES
+from .builders import build_controller, build_plant, build_sensor, build_trajectory
 from .metrics import compute_indexes
 from .trajectory import Reference
 
@@ -25,10 +27,10 @@ class SimulationResult:
     v: np.ndarray          # (k, n) applied voltage
     estimate: np.ndarray   # (k, n) FAT: uncertainty estimate; DAFC: fuzzy output
     weight_norm: np.ndarray  # (k, n)
-    states: np.ndarray     # (k, 5n) plant state at each sample (None when not kept)
+    states: Optional[np.ndarray]     # (k, 5n) plant state at each sample (None when not kept)
     controller_e: np.ndarray     # (k, n) e and e_dot as the controller saw them (measured)
     controller_edot: np.ndarray
-    weights: np.ndarray    # (k, n, Y) the adaptive weights used at each sample (None when not kept)
+    weights: Optional[np.ndarray]    # (k, n, Y) the adaptive weights at each sample (None when not kept)
 
     def indexes(self, u_max, sample_period, window):
         return compute_indexes(self.t, self.e, self.v, u_max, sample_period, window)
@@ -64,11 +66,10 @@ def simulate(plant, controller, trajectory, sensor, duration, h, initial_positio
         if k < steps:
             x = plant.advance(tk, x, u, h)
     q = states[:, :n]
-    if not keep_states:
-        return SimulationResult(t, q_d, q, q_d - q, rec['u'], rec['v'], rec['estimate'], weights, None,
-                                rec['e'], rec['edot'], None)
-    return SimulationResult(t, q_d, q, q_d - q, rec['u'], rec['v'], rec['estimate'],
-                            np.linalg.norm(weights, axis=2), states, rec['e'], rec['edot'], weights)
+    return SimulationResult(t=t, q_d=q_d, q=q, e=q_d - q, u=rec['u'], v=rec['v'], estimate=rec['estimate'],
+                            weight_norm=np.linalg.norm(weights, axis=2) if keep_states else weights,
+                            states=states if keep_states else None, controller_e=rec['e'],
+                            controller_edot=rec['edot'], weights=weights if keep_states else None)
 
 
 def effective_window(window, duration):

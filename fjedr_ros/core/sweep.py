@@ -7,8 +7,9 @@ of blocks (one batched matrix exponential), so the cost per run falls as the bat
 """
 import numpy as np
 
-from .config import (CONTROLLER_NODES, METRICS_NODE, PLANT_NODE, TRAJECTORY_NODE, build_controller,
-                     build_disturbance, build_plant, build_sensor, build_trajectory, node_specs)
+from .config import CONTROLLER_NODES, METRICS_NODE, PLANT_NODE, TRAJECTORY_NODE, node_specs
+from .builders import (build_controller, build_disturbance, build_plant, build_sensor,
+                       build_trajectory)
 from .errors import ParameterError
 from .integration import ETDRK4
 from .metrics import compute_indexes

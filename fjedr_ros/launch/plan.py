@@ -8,19 +8,9 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import yaml
 
-from ..core.config import (
-    BRIDGE_NODE,
-    CONTROLLER_NODES,
-    EMULATOR_SECTION,
-    FAT_NODE,
-    METRICS_NODE,
-    PLANT_NODE,
-    RECORDER_NODE,
-    TRAJECTORY_NODE,
-    ExperimentConfig,
-    build_trajectory,
-    fourier_periods,
-)
+from ..core.config import (BRIDGE_NODE, CONTROLLER_NODES, EMULATOR_SECTION, FAT_NODE, METRICS_NODE,
+                           PLANT_NODE, RECORDER_NODE, TRAJECTORY_NODE, ExperimentConfig)
+from ..core.builders import build_trajectory, fourier_periods
 from ..core.errors import ParameterError
 from ..core.parameters import load_parameter_files
 from ..core.simulation import effective_window
@@ -198,10 +188,17 @@ def bridge_overrides(
     return out
 
 
+class _PlainDumper(yaml.SafeDumper):
+    """YAML without anchors and aliases: rcl's parameter-file parser refuses them."""
+
+    def ignore_aliases(self, data: Any) -> bool:
+        return True
+
+
 def _override_file(directory: Path, overrides: Dict[str, Dict[str, Any]]) -> Path:
     path = directory / 'launcher_overrides.yaml'
     doc = {node: {'ros__parameters': values} for node, values in overrides.items() if values}
-    path.write_text(yaml.safe_dump(doc, default_flow_style=None), encoding='utf-8')
+    path.write_text(yaml.dump(doc, Dumper=_PlainDumper, default_flow_style=None), encoding='utf-8')
     return path
 
 

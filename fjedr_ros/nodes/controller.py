@@ -14,7 +14,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from ..core.config import CONTROLLER_NODES, build_controller
+from ..core.config import CONTROLLER_NODES
+from ..core.builders import build_controller
 from ..core.pairing import StampPairer
 from ..core.sensing import Measurement
 from ..core.trajectory import Reference as CoreReference

@@ -22,7 +22,8 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from rosgraph_msgs.msg import Clock
 
 from ..core.actuator import Actuator
-from ..core.config import BRIDGE_NODE, build_disturbance
+from ..core.config import BRIDGE_NODE
+from ..core.builders import build_disturbance
 from ..core.sensing import VelocityFilter
 from ..rig.calibration import Calibration
 from ..rig.link import DeviceError, DeviceLink

@@ -18,7 +18,8 @@ import numpy as np
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ..core.config import PLANT_NODE, build_plant, build_sensor
+from ..core.config import PLANT_NODE
+from ..core.builders import build_plant, build_sensor
 from . import common
 from .actuator_node import ActuatorNode
 

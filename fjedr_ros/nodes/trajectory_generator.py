@@ -15,7 +15,8 @@ from fjedr_msgs.msg import Reference
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from ..core.config import TRAJECTORY_NODE, build_trajectory
+from ..core.config import TRAJECTORY_NODE
+from ..core.builders import build_trajectory
 from . import common
 
 

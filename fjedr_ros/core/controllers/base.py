@@ -7,6 +7,7 @@ computed at the previous sample (forward Euler, consistent with the sample perio
 computes the command from the new sample and the derivative for the next interval.
 """
 from dataclasses import dataclass
+from typing import Tuple
 
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
@@ -63,7 +64,7 @@ class AdaptiveController:
         if name in self._lyapunov_gain_names:
             self._set_lyapunov(*(getattr(self, g) for g in self._lyapunov_gain_names))
 
-    _lyapunov_gain_names = ()
+    _lyapunov_gain_names: Tuple[str, ...] = ()
 
     def reset(self):
         self.weights = np.repeat(self._initial_weight[:, None], self._weights_shape, axis=1)

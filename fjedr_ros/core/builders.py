@@ -1,0 +1,154 @@
+"""The core objects of a node's validated parameters: robot, plant, disturbance, sensor, trajectory
+and controllers (the parameters themselves are declared in config.py)."""
+import numpy as np
+
+from .config import FAT_NODE, JOINT_REFERENCE_PARAMS, TRAJECTORY_NODE
+from .controllers import DAFCController, FATController
+from .disturbance import NO_DISTURBANCE, Disturbance
+from .errors import ParameterError
+from .plant import FJEDRPlant, MotorParameters
+from .robot import PlanarArm, SingleLink
+from .sensing import Sensor
+from .trajectory import JointReference, Trajectory
+
+
+def _arr(values, name):
+    return np.asarray(values[name], dtype=float)
+
+
+def build_robot(p):
+    if p['robot.model'] == 'single_link':
+        return SingleLink(p['robot.link_inertia'][0], p['robot.link_mgl'][0])
+    return PlanarArm(
+        _arr(p, 'robot.lengths'),
+        _arr(p, 'robot.masses'),
+        _arr(p, 'robot.com'),
+        _arr(p, 'robot.com_inertias'),
+    )
+
+
+def build_disturbance(p, entry=None):
+    """phi(t) of a node's disturbance.* parameters; NO_DISTURBANCE unless it enters at `entry`
+    (None: the node has no choice of entry, as the bridge, which adds it to the command)."""
+    if p['disturbance.kind'] == 'none' or (entry is not None and p['disturbance.entry'] != entry):
+        return NO_DISTURBANCE
+    return Disturbance(
+        p['disturbance.kind'],
+        _arr(p, 'disturbance.amplitude'),
+        _arr(p, 'disturbance.time'),
+        p['disturbance.frequency'],
+    )
+
+
+def build_plant(p):
+    motors = MotorParameters(
+        *(
+            _arr(p, f'motor.{k}')
+            for k in (
+                'stiffness',
+                'gear_ratio',
+                'rotor_inertia',
+                'rotor_damping',
+                'torque_constant',
+                'back_emf_constant',
+                'resistance',
+                'inductance',
+            )
+        )
+    )
+    return FJEDRPlant(
+        build_robot(p),
+        motors,
+        _arr(p, 'link_friction'),
+        p['u_max'],
+        armature_disturbance=build_disturbance(p, 'armature'),
+        command_disturbance=build_disturbance(p, 'command'),
+        substeps=p['integration_substeps'],
+    )
+
+
+def build_sensor(p):
+    return Sensor(
+        len(p['joint_names']),
+        p['sensor.position_resolution'],
+        p['sensor.position_noise'],
+        p['sensor.velocity'],
+        p['sensor.velocity_cutoff'],
+        p['sensor.seed'],
+    )
+
+
+def build_trajectory(p):
+    joints = []
+    for name in p['joint_names']:
+        g = {r.name: p[f'{name}.{r.name}'] for r in JOINT_REFERENCE_PARAMS}
+        try:
+            joints.append(
+                JointReference(
+                    g['offset'],
+                    tuple(g['sine_amplitudes']),
+                    tuple(g['sine_periods']),
+                    tuple(g['sine_phases']),
+                    g['step_size'],
+                    g['step_time'],
+                )
+            )
+        except ValueError as exc:
+            raise ParameterError(f'{TRAJECTORY_NODE}.{name}', str(exc)) from None
+    return Trajectory(joints)
+
+
+def fourier_periods(p, trajectory):
+    """fourier_period per joint, a 0 replaced by the reference's longest sine period."""
+    periods = _arr(p, 'fourier_period').copy()
+    if trajectory is None:
+        if np.any(periods == 0.0):
+            raise ParameterError(
+                f'{FAT_NODE}.fourier_period',
+                'is 0 (take it from the trajectory), but this '
+                'node does not see the trajectory: set the period in seconds',
+            )
+        return periods
+    for i, joint in enumerate(trajectory.joints):
+        if periods[i] == 0.0:
+            if joint.fundamental_period == 0.0:
+                raise ParameterError(
+                    f'{FAT_NODE}.fourier_period',
+                    f'is 0 for joint {i} but its reference has no sine to take it from',
+                )
+            periods[i] = joint.fundamental_period
+    return periods
+
+
+def build_controller(kind, p, trajectory):
+    n = len(p['joint_names'])
+    if kind == 'fat':
+        return FATController(
+            n,
+            _arr(p, 'gamma_p'),
+            _arr(p, 'gamma_d'),
+            fourier_periods(p, trajectory),
+            p['harmonics'],
+            _arr(p, 'adaptation_gain'),
+            _arr(p, 'sigma'),
+            p['lyapunov_q'],
+            p['adapt'],
+            _arr(p, 'initial_weight'),
+        )
+    return DAFCController(
+        n,
+        _arr(p, 'k1'),
+        _arr(p, 'kp'),
+        _arr(p, 'kd'),
+        _arr(p, 'alpha'),
+        _arr(p, 'centres_1'),
+        _arr(p, 'centres_2'),
+        p['membership_width'],
+        p['fuzzy_inputs'],
+        p['lyapunov_q'],
+        _arr(p, 'leakage'),
+        p['adapt'],
+        _arr(p, 'initial_weight'),
+    )
+
+

@@ -1,6 +1,9 @@
 """rosbag2 bags with rosbags: the type store that knows fjedr_msgs, and reading a run back."""
 from pathlib import Path
+from typing import Any
 
+from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
+                                QosTime)
 from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 
 _TYPESTORE = None
@@ -29,3 +32,17 @@ def typestore():
         store.register(types)
         _TYPESTORE = store
     return _TYPESTORE
+
+
+def bag_qos(profile: Any) -> Qos:
+    """A publisher's offered QoS (rclpy's QoSProfile, from get_publishers_info_by_topic) as rosbags
+    records it in metadata.yaml, so that `ros2 bag play` offers the same: rmw's numeric policy
+    values are rosbags' enum values; durations are split into seconds and nanoseconds."""
+    def split(duration: Any) -> QosTime:
+        ns = int(duration.nanoseconds)
+        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+    return Qos(QosHistory(int(profile.history)), int(profile.depth),
+               QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
+               split(profile.deadline), split(profile.lifespan),
+               QosLiveliness(int(profile.liveliness)), split(profile.liveliness_lease_duration),
+               bool(profile.avoid_ros_namespace_conventions))

@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+import yaml
 
 import graph  # noqa: F401  (this run's ROS domain)
 from conftest import REPO
@@ -135,6 +136,15 @@ def test_the_recorder_takes_what_a_node_published_before_their_match(ros, tmp_pa
     got = _read(bag)
     assert [m.data for _, m in got['/rt/durable']] == [float(k) for k in range(10)]
     assert [m.data for _, m in got['/rt/volatile']] == [float(k) for k in range(5, 10)]
+    # the bag keeps each topic's offered QoS, so that `ros2 bag play` offers it again (discovery
+    # carries reliability and durability; history and depth are the writer's own: unknown)
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    topics = {t['topic_metadata']['name']: t['topic_metadata']
+              for t in info['topics_with_message_count']}
+    for name, durability in (('/rt/durable', 'transient_local'), ('/rt/volatile', 'volatile')):
+        (offered,) = topics[name]['offered_qos_profiles']
+        assert (offered['durability'], offered['reliability']) == (durability, 'reliable'), name
+        assert offered['liveliness'] == 'automatic', name
 
 
 def test_the_recorder_refuses_to_overwrite_a_bag(tmp_path):

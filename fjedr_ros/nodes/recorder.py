@@ -19,7 +19,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from ..bags import typestore
+from ..bags import bag_qos, typestore
 from ..journal import Journal
 from ..core.config import RECORDER_NODE
 from ..core.errors import ParameterError
@@ -64,13 +64,16 @@ class Recorder(Node):
         for name, types in self.get_topic_names_and_types():
             if name in self.topics or not any(fnmatch(name, pattern) for pattern in self.patterns):
                 continue
-            offered = [info.qos_profile.durability for info in self.get_publishers_info_by_topic(name)]
+            publishers = self.get_publishers_info_by_topic(name)
+            offered = [info.qos_profile.durability for info in publishers]
             if not offered:
                 continue   # only readers so far: nothing to record, and no QoS to match yet
             msgtype = types[0]
             try:
                 cls = message_class(msgtype)
-                connection = self.writer.add_connection(name, msgtype, typestore=self.store)
+                # the bag keeps what the publishers offer, so that a replay offers it too
+                connection = self.writer.add_connection(name, msgtype, typestore=self.store, offered_qos_profiles=[
+                    bag_qos(info.qos_profile) for info in publishers])
             except Exception as exc:  # a type this process cannot load: say so, record the rest
                 self.get_logger().warn(f'cannot record {name} ({msgtype}): {exc}')
                 self.topics[name] = None

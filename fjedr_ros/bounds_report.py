@@ -12,12 +12,13 @@ from .core.simulation import run_experiment
 
 
 def runs(paths, controllers, scenarios, sigma, duration):
+    base = ExperimentConfig.from_files(paths)
     for scenario in scenarios:
         for kind in controllers:
             overrides = {PLANT_NODE: {'disturbance.kind': 'none' if scenario == 'nominal' else 'step'}}
             if kind == 'fat' and sigma is not None:
-                overrides[FAT_NODE] = {'sigma': [sigma] * ExperimentConfig.from_files(paths).n}
-            config = ExperimentConfig.from_files(paths, overrides)
+                overrides[FAT_NODE] = {'sigma': [sigma] * base.n}
+            config = base.with_overrides(overrides)
             result, _, _ = run_experiment(config, kind, duration)
             for check in analyse_run(config, kind, result):
                 yield scenario, check

@@ -73,10 +73,9 @@ def scenario_overrides(
 def load_config(
     paths: Sequence[PathLike], plant_overrides: Optional[Dict[str, Any]] = None
 ) -> ExperimentConfig:
+    """The files, validated, with the plant's overrides (if any) on top; each file read once."""
     base = ExperimentConfig.from_files(paths)
-    if not plant_overrides:
-        return base
-    return ExperimentConfig.from_files(paths, {PLANT_NODE: plant_overrides})
+    return base.with_overrides({PLANT_NODE: plant_overrides}) if plant_overrides else base
 
 
 def write_csv(path: PathLike, result: SimulationResult, joint_names: Sequence[str]) -> None:
@@ -128,7 +127,7 @@ def compare(
     window = (0.0, 0.0)
     config = base
     for scenario in SCENARIOS:
-        config = load_config(paths, scenario_overrides(base, scenario, options))
+        config = base.with_overrides({PLANT_NODE: scenario_overrides(base, scenario, options)})
         results[scenario], runs[scenario] = {}, {}
         for controller in CONTROLLERS:
             result, indexes, window = run_experiment(config, controller, duration)
@@ -176,7 +175,8 @@ def single(
 ) -> SingleRun:
     """One run of one controller, with the options' disturbance (if any) over the files'."""
     base = load_config(paths)
-    config = load_config(paths, disturbance_overrides(base.n, options))
+    overrides = disturbance_overrides(base.n, options)
+    config = base.with_overrides({PLANT_NODE: overrides}) if overrides else base
     result, indexes, window = run_experiment(config, controller, duration)
     if csv:
         write_csv(csv, result, config.nodes[PLANT_NODE]['joint_names'])

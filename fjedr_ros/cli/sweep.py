@@ -17,17 +17,11 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from ..core.config import ExperimentConfig
+from ..core.config import PLANT_NODE, ExperimentConfig
 from ..core.errors import ParameterError
 from ..core.metrics import INDEX_NAMES
 from ..core.sweep import run_sweep
-from ..study import (
-    CONTROLLERS,
-    DisturbanceOptions,
-    default_params,
-    disturbance_overrides,
-    load_config,
-)
+from ..study import CONTROLLERS, DisturbanceOptions, default_params, disturbance_overrides
 
 
 def parse_variation(text: str) -> Tuple[str, str, float, float]:
@@ -61,7 +55,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         paths = args.params or default_params()
         base = ExperimentConfig.from_files(paths)
         options = DisturbanceOptions(args.disturbance, args.disturbance_time)
-        config = load_config(paths, disturbance_overrides(base.n, options))
+        config = base.with_overrides({PLANT_NODE: disturbance_overrides(base.n, options)})
         rng = np.random.default_rng(args.seed)
         variations: Dict[str, Dict[str, np.ndarray]] = {}
         columns: List[Tuple[str, np.ndarray]] = []

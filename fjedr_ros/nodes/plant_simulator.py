@@ -13,6 +13,7 @@ a wall-clock timer every sample_period; the commands that came since the previou
 applied at it, and after command_timeout without a valid command the voltage goes to zero.
 """
 import sys
+from typing import NamedTuple
 
 import numpy as np
 from rosgraph_msgs.msg import Clock
@@ -22,6 +23,16 @@ from ..core.config import PLANT_NODE
 from ..core.builders import build_plant, build_sensor
 from . import common
 from .actuator_node import ActuatorNode
+
+
+class PendingSample(NamedTuple):
+    """The messages of the sample that awaits its commands: the controller's input (joints) goes
+    out first, the rest when the plant is free (_publish_pending)."""
+
+    clock: Clock
+    truth: JointState
+    motors: JointState
+    joints: JointState
 
 
 class PlantSimulator(ActuatorNode):
@@ -59,9 +70,11 @@ class PlantSimulator(ActuatorNode):
         stamp = self.stamp()
         m = self.sensor.measure(self.x, self.h if self.k else 0.0)
         q, qd, th, thd, ia = self.plant.split(self.x)
-        self.pending = (Clock(clock=stamp), common.joint_state(stamp, self.names, q, qd),
-                        common.joint_state(stamp, self.names, m.theta_m, m.theta_m_dot, ia),
-                        common.joint_state(stamp, self.names, m.q, m.qdot))
+        self.pending = PendingSample(clock=Clock(clock=stamp),
+                                     truth=common.joint_state(stamp, self.names, q, qd),
+                                     motors=common.joint_state(stamp, self.names, m.theta_m,
+                                                               m.theta_m_dot, ia),
+                                     joints=common.joint_state(stamp, self.names, m.q, m.qdot))
         self.progress += 1
         self.begin_sample()
         self._publish_pending()
@@ -71,7 +84,7 @@ class PlantSimulator(ActuatorNode):
         sample's actuator state, this sample's clock, truth and motor state), while the controller
         computes; in real time it waits until the commands are in (or the next tick), so that the
         plant is free to take them the moment they come."""
-        self.pub_joints.publish(self.pending[3])
+        self.pub_joints.publish(self.pending.joints)
         self.deferred = True
         if self.lockstep:
             self.publish_deferred()
@@ -80,11 +93,10 @@ class PlantSimulator(ActuatorNode):
         if not self.deferred:
             return
         self.deferred = False
-        clock, truth, motors, _ = self.pending
         self._publish_actuation()
-        self.pub_clock.publish(clock)
-        self.pub_truth.publish(truth)
-        self.pub_motors.publish(motors)
+        self.pub_clock.publish(self.pending.clock)
+        self.pub_truth.publish(self.pending.truth)
+        self.pub_motors.publish(self.pending.motors)
 
     def _publish_actuation(self):
         if self.actuation is not None:

@@ -1,20 +1,23 @@
 """The actuator limiter, eqs. (10)-(11): the one place where a voltage is saturated."""
+
 import math
 
 import numpy as np
+from .disturbance import Disturbance
+from .types import FloatArray, Vector
 
 
-def saturate(u, u_max):
-    """sat(u) = clip(u, -u_max, u_max), eq. (10). Non-finite input is not a voltage: it maps to 0 V."""
+def saturate(u: Vector, u_max: float) -> FloatArray:
+    """sat(u) = clip(u, -u_max, u_max), eq. (10). A non-finite input is not a voltage: 0 V."""
     u = np.asarray(u, dtype=float)
-    # minimum/maximum rather than np.clip, and a finite sum rather than isfinite for the usual case:
+    # minimum/maximum rather than np.clip, a finite sum rather than isfinite for the usual case:
     # the same values, a fraction of the cost on the small arrays of a control step
     if math.isfinite(u.sum()):
         return np.minimum(np.maximum(u, -u_max), u_max)
     return np.where(np.isfinite(u), np.minimum(np.maximum(u, -u_max), u_max), 0.0)
 
 
-def dead_zone(u, u_max):
+def dead_zone(u: Vector, u_max: float) -> FloatArray:
     """dzn(u, u_max) = u - sat(u): the part of the command the actuator cannot apply, eq. (11)."""
     u = np.asarray(u, dtype=float)
     return u - np.clip(u, -u_max, u_max)
@@ -26,9 +29,9 @@ class Actuator:
     positive phi opposes a positive voltage at either entry. The plant and the rig bridge share
     it, so there is one limiter."""
 
-    def __init__(self, u_max, command_disturbance):
+    def __init__(self, u_max: float, command_disturbance: Disturbance) -> None:
         self.u_max = float(u_max)
         self.command_disturbance = command_disturbance
 
-    def __call__(self, t, u):
+    def __call__(self, t: float, u: Vector) -> FloatArray:
         return saturate(np.asarray(u, dtype=float) - self.command_disturbance(t), self.u_max)

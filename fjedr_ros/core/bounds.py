@@ -15,14 +15,21 @@ u* = K_v^-1 (x2_dot + kd x2 + kp x1) + v (eqs. 6, 15, 19).
 
 Where a premise fails the result says so instead of giving a number.
 """
+
 from dataclasses import dataclass, field
 
-from typing import Optional
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
+from .types import FloatArray
 
-def extremes(matrix):
+if TYPE_CHECKING:
+    from .config import ExperimentConfig
+    from .simulation import SimulationResult
+
+
+def extremes(matrix: FloatArray) -> Tuple[float, float]:
     """(smallest, largest) eigenvalue of a symmetric matrix."""
     w = np.linalg.eigvalsh(matrix)
     return float(w[0]), float(w[-1])
@@ -33,31 +40,39 @@ class BoundCheck:
     controller: str
     joint: int
     interval: tuple
-    holds: Optional[bool] = None          # the run stays inside the bound (None: no bound)
-    premise: str = ''                     # why there is no bound, if there is none
+    holds: Optional[bool] = None  # the run stays inside the bound (None: no bound)
+    premise: str = ''  # why there is no bound, if there is none
     quantities: dict = field(default_factory=dict)
-    bound: Optional[float] = None         # the ultimate bound (eq. 58 or beta)
-    observed: Optional[float] = None      # the largest ||x|| (||X||) after the run entered the bound
+    bound: Optional[float] = None  # the ultimate bound (eq. 58 or beta)
+    observed: Optional[float] = None  # the largest ||x|| (||X||) after the run entered the bound
     entered_at: Optional[float] = None
     envelope: Optional[np.ndarray] = None  # the bound over time (FAT: eq. 57; DAFC: beta)
-    norm: Optional[np.ndarray] = None      # ||x(t)|| or ||X(t)|| over the interval
+    norm: Optional[np.ndarray] = None  # ||x(t)|| or ||X(t)|| over the interval
     t: Optional[np.ndarray] = None
 
     @property
-    def ratio(self):
+    def ratio(self) -> Optional[float]:
         return None if self.bound is None or not self.observed else self.bound / self.observed
 
-    def summary(self):
-        out = {'controller': self.controller, 'joint': self.joint, 'interval': list(self.interval),
-               'holds': self.holds, 'premise': self.premise or None, 'bound': self.bound,
-               'observed': self.observed, 'ratio': self.ratio, 'entered_at': self.entered_at}
+    def summary(self) -> Dict[str, Any]:
+        out = {
+            'controller': self.controller,
+            'joint': self.joint,
+            'interval': list(self.interval),
+            'holds': self.holds,
+            'premise': self.premise or None,
+            'bound': self.bound,
+            'observed': self.observed,
+            'ratio': self.ratio,
+            'entered_at': self.entered_at,
+        }
         out.update({k: float(v) for k, v in self.quantities.items()})
         return out
 
 
-def least_squares(basis, target):
+def least_squares(basis: FloatArray, target: FloatArray) -> Tuple[FloatArray, FloatArray]:
     """Best weights and the residual of target ~ basis @ w."""
-    w, *_ = np.linalg.lstsq(basis, target, rcond=None)
+    w = np.asarray(np.linalg.lstsq(basis, target, rcond=None)[0], dtype=float)
     return w, target - basis @ w
 
 
@@ -69,10 +84,21 @@ def _enter_and_stay(t, norm, radius):
     last = outside[-1]
     if last == len(t) - 1:
         return None, None
-    return float(t[last + 1]), float(norm[last + 1:].max())
+    return float(t[last + 1]), float(norm[last + 1 :].max())
 
 
-def fat_bounds(t, x, uncertainty, basis, p, q, q_phi, sigma, w_hat0, joint=0):
+def fat_bounds(
+    t: FloatArray,
+    x: FloatArray,
+    uncertainty: FloatArray,
+    basis: FloatArray,
+    p: FloatArray,
+    q: FloatArray,
+    q_phi: FloatArray,
+    sigma: float,
+    w_hat0: FloatArray,
+    joint: int = 0,
+) -> BoundCheck:
     """Eqs. (54)-(59) on one joint over the samples given (t0 = t[0]).
 
     x: (k, 2) the error state [e, e_dot]; uncertainty: (k,) p(t); basis: (k, Y) Z(t);
@@ -85,32 +111,52 @@ def fat_bounds(t, x, uncertainty, basis, p, q, q_phi, sigma, w_hat0, joint=0):
     lmin_qphi, lmax_qphi = extremes(q_phi)
     eps_sup = float(np.max(np.abs(eps)))
     check.norm = np.linalg.norm(x, axis=1)
-    check.quantities = {'eps_phi_sup': eps_sup, 'W_phi_norm': float(np.linalg.norm(w_star)),
-                        'uncertainty_sup': float(np.max(np.abs(uncertainty))),
-                        'lambda_min_P': lmin_p, 'lambda_max_P': lmax_p, 'lambda_min_Q': lmin_q,
-                        'sigma': float(sigma)}
+    check.quantities = {
+        'eps_phi_sup': eps_sup,
+        'W_phi_norm': float(np.linalg.norm(w_star)),
+        'uncertainty_sup': float(np.max(np.abs(uncertainty))),
+        'lambda_min_P': lmin_p,
+        'lambda_max_P': lmax_p,
+        'lambda_min_Q': lmin_q,
+        'sigma': float(sigma),
+    }
     mu = min(lmin_q / (2 * lmax_p), sigma / lmax_qphi)
     check.quantities['mu'] = mu
     if mu <= 0:
-        check.premise = (f'sigma_phi = {sigma:g}: mu = 0 and eqs. (57)-(59) give no finite bound '
-                         f'(Result 1 needs eps_phi = 0; the fit leaves sup|eps_phi| = {eps_sup:.3g})')
+        check.premise = (
+            f'sigma_phi = {sigma:g}: mu = 0 and eqs. (57)-(59) give no finite bound '
+            f'(Result 1 needs eps_phi = 0; the fit leaves sup|eps_phi| = {eps_sup:.3g})'
+        )
         return check
     w_tilde0 = w_star - w_hat0
     v0 = float(x[0] @ p @ x[0] + w_tilde0 @ q_phi @ w_tilde0)
-    c_eps = np.sqrt(2 * lmax_p ** 2 / (mu * lmin_p * lmin_q))
+    c_eps = np.sqrt(2 * lmax_p**2 / (mu * lmin_p * lmin_q))
     c_w = np.sqrt(sigma / (mu * lmin_p))
-    ultimate = c_eps * eps_sup + c_w * np.linalg.norm(w_star)                               # (58)
-    check.quantities['W_tilde_limit'] = float(np.sqrt(2 * lmax_p ** 2 / (mu * lmin_qphi * lmin_q)) * eps_sup
-                                              + np.sqrt(sigma / (mu * lmin_qphi)) * np.linalg.norm(w_star))  # (59)
-    check.envelope = np.sqrt(v0 / lmin_p) * np.exp(-mu * (t - t[0]) / 2) + ultimate           # (57)
+    ultimate = c_eps * eps_sup + c_w * np.linalg.norm(w_star)  # (58)
+    check.quantities['W_tilde_limit'] = float(
+        np.sqrt(2 * lmax_p**2 / (mu * lmin_qphi * lmin_q)) * eps_sup
+        + np.sqrt(sigma / (mu * lmin_qphi)) * np.linalg.norm(w_star)
+    )  # (59)
+    check.envelope = np.sqrt(v0 / lmin_p) * np.exp(-mu * (t - t[0]) / 2) + ultimate  # (57)
     check.bound = float(ultimate)
     check.holds = bool(np.all(check.norm <= check.envelope * (1 + 1e-9)))
     check.entered_at, check.observed = _enter_and_stay(t, check.norm, ultimate)
     return check
 
 
-def dafc_bounds(t, big_x, ideal_control, basis, p, q, k_v, limiter_input, u_max, joint=0):
-    """Eq. (32) on one joint: big_x (k, 2) = [x1, x2]; ideal_control (k,) u*; basis (k, rules) Psi."""
+def dafc_bounds(
+    t: FloatArray,
+    big_x: FloatArray,
+    ideal_control: FloatArray,
+    basis: FloatArray,
+    p: FloatArray,
+    q: FloatArray,
+    k_v: float,
+    limiter_input: FloatArray,
+    u_max: float,
+    joint: int = 0,
+) -> BoundCheck:
+    """Eq. (32) on one joint: big_x (k, 2) = [x1, x2]; ideal_control (k,) u*; basis (k, rules)."""
     check = BoundCheck('dafc', joint, (float(t[0]), float(t[-1])), t=t)
     y_star, eps = least_squares(basis, ideal_control)
     eps_c = float(np.max(np.abs(eps)))
@@ -119,8 +165,14 @@ def dafc_bounds(t, big_x, ideal_control, basis, p, q, k_v, limiter_input, u_max,
     lmin_q, _ = extremes(q)
     p2 = float(np.linalg.norm(p[:, 1]))
     check.norm = np.linalg.norm(big_x, axis=1)
-    check.quantities = {'eps_c': eps_c, 'delta': delta, 'K_v': float(k_v), 'P2_norm': p2, 'lambda_min_Q': lmin_q,
-                        'saturated_fraction': float(np.mean(over))}
+    check.quantities = {
+        'eps_c': eps_c,
+        'delta': delta,
+        'K_v': float(k_v),
+        'P2_norm': p2,
+        'lambda_min_Q': lmin_q,
+        'saturated_fraction': float(np.mean(over)),
+    }
     if delta >= 1:
         check.premise = 'delta >= 1: Lemma 1 gives no bound on the dead zone'
         return check
@@ -128,25 +180,36 @@ def dafc_bounds(t, big_x, ideal_control, basis, p, q, k_v, limiter_input, u_max,
     check.bound = float(beta)
     check.envelope = np.full_like(t, beta)
     check.entered_at, check.observed = _enter_and_stay(t, check.norm, beta)
-    check.holds = check.entered_at is not None     # ultimately in Omega_X: enters and stays
+    check.holds = check.entered_at is not None  # ultimately in Omega_X: enters and stays
     return check
 
 
-def analyse_run(config, kind, result, t0=None):
+def analyse_run(
+    config: 'ExperimentConfig', kind: str, result: 'SimulationResult', t0: Optional[float] = None
+) -> List[BoundCheck]:
     """The bound checks (one per joint) of a simulated run from `simulate`, over t >= t0
     (default: the disturbance's start if there is one, else 0)."""
+    if result.states is None or result.weights is None:
+        raise ValueError(
+            'analyse_run needs the states and weights of every sample (keep_states=True)'
+        )
     from .config import CONTROLLER_NODES, PLANT_NODE, TRAJECTORY_NODE
     from .builders import build_controller, build_plant, build_trajectory
+
     plant_p = config.nodes[PLANT_NODE]
     plant = build_plant(plant_p)
-    controller = build_controller(kind, config.nodes[CONTROLLER_NODES[kind]],
-                                  build_trajectory(config.nodes[TRAJECTORY_NODE]))
+    # Any: the DAFC's or the FAT's own gains are read below
+    controller: Any = build_controller(
+        kind, config.nodes[CONTROLLER_NODES[kind]], build_trajectory(config.nodes[TRAJECTORY_NODE])
+    )
     n, h = plant.n, plant_p['sample_period']
     if t0 is None:
         t0 = plant_p['disturbance.time'][0] if plant_p['disturbance.kind'] != 'none' else 0.0
     keep = result.t >= t0 - 1e-9
     t = result.t[keep]
-    qdd = np.array([plant.rhs(tk, xk, vk)[n:2 * n] for tk, xk, vk in zip(result.t, result.states, result.v)])
+    qdd = np.array(
+        [plant.rhs(tk, xk, vk)[n : 2 * n] for tk, xk, vk in zip(result.t, result.states, result.v)]
+    )
     q_lyap = np.diag(np.asarray(config.nodes[CONTROLLER_NODES[kind]]['lyapunov_q'], dtype=float))
     checks = []
     for j in range(n):
@@ -155,23 +218,58 @@ def analyse_run(config, kind, result, t0=None):
         if kind == 'fat':
             z = np.array([controller.basis(tk)[j] for tk in result.t])
             y = z.shape[1]
-            checks.append(fat_bounds(t, np.stack([e, edot], axis=1)[keep], (result.u[:, j] - qdd[:, j])[keep],
-                                     z[keep], p, q_lyap, controller.adaptation_gain[j] * np.eye(y),
-                                     controller.sigma[j], result.weights[keep][0, j], joint=j))
+            checks.append(
+                fat_bounds(
+                    t,
+                    np.stack([e, edot], axis=1)[keep],
+                    (result.u[:, j] - qdd[:, j])[keep],
+                    z[keep],
+                    p,
+                    q_lyap,
+                    controller.adaptation_gain[j] * np.eye(y),
+                    controller.sigma[j],
+                    result.weights[keep][0, j],
+                    joint=j,
+                )
+            )
             continue
         m = plant.motors
-        k_v = m.gear_ratio[j] * m.torque_constant[j] / (m.rotor_inertia[j] * m.resistance[j])      # eq. (8)
-        k1, kp, kd = controller.k1[j], controller.lyapunov_gains[0][j], controller.lyapunov_gains[1][j]
-        integral = np.concatenate([[0.0], np.cumsum(e[:-1]) * h])     # as the controller integrates
+        k_v = (
+            m.gear_ratio[j] * m.torque_constant[j] / (m.rotor_inertia[j] * m.resistance[j])
+        )  # eq. (8)
+        k1, kp, kd = (
+            controller.k1[j],
+            controller.lyapunov_gains[0][j],
+            controller.lyapunov_gains[1][j],
+        )
+        integral = np.concatenate([[0.0], np.cumsum(e[:-1]) * h])  # as the controller integrates
         x1, x2 = e + k1 * integral, edot + k1 * e
         x2_dot = np.gradient(x2, result.t)
-        ideal = (x2_dot + kd * x2 + kp * x1) / k_v + result.v[:, j]                              # eq. (15)
+        ideal = (x2_dot + kd * x2 + kp * x1) / k_v + result.v[:, j]  # eq. (15)
         if controller.inputs == 'errors':
-            psi = np.array([controller.basis(np.full(n, a), np.full(n, b))[j] for a, b in zip(x1, x2)])
+            psi = np.array(
+                [controller.basis(np.full(n, a), np.full(n, b))[j] for a, b in zip(x1, x2)]
+            )
         else:
             q, qd = result.states[:, j], result.states[:, n + j]
-            psi = np.array([controller.basis(np.full(n, a), np.full(n, b))[j] for a, b in zip(q, qd)])
-        limiter_input = result.u[:, j] - np.array([plant.command_disturbance(tk)[j] for tk in result.t])
-        checks.append(dafc_bounds(t, np.stack([x1, x2], axis=1)[keep], ideal[keep], psi[keep], p, q_lyap, k_v,
-                                  limiter_input[keep], plant.u_max, joint=j))
+            psi = np.array(
+                [controller.basis(np.full(n, a), np.full(n, b))[j] for a, b in zip(q, qd)]
+            )
+        limiter_input = result.u[:, j] - np.array(
+            [plant.command_disturbance(tk)[j] for tk in result.t]
+        )
+        checks.append(
+            dafc_bounds(
+                t,
+                np.stack([x1, x2], axis=1)[keep],
+                ideal[keep],
+                psi[keep],
+                p,
+                q_lyap,
+                k_v,
+                limiter_input[keep],
+                plant.u_max,
+                joint=j,
+            )
+        )
     return checks

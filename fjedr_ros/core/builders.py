@@ -1,22 +1,27 @@
 """The core objects of a node's validated parameters: robot, plant, disturbance, sensor, trajectory
 and controllers (the parameters themselves are declared in config.py)."""
+
+from typing import Optional
+
 import numpy as np
 
-from .config import FAT_NODE, JOINT_REFERENCE_PARAMS, TRAJECTORY_NODE
+from .config import FAT_NODE, JOINT_REFERENCE_PARAMS, TRAJECTORY_NODE, Values
 from .controllers import DAFCController, FATController
+from .controllers.base import Controller
 from .disturbance import NO_DISTURBANCE, Disturbance
 from .errors import ParameterError
 from .plant import FJEDRPlant, MotorParameters
-from .robot import PlanarArm, SingleLink
+from .robot import PlanarArm, RigidBody, SingleLink
 from .sensing import Sensor
 from .trajectory import JointReference, Trajectory
+from .types import FloatArray
 
 
 def _arr(values, name):
     return np.asarray(values[name], dtype=float)
 
 
-def build_robot(p):
+def build_robot(p: Values) -> RigidBody:
     if p['robot.model'] == 'single_link':
         return SingleLink(p['robot.link_inertia'][0], p['robot.link_mgl'][0])
     return PlanarArm(
@@ -27,7 +32,7 @@ def build_robot(p):
     )
 
 
-def build_disturbance(p, entry=None):
+def build_disturbance(p: Values, entry: Optional[str] = None) -> Disturbance:
     """phi(t) of a node's disturbance.* parameters; NO_DISTURBANCE unless it enters at `entry`
     (None: the node has no choice of entry, as the bridge, which adds it to the command)."""
     if p['disturbance.kind'] == 'none' or (entry is not None and p['disturbance.entry'] != entry):
@@ -40,7 +45,7 @@ def build_disturbance(p, entry=None):
     )
 
 
-def build_plant(p):
+def build_plant(p: Values) -> FJEDRPlant:
     motors = MotorParameters(
         *(
             _arr(p, f'motor.{k}')
@@ -67,7 +72,7 @@ def build_plant(p):
     )
 
 
-def build_sensor(p):
+def build_sensor(p: Values) -> Sensor:
     return Sensor(
         len(p['joint_names']),
         p['sensor.position_resolution'],
@@ -78,7 +83,7 @@ def build_sensor(p):
     )
 
 
-def build_trajectory(p):
+def build_trajectory(p: Values) -> Trajectory:
     joints = []
     for name in p['joint_names']:
         g = {r.name: p[f'{name}.{r.name}'] for r in JOINT_REFERENCE_PARAMS}
@@ -98,7 +103,7 @@ def build_trajectory(p):
     return Trajectory(joints)
 
 
-def fourier_periods(p, trajectory):
+def fourier_periods(p: Values, trajectory: Optional[Trajectory]) -> FloatArray:
     """fourier_period per joint, a 0 replaced by the reference's longest sine period."""
     periods = _arr(p, 'fourier_period').copy()
     if trajectory is None:
@@ -120,7 +125,7 @@ def fourier_periods(p, trajectory):
     return periods
 
 
-def build_controller(kind, p, trajectory):
+def build_controller(kind: str, p: Values, trajectory: Optional[Trajectory]) -> Controller:
     n = len(p['joint_names'])
     if kind == 'fat':
         return FATController(
@@ -150,5 +155,3 @@ def build_controller(kind, p, trajectory):
         p['adapt'],
         _arr(p, 'initial_weight'),
     )
-
-

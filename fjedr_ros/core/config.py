@@ -3,9 +3,10 @@
 Node names are the ROS node names; the batch simulator reads the same sections of the same files.
 The core objects are built from the validated values in builders.py.
 """
+
 import copy
 from dataclasses import dataclass, replace
-from typing import Any, Callable, Dict, Optional, Tuple
+from typing import Any, Callable, Dict, Optional, Sequence, Tuple
 
 from .controllers.dafc import FUZZY_INPUTS
 from .disturbance import KINDS as DISTURBANCE_KINDS
@@ -40,13 +41,13 @@ LYAPUNOV_Q = Param(
 ADAPT = Param('adapt', 'bool', 'Adapt the weights (false: the fixed law with the initial weights)')
 
 
-def _positive(name, description, units):
+def _positive(name: str, description: str, units: str) -> Param:
     return Param(
         name, 'double[]', description, units=units, validation=Validation(gt=0.0, length='n')
     )
 
 
-def _nonnegative(name, description, units):
+def _nonnegative(name: str, description: str, units: str) -> Param:
     return Param(
         name, 'double[]', description, units=units, validation=Validation(ge=0.0, length='n')
     )
@@ -337,9 +338,13 @@ EMULATOR_SECTION = (
 _BY_NAME = {p.name: p for p in PLANT_PARAMS}
 
 
-def _direction(name, description):
-    return Param(name, 'double[]', f'{description} (+1.0 or -1.0)',
-                 validation=Validation(sign=True, length='n'))
+def _direction(name: str, description: str) -> Param:
+    return Param(
+        name,
+        'double[]',
+        f'{description} (+1.0 or -1.0)',
+        validation=Validation(sign=True, length='n'),
+    )
 
 
 BRIDGE_PARAMS = (
@@ -517,7 +522,7 @@ METRICS_PARAMS = (
 )
 
 
-def joint_count(node, values, sources):
+def joint_count(node: str, values: Dict[str, Any], sources: Dict[str, str]) -> int:
     names = values.get('joint_names')
     if names is None:
         raise ParameterError(
@@ -556,7 +561,9 @@ class NodeSpec:
     def specs(self, values: Values) -> Tuple[Param, ...]:
         """The parameters, the per-joint ones named for the joints in `values`."""
         joints = values.get('joint_names') or ()
-        return self.params + tuple(replace(p, name=f'{j}.{p.name}') for j in joints for p in self.per_joint)
+        return self.params + tuple(
+            replace(p, name=f'{j}.{p.name}') for j in joints for p in self.per_joint
+        )
 
     def validate(self, values: Values, sources: Sources) -> Tuple[int, Values]:
         """(n, {name: value}) of valid values. Raises ParameterError naming the first bad one."""
@@ -571,32 +578,43 @@ class NodeSpec:
 
 def _single_link_has_one_joint(node: str, n: int, p: Values, sources: Sources) -> None:
     if p['robot.model'] == 'single_link' and n != 1:
-        raise ParameterError(f'{node}.robot.model', f"is 'single_link' but joint_names has {n} joints",
-                             sources.get('robot.model'))
+        raise ParameterError(
+            f'{node}.robot.model',
+            f"is 'single_link' but joint_names has {n} joints",
+            sources.get('robot.model'),
+        )
 
 
 def _window_is_not_empty(node: str, n: int, p: Values, sources: Sources) -> None:
     if p['window_end'] <= p['window_start']:
-        raise ParameterError(f'{node}.window_end', 'must be later than window_start', sources.get('window_end'))
+        raise ParameterError(
+            f'{node}.window_end', 'must be later than window_start', sources.get('window_end')
+        )
 
 
 def _amplifier_gives_u_max(node: str, n: int, p: Values, sources: Sources) -> None:
     if p['u_max'] > p['calibration.amplifier_volts']:
-        raise ParameterError(f'{node}.u_max', f'is {p["u_max"]:g} V, more than the amplifier gives at full duty '
-                             f'(calibration.amplifier_volts = {p["calibration.amplifier_volts"]:g} V)',
-                             sources.get('u_max'))
+        raise ParameterError(
+            f'{node}.u_max',
+            f'is {p["u_max"]:g} V, more than the amplifier gives at full duty '
+            f'(calibration.amplifier_volts = {p["calibration.amplifier_volts"]:g} V)',
+            sources.get('u_max'),
+        )
 
 
-NODE_SPECS = {spec.node: spec for spec in (
-    NodeSpec(PLANT_NODE, PLANT_PARAMS, checks=(_single_link_has_one_joint,)),
-    NodeSpec(TRAJECTORY_NODE, TRAJECTORY_PARAMS, per_joint=JOINT_REFERENCE_PARAMS),
-    NodeSpec(DAFC_NODE, DAFC_PARAMS),
-    NodeSpec(FAT_NODE, FAT_PARAMS),
-    NodeSpec(METRICS_NODE, METRICS_PARAMS, checks=(_window_is_not_empty,)),
-    NodeSpec(RECORDER_NODE, RECORDER_PARAMS, joint_agnostic=True),
-    NodeSpec(BRIDGE_NODE, BRIDGE_PARAMS, checks=(_amplifier_gives_u_max,)),
-    NodeSpec(EMULATOR_SECTION, EMULATOR_PARAMS),
-)}
+NODE_SPECS = {
+    spec.node: spec
+    for spec in (
+        NodeSpec(PLANT_NODE, PLANT_PARAMS, checks=(_single_link_has_one_joint,)),
+        NodeSpec(TRAJECTORY_NODE, TRAJECTORY_PARAMS, per_joint=JOINT_REFERENCE_PARAMS),
+        NodeSpec(DAFC_NODE, DAFC_PARAMS),
+        NodeSpec(FAT_NODE, FAT_PARAMS),
+        NodeSpec(METRICS_NODE, METRICS_PARAMS, checks=(_window_is_not_empty,)),
+        NodeSpec(RECORDER_NODE, RECORDER_PARAMS, joint_agnostic=True),
+        NodeSpec(BRIDGE_NODE, BRIDGE_PARAMS, checks=(_amplifier_gives_u_max,)),
+        NodeSpec(EMULATOR_SECTION, EMULATOR_PARAMS),
+    )
+}
 
 
 def node_specs(node: str, values: Values) -> Tuple[Param, ...]:
@@ -618,12 +636,20 @@ class ExperimentConfig:
     paths: Tuple[str, ...] = ()
 
     @classmethod
-    def from_files(cls, paths, overrides=None) -> 'ExperimentConfig':
+    def from_files(
+        cls,
+        paths: Sequence[Any],
+        overrides: Optional[Dict[str, Dict[str, Any]]] = None,
+    ) -> 'ExperimentConfig':
         """Load and validate; `overrides` {node: {name: value}} win over every file."""
         config = cls.from_parameter_set(load_parameter_files(paths), tuple(map(str, paths)))
         return config.with_overrides(overrides) if overrides else config
 
-    def with_overrides(self, overrides, source='command line') -> 'ExperimentConfig':
+    def with_overrides(
+        self,
+        overrides: Dict[str, Dict[str, Any]],
+        source: str = 'command line',
+    ) -> 'ExperimentConfig':
         """The same files with `overrides` {node: {name: value}} on top, validated again; no file
         is read again. `source` is what an error names as the values' origin."""
         params = copy.deepcopy(self.raw) if self.raw is not None else ParameterSet()

@@ -1,5 +1,7 @@
 """Errors of the numerical core: one class per kind of fault, each a standard exception."""
 
+from typing import Optional
+
 
 class ParameterError(ValueError):
     """A parameter is missing, unknown, of the wrong type or shape, or out of range.
@@ -7,7 +9,7 @@ class ParameterError(ValueError):
     The message names the parameter (``section.name``) and, when known, the file it came from.
     """
 
-    def __init__(self, name, problem, source=None):
+    def __init__(self, name: str, problem: str, source: Optional[str] = None) -> None:
         self.name = name
         self.problem = problem
         self.source = source

@@ -5,11 +5,15 @@ and are integrated exactly; N carries what is left (gravity, Coriolis, the chang
 is slow. Cox & Matthews' fourth-order scheme, with the phi-functions from one matrix exponential
 of an augmented matrix (scipy.linalg.expm), which also copes with a singular A.
 """
+
+from typing import Callable, List, Optional
+
 import numpy as np
+from .types import FloatArray
 from scipy.linalg import expm
 
 
-def phi_functions(a, h, order=3):
+def phi_functions(a: FloatArray, h: float, order: int = 3) -> List[FloatArray]:
     """[exp(hA), phi_1(hA), ..., phi_order(hA)] from one exponential of a block matrix.
 
     a may be a stack of matrices (..., m, m): each gets its own functions (independent systems)."""
@@ -17,15 +21,15 @@ def phi_functions(a, h, order=3):
     big = np.zeros(a.shape[:-2] + ((order + 1) * m, (order + 1) * m))
     big[..., :m, :m] = a * h
     for k in range(order):
-        big[..., k * m:(k + 1) * m, (k + 1) * m:(k + 2) * m] = np.eye(m)
+        big[..., k * m : (k + 1) * m, (k + 1) * m : (k + 2) * m] = np.eye(m)
     e = expm(big)
-    return [e[..., :m, k * m:(k + 1) * m] for k in range(order + 1)]
+    return [e[..., :m, k * m : (k + 1) * m] for k in range(order + 1)]
 
 
 class ETDRK4:
     """Coefficients of one ETDRK4 step of length h for the matrix A."""
 
-    def __init__(self, a, h):
+    def __init__(self, a: FloatArray, h: float) -> None:
         self.h = h
         # one exponential, at h/2; the full step's functions by the doubling formulas
         # phi_k(2z) = 2^-k (e^z phi_k(z) + sum_j phi_j(z) / (k - j)!)  (Skaflestad & Wright 2009)
@@ -41,7 +45,9 @@ class ETDRK4:
         self.f2 = h * 2 * (phi2 - 2 * phi3)
         self.f3 = h * (4 * phi3 - phi2)
 
-    def step(self, t, x, nonlinear):
+    def step(
+        self, t: float, x: FloatArray, nonlinear: Callable[[float, FloatArray], FloatArray]
+    ) -> FloatArray:
         """x(t + h) for x' = A x + nonlinear(t, x); with stacked A, x is (systems, m)."""
         h = self.h
         mv = _matvec if self.e_full.ndim == 2 else _stacked_matvec
@@ -57,7 +63,7 @@ class ETDRK4:
 
 
 def _matvec(m, x):
-    return m.dot(x)   # as m @ x, at half the call overhead on small operands
+    return m.dot(x)  # as m @ x, at half the call overhead on small operands
 
 
 def _stacked_matvec(m, x):
@@ -73,17 +79,25 @@ class LowRankETDRK4:
     The scheme is linear in its forcing and exact for a constant one, so u's part is one product
     per stage with coefficients folded in advance (at the end, f1 + 2 f2 + f3 = h phi_1)."""
 
-    def __init__(self, a, g, h, g_u=None):
+    def __init__(
+        self, a: FloatArray, g: FloatArray, h: float, g_u: Optional[FloatArray] = None
+    ) -> None:
         full = ETDRK4(a, h)
         self.h = h
         self.e_half, self.e_full = full.e_half, full.e_full
         self.half_phi1 = full.half_phi1 @ g
         self.f1, self.f2, self.f3 = full.f1 @ g, full.f2 @ g, full.f3 @ g
         if g_u is not None:
-            self.u_stage = full.half_phi1 @ g_u                  # in a, b and c alike
+            self.u_stage = full.half_phi1 @ g_u  # in a, b and c alike
             self.u_end = (full.f1 + 2 * full.f2 + full.f3) @ g_u
 
-    def step(self, t, x, w, u=None):
+    def step(
+        self,
+        t: float,
+        x: FloatArray,
+        w: Callable[[float, FloatArray], FloatArray],
+        u: Optional[FloatArray] = None,
+    ) -> FloatArray:
         # ndarray.dot: the same product as @, at half its call overhead on these small operands
         h, e_half, half_phi1 = self.h, self.e_half, self.half_phi1
         ku = 0.0 if u is None else self.u_stage.dot(u)

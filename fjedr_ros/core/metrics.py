@@ -2,7 +2,8 @@
 the fraction of samples in saturation.
 
 RMS is the discrete RMS over the samples taken: sqrt(sum_k e(k h)^2 h / T) with T = N h for the N
-samples with window_start <= t <= window_end, so that the RMS of a constant is that constant. Eq. (62)
+samples with window_start <= t <= window_end, so that the RMS of a constant is that constant.
+Eq. (62)
 divides by the window's length instead (15 s for 1501 samples: a bias of +0.03 %); see
 docs/parameters.md. The accumulator takes samples one at a time (the
 metrics node) or in blocks (the batch simulator, the report): the same code serves all three.
@@ -12,14 +13,26 @@ approximates would, instead of the whole sum being weighted by one interval; T i
 the intervals. A sample that stands for no time (the first of a run: none came before it) stands
 for the interval of the sample after it, so that a stream fed sample by sample equals the batch.
 """
+
+from typing import Dict, List, Optional, Tuple
+
 import numpy as np
+from numpy.typing import NDArray
+
+from .types import FloatArray, Vector
 
 INDEX_NAMES = ('max_abs_e', 'rms_e', 'iae', 'peak_abs_v', 'rms_v', 'saturation_fraction')
 _TIME_TOL = 1e-9
 
 
 class IndexAccumulator:
-    def __init__(self, n, u_max, sample_period, window=(15.0, 30.0)):
+    def __init__(
+        self,
+        n: int,
+        u_max: Optional[float],
+        sample_period: float,
+        window: Tuple[float, float] = (15.0, 30.0),
+    ) -> None:
         """u_max None: every update says which samples saturated (the actuator's own flags)."""
         self.n = n
         self.u_max = None if u_max is None else float(u_max)
@@ -28,21 +41,33 @@ class IndexAccumulator:
         self.count = 0
         self._max_e = np.zeros(n)
         self._sum_e2 = np.zeros(n)
-        self._time = 0.0            # T: the time the samples in the window stand for
-        self._pending = (np.zeros((0, n)), np.zeros((0, n)))   # e, v of samples awaiting an interval
+        self._time = 0.0  # T: the time the samples in the window stand for
+        self._pending = (
+            np.zeros((0, n)),
+            np.zeros((0, n)),
+        )  # e, v of samples awaiting an interval
         self._sum_abs_e = np.zeros(n)
         self._max_v = np.zeros(n)
         self._sum_v2 = np.zeros(n)
         self._saturated = np.zeros(n)
 
-    def update(self, t, e, v, saturated=None, interval=None):
+    def update(
+        self,
+        t: Vector,
+        e: Vector,
+        v: Vector,
+        saturated: Optional[Vector] = None,
+        interval: Optional[Vector] = None,
+    ) -> None:
         """Add samples: t scalar with e, v of shape (n,), or t of shape (k,) with (k, n).
 
         saturated: which samples the actuator limited; by default |v| >= u_max.
         interval: the time each sample stands for (scalar or (k,)); by default the sample period.
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        w = np.broadcast_to(np.asarray(self.h if interval is None else interval, dtype=float), t.shape)
+        w = np.broadcast_to(
+            np.asarray(self.h if interval is None else interval, dtype=float), t.shape
+        )
         e = np.asarray(e, dtype=float).reshape(len(t), self.n)
         v = np.asarray(v, dtype=float).reshape(len(t), self.n)
         if saturated is None:
@@ -63,32 +88,38 @@ class IndexAccumulator:
         v = np.concatenate([self._pending[1], v])
         w = np.concatenate([np.zeros(len(self._pending[0])), w])
         timed = np.flatnonzero(w > 0)
-        after = np.searchsorted(timed, np.arange(len(w)))      # the first timed sample at or after each
+        after = np.searchsorted(
+            timed, np.arange(len(w))
+        )  # the first timed sample at or after each
         known = after < len(timed)
-        w = np.where(known, w[timed[np.minimum(after, len(timed) - 1)]] if len(timed) else 0.0, 0.0)
+        w = np.where(
+            known, w[timed[np.minimum(after, len(timed) - 1)]] if len(timed) else 0.0, 0.0
+        )
         self._pending = (e[~known], v[~known])
         self._add(e[known], v[known], w[known])
 
     def _add(self, e, v, w):
         w = w[:, None]
         self._time += float(np.sum(w))
-        self._sum_e2 += np.sum(w * e ** 2, axis=0)
+        self._sum_e2 += np.sum(w * e**2, axis=0)
         self._sum_abs_e += np.sum(w * np.abs(e), axis=0)
-        self._sum_v2 += np.sum(w * v ** 2, axis=0)
+        self._sum_v2 += np.sum(w * v**2, axis=0)
 
-    def inside(self, t):
+    def inside(self, t: FloatArray) -> NDArray[np.bool_]:
         return (t >= self.window[0] - _TIME_TOL) & (t <= self.window[1] + _TIME_TOL)
 
-    def complete(self, t):
+    def complete(self, t: float) -> bool:
         """True once a sample at or past the window's end has been seen."""
         return t >= self.window[1] - _TIME_TOL
 
-    def result(self):
+    def result(self) -> Dict[str, List[float]]:
         """The indexes, each a list with one value per joint."""
         if self.count == 0:
             raise ValueError(f'no sample fell in the index window {self.window} s')
-        if len(self._pending[0]):    # nothing came after them: each stands for one sample period
-            self._add(*self._pending, np.full(len(self._pending[0]), self.h if self.h > 0 else 1.0))
+        if len(self._pending[0]):  # nothing came after them: each stands for one sample period
+            self._add(
+                *self._pending, np.full(len(self._pending[0]), self.h if self.h > 0 else 1.0)
+            )
             self._pending = (self._pending[0][:0], self._pending[1][:0])
         values = {
             'max_abs_e': self._max_e,
@@ -101,7 +132,14 @@ class IndexAccumulator:
         return {k: [float(x) for x in values[k]] for k in INDEX_NAMES}
 
 
-def compute_indexes(t, e, v, u_max, sample_period, window=(15.0, 30.0)):
+def compute_indexes(
+    t: Vector,
+    e: Vector,
+    v: Vector,
+    u_max: Optional[float],
+    sample_period: float,
+    window: Tuple[float, float] = (15.0, 30.0),
+) -> Dict[str, List[float]]:
     """The indexes of whole recorded signals (t: (k,), e and v: (k, n))."""
     e = np.asarray(e, dtype=float)
     acc = IndexAccumulator(e.shape[1] if e.ndim == 2 else 1, u_max, sample_period, window)

@@ -6,10 +6,11 @@ here (type, units, range, length); the batch simulator validates files against t
 nodes turn them into ROS parameter descriptors. Types are as strict as ROS's: a double written as
 an integer (1500 rather than 1500.0) is refused with a message saying how to write it.
 """
+
 import math
 import re
 from dataclasses import KW_ONLY, dataclass, field
-from typing import Optional, Tuple
+from typing import Any, Dict, Iterable, Iterator, Optional, Sequence, Tuple
 
 import yaml
 
@@ -24,22 +25,25 @@ class _RosYamlLoader(yaml.SafeLoader):
 
 _RosYamlLoader.add_implicit_resolver(
     'tag:yaml.org,2002:float',
-    re.compile(r'^[-+]?(?:[0-9][0-9_]*\.[0-9_]*|\.[0-9_]+)(?:[eE][-+]?[0-9]+)?$'
-               r'|^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$'
-               r'|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$'),
-    list('-+0123456789.'))
+    re.compile(
+        r'^[-+]?(?:[0-9][0-9_]*\.[0-9_]*|\.[0-9_]+)(?:[eE][-+]?[0-9]+)?$'
+        r'|^[-+]?[0-9][0-9_]*[eE][-+]?[0-9]+$'
+        r'|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$'
+    ),
+    list('-+0123456789.'),
+)
 
 
 @dataclass(frozen=True)
 class Validation:
-    """What a value must satisfy, declared beside it (as ros2_controllers' `validation:` blocks)."""
+    """What a value must satisfy, declared beside it, as ros2_controllers' `validation:` is."""
 
-    gt: Optional[float] = None          # greater than (a strictly positive value: gt=0.0)
-    ge: Optional[float] = None          # greater than or equal
-    le: Optional[float] = None          # lower than or equal
-    one_of: Tuple[str, ...] = ()        # a string's choices
-    sign: bool = False                  # each element +1.0 or -1.0
-    length: Optional[str] = None        # arrays: 'n' (one per joint), '3n', or a fixed count
+    gt: Optional[float] = None  # greater than (a strictly positive value: gt=0.0)
+    ge: Optional[float] = None  # greater than or equal
+    le: Optional[float] = None  # lower than or equal
+    one_of: Tuple[str, ...] = ()  # a string's choices
+    sign: bool = False  # each element +1.0 or -1.0
+    length: Optional[str] = None  # arrays: 'n' (one per joint), '3n', or a fixed count
 
 
 @dataclass(frozen=True)
@@ -105,12 +109,16 @@ class Param:
             return 'one of ' + ', '.join(self.choices)
         if self.validation.sign:
             return '+1.0 or -1.0'
-        lo = '' if self.low is None else (f'> {self.low:g}' if self.low_open else f'>= {self.low:g}')
+        lo = (
+            ''
+            if self.low is None
+            else (f'> {self.low:g}' if self.low_open else f'>= {self.low:g}')
+        )
         hi = '' if self.high is None else f'<= {self.high:g}'
         return ' and '.join(p for p in (lo, hi) if p)
 
 
-def _scalar_ok(param, value):
+def _scalar_ok(param: Param, value: Any) -> Optional[str]:
     """None if value is a valid element for param, else the problem."""
     base = param.kind.rstrip('[]')
     if base == 'double':
@@ -146,7 +154,13 @@ def _scalar_ok(param, value):
     raise AssertionError(f'unknown parameter kind {param.kind}')
 
 
-def check_value(param, value, n, qualified_name=None, source=None):
+def check_value(
+    param: Param,
+    value: Any,
+    n: int,
+    qualified_name: Optional[str] = None,
+    source: Optional[str] = None,
+) -> Any:
     """Check one value against its spec; return it (lists as lists). Raises ParameterError."""
     name = qualified_name or param.name
     if param.is_array:
@@ -155,7 +169,9 @@ def check_value(param, value, n, qualified_name=None, source=None):
         expected = param.expected_length(n)
         if expected is not None and len(value) != expected:
             what = f'{n} joint(s)' if param.length == 'n' else f'{param.length} with n = {n}'
-            raise ParameterError(name, f'has {len(value)} entries; it needs {expected} ({what})', source)
+            raise ParameterError(
+                name, f'has {len(value)} entries; it needs {expected} ({what})', source
+            )
         for i, item in enumerate(value):
             problem = _scalar_ok(param, item)
             if problem:
@@ -171,12 +187,12 @@ def check_value(param, value, n, qualified_name=None, source=None):
 class ParameterSet:
     """Flat parameter values of one or more nodes, with the file each value came from."""
 
-    values: dict = field(default_factory=dict)    # node -> {dotted name: value}
-    sources: dict = field(default_factory=dict)   # node -> {dotted name: file}
-    shared: dict = field(default_factory=dict)    # '/**' values
+    values: dict = field(default_factory=dict)  # node -> {dotted name: value}
+    sources: dict = field(default_factory=dict)  # node -> {dotted name: file}
+    shared: dict = field(default_factory=dict)  # '/**' values
     shared_sources: dict = field(default_factory=dict)
 
-    def section(self, node):
+    def section(self, node: str) -> Tuple[Dict[str, Any], Dict[str, str]]:
         """The node's values: the shared ('/**') ones overridden by its own."""
         merged = dict(self.shared)
         merged.update(self.values.get(node, {}))
@@ -185,7 +201,7 @@ class ParameterSet:
         return merged, sources
 
 
-def _flatten(mapping, prefix=''):
+def _flatten(mapping: Dict[str, Any], prefix: str = '') -> Iterator[Tuple[str, Any]]:
     for key, value in mapping.items():
         name = f'{prefix}{key}'
         if isinstance(value, dict):
@@ -194,7 +210,9 @@ def _flatten(mapping, prefix=''):
             yield name, value
 
 
-def load_parameter_files(paths, into=None):
+def load_parameter_files(
+    paths: Iterable[Any], into: Optional['ParameterSet'] = None
+) -> 'ParameterSet':
     """Read ROS 2 parameter files in order, later ones overriding earlier ones."""
     params = into or ParameterSet()
     for path in paths:
@@ -207,10 +225,14 @@ def load_parameter_files(paths, into=None):
         except yaml.YAMLError as exc:
             raise ParameterError('--params', f'is not valid YAML: {exc}', path) from None
         if not isinstance(doc, dict):
-            raise ParameterError('<file>', 'must be a mapping of node names to {ros__parameters: ...}', path)
+            raise ParameterError(
+                '<file>', 'must be a mapping of node names to {ros__parameters: ...}', path
+            )
         for node, body in doc.items():
             if not isinstance(body, dict) or set(body) != {'ros__parameters'}:
-                raise ParameterError(str(node), "must hold exactly one key, 'ros__parameters'", path)
+                raise ParameterError(
+                    str(node), "must hold exactly one key, 'ros__parameters'", path
+                )
             values = body['ros__parameters'] or {}
             if not isinstance(values, dict):
                 raise ParameterError(f'{node}.ros__parameters', 'must be a mapping', path)
@@ -226,7 +248,9 @@ def load_parameter_files(paths, into=None):
     return params
 
 
-def validate_section(node, specs, values, sources, n):
+def validate_section(
+    node: str, specs: Sequence[Param], values: Dict[str, Any], sources: Dict[str, str], n: int
+) -> Dict[str, Any]:
     """Check a node's values against its specs: every key known, every needed key present.
 
     Returns {name: value} for the keys that apply.
@@ -237,10 +261,15 @@ def validate_section(node, specs, values, sources, n):
         spec = by_name.get(name)
         where = sources.get(name)
         if spec is None:
-            raise ParameterError(f'{node}.{name}', 'is not a parameter of this node (unknown key)', where)
+            raise ParameterError(
+                f'{node}.{name}', 'is not a parameter of this node (unknown key)', where
+            )
         if spec.only_for and values.get(spec.only_for[0]) != spec.only_for[1]:
-            raise ParameterError(f'{node}.{name}',
-                                 f'is only used when {spec.only_for[0]} is {spec.only_for[1]!r}', where)
+            raise ParameterError(
+                f'{node}.{name}',
+                f'is only used when {spec.only_for[0]} is {spec.only_for[1]!r}',
+                where,
+            )
         checked[name] = check_value(spec, value, n, f'{node}.{name}', where)
     for spec in specs:
         applies = not spec.only_for or values.get(spec.only_for[0]) == spec.only_for[1]

@@ -6,40 +6,54 @@ every instant (`actuate`: the one limiter); a disturbance that enters the armatu
 eq. (3), is part of `rhs`. Both follow eq. (3)'s sign. A period is integrated in pieces split at
 every start of a disturbance inside it, so that no integration step crosses a discontinuity.
 """
+
 import math
 from bisect import bisect_right
 from dataclasses import dataclass
+
+from typing import Any, Callable, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 
 from .actuator import Actuator, saturate
 from .disturbance import NO_DISTURBANCE, TIME_TOL
 from .errors import SimulationError
+from .disturbance import Disturbance
 from .integration import ETDRK4, LowRankETDRK4
+from .robot import RigidBody
+from .types import FloatArray, Vector
 
 
 @dataclass(frozen=True)
 class MotorParameters:
     """Per-joint actuator and coupling constants of eqs. (1)-(3), each an array of n."""
 
-    stiffness: np.ndarray          # K, N*m/rad
-    gear_ratio: np.ndarray         # r, joint angle = r * motor angle
-    rotor_inertia: np.ndarray      # J, kg*m^2
-    rotor_damping: np.ndarray      # B, N*m*s/rad
-    torque_constant: np.ndarray    # Km, N*m/A
+    stiffness: np.ndarray  # K, N*m/rad
+    gear_ratio: np.ndarray  # r, joint angle = r * motor angle
+    rotor_inertia: np.ndarray  # J, kg*m^2
+    rotor_damping: np.ndarray  # B, N*m*s/rad
+    torque_constant: np.ndarray  # Km, N*m/A
     back_emf_constant: np.ndarray  # Kb, V*s/rad
-    resistance: np.ndarray         # R, ohm
-    inductance: np.ndarray         # L, H
+    resistance: np.ndarray  # R, ohm
+    inductance: np.ndarray  # L, H
 
 
 class FJEDRPlant:
     """Link, motor and armature dynamics with a saturating voltage actuator."""
 
-    INERTIA_REFRESH = 1e-3   # relative change of D(q) that makes an arm's integrator anew
+    INERTIA_REFRESH = 1e-3  # relative change of D(q) that makes an arm's integrator anew
 
-    def __init__(self, robot, motors, link_friction, u_max,
-                 armature_disturbance=NO_DISTURBANCE, command_disturbance=NO_DISTURBANCE,
-                 substeps=1, low_rank=True):
+    def __init__(
+        self,
+        robot: RigidBody,
+        motors: MotorParameters,
+        link_friction: Vector,
+        u_max: float,
+        armature_disturbance: Disturbance = NO_DISTURBANCE,
+        command_disturbance: Disturbance = NO_DISTURBANCE,
+        substeps: int = 1,
+        low_rank: bool = True,
+    ) -> None:
         self.robot = robot
         self.n = robot.n
         self.motors = motors
@@ -50,35 +64,45 @@ class FJEDRPlant:
         self.actuate_command = Actuator(u_max, command_disturbance)
         self._smooth = command_disturbance.kind == 'none' and armature_disturbance.kind == 'none'
         self._starts = sorted(set(command_disturbance.starts + armature_disturbance.starts))
-        self._constant_phi = command_disturbance.piecewise_constant and armature_disturbance.piecewise_constant
-        self._phi_between_starts = {}    # for a piecewise-constant phi: (command, armature) phi, None if 0
+        self._constant_phi = (
+            command_disturbance.piecewise_constant and armature_disturbance.piecewise_constant
+        )
+        self._phi_between_starts: Dict[
+            int, Tuple[Optional[FloatArray], Optional[FloatArray]]
+        ] = {}  # for a piecewise-constant phi: (command, armature) phi, None if 0
         self.substeps = int(substeps)
-        self.low_rank = bool(low_rank)   # False: the general path, for a test to compare
-        self._steppers = {}
-        self.refreshes = 0               # how many times the integrator was made (for the benchmarks)
+        self.low_rank = bool(low_rank)  # False: the general path, for a test to compare
+        self._steppers: Dict[Any, Any] = {}
+        self.refreshes = 0  # how many times the integrator was made (for the benchmarks)
 
     # -- the model ---------------------------------------------------------------------------
-    def split(self, x):
+    def split(self, x: Vector) -> FloatArray:
         """(q, q_dot, theta_m, theta_m_dot, I_a) views of a state vector."""
         return np.asarray(x, dtype=float).reshape(5, self.n)
 
-    def rhs(self, t, x, v):
+    def rhs(self, t: float, x: Vector, v: FloatArray) -> FloatArray:
         """dx/dt for the applied voltage v (already through the actuator)."""
         return self.rhs_net(x, v - self.armature_disturbance(t))
 
-    def rhs_net(self, x, net_voltage):
+    def rhs_net(self, x: Vector, net_voltage: Vector) -> FloatArray:
         """dx/dt for the net armature voltage v - phi_armature, eq. (3)."""
         m = self.motors
         q, qd, th, thd, ia = self.split(x)
         coupling = m.stiffness * (m.gear_ratio * th - q)
-        link_torque = (coupling - self.link_friction * qd
-                       - self.robot.coriolis(q, qd) @ qd - self.robot.gravity(q))
+        link_torque = (
+            coupling
+            - self.link_friction * qd
+            - self.robot.coriolis(q, qd) @ qd
+            - self.robot.gravity(q)
+        )
         qdd = np.linalg.solve(self.robot.inertia(q), link_torque)
-        thdd = (m.torque_constant * ia - m.rotor_damping * thd - m.gear_ratio * coupling) / m.rotor_inertia
+        thdd = (
+            m.torque_constant * ia - m.rotor_damping * thd - m.gear_ratio * coupling
+        ) / m.rotor_inertia
         iad = (net_voltage - m.resistance * ia - m.back_emf_constant * thd) / m.inductance
         return np.concatenate([qd, qdd, thd, thdd, iad])
 
-    def linear_part(self, q):
+    def linear_part(self, q: Vector) -> FloatArray:
         """The Jacobian of rhs without gravity and Coriolis, with D frozen at D(q)."""
         m, n = self.motors, self.n
         d_inv = np.linalg.inv(self.robot.inertia(q))
@@ -86,26 +110,41 @@ class FJEDRPlant:
         eye, zero = np.eye(n), np.zeros((n, n))
         j_inv = np.diag(1.0 / m.rotor_inertia)
         l_inv = np.diag(1.0 / m.inductance)
-        return np.block([
-            [zero, eye, zero, zero, zero],
-            [-d_inv @ k, -d_inv @ np.diag(self.link_friction), d_inv @ k @ r, zero, zero],
-            [zero, zero, zero, eye, zero],
-            [j_inv @ r @ k, zero, -j_inv @ r @ r @ k, -j_inv @ np.diag(m.rotor_damping),
-             j_inv @ np.diag(m.torque_constant)],
-            [zero, zero, zero, -l_inv @ np.diag(m.back_emf_constant), -l_inv @ np.diag(m.resistance)],
-        ])
+        return np.block(
+            [
+                [zero, eye, zero, zero, zero],
+                [-d_inv @ k, -d_inv @ np.diag(self.link_friction), d_inv @ k @ r, zero, zero],
+                [zero, zero, zero, eye, zero],
+                [
+                    j_inv @ r @ k,
+                    zero,
+                    -j_inv @ r @ r @ k,
+                    -j_inv @ np.diag(m.rotor_damping),
+                    j_inv @ np.diag(m.torque_constant),
+                ],
+                [
+                    zero,
+                    zero,
+                    zero,
+                    -l_inv @ np.diag(m.back_emf_constant),
+                    -l_inv @ np.diag(m.resistance),
+                ],
+            ]
+        )
 
     # -- actuator and time stepping ----------------------------------------------------------
-    def actuate(self, t, u):
-        """The voltage the amplifier applies at the instant t for command u: sat(u - phi_command(t)),
+    def actuate(self, t: float, u: Vector) -> FloatArray:
+        """The voltage the amplifier applies at the instant t for command u: sat(u - phi(t)),
         eq. (10) with eq. (3)'s sign of phi."""
         return self.actuate_command(t, u)
 
-    def breakpoints(self, start, end):
+    def breakpoints(self, start: float, end: float) -> List[float]:
         """The instants inside (start, end) where a disturbance starts, in order."""
         return [s for s in self._starts if start + TIME_TOL < s < end - TIME_TOL]
 
-    def net_armature_voltage(self, start, u):
+    def net_armature_voltage(
+        self, start: float, u: FloatArray
+    ) -> Union[FloatArray, Callable[[float], FloatArray]]:
         """v - phi_armature on a piece of time from `start` without breakpoints, with u held:
         an array where it is constant there, else a function of time."""
         command, armature = self.command_disturbance, self.armature_disturbance
@@ -116,8 +155,14 @@ class FJEDRPlant:
             stretch = bisect_right(self._starts, start + TIME_TOL)
             phi = self._phi_between_starts.get(stretch)
             if phi is None:
-                phi = tuple(None if not np.any(value) else value for value in (
-                    command.constant_on_segment(start), armature.constant_on_segment(start)))
+                on_command, on_armature = (
+                    command.constant_on_segment(start),
+                    armature.constant_on_segment(start),
+                )
+                phi = (
+                    on_command if np.any(on_command) else None,
+                    on_armature if np.any(on_armature) else None,
+                )
                 self._phi_between_starts[stretch] = phi
             v = saturate(u if phi[0] is None else u - phi[0], self.u_max)
             return v if phi[1] is None else v - phi[1]
@@ -125,13 +170,13 @@ class FJEDRPlant:
         u_max = self.u_max
         return lambda tau: saturate(u - phi_command(tau), u_max) - phi_armature(tau)
 
-    def input_matrix(self):
+    def input_matrix(self) -> FloatArray:
         """G with rhs = A x + G w for a robot of constant inertia (so C = 0, eq. (1)):
         w = [g(q), v - phi_armature(t)], entering q_ddot through -D^-1 and I_a_dot through 1/L."""
         n = self.n
         g = np.zeros((5 * n, 2 * n))
-        g[n:2 * n, :n] = -np.linalg.inv(self.robot.inertia(np.zeros(n)))
-        g[4 * n:, n:] = np.diag(1.0 / self.motors.inductance)
+        g[n : 2 * n, :n] = -np.linalg.inv(self.robot.inertia(np.zeros(n)))
+        g[4 * n :, n:] = np.diag(1.0 / self.motors.inductance)
         return g
 
     def _low_rank_stepper(self, h, constant_input):
@@ -139,7 +184,7 @@ class FJEDRPlant:
         if key not in self._steppers:
             n, g = self.n, self.input_matrix()
             a = self.linear_part(np.zeros(n))
-            if constant_input:    # the net voltage is a constant input over the step
+            if constant_input:  # the net voltage is a constant input over the step
                 made = LowRankETDRK4(a, g[:, :n], h / self.substeps, g_u=g[:, n:])
             else:
                 made = LowRankETDRK4(a, g, h / self.substeps)
@@ -147,7 +192,7 @@ class FJEDRPlant:
         return self._steppers[key]
 
     def _gravity_of_state(self, t, x):
-        return self.robot.gravity(x[:self.n])
+        return self.robot.gravity(x[: self.n])
 
     def _advance_low_rank(self, t, x, net, h):
         """A piece for a robot of constant inertia: the same ETDRK4, with only gravity (and a
@@ -158,6 +203,7 @@ class FJEDRPlant:
 
             def w(tau, y):
                 return np.concatenate([gravity(y[:n]), net(tau)])
+
             u = None
         else:
             stepper = self._low_rank_stepper(h, True)
@@ -180,7 +226,9 @@ class FJEDRPlant:
         q = self.split(x)[0]
         d = self.robot.inertia(q)
         made = self._steppers.get(h)
-        if made is not None and np.linalg.norm(d - made[2]) <= self.INERTIA_REFRESH * np.linalg.norm(made[2]):
+        if made is not None and np.linalg.norm(
+            d - made[2]
+        ) <= self.INERTIA_REFRESH * np.linalg.norm(made[2]):
             return made[:2]
         a = self.linear_part(q)
         made = (ETDRK4(a, h / self.substeps), a, d)
@@ -188,7 +236,7 @@ class FJEDRPlant:
         self.refreshes += 1
         return made[:2]
 
-    def advance(self, t, x, u, h):
+    def advance(self, t: float, x: Vector, u: Vector, h: float) -> FloatArray:
         """The state after h seconds with the command u held (zero-order hold); the amplifier
         applies sat(u - phi_command) at every instant, so an already saturated voltage may be
         given for u when no disturbance enters at the command."""
@@ -203,11 +251,13 @@ class FJEDRPlant:
             edges = [t] + cuts + [t + h]
             for start, end in zip(edges[:-1], edges[1:]):
                 x = self.advance_piece(start, x, u, end - start)
-        if not math.isfinite(x.sum()) and not np.isfinite(x).all():   # the first test is the cheap one
+        if (
+            not math.isfinite(x.sum()) and not np.isfinite(x).all()
+        ):  # the first test is the cheap one
             raise SimulationError(f'the plant state became non-finite at t = {t + h:.6g} s')
         return x
 
-    def advance_piece(self, t, x, u, h):
+    def advance_piece(self, t: float, x: FloatArray, u: FloatArray, h: float) -> FloatArray:
         """advance() over a piece of time that holds no breakpoint."""
         net = self.net_armature_voltage(t, u)
         if self.robot.constant_inertia and self.low_rank:
@@ -215,23 +265,26 @@ class FJEDRPlant:
         stepper, a = self._stepper(x, h)
         rhs_net = self.rhs_net
         if callable(net):
+
             def nonlinear(tau, y):
                 return rhs_net(y, net(tau)) - a @ y
         else:
+
             def nonlinear(tau, y):
                 return rhs_net(y, net) - a @ y
+
         hs = h / self.substeps
         for i in range(self.substeps):
             x = stepper.step(t + i * hs, x, nonlinear)
         return x
 
     # -- equilibria and initial states ---------------------------------------------------------
-    def rest_state(self, q, hold_current=True):
+    def rest_state(self, q: Vector, hold_current: bool = True) -> Tuple[FloatArray, FloatArray]:
         """The state at rest at q with the coupling deflected to hold gravity, and the voltage
         that keeps it there. With hold_current=False the armature current starts at zero."""
         m = self.motors
         q = np.asarray(q, dtype=float)
-        coupling = self.robot.gravity(q)            # K (r theta_m - q) = g(q)
+        coupling = self.robot.gravity(q)  # K (r theta_m - q) = g(q)
         theta_m = (q + coupling / m.stiffness) / m.gear_ratio
         current = m.gear_ratio * coupling / m.torque_constant  # Km I_a = r K (r theta_m - q)
         v_hold = m.resistance * current

@@ -3,9 +3,26 @@
 Angles are measured from the downward vertical (q = 0: the link hangs down), so that the single
 link's gravity torque is mgl*sin(q).
 """
+
+from typing import Protocol
+
 import numpy as np
+from .types import FloatArray, Vector
 
 GRAVITY = 9.81  # m/s^2
+
+
+class RigidBody(Protocol):
+    """What the plant needs of a robot model: eq. (1)'s D(q), C(q, q_dot) and g(q)."""
+
+    n: int
+    constant_inertia: bool
+
+    def inertia(self, q: Vector) -> FloatArray: ...
+
+    def coriolis(self, q: Vector, qdot: Vector) -> FloatArray: ...
+
+    def gravity(self, q: Vector) -> FloatArray: ...
 
 
 class SingleLink:
@@ -13,18 +30,18 @@ class SingleLink:
 
     constant_inertia = True
 
-    def __init__(self, inertia, mgl):
+    def __init__(self, inertia: float, mgl: float) -> None:
         self.n = 1
         self._inertia = np.array([[float(inertia)]])
         self._mgl = float(mgl)
 
-    def inertia(self, q):
+    def inertia(self, q: Vector) -> FloatArray:
         return self._inertia
 
-    def coriolis(self, q, qdot):
+    def coriolis(self, q: Vector, qdot: Vector) -> FloatArray:
         return np.zeros((1, 1))
 
-    def gravity(self, q):
+    def gravity(self, q: Vector) -> FloatArray:
         return self._mgl * np.sin(np.asarray(q, dtype=float))
 
 
@@ -38,7 +55,7 @@ class PlanarArm:
 
     constant_inertia = False
 
-    def __init__(self, lengths, masses, com, com_inertias):
+    def __init__(self, lengths: Vector, masses: Vector, com: Vector, com_inertias: Vector) -> None:
         self.lengths = np.asarray(lengths, dtype=float)
         self.masses = np.asarray(masses, dtype=float)
         self.com = np.asarray(com, dtype=float)
@@ -54,22 +71,24 @@ class PlanarArm:
         self._below = np.tril(np.ones((n, n)))
 
     def _jacobians(self, q):
-        """Position Jacobians of every centre of mass, Jx[i, k], Jy[i, k], and the absolute angles."""
+        """Position Jacobians of every centre of mass, Jx[i, k], Jy[i, k], and absolute angles."""
         phi = self._below @ np.asarray(q, dtype=float)
         # dp_i/dphi_a = lever[i, a] * (cos phi_a, sin phi_a); dphi_a/dq_k = below[a, k]
         jx = (self._lever * np.cos(phi)) @ self._below
         jy = (self._lever * np.sin(phi)) @ self._below
         return phi, jx, jy
 
-    def inertia(self, q):
+    def inertia(self, q: Vector) -> FloatArray:
         _, jx, jy = self._jacobians(q)
         m = self.masses[:, None, None]
         d = np.sum(m * (jx[:, :, None] * jx[:, None, :] + jy[:, :, None] * jy[:, None, :]), axis=0)
         # rotational part: link i turns with every joint k <= i
-        rot = self.com_inertias[:, None, None] * (self._below[:, :, None] * self._below[:, None, :])
+        rot = self.com_inertias[:, None, None] * (
+            self._below[:, :, None] * self._below[:, None, :]
+        )
         return d + rot.sum(axis=0)
 
-    def inertia_derivatives(self, q):
+    def inertia_derivatives(self, q: Vector) -> FloatArray:
         """dD/dq_m for every m, as an array [m, k, j]."""
         phi = self._below @ np.asarray(q, dtype=float)
         n = self.n
@@ -85,7 +104,7 @@ class PlanarArm:
             dd[m] = np.sum(w * (term + term.transpose(0, 2, 1)), axis=0)
         return dd
 
-    def coriolis(self, q, qdot):
+    def coriolis(self, q: Vector, qdot: Vector) -> FloatArray:
         dd = self.inertia_derivatives(q)  # [m, k, j] = dD_kj/dq_m
         qdot = np.asarray(qdot, dtype=float)
         # c_kj = sum_m 1/2 (dD_kj/dq_m + dD_km/dq_j - dD_mj/dq_k) qdot_m
@@ -93,7 +112,7 @@ class PlanarArm:
         # term[m, k, j] = dD_kj/dq_m + dD_km/dq_j - dD_mj/dq_k
         return 0.5 * np.einsum('mkj,m->kj', term, qdot)
 
-    def gravity(self, q):
+    def gravity(self, q: Vector) -> FloatArray:
         # U = -sum_i m_i g y_i with y_i the height below the pivot; dU/dq_k = sum_i m_i g Jx... :
         # the centre of link i is at x = sum lever*sin(phi), y = -sum lever*cos(phi),
         # so dU/dq_k = sum_i m_i g dy_i/dq_k = sum_i m_i g jy[i, k]

@@ -2,13 +2,16 @@
 velocities from filtered differentiation of those positions (or the exact ones).
 
 Velocity filter: the backward difference of the sampled position through a first-order low-pass
-with cut-off f_c, discretized exactly: v_k = a v_(k-1) + (1 - a) (p_k - p_(k-1)) / h, a = exp(-2 pi f_c h).
+with cut-off f_c, discretized exactly: v_k = a v_(k-1) + (1 - a) (p_k - p_(k-1)) / h,
+a = exp(-2 pi f_c h).
 """
+
 from dataclasses import dataclass
 
 from typing import Optional
 
 import numpy as np
+from .types import FloatArray, Vector
 
 VELOCITY_MODES = ('filtered', 'exact')
 
@@ -24,21 +27,21 @@ class Measurement:
 
 
 class VelocityFilter:
-    """Filtered backward difference of sampled positions (the formula above), one entry per signal."""
+    """Filtered backward difference of sampled positions (the formula above), one per signal."""
 
-    def __init__(self, cutoff_hz):
+    def __init__(self, cutoff_hz: float) -> None:
         self.cutoff_hz = float(cutoff_hz)
         self._dt: Optional[float] = None
         self._a = 0.0
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         self._last_positions: Optional[np.ndarray] = None
         self._velocities: Optional[np.ndarray] = None
 
-    def update(self, positions, dt, initial_velocities):
-        """The velocities at these positions, dt seconds after the previous ones; the first call (or
-        dt <= 0) returns initial_velocities, from which the filter starts."""
+    def update(self, positions: Vector, dt: float, initial_velocities: Vector) -> FloatArray:
+        """The velocities at these positions, dt seconds after the previous ones; the first call
+        (or dt <= 0) returns initial_velocities, from which the filter starts."""
         positions = np.asarray(positions, dtype=float)
         if self._last_positions is None or dt <= 0:
             velocities = np.asarray(initial_velocities, dtype=float)
@@ -46,7 +49,7 @@ class VelocityFilter:
             if dt != self._dt:
                 self._dt, self._a = dt, np.exp(-2 * np.pi * self.cutoff_hz * dt)
             a = self._a
-            assert self._velocities is not None     # set with the positions, on the first call
+            assert self._velocities is not None  # set with the positions, on the first call
             velocities = a * self._velocities + (1 - a) * (positions - self._last_positions) / dt
         self._last_positions = positions
         self._velocities = velocities
@@ -54,7 +57,15 @@ class VelocityFilter:
 
 
 class Sensor:
-    def __init__(self, n, resolution=0.0, noise=0.0, velocity='filtered', cutoff_hz=20.0, seed=0):
+    def __init__(
+        self,
+        n: int,
+        resolution: float = 0.0,
+        noise: float = 0.0,
+        velocity: str = 'filtered',
+        cutoff_hz: float = 20.0,
+        seed: int = 0,
+    ) -> None:
         if velocity not in VELOCITY_MODES:
             raise ValueError(f'velocity mode {velocity!r} is not one of {VELOCITY_MODES}')
         self.n = n
@@ -65,7 +76,7 @@ class Sensor:
         self._rng = np.random.default_rng(seed)
         self._filter = VelocityFilter(cutoff_hz)
         # where q, theta_m and their rates sit in the state [q, q_dot, theta_m, theta_m_dot, I_a]
-        self._positions = np.r_[0:n, 2 * n:3 * n]
+        self._positions = np.r_[0:n, 2 * n : 3 * n]
         self._rates = self._positions + n
 
     def _adc(self, p):
@@ -75,15 +86,17 @@ class Sensor:
             p = self.resolution * np.round(p / self.resolution)
         return p
 
-    def reset(self):
+    def reset(self) -> None:
         self._filter.reset()
 
-    def measure(self, x, dt):
+    def measure(self, x: Vector, dt: float) -> 'Measurement':
         """The measurement of state x, dt seconds after the previous one."""
         x = np.asarray(x, dtype=float)
         positions = self._adc(x[self._positions])
         exact = x[self._rates]
         # the filter starts from the true velocity (the rig starts at rest)
-        velocities = exact if self.velocity == 'exact' else self._filter.update(positions, dt, exact)
+        velocities = (
+            exact if self.velocity == 'exact' else self._filter.update(positions, dt, exact)
+        )
         n = self.n
         return Measurement(positions[:n], velocities[:n], positions[n:], velocities[n:])

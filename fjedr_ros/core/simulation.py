@@ -5,39 +5,57 @@ v_k = sat(u_k [- phi(t_k)]), and the plant advances to x_(k+1) with u_k held (th
 applies sat(u_k - phi(t)) throughout the period). The ROS graph runs the same
 sequence over topics in lock-step mode.
 """
+
 from dataclasses import dataclass
 
-from typing import Optional
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from .config import METRICS_NODE, PLANT_NODE, TRAJECTORY_NODE, CONTROLLER_NODES
+from .config import CONTROLLER_NODES, METRICS_NODE, PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
 from .builders import build_controller, build_plant, build_sensor, build_trajectory
 from .metrics import compute_indexes
-from .trajectory import Reference
+from .controllers.base import Controller
+from .plant import FJEDRPlant
+from .sensing import Sensor
+from .trajectory import Reference, Trajectory
+from .types import Vector
+
+Indexes = Dict[str, List[float]]
 
 
 @dataclass
 class SimulationResult:
-    t: np.ndarray          # (k,)
-    q_d: np.ndarray        # (k, n)
-    q: np.ndarray          # (k, n) true joint positions
-    e: np.ndarray          # (k, n) q_d - q
-    u: np.ndarray          # (k, n) controller command
-    v: np.ndarray          # (k, n) applied voltage
-    estimate: np.ndarray   # (k, n) FAT: uncertainty estimate; DAFC: fuzzy output
+    t: np.ndarray  # (k,)
+    q_d: np.ndarray  # (k, n)
+    q: np.ndarray  # (k, n) true joint positions
+    e: np.ndarray  # (k, n) q_d - q
+    u: np.ndarray  # (k, n) controller command
+    v: np.ndarray  # (k, n) applied voltage
+    estimate: np.ndarray  # (k, n) FAT: uncertainty estimate; DAFC: fuzzy output
     weight_norm: np.ndarray  # (k, n)
-    states: Optional[np.ndarray]     # (k, 5n) plant state at each sample (None when not kept)
-    controller_e: np.ndarray     # (k, n) e and e_dot as the controller saw them (measured)
+    states: Optional[np.ndarray]  # (k, 5n) plant state at each sample (None when not kept)
+    controller_e: np.ndarray  # (k, n) e and e_dot as the controller saw them (measured)
     controller_edot: np.ndarray
-    weights: Optional[np.ndarray]    # (k, n, Y) the adaptive weights at each sample (None when not kept)
+    weights: Optional[
+        np.ndarray
+    ]  # (k, n, Y) the adaptive weights at each sample (None when not kept)
 
-    def indexes(self, u_max, sample_period, window):
+    def indexes(self, u_max: float, sample_period: float, window: Tuple[float, float]) -> Indexes:
         return compute_indexes(self.t, self.e, self.v, u_max, sample_period, window)
 
 
-def simulate(plant, controller, trajectory, sensor, duration, h, initial_positions, hold_current=False,
-             keep_states=True):
+def simulate(
+    plant: FJEDRPlant,
+    controller: Controller,
+    trajectory: Trajectory,
+    sensor: Sensor,
+    duration: float,
+    h: float,
+    initial_positions: Vector,
+    hold_current: bool = False,
+    keep_states: bool = True,
+) -> SimulationResult:
     """keep_states=False keeps q rather than the whole state, and the weights' norms rather than
     the weights: what a sweep of many runs needs, in a third of the memory."""
     steps = int(round(duration / h))
@@ -52,12 +70,13 @@ def simulate(plant, controller, trajectory, sensor, duration, h, initial_positio
     q_d, qd_d, qdd_d = trajectory.sample(t)
     us, vs, estimates, es, edots = (rec[k] for k in ('u', 'v', 'estimate', 'e', 'edot'))
     for k in range(steps + 1):
-        tk = float(t[k])       # a Python float: cheaper than a numpy scalar in every use below
+        tk = float(t[k])  # a Python float: cheaper than a numpy scalar in every use below
         dt = h if k else 0.0
         meas = sensor.measure(x, dt)
         u = controller.step(tk, dt, Reference(q_d[k], qd_d[k], qdd_d[k]), meas)
         v = plant.actuate(tk, u)
         state = controller.state
+        assert state is not None  # a step leaves its state
         us[k], vs[k], estimates[k], es[k], edots[k] = u, v, state.estimate, state.e, state.edot
         if keep_states:
             weights[k], states[k] = controller.weights, x
@@ -66,13 +85,23 @@ def simulate(plant, controller, trajectory, sensor, duration, h, initial_positio
         if k < steps:
             x = plant.advance(tk, x, u, h)
     q = states[:, :n]
-    return SimulationResult(t=t, q_d=q_d, q=q, e=q_d - q, u=rec['u'], v=rec['v'], estimate=rec['estimate'],
-                            weight_norm=np.linalg.norm(weights, axis=2) if keep_states else weights,
-                            states=states if keep_states else None, controller_e=rec['e'],
-                            controller_edot=rec['edot'], weights=weights if keep_states else None)
+    return SimulationResult(
+        t=t,
+        q_d=q_d,
+        q=q,
+        e=q_d - q,
+        u=rec['u'],
+        v=rec['v'],
+        estimate=rec['estimate'],
+        weight_norm=np.linalg.norm(weights, axis=2) if keep_states else weights,
+        states=states if keep_states else None,
+        controller_e=rec['e'],
+        controller_edot=rec['edot'],
+        weights=weights if keep_states else None,
+    )
 
 
-def effective_window(window, duration):
+def effective_window(window: Tuple[float, float], duration: float) -> Tuple[float, float]:
     """The index window within a run of `duration` s: clipped at its end, or the whole run when the
     run ends before the window starts."""
     start, end = window
@@ -81,14 +110,26 @@ def effective_window(window, duration):
     return (start, min(end, float(duration)))
 
 
-def run_experiment(config, controller_kind, duration):
+def run_experiment(
+    config: ExperimentConfig, controller_kind: str, duration: float
+) -> Tuple[SimulationResult, Indexes, Tuple[float, float]]:
     """One run from validated parameters; returns (result, indexes, window used)."""
     plant_p = config.nodes[PLANT_NODE]
     trajectory = build_trajectory(config.nodes[TRAJECTORY_NODE])
-    controller = build_controller(controller_kind, config.nodes[CONTROLLER_NODES[controller_kind]], trajectory)
+    controller = build_controller(
+        controller_kind, config.nodes[CONTROLLER_NODES[controller_kind]], trajectory
+    )
     h = plant_p['sample_period']
-    result = simulate(build_plant(plant_p), controller, trajectory, build_sensor(plant_p), duration, h,
-                      np.asarray(plant_p['initial.positions'], dtype=float), plant_p['initial.hold_current'])
+    result = simulate(
+        build_plant(plant_p),
+        controller,
+        trajectory,
+        build_sensor(plant_p),
+        duration,
+        h,
+        np.asarray(plant_p['initial.positions'], dtype=float),
+        plant_p['initial.hold_current'],
+    )
     m = config.nodes[METRICS_NODE]
     window = effective_window((m['window_start'], m['window_end']), duration)
     return result, result.indexes(plant_p['u_max'], h, window), window

@@ -5,21 +5,45 @@ independent, so R runs are one R-joint simulation whose joints do not interact. 
 linear part is then block-diagonal, one 5x5 block per run, and the integrator works on the stack
 of blocks (one batched matrix exponential), so the cost per run falls as the batch grows.
 """
+
+from typing import Any, Dict, Set, Tuple
+
 import numpy as np
 
-from .config import CONTROLLER_NODES, METRICS_NODE, PLANT_NODE, TRAJECTORY_NODE, node_specs
-from .builders import (build_controller, build_disturbance, build_plant, build_sensor,
-                       build_trajectory)
+from .config import (
+    CONTROLLER_NODES,
+    METRICS_NODE,
+    PLANT_NODE,
+    TRAJECTORY_NODE,
+    ExperimentConfig,
+    node_specs,
+)
+from .builders import (
+    build_controller,
+    build_disturbance,
+    build_plant,
+    build_sensor,
+    build_trajectory,
+)
 from .errors import ParameterError
 from .integration import ETDRK4
 from .metrics import compute_indexes
 from .plant import FJEDRPlant, MotorParameters
 from .robot import SingleLink
-from .simulation import effective_window, simulate
+from .simulation import SimulationResult, effective_window, simulate
 from .trajectory import Trajectory
+from .types import FloatArray, Vector
 
-MOTOR_FIELDS = ('stiffness', 'gear_ratio', 'rotor_inertia', 'rotor_damping', 'torque_constant',
-                'back_emf_constant', 'resistance', 'inductance')
+MOTOR_FIELDS = (
+    'stiffness',
+    'gear_ratio',
+    'rotor_inertia',
+    'rotor_damping',
+    'torque_constant',
+    'back_emf_constant',
+    'resistance',
+    'inductance',
+)
 
 
 class IndependentLinks:
@@ -27,42 +51,53 @@ class IndependentLinks:
 
     constant_inertia = True
 
-    def __init__(self, inertias, mgls):
+    def __init__(self, inertias: Vector, mgls: Vector) -> None:
         self.inertias = np.asarray(inertias, dtype=float)
         self.mgls = np.asarray(mgls, dtype=float)
         self.n = len(self.inertias)
 
-    def inertia(self, q):
+    def inertia(self, q: Vector) -> FloatArray:
         return np.diag(self.inertias)
 
-    def coriolis(self, q, qdot):
+    def coriolis(self, q: Vector, qdot: Vector) -> FloatArray:
         return np.zeros((self.n, self.n))
 
-    def gravity(self, q):
+    def gravity(self, q: Vector) -> FloatArray:
         return self.mgls * np.sin(np.asarray(q, dtype=float))
 
 
 class SweepPlant(FJEDRPlant):
     """The FJEDR plant of independent links, integrated block by block."""
 
-    def rhs_net(self, x, net_voltage):
+    robot: IndependentLinks
+
+    def rhs_net(self, x: Vector, net_voltage: Vector) -> FloatArray:
         m = self.motors
         q, qd, th, thd, ia = self.split(x)
         coupling = m.stiffness * (m.gear_ratio * th - q)
         qdd = (coupling - self.link_friction * qd - self.robot.gravity(q)) / self.robot.inertias
-        thdd = (m.torque_constant * ia - m.rotor_damping * thd - m.gear_ratio * coupling) / m.rotor_inertia
+        thdd = (
+            m.torque_constant * ia - m.rotor_damping * thd - m.gear_ratio * coupling
+        ) / m.rotor_inertia
         iad = (net_voltage - m.resistance * ia - m.back_emf_constant * thd) / m.inductance
         return np.concatenate([qd, qdd, thd, thdd, iad])
 
-    def linear_blocks(self):
+    def linear_blocks(self) -> FloatArray:
         """Each run's 5x5 linear part: the single-link plant's, with that run's parameters."""
         m = self.motors
-        return np.array([FJEDRPlant(SingleLink(self.robot.inertias[i], self.robot.mgls[i]),
-                                    MotorParameters(*(getattr(m, f)[i:i + 1] for f in MOTOR_FIELDS)),
-                                    self.link_friction[i:i + 1], self.u_max).linear_part(np.zeros(1))
-                         for i in range(self.n)])
+        return np.array(
+            [
+                FJEDRPlant(
+                    SingleLink(self.robot.inertias[i], self.robot.mgls[i]),
+                    MotorParameters(*(getattr(m, f)[i : i + 1] for f in MOTOR_FIELDS)),
+                    self.link_friction[i : i + 1],
+                    self.u_max,
+                ).linear_part(np.zeros(1))
+                for i in range(self.n)
+            ]
+        )
 
-    def advance_piece(self, t, x, u, h):
+    def advance_piece(self, t: float, x: FloatArray, u: FloatArray, h: float) -> FloatArray:
         if h not in self._steppers:
             blocks = self.linear_blocks()
             self._steppers[h] = (ETDRK4(blocks, h / self.substeps), blocks)
@@ -71,7 +106,9 @@ class SweepPlant(FJEDRPlant):
         net = self.net_armature_voltage(t, u)
 
         def nonlinear(tau, y):
-            full = self.rhs_net(y.T.reshape(-1), net(tau) if callable(net) else net).reshape(5, n).T
+            full = (
+                self.rhs_net(y.T.reshape(-1), net(tau) if callable(net) else net).reshape(5, n).T
+            )
             return full - np.einsum('rij,rj->ri', blocks, y)
 
         y = np.asarray(x, dtype=float).reshape(5, n).T
@@ -81,10 +118,14 @@ class SweepPlant(FJEDRPlant):
         return y.T.reshape(-1)
 
 
-def variable_parameters(node, values):
+def variable_parameters(node: str, values: Dict[str, Any]) -> Set[str]:
     """The parameters of a node that a sweep may vary: one value per joint (= per run)."""
-    return {p.name for p in node_specs(node, values)
-            if p.kind == 'double[]' and (p.length == 'n' or p.name in ('robot.link_inertia', 'robot.link_mgl'))}
+    return {
+        p.name
+        for p in node_specs(node, values)
+        if p.kind == 'double[]'
+        and (p.length == 'n' or p.name in ('robot.link_inertia', 'robot.link_mgl'))
+    }
 
 
 def _widen(node, values, runs, variations):
@@ -101,32 +142,58 @@ def _widen(node, values, runs, variations):
     allowed = variable_parameters(node, values)
     for name, samples in variations.get(node, {}).items():
         if name not in allowed:
-            raise ParameterError(f'{node}.{name}', f'cannot be varied in a sweep: choose one of {sorted(allowed)}')
+            raise ParameterError(
+                f'{node}.{name}', f'cannot be varied in a sweep: choose one of {sorted(allowed)}'
+            )
         out[name] = np.asarray(samples, dtype=float)
     return out
 
 
-def run_sweep(config, kind, runs, variations, duration, keep_states=False):
+def run_sweep(
+    config: ExperimentConfig,
+    kind: str,
+    runs: int,
+    variations: Dict[str, Dict[str, FloatArray]],
+    duration: float,
+    keep_states: bool = False,
+) -> Tuple[Dict[str, FloatArray], Tuple[float, float], SimulationResult]:
     """`runs` single-link experiments at once; variations: {node: {parameter: array of runs}}.
 
     Returns {index name: array of runs}, the window used, and the simulation result (without the
     states and weights of every sample unless keep_states: a sweep needs the indexes).
     """
     if config.n != 1 or config.nodes[PLANT_NODE]['robot.model'] != 'single_link':
-        raise ParameterError(f'{PLANT_NODE}.robot.model', 'must be single_link for a sweep (one run per joint)')
+        raise ParameterError(
+            f'{PLANT_NODE}.robot.model', 'must be single_link for a sweep (one run per joint)'
+        )
     plant_p = _widen(PLANT_NODE, config.nodes[PLANT_NODE], runs, variations)
     ctrl_node = CONTROLLER_NODES[kind]
     ctrl_p = _widen(ctrl_node, config.nodes[ctrl_node], runs, variations)
     single = build_plant(config.nodes[PLANT_NODE])
     motors = MotorParameters(*(plant_p[f'motor.{f}'] for f in MOTOR_FIELDS))
-    plant = SweepPlant(IndependentLinks(plant_p['robot.link_inertia'], plant_p['robot.link_mgl']), motors,
-                       plant_p['link_friction'], single.u_max, build_disturbance(plant_p, 'armature'),
-                       build_disturbance(plant_p, 'command'), plant_p['integration_substeps'])
+    plant = SweepPlant(
+        IndependentLinks(plant_p['robot.link_inertia'], plant_p['robot.link_mgl']),
+        motors,
+        plant_p['link_friction'],
+        single.u_max,
+        build_disturbance(plant_p, 'armature'),
+        build_disturbance(plant_p, 'command'),
+        plant_p['integration_substeps'],
+    )
     trajectory = Trajectory(build_trajectory(config.nodes[TRAJECTORY_NODE]).joints * runs)
     controller = build_controller(kind, ctrl_p, trajectory)
     h = plant_p['sample_period']
-    result = simulate(plant, controller, trajectory, build_sensor(plant_p), duration, h,
-                      plant_p['initial.positions'], plant_p['initial.hold_current'], keep_states=keep_states)
+    result = simulate(
+        plant,
+        controller,
+        trajectory,
+        build_sensor(plant_p),
+        duration,
+        h,
+        plant_p['initial.positions'],
+        plant_p['initial.hold_current'],
+        keep_states=keep_states,
+    )
     m = config.nodes[METRICS_NODE]
     window = effective_window((m['window_start'], m['window_end']), duration)
     indexes = compute_indexes(result.t, result.e, result.v, single.u_max, h, window)

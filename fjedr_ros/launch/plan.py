@@ -243,7 +243,7 @@ def plan_run(
             {**base.nodes[PLANT_NODE], **plant}, float(options.duration), port
         )
     files = [str(p) for p in base_paths] + [str(_override_file(run_dir, overrides))]
-    config = base.with_overrides(overrides, files)
+    config = base.with_overrides(overrides, files[-1])   # errors name the override file
     p = config.nodes[PLANT_NODE]
     bag = Path(work_dir) / 'bags' / f'{scenario}_{controller}' if options.record else None
     if bag is not None and bag.exists():

@@ -6,14 +6,19 @@ step (0 at the first). It first advances its adaptive states over that dt with t
 computed at the previous sample (forward Euler, consistent with the sample period h), then
 computes the command from the new sample and the derivative for the next interval.
 """
+
 from dataclasses import dataclass
-from typing import Tuple
+from typing import Optional, Protocol, Tuple
 
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
+from ..sensing import Measurement
+from ..trajectory import Reference
+from ..types import FloatArray, Vector
 
-def lyapunov_solution(kp, kd, q_diag):
+
+def lyapunov_solution(kp: float, kd: float, q_diag: Vector) -> FloatArray:
     """P with A^T P + P A = -Q for A = [[0, 1], [-kp, -kd]], Q = diag(q_diag), eqs. (27), (46)."""
     a = np.array([[0.0, 1.0], [-kp, -kd]])
     return solve_continuous_lyapunov(a.T, -np.diag(np.asarray(q_diag, dtype=float)))
@@ -26,25 +31,50 @@ class ControllerState:
     e: np.ndarray
     edot: np.ndarray
     u: np.ndarray
-    estimate: np.ndarray      # FAT: the uncertainty estimate; DAFC: the fuzzy output
-    weights: np.ndarray       # the adaptive weights (n, Y) used for this step
+    estimate: np.ndarray  # FAT: the uncertainty estimate; DAFC: the fuzzy output
+    weights: np.ndarray  # the adaptive weights (n, Y) used for this step
 
     @property
-    def weight_norm(self):
+    def weight_norm(self) -> FloatArray:
         """The norm of the adaptive weights, per joint (computed when asked: a batch run
         takes it from all the weights at once)."""
         return np.linalg.norm(self.weights, axis=1)
 
 
+class Controller(Protocol):
+    """The interface the DAFC and the FAT follow, and every controller the loop runs:
+    `step(t, dt, reference, measurement) -> u` (dt: the time since the previous step, 0 at the
+    first), `reset()`, and its view after a step (`state`) and adaptive weights."""
+
+    state: Optional[ControllerState]  # None before the first step
+    weights: FloatArray
+
+    def reset(self) -> None: ...
+
+    def step(
+        self, t: float, dt: float, reference: Reference, measurement: Measurement
+    ) -> FloatArray: ...
+
+
 class AdaptiveController:
     """Forward-Euler integration of the adaptive weights (and any other integrator states)."""
 
-    def __init__(self, n, weights_shape, lyapunov_gains, lyapunov_q, adapt, initial_weight):
+    def __init__(
+        self,
+        n: int,
+        weights_shape: int,
+        lyapunov_gains: Tuple[Vector, Vector],
+        lyapunov_q: Vector,
+        adapt: bool,
+        initial_weight: Vector,
+    ) -> None:
         self.n = n
         self.adapt = bool(adapt)
-        self.lyapunov_q = tuple(lyapunov_q)
+        self.lyapunov_q = tuple(np.atleast_1d(np.asarray(lyapunov_q, dtype=float)))
         self._set_lyapunov(*lyapunov_gains)
-        self._initial_weight = np.broadcast_to(np.asarray(initial_weight, dtype=float), (n,)).copy()
+        self._initial_weight = np.broadcast_to(
+            np.asarray(initial_weight, dtype=float), (n,)
+        ).copy()
         self._weights_shape = weights_shape
         self.reset()
 
@@ -57,7 +87,7 @@ class AdaptiveController:
         self._p21 = p[:, 1, 0]
         self._p22 = p[:, 1, 1]
 
-    def set_gain(self, name, value):
+    def set_gain(self, name: str, value: Vector) -> None:
         """Change a gain while running; the adaptive weights are kept."""
         value = np.broadcast_to(np.asarray(value, dtype=float), (self.n,)).copy()
         setattr(self, name, value)
@@ -66,10 +96,10 @@ class AdaptiveController:
 
     _lyapunov_gain_names: Tuple[str, ...] = ()
 
-    def reset(self):
+    def reset(self) -> None:
         self.weights = np.repeat(self._initial_weight[:, None], self._weights_shape, axis=1)
         self._weight_rate = np.zeros_like(self.weights)
-        self.state = None
+        self.state: Optional[ControllerState] = None
         self._reset_extra()
 
     def _reset_extra(self):

@@ -7,18 +7,37 @@ P from A^T P + P A = -Q with A = [[0, 1], [-kp, -kd]]                      (21),
 
 Psi: three Gaussian memberships per input, mu(z) = exp(-((z - c) / width)^2 / 2), nine rules with
 product inference, centre-average defuzzification (Psi sums to one). The fuzzy inputs (z1, z2) are
-(x1, x2) as in eq. (14) (`inputs='errors'`) or (q, q_dot) as Section 5 names them (`inputs='states'`).
+(x1, x2) as in eq. (14) (`inputs='errors'`) or (q, q_dot) as Section 5 names them
+(`inputs='states'`).
 """
+
 import numpy as np
 
+from ..sensing import Measurement
+from ..trajectory import Reference
+from ..types import FloatArray, Vector
 from .base import AdaptiveController
 
 FUZZY_INPUTS = ('errors', 'states')
 
 
 class DAFCController(AdaptiveController):
-    def __init__(self, n, k1, kp, kd, alpha, centres_1, centres_2, width=0.5, inputs='errors',
-                 lyapunov_q=(1.0, 1.0), leakage=0.0, adapt=True, initial_weight=0.0):
+    def __init__(
+        self,
+        n: int,
+        k1: Vector,
+        kp: Vector,
+        kd: Vector,
+        alpha: Vector,
+        centres_1: Vector,
+        centres_2: Vector,
+        width: float = 0.5,
+        inputs: str = 'errors',
+        lyapunov_q: Vector = (1.0, 1.0),
+        leakage: Vector = 0.0,
+        adapt: bool = True,
+        initial_weight: Vector = 0.0,
+    ) -> None:
         if inputs not in FUZZY_INPUTS:
             raise ValueError(f'fuzzy inputs {inputs!r} are not one of {FUZZY_INPUTS}')
         self.k1 = np.broadcast_to(np.asarray(k1, dtype=float), (n,)).copy()
@@ -29,13 +48,16 @@ class DAFCController(AdaptiveController):
         self.width = float(width)
         self.inputs = inputs
         if self.centres_1.shape != self.centres_2.shape:
-            raise ValueError(f'centres_1 {self.centres_1.shape} and centres_2 {self.centres_2.shape} must give '
-                             'each input the same number of memberships')
-        # -((z - c) / width)^2 / 2 = z c / width^2 - c^2 / (2 width^2) - z^2 / (2 width^2): the last
-        # term is common to an input's memberships and cancels when they are normalized, so each
-        # membership's exponent is linear in z, slope * z + offset, with shape (n, 2, memberships)
+            raise ValueError(
+                f'centres_1 {self.centres_1.shape} and centres_2 {self.centres_2.shape} must give '
+                'each input the same number of memberships'
+            )
+        # -((z - c) / width)^2 / 2 = z c / width^2 - c^2 / (2 width^2) - z^2 / (2 width^2):
+        # the last term is common to an input's memberships and cancels when they are
+        # normalized, so each membership's exponent is linear in z, slope * z + offset,
+        # with shape (n, 2, memberships)
         centres = np.stack([self.centres_1, self.centres_2], axis=1)
-        self._slope = centres / self.width ** 2
+        self._slope = centres / self.width**2
         self._offset = -0.5 * (centres / self.width) ** 2
         self._z = np.empty((n, 2, 1))
         rules = self.centres_1.shape[1] * self.centres_2.shape[1]
@@ -50,7 +72,7 @@ class DAFCController(AdaptiveController):
         if dt > 0:
             self.error_integral = self.error_integral + dt * self._last_error
 
-    def basis(self, z1, z2):
+    def basis(self, z1: Vector, z2: Vector) -> FloatArray:
         """Psi per joint: normalized rule strengths, shape (n, rules). With product inference the
         sum over the rules of mu1 * mu2 is (sum mu1)(sum mu2), so Psi is the outer product of
         the two inputs' memberships, each normalized to sum to one. They are normalized in the log
@@ -63,7 +85,9 @@ class DAFCController(AdaptiveController):
         m = m / np.add.reduce(m, axis=2, keepdims=True)
         return (m[:, 0, :, None] * m[:, 1, None, :]).reshape(self.n, -1)
 
-    def step(self, t, dt, reference, measurement):
+    def step(
+        self, t: float, dt: float, reference: Reference, measurement: Measurement
+    ) -> FloatArray:
         self._advance(dt)
         e = reference.q - measurement.q
         edot = reference.qd - measurement.qdot
@@ -73,10 +97,12 @@ class DAFCController(AdaptiveController):
             psi = self.basis(x1, x2)
         else:
             psi = self.basis(measurement.q, measurement.qdot)
-        u = np.add.reduce(self.weights * psi, axis=1)   # .sum(axis=1), without its Python layer
+        u = np.add.reduce(self.weights * psi, axis=1)  # .sum(axis=1), without its Python layer
         self._last_error = e
         if self.adapt:
             s = self._error_gradient(x1, x2)
-            self._weight_rate = psi * (self.alpha * s)[:, None] - self.leakage[:, None] * self.weights
+            self._weight_rate = (
+                psi * (self.alpha * s)[:, None] - self.leakage[:, None] * self.weights
+            )
         self._record(e, edot, u, u)
         return u

@@ -7,6 +7,7 @@ core's accumulator over the window the metrics node used (recorded on /fjedr/ind
 """
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 from rosbags.highlevel import AnyReader
@@ -39,7 +40,7 @@ class RecordedRun:
     u_max: float
     sample_period: float
     window: tuple
-    disturbance_time: float
+    disturbance_time: Optional[float]     # None: no disturbance in the run
     metrics: dict      # the metrics node's last Indexes message, as indexes
 
     def indexes(self):
@@ -94,10 +95,13 @@ def read_run(bag):
     metrics = {}
     if indexes:
         metrics = indexes_from_msg(indexes[-1])
-    return RecordedRun(bag, controller, 'disturbance' if disturbed.any() else 'nominal', list(first.name), t,
-                       q_d, q, q_d - q, arr(act, 'command'), arr(act, 'applied'), arr(ctrl, 'estimate'),
-                       arr(act, 'saturated').astype(bool), float(first.u_max), float(np.median(np.diff(t))),
-                       window, float(t[np.argmax(disturbed)]) if disturbed.any() else None, metrics)
+    return RecordedRun(bag=bag, controller=controller, scenario='disturbance' if disturbed.any() else 'nominal',
+                       names=list(first.name), t=t, q_d=q_d, q=q, e=q_d - q, u=arr(act, 'command'),
+                       v=arr(act, 'applied'), estimate=arr(ctrl, 'estimate'),
+                       saturated=arr(act, 'saturated').astype(bool), u_max=float(first.u_max),
+                       sample_period=float(np.median(np.diff(t))), window=window,
+                       disturbance_time=float(t[np.argmax(disturbed)]) if disturbed.any() else None,
+                       metrics=metrics)
 
 
 def report(bags, out_dir):

@@ -565,15 +565,15 @@ class NodeSpec:
             replace(p, name=f'{j}.{p.name}') for j in joints for p in self.per_joint
         )
 
-    def validate(self, values: Values, sources: Sources) -> Tuple[int, Values]:
-        """(n, {name: value}) of valid values. Raises ParameterError naming the first bad one."""
+    def validate(self, values: Values, sources: Sources) -> Values:
+        """{name: value} of valid values. Raises ParameterError naming the first bad one."""
         if self.joint_agnostic:
-            return 0, validate_section(self.node, self.params, values, sources, 0)
+            return validate_section(self.node, self.params, values, sources, 0)
         n = joint_count(self.node, values, sources)
         checked = validate_section(self.node, self.specs(values), values, sources, n)
         for check in self.checks:
             check(self.node, n, checked, sources)
-        return n, checked
+        return checked
 
 
 def _single_link_has_one_joint(node: str, n: int, p: Values, sources: Sources) -> None:
@@ -622,8 +622,8 @@ def node_specs(node: str, values: Values) -> Tuple[Param, ...]:
     return NODE_SPECS[node].specs(values)
 
 
-def validate_node(node: str, values: Values, sources: Sources) -> Tuple[int, Values]:
-    """Validate a node's parameters; returns (n, {name: value})."""
+def validate_node(node: str, values: Values, sources: Sources) -> Values:
+    """A node's valid parameters, {name: value}. Raises ParameterError naming the first bad one."""
     return NODE_SPECS[node].validate(values, sources)
 
 
@@ -669,11 +669,11 @@ class ExperimentConfig:
                 raise ParameterError(
                     node, 'has no section in the parameter files', ', '.join(map(str, paths))
                 )
-            _, nodes[node] = validate_node(node, values, sources)
+            nodes[node] = validate_node(node, values, sources)
         for node in (BRIDGE_NODE, EMULATOR_SECTION):  # present only where a rig is used
             values, sources = params.section(node)
             if node in params.values:
-                _, nodes[node] = validate_node(node, values, sources)
+                nodes[node] = validate_node(node, values, sources)
         unknown = set(params.values) - set(nodes) - {RECORDER_NODE}  # the recorder's are its own
         if unknown:
             name = sorted(unknown)[0]

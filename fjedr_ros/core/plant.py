@@ -219,8 +219,8 @@ class FJEDRPlant:
         D(q) changes with the configuration: A is frozen at D(q) of the start of a control period
         and made again only once D has moved by more than INERTIA_REFRESH (relative, Frobenius)
         from the D it was made for. N = rhs - A x is exact for any A, so a slightly stale A only
-        leaves a small stiff remainder to the explicit stages; the exponential of a 20n x 20n
-        matrix each period is what made an arm's step cost grow with n^3."""
+        leaves a small stiff remainder to the explicit stages, while an exponential of a 20n x 20n
+        matrix each period would make an arm's step cost grow with n^3."""
         if self.robot.constant_inertia and h in self._steppers:
             return self._steppers[h][:2]
         q = self.split(x)[0]

@@ -76,7 +76,7 @@ def load_parameters(node, node_name, dynamic=(), on_change=None):
     overrides = {name: _plain(p.value) for name, p in node._parameter_overrides.items()
                  if name not in _ROS_OWN and not name.startswith('qos_overrides.')}
     source = params_files()
-    _, values = validate_node(node_name, overrides, {k: source for k in overrides})
+    values = validate_node(node_name, overrides, {k: source for k in overrides})
     specs = {spec.name: spec for spec in node_specs(node_name, values)}
     n = len(values.get('joint_names') or ())
     for spec in specs.values():

@@ -253,7 +253,7 @@ def build_board(paths, seed=None, log=None):
         values, sources = params.section(node)
         if node not in params.values:
             raise ParameterError(node, 'has no section in the parameter files', ', '.join(map(str, paths)))
-        _, sections[node] = validate_node(node, values, sources)
+        sections[node] = validate_node(node, values, sources)
     p = dict(sections[PLANT_NODE])
     require_command_entry(p, f'{PLANT_NODE}.disturbance.entry')
     p['disturbance.kind'] = 'none'      # a command-entry disturbance is the bridge's to add

@@ -86,3 +86,21 @@ def test_invalid_parameters_exit_2_naming_parameter_and_file(tmp_path, override,
 def test_unreadable_parameter_file_exits_2(tmp_path):
     p = run('--params', str(tmp_path / 'missing.yaml'))
     assert p.returncode == 2 and 'missing.yaml' in p.stderr
+
+
+def test_compare_prints_the_pinned_table_1():
+    """The project's own Table 1: every index of `fjedr-sim --compare` (both scenarios and both
+    controllers) equals docs/table1.json at rel 1e-6. make docs regenerates that file, so a
+    change of the results is a change a reviewer sees in the diff."""
+    p = run('--compare')
+    assert p.returncode == 0, p.stderr
+    got = json.loads(p.stdout.strip().splitlines()[-1])
+    pinned = json.loads((REPO / 'docs' / 'table1.json').read_text())
+    assert got['window'] == pinned['window'] == [15.0, 30.0]
+    assert set(got['results']) == {'nominal', 'disturbance'}
+    for scenario, controllers in pinned['results'].items():
+        assert set(got['results'][scenario]) == set(controllers) == {'dafc', 'fat'}
+        for controller, indexes in controllers.items():
+            for name, values in indexes.items():
+                got_values = got['results'][scenario][controller][name]
+                assert got_values == pytest.approx(values, rel=1e-6), (scenario, controller, name)

@@ -134,8 +134,11 @@ def test_line_faults_are_counted_reported_and_never_a_wrong_voltage(ros, tmp_pat
     a = Answerer(ros, 3.0)
     try:
         # command_timeout 0 (never): a test process slow to answer for 50 ms would otherwise see the
-        # stale-command zero (test_safety's subject), and every duty frame must be the one commanded
-        with nodes(tmp_path, ('hardware_bridge', _bridge_args(emulator, command_timeout=0.0))) as procs:
+        # stale-command zero (test_safety's subject), and every duty frame must be the one
+        # commanded. reply_timeout 50 ms, not the rig's 4 ms: on a loaded machine a stall of a few
+        # ms would make a late reply one more out-of-order frame; only the injected faults count
+        args = _bridge_args(emulator, command_timeout=0.0, reply_timeout=0.05)
+        with nodes(tmp_path, ('hardware_bridge', args)) as procs:
             wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
             spin_until(ros, lambda: len(a.states) > 150, processes=procs)
             seen = len(a.diagnostics)

@@ -13,7 +13,7 @@ import graph  # noqa: F401  (this run's ROS domain)
 from emulator import RIG_FILES, Emulator
 from graph import nodes, ros_args, spin_until, wait_matched
 
-rclpy = pytest.importorskip('rclpy')
+import rclpy  # noqa: E402,F401  (pinned: a broken wheel fails the suite, never skips it)
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from fjedr_msgs.msg import ActuatorState  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402

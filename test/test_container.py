@@ -11,7 +11,7 @@ import graph  # noqa: F401  (this run's ROS domain)
 from conftest import REPO, SINGLE_LINK
 from graph import ros_args
 
-pytest.importorskip('rclpy')
+import rclpy  # noqa: E402,F401  (pinned: a broken wheel fails the suite)
 from rosbags.highlevel import AnyReader  # noqa: E402
 
 from fjedr_ros.bags import typestore  # noqa: E402

@@ -13,7 +13,7 @@ import graph  # noqa: F401  (sets this run's ROS domain before rclpy starts)
 from conftest import REPO, SINGLE_LINK
 from graph import nodes, ros_args, spin_until, until_answered, wait_counts, wait_matched
 
-rclpy = pytest.importorskip('rclpy')
+import rclpy  # noqa: E402  (pinned: a broken wheel fails the suite, never skips it)
 from fjedr_msgs.msg import ActuatorState, ControllerState, Reference  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402

@@ -13,7 +13,7 @@ import graph  # noqa: F401  (this run's ROS domain)
 from conftest import REPO
 from graph import nodes, ros_args, spin_until, wait_counts
 
-rclpy = pytest.importorskip('rclpy')
+import rclpy  # noqa: E402  (pinned: a broken wheel fails the suite, never skips it)
 from fjedr_msgs.msg import Reference  # noqa: E402
 from rosbags.highlevel import AnyReader  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402

@@ -5,13 +5,12 @@ import signal
 import time
 
 import numpy as np
-import pytest
 
 import graph  # noqa: F401  (this run's ROS domain)
 from conftest import SINGLE_LINK
 from graph import nodes, ros_args, spin_until, until_answered, wait_counts, wait_matched
 
-rclpy = pytest.importorskip('rclpy')
+import rclpy  # noqa: E402  (pinned: a broken wheel fails the suite, never skips it)
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from fjedr_msgs.msg import ActuatorState, Reference  # noqa: E402
 from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402

@@ -30,7 +30,16 @@ def test_sample_by_sample_equals_block_accumulation():
     acc = IndexAccumulator(2, 12.0, 0.01)
     for k in range(len(t)):
         acc.update(t[k], e[k], v[k])
-    for key, values in block.items():
+    # both against the indexes written out with numpy over the window's samples
+    w = (t >= 15 - 1e-9) & (t <= 30 + 1e-9)
+    expected = {'max_abs_e': np.max(np.abs(e[w]), axis=0),
+                'rms_e': np.sqrt(np.mean(e[w] ** 2, axis=0)),
+                'iae': np.sum(np.abs(e[w]), axis=0) * 0.01,
+                'peak_abs_v': np.max(np.abs(v[w]), axis=0),
+                'rms_v': np.sqrt(np.mean(v[w] ** 2, axis=0)),
+                'saturation_fraction': np.mean(np.abs(v[w]) >= 12.0, axis=0)}
+    for key, values in expected.items():
+        np.testing.assert_allclose(block[key], values, rtol=1e-12)
         np.testing.assert_allclose(acc.result()[key], values, rtol=1e-12)
 
 

@@ -86,11 +86,17 @@ def test_vanishing_inductance_approaches_the_reduced_model(single_link_config):
     def reduced_rhs_for(plant):
         m = plant.motors
 
+        k, r, j, b = m.stiffness[0], m.gear_ratio[0], m.rotor_inertia[0], m.rotor_damping[0]
+        d = plant.robot.inertia([0.0])[0, 0]
+
         def rhs(t, y, v):
+            # eqs. (1)-(2) written out, with I_a from eq. (3) at L = 0 (not the plant's own rhs)
             q, qd, th, thd = y
             ia = (v[0] - m.back_emf_constant[0] * thd) / m.resistance[0]
-            x = np.array([q, qd, th, thd, ia])
-            return plant.rhs(t, x, v)[:4]
+            coupling = k * (r * th - q)
+            qdd = (coupling - plant.link_friction[0] * qd - plant.robot.gravity([q])[0]) / d
+            thdd = (m.torque_constant[0] * ia - b * thd - r * coupling) / j
+            return [qd, qdd, thd, thdd]
         return rhs
 
     gaps = []

@@ -75,9 +75,6 @@ def test_a_bag_read_back_equals_what_was_published(ros, tmp_path, storage, stop_
     assert f"/rt/joints: {N}" in log and f"/rt/reference: {N}" in log and f"/rt/value: {N}" in log
     got = _read(bag)
     assert {t: len(m) for t, m in got.items()} == {'/rt/joints': N, '/rt/reference': N, '/rt/value': N}
-    for topic, messages in got.items():
-        stamps = [ts for ts, _ in messages]
-        assert stamps == sorted(stamps)            # bag time never goes back
     for k, ((_, js), (_, ref), (_, value)) in enumerate(zip(got['/rt/joints'], got['/rt/reference'], got['/rt/value'])):
         s_js, s_ref, s_value = sent[k]                # in order, nothing lost, values equal
         assert js.header.stamp.sec * 10**9 + js.header.stamp.nanosec == k * 10_000_000

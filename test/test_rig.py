@@ -165,19 +165,22 @@ def emulator(tmp_path, request):
                                        '--inject', 'old_seq@50', '--inject', 'duplicate@60')], indirect=True)
 def test_link_faults_are_refused_counted_and_never_change_the_duty(emulator):
     from fjedr_ros.rig.link import DeviceLink
-    link = DeviceLink(emulator.port, 115200, 1, 0.05, 0.01)
-    samples = []
+    # reply timeout 50 ms (not 10): the emulator is another process, and a stall of a loaded
+    # machine must not count as a lost reply; only the injected faults are counted
+    link = DeviceLink(emulator.port, 115200, 1, 0.2, 0.05)
+    answered = []     # (the request's sequence number, the sample that answered it)
     for k in range(80):
         s = link.sample(k)
         if s is not None:
-            samples.append(s)
+            answered.append((k, s))
             link.send_duty(k, [2500])
         time.sleep(0.002)
+    samples = [s for _, s in answered]
     c = link.counters()
     link.stop()
     link.close()
     emulator.stop()
-    assert all(s.seq == k for s, k in zip(samples, [s.seq for s in samples]))
+    assert all(s.seq == k for k, s in answered)                     # each answers its own request
     assert len({s.seq for s in samples}) == len(samples)           # each sample once, in order
     assert [s.seq for s in samples] == sorted(s.seq for s in samples)
     # partial, bad_crc and old_seq each lose their sample; garbage and duplicate lose none

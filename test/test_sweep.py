@@ -64,9 +64,14 @@ def test_fjedr_sweep_writes_a_row_per_run_and_a_figure(tmp_path):
                        timeout=300)
     assert p.returncode == 0, p.stderr
     summary = json.loads(p.stdout.strip().splitlines()[-1])
-    assert summary['runs'] == 20 and summary['max_abs_e']['min'] <= summary['max_abs_e']['max']
     rows = np.loadtxt(csv, delimiter=',', skiprows=1)
-    assert rows.shape == (20, 2 + 6)
+    assert summary['runs'] == 20 and rows.shape == (20, 2 + 6)
+    # the summary is of the runs in the CSV (columns: run, the varied resistance, then the indexes)
+    for key, column in (('max_abs_e', 2), ('rms_e', 3)):
+        assert summary[key]['min'] == pytest.approx(rows[:, column].min(), rel=1e-9)
+        assert summary[key]['max'] == pytest.approx(rows[:, column].max(), rel=1e-9)
+        assert summary[key]['median'] == pytest.approx(np.median(rows[:, column]), rel=1e-9)
+    assert rows[:, 2].max() > rows[:, 2].min()          # the varied resistance spreads the runs
     assert np.all((rows[:, 1] >= 1.8) & (rows[:, 1] <= 2.2))
     assert png.stat().st_size > 10_000
     bad = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.sweep', '--vary', 'plant_simulator.u_max=1:2'],

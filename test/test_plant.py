@@ -20,7 +20,13 @@ def test_integrator_matches_lsoda_over_the_30_s_experiment():
     core = core_replay(plant, x0, result.u[:-1], H)       # the commands, held; the plant's amplifier limits
     np.testing.assert_array_equal(core, result.states)   # the replay is the run itself
     reference = zoh_replay(plant, x0, result.v[:-1], H)     # the applied voltages (the step is at a sample)
-    assert np.max(np.abs(core[:, 0] - reference[:, 0])) <= 1e-6
+    # every state block, each with its own bound: the stiff motor-side velocity is the hardest
+    # (measured here: q 3.5e-10 rad, q_dot 2.3e-9 rad/s, theta_m 1.0e-8 rad, theta_m_dot 7.6e-7
+    # rad/s of 64, I_a 3.7e-8 A)
+    gaps = np.max(np.abs(core - reference), axis=0)
+    bounds = {'q': 1e-8, 'q_dot': 1e-8, 'theta_m': 1e-7, 'theta_m_dot': 2e-6, 'I_a': 2e-7}
+    for (name, bound), gap in zip(bounds.items(), gaps):
+        assert gap <= bound, f'{name}: {gap:.2e} > {bound:g}'
 
 
 def test_two_link_integrator_matches_lsoda(two_link_config):

@@ -48,7 +48,11 @@ def _record(ros, tmp_path, storage, stop_signal, expect_clean=True):
         for pub in pubs.values():   # reliable: wait until the recorder has acknowledged everything
             assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
         if stop_signal == signal.SIGKILL:
-            time.sleep(0.2)   # acked means DDS has it; SIGKILL loses what no callback took yet
+            # acked means DDS has it; SIGKILL loses what no callback took yet: kill once the
+            # journal holds every message (what the recorder did, not how long we waited)
+            from fjedr_ros.journal import JOURNAL, read_journal
+            spin_until(ros, lambda: len(read_journal(bag / JOURNAL)[1]) >= len(pubs) * N,
+                       timeout=30, processes=procs)
         # SIGINT and SIGTERM right away: the recorder must take what DDS holds before it closes
         procs[0].process.send_signal(stop_signal)
         procs[0].process.wait(timeout=30)

@@ -10,7 +10,7 @@ from .controllers import DAFCController, FATController
 from .controllers.base import Controller
 from .disturbance import NO_DISTURBANCE, Disturbance
 from .errors import ParameterError
-from .plant import FJEDRPlant, MotorParameters
+from .plant import MOTOR_FIELDS, FJEDRPlant, MotorParameters
 from .robot import PlanarArm, RigidBody, SingleLink
 from .sensing import Sensor
 from .trajectory import JointReference, Trajectory
@@ -46,21 +46,7 @@ def build_disturbance(p: Values, entry: Optional[str] = None) -> Disturbance:
 
 
 def build_plant(p: Values) -> FJEDRPlant:
-    motors = MotorParameters(
-        *(
-            _arr(p, f'motor.{k}')
-            for k in (
-                'stiffness',
-                'gear_ratio',
-                'rotor_inertia',
-                'rotor_damping',
-                'torque_constant',
-                'back_emf_constant',
-                'resistance',
-                'inductance',
-            )
-        )
-    )
+    motors = MotorParameters(*(_arr(p, f'motor.{k}') for k in MOTOR_FIELDS))
     return FJEDRPlant(
         build_robot(p),
         motors,

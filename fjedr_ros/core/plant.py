@@ -9,7 +9,7 @@ every start of a disturbance inside it, so that no integration step crosses a di
 
 import math
 from bisect import bisect_right
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 from typing import Any, Callable, Dict, List, Optional, Tuple, Union
 
@@ -36,6 +36,10 @@ class MotorParameters:
     back_emf_constant: np.ndarray  # Kb, V*s/rad
     resistance: np.ndarray  # R, ohm
     inductance: np.ndarray  # L, H
+
+
+# the motor constants in the order of MotorParameters (each a parameter motor.<name>)
+MOTOR_FIELDS = tuple(f.name for f in fields(MotorParameters))
 
 
 class FJEDRPlant:

@@ -28,22 +28,11 @@ from .builders import (
 from .errors import ParameterError
 from .integration import ETDRK4
 from .metrics import compute_indexes
-from .plant import FJEDRPlant, MotorParameters
+from .plant import MOTOR_FIELDS, FJEDRPlant, MotorParameters
 from .robot import SingleLink
 from .simulation import SimulationResult, effective_window, simulate
 from .trajectory import Trajectory
 from .types import FloatArray, Vector
-
-MOTOR_FIELDS = (
-    'stiffness',
-    'gear_ratio',
-    'rotor_inertia',
-    'rotor_damping',
-    'torque_constant',
-    'back_emf_constant',
-    'resistance',
-    'inductance',
-)
 
 
 class IndependentLinks:

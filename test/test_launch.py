@@ -1,4 +1,4 @@
-"""The launcher's library without ROS: planning a run, and stopping processes that will not stop."""
+"""The launcher's library without ROS: planning a run, stopping processes that will not stop."""
 
 import sys
 import time

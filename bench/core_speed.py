@@ -74,7 +74,7 @@ def main():
     plant.low_rank = True
     reference = lsoda(plant, x0, voltages, 1e-11, 1e-13)
     core_err = np.max(np.abs(core_x[:, 0] - reference[:, 0]))
-    say(f'plant alone, exponential integrator: {core_wall:.3f} s = {DURATION / core_wall:.0f}x real time, '
+    say(f'plant alone (the amplifier\'s limiter included), exponential integrator: {core_wall:.3f} s = {DURATION / core_wall:.0f}x real time, '
           f'max error {core_err:.1e} rad')
     say(f'plant alone, the same integrator on the general path (rhs - A x every stage): {general_wall:.3f} s = '
         f'{DURATION / general_wall:.0f}x real time; the low-rank path is {general_wall / core_wall:.1f}x faster '

@@ -146,30 +146,34 @@ class FJEDRPlant:
         """The instants inside (start, end) where a disturbance starts, in order."""
         return [s for s in self._starts if start + TIME_TOL < s < end - TIME_TOL]
 
+    def _constant_inputs(self, start: float, u: FloatArray) -> Tuple[FloatArray, FloatArray]:
+        """For a piecewise-constant phi, on a piece from `start` without breakpoints: the applied
+        voltage sat(u - phi_command) and the net armature voltage, that minus phi_armature."""
+        if self._smooth:
+            v = saturate(u, self.u_max)
+            return v, v
+        # phi changes only at its starts: one pair of values per stretch between them
+        stretch = bisect_right(self._starts, start + TIME_TOL)
+        phi = self._phi_between_starts.get(stretch)
+        if phi is None:
+            on_command = self.command_disturbance.constant_on_segment(start)
+            on_armature = self.armature_disturbance.constant_on_segment(start)
+            phi = (
+                on_command if np.any(on_command) else None,
+                on_armature if np.any(on_armature) else None,
+            )
+            self._phi_between_starts[stretch] = phi
+        v = saturate(u if phi[0] is None else u - phi[0], self.u_max)
+        return v, (v if phi[1] is None else v - phi[1])
+
     def net_armature_voltage(
         self, start: float, u: FloatArray
     ) -> Union[FloatArray, Callable[[float], FloatArray]]:
         """v - phi_armature on a piece of time from `start` without breakpoints, with u held:
         an array where it is constant there, else a function of time."""
         command, armature = self.command_disturbance, self.armature_disturbance
-        if self._smooth:
-            return saturate(u, self.u_max)
         if self._constant_phi:
-            # phi changes only at its starts: one pair of values per stretch between them
-            stretch = bisect_right(self._starts, start + TIME_TOL)
-            phi = self._phi_between_starts.get(stretch)
-            if phi is None:
-                on_command, on_armature = (
-                    command.constant_on_segment(start),
-                    armature.constant_on_segment(start),
-                )
-                phi = (
-                    on_command if np.any(on_command) else None,
-                    on_armature if np.any(on_armature) else None,
-                )
-                self._phi_between_starts[stretch] = phi
-            v = saturate(u if phi[0] is None else u - phi[0], self.u_max)
-            return v if phi[1] is None else v - phi[1]
+            return self._constant_inputs(start, u)[1]
         phi_command, phi_armature = command.on_segment(start), armature.on_segment(start)
         u_max = self.u_max
         return lambda tau: saturate(u - phi_command(tau), u_max) - phi_armature(tau)
@@ -245,9 +249,7 @@ class FJEDRPlant:
         applies sat(u - phi_command) at every instant, so an already saturated voltage may be
         given for u when no disturbance enters at the command."""
         x = np.asarray(x, dtype=float)
-        u = np.asarray(u, dtype=float)
-        if u.shape != (self.n,):
-            u = np.full(self.n, u)
+        u = self._command(u)
         cuts = self.breakpoints(t, t + h) if self._starts else None
         if not cuts:
             x = self.advance_piece(t, x, u, h)
@@ -255,15 +257,43 @@ class FJEDRPlant:
             edges = [t] + cuts + [t + h]
             for start, end in zip(edges[:-1], edges[1:]):
                 x = self.advance_piece(start, x, u, end - start)
+        return self._finite(x, t + h)
+
+    def actuate_and_advance(
+        self, t: float, x: Vector, u: Vector, h: float
+    ) -> Tuple[FloatArray, FloatArray]:
+        """actuate(t, u) and advance(t, x, u, h) at once: the voltage applied at t, and the state
+        after h; the limiter is evaluated once where the input is constant over the period."""
+        u = self._command(u)
+        if not self._constant_phi or (self._starts and self.breakpoints(t, t + h)):
+            return self.actuate(t, u), self.advance(t, x, u, h)
+        v, net = self._constant_inputs(t, u)
+        return v, self._finite(self._integrate(t, np.asarray(x, dtype=float), net, h), t + h)
+
+    def _command(self, u: Vector) -> FloatArray:
+        u = np.asarray(u, dtype=float)
+        return u if u.shape == (self.n,) else np.full(self.n, u)
+
+    @staticmethod
+    def _finite(x: FloatArray, t: float) -> FloatArray:
         if (
             not math.isfinite(x.sum()) and not np.isfinite(x).all()
         ):  # the first test is the cheap one
-            raise SimulationError(f'the plant state became non-finite at t = {t + h:.6g} s')
+            raise SimulationError(f'the plant state became non-finite at t = {t:.6g} s')
         return x
 
     def advance_piece(self, t: float, x: FloatArray, u: FloatArray, h: float) -> FloatArray:
         """advance() over a piece of time that holds no breakpoint."""
-        net = self.net_armature_voltage(t, u)
+        return self._integrate(t, x, self.net_armature_voltage(t, u), h)
+
+    def _integrate(
+        self,
+        t: float,
+        x: FloatArray,
+        net: Union[FloatArray, Callable[[float], FloatArray]],
+        h: float,
+    ) -> FloatArray:
+        """x after h for the net armature voltage `net` (constant, or a function of time)."""
         if self.robot.constant_inertia and self.low_rank:
             return self._advance_low_rank(t, x, net, h)
         stepper, a = self._stepper(x, h)

@@ -74,7 +74,10 @@ def simulate(
         dt = h if k else 0.0
         meas = sensor.measure(x, dt)
         u = controller.step(tk, dt, Reference(q_d[k], qd_d[k], qdd_d[k]), meas)
-        v = plant.actuate(tk, u)
+        if k < steps:  # the applied voltage and the next state at once (one limiter call)
+            v, x_next = plant.actuate_and_advance(tk, x, u, h)
+        else:
+            v, x_next = plant.actuate(tk, u), x
         state = controller.state
         assert state is not None  # a step leaves its state
         us[k], vs[k], estimates[k], es[k], edots[k] = u, v, state.estimate, state.e, state.edot
@@ -82,8 +85,7 @@ def simulate(
             weights[k], states[k] = controller.weights, x
         else:
             weights[k], states[k] = state.weight_norm, x[:n]
-        if k < steps:
-            x = plant.advance(tk, x, u, h)
+        x = x_next
     q = states[:, :n]
     return SimulationResult(
         t=t,

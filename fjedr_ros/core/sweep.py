@@ -6,7 +6,7 @@ linear part is then block-diagonal, one 5x5 block per run, and the integrator wo
 of blocks (one batched matrix exponential), so the cost per run falls as the batch grows.
 """
 
-from typing import Any, Dict, Set, Tuple
+from typing import Any, Callable, Dict, Set, Tuple, Union
 
 import numpy as np
 
@@ -86,13 +86,18 @@ class SweepPlant(FJEDRPlant):
             ]
         )
 
-    def advance_piece(self, t: float, x: FloatArray, u: FloatArray, h: float) -> FloatArray:
+    def _integrate(
+        self,
+        t: float,
+        x: FloatArray,
+        net: Union[FloatArray, Callable[[float], FloatArray]],
+        h: float,
+    ) -> FloatArray:
         if h not in self._steppers:
             blocks = self.linear_blocks()
             self._steppers[h] = (ETDRK4(blocks, h / self.substeps), blocks)
         stepper, blocks = self._steppers[h]
         n = self.n
-        net = self.net_armature_voltage(t, u)
 
         def nonlinear(tau, y):
             full = (

@@ -11,7 +11,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from conftest import SINGLE_LINK, TWO_LINK, core_replay, plant_from
-from fjedr_ros.core.config import FAT_NODE, PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
+from fjedr_ros.core.config import CONTROLLER_NODES, PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
 from fjedr_ros.core.builders import build_controller, build_plant, build_sensor, build_trajectory
 from fjedr_ros.core.disturbance import Disturbance
 from fjedr_ros.core.simulation import simulate
@@ -94,25 +94,28 @@ CASES = {
 }
 
 
-def _check(case, duration=30.0, low_rank=True):
-    """A closed-loop FAT run of the single link with the case's disturbance, and the reference."""
+def _check(case, duration=30.0, low_rank=True, params=SINGLE_LINK, controller='fat', substeps=1):
+    """A closed-loop run with the case's disturbance on every joint, and the reference; the
+    largest |q - q_ref| over the joints and samples."""
     kind, entry, amplitude, start, frequency = CASES[case]
+    n = ExperimentConfig.from_files([params]).n
     overrides = {
         'disturbance.kind': kind,
         'disturbance.entry': entry,
-        'disturbance.amplitude': [amplitude],
-        'disturbance.time': [start],
+        'disturbance.amplitude': [amplitude] * n,
+        'disturbance.time': [start] * n,
         'disturbance.frequency': frequency,
         'sensor.velocity': 'exact',
+        'integration_substeps': substeps,
     }
-    config = ExperimentConfig.from_files([SINGLE_LINK], {PLANT_NODE: overrides})
+    config = ExperimentConfig.from_files([params], {PLANT_NODE: overrides})
     p = config.nodes[PLANT_NODE]
     plant = build_plant(p)
     plant.low_rank = low_rank
     trajectory = build_trajectory(config.nodes[TRAJECTORY_NODE])
     result = simulate(
         plant,
-        build_controller('fat', config.nodes[FAT_NODE], trajectory),
+        build_controller(controller, config.nodes[CONTROLLER_NODES[controller]], trajectory),
         trajectory,
         build_sensor(p),
         duration,
@@ -125,11 +128,11 @@ def _check(case, duration=30.0, low_rank=True):
         result.states[0],
         result.u[:-1],
         entry,
-        phi_of(kind, [amplitude], start, frequency),
+        phi_of(kind, [amplitude] * n, start, frequency),
         start,
         plant.u_max,
     )
-    gap = np.max(np.abs(result.states[:, 0] - reference[:, 0]))
+    gap = np.max(np.abs(result.states[:, :n] - reference[:, :n]))
     return gap, result
 
 
@@ -145,6 +148,17 @@ def test_the_general_integrator_path_is_exact_across_a_step_between_samples():
     assert gap <= BOUND
 
 
+@pytest.mark.parametrize('case', ['step between samples, armature', 'sine, command'])
+def test_the_two_link_arms_closed_loop_is_exact_across_the_disturbance_start(case):
+    """The arm over the 30 s experiment, both kinds and both entries between them. The DAFC, and 8
+    integrator steps per period: the shipped arm's closed loop saturates, and at one step per
+    period the arm's integrator path is not within 1e-6 rad of LSODA there even without a
+    disturbance (docs/design.md, "The disturbance")."""
+    gap, result = _check(case, params=TWO_LINK, controller='dafc', substeps=8)
+    assert np.max(np.abs(result.v)) == 12.0          # the run saturates, as the experiment does
+    assert gap <= BOUND, f'{case}: max |q - q_ref| = {gap:.2e} rad'
+
+
 ARM_CASES = [
     ('step', 'armature', 1.2345),
     ('step', 'command', 1.2345),
@@ -157,10 +171,9 @@ ARM_CASES = [
 
 @pytest.mark.parametrize('kind, entry, start', ARM_CASES)
 def test_the_two_link_arm_is_exact_across_the_disturbance_start(kind, entry, start):
-    """The arm's general integrator path, open loop for 3 s (smooth voltages, as the arm's own
-    accuracy test): a double pendulum driven open loop for 30 s is chaotic, and the FAT's closed
-    loop on the arm chatters against the limits, where the core is not within 1e-6 rad of LSODA
-    even without a disturbance (docs/design.md, "Accuracy")."""
+    """Every case on the arm's general integrator path at one step per period, open loop for 3 s
+    (smooth voltages, as the arm's own accuracy test; a double pendulum driven open loop for 30 s
+    is chaotic)."""
     config = ExperimentConfig.from_files([TWO_LINK])
     amplitude = [3.0, -3.0]
     plant = plant_from(

@@ -1,23 +1,37 @@
 """rosbag2 bags with rosbags: the type store that knows fjedr_msgs, and reading a run back."""
-from pathlib import Path
-from typing import Any
 
-from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness, QosReliability,
-                                QosTime)
+from pathlib import Path
+from typing import Any, List
+
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 
 _TYPESTORE = None
 
 
-def msg_folders():
+def msg_folders() -> List[Path]:
     """Where fjedr_msgs' .msg files are: the install's share/fjedr_msgs/msg, or msg_defs/ in a checkout."""
     import sys
+
     here = Path(__file__).resolve().parent
-    return [p for p in (Path(sys.prefix) / 'share' / 'fjedr_msgs' / 'msg', here.parent / 'msg_defs' / 'msg')
-            if p.is_dir()]
+    return [
+        p
+        for p in (
+            Path(sys.prefix) / 'share' / 'fjedr_msgs' / 'msg',
+            here.parent / 'msg_defs' / 'msg',
+        )
+        if p.is_dir()
+    ]
 
 
-def typestore():
+def typestore() -> Any:
     """Jazzy's standard types plus fjedr_msgs, registered from their .msg text (the RIHS01 hash
     rosbags computes equals rosidl's)."""
     global _TYPESTORE
@@ -28,7 +42,9 @@ def typestore():
             raise FileNotFoundError('cannot find the fjedr_msgs .msg files (share/fjedr_msgs/msg)')
         types = {}
         for path in sorted(folders[0].glob('*.msg')):
-            types.update(get_types_from_msg(path.read_text(encoding='utf-8'), f'fjedr_msgs/msg/{path.stem}'))
+            types.update(
+                get_types_from_msg(path.read_text(encoding='utf-8'), f'fjedr_msgs/msg/{path.stem}')
+            )
         store.register(types)
         _TYPESTORE = store
     return _TYPESTORE
@@ -38,11 +54,19 @@ def bag_qos(profile: Any) -> Qos:
     """A publisher's offered QoS (rclpy's QoSProfile, from get_publishers_info_by_topic) as rosbags
     records it in metadata.yaml, so that `ros2 bag play` offers the same: rmw's numeric policy
     values are rosbags' enum values; durations are split into seconds and nanoseconds."""
+
     def split(duration: Any) -> QosTime:
         ns = int(duration.nanoseconds)
         return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
-    return Qos(QosHistory(int(profile.history)), int(profile.depth),
-               QosReliability(int(profile.reliability)), QosDurability(int(profile.durability)),
-               split(profile.deadline), split(profile.lifespan),
-               QosLiveliness(int(profile.liveliness)), split(profile.liveliness_lease_duration),
-               bool(profile.avoid_ros_namespace_conventions))
+
+    return Qos(
+        QosHistory(int(profile.history)),
+        int(profile.depth),
+        QosReliability(int(profile.reliability)),
+        QosDurability(int(profile.durability)),
+        split(profile.deadline),
+        split(profile.lifespan),
+        QosLiveliness(int(profile.liveliness)),
+        split(profile.liveliness_lease_duration),
+        bool(profile.avoid_ros_namespace_conventions),
+    )

@@ -4,18 +4,28 @@ For each run it estimates what the bounds need from the run itself (delta, eps_c
 ||W_phi||), evaluates beta (eq. 32) and eqs. (57)-(59), and says whether the run enters and stays
 in the bound and how tight it is (bound / observed). Where a premise fails it says so.
 """
-from pathlib import Path
 
-from .core.bounds import analyse_run
+from pathlib import Path
+from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple, Union
+
+from .core.bounds import BoundCheck, analyse_run
 from .core.config import FAT_NODE, PLANT_NODE, ExperimentConfig
 from .core.simulation import run_experiment
 
 
-def runs(paths, controllers, scenarios, sigma, duration):
+def runs(
+    paths: Sequence[Any],
+    controllers: Sequence[str],
+    scenarios: Sequence[str],
+    sigma: Optional[float],
+    duration: float,
+) -> Iterator[Tuple[str, BoundCheck]]:
     base = ExperimentConfig.from_files(paths)
     for scenario in scenarios:
         for kind in controllers:
-            overrides = {PLANT_NODE: {'disturbance.kind': 'none' if scenario == 'nominal' else 'step'}}
+            overrides: Dict[str, Dict[str, Any]] = {
+                PLANT_NODE: {'disturbance.kind': 'none' if scenario == 'nominal' else 'step'}
+            }
             if kind == 'fat' and sigma is not None:
                 overrides[FAT_NODE] = {'sigma': [sigma] * base.n}
             config = base.with_overrides(overrides)
@@ -24,30 +34,38 @@ def runs(paths, controllers, scenarios, sigma, duration):
                 yield scenario, check
 
 
-def _fmt(x):
+def _fmt(x: Any) -> str:
     return '—' if x is None else (f'{x:.3g}' if isinstance(x, float) else str(x))
 
 
-def markdown(rows):
-    lines = ['| scenario | controller | interval (s) | key quantities | bound | observed max | bound/observed | holds |',
-             '|---|---|---|---|---:|---:|---:|---|']
+def markdown(rows: Sequence[Tuple[str, BoundCheck]]) -> str:
+    lines = [
+        '| scenario | controller | interval (s) | key quantities | bound | observed max | bound/observed | holds |',
+        '|---|---|---|---|---:|---:|---:|---|',
+    ]
     for scenario, c in rows:
         q = c.quantities
         if c.controller == 'fat':
-            key = (f"sup\\|ε_φ\\| = {q['eps_phi_sup']:.3g}, ‖W_φ‖ = {q['W_phi_norm']:.3g}, σ = {q['sigma']:g}, "
-                   f"μ = {q['mu']:.3g}")
+            key = (
+                f"sup\\|ε_φ\\| = {q['eps_phi_sup']:.3g}, ‖W_φ‖ = {q['W_phi_norm']:.3g}, σ = {q['sigma']:g}, "
+                f"μ = {q['mu']:.3g}"
+            )
         else:
             key = f"δ = {q['delta']:.3g}, ε_c = {q['eps_c']:.3g}, K_v = {q['K_v']:.3g}, ‖P₂‖ = {q['P2_norm']:.3g}"
         holds = c.premise if c.premise else ('yes' if c.holds else 'no')
-        lines.append(f'| {scenario} | {c.controller} | {c.interval[0]:g}–{c.interval[1]:g} | {key} | '
-                     f'{_fmt(c.bound)} | {_fmt(c.observed)} | {_fmt(c.ratio)} | {holds} |')
+        lines.append(
+            f'| {scenario} | {c.controller} | {c.interval[0]:g}–{c.interval[1]:g} | {key} | '
+            f'{_fmt(c.bound)} | {_fmt(c.observed)} | {_fmt(c.ratio)} | {holds} |'
+        )
     return '\n'.join(lines)
 
 
-def figures(rows, out_dir):
+def figures(rows: Sequence[Tuple[str, BoundCheck]], out_dir: Union[str, Path]) -> List[Path]:
     import matplotlib
+
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -56,12 +74,23 @@ def figures(rows, out_dir):
         name = '‖x(t)‖ = ‖[e, ė]‖' if c.controller == 'fat' else '‖X(t)‖ = ‖[x1, x2]‖'
         ax.semilogy(c.t, c.norm, lw=1, label=name)
         if c.envelope is not None:
-            ax.semilogy(c.t, c.envelope, 'r--', lw=1, label='eq. (57) envelope' if c.controller == 'fat' else 'β, eq. (32)')
+            ax.semilogy(
+                c.t,
+                c.envelope,
+                'r--',
+                lw=1,
+                label='eq. (57) envelope' if c.controller == 'fat' else 'β, eq. (32)',
+            )
         else:
-            ax.text(0.02, 0.9, f'no bound: {c.premise}', transform=ax.transAxes, fontsize=7, wrap=True)
+            ax.text(
+                0.02, 0.9, f'no bound: {c.premise}', transform=ax.transAxes, fontsize=7, wrap=True
+            )
         ax.set_xlabel('time t (s)')
         ax.set_ylabel('norm')
-        ax.set_title(f'{c.controller.upper()} ({scenario}), joint {c.joint}: the state against its bound', fontsize=10)
+        ax.set_title(
+            f'{c.controller.upper()} ({scenario}), joint {c.joint}: the state against its bound',
+            fontsize=10,
+        )
         ax.grid(alpha=0.3, which='both')
         ax.legend(fontsize=8)
         path = out / f'bounds_{c.controller}_{scenario}_joint{c.joint}.png'

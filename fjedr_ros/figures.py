@@ -2,8 +2,10 @@
 
 runs[scenario][controller] is a mapping with arrays t, q_d, q, e, v, estimate (columns per joint).
 """
+
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Dict, List, Optional, Union
 
 import matplotlib
 
@@ -22,7 +24,12 @@ PAPER_FIGURES = (
     (8, 'disturbance', 'tracking', 'Output tracking performance, 60 V step disturbance'),
     (9, 'disturbance', 'abs_error', 'Absolute joint position errors, 60 V step disturbance'),
     (10, 'disturbance', 'voltage', 'Control signal (applied voltage), 60 V step disturbance'),
-    (11, 'disturbance', 'estimate', 'Approximation of the uncertainty (FAT), 60 V step disturbance'),
+    (
+        11,
+        'disturbance',
+        'estimate',
+        'Approximation of the uncertainty (FAT), 60 V step disturbance',
+    ),
 )
 
 
@@ -31,7 +38,11 @@ def _draw(ax, what, runs, joint, u_max):
     if what == 'tracking':
         ax.plot(first['t'], first['q_d'][:, joint], 'k--', lw=1.2, label='desired $q_d$')
     for controller, r in runs.items():
-        style = dict(color=COLOURS.get(controller), lw=1.0, label=CONTROLLER_LABELS.get(controller, controller))
+        style = dict(
+            color=COLOURS.get(controller),
+            lw=1.0,
+            label=CONTROLLER_LABELS.get(controller, controller),
+        )
         if what == 'tracking':
             ax.plot(r['t'], r['q'][:, joint], **style)
         elif what == 'error':
@@ -45,10 +56,18 @@ def _draw(ax, what, runs, joint, u_max):
     if what == 'voltage':
         for sign in (1, -1):
             ax.axhline(sign * u_max, color='grey', ls=':', lw=1.0)
-        ax.text(first['t'][0], u_max, f' ±u_max = {u_max:g} V', va='bottom', fontsize=8, color='grey')
-    ax.set_ylabel({'tracking': 'joint position q (rad)', 'error': 'error e = q_d − q (rad)',
-                   'abs_error': '|e| (rad)', 'voltage': 'applied voltage v (V)',
-                   'estimate': 'estimate ℘̂ (V)'}[what])
+        ax.text(
+            first['t'][0], u_max, f' ±u_max = {u_max:g} V', va='bottom', fontsize=8, color='grey'
+        )
+    ax.set_ylabel(
+        {
+            'tracking': 'joint position q (rad)',
+            'error': 'error e = q_d − q (rad)',
+            'abs_error': '|e| (rad)',
+            'voltage': 'applied voltage v (V)',
+            'estimate': 'estimate ℘̂ (V)',
+        }[what]
+    )
 
 
 @dataclass
@@ -59,7 +78,14 @@ class Figure:
     lines: dict
 
 
-def paper_figures(runs, out_dir, u_max, disturbance_time=None, joint=0, joint_name=None):
+def paper_figures(
+    runs: Dict[str, Dict[str, Dict[str, Any]]],
+    out_dir: Union[str, Path],
+    u_max: float,
+    disturbance_time: Optional[float] = None,
+    joint: int = 0,
+    joint_name: Optional[str] = None,
+) -> List['Figure']:
     """Write fig04.png ... fig11.png into out_dir; returns a Figure for each."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -71,19 +97,37 @@ def paper_figures(runs, out_dir, u_max, disturbance_time=None, joint=0, joint_na
         _draw(ax, what, runs[scenario], joint, u_max)
         if scenario == 'disturbance' and disturbance_time is not None:
             ax.axvline(disturbance_time, color='k', lw=0.8, alpha=0.6)
-            ax.annotate('disturbance', (disturbance_time, 1.0), xycoords=('data', 'axes fraction'),
-                        fontsize=8, ha='left', va='top')
+            ax.annotate(
+                'disturbance',
+                (disturbance_time, 1.0),
+                xycoords=('data', 'axes fraction'),
+                fontsize=8,
+                ha='left',
+                va='top',
+            )
         ax.set_xlabel('time t (s)')
-        ax.set_title(f'Fig. {number}. {title}' + (f' — {joint_name}' if joint_name else ''), fontsize=10)
+        ax.set_title(
+            f'Fig. {number}. {title}' + (f' — {joint_name}' if joint_name else ''), fontsize=10
+        )
         ax.grid(alpha=0.3)
-        if any(not ln.get_label().startswith('_') for ln in ax.get_lines()):
+        if any(not str(ln.get_label()).startswith('_') for ln in ax.get_lines()):
             ax.legend(fontsize=8, loc='best')
         else:
-            ax.text(0.5, 0.5, 'no FAT run in this scenario', transform=ax.transAxes, ha='center', color='grey')
+            ax.text(
+                0.5,
+                0.5,
+                'no FAT run in this scenario',
+                transform=ax.transAxes,
+                ha='center',
+                color='grey',
+            )
         path = out / f'fig{number:02d}_{scenario}_{what}.png'
         fig.savefig(path, dpi=110)
-        lines = {ln.get_label(): (ln.get_xdata(), ln.get_ydata()) for ln in ax.get_lines()
-                 if not ln.get_label().startswith('_')}
+        lines = {
+            str(ln.get_label()): (ln.get_xdata(), ln.get_ydata())
+            for ln in ax.get_lines()
+            if not str(ln.get_label()).startswith('_')
+        }
         plt.close(fig)
         figures.append(Figure(path, lines))
     return figures

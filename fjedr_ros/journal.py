@@ -12,53 +12,59 @@ past the last record; a clean close removes it.
 Records: b'C' id:u32 topic msgtype (each u16 length + UTF-8), b'M' id:u32 timestamp:u64 length:u32
 data. A record's kind byte is written last, so a record the kill cut short reads as the end.
 """
+
 import mmap
 import os
 import shutil
 import struct
 from pathlib import Path
+from typing import Dict, List, Tuple, Union
 
 JOURNAL = 'fjedr_journal.bin'
 _MAGIC = b'FJEDRJ1\n'
 
 
 class Journal:
-    CHUNK = 4 << 20   # bytes the file grows by
+    CHUNK = 4 << 20  # bytes the file grows by
 
-    def __init__(self, bag_dir):
+    def __init__(self, bag_dir: Union[str, Path]) -> None:
         self.path = Path(bag_dir) / JOURNAL
         self.fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_TRUNC, 0o644)
         os.ftruncate(self.fd, self.CHUNK)
         self.map = mmap.mmap(self.fd, self.CHUNK)
-        self.map[:len(_MAGIC)] = _MAGIC
+        self.map[: len(_MAGIC)] = _MAGIC
         self.end = len(_MAGIC)
-        self.ids = {}
+        self.ids: Dict[str, int] = {}
 
     def _append(self, record):
         end = self.end + len(record)
         if end > len(self.map):
-            self.map.resize(end + self.CHUNK)   # grows the file too (ftruncate)
-        self.map[self.end + 1:end] = record[1:]
-        self.map[self.end] = record[0]          # last: only a whole record is ever visible
+            self.map.resize(end + self.CHUNK)  # grows the file too (ftruncate)
+        self.map[self.end + 1 : end] = record[1:]
+        self.map[self.end] = record[0]  # last: only a whole record is ever visible
         self.end = end
 
-    def connection(self, topic, msgtype):
+    def connection(self, topic: str, msgtype: str) -> None:
         cid = len(self.ids)
         self.ids[topic] = cid
         t, m = topic.encode(), msgtype.encode()
         self._append(b'C' + struct.pack('<IH', cid, len(t)) + t + struct.pack('<H', len(m)) + m)
 
-    def message(self, topic, timestamp, data):
-        self._append(b'M' + struct.pack('<IQI', self.ids[topic], timestamp, len(data)) + bytes(data))
+    def message(self, topic: str, timestamp: int, data: bytes) -> None:
+        self._append(
+            b'M' + struct.pack('<IQI', self.ids[topic], timestamp, len(data)) + bytes(data)
+        )
 
-    def discard(self):
+    def discard(self) -> None:
         """The bag closed cleanly: the journal is not needed."""
         self.map.close()
         os.close(self.fd)
         self.path.unlink(missing_ok=True)
 
 
-def read_journal(path):
+def read_journal(
+    path: Union[str, Path],
+) -> Tuple[Dict[int, Tuple[str, str]], List[Tuple[int, int, bytes]]]:
     """(connections {id: (topic, msgtype)}, messages [(id, timestamp, data)]), a cut-off tail ignored."""
     raw = Path(path).read_bytes()
     if not raw.startswith(_MAGIC):
@@ -66,37 +72,43 @@ def read_journal(path):
     pos, connections, messages = len(_MAGIC), {}, []
     try:
         while pos < len(raw):
-            kind = raw[pos:pos + 1]
+            kind = raw[pos : pos + 1]
             if kind == b'C':
                 cid, n = struct.unpack_from('<IH', raw, pos + 1)
                 (m,) = struct.unpack_from('<H', raw, pos + 7 + n)
                 end = pos + 9 + n + m
                 if len(raw) < end:
                     break
-                connections[cid] = (raw[pos + 7:pos + 7 + n].decode(), raw[pos + 9 + n:end].decode())
+                connections[cid] = (
+                    raw[pos + 7 : pos + 7 + n].decode(),
+                    raw[pos + 9 + n : end].decode(),
+                )
                 pos = end
             elif kind == b'M':
                 cid, timestamp, n = struct.unpack_from('<IQI', raw, pos + 1)
                 if len(raw) < pos + 17 + n:
                     break
-                messages.append((cid, timestamp, raw[pos + 17:pos + 17 + n]))
+                messages.append((cid, timestamp, raw[pos + 17 : pos + 17 + n]))
                 pos += 17 + n
             else:
-                break   # the zero fill after the last record, or a record not yet complete
+                break  # the zero fill after the last record, or a record not yet complete
     except (struct.error, UnicodeDecodeError):
-        pass   # the record the kill cut short
+        pass  # the record the kill cut short
     return connections, messages
 
 
-def recover(bag, storage='mcap'):
+def recover(bag: Union[str, Path], storage: str = 'mcap') -> int:
     """Rebuild `bag` from its journal; the broken files move to `<bag>.partial`. Returns the count."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     from .bags import typestore
+
     bag = Path(bag)
     journal = bag / JOURNAL
     if not journal.is_file():
-        raise FileNotFoundError(f'{bag} has no {JOURNAL}: nothing to recover (a bag closed cleanly has none)')
+        raise FileNotFoundError(
+            f'{bag} has no {JOURNAL}: nothing to recover (a bag closed cleanly has none)'
+        )
     connections, messages = read_journal(journal)
     partial = bag.with_name(bag.name + '.partial')
     if partial.exists():
@@ -105,8 +117,10 @@ def recover(bag, storage='mcap'):
     store = typestore()
     plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}[storage]
     with Writer(bag, version=9, storage_plugin=plugin) as writer:
-        conns = {cid: writer.add_connection(topic, msgtype, typestore=store)
-                 for cid, (topic, msgtype) in sorted(connections.items())}
+        conns = {
+            cid: writer.add_connection(topic, msgtype, typestore=store)
+            for cid, (topic, msgtype) in sorted(connections.items())
+        }
         for cid, timestamp, data in messages:
             writer.write(conns[cid], timestamp, data)
     return len(messages)

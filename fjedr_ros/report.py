@@ -5,9 +5,10 @@ controller comes from its ControllerState messages, the scenario from the distur
 reports (none: nominal). Samples are aligned by header stamp; the indexes are recomputed with the
 core's accumulator over the window the metrics node used (recorded on /fjedr/indexes).
 """
+
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 from rosbags.highlevel import AnyReader
@@ -17,6 +18,8 @@ from .messages import indexes_from_msg, ns_from_time
 from .core.metrics import IndexAccumulator
 from .topics import ACTUATOR, GROUND_TRUTH, INDEXES, JOINT_STATES, REFERENCE
 from .tables import write_table1
+
+Indexes = Dict[str, List[float]]
 
 
 class ReportError(ValueError):
@@ -40,36 +43,47 @@ class RecordedRun:
     u_max: float
     sample_period: float
     window: tuple
-    disturbance_time: Optional[float]     # None: no disturbance in the run
-    metrics: dict      # the metrics node's last Indexes message, as indexes
+    disturbance_time: Optional[float]  # None: no disturbance in the run
+    metrics: dict  # the metrics node's last Indexes message, as indexes
 
-    def indexes(self):
+    def indexes(self) -> Indexes:
         """As the metrics node computes them: each sample stands for the time since the previous one
         (the first for none), so samples a rig missed are accounted for the same way."""
         acc = IndexAccumulator(len(self.names), None, self.sample_period, self.window)
         acc.update(self.t, self.e, self.v, self.saturated, np.diff(self.t, prepend=self.t[0]))
         return acc.result()
 
-    def signals(self):
-        return {'t': self.t, 'q_d': self.q_d, 'q': self.q, 'e': self.e, 'v': self.v, 'estimate': self.estimate}
+    def signals(self) -> Dict[str, np.ndarray]:
+        return {
+            't': self.t,
+            'q_d': self.q_d,
+            'q': self.q,
+            'e': self.e,
+            'v': self.v,
+            'estimate': self.estimate,
+        }
 
 
-def _by_stamp(messages):
+def _by_stamp(messages: List[Any]) -> Dict[int, Any]:
     """{stamp ns: message}, the first of each stamp (a lock-step plant may publish a sample twice)."""
-    out = {}
+    out: Dict[int, Any] = {}
     for msg in messages:
         out.setdefault(ns_from_time(msg.header.stamp), msg)
     return out
 
 
-def read_run(bag):
+def read_run(bag: Union[str, Path]) -> 'RecordedRun':
     bag = Path(bag)
     if not (bag / 'metadata.yaml').is_file():
         raise ReportError(f'{bag} is not a rosbag2 bag (no metadata.yaml)')
     wanted = {ACTUATOR, GROUND_TRUTH, JOINT_STATES, REFERENCE, INDEXES}
-    messages = {}
+    messages: Dict[str, List[Any]] = {}
     with AnyReader([bag], default_typestore=typestore()) as reader:
-        connections = [c for c in reader.connections if c.topic in wanted or c.topic.endswith('_controller/state')]
+        connections = [
+            c
+            for c in reader.connections
+            if c.topic in wanted or c.topic.endswith('_controller/state')
+        ]
         for conn, _, raw in reader.messages(connections=connections):
             key = 'controller' if conn.topic.endswith('_controller/state') else conn.topic
             messages.setdefault(key, []).append(reader.deserialize(raw, conn.msgtype))
@@ -77,9 +91,13 @@ def read_run(bag):
     position_topic = GROUND_TRUTH if GROUND_TRUTH in messages else JOINT_STATES
     missing = [t for t in (position_topic, ACTUATOR, REFERENCE, 'controller') if t not in messages]
     if missing:
-        raise ReportError(f'{bag} lacks {", ".join(missing)}: record the experiment with fjedr-experiment '
-                          'or the recorder node')
-    truth, act, ref, ctrl = (_by_stamp(messages[k]) for k in (position_topic, ACTUATOR, REFERENCE, 'controller'))
+        raise ReportError(
+            f'{bag} lacks {", ".join(missing)}: record the experiment with fjedr-experiment '
+            'or the recorder node'
+        )
+    truth, act, ref, ctrl = (
+        _by_stamp(messages[k]) for k in (position_topic, ACTUATOR, REFERENCE, 'controller')
+    )
     stamps = sorted(set(truth) & set(act) & set(ref) & set(ctrl))
     if len(stamps) < 2:
         raise ReportError(f'{bag} has fewer than two complete samples')
@@ -95,32 +113,56 @@ def read_run(bag):
     metrics = {}
     if indexes:
         metrics = indexes_from_msg(indexes[-1])
-    return RecordedRun(bag=bag, controller=controller, scenario='disturbance' if disturbed.any() else 'nominal',
-                       names=list(first.name), t=t, q_d=q_d, q=q, e=q_d - q, u=arr(act, 'command'),
-                       v=arr(act, 'applied'), estimate=arr(ctrl, 'estimate'),
-                       saturated=arr(act, 'saturated').astype(bool), u_max=float(first.u_max),
-                       sample_period=float(np.median(np.diff(t))), window=window,
-                       disturbance_time=float(t[np.argmax(disturbed)]) if disturbed.any() else None,
-                       metrics=metrics)
+    return RecordedRun(
+        bag=bag,
+        controller=controller,
+        scenario='disturbance' if disturbed.any() else 'nominal',
+        names=list(first.name),
+        t=t,
+        q_d=q_d,
+        q=q,
+        e=q_d - q,
+        u=arr(act, 'command'),
+        v=arr(act, 'applied'),
+        estimate=arr(ctrl, 'estimate'),
+        saturated=arr(act, 'saturated').astype(bool),
+        u_max=float(first.u_max),
+        sample_period=float(np.median(np.diff(t))),
+        window=window,
+        disturbance_time=float(t[np.argmax(disturbed)]) if disturbed.any() else None,
+        metrics=metrics,
+    )
 
 
-def report(bags, out_dir):
+def report(
+    bags: Sequence[Union[str, Path]], out_dir: Union[str, Path]
+) -> Tuple[List['RecordedRun'], Dict[str, Dict[str, Indexes]], list]:
     runs = [read_run(b) for b in bags]
-    seen = {}
+    seen: Dict[Tuple[str, str], Path] = {}
     for r in runs:
         key = (r.scenario, r.controller)
         if key in seen:
-            raise ReportError(f'{r.bag} and {seen[key]} are both {r.controller}/{r.scenario}: give one bag per run')
+            raise ReportError(
+                f'{r.bag} and {seen[key]} are both {r.controller}/{r.scenario}: give one bag per run'
+            )
         seen[key] = r.bag
-    results, signals = {}, {}
+    results: Dict[str, Dict[str, Indexes]] = {}
+    signals: Dict[str, Dict[str, Dict[str, np.ndarray]]] = {}
     order = {'nominal': 0, 'disturbance': 1}
-    runs.sort(key=lambda r: (order[r.scenario], r.controller))   # the paper's order, whatever the bags' names
+    runs.sort(
+        key=lambda r: (order[r.scenario], r.controller)
+    )  # the paper's order, whatever the bags' names
     for r in runs:
         results.setdefault(r.scenario, {})[r.controller] = r.indexes()
         signals.setdefault(r.scenario, {})[r.controller] = r.signals()
     out = Path(out_dir)
     write_table1(out, results)
     from .figures import paper_figures
-    disturbance_time = next((r.disturbance_time for r in runs if r.disturbance_time is not None), None)
-    figures = paper_figures(signals, out, runs[0].u_max, disturbance_time, joint_name=runs[0].names[0])
+
+    disturbance_time = next(
+        (r.disturbance_time for r in runs if r.disturbance_time is not None), None
+    )
+    figures = paper_figures(
+        signals, out, runs[0].u_max, disturbance_time, joint_name=runs[0].names[0]
+    )
     return runs, results, figures

@@ -103,7 +103,7 @@ class Comparison:
     results: Dict[str, Dict[str, Indexes]]
     window: Tuple[float, float]
     joint_names: List[str]
-    figures: List[Path]
+    figures: List[Any]  # figures.Figure: each written file and its curves
 
 
 def compare(
@@ -140,7 +140,7 @@ def compare(
                     result,
                     config.nodes[PLANT_NODE]['joint_names'],
                 )
-    written: List[Path] = []
+    written: List[Any] = []
     if figures:
         from .figures import paper_figures
 

@@ -1,6 +1,10 @@
 """Table 1 of the paper beside ours: formatting shared by fjedr-sim --compare, the launcher and
 the report."""
+
 from pathlib import Path
+from typing import Dict, List, Union
+
+Results = Dict[str, Dict[str, Dict[str, List[float]]]]  # {scenario: {controller: indexes}}
 
 # Table 1 (15 <= t <= 30 s, with the 60 V step disturbance at t = 15 s)
 PAPER_TABLE1 = {
@@ -11,12 +15,12 @@ INDEX_LABELS = {'max_abs_e': r'max \|e\| (rad)', 'rms_e': 'RMS e (rad)'}
 CONTROLLER_LABELS = {'dafc': 'DAFC', 'fat': 'FAT (proposed)'}
 
 
-def improvement(dafc, fat):
+def improvement(dafc: float, fat: float) -> float:
     """The paper's 'improvement concerning the DAFC', in per cent."""
     return 100.0 * (dafc - fat) / dafc
 
 
-def table1_rows(results, joint=0):
+def table1_rows(results: Results, joint: int = 0) -> List[tuple]:
     """Rows (scenario, index, dafc, fat, improvement %, paper dafc, paper fat, paper improvement %).
 
     results: {scenario: {controller: indexes}}, indexes as from IndexAccumulator.result().
@@ -24,36 +28,53 @@ def table1_rows(results, joint=0):
     rows = []
     for scenario, by_controller in results.items():
         if not {'dafc', 'fat'} <= set(by_controller):
-            continue   # Table 1 compares the two; a scenario with one of them has no row
+            continue  # Table 1 compares the two; a scenario with one of them has no row
         for index, label in INDEX_LABELS.items():
             dafc = by_controller['dafc'][index][joint]
             fat = by_controller['fat'][index][joint]
             paper = PAPER_TABLE1 if scenario == 'disturbance' else None
-            rows.append((scenario, label, dafc, fat, improvement(dafc, fat),
-                         paper['dafc'][index] if paper else None,
-                         paper['fat'][index] if paper else None,
-                         improvement(paper['dafc'][index], paper['fat'][index]) if paper else None))
+            rows.append(
+                (
+                    scenario,
+                    label,
+                    dafc,
+                    fat,
+                    improvement(dafc, fat),
+                    paper['dafc'][index] if paper else None,
+                    paper['fat'][index] if paper else None,
+                    improvement(paper['dafc'][index], paper['fat'][index]) if paper else None,
+                )
+            )
     return rows
 
 
-def format_table1_markdown(results, joint=0):
+def format_table1_markdown(results: Results, joint: int = 0) -> str:
     def cell(x, fmt):
         return '—' if x is None else format(x, fmt)
 
-    lines = ['| scenario | index | DAFC | FAT | improvement | paper DAFC | paper FAT | paper improvement |',
-             '|---|---|---:|---:|---:|---:|---:|---:|']
+    lines = [
+        '| scenario | index | DAFC | FAT | improvement | paper DAFC | paper FAT | paper improvement |',
+        '|---|---|---:|---:|---:|---:|---:|---:|',
+    ]
     for s, label, d, f, imp, pd, pf, pimp in table1_rows(results, joint):
-        lines.append(f'| {s} | {label} | {d:.4f} | {f:.4f} | {imp:.1f} % | {cell(pd, ".4f")} | '
-                     f'{cell(pf, ".5g")} | {cell(pimp, ".1f")}{"" if pimp is None else " %"} |')
+        lines.append(
+            f'| {s} | {label} | {d:.4f} | {f:.4f} | {imp:.1f} % | {cell(pd, ".4f")} | '
+            f'{cell(pf, ".5g")} | {cell(pimp, ".1f")}{"" if pimp is None else " %"} |'
+        )
     return '\n'.join(lines)
 
 
-def write_table1(out_dir, results):
+def write_table1(out_dir: Union[str, Path], results: Results) -> None:
     """table1.md and table1.csv in out_dir."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / 'table1.md').write_text(format_table1_markdown(results) + '\n', encoding='utf-8')
     header = 'scenario,index,dafc,fat,improvement_percent,paper_dafc,paper_fat,paper_improvement_percent'
-    lines = [header] + [','.join('' if x is None else (f'{x:.6g}' if isinstance(x, float) else x.replace('\\', ''))
-                                 for x in row) for row in table1_rows(results)]
+    lines = [header] + [
+        ','.join(
+            '' if x is None else (f'{x:.6g}' if isinstance(x, float) else x.replace('\\', ''))
+            for x in row
+        )
+        for row in table1_rows(results)
+    ]
     (out / 'table1.csv').write_text('\n'.join(lines) + '\n', encoding='utf-8')

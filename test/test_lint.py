@@ -18,8 +18,20 @@ from pathlib import Path
 from conftest import REPO
 
 TREES = ['fjedr_ros', 'test', 'bench', 'docs', 'tools']
-TYPED = ['fjedr_ros/core', 'fjedr_ros/cli', 'fjedr_ros/launch', 'fjedr_ros/study.py',
-         'fjedr_ros/messages.py']
+TYPED = [
+    'fjedr_ros/core',
+    'fjedr_ros/cli',
+    'fjedr_ros/launch',
+    'fjedr_ros/study.py',
+    'fjedr_ros/report.py',
+    'fjedr_ros/bounds_report.py',
+    'fjedr_ros/journal.py',
+    'fjedr_ros/tables.py',
+    'fjedr_ros/figures.py',
+    'fjedr_ros/bags.py',
+    'fjedr_ros/topics.py',
+    'fjedr_ros/messages.py',
+]
 
 
 def _ruff(*args):

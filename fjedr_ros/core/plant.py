@@ -11,7 +11,7 @@ import math
 from bisect import bisect_right
 from dataclasses import dataclass, fields
 
-from typing import Any, Callable, Dict, List, Optional, Tuple, Union
+from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -21,7 +21,7 @@ from .errors import SimulationError
 from .disturbance import Disturbance
 from .integration import ETDRK4, LowRankETDRK4
 from .robot import RigidBody
-from .types import FloatArray, Vector
+from .types import FloatArray, NetVoltage, Vector
 
 
 @dataclass(frozen=True)
@@ -166,9 +166,7 @@ class FJEDRPlant:
         v = saturate(u if phi[0] is None else u - phi[0], self.u_max)
         return v, (v if phi[1] is None else v - phi[1])
 
-    def net_armature_voltage(
-        self, start: float, u: FloatArray
-    ) -> Union[FloatArray, Callable[[float], FloatArray]]:
+    def net_armature_voltage(self, start: float, u: FloatArray) -> NetVoltage:
         """v - phi_armature on a piece of time from `start` without breakpoints, with u held:
         an array where it is constant there, else a function of time."""
         command, armature = self.command_disturbance, self.armature_disturbance
@@ -286,13 +284,7 @@ class FJEDRPlant:
         """advance() over a piece of time that holds no breakpoint."""
         return self._integrate(t, x, self.net_armature_voltage(t, u), h)
 
-    def _integrate(
-        self,
-        t: float,
-        x: FloatArray,
-        net: Union[FloatArray, Callable[[float], FloatArray]],
-        h: float,
-    ) -> FloatArray:
+    def _integrate(self, t: float, x: FloatArray, net: NetVoltage, h: float) -> FloatArray:
         """x after h for the net armature voltage `net` (constant, or a function of time)."""
         if self.robot.constant_inertia and self.low_rank:
             return self._advance_low_rank(t, x, net, h)

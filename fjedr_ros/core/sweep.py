@@ -6,7 +6,7 @@ linear part is then block-diagonal, one 5x5 block per run, and the integrator wo
 of blocks (one batched matrix exponential), so the cost per run falls as the batch grows.
 """
 
-from typing import Any, Callable, Dict, Set, Tuple, Union
+from typing import Any, Dict, Set, Tuple
 
 import numpy as np
 
@@ -32,7 +32,7 @@ from .plant import MOTOR_FIELDS, FJEDRPlant, MotorParameters
 from .robot import SingleLink
 from .simulation import SimulationResult, effective_window, simulate
 from .trajectory import Trajectory
-from .types import FloatArray, Vector
+from .types import FloatArray, NetVoltage, Vector
 
 
 class IndependentLinks:
@@ -86,13 +86,7 @@ class SweepPlant(FJEDRPlant):
             ]
         )
 
-    def _integrate(
-        self,
-        t: float,
-        x: FloatArray,
-        net: Union[FloatArray, Callable[[float], FloatArray]],
-        h: float,
-    ) -> FloatArray:
+    def _integrate(self, t: float, x: FloatArray, net: NetVoltage, h: float) -> FloatArray:
         if h not in self._steppers:
             blocks = self.linear_blocks()
             self._steppers[h] = (ETDRK4(blocks, h / self.substeps), blocks)

@@ -1,11 +1,13 @@
 """The array types of the core's signatures."""
 
-from typing import Union
+from typing import Callable, Union
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 Vector = Union[FloatArray, ArrayLike]  # what a signature accepts: anything np.asarray takes
+# the net armature voltage over a piece of a period: constant, or a function of time
+NetVoltage = Union[FloatArray, Callable[[float], FloatArray]]
 
-__all__ = ['ArrayLike', 'FloatArray', 'Vector']
+__all__ = ['ArrayLike', 'FloatArray', 'NetVoltage', 'Vector']

@@ -172,9 +172,10 @@ def test_the_bridge_refuses_to_start_on_a_bad_calibration(tmp_path):
 def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path):
     """fjedr-experiment --rig emulator, both controllers with the disturbance, then fjedr-report.
 
-    Tolerance 5 % of each index. Two things differ from the lock-step simulator: the error is
-    measured through a 12-bit ADC (1.45 mrad a count, 0.5 count of noise) on indexes of 0.1-2.4 rad,
-    which alone moves them by 0.2 % (a batch run with that ADC); and each command reaches the plant
+    Tolerance 5 % of each index (the DAFC's RMS e: 10 %, below). Two things differ from the
+    lock-step simulator: the error is measured through a 12-bit ADC (1.45 mrad a count, 0.5 count
+    of noise) on indexes of 0.1-2.4 rad, which alone moves them by 0.2 % (a batch run with that
+    ADC); and each command reaches the plant
     about 1 ms after its sample instead of at it (2-5 ms before the graph's latency work), a delay
     the saturated DAFC feels most (0.4 % measured; 1.5 % at the older latency). 5 % leaves room for
     the scheduling of two cores and still fails on a real fault: a calibration off by tens of
@@ -197,10 +198,17 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
         assert finished, log[-2000:]
         assert 'lost the board' not in log and int(finished.group(1)) <= 30, log[-2000:]
     config = ExperimentConfig.from_files(RIG_FILES[:1], {PLANT_NODE: {'disturbance.kind': 'step'}})
+    # The DAFC's RMS e alone gets 10 %: under the 60 V step (eq. (3)'s sign) it bangs between the
+    # limits for seconds (32 % of the samples saturated), where a command held one period longer
+    # moves its RMS by several per cent: measured here +0.6 % and -0.5 to +0.9 % on an idle
+    # machine, +1.6 % loaded, and once +5.7 % in a CI-like run. Its max |e| (within 0.3 %) and
+    # both FAT indexes keep 5 %.
+    tolerance = {('dafc', 'rms_e'): 0.10}
     for controller in ('fat', 'dafc'):
         _, expected, _ = run_experiment(config, controller, 30.0)
         for index in ('max_abs_e', 'rms_e'):
-            assert got[controller][index][0] == pytest.approx(expected[index][0], rel=0.05), (controller, index)
+            rel = tolerance.get((controller, index), 0.05)
+            assert got[controller][index][0] == pytest.approx(expected[index][0], rel=rel), (controller, index)
     r = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.report', '--json', *sorted(str(b) for b in (out / 'bags').iterdir()),
                         '--out', str(out)], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr

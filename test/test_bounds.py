@@ -51,7 +51,19 @@ def test_fat_bound_holds_where_the_uncertainty_is_exactly_a_fourier_series():
     assert check.quantities['eps_phi_sup'] < 1e-9          # the fit is exact
     np.testing.assert_allclose(check.quantities['W_phi_norm'], np.linalg.norm([4.0, 2.0, 0.0, 0.0, -1.5]), rtol=1e-9)
     assert check.premise == '' and check.holds             # ||x(t)|| <= eq. (57) at every sample
-    assert check.observed <= check.bound
+    # mu and the ultimate bound of eq. (58), from P written out for the 2x2 case
+    p12 = 1e6 / (2 * 150.0)
+    p22 = (1.0 + 2 * p12) / (2 * 24.45)
+    p11 = 24.45 * p12 + 150.0 * p22
+    mean, radius = (p11 + p22) / 2, np.hypot((p11 - p22) / 2, p12)
+    lmin_p, lmax_p = mean - radius, mean + radius
+    mu = min(1.0 / (2 * lmax_p), 0.5 / 50.0)
+    assert check.quantities['mu'] == pytest.approx(mu, rel=1e-9)
+    w_norm = np.linalg.norm([4.0, 2.0, 0.0, 0.0, -1.5])
+    eps = check.quantities['eps_phi_sup']
+    ultimate = (np.sqrt(2 * lmax_p ** 2 / (mu * lmin_p * 1.0)) * eps
+                + np.sqrt(0.5 / (mu * lmin_p)) * w_norm)
+    assert check.bound == pytest.approx(ultimate, rel=1e-9)
 
 
 def test_fat_without_sigma_modification_has_no_finite_bound_and_says_so():
@@ -68,12 +80,14 @@ def test_dafc_delta_is_lemma_1s_and_beta_is_eq_32():
     basis = np.ones((100, 1))
     ideal = np.where(t > 0.5, 1.0, -1.0)                   # the best constant leaves |eps| = 1
     p, q = lyapunov_solution(150.0, 24.45, (1e4, 0.01)), np.diag([1e4, 0.01])
-    check = dafc_bounds(t, np.zeros((100, 2)), ideal, basis, p, q, 80.0, limiter_input, 12.0)
+    big_x = np.stack([np.linspace(2.0, 0.0, 100), np.zeros(100)], axis=1)  # ||X||: 2 down to 0
+    check = dafc_bounds(t, big_x, ideal, basis, p, q, 80.0, limiter_input, 12.0)
     assert check.quantities['delta'] == pytest.approx(0.5)
     assert check.quantities['eps_c'] == pytest.approx(1.0)
     beta = 2 * np.linalg.norm(p[:, 1]) * 80.0 / 0.01 * (1.0 + 0.5 * 12.0 / 0.5)
     assert check.bound == pytest.approx(beta, rel=1e-12)
     assert check.holds and check.entered_at == 0.0
+    assert check.observed == pytest.approx(2.0)            # the largest ||X|| inside the bound
 
 
 def test_fjedr_bounds_reports_every_run():
@@ -83,5 +97,22 @@ def test_fjedr_bounds_reports_every_run():
     rows = json.loads(p.stdout.strip().splitlines()[-1])
     assert {(r['scenario'], r['controller']) for r in rows} == {(s, c) for s in ('nominal', 'disturbance')
                                                                  for c in ('dafc', 'fat')}
+    # the figures of each run, recorded (docs/results.md shows the same quantities for 30 s runs):
+    # a change of the bounds' formulas or of the runs shows here
+    recorded = {
+        ('nominal', 'dafc'): {'bound': 2504566.864063349, 'observed': 1.5845998141685838,
+                              'eps_c': 4.5044532905911785, 'delta': 0.0},
+        ('nominal', 'fat'): {'bound': 234235256.7389587, 'observed': 0.7916813487046279,
+                             'mu': 4.89898406621347e-06, 'eps_phi_sup': 18.781689271823286,
+                             'W_phi_norm': 2.960216734521223},
+        ('disturbance', 'dafc'): {'bound': 61253780.02527438, 'observed': 5.3752980769075736,
+                                  'eps_c': 16.423787847887084, 'delta': 0.8865150417564902},
+        ('disturbance', 'fat'): {'bound': 688019694.2203838, 'observed': 1.4643619274440827,
+                                 'mu': 4.89898406621347e-06, 'eps_phi_sup': 55.16745782362395,
+                                 'W_phi_norm': 60.84336422789074},
+    }
     for r in rows:
-        assert r['premise'] is None and r['holds'] is True and r['ratio'] >= 1.0
+        assert r['premise'] is None and r['holds'] is True
+        for name, value in recorded[(r['scenario'], r['controller'])].items():
+            where = (r['scenario'], r['controller'], name)
+            assert r[name] == pytest.approx(value, rel=1e-6, abs=1e-12), where

@@ -71,7 +71,7 @@ class Disturbance:
 
     def breakpoints(self, start: float, end: float) -> List[float]:
         """The starts strictly inside (start, end), farther than TIME_TOL from either end."""
-        return [s for s in self.starts if start + TIME_TOL < s < end - TIME_TOL]
+        return starts_inside(self.starts, start, end)
 
     def on_segment(self, start: float) -> Callable[[float], FloatArray]:
         """phi on a piece of time from `start` that holds no breakpoint: which joints are on is
@@ -91,6 +91,12 @@ class Disturbance:
         if self.kind == 'sine':
             raise ValueError('a sine disturbance is not constant on a segment')
         return self._zero if self.kind == 'none' else self._step_from(start)
+
+
+def starts_inside(starts: List[float], start: float, end: float) -> List[float]:
+    """The sorted `starts` strictly inside (start, end), farther than TIME_TOL from either end: a
+    start within TIME_TOL of a sample instant is at that instant, and splits nothing."""
+    return [s for s in starts if start + TIME_TOL < s < end - TIME_TOL]
 
 
 NO_DISTURBANCE = Disturbance('none', 0.0, 0.0)

@@ -16,7 +16,7 @@ from typing import Any, Dict, List, Optional, Tuple
 import numpy as np
 
 from .actuator import Actuator, saturate
-from .disturbance import NO_DISTURBANCE, TIME_TOL
+from .disturbance import NO_DISTURBANCE, TIME_TOL, starts_inside
 from .errors import SimulationError
 from .disturbance import Disturbance
 from .integration import ETDRK4, LowRankETDRK4
@@ -144,7 +144,7 @@ class FJEDRPlant:
 
     def breakpoints(self, start: float, end: float) -> List[float]:
         """The instants inside (start, end) where a disturbance starts, in order."""
-        return [s for s in self._starts if start + TIME_TOL < s < end - TIME_TOL]
+        return starts_inside(self._starts, start, end)
 
     def _constant_inputs(self, start: float, u: FloatArray) -> Tuple[FloatArray, FloatArray]:
         """For a piecewise-constant phi, on a piece from `start` without breakpoints: the applied
@@ -169,9 +169,9 @@ class FJEDRPlant:
     def net_armature_voltage(self, start: float, u: FloatArray) -> NetVoltage:
         """v - phi_armature on a piece of time from `start` without breakpoints, with u held:
         an array where it is constant there, else a function of time."""
-        command, armature = self.command_disturbance, self.armature_disturbance
         if self._constant_phi:
             return self._constant_inputs(start, u)[1]
+        command, armature = self.command_disturbance, self.armature_disturbance
         phi_command, phi_armature = command.on_segment(start), armature.on_segment(start)
         u_max = self.u_max
         return lambda tau: saturate(u - phi_command(tau), u_max) - phi_armature(tau)

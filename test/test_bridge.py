@@ -122,9 +122,59 @@ def test_the_board_stops_the_motor_when_the_bridge_stops_talking(ros, tmp_path, 
     if how == 'kill':        # nobody said stop: the watchdog did, 50 ms after the last duty frame
         assert events[-1]['cause'] == 'watchdog'
         assert 0.05 - 1e-6 <= events[-1]['t'] - last_command <= 0.05 + 0.003    # the board's 1 ms steps
-    else:                    # a clean shutdown says STOP at once
-        assert events[-1]['cause'] == 'stop'
-        assert events[-1]['t'] - last_command <= 0.05
+    else:                    # a clean shutdown says STOP itself, after the last duty frame
+        # Judged by the board's own event order, not by a wall-clock bound: a bridge stalled for
+        # 50 ms after SIGINT may see the watchdog first, and still must say STOP.
+        after = [e for e in events if e['t'] >= last_command][1:]
+        assert after[-1]['cause'] == 'stop', after
+        assert {e['cause'] for e in after} <= {'watchdog', 'stop'} and all(e['duty'] == [0] for e in after), after
+
+
+def test_the_board_is_stopped_when_the_run_reaches_its_duration(ros, tmp_path):
+    emulator = Emulator(tmp_path)
+    a = Answerer(ros, 5.0)
+    try:
+        with nodes(tmp_path, ('hardware_bridge', _bridge_args(emulator, duration=1.0))) as procs:
+            wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
+            log = procs[0].log_path
+            spin_until(ros, lambda: 'finished at t = 1 s' in log.read_text(), timeout=30, processes=procs)
+            # read before the node is stopped, whose own shutdown STOP would hide the one at the end
+            deadline = time.monotonic() + 5
+            while emulator.events()[-1]['cause'] != 'stop' and time.monotonic() < deadline:
+                time.sleep(0.05)
+            events = emulator.events()
+    finally:
+        emulator.stop()
+    commands = [i for i, e in enumerate(events) if e['cause'] == 'command']
+    assert events[commands[-1]]['duty'] == [_duty(5.0)]       # the run was driving when it ended
+    assert [e['cause'] for e in events[commands[-1] + 1:]] == ['stop'] and events[-1]['duty'] == [0]
+    assert '(101 samples' in log.read_text()
+
+
+def test_board_faults_are_counted_and_reported(ros, tmp_path):
+    emulator = Emulator(tmp_path, '--inject', 'amplifier@40', '--inject', 'wrong_duty@60')
+    a = Answerer(ros, 3.0)
+    try:
+        # command_timeout 0 and a 50 ms reply timeout: as in the line-fault test, only the injected
+        # faults may count
+        args = _bridge_args(emulator, command_timeout=0.0, reply_timeout=0.05)
+        with nodes(tmp_path, ('hardware_bridge', args)) as procs:
+            wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
+            spin_until(ros, lambda: len(a.states) > 100, processes=procs)
+            seen = len(a.diagnostics)
+            spin_until(ros, lambda: len(a.diagnostics) > seen, timeout=5, processes=procs)
+            values = a.values()
+            log = procs[0].log_path.read_text()
+    finally:
+        emulator.stop()
+    assert values['board_amplifier'] == '1'
+    assert values['duty_mismatches'] == '1'
+    assert a.diagnostics[-1].level in (1, b'\x01')
+    assert "board flags {'amplifier': 1}, duty mismatches 1" in a.diagnostics[-1].message
+    assert 'the board reports amplifier (1 so far)' in log
+    assert f'the board applies duty [{_duty(3.0) + 1}], the bridge sent [{_duty(3.0)}]' in log
+    commanded = [e['duty'] for e in emulator.events() if e['cause'] == 'command']
+    assert set(map(tuple, commanded[commanded.index([_duty(3.0)]):])) == {(_duty(3.0),)}  # nothing else sent
 
 
 @pytest.mark.parametrize('emulator_args', [('--inject', 'garbage@40', '--inject', 'partial@50', '--inject', 'bad_crc@60',

@@ -223,7 +223,8 @@ class HardwareBridge(ActuatorNode):
         faults = sum(counters.get(k, 0) for k in ('skipped_bytes', 'out_of_order', 'missed_replies',
                                                   'malformed_payloads'))
         if faults or self.device_flags or self.duty_mismatches:
-            problems.append(f'link faults: {faults} counted, board flags {dict(self.device_flags)}')
+            problems.append(f'link faults: {faults} counted, board flags {dict(self.device_flags)}, '
+                            f'duty mismatches {self.duty_mismatches}')
             level = max(level, DiagnosticStatus.WARN)
         values.update({'port': self.p['port'], 'connected': self.link is not None, 'reconnects': self.reconnects,
                        'missed_samples': self.missed_samples, 'duty_mismatches': self.duty_mismatches})

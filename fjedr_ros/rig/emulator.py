@@ -10,7 +10,9 @@ Until the first sample request the plant is held at its initial state (as a link
 support), so that an experiment through the emulator starts where the simulator's does.
 
 For tests and demonstrations: --inject KIND@N corrupts the N-th sample reply (garbage before it,
-a partial frame, a bad checksum, an old sequence number, or the reply sent twice); SIGUSR1 unplugs
+a partial frame, a bad checksum, an old sequence number, or the reply sent twice) or makes it
+report a board fault (`amplifier`: the amplifier's fault flag; `wrong_duty`: an echoed duty one
+count off the one applied, as a board whose PWM register was overwritten would); SIGUSR1 unplugs
 the board for --unplug-seconds (the port vanishes, then returns); --log writes every duty change
 (JSON lines: device time, duty, volts, cause), every duty frame included.
 """
@@ -29,7 +31,7 @@ from ..core.errors import ParameterError
 from . import protocol as proto
 from . import require_command_entry
 
-FAULTS = ('garbage', 'partial', 'bad_crc', 'old_seq', 'duplicate')
+FAULTS = ('garbage', 'partial', 'bad_crc', 'old_seq', 'duplicate', 'amplifier', 'wrong_duty')
 
 
 @dataclass(frozen=True)
@@ -173,8 +175,10 @@ class EmulatedBoard:
         motor, joint = self.counts_now()
         self.replies += 1
         fault = self.faults.pop(self.replies, None)
+        flags = self.flags | (proto.FLAG_AMPLIFIER if fault == 'amplifier' else 0)
+        echoed = self.duty + (1 if fault == 'wrong_duty' else 0)
         reply = proto.sample(proto.Sample(seq if fault != 'old_seq' else (seq - 1) & 0xFFFF, tuple(motor),
-                                          tuple(joint), tuple(self.duty), self.flags, int(self.t * 1e6)))
+                                          tuple(joint), tuple(int(d) for d in echoed), flags, int(self.t * 1e6)))
         self.flags = 0
         if fault == 'garbage':
             return bytes(self.rng.integers(0, 256, size=16, dtype=np.uint8)) + proto.SYNC + reply

@@ -22,6 +22,7 @@ from fjedr_ros.core.config import CONTROLLER_NODES, ExperimentConfig  # noqa: E4
 from fjedr_ros.core.builders import build_controller  # noqa: E402
 from fjedr_ros.core.sensing import Measurement  # noqa: E402
 from fjedr_ros.core.trajectory import Reference as CoreReference  # noqa: E402
+from fjedr_ros.messages import ns_from_time  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
 from fjedr_ros.nodes.actuator_node import VOLTAGE_COMMANDS  # noqa: E402
 
@@ -79,36 +80,61 @@ def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
     applied, sub_applied = _sub(ros, ActuatorState, common.ACTUATOR)
     command = ros.create_publisher(Float64, JOINT_TOPIC, common.DATA_QOS)
     wait_counts(ros, {JOINT_TOPIC: (1, 0)})
-    args = ros_args(SINGLE_LINK, node='plant_simulator', timing='realtime', duration=0.0, command_timeout=0.2)
+    timeout, h = 0.2, 0.01
+    args = ros_args(SINGLE_LINK, node='plant_simulator', timing='realtime', duration=0.0, command_timeout=timeout)
+
+    def volts():
+        return [m.applied[0] for m in sorted(applied, key=lambda m: ns_from_time(m.header.stamp))]
+
+    def zeros_after_last_nonzero():
+        v = volts()
+        nonzero = [i for i, x in enumerate(v) if x != 0.0]
+        return len(v) - 1 - nonzero[-1] if nonzero else 0
+
     with nodes(tmp_path, ('plant_simulator', args)) as procs:
         wait_counts(ros, {JOINT_TOPIC: (1, 1)}, processes=procs)
         wait_matched(ros, [sub_applied, command], processes=procs)
 
-        def send_for(seconds, volts):
+        def send_for(seconds, base):
+            # every command its own value, so that each sample says which command it applied
+            sent = []
             end = time.monotonic() + seconds
             while time.monotonic() < end:
-                command.publish(Float64(data=volts))
+                sent.append(base + 1e-3 * len(sent))
+                command.publish(Float64(data=sent[-1]))
                 rclpy.spin_once(ros, timeout_sec=0.01)
-        send_for(1.0, 4.0)
-        assert applied[-1].applied[0] == 4.0
-        stopped_at = len(applied)
-        spin_until(ros, lambda: len(applied) > stopped_at + 60, processes=procs)   # 0.6 s without commands
-        after = [m.applied[0] for m in applied[stopped_at:]]
-        zero_from = after.index(0.0)
-        assert zero_from <= 22                  # 0.2 s timeout at 10 ms samples, plus the tick in flight
-        assert all(v == 0.0 for v in after[zero_from:])
-        send_for(0.5, 3.0)
-        assert applied[-1].applied[0] == 3.0    # resumes with fresh commands
+            return sent
+        first = send_for(1.0, 4.0)
+        spin_until(ros, lambda: zeros_after_last_nonzero() >= 60, processes=procs)   # 0.6 s at 0 V
+        second = send_for(0.5, 3.0)
+        spin_until(ros, lambda: set(volts()) & set(second), processes=procs)          # resumes
+        # and times out again: every episode the log reports is then in the samples heard
+        spin_until(ros, lambda: zeros_after_last_nonzero() >= 30, processes=procs)
         log = procs[0].log_path.read_text()
+    v = volts()
+    assert set(v) <= {0.0, *first, *second}          # nothing but the commands sent, or 0 V
+    # Judged on the plant's samples, not on when this process stopped sending or heard of them: the
+    # last command of the first burst that the plant applied came at or before the sample k2 that
+    # first applied it; after that command the plant holds it for the timeout, then 0 V from sample
+    # kz on. Ticks are at least a period apart, so kz - k2 <= timeout / h + 1, plus two samples'
+    # margin for a tick of the plant's that was itself late.
+    resumed = next(i for i, x in enumerate(v) if x in second)
+    last = max(i for i, x in enumerate(v[:resumed]) if x != 0.0)
+    k2 = v.index(v[last])
+    kz = last + 1
+    assert v[k2 - 1] != v[last]
+    assert kz - k2 <= round(timeout / h) + 3, v[k2 - 1:kz + 1]
+    assert all(x == 0.0 for x in v[kz:resumed])
+    assert v[resumed - 1] == 0.0 and all(x in second for x in v[resumed:] if x != 0.0)
+    assert v[-1] == 0.0
     # Reported once per episode, not once per sample: before the first command came, and each time
-    # the commands stopped. That is once here, unless this process or the plant stalled for 0.2 s
-    # while sending (a real stale command on a loaded machine): every stop the samples show counts.
-    volts = [m.applied[0] for m in applied]
-    first = next(i for i, v in enumerate(volts) if v != 0.0)
-    stops = sum(1 for a, b in zip(volts[first:], volts[first + 1:]) if a != 0.0 and b == 0.0)
-    assert stops >= 1
+    # the commands stopped. That is twice here, unless this process stalled for 0.2 s while sending
+    # (a real stale command on a loaded machine): every stop the samples show counts.
+    nonzero_from = next(i for i, x in enumerate(v) if x != 0.0)
+    stops = sum(1 for a, b in zip(v[nonzero_from:], v[nonzero_from + 1:]) if a != 0.0 and b == 0.0)
+    assert stops >= 2
     assert log.count('no valid command for 0.2 s: holding 0 V') == 1 + stops
-    assert log.count('valid commands are back') == 1 + stops
+    assert log.count('valid commands are back') == stops     # the last episode lasts to the end
 
 
 def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):

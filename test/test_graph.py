@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import graph  # noqa: F401  (sets this run's ROS domain before rclpy starts)
-from conftest import REPO, SINGLE_LINK
+from conftest import REPO, SINGLE_LINK, TWO_LINK
 from graph import nodes, ros_args, spin_until, until_answered, wait_counts, wait_matched
 
 import rclpy  # noqa: E402  (pinned: a broken wheel fails the suite, never skips it)
@@ -119,15 +119,22 @@ def test_controller_answers_each_state_with_the_command_its_core_computes(ros, t
     np.testing.assert_allclose([m.command[0] for m in internal], expected[steps - len(got):], rtol=1e-12, atol=1e-12)
 
 
-@pytest.mark.parametrize('kind', ['dafc', 'fat'])
-def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, kind):
-    """The 30 s disturbed experiment through the five nodes: every sample equal to 1e-9."""
+# The voltage's bound: the controller's gains turn the round-off left in q (1e-14 rad on the single
+# link, 7e-13 rad on the arm) into volts: measured
+# 3e-12 V on the single link and 1.4e-9 V on the arm's saturated FAT loop.
+@pytest.mark.parametrize('params, kind, volts_tol', [(SINGLE_LINK, 'dafc', 1e-9), (SINGLE_LINK, 'fat', 1e-9),
+                                                     (TWO_LINK, 'fat', 1e-8)],
+                         ids=['single_link-dafc', 'single_link-fat', 'two_link-fat'])
+def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, volts_tol):
+    """The 30 s disturbed experiment through the five nodes: every sample of every joint equal to
+    1e-9 rad. The two-link arm is the case where the plant must wait for every joint's command."""
     override = tmp_path / 'disturbed.yaml'
     override.write_text('plant_simulator:\n  ros__parameters:\n    disturbance:\n      kind: step\n'
                         '    autostart: false\n')
-    files = [SINGLE_LINK, override]
+    files = [params, override]
     config = ExperimentConfig.from_files(files)
     batch, batch_indexes, _ = run_experiment(config, kind, 30.0)
+    n = batch.q.shape[1]
     truth, sub_truth = _collector(ros, JointState, common.GROUND_TRUTH)
     actuator, sub_act = _collector(ros, ActuatorState, common.ACTUATOR)
     from fjedr_msgs.msg import Indexes
@@ -150,14 +157,15 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, kind):
         by_stamp.setdefault(common.ns_from_time(m.header.stamp), m)
     stamps = sorted(by_stamp)
     assert stamps == [k * 10_000_000 for k in range(samples)]
-    q = np.array([by_stamp[s].position[0] for s in stamps])
-    v = np.array([m.applied[0] for m in actuator[:samples]])
+    q = np.array([by_stamp[s].position for s in stamps])
+    v = np.array([m.applied for m in actuator[:samples]])
+    assert q.shape == v.shape == (samples, n)
     assert [common.ns_from_time(m.header.stamp) for m in actuator[:samples]] == stamps   # in order
-    assert np.max(np.abs(q - batch.q[:, 0])) <= 1e-9
-    assert np.max(np.abs(v - batch.v[:, 0])) <= 1e-9
+    assert np.max(np.abs(q - batch.q)) <= 1e-9
+    assert np.max(np.abs(v - batch.v)) <= volts_tol
     final = indexes[-1]
     for key, values in batch_indexes.items():
-        assert getattr(final, key)[0] == pytest.approx(values[0], rel=1e-9, abs=1e-12)
+        np.testing.assert_allclose(getattr(final, key), values, rtol=1e-9, atol=1e-12, err_msg=key)
 
 
 def test_node_refuses_an_invalid_parameter_and_names_it(tmp_path):

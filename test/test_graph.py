@@ -1,6 +1,7 @@
 """Topic-level integration tests: real node processes, checked through topics with rclpy."""
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -27,9 +28,9 @@ from fjedr_ros.core.trajectory import Reference as CoreReference  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
 
 
-def _collector(node, msg_type, topic):
+def _collector(node, msg_type, topic, qos=common.DATA_QOS):
     received = []
-    sub = node.create_subscription(msg_type, topic, received.append, common.DATA_QOS)
+    sub = node.create_subscription(msg_type, topic, received.append, qos)
     return received, sub
 
 
@@ -166,6 +167,146 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, 
     final = indexes[-1]
     for key, values in batch_indexes.items():
         np.testing.assert_allclose(getattr(final, key), values, rtol=1e-9, atol=1e-12, err_msg=key)
+
+
+def _real_time_plant(tmp_path, params, duration, **extra):
+    override = tmp_path / 'realtime.yaml'
+    lines = ''.join(f'    {k}: {v}\n' for k, v in {'timing': 'realtime', 'autostart': 'false', 'duration': duration,
+                                                      'command_timeout': 1.0, **extra}.items())
+    override.write_text('plant_simulator:\n  ros__parameters:\n' + lines)
+    return [params, override]
+
+
+def _by_stamp(messages, h_ns):
+    """Sample index -> the first message with that stamp (a sample is published once in real time)."""
+    out = {}
+    for m in messages:
+        out.setdefault(common.ns_from_time(m.header.stamp) // h_ns, m)
+    return out
+
+
+def _answered_by(applied, answers):
+    """For each sample, which sample's answer the plant applied (None: none yet, 0 V).
+
+    Every answer differs, so a value names its sample. In real time the plant applies at each tick
+    the latest command it has (a zero-order hold, as an amplifier does), so this index may lag the
+    sample, never lead it, and never goes back."""
+    index = {value: j for j, value in enumerate(answers)}
+    answer = [index.get(v) if v != 0.0 or 0.0 in index else None for v in applied]
+    assert all(a is not None or v == 0.0 for a, v in zip(answer, applied)), 'a voltage nobody sent'
+    known = [a for a in answer if a is not None]
+    assert all(a <= k for k, a in enumerate(answer) if a is not None), answer
+    assert known == sorted(known), answer
+    return answer
+
+
+def _late_count(answer):
+    """The samples at whose tick no fresh command had come: the plant's `late` count."""
+    return sum(1 for k, a in enumerate(answer) if a is None or (k > 0 and a == answer[k - 1]))
+
+
+def test_a_late_command_in_real_time_is_counted_and_the_previous_one_held(ros, tmp_path):
+    """The test as the controller: each sample k gets its own command 2 V + k mV, and every 20th is
+    withheld until the next sample has come (late, by construction): the previous command is held
+    for it, and the plant counts every sample whose tick found no fresh command."""
+    files = _real_time_plant(tmp_path, SINGLE_LINK, 2.0)
+    h_ns = 10_000_000
+    actuator, sub_act = _collector(ros, ActuatorState, common.ACTUATOR)
+    command = ros.create_publisher(Float64, common.voltage_command_topic('joint1'), common.DATA_QOS)
+    withheld = []
+
+    def own(k):
+        return 2.0 + 1e-3 * k
+
+    def on_state(msg):
+        k = common.ns_from_time(msg.header.stamp) // h_ns
+        if withheld and withheld[-1] == k - 1:
+            command.publish(Float64(data=own(k - 1)))      # the late answer, after sample k came
+        if k % 20 == 10:
+            withheld.append(k)
+        else:
+            command.publish(Float64(data=own(k)))
+    states = ros.create_subscription(JointState, common.JOINT_STATES, on_state, common.DATA_QOS)
+    from std_msgs.msg import Empty
+    start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
+    with nodes(tmp_path, ('plant_simulator', ros_args(*files))) as procs:
+        wait_matched(ros, [sub_act, command, states, start], processes=procs)
+        spin_until(ros, lambda: start.publish(Empty()) or actuator, processes=procs)
+        log = procs[0].log_path
+        spin_until(ros, lambda: 'finished at t = 2 s' in log.read_text(), timeout=60, processes=procs)
+        spin_until(ros, lambda: 200 in _by_stamp(actuator, h_ns), timeout=10, processes=procs)
+        text = log.read_text()
+    applied = {k: m.applied[0] for k, m in _by_stamp(actuator, h_ns).items()}
+    assert sorted(applied) == list(range(201))
+    late = re.search(r'\(201 samples, (\d+) late', text)
+    assert late, text[-2000:]
+    answer = _answered_by([applied[k] for k in range(201)], [own(k) for k in range(201)])
+    assert all(answer[k] != k for k in withheld if k < 200)         # withheld: never its own
+    assert int(late.group(1)) == _late_count(answer)
+
+
+def test_a_real_time_run_is_the_lockstep_run_with_its_late_commands_held(ros, tmp_path):
+    """FAT, 3 s with the step at 1 s, in real time: equal (1e-9 rad) to the core's closed loop in
+    which each sample applies the answer the plant had at its tick (its own, or an earlier one when
+    the answer came late). That is the whole of the deviation from lock-step: with every answer in
+    time the run is the lock-step one."""
+    files = _real_time_plant(tmp_path, SINGLE_LINK, 3.0, **{'disturbance.kind': 'step', 'disturbance.time': '[1.0]'})
+    config = ExperimentConfig.from_files(files)
+    h_ns, steps = 10_000_000, 300
+    # transient-local, as the recorder: a writer that matches this reader late still delivers
+    truth, sub_truth = _collector(ros, JointState, common.GROUND_TRUTH, common.DURABLE_QOS)
+    actuator, sub_act = _collector(ros, ActuatorState, common.ACTUATOR, common.DURABLE_QOS)
+    internal, sub_state = _collector(ros, ControllerState, '/fat_controller/state', common.DURABLE_QOS)
+    from std_msgs.msg import Empty
+    start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
+    specs = [('plant_simulator', ros_args(*files)), ('trajectory_generator', ros_args(*files, sim_time=True)),
+             ('fat_controller', ros_args(*files, sim_time=True))]
+    with nodes(tmp_path, *specs) as procs:
+        wait_matched(ros, [sub_truth, sub_act, sub_state, start], processes=procs)
+        wait_counts(ros, {common.JOINT_STATES: (1, 1), common.REFERENCE: (1, 1)}, processes=procs)
+        spin_until(ros, lambda: start.publish(Empty()) or truth, processes=procs)
+        log = procs[0].log_path
+        spin_until(ros, lambda: 'finished at t = 3 s' in log.read_text(), timeout=60, processes=procs)
+        spin_until(ros, lambda: steps in _by_stamp(actuator, h_ns) and steps - 1 in _by_stamp(internal, h_ns),
+                   timeout=10, processes=procs)
+        text = log.read_text()
+    act, ctrl, q = (_by_stamp(m, h_ns) for m in (actuator, internal, truth))
+    assert sorted(act) == sorted(q) == list(range(steps + 1))
+    assert all(k in ctrl for k in range(steps)), sorted(set(range(steps)) - set(ctrl))
+    answer = _answered_by([act[k].command[0] for k in range(steps)], [ctrl[k].command[0] for k in range(steps)])
+    count = int(re.search(r'\((\d+) samples, (\d+) late', text).group(2))
+    assert count == _late_count(answer), (count, answer)
+
+    from fjedr_ros.core.builders import build_plant, build_sensor, build_trajectory
+    from fjedr_ros.core.config import PLANT_NODE, TRAJECTORY_NODE
+    from fjedr_ros.core.simulation import simulate
+    plant_p = config.nodes[PLANT_NODE]
+    trajectory = build_trajectory(config.nodes[TRAJECTORY_NODE])
+    inner = build_controller('fat', config.nodes[CONTROLLER_NODES['fat']], trajectory)
+
+    class AsThePlantApplied:
+        """The controller as the plant saw it: at sample k, the answer to sample answer[k]."""
+        def __init__(self):
+            self.answers = []
+
+        def reset(self):
+            inner.reset()
+
+        def step(self, t, dt, reference, measurement):
+            self.answers.append(inner.step(t, dt, reference, measurement))
+            j = answer[len(self.answers) - 1] if len(self.answers) <= steps else steps
+            return self.answers[j] if j is not None else np.zeros(1)
+
+        def __getattr__(self, name):
+            return getattr(inner, name)
+    replay = simulate(build_plant(plant_p), AsThePlantApplied(), trajectory, build_sensor(plant_p), 3.0,
+                      plant_p['sample_period'], np.asarray(plant_p['initial.positions'], dtype=float),
+                      plant_p['initial.hold_current'])
+    graph_q = np.array([q[k].position[0] for k in range(steps + 1)])
+    assert np.max(np.abs(graph_q - replay.q[:, 0])) <= 1e-9
+    if answer == list(range(steps)):     # every answer in time: the real-time run is the lock-step one
+        lockstep, _, _ = run_experiment(config, 'fat', 3.0)
+        assert np.max(np.abs(graph_q - lockstep.q[:, 0])) <= 1e-9
 
 
 def test_node_refuses_an_invalid_parameter_and_names_it(tmp_path):

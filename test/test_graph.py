@@ -167,6 +167,7 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, 
     final = indexes[-1]
     for key, values in batch_indexes.items():
         np.testing.assert_allclose(getattr(final, key), values, rtol=1e-9, atol=1e-12, err_msg=key)
+    assert all('spinning in EventsExecutor' in p.log_path.read_text() for p in procs)   # the default
 
 
 def _real_time_plant(tmp_path, params, duration, **extra):
@@ -307,6 +308,51 @@ def test_a_real_time_run_is_the_lockstep_run_with_its_late_commands_held(ros, tm
     if answer == list(range(steps)):     # every answer in time: the real-time run is the lock-step one
         lockstep, _, _ = run_experiment(config, 'fat', 3.0)
         assert np.max(np.abs(graph_q - lockstep.q[:, 0])) <= 1e-9
+
+
+def test_FJEDR_EXECUTOR_single_runs_the_graph_on_the_single_threaded_executor(ros, tmp_path, monkeypatch):
+    """The other executor path: the same lock-step run (2 s, FAT) equal to the batch simulator."""
+    monkeypatch.setenv('FJEDR_EXECUTOR', 'single')
+    override = tmp_path / 'short.yaml'
+    override.write_text('plant_simulator:\n  ros__parameters:\n    autostart: false\n    duration: 2.0\n')
+    files = [SINGLE_LINK, override]
+    batch, _, _ = run_experiment(ExperimentConfig.from_files(files), 'fat', 2.0)
+    truth, sub_truth = _collector(ros, JointState, common.GROUND_TRUTH)
+    from std_msgs.msg import Empty
+    start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
+    specs = [('plant_simulator', ros_args(*files)), ('trajectory_generator', ros_args(*files, sim_time=True)),
+             ('fat_controller', ros_args(*files, sim_time=True))]
+    with nodes(tmp_path, *specs) as procs:
+        wait_matched(ros, [sub_truth, start], processes=procs)
+        wait_counts(ros, {common.JOINT_STATES: (1, 1), common.REFERENCE: (1, 1)}, processes=procs)
+        spin_until(ros, lambda: start.publish(Empty()) or truth, processes=procs)
+        spin_until(ros, lambda: 200 in _by_stamp(truth, 10_000_000), timeout=60, processes=procs)
+    q = _by_stamp(truth, 10_000_000)
+    assert sorted(q) == list(range(201))
+    assert max(abs(q[k].position[0] - batch.q[k, 0]) for k in q) <= 1e-9
+    for p in procs:
+        assert 'spinning in SingleThreadedExecutor' in p.log_path.read_text(), p.name
+
+
+def test_an_unknown_FJEDR_EXECUTOR_is_refused_naming_it(tmp_path):
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.nodes.trajectory_generator', *ros_args(SINGLE_LINK)],
+                       capture_output=True, text=True, timeout=60, env={**os.environ, 'FJEDR_EXECUTOR': 'multi'})
+    assert p.returncode == 2
+    assert "environment variable FJEDR_EXECUTOR is 'multi': give one of events, single" in p.stderr
+
+
+@pytest.mark.parametrize('override, timing', [('timing:=realtime', 'lockstep'),
+                                              ('plant_simulator:timing:=realtime', 'realtime')],
+                         ids=['unqualified-loses-to-the-file', 'node-qualified-wins'])
+def test_a_nodes_entry_in_a_file_beats_an_unqualified_p(tmp_path, override, timing):
+    """README: rcl gives node-specific values precedence over wildcard ones, whatever their order."""
+    args = [*ros_args(SINGLE_LINK), '-p', override, '-p', 'plant_simulator:autostart:=false']
+    with nodes(tmp_path, ('plant_simulator', args)) as procs:
+        deadline = time.monotonic() + 30
+        while 'joint(s), ' not in procs[0].log_path.read_text():
+            assert time.monotonic() < deadline and procs[0].process.poll() is None, procs[0].log_tail()
+            time.sleep(0.05)
+    assert f'1 joint(s), {timing}, h = 0.01 s' in procs[0].log_path.read_text()
 
 
 def test_node_refuses_an_invalid_parameter_and_names_it(tmp_path):

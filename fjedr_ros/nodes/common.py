@@ -141,11 +141,22 @@ def finite_vector(values, n):
     return out if all(math.isfinite(x) for x in out) else None
 
 
-def make_executor():
+EXECUTORS = ('events', 'single')
+
+
+def executor_kind():
+    """FJEDR_EXECUTOR (events, the default, or single); ValueError naming it otherwise."""
+    text = os.environ.get('FJEDR_EXECUTOR', '').strip() or 'events'
+    if text not in EXECUTORS:
+        raise ValueError(f"environment variable FJEDR_EXECUTOR is '{text}': give one of {', '.join(EXECUTORS)}")
+    return text
+
+
+def make_executor(kind='events'):
     """rclpy's EventsExecutor (experimental in Jazzy, C++): it halves the CPU each message costs a
     node against the SingleThreadedExecutor, which FJEDR_EXECUTOR=single brings back
     (docs/lockstep_graph.md has both, measured)."""
-    if os.environ.get('FJEDR_EXECUTOR', 'events') != 'single':
+    if kind != 'single':
         try:
             from rclpy.experimental import EventsExecutor
         except ImportError:   # an rclpy older than the pinned Jazzy 7.1.6 may lack it
@@ -208,6 +219,7 @@ def run_nodes(makers, args=None):
     """
     try:
         timeout = delivery_timeout()
+        kind = executor_kind()
     except ValueError as exc:
         print(f'{", ".join(name for name, _ in makers)}: refusing to start: {exc}', file=sys.stderr, flush=True)
         return 2
@@ -219,7 +231,7 @@ def run_nodes(makers, args=None):
     status = 0
     executor = None
     try:
-        executor = make_executor()
+        executor = make_executor(kind)
         for name, make_node in makers:
             try:
                 node = make_node()
@@ -229,6 +241,7 @@ def run_nodes(makers, args=None):
                 break
             nodes.append(node)
             executor.add_node(node)
+            node.get_logger().info(f'spinning in {type(executor).__name__}')
         while not stop and status == 0:
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,5 +1,6 @@
 """hardware_bridge through the device emulator, at topic level: the port vanishing and coming back,
 faults on the line, the board's watchdog, bad parameters, and the paper's experiment end to end."""
+
 import json
 import re
 import signal
@@ -24,7 +25,7 @@ from fjedr_ros.core.simulation import run_experiment  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
 
 BRIDGE = 'hardware_bridge'
-FULL_SCALE = 10000     # rig_emulator.yaml
+FULL_SCALE = 10000  # rig_emulator.yaml
 AMPLIFIER_VOLTS = 12.0
 
 
@@ -34,10 +35,16 @@ class Answerer:
     def __init__(self, ros, volts):
         self.on, self.volts = True, volts
         self.states, self.actuator, self.diagnostics = [], [], []
-        self.pub = ros.create_publisher(Float64, common.voltage_command_topic('joint1'), common.DATA_QOS)
-        self.subs = [ros.create_subscription(JointState, common.JOINT_STATES, self._state, common.DATA_QOS),
-                     ros.create_subscription(ActuatorState, common.ACTUATOR, self.actuator.append, common.DATA_QOS),
-                     ros.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 10)]
+        self.pub = ros.create_publisher(
+            Float64, common.voltage_command_topic('joint1'), common.DATA_QOS
+        )
+        self.subs = [
+            ros.create_subscription(JointState, common.JOINT_STATES, self._state, common.DATA_QOS),
+            ros.create_subscription(
+                ActuatorState, common.ACTUATOR, self.actuator.append, common.DATA_QOS
+            ),
+            ros.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 10),
+        ]
 
     def _state(self, msg):
         self.states.append(msg)
@@ -62,44 +69,58 @@ def _duty(volts):
     return round(volts / AMPLIFIER_VOLTS * FULL_SCALE)
 
 
-def test_the_port_vanishing_holds_zero_volts_and_recovers_with_zero_until_a_fresh_command(ros, tmp_path):
+def test_the_port_vanishing_holds_zero_volts_and_recovers_with_zero_until_a_fresh_command(
+    ros, tmp_path
+):
     emulator = Emulator(tmp_path, '--unplug-seconds', '1.0')
     a = Answerer(ros, 4.0)
     try:
         # command_timeout 0 (never): what keeps zero volts after the reconnect is the bridge's
         # rule "fresh command first", not the stale-command timeout
-        with nodes(tmp_path, ('hardware_bridge', _bridge_args(emulator, command_timeout=0.0))) as procs:
+        with nodes(
+            tmp_path, ('hardware_bridge', _bridge_args(emulator, command_timeout=0.0))
+        ) as procs:
             wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
             spin_until(ros, lambda: len(a.states) > 50, processes=procs)
-            a.on = False                                   # the controller goes quiet, then the port goes
+            a.on = False  # the controller goes quiet, then the port goes
             emulator.proc.send_signal(signal.SIGUSR1)
-            spin_until(ros, lambda: a.values().get('connected') == 'False', timeout=5, processes=procs)
+            spin_until(
+                ros, lambda: a.values().get('connected') == 'False', timeout=5, processes=procs
+            )
             lost = a.diagnostics[-1]
-            spin_until(ros, lambda: a.values().get('reconnects') == '1', timeout=10, processes=procs)
+            spin_until(
+                ros, lambda: a.values().get('reconnects') == '1', timeout=10, processes=procs
+            )
             back = len(a.states)
-            spin_until(ros, lambda: len(a.states) > back + 30, processes=procs)   # sampling, nobody answering
+            spin_until(
+                ros, lambda: len(a.states) > back + 30, processes=procs
+            )  # sampling, nobody answering
             a.on = True
             resumed = len(a.actuator)
-            spin_until(ros, lambda: any(m.applied[0] > 0 for m in a.actuator[resumed:]), processes=procs)
+            spin_until(
+                ros, lambda: any(m.applied[0] > 0 for m in a.actuator[resumed:]), processes=procs
+            )
             log = procs[0].log_path.read_text()
     finally:
         emulator.stop()
-    assert lost.level in (2, b'\x02') and 'board not connected' in lost.message        # ERROR, named
+    assert lost.level in (2, b'\x02') and 'board not connected' in lost.message  # ERROR, named
     assert 'lost the board' in log and 'the board is back' in log
     events = emulator.events()
     causes = [e['cause'] for e in events]
     unplugged = causes.index('unplugged')
-    assert events[unplugged]['duty'] == [_duty(4.0)]          # the held command, until ...
+    assert events[unplugged]['duty'] == [_duty(4.0)]  # the held command, until ...
     trip = events[unplugged + 1]
     assert trip['cause'] == 'watchdog' and trip['duty'] == [0]
-    assert trip['t'] - events[unplugged]['t'] <= 0.05 + 0.003   # ... the board's 50 ms watchdog
+    assert trip['t'] - events[unplugged]['t'] <= 0.05 + 0.003  # ... the board's 50 ms watchdog
     plugged = causes.index('plugged')
-    after = events[plugged + 1:]
+    after = events[plugged + 1 :]
     first_nonzero = next(i for i, e in enumerate(after) if e['duty'] != [0])
     assert after[0]['cause'] == 'hello' and first_nonzero >= 1
     # zero until the test answered again: the first nonzero duty is 4 V, after the resumption
     assert after[first_nonzero]['duty'] == [_duty(4.0)]
-    zero_samples = [m for m in a.actuator[:resumed] if m.header.stamp.sec * 1e9 + m.header.stamp.nanosec > 0][-20:]
+    zero_samples = [
+        m for m in a.actuator[:resumed] if m.header.stamp.sec * 1e9 + m.header.stamp.nanosec > 0
+    ][-20:]
     assert len(zero_samples) == 20 and all(list(m.applied) == [0.0] for m in zero_samples)
 
 
@@ -110,7 +131,9 @@ def test_the_board_stops_the_motor_when_the_bridge_stops_talking(ros, tmp_path, 
     try:
         with nodes(tmp_path, ('hardware_bridge', _bridge_args(emulator))) as procs:
             wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
-            spin_until(ros, lambda: any(list(m.applied) == [6.0] for m in a.actuator), processes=procs)
+            spin_until(
+                ros, lambda: any(list(m.applied) == [6.0] for m in a.actuator), processes=procs
+            )
             procs[0].process.send_signal(signal.SIGKILL if how == 'kill' else signal.SIGINT)
             procs[0].process.wait(10)
             time.sleep(0.3)
@@ -119,15 +142,19 @@ def test_the_board_stops_the_motor_when_the_bridge_stops_talking(ros, tmp_path, 
     events = emulator.events()
     last_command = max(e['t'] for e in events if e['cause'] == 'command')
     assert events[-1]['duty'] == [0]
-    if how == 'kill':        # nobody said stop: the watchdog did, 50 ms after the last duty frame
+    if how == 'kill':  # nobody said stop: the watchdog did, 50 ms after the last duty frame
         assert events[-1]['cause'] == 'watchdog'
-        assert 0.05 - 1e-6 <= events[-1]['t'] - last_command <= 0.05 + 0.003    # the board's 1 ms steps
-    else:                    # a clean shutdown says STOP itself, after the last duty frame
+        assert (
+            0.05 - 1e-6 <= events[-1]['t'] - last_command <= 0.05 + 0.003
+        )  # the board's 1 ms steps
+    else:  # a clean shutdown says STOP itself, after the last duty frame
         # Judged by the board's own event order, not by a wall-clock bound: a bridge stalled for
         # 50 ms after SIGINT may see the watchdog first, and still must say STOP.
         after = [e for e in events if e['t'] >= last_command][1:]
         assert after[-1]['cause'] == 'stop', after
-        assert {e['cause'] for e in after} <= {'watchdog', 'stop'} and all(e['duty'] == [0] for e in after), after
+        assert {e['cause'] for e in after} <= {'watchdog', 'stop'} and all(
+            e['duty'] == [0] for e in after
+        ), after
 
 
 def test_the_board_is_stopped_when_the_run_reaches_its_duration(ros, tmp_path):
@@ -137,8 +164,10 @@ def test_the_board_is_stopped_when_the_run_reaches_its_duration(ros, tmp_path):
         with nodes(tmp_path, ('hardware_bridge', _bridge_args(emulator, duration=1.0))) as procs:
             wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
             log = procs[0].log_path
-            spin_until(ros, lambda: 'finished at t = 1 s' in log.read_text(), timeout=30, processes=procs)
-            # read before the node is stopped, whose own shutdown STOP would hide the one at the end
+            spin_until(
+                ros, lambda: 'finished at t = 1 s' in log.read_text(), timeout=30, processes=procs
+            )
+            # read before the node is stopped: its own shutdown STOP would hide the one at the end
             deadline = time.monotonic() + 5
             while emulator.events()[-1]['cause'] != 'stop' and time.monotonic() < deadline:
                 time.sleep(0.05)
@@ -146,8 +175,10 @@ def test_the_board_is_stopped_when_the_run_reaches_its_duration(ros, tmp_path):
     finally:
         emulator.stop()
     commands = [i for i, e in enumerate(events) if e['cause'] == 'command']
-    assert events[commands[-1]]['duty'] == [_duty(5.0)]       # the run was driving when it ended
-    assert [e['cause'] for e in events[commands[-1] + 1:]] == ['stop'] and events[-1]['duty'] == [0]
+    assert events[commands[-1]]['duty'] == [_duty(5.0)]  # the run was driving when it ended
+    assert [e['cause'] for e in events[commands[-1] + 1 :]] == ['stop'] and events[-1]['duty'] == [
+        0
+    ]
     assert '(101 samples' in log.read_text()
 
 
@@ -174,17 +205,34 @@ def test_board_faults_are_counted_and_reported(ros, tmp_path):
     assert 'the board reports amplifier (1 so far)' in log
     assert f'the board applies duty [{_duty(3.0) + 1}], the bridge sent [{_duty(3.0)}]' in log
     commanded = [e['duty'] for e in emulator.events() if e['cause'] == 'command']
-    assert set(map(tuple, commanded[commanded.index([_duty(3.0)]):])) == {(_duty(3.0),)}  # nothing else sent
+    assert set(map(tuple, commanded[commanded.index([_duty(3.0)]) :])) == {
+        (_duty(3.0),)
+    }  # nothing else sent
 
 
-@pytest.mark.parametrize('emulator_args', [('--inject', 'garbage@40', '--inject', 'partial@50', '--inject', 'bad_crc@60',
-                                            '--inject', 'old_seq@70', '--inject', 'duplicate@80')])
+@pytest.mark.parametrize(
+    'emulator_args',
+    [
+        (
+            '--inject',
+            'garbage@40',
+            '--inject',
+            'partial@50',
+            '--inject',
+            'bad_crc@60',
+            '--inject',
+            'old_seq@70',
+            '--inject',
+            'duplicate@80',
+        )
+    ],
+)
 def test_line_faults_are_counted_reported_and_never_a_wrong_voltage(ros, tmp_path, emulator_args):
     emulator = Emulator(tmp_path, *emulator_args)
     a = Answerer(ros, 3.0)
     try:
-        # command_timeout 0 (never): a test process slow to answer for 50 ms would otherwise see the
-        # stale-command zero (test_safety's subject), and every duty frame must be the one
+        # command_timeout 0 (never): a test process slow to answer for 50 ms would otherwise see
+        # the stale-command zero (test_safety's subject), and every duty frame must be the one
         # commanded. reply_timeout 50 ms, not the rig's 4 ms: on a loaded machine a stall of a few
         # ms would make a late reply one more out-of-order frame; only the injected faults count
         args = _bridge_args(emulator, command_timeout=0.0, reply_timeout=0.05)
@@ -194,29 +242,42 @@ def test_line_faults_are_counted_reported_and_never_a_wrong_voltage(ros, tmp_pat
             seen = len(a.diagnostics)
             spin_until(ros, lambda: len(a.diagnostics) > seen, timeout=5, processes=procs)
             values = a.values()
-            assert procs[0].process.poll() is None                  # no crash
+            assert procs[0].process.poll() is None  # no crash
     finally:
         emulator.stop()
     assert int(values['link_bad_checksums']) >= 1
-    assert int(values['link_out_of_order']) == 2                  # the old sequence number and the duplicate
+    assert int(values['link_out_of_order']) == 2  # the old sequence number and the duplicate
     assert int(values['link_skipped_bytes']) >= 16
-    assert int(values['missed_samples']) >= 3                     # partial, bad checksum, old sequence number
+    assert int(values['missed_samples']) >= 3  # partial, bad checksum, old sequence number
     assert a.diagnostics[-1].level in (1, b'\x01') and 'link faults' in a.diagnostics[-1].message
     assert {tuple(m.applied) for m in a.actuator} <= {(0.0,), (3.0,)}
     commanded = [e['duty'] for e in emulator.events() if e['cause'] == 'command']
-    first = commanded.index([_duty(3.0)])       # zero volts before the first valid command, then:
-    assert set(map(tuple, commanded[:first])) <= {(0,)}     # (while the graph was connecting)
-    assert set(map(tuple, commanded[first:])) == {(_duty(3.0),)}   # every duty frame the one commanded
+    first = commanded.index([_duty(3.0)])  # zero volts before the first valid command, then:
+    assert set(map(tuple, commanded[:first])) <= {(0,)}  # (while the graph was connecting)
+    assert set(map(tuple, commanded[first:])) == {
+        (_duty(3.0),)
+    }  # every duty frame the one commanded
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in a.states]
-    assert stamps == sorted(set(stamps))                          # each sample once, in order
+    assert stamps == sorted(set(stamps))  # each sample once, in order
 
 
 def test_the_bridge_refuses_to_start_on_a_bad_calibration(tmp_path):
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.nodes.hardware_bridge',
-                        *ros_args(*RIG_FILES, node=BRIDGE, **{'calibration.voltage_direction': '[0.0]'})],
-                       capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.nodes.hardware_bridge',
+            *ros_args(*RIG_FILES, node=BRIDGE, **{'calibration.voltage_direction': '[0.0]'}),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 2
-    assert "'hardware_bridge.calibration.voltage_direction[0]' must be +1.0 or -1.0, not 0" in p.stderr
+    assert (
+        "'hardware_bridge.calibration.voltage_direction[0]' must be +1.0 or -1.0, not 0"
+        in p.stderr
+    )
 
 
 def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path):
@@ -231,18 +292,35 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
     the scheduling of two cores and still fails on a real fault: a calibration off by tens of
     counts, samples lost every period, a wrong sign."""
     out = tmp_path / 'run'
-    launcher = subprocess.Popen([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--rig', 'emulator', '--scenario',
-                                 'disturbance', '--out', str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                                text=True)
+    launcher = subprocess.Popen(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--json',
+            '--rig',
+            'emulator',
+            '--scenario',
+            'disturbance',
+            '--out',
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
         stdout, stderr = launcher.communicate(timeout=300)
     except subprocess.TimeoutExpired:
-        launcher.send_signal(signal.SIGINT)       # it stops its nodes, which must not outlive the test
+        launcher.send_signal(signal.SIGINT)  # it stops its nodes, which must not outlive the test
         launcher.communicate(timeout=60)
         raise
     assert launcher.returncode == 0, stderr[-3000:]
     got = json.loads(stdout.strip().splitlines()[-1])['results']['disturbance']
-    for controller in ('fat', 'dafc'):            # a healthy link: the comparison is of the loop, not of faults
+    for controller in (
+        'fat',
+        'dafc',
+    ):  # a healthy link: the comparison is of the loop, not of faults
         log = (out / 'logs' / f'disturbance_{controller}' / 'hardware_bridge.log').read_text()
         finished = re.search(r'finished at t = 30 s \(3001 samples, (\d+) missed', log)
         assert finished, log[-2000:]
@@ -258,14 +336,31 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
         _, expected, _ = run_experiment(config, controller, 30.0)
         for index in ('max_abs_e', 'rms_e'):
             rel = tolerance.get((controller, index), 0.05)
-            assert got[controller][index][0] == pytest.approx(expected[index][0], rel=rel), (controller, index)
-    r = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.report', '--json', *sorted(str(b) for b in (out / 'bags').iterdir()),
-                        '--out', str(out)], capture_output=True, text=True, timeout=120)
+            assert got[controller][index][0] == pytest.approx(expected[index][0], rel=rel), (
+                controller,
+                index,
+            )
+    r = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.report',
+            '--json',
+            *sorted(str(b) for b in (out / 'bags').iterdir()),
+            '--out',
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     runs = json.loads(r.stdout.strip().splitlines()[-1])['runs']
-    for run in runs:    # the report, from the bags, agrees with the metrics node of the run
+    for run in runs:  # the report, from the bags, agrees with the metrics node of the run
         for index in ('max_abs_e', 'rms_e', 'iae'):
-            assert run['indexes'][index][0] == pytest.approx(run['metrics_node'][index][0], rel=1e-9)
+            assert run['indexes'][index][0] == pytest.approx(
+                run['metrics_node'][index][0], rel=1e-9
+            )
     assert (out / 'table1.md').is_file() and len(list(out.glob('*.png'))) >= 4
 
 
@@ -276,10 +371,36 @@ def test_a_rig_run_whose_board_is_absent_fails_naming_the_port(tmp_path):
     override = tmp_path / 'port.yaml'
     override.write_text(f'hardware_bridge:\n  ros__parameters:\n    port: {absent}\n')
     started = time.monotonic()
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--rig', 'serial', '--controller', 'fat',
-                        '--scenario', 'nominal', '--duration', '2', '--no-record', '--out', str(tmp_path / 'run'),
-                        '--params', str(RIG_FILES[0]), '--params', str(RIG_FILES[1]), '--params', str(override)],
-                       capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--json',
+            '--rig',
+            'serial',
+            '--controller',
+            'fat',
+            '--scenario',
+            'nominal',
+            '--duration',
+            '2',
+            '--no-record',
+            '--out',
+            str(tmp_path / 'run'),
+            '--params',
+            str(RIG_FILES[0]),
+            '--params',
+            str(RIG_FILES[1]),
+            '--params',
+            str(override),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 1, p.stderr[-2000:]
-    assert f'hardware_bridge says: board not connected (cannot open the board on {absent}' in p.stderr
+    assert (
+        f'hardware_bridge says: board not connected (cannot open the board on {absent}' in p.stderr
+    )
     assert time.monotonic() - started < 60

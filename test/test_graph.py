@@ -1,4 +1,5 @@
 """Topic-level integration tests: real node processes, checked through topics with rclpy."""
+
 import math
 import os
 import re
@@ -38,13 +39,19 @@ def test_plant_turns_a_20_V_command_into_12_V_applied(ros, tmp_path):
     applied, sub_applied = _collector(ros, Float64, common.applied_voltage_topic('joint1'))
     actuator, sub_act = _collector(ros, ActuatorState, common.ACTUATOR)
     states, sub_states = _collector(ros, JointState, common.JOINT_STATES)
-    command = ros.create_publisher(Float64, common.voltage_command_topic('joint1'), common.DATA_QOS)
+    command = ros.create_publisher(
+        Float64, common.voltage_command_topic('joint1'), common.DATA_QOS
+    )
     topic = common.voltage_command_topic('joint1')
     wait_counts(ros, {topic: (1, 0)})
-    with nodes(tmp_path, ('plant_simulator', ros_args(SINGLE_LINK, node='plant_simulator', duration=0.05))) as procs:
+    with nodes(
+        tmp_path, ('plant_simulator', ros_args(SINGLE_LINK, node='plant_simulator', duration=0.05))
+    ) as procs:
         wait_counts(ros, {topic: (1, 1)}, processes=procs)
         wait_matched(ros, [sub_applied, sub_act, sub_states, command], processes=procs)
-        spin_until(ros, lambda: states, processes=procs)     # sample 0 (published again until answered)
+        spin_until(
+            ros, lambda: states, processes=procs
+        )  # sample 0 (published again until answered)
         command.publish(Float64(data=20.0))
         spin_until(ros, lambda: actuator and applied, processes=procs)
     assert applied[0].data == 12.0
@@ -65,12 +72,22 @@ def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
             clock.publish(Clock(clock=common.time_from_ns(ns)))
         # each clock's own stamp, and from the second clock on one interval ahead as well; the
         # last clock comes twice (a plant re-announcing a sample): its reference goes out again
-        expected = [0, 10_000_000, 20_000_000, 1_234_560_000, 2_459_120_000, 15_000_000_000, 28_765_440_000,
-                    29_990_000_000, 44_980_000_000, 29_990_000_000]
+        expected = [
+            0,
+            10_000_000,
+            20_000_000,
+            1_234_560_000,
+            2_459_120_000,
+            15_000_000_000,
+            28_765_440_000,
+            29_990_000_000,
+            44_980_000_000,
+            29_990_000_000,
+        ]
         spin_until(ros, lambda: len(refs) >= len(expected), processes=procs)
         time.sleep(0.2)
         rclpy.spin_once(ros, timeout_sec=0.05)
-    assert [common.ns_from_time(m.header.stamp) for m in refs] == expected     # in order
+    assert [common.ns_from_time(m.header.stamp) for m in refs] == expected  # in order
     w = 2 * math.pi / 5
     for msg in refs:
         t = common.ns_from_time(msg.header.stamp) * 1e-9
@@ -94,44 +111,66 @@ def test_controller_answers_each_state_with_the_command_its_core_computes(ros, t
     graph_before = {topic: (0, 1), common.JOINT_STATES: (1, 0), common.REFERENCE: (1, 0)}
     wait_counts(ros, graph_before)
     with nodes(tmp_path, (f'{kind}_controller', ros_args(SINGLE_LINK, sim_time=True))) as procs:
-        wait_counts(ros, {topic: (1, 1), common.JOINT_STATES: (1, 1), common.REFERENCE: (1, 1)},
-                    processes=procs)
+        wait_counts(
+            ros,
+            {topic: (1, 1), common.JOINT_STATES: (1, 1), common.REFERENCE: (1, 1)},
+            processes=procs,
+        )
         wait_matched(ros, [sub_cmd, sub_state, pub_state, pub_ref], processes=procs)
         for k in range(steps):
             stamp = common.time_from_ns(k * h_ns)
             q, qd = 1.2 + 0.1 * rng.normal(), 0.3 * rng.normal()
-            ref = Reference(name=['joint1'], position=[1.26 + 0.01 * k], velocity=[-0.5], acceleration=[0.2])
+            ref = Reference(
+                name=['joint1'], position=[1.26 + 0.01 * k], velocity=[-0.5], acceleration=[0.2]
+            )
             ref.header.stamp = stamp
             pub_ref.publish(ref)
             state = common.joint_state(stamp, ['joint1'], [q], [qd])
-            u = core.step(k * h_ns * 1e-9, h_ns * 1e-9 if k else 0.0,
-                          CoreReference(np.array(ref.position), np.array(ref.velocity), np.array(ref.acceleration)),
-                          Measurement(np.array([q]), np.array([qd]), np.zeros(1), np.zeros(1)))
+            u = core.step(
+                k * h_ns * 1e-9,
+                h_ns * 1e-9 if k else 0.0,
+                CoreReference(
+                    np.array(ref.position), np.array(ref.velocity), np.array(ref.acceleration)
+                ),
+                Measurement(np.array([q]), np.array([qd]), np.zeros(1), np.zeros(1)),
+            )
             expected.append(u[0])
-            until_answered(ros, lambda: pub_state.publish(state), lambda: len(commands) > k, procs)   # lock-step
+            until_answered(
+                ros, lambda: pub_state.publish(state), lambda: len(commands) > k, procs
+            )  # lock-step
         last = (steps - 1) * h_ns
-        spin_until(ros, lambda: internal and common.ns_from_time(internal[-1].header.stamp) == last, processes=procs)
+        spin_until(
+            ros,
+            lambda: internal and common.ns_from_time(internal[-1].header.stamp) == last,
+            processes=procs,
+        )
     np.testing.assert_allclose([c.data for c in commands], expected, rtol=1e-12, atol=1e-12)
     # The state topic's first messages may precede its writer's discovery of our reader (volatile
     # QoS: those are never sent); from there on it is every step, in order, with the command sent.
     got = [common.ns_from_time(m.header.stamp) // h_ns for m in internal]
     assert got == list(range(steps - len(got), steps)) and len(got) >= steps // 2, got
     assert [m.controller for m in internal] == [kind] * len(got)
-    np.testing.assert_allclose([m.command[0] for m in internal], expected[steps - len(got):], rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(
+        [m.command[0] for m in internal], expected[steps - len(got) :], rtol=1e-12, atol=1e-12
+    )
 
 
 # The voltage's bound: the controller's gains turn the round-off left in q (1e-14 rad on the single
 # link, 7e-13 rad on the arm) into volts: measured
 # 3e-12 V on the single link and 1.4e-9 V on the arm's saturated FAT loop.
-@pytest.mark.parametrize('params, kind, volts_tol', [(SINGLE_LINK, 'dafc', 1e-9), (SINGLE_LINK, 'fat', 1e-9),
-                                                     (TWO_LINK, 'fat', 1e-8)],
-                         ids=['single_link-dafc', 'single_link-fat', 'two_link-fat'])
+@pytest.mark.parametrize(
+    'params, kind, volts_tol',
+    [(SINGLE_LINK, 'dafc', 1e-9), (SINGLE_LINK, 'fat', 1e-9), (TWO_LINK, 'fat', 1e-8)],
+    ids=['single_link-dafc', 'single_link-fat', 'two_link-fat'],
+)
 def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, volts_tol):
     """The 30 s disturbed experiment through the five nodes: every sample of every joint equal to
     1e-9 rad. The two-link arm is the case where the plant must wait for every joint's command."""
     override = tmp_path / 'disturbed.yaml'
-    override.write_text('plant_simulator:\n  ros__parameters:\n    disturbance:\n      kind: step\n'
-                        '    autostart: false\n')
+    override.write_text(
+        'plant_simulator:\n  ros__parameters:\n    disturbance:\n      kind: step\n'
+        '    autostart: false\n'
+    )
     files = [params, override]
     config = ExperimentConfig.from_files(files)
     batch, batch_indexes, _ = run_experiment(config, kind, 30.0)
@@ -140,18 +179,32 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, 
     actuator, sub_act = _collector(ros, ActuatorState, common.ACTUATOR)
     from fjedr_msgs.msg import Indexes
     from std_msgs.msg import Empty
+
     indexes, sub_idx = _collector(ros, Indexes, common.INDEXES)
     start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
-    specs = [('plant_simulator', ros_args(*files)), ('trajectory_generator', ros_args(*files, sim_time=True)),
-             (f'{kind}_controller', ros_args(*files, sim_time=True)), ('metrics', ros_args(*files, sim_time=True))]
+    specs = [
+        ('plant_simulator', ros_args(*files)),
+        ('trajectory_generator', ros_args(*files, sim_time=True)),
+        (f'{kind}_controller', ros_args(*files, sim_time=True)),
+        ('metrics', ros_args(*files, sim_time=True)),
+    ]
     samples = len(batch.t)
     wait_counts(ros, {common.START: (1, 0), common.GROUND_TRUTH: (0, 1)})
     with nodes(tmp_path, *specs) as procs:
         wait_counts(ros, {common.START: (1, 1), common.GROUND_TRUTH: (1, 2)}, processes=procs)
         wait_matched(ros, [sub_truth, sub_act, sub_idx, start], processes=procs)
-        spin_until(ros, lambda: start.publish(Empty()) or truth, processes=procs)   # it starts once
-        spin_until(ros, lambda: len(actuator) >= samples and indexes and indexes[-1].complete
-                   and len(truth) >= samples, timeout=240, processes=procs)
+        spin_until(ros, lambda: start.publish(Empty()) or truth, processes=procs)  # it starts once
+        spin_until(
+            ros,
+            lambda: (
+                len(actuator) >= samples
+                and indexes
+                and indexes[-1].complete
+                and len(truth) >= samples
+            ),
+            timeout=240,
+            processes=procs,
+        )
     # re-announced samples are duplicates: keep the first of each stamp
     by_stamp = {}
     for m in truth:
@@ -161,25 +214,36 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, 
     q = np.array([by_stamp[s].position for s in stamps])
     v = np.array([m.applied for m in actuator[:samples]])
     assert q.shape == v.shape == (samples, n)
-    assert [common.ns_from_time(m.header.stamp) for m in actuator[:samples]] == stamps   # in order
+    assert [common.ns_from_time(m.header.stamp) for m in actuator[:samples]] == stamps  # in order
     assert np.max(np.abs(q - batch.q)) <= 1e-9
     assert np.max(np.abs(v - batch.v)) <= volts_tol
     final = indexes[-1]
     for key, values in batch_indexes.items():
         np.testing.assert_allclose(getattr(final, key), values, rtol=1e-9, atol=1e-12, err_msg=key)
-    assert all('spinning in EventsExecutor' in p.log_path.read_text() for p in procs)   # the default
+    assert all(
+        'spinning in EventsExecutor' in p.log_path.read_text() for p in procs
+    )  # the default
 
 
 def _real_time_plant(tmp_path, params, duration, **extra):
     override = tmp_path / 'realtime.yaml'
-    lines = ''.join(f'    {k}: {v}\n' for k, v in {'timing': 'realtime', 'autostart': 'false', 'duration': duration,
-                                                      'command_timeout': 1.0, **extra}.items())
+    lines = ''.join(
+        f'    {k}: {v}\n'
+        for k, v in {
+            'timing': 'realtime',
+            'autostart': 'false',
+            'duration': duration,
+            'command_timeout': 1.0,
+            **extra,
+        }.items()
+    )
     override.write_text('plant_simulator:\n  ros__parameters:\n' + lines)
     return [params, override]
 
 
 def _by_stamp(messages, h_ns):
-    """Sample index -> the first message with that stamp (a sample is published once in real time)."""
+    """Sample index -> the first message with that stamp (in real time, a sample is published
+    once)."""
     out = {}
     for m in messages:
         out.setdefault(common.ns_from_time(m.header.stamp) // h_ns, m)
@@ -213,7 +277,9 @@ def test_a_late_command_in_real_time_is_counted_and_the_previous_one_held(ros, t
     files = _real_time_plant(tmp_path, SINGLE_LINK, 2.0)
     h_ns = 10_000_000
     actuator, sub_act = _collector(ros, ActuatorState, common.ACTUATOR)
-    command = ros.create_publisher(Float64, common.voltage_command_topic('joint1'), common.DATA_QOS)
+    command = ros.create_publisher(
+        Float64, common.voltage_command_topic('joint1'), common.DATA_QOS
+    )
     withheld = []
 
     def own(k):
@@ -222,19 +288,23 @@ def test_a_late_command_in_real_time_is_counted_and_the_previous_one_held(ros, t
     def on_state(msg):
         k = common.ns_from_time(msg.header.stamp) // h_ns
         if withheld and withheld[-1] == k - 1:
-            command.publish(Float64(data=own(k - 1)))      # the late answer, after sample k came
+            command.publish(Float64(data=own(k - 1)))  # the late answer, after sample k came
         if k % 20 == 10:
             withheld.append(k)
         else:
             command.publish(Float64(data=own(k)))
+
     states = ros.create_subscription(JointState, common.JOINT_STATES, on_state, common.DATA_QOS)
     from std_msgs.msg import Empty
+
     start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
     with nodes(tmp_path, ('plant_simulator', ros_args(*files))) as procs:
         wait_matched(ros, [sub_act, command, states, start], processes=procs)
         spin_until(ros, lambda: start.publish(Empty()) or actuator, processes=procs)
         log = procs[0].log_path
-        spin_until(ros, lambda: 'finished at t = 2 s' in log.read_text(), timeout=60, processes=procs)
+        spin_until(
+            ros, lambda: 'finished at t = 2 s' in log.read_text(), timeout=60, processes=procs
+        )
         spin_until(ros, lambda: 200 in _by_stamp(actuator, h_ns), timeout=10, processes=procs)
         text = log.read_text()
     applied = {k: m.applied[0] for k, m in _by_stamp(actuator, h_ns).items()}
@@ -242,7 +312,7 @@ def test_a_late_command_in_real_time_is_counted_and_the_previous_one_held(ros, t
     late = re.search(r'\(201 samples, (\d+) late', text)
     assert late, text[-2000:]
     answer = _answered_by([applied[k] for k in range(201)], [own(k) for k in range(201)])
-    assert all(answer[k] != k for k in withheld if k < 200)         # withheld: never its own
+    assert all(answer[k] != k for k in withheld if k < 200)  # withheld: never its own
     assert int(late.group(1)) == _late_count(answer)
 
 
@@ -251,42 +321,60 @@ def test_a_real_time_run_is_the_lockstep_run_with_its_late_commands_held(ros, tm
     which each sample applies the answer the plant had at its tick (its own, or an earlier one when
     the answer came late). That is the whole of the deviation from lock-step: with every answer in
     time the run is the lock-step one."""
-    files = _real_time_plant(tmp_path, SINGLE_LINK, 3.0, **{'disturbance.kind': 'step', 'disturbance.time': '[1.0]'})
+    files = _real_time_plant(
+        tmp_path, SINGLE_LINK, 3.0, **{'disturbance.kind': 'step', 'disturbance.time': '[1.0]'}
+    )
     config = ExperimentConfig.from_files(files)
     h_ns, steps = 10_000_000, 300
     # transient-local, as the recorder: a writer that matches this reader late still delivers
     truth, sub_truth = _collector(ros, JointState, common.GROUND_TRUTH, common.DURABLE_QOS)
     actuator, sub_act = _collector(ros, ActuatorState, common.ACTUATOR, common.DURABLE_QOS)
-    internal, sub_state = _collector(ros, ControllerState, '/fat_controller/state', common.DURABLE_QOS)
+    internal, sub_state = _collector(
+        ros, ControllerState, '/fat_controller/state', common.DURABLE_QOS
+    )
     from std_msgs.msg import Empty
+
     start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
-    specs = [('plant_simulator', ros_args(*files)), ('trajectory_generator', ros_args(*files, sim_time=True)),
-             ('fat_controller', ros_args(*files, sim_time=True))]
+    specs = [
+        ('plant_simulator', ros_args(*files)),
+        ('trajectory_generator', ros_args(*files, sim_time=True)),
+        ('fat_controller', ros_args(*files, sim_time=True)),
+    ]
     with nodes(tmp_path, *specs) as procs:
         wait_matched(ros, [sub_truth, sub_act, sub_state, start], processes=procs)
         wait_counts(ros, {common.JOINT_STATES: (1, 1), common.REFERENCE: (1, 1)}, processes=procs)
         spin_until(ros, lambda: start.publish(Empty()) or truth, processes=procs)
         log = procs[0].log_path
-        spin_until(ros, lambda: 'finished at t = 3 s' in log.read_text(), timeout=60, processes=procs)
-        spin_until(ros, lambda: steps in _by_stamp(actuator, h_ns) and steps - 1 in _by_stamp(internal, h_ns),
-                   timeout=10, processes=procs)
+        spin_until(
+            ros, lambda: 'finished at t = 3 s' in log.read_text(), timeout=60, processes=procs
+        )
+        spin_until(
+            ros,
+            lambda: steps in _by_stamp(actuator, h_ns) and steps - 1 in _by_stamp(internal, h_ns),
+            timeout=10,
+            processes=procs,
+        )
         text = log.read_text()
     act, ctrl, q = (_by_stamp(m, h_ns) for m in (actuator, internal, truth))
     assert sorted(act) == sorted(q) == list(range(steps + 1))
     assert all(k in ctrl for k in range(steps)), sorted(set(range(steps)) - set(ctrl))
-    answer = _answered_by([act[k].command[0] for k in range(steps)], [ctrl[k].command[0] for k in range(steps)])
+    answer = _answered_by(
+        [act[k].command[0] for k in range(steps)], [ctrl[k].command[0] for k in range(steps)]
+    )
     count = int(re.search(r'\((\d+) samples, (\d+) late', text).group(2))
     assert count == _late_count(answer), (count, answer)
 
     from fjedr_ros.core.builders import build_plant, build_sensor, build_trajectory
     from fjedr_ros.core.config import PLANT_NODE, TRAJECTORY_NODE
     from fjedr_ros.core.simulation import simulate
+
     plant_p = config.nodes[PLANT_NODE]
     trajectory = build_trajectory(config.nodes[TRAJECTORY_NODE])
     inner = build_controller('fat', config.nodes[CONTROLLER_NODES['fat']], trajectory)
 
     class AsThePlantApplied:
         """The controller as the plant saw it: at sample k, the answer to sample answer[k]."""
+
         def __init__(self):
             self.answers = []
 
@@ -300,28 +388,46 @@ def test_a_real_time_run_is_the_lockstep_run_with_its_late_commands_held(ros, tm
 
         def __getattr__(self, name):
             return getattr(inner, name)
-    replay = simulate(build_plant(plant_p), AsThePlantApplied(), trajectory, build_sensor(plant_p), 3.0,
-                      plant_p['sample_period'], np.asarray(plant_p['initial.positions'], dtype=float),
-                      plant_p['initial.hold_current'])
+
+    replay = simulate(
+        build_plant(plant_p),
+        AsThePlantApplied(),
+        trajectory,
+        build_sensor(plant_p),
+        3.0,
+        plant_p['sample_period'],
+        np.asarray(plant_p['initial.positions'], dtype=float),
+        plant_p['initial.hold_current'],
+    )
     graph_q = np.array([q[k].position[0] for k in range(steps + 1)])
     assert np.max(np.abs(graph_q - replay.q[:, 0])) <= 1e-9
-    if answer == list(range(steps)):     # every answer in time: the real-time run is the lock-step one
+    if answer == list(
+        range(steps)
+    ):  # every answer in time: the real-time run is the lock-step one
         lockstep, _, _ = run_experiment(config, 'fat', 3.0)
         assert np.max(np.abs(graph_q - lockstep.q[:, 0])) <= 1e-9
 
 
-def test_FJEDR_EXECUTOR_single_runs_the_graph_on_the_single_threaded_executor(ros, tmp_path, monkeypatch):
+def test_FJEDR_EXECUTOR_single_runs_the_graph_on_the_single_threaded_executor(
+    ros, tmp_path, monkeypatch
+):
     """The other executor path: the same lock-step run (2 s, FAT) equal to the batch simulator."""
     monkeypatch.setenv('FJEDR_EXECUTOR', 'single')
     override = tmp_path / 'short.yaml'
-    override.write_text('plant_simulator:\n  ros__parameters:\n    autostart: false\n    duration: 2.0\n')
+    override.write_text(
+        'plant_simulator:\n  ros__parameters:\n    autostart: false\n    duration: 2.0\n'
+    )
     files = [SINGLE_LINK, override]
     batch, _, _ = run_experiment(ExperimentConfig.from_files(files), 'fat', 2.0)
     truth, sub_truth = _collector(ros, JointState, common.GROUND_TRUTH)
     from std_msgs.msg import Empty
+
     start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
-    specs = [('plant_simulator', ros_args(*files)), ('trajectory_generator', ros_args(*files, sim_time=True)),
-             ('fat_controller', ros_args(*files, sim_time=True))]
+    specs = [
+        ('plant_simulator', ros_args(*files)),
+        ('trajectory_generator', ros_args(*files, sim_time=True)),
+        ('fat_controller', ros_args(*files, sim_time=True)),
+    ]
     with nodes(tmp_path, *specs) as procs:
         wait_matched(ros, [sub_truth, start], processes=procs)
         wait_counts(ros, {common.JOINT_STATES: (1, 1), common.REFERENCE: (1, 1)}, processes=procs)
@@ -335,22 +441,32 @@ def test_FJEDR_EXECUTOR_single_runs_the_graph_on_the_single_threaded_executor(ro
 
 
 def test_an_unknown_FJEDR_EXECUTOR_is_refused_naming_it(tmp_path):
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.nodes.trajectory_generator', *ros_args(SINGLE_LINK)],
-                       capture_output=True, text=True, timeout=60, env={**os.environ, 'FJEDR_EXECUTOR': 'multi'})
+    p = subprocess.run(
+        [sys.executable, '-m', 'fjedr_ros.nodes.trajectory_generator', *ros_args(SINGLE_LINK)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ, 'FJEDR_EXECUTOR': 'multi'},
+    )
     assert p.returncode == 2
     assert "environment variable FJEDR_EXECUTOR is 'multi': give one of events, single" in p.stderr
 
 
-@pytest.mark.parametrize('override, timing', [('timing:=realtime', 'lockstep'),
-                                              ('plant_simulator:timing:=realtime', 'realtime')],
-                         ids=['unqualified-loses-to-the-file', 'node-qualified-wins'])
+@pytest.mark.parametrize(
+    'override, timing',
+    [('timing:=realtime', 'lockstep'), ('plant_simulator:timing:=realtime', 'realtime')],
+    ids=['unqualified-loses-to-the-file', 'node-qualified-wins'],
+)
 def test_a_nodes_entry_in_a_file_beats_an_unqualified_p(tmp_path, override, timing):
-    """README: rcl gives node-specific values precedence over wildcard ones, whatever their order."""
+    """README: rcl gives node-specific values precedence over wildcard ones, whatever their
+    order."""
     args = [*ros_args(SINGLE_LINK), '-p', override, '-p', 'plant_simulator:autostart:=false']
     with nodes(tmp_path, ('plant_simulator', args)) as procs:
         deadline = time.monotonic() + 30
         while 'joint(s), ' not in procs[0].log_path.read_text():
-            assert time.monotonic() < deadline and procs[0].process.poll() is None, procs[0].log_tail()
+            assert time.monotonic() < deadline and procs[0].process.poll() is None, procs[
+                0
+            ].log_tail()
             time.sleep(0.05)
     assert f'1 joint(s), {timing}, h = 0.01 s' in procs[0].log_path.read_text()
 
@@ -358,8 +474,12 @@ def test_a_nodes_entry_in_a_file_beats_an_unqualified_p(tmp_path, override, timi
 def test_node_refuses_an_invalid_parameter_and_names_it(tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('plant_simulator:\n  ros__parameters:\n    u_max: -1.0\n')
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.nodes.plant_simulator',
-                        *ros_args(SINGLE_LINK, bad)], capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, '-m', 'fjedr_ros.nodes.plant_simulator', *ros_args(SINGLE_LINK, bad)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 2
     assert "'plant_simulator.u_max' must be > 0" in p.stderr and str(bad) in p.stderr
 
@@ -367,23 +487,45 @@ def test_node_refuses_an_invalid_parameter_and_names_it(tmp_path):
 def test_launcher_names_a_node_that_dies_and_stops_the_rest(tmp_path):
     out = tmp_path / 'run'
     env = dict(os.environ)
-    launcher = subprocess.Popen([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--controller', 'fat',
-                                 '--scenario', 'nominal', '--timing', 'realtime', '--duration', '60',
-                                 '--out', str(out)], cwd=REPO, env=env, stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True, start_new_session=True)
+    launcher = subprocess.Popen(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--controller',
+            'fat',
+            '--scenario',
+            'nominal',
+            '--timing',
+            'realtime',
+            '--duration',
+            '60',
+            '--out',
+            str(out),
+        ],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     try:
         # wait until the controller runs, then kill it the hard way
         deadline = time.monotonic() + 90
         victim = None
         while time.monotonic() < deadline and victim is None:
             time.sleep(0.5)
-            ps = subprocess.run(['pgrep', '-f', f'fjedr_ros.nodes.fat_controller.*{out}'],
-                                capture_output=True, text=True).stdout.split()
+            ps = subprocess.run(
+                ['pgrep', '-f', f'fjedr_ros.nodes.fat_controller.*{out}'],
+                capture_output=True,
+                text=True,
+            ).stdout.split()
             log = out / 'logs' / 'nominal_fat' / 'plant_simulator.log'
             if ps and log.exists() and 'starting' in log.read_text():
                 victim = int(ps[0])
         assert victim, 'the controller never started'
-        time.sleep(1.0)   # mid-run: about 100 samples in
+        time.sleep(1.0)  # mid-run: about 100 samples in
         os.kill(victim, signal.SIGKILL)
         stdout, stderr = launcher.communicate(timeout=60)
     finally:
@@ -395,18 +537,35 @@ def test_launcher_names_a_node_that_dies_and_stops_the_rest(tmp_path):
     # the recorder was stopped cleanly: the bag has its metadata and what came before the death
     from rosbags.highlevel import AnyReader
     from fjedr_ros.bags import typestore
+
     with AnyReader([out / 'bags' / 'nominal_fat'], default_typestore=typestore()) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert counts['/fjedr/actuator'] > 10 and counts['/fat_controller/state'] > 10
-    leftovers = subprocess.run(['pgrep', '-f', f'fjedr_ros.nodes.*{out}'], capture_output=True, text=True).stdout
+    leftovers = subprocess.run(
+        ['pgrep', '-f', f'fjedr_ros.nodes.*{out}'], capture_output=True, text=True
+    ).stdout
     assert leftovers.strip() == '', f'processes left behind: {leftovers}'
 
 
 def test_launcher_refuses_invalid_parameters_before_starting_nodes(tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('fat_controller:\n  ros__parameters:\n    gamma_p: [0.0]\n')
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--params', str(SINGLE_LINK),
-                        '--params', str(bad), '--out', str(tmp_path / 'o')], capture_output=True, text=True,
-                       timeout=60, cwd=REPO)
+    p = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--params',
+            str(SINGLE_LINK),
+            '--params',
+            str(bad),
+            '--out',
+            str(tmp_path / 'o'),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=REPO,
+    )
     assert p.returncode == 2 and 'fat_controller.gamma_p[0]' in p.stderr
     assert not list((tmp_path / 'o').glob('*/*.log'))

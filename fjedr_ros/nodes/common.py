@@ -148,7 +148,8 @@ def executor_kind():
     """FJEDR_EXECUTOR (events, the default, or single); ValueError naming it otherwise."""
     text = os.environ.get('FJEDR_EXECUTOR', '').strip() or 'events'
     if text not in EXECUTORS:
-        raise ValueError(f"environment variable FJEDR_EXECUTOR is '{text}': give one of {', '.join(EXECUTORS)}")
+        raise ValueError(f"environment variable FJEDR_EXECUTOR is '{text}': "
+                         f"give one of {', '.join(EXECUTORS)}")
     return text
 
 

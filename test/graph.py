@@ -1,4 +1,5 @@
 """Helpers for topic-level tests: real node processes in this test run's own ROS domain."""
+
 import os
 import subprocess
 import sys
@@ -22,9 +23,13 @@ def nodes(tmp_path, *specs):
         for module, args in specs:
             log_path = Path(tmp_path) / f'{module}.log'
             with open(log_path, 'w') as log:
-                proc = subprocess.Popen([sys.executable, '-m', f'fjedr_ros.nodes.{module}', *args],
-                                        stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                        start_new_session=True)
+                proc = subprocess.Popen(
+                    [sys.executable, '-m', f'fjedr_ros.nodes.{module}', *args],
+                    stdout=log,
+                    stderr=subprocess.STDOUT,
+                    stdin=subprocess.DEVNULL,
+                    start_new_session=True,
+                )
             started.append(NodeProcess(module, proc, log_path))
         yield started
     finally:
@@ -50,6 +55,7 @@ def ros_args(*param_files, node=None, sim_time=False, **params):
 
 def spin_until(node, condition, timeout=30.0, processes=()):
     import rclpy
+
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.02)
@@ -58,8 +64,10 @@ def spin_until(node, condition, timeout=30.0, processes=()):
             assert code is None, f'{p.name} exited with {code}:\n{p.log_tail()}'
         if condition():
             return
-    raise AssertionError(f'timed out after {timeout} s; node logs:\n' +
-                         '\n'.join(f'--- {p.name}\n{p.log_tail()}' for p in processes))
+    raise AssertionError(
+        f'timed out after {timeout} s; node logs:\n'
+        + '\n'.join(f'--- {p.name}\n{p.log_tail()}' for p in processes)
+    )
 
 
 def until_answered(node, publish, answered, processes=(), resend_every=1.0, timeout=30.0):
@@ -70,7 +78,9 @@ def until_answered(node, publish, answered, processes=(), resend_every=1.0, time
     while True:
         publish()
         try:
-            return spin_until(node, answered, min(resend_every, deadline - time.monotonic()), processes)
+            return spin_until(
+                node, answered, min(resend_every, deadline - time.monotonic()), processes
+            )
         except AssertionError:
             if time.monotonic() >= deadline:
                 raise
@@ -78,20 +88,77 @@ def until_answered(node, publish, answered, processes=(), resend_every=1.0, time
 
 def wait_matched(node, entities, timeout=30.0, processes=()):
     """Wait until every publisher has a subscriber and every subscription a publisher."""
+
     def ok():
-        return all((e.get_subscription_count() if hasattr(e, 'get_subscription_count') else
-                    e.get_publisher_count()) >= 1 for e in entities)
+        return all(
+            (
+                e.get_subscription_count()
+                if hasattr(e, 'get_subscription_count')
+                else e.get_publisher_count()
+            )
+            >= 1
+            for e in entities
+        )
+
     spin_until(node, ok, timeout, processes)
 
 
 def wait_counts(node, expected, timeout=30.0, processes=()):
     """Wait until each topic has exactly (publishers, subscribers) in the graph, this node's own
     endpoints included: stale endpoints of nodes stopped by an earlier test must be gone first."""
+
     def ok():
-        return all((node.count_publishers(t), node.count_subscribers(t)) == counts
-                   for t, counts in expected.items())
+        return all(
+            (node.count_publishers(t), node.count_subscribers(t)) == counts
+            for t, counts in expected.items()
+        )
+
     try:
         spin_until(node, ok, timeout, processes)
     except AssertionError:
         seen = {t: (node.count_publishers(t), node.count_subscribers(t)) for t in expected}
-        raise AssertionError(f'graph counts (publishers, subscribers) {seen}, expected {expected}') from None
+        raise AssertionError(
+            f'graph counts (publishers, subscribers) {seen}, expected {expected}'
+        ) from None
+
+
+class ParameterClient:
+    """`ros2 param get/set` on a running node, through its parameter services."""
+
+    def __init__(self, ros, node_name, processes=()):
+        from rcl_interfaces.srv import GetParameters, SetParameters
+
+        self.ros, self.processes = ros, processes
+        self.set_client = ros.create_client(SetParameters, f'/{node_name}/set_parameters')
+        self.get_client = ros.create_client(GetParameters, f'/{node_name}/get_parameters')
+        spin_until(
+            ros,
+            lambda: self.set_client.service_is_ready() and self.get_client.service_is_ready(),
+            processes=processes,
+        )
+
+    def call(self, client, request):
+        # a response can be lost while the service's reply path is still being matched (a known
+        # DDS discovery race): ask again after a while; these requests are idempotent
+        for _ in range(6):
+            future = client.call_async(request)
+            try:
+                spin_until(self.ros, future.done, timeout=5.0, processes=self.processes)
+                return future.result()
+            except AssertionError:
+                client.remove_pending_request(future)
+        raise AssertionError(f'{client.srv_name} never answered')
+
+    def set(self, name, value):
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.parameter import Parameter
+
+        request = SetParameters.Request(
+            parameters=[Parameter(name, value=value).to_parameter_msg()]
+        )
+        return self.call(self.set_client, request).results[0]
+
+    def get(self, name):
+        from rcl_interfaces.srv import GetParameters
+
+        return self.call(self.get_client, GetParameters.Request(names=[name])).values[0]

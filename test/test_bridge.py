@@ -12,7 +12,7 @@ import pytest
 
 import graph  # noqa: F401  (this run's ROS domain)
 from emulator import RIG_FILES, Emulator
-from graph import nodes, ros_args, spin_until, wait_matched
+from graph import ParameterClient, nodes, ros_args, spin_until, wait_matched
 
 import rclpy  # noqa: E402,F401  (pinned: a broken wheel fails the suite, never skips it)
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
@@ -27,6 +27,7 @@ from fjedr_ros.nodes import common  # noqa: E402
 BRIDGE = 'hardware_bridge'
 FULL_SCALE = 10000  # rig_emulator.yaml
 AMPLIFIER_VOLTS = 12.0
+LONGER_THAN_A_TEST = 30.0  # s: a command timeout that no test here waits out
 
 
 class Answerer:
@@ -56,6 +57,15 @@ class Answerer:
             if status.name.startswith(BRIDGE):
                 self.diagnostics.append(status)
 
+    def start(self, ros, procs):
+        """Start a bridge run with autostart false once the test is connected to it: its first
+        samples are then answered, however slow discovery is on a loaded machine."""
+        from std_msgs.msg import Empty
+
+        start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
+        wait_matched(ros, [self.pub, *self.subs[:2], start], processes=procs)
+        spin_until(ros, lambda: start.publish(Empty()) or self.actuator, processes=procs)
+
     def values(self):
         return {kv.key: kv.value for kv in self.diagnostics[-1].values} if self.diagnostics else {}
 
@@ -75,10 +85,11 @@ def test_the_port_vanishing_holds_zero_volts_and_recovers_with_zero_until_a_fres
     emulator = Emulator(tmp_path, '--unplug-seconds', '1.0')
     a = Answerer(ros, 4.0)
     try:
-        # command_timeout 0 (never): what keeps zero volts after the reconnect is the bridge's
-        # rule "fresh command first", not the stale-command timeout
+        # a command timeout longer than the test: what keeps zero volts after the reconnect is the
+        # bridge's rule "fresh command first", not the stale-command timeout
         with nodes(
-            tmp_path, ('hardware_bridge', _bridge_args(emulator, command_timeout=0.0))
+            tmp_path,
+            ('hardware_bridge', _bridge_args(emulator, command_timeout=LONGER_THAN_A_TEST)),
         ) as procs:
             wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
             spin_until(ros, lambda: len(a.states) > 50, processes=procs)
@@ -161,8 +172,11 @@ def test_the_board_is_stopped_when_the_run_reaches_its_duration(ros, tmp_path):
     emulator = Emulator(tmp_path)
     a = Answerer(ros, 5.0)
     try:
-        with nodes(tmp_path, ('hardware_bridge', _bridge_args(emulator, duration=1.0))) as procs:
-            wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
+        args = _bridge_args(
+            emulator, duration=1.0, autostart='false', command_timeout=LONGER_THAN_A_TEST
+        )
+        with nodes(tmp_path, ('hardware_bridge', args)) as procs:
+            a.start(ros, procs)
             log = procs[0].log_path
             spin_until(
                 ros, lambda: 'finished at t = 1 s' in log.read_text(), timeout=30, processes=procs
@@ -183,15 +197,19 @@ def test_the_board_is_stopped_when_the_run_reaches_its_duration(ros, tmp_path):
 
 
 def test_board_faults_are_counted_and_reported(ros, tmp_path):
-    emulator = Emulator(tmp_path, '--inject', 'amplifier@40', '--inject', 'wrong_duty@60')
+    emulator = Emulator(tmp_path, '--inject', 'amplifier@40', '--inject', 'wrong_duty@150')
     a = Answerer(ros, 3.0)
     try:
-        # command_timeout 0 and a 50 ms reply timeout: as in the line-fault test, only the injected
-        # faults may count
-        args = _bridge_args(emulator, command_timeout=0.0, reply_timeout=0.05)
+        # a long command timeout and a 50 ms reply timeout: as in the line-fault test, only the
+        # injected faults may count
+        args = _bridge_args(
+            emulator, command_timeout=LONGER_THAN_A_TEST, reply_timeout=0.05, autostart='false'
+        )
         with nodes(tmp_path, ('hardware_bridge', args)) as procs:
-            wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
-            spin_until(ros, lambda: len(a.states) > 100, processes=procs)
+            a.start(ros, procs)
+            # reply 150 is a second or so after the answers began: the duty echoed is then the
+            # test's, one count off
+            spin_until(ros, lambda: len(a.states) > 200, processes=procs)
             seen = len(a.diagnostics)
             spin_until(ros, lambda: len(a.diagnostics) > seen, timeout=5, processes=procs)
             values = a.values()
@@ -203,7 +221,8 @@ def test_board_faults_are_counted_and_reported(ros, tmp_path):
     assert a.diagnostics[-1].level in (1, b'\x01')
     assert "board flags {'amplifier': 1}, duty mismatches 1" in a.diagnostics[-1].message
     assert 'the board reports amplifier (1 so far)' in log
-    assert f'the board applies duty [{_duty(3.0) + 1}], the bridge sent [{_duty(3.0)}]' in log
+    mismatch = re.findall(r'the board applies duty \[(-?\d+)\], the bridge sent \[(-?\d+)\]', log)
+    assert [int(echoed) - int(sent) for echoed, sent in mismatch] == [1]  # the injected one, once
     commanded = [e['duty'] for e in emulator.events() if e['cause'] == 'command']
     assert set(map(tuple, commanded[commanded.index([_duty(3.0)]) :])) == {
         (_duty(3.0),)
@@ -231,11 +250,12 @@ def test_line_faults_are_counted_reported_and_never_a_wrong_voltage(ros, tmp_pat
     emulator = Emulator(tmp_path, *emulator_args)
     a = Answerer(ros, 3.0)
     try:
-        # command_timeout 0 (never): a test process slow to answer for 50 ms would otherwise see
-        # the stale-command zero (test_safety's subject), and every duty frame must be the one
-        # commanded. reply_timeout 50 ms, not the rig's 4 ms: on a loaded machine a stall of a few
-        # ms would make a late reply one more out-of-order frame; only the injected faults count
-        args = _bridge_args(emulator, command_timeout=0.0, reply_timeout=0.05)
+        # a command timeout longer than the test (a rig refuses 0, never): a test process slow to
+        # answer for 50 ms would otherwise see the stale-command zero (test_safety's subject), and
+        # every duty frame must be the one commanded. reply_timeout 50 ms, not the rig's 4 ms: on a
+        # loaded machine a stall of a few ms would make a late reply one more out-of-order frame;
+        # only the injected faults count
+        args = _bridge_args(emulator, command_timeout=LONGER_THAN_A_TEST, reply_timeout=0.05)
         with nodes(tmp_path, ('hardware_bridge', args)) as procs:
             wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
             spin_until(ros, lambda: len(a.states) > 150, processes=procs)
@@ -259,6 +279,86 @@ def test_line_faults_are_counted_reported_and_never_a_wrong_voltage(ros, tmp_pat
     }  # every duty frame the one commanded
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in a.states]
     assert stamps == sorted(set(stamps))  # each sample once, in order
+
+
+def test_a_rig_refuses_to_disable_its_command_timeout_at_start(tmp_path):
+    p = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.nodes.hardware_bridge',
+            *ros_args(*RIG_FILES, node=BRIDGE, command_timeout=0.0),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert p.returncode == 2
+    assert "'hardware_bridge.command_timeout' must be > 0 and <= 60, not 0" in p.stderr
+
+
+def test_the_rigs_safety_limits_can_only_be_tightened_while_it_runs(ros, tmp_path):
+    """Reproduces `ros2 param set /hardware_bridge command_timeout 0.0` during a run (once
+    accepted: the board then held 6 V for as long as it was fed), then a 6 V command and silence:
+    the duty goes to zero after the timeout in effect."""
+    emulator = Emulator(tmp_path)
+    a = Answerer(ros, 6.0)
+    a.on = False
+    try:
+        with nodes(
+            tmp_path, ('hardware_bridge', _bridge_args(emulator, command_timeout=0.05))
+        ) as procs:
+            wait_matched(ros, [a.pub, *a.subs[:2]], processes=procs)
+            params = ParameterClient(ros, BRIDGE, procs)
+            refused = [
+                (name, value, params.set(name, value))
+                for name, value in [
+                    ('command_timeout', 0.0),
+                    ('command_timeout', 1.0),
+                    ('command_limit', 5000.0),
+                    ('u_max', 24.0),
+                    ('calibration.amplifier_volts', 24.0),
+                ]
+            ]
+            tightened = [
+                params.set(name, value)
+                for name, value in [('command_timeout', 0.04), ('command_limit', 500.0)]
+            ]
+            assert params.get('command_timeout').double_value == 0.04
+            spin_until(ros, lambda: len(a.states) > 20, processes=procs)
+            a.on = True  # one answer ...
+            spin_until(
+                ros, lambda: any(list(m.applied) == [6.0] for m in a.actuator), processes=procs
+            )
+            a.on = False  # ... then silence
+            spin_until(
+                ros, lambda: list(a.actuator[-1].applied) == [0.0], timeout=10, processes=procs
+            )
+            log = procs[0].log_path.read_text()
+    finally:
+        emulator.stop()
+    assert not any(result.successful for _, _, result in refused)
+    reasons = [result.reason for _, _, result in refused]
+    assert "'hardware_bridge.command_timeout' must be > 0 and <= 60, not 0" in reasons[0]
+    assert (
+        "'hardware_bridge.command_timeout' may only be tightened while the node runs: 1 is looser "
+        "than 0.05 (0 means never)"
+    ) in reasons[1]
+    assert (
+        "'hardware_bridge.command_limit' may only be tightened while the node runs: "
+        "5000 is looser than 1000"
+        in reasons[2]
+    )
+    assert all('read-only' in reason for reason in reasons[3:])
+    assert log.count('refused command_timeout') == 2 and log.count('refused command_limit') == 1
+    assert all(result.successful for result in tightened)
+    # the board: 6 V, then a zero duty frame from the bridge (its timeout, still in force), not the
+    # board's watchdog, and zero from then on (how soon: test_safety's subject, on samples)
+    events = emulator.events()
+    driven = next(i for i, e in enumerate(events) if e['duty'] == [_duty(6.0)])
+    stopped = next(i for i, e in enumerate(events) if i > driven and e['duty'] == [0])
+    assert events[stopped]['cause'] == 'command', events[driven : stopped + 2]
+    assert all(e['duty'] == [0] for e in events[stopped:])
 
 
 def test_the_bridge_refuses_to_start_on_a_bad_calibration(tmp_path):

@@ -1,4 +1,5 @@
 """Safety under bad input and faults, at topic level with real node processes."""
+
 import math
 import os
 import signal
@@ -8,13 +9,19 @@ import numpy as np
 
 import graph  # noqa: F401  (this run's ROS domain)
 from conftest import SINGLE_LINK
-from graph import nodes, ros_args, spin_until, until_answered, wait_counts, wait_matched
+from graph import (
+    ParameterClient,
+    nodes,
+    ros_args,
+    spin_until,
+    until_answered,
+    wait_counts,
+    wait_matched,
+)
 
 import rclpy  # noqa: E402  (pinned: a broken wheel fails the suite, never skips it)
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from fjedr_msgs.msg import ActuatorState, Reference  # noqa: E402
-from rcl_interfaces.srv import GetParameters, SetParameters  # noqa: E402
-from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
@@ -43,36 +50,44 @@ def test_bad_commands_are_never_applied_and_are_counted(ros, tmp_path):
     single = ros.create_publisher(Float64, JOINT_TOPIC, common.DATA_QOS)
     multi = ros.create_publisher(JointState, VOLTAGE_COMMANDS, common.DATA_QOS)
     wait_counts(ros, {JOINT_TOPIC: (1, 0), VOLTAGE_COMMANDS: (1, 0)})
-    with nodes(tmp_path, ('plant_simulator', ros_args(SINGLE_LINK, node='plant_simulator', duration=0.02))) as procs:
+    with nodes(
+        tmp_path, ('plant_simulator', ros_args(SINGLE_LINK, node='plant_simulator', duration=0.02))
+    ) as procs:
         wait_counts(ros, {JOINT_TOPIC: (1, 1), VOLTAGE_COMMANDS: (1, 1)}, processes=procs)
         wait_matched(ros, [sub_act, sub_applied, sub_states, single, multi], processes=procs)
         spin_until(ros, lambda: states, processes=procs)
         for bad in (math.nan, math.inf, -math.inf, 1e9):
             single.publish(Float64(data=bad))
-        for names, effort in ((['joint1', 'joint2'], [1.0, 1.0]), (['elbow'], [1.0]), (['joint1'], [1.0, 2.0]),
-                              (['joint1'], [math.nan])):
+        for names, effort in (
+            (['joint1', 'joint2'], [1.0, 1.0]),
+            (['elbow'], [1.0]),
+            (['joint1'], [1.0, 2.0]),
+            (['joint1'], [math.nan]),
+        ):
             multi.publish(JointState(name=names, effort=effort))
         for pub in (single, multi):
             assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5))
         time.sleep(0.3)
         rclpy.spin_once(ros, timeout_sec=0.1)
-        assert actuator == []                      # nothing was applied: sample 0 still waits
-        multi.publish(JointState(name=['joint1'], effort=[5.0]))     # valid: sample 0
+        assert actuator == []  # nothing was applied: sample 0 still waits
+        multi.publish(JointState(name=['joint1'], effort=[5.0]))  # valid: sample 0
         spin_until(ros, lambda: actuator, processes=procs)
-        single.publish(Float64(data=-20.0))                          # valid: sample 1, saturated
+        single.publish(Float64(data=-20.0))  # valid: sample 1, saturated
         spin_until(ros, lambda: len(actuator) >= 2, processes=procs)
         seen = len(diagnostics)
-        spin_until(ros, lambda: len(diagnostics) > seen, timeout=5, processes=procs)   # 1 Hz
+        spin_until(ros, lambda: len(diagnostics) > seen, timeout=5, processes=procs)  # 1 Hz
         log = procs[0].log_path.read_text()
     assert [list(m.applied) for m in actuator[:2]] == [[5.0], [-U_MAX]]
     assert all(abs(m.data) <= U_MAX for m in applied)
     values = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
-    assert values['rejected_non_finite'] == '4'        # nan, inf, -inf on Float64; nan effort
-    assert values['rejected_out_of_range'] == '1'      # 1e9 V
-    assert values['rejected_malformed'] == '3'         # two joints, unknown name, effort length
-    assert diagnostics[-1].status[0].level in (1, b'\x01')    # WARN
+    assert values['rejected_non_finite'] == '4'  # nan, inf, -inf on Float64; nan effort
+    assert values['rejected_out_of_range'] == '1'  # 1e9 V
+    assert values['rejected_malformed'] == '3'  # two joints, unknown name, effort length
+    assert diagnostics[-1].status[0].level in (1, b'\x01')  # WARN
     assert f'rejected a command on {JOINT_TOPIC}: data is not finite' in log
-    assert f"rejected a command on {VOLTAGE_COMMANDS}: name names unknown joint(s) ['joint2']" in log
+    assert (
+        f"rejected a command on {VOLTAGE_COMMANDS}: name names unknown joint(s) ['joint2']" in log
+    )
     assert f'rejected a command on {VOLTAGE_COMMANDS}: effort[0] is not finite' in log
 
 
@@ -81,7 +96,13 @@ def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
     command = ros.create_publisher(Float64, JOINT_TOPIC, common.DATA_QOS)
     wait_counts(ros, {JOINT_TOPIC: (1, 0)})
     timeout, h = 0.2, 0.01
-    args = ros_args(SINGLE_LINK, node='plant_simulator', timing='realtime', duration=0.0, command_timeout=timeout)
+    args = ros_args(
+        SINGLE_LINK,
+        node='plant_simulator',
+        timing='realtime',
+        duration=0.0,
+        command_timeout=timeout,
+    )
 
     def volts():
         return [m.applied[0] for m in sorted(applied, key=lambda m: ns_from_time(m.header.stamp))]
@@ -104,15 +125,16 @@ def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
                 command.publish(Float64(data=sent[-1]))
                 rclpy.spin_once(ros, timeout_sec=0.01)
             return sent
+
         first = send_for(1.0, 4.0)
-        spin_until(ros, lambda: zeros_after_last_nonzero() >= 60, processes=procs)   # 0.6 s at 0 V
+        spin_until(ros, lambda: zeros_after_last_nonzero() >= 60, processes=procs)  # 0.6 s at 0 V
         second = send_for(0.5, 3.0)
-        spin_until(ros, lambda: set(volts()) & set(second), processes=procs)          # resumes
+        spin_until(ros, lambda: set(volts()) & set(second), processes=procs)  # resumes
         # and times out again: every episode the log reports is then in the samples heard
         spin_until(ros, lambda: zeros_after_last_nonzero() >= 30, processes=procs)
         log = procs[0].log_path.read_text()
     v = volts()
-    assert set(v) <= {0.0, *first, *second}          # nothing but the commands sent, or 0 V
+    assert set(v) <= {0.0, *first, *second}  # nothing but the commands sent, or 0 V
     # Judged on the plant's samples, not on when this process stopped sending or heard of them: the
     # last command of the first burst that the plant applied came at or before the sample k2 that
     # first applied it; after that command the plant holds it for the timeout, then 0 V from sample
@@ -123,7 +145,7 @@ def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
     k2 = v.index(v[last])
     kz = last + 1
     assert v[k2 - 1] != v[last]
-    assert kz - k2 <= round(timeout / h) + 3, v[k2 - 1:kz + 1]
+    assert kz - k2 <= round(timeout / h) + 3, v[k2 - 1 : kz + 1]
     assert all(x == 0.0 for x in v[kz:resumed])
     assert v[resumed - 1] == 0.0 and all(x in second for x in v[resumed:] if x != 0.0)
     assert v[-1] == 0.0
@@ -131,20 +153,29 @@ def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
     # the commands stopped. That is twice here, unless this process stalled for 0.2 s while sending
     # (a real stale command on a loaded machine): every stop the samples show counts.
     nonzero_from = next(i for i, x in enumerate(v) if x != 0.0)
-    stops = sum(1 for a, b in zip(v[nonzero_from:], v[nonzero_from + 1:]) if a != 0.0 and b == 0.0)
+    stops = sum(
+        1 for a, b in zip(v[nonzero_from:], v[nonzero_from + 1 :]) if a != 0.0 and b == 0.0
+    )
     assert stops >= 2
     assert log.count('no valid command for 0.2 s: holding 0 V') == 1 + stops
-    assert log.count('valid commands are back') == stops     # the last episode lasts to the end
+    assert log.count('valid commands are back') == stops  # the last episode lasts to the end
 
 
 def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):
     applied, sub_applied = _sub(ros, ActuatorState, common.ACTUATOR)
-    args = ros_args(SINGLE_LINK, node='plant_simulator', timing='realtime', duration=0.0, command_timeout=0.05)
-    specs = [('plant_simulator', args), ('trajectory_generator', ros_args(SINGLE_LINK, sim_time=True)),
-             ('fat_controller', ros_args(SINGLE_LINK, sim_time=True))]
+    args = ros_args(
+        SINGLE_LINK, node='plant_simulator', timing='realtime', duration=0.0, command_timeout=0.05
+    )
+    specs = [
+        ('plant_simulator', args),
+        ('trajectory_generator', ros_args(SINGLE_LINK, sim_time=True)),
+        ('fat_controller', ros_args(SINGLE_LINK, sim_time=True)),
+    ]
     with nodes(tmp_path, *specs) as procs:
         wait_matched(ros, [sub_applied], processes=procs)
-        spin_until(ros, lambda: len(applied) > 100 and applied[-1].applied[0] != 0.0, processes=procs)
+        spin_until(
+            ros, lambda: len(applied) > 100 and applied[-1].applied[0] != 0.0, processes=procs
+        )
         os.kill(procs[2].process.pid, signal.SIGKILL)
         killed_at = len(applied)
         spin_until(ros, lambda: len(applied) > killed_at + 30, processes=procs[:2])
@@ -153,13 +184,17 @@ def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):
     # and then applies 0 V to the end.
     volts = [m.applied[0] for m in applied]
     zero_from = len(volts) - next(i for i, v in enumerate(reversed(volts)) if v != 0.0)
-    assert zero_from >= killed_at and len(volts) - zero_from >= 20    # the last heard before the kill was not 0 V
+    assert (
+        zero_from >= killed_at and len(volts) - zero_from >= 20
+    )  # the last heard before the kill was not 0 V
     last_command = volts[zero_from - 1]
     held = next(i for i, v in enumerate(reversed(volts[:zero_from])) if v != last_command)
-    assert held <= 7, volts[zero_from - 10:zero_from + 2]
+    assert held <= 7, volts[zero_from - 10 : zero_from + 2]
 
 
-def test_controller_rejects_bad_states_and_references_without_corrupting_its_weights(ros, tmp_path):
+def test_controller_rejects_bad_states_and_references_without_corrupting_its_weights(
+    ros, tmp_path
+):
     kind = 'fat'
     config = ExperimentConfig.from_files([SINGLE_LINK])
     core = build_controller(kind, config.nodes[CONTROLLER_NODES[kind]], trajectory=None)
@@ -184,55 +219,51 @@ def test_controller_rejects_bad_states_and_references_without_corrupting_its_wei
 
         def good(k):
             pub_ref.publish(ref(k))
-            expected.append(core.step(k * h * 1e-9, h * 1e-9 if k else 0.0,
-                                      CoreReference(np.array([1.3]), np.array([0.1]), np.array([0.0])),
-                                      Measurement(np.array([1.2]), np.array([0.05]), None, None))[0])
-            until_answered(ros, lambda: pub_state.publish(state(k)), lambda: len(commands) == len(expected), procs)
+            expected.append(
+                core.step(
+                    k * h * 1e-9,
+                    h * 1e-9 if k else 0.0,
+                    CoreReference(np.array([1.3]), np.array([0.1]), np.array([0.0])),
+                    Measurement(np.array([1.2]), np.array([0.05]), None, None),
+                )[0]
+            )
+            until_answered(
+                ros,
+                lambda: pub_state.publish(state(k)),
+                lambda: len(commands) == len(expected),
+                procs,
+            )
+
         for k in range(5):
             good(k)
-        pub_state.publish(state(5, position=(math.nan,)))               # NaN position
-        pub_state.publish(state(5, names=('joint1', 'joint2'), position=(1.0, 1.0), velocity=(0.0, 0.0)))
-        pub_state.publish(state(5, names=('elbow',)))                   # unknown joint
-        pub_state.publish(state(2))                                     # time going backwards
-        pub_ref.publish(ref(5, position=math.inf))                      # non-finite reference
+        pub_state.publish(state(5, position=(math.nan,)))  # NaN position
+        pub_state.publish(
+            state(5, names=('joint1', 'joint2'), position=(1.0, 1.0), velocity=(0.0, 0.0))
+        )
+        pub_state.publish(state(5, names=('elbow',)))  # unknown joint
+        pub_state.publish(state(2))  # time going backwards
+        pub_ref.publish(ref(5, position=math.inf))  # non-finite reference
         time.sleep(0.3)
         rclpy.spin_once(ros, timeout_sec=0.1)
-        assert len(commands) == 5                                       # none answered
+        assert len(commands) == 5  # none answered
         for k in range(5, 10):
             good(k)
         log = procs[0].log_path.read_text()
     np.testing.assert_allclose([c.data for c in commands], expected, rtol=1e-12, atol=1e-12)
     assert all(math.isfinite(c.data) for c in commands)
-    assert 'rejected a message on /fjedr/joint_states' in log and 'rejected a message on /fjedr/reference' in log
+    assert (
+        'rejected a message on /fjedr/joint_states' in log
+        and 'rejected a message on /fjedr/reference' in log
+    )
 
 
 def test_parameters_set_while_running_are_checked_and_invalid_ones_refused(ros, tmp_path):
     with nodes(tmp_path, ('fat_controller', ros_args(SINGLE_LINK, sim_time=True))) as procs:
-        set_client = ros.create_client(SetParameters, '/fat_controller/set_parameters')
-        get_client = ros.create_client(GetParameters, '/fat_controller/get_parameters')
-        spin_until(ros, lambda: set_client.service_is_ready() and get_client.service_is_ready(), processes=procs)
-
-        def call(client, request):
-            # a response can be lost while the service's reply path is still being matched (a known
-            # DDS discovery race): ask again after a while; these requests are idempotent
-            for _ in range(6):
-                future = client.call_async(request)
-                try:
-                    spin_until(ros, future.done, timeout=5.0, processes=procs)
-                    return future.result()
-                except AssertionError:
-                    client.remove_pending_request(future)
-            raise AssertionError(f'{client.srv_name} never answered')
-
-        def set_param(name, value):
-            request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
-            return call(set_client, request).results[0]
-
-        def get(name):
-            return call(get_client, GetParameters.Request(names=[name])).values[0]
+        params = ParameterClient(ros, 'fat_controller', procs)
+        set_param, get = params.set, params.get
         bad = set_param('gamma_p', [-5.0])
         assert not bad.successful and "'fat_controller.gamma_p[0]' must be > 0" in bad.reason
-        assert list(get('gamma_p').double_array_value) == [150.0]          # kept
+        assert list(get('gamma_p').double_array_value) == [150.0]  # kept
         wrong_length = set_param('gamma_p', [1.0, 2.0])
         assert not wrong_length.successful and 'needs 1' in wrong_length.reason
         read_only = set_param('harmonics', 3)
@@ -240,4 +271,6 @@ def test_parameters_set_while_running_are_checked_and_invalid_ones_refused(ros, 
         good = set_param('gamma_p', [120.0])
         assert good.successful
         assert list(get('gamma_p').double_array_value) == [120.0]
-        spin_until(ros, lambda: 'gamma_p is now [120.0]' in procs[0].log_path.read_text(), processes=procs)
+        spin_until(
+            ros, lambda: 'gamma_p is now [120.0]' in procs[0].log_path.read_text(), processes=procs
+        )

@@ -36,20 +36,42 @@ LYAPUNOV_Q = Param(
     'lyapunov_q',
     'double[]',
     'Diagonal of Q in the Lyapunov equation A^T P + P A = -Q',
-    validation=Validation(gt=0.0, length='2'),
+    validation=Validation(gt=0.0, le=1.0e12, length='2'),
 )
 ADAPT = Param('adapt', 'bool', 'Adapt the weights (false: the fixed law with the initial weights)')
 
 
-def _positive(name: str, description: str, units: str) -> Param:
+# Ceilings. Every physical parameter and gain has an upper bound: a value beyond it is not of a
+# robot this package models (or overflows the arithmetic: 1e308 was once accepted), and a file that
+# holds one is refused before anything runs. The voltages' ceiling is the extra-low-voltage limit
+# for ripple-free DC (120 V, IEC 61140 / IEC 60449 band I): a drive above it needs protections
+# this package knows nothing of. docs/parameters.md lists every bound (make docs).
+VOLTAGE_CEILING = 120.0  # V: u_max, amplifier_volts
+COMMAND_CEILING = 10_000.0  # V: command_limit, the magnitude beyond which a command is a fault
+GAIN_CEILING = 1.0e6  # gains and adaptation gains (1/s^2 for the proportional ones)
+RATE_CEILING = 1.0e4  # derivative gains, 1/s
+ANGLE_CEILING = 1.0e3  # rad: positions and references (about 160 turns)
+COUNT_CEILING = 1.0e6  # ADC counts (a 16-bit ADC has 65,536)
+_ANGLE = Validation(ge=-ANGLE_CEILING, le=ANGLE_CEILING)
+
+
+def _positive(name: str, description: str, units: str, *, le: float) -> Param:
     return Param(
-        name, 'double[]', description, units=units, validation=Validation(gt=0.0, length='n')
+        name,
+        'double[]',
+        description,
+        units=units,
+        validation=Validation(gt=0.0, le=le, length='n'),
     )
 
 
-def _nonnegative(name: str, description: str, units: str) -> Param:
+def _nonnegative(name: str, description: str, units: str, *, le: float) -> Param:
     return Param(
-        name, 'double[]', description, units=units, validation=Validation(ge=0.0, length='n')
+        name,
+        'double[]',
+        description,
+        units=units,
+        validation=Validation(ge=0.0, le=le, length='n'),
     )
 
 
@@ -67,7 +89,7 @@ PLANT_PARAMS = (
         'double[]',
         'Link inertia about the joint axis',
         units='kg*m^2',
-        validation=Validation(gt=0.0, length='1'),
+        validation=Validation(gt=0.0, le=1.0e4, length='1'),
         only_for=_SINGLE,
     ),
     Param(
@@ -75,7 +97,7 @@ PLANT_PARAMS = (
         'double[]',
         'Gravity torque amplitude m*g*l (g = mgl*sin q)',
         units='N*m',
-        validation=Validation(length='1'),
+        validation=Validation(ge=-1.0e5, le=1.0e5, length='1'),
         only_for=_SINGLE,
     ),
     Param(
@@ -83,7 +105,7 @@ PLANT_PARAMS = (
         'double[]',
         'Link lengths',
         units='m',
-        validation=Validation(gt=0.0, length='n'),
+        validation=Validation(gt=0.0, le=100.0, length='n'),
         only_for=_ARM,
     ),
     Param(
@@ -91,7 +113,7 @@ PLANT_PARAMS = (
         'double[]',
         'Link masses',
         units='kg',
-        validation=Validation(gt=0.0, length='n'),
+        validation=Validation(gt=0.0, le=1.0e4, length='n'),
         only_for=_ARM,
     ),
     Param(
@@ -99,7 +121,7 @@ PLANT_PARAMS = (
         'double[]',
         'Distance of each centre of mass from its joint',
         units='m',
-        validation=Validation(ge=0.0, length='n'),
+        validation=Validation(ge=0.0, le=100.0, length='n'),
         only_for=_ARM,
     ),
     Param(
@@ -107,19 +129,25 @@ PLANT_PARAMS = (
         'double[]',
         'Link inertias about their centres of mass',
         units='kg*m^2',
-        validation=Validation(ge=0.0, length='n'),
+        validation=Validation(ge=0.0, le=1.0e4, length='n'),
         only_for=_ARM,
     ),
-    _nonnegative('link_friction', 'Link viscous friction', 'N*m*s/rad'),
-    _positive('motor.stiffness', 'Joint coupling stiffness K', 'N*m/rad'),
-    _positive('motor.gear_ratio', 'Gear ratio r (joint angle = r * motor angle)', ''),
-    _positive('motor.rotor_inertia', 'Rotor inertia J', 'kg*m^2'),
-    _nonnegative('motor.rotor_damping', 'Rotor viscous damping B', 'N*m*s/rad'),
-    _positive('motor.torque_constant', 'Torque constant Km', 'N*m/A'),
-    _positive('motor.back_emf_constant', 'Back-emf constant Kb', 'V*s/rad'),
-    _positive('motor.resistance', 'Armature resistance R', 'ohm'),
-    _positive('motor.inductance', 'Armature inductance L', 'H'),
-    Param('u_max', 'double', 'Actuator voltage limit', units='V', validation=Validation(gt=0.0)),
+    _nonnegative('link_friction', 'Link viscous friction', 'N*m*s/rad', le=1.0e4),
+    _positive('motor.stiffness', 'Joint coupling stiffness K', 'N*m/rad', le=1.0e7),
+    _positive('motor.gear_ratio', 'Gear ratio r (joint angle = r * motor angle)', '', le=10.0),
+    _positive('motor.rotor_inertia', 'Rotor inertia J', 'kg*m^2', le=10.0),
+    _nonnegative('motor.rotor_damping', 'Rotor viscous damping B', 'N*m*s/rad', le=100.0),
+    _positive('motor.torque_constant', 'Torque constant Km', 'N*m/A', le=100.0),
+    _positive('motor.back_emf_constant', 'Back-emf constant Kb', 'V*s/rad', le=100.0),
+    _positive('motor.resistance', 'Armature resistance R', 'ohm', le=1.0e4),
+    _positive('motor.inductance', 'Armature inductance L', 'H', le=10.0),
+    Param(
+        'u_max',
+        'double',
+        'Actuator voltage limit',
+        units='V',
+        validation=Validation(gt=0.0, le=VOLTAGE_CEILING),
+    ),
     Param(
         'integration_substeps',
         'integer',
@@ -131,7 +159,7 @@ PLANT_PARAMS = (
         'double[]',
         'Initial joint positions (at rest, coupling holding gravity)',
         units='rad',
-        validation=Validation(length='n'),
+        validation=Validation(ge=-ANGLE_CEILING, le=ANGLE_CEILING, length='n'),
     ),
     Param(
         'initial.hold_current',
@@ -156,7 +184,7 @@ PLANT_PARAMS = (
         'double[]',
         'Disturbance amplitude',
         units='V',
-        validation=Validation(length='n'),
+        validation=Validation(ge=-COMMAND_CEILING, le=COMMAND_CEILING, length='n'),
     ),
     Param(
         'disturbance.time',
@@ -170,21 +198,21 @@ PLANT_PARAMS = (
         'double',
         'Frequency of a sine disturbance',
         units='Hz',
-        validation=Validation(ge=0.0),
+        validation=Validation(ge=0.0, le=1.0e4),
     ),
     Param(
         'sensor.position_resolution',
         'double',
         'ADC position resolution (0: ideal)',
         units='rad',
-        validation=Validation(ge=0.0),
+        validation=Validation(ge=0.0, le=1.0),
     ),
     Param(
         'sensor.position_noise',
         'double',
         'Standard deviation of position noise (0: none)',
         units='rad',
-        validation=Validation(ge=0.0),
+        validation=Validation(ge=0.0, le=1.0),
     ),
     Param(
         'sensor.velocity',
@@ -197,7 +225,7 @@ PLANT_PARAMS = (
         'double',
         'Cut-off of the velocity low-pass filter',
         units='Hz',
-        validation=Validation(gt=0.0),
+        validation=Validation(gt=0.0, le=1.0e5),
     ),
     Param('sensor.seed', 'integer', 'Seed of the position noise', validation=Validation(ge=0)),
     # used by the plant simulator node only (the batch simulator ignores them)
@@ -219,16 +247,21 @@ PLANT_PARAMS = (
     Param(
         'command_timeout',
         'double',
-        'Real-time mode: zero volts when no valid command came for this long (0: never)',
+        'Real-time mode: zero volts when no valid command came for this long (0: never, not on '
+        'a rig); while running it may only be shortened',
         units='s',
-        validation=Validation(ge=0.0),
+        validation=Validation(ge=0.0, le=60.0),
+        tighten_only=True,
+        zero_means_never=True,
     ),
     Param(
         'command_limit',
         'double',
-        'Commands beyond this magnitude are rejected, not saturated',
+        'Commands beyond this magnitude are rejected, not saturated; while running it may only '
+        'be lowered',
         units='V',
-        validation=Validation(gt=0.0),
+        validation=Validation(gt=0.0, le=COMMAND_CEILING),
+        tighten_only=True,
     ),
 )
 
@@ -244,8 +277,14 @@ TRAJECTORY_PARAMS = (
 )
 # per joint, under '<joint name>.'
 JOINT_REFERENCE_PARAMS = (
-    Param('offset', 'double', 'Constant part of q_d', units='rad'),
-    Param('sine_amplitudes', 'double[]', 'Amplitudes of the sines of q_d', units='rad'),
+    Param('offset', 'double', 'Constant part of q_d', units='rad', validation=_ANGLE),
+    Param(
+        'sine_amplitudes',
+        'double[]',
+        'Amplitudes of the sines of q_d',
+        units='rad',
+        validation=_ANGLE,
+    ),
     Param(
         'sine_periods',
         'double[]',
@@ -254,7 +293,7 @@ JOINT_REFERENCE_PARAMS = (
         validation=Validation(gt=0.0),
     ),
     Param('sine_phases', 'double[]', 'Phases of the sines of q_d', units='rad'),
-    Param('step_size', 'double', 'Size of a step in q_d', units='rad'),
+    Param('step_size', 'double', 'Size of a step in q_d', units='rad', validation=_ANGLE),
     Param(
         'step_time', 'double', 'Time of the step in q_d', units='s', validation=Validation(ge=0.0)
     ),
@@ -264,10 +303,13 @@ FAT_PARAMS = (
     JOINT_NAMES,
     LYAPUNOV_Q,
     ADAPT,
-    _positive('gamma_p', 'Proportional gain Gamma_p, eq. (36)', '1/s^2'),
-    _positive('gamma_d', 'Derivative gain Gamma_d, eq. (36)', '1/s'),
+    _positive('gamma_p', 'Proportional gain Gamma_p, eq. (36)', '1/s^2', le=GAIN_CEILING),
+    _positive('gamma_d', 'Derivative gain Gamma_d, eq. (36)', '1/s', le=RATE_CEILING),
     _nonnegative(
-        'fourier_period', 'Period of the Fourier basis (0: the reference\'s longest period)', 's'
+        'fourier_period',
+        'Period of the Fourier basis (0: the reference\'s longest period)',
+        's',
+        le=1.0e4,
     ),
     Param(
         'harmonics',
@@ -275,14 +317,14 @@ FAT_PARAMS = (
         'Harmonics in the Fourier basis (2: the paper\'s five terms)',
         validation=Validation(ge=0, le=50),
     ),
-    _positive('adaptation_gain', 'Q_phi = adaptation_gain * I, eq. (43)', ''),
-    _nonnegative('sigma', 'Sigma-modification sigma_phi, eq. (43)', ''),
+    _positive('adaptation_gain', 'Q_phi = adaptation_gain * I, eq. (43)', '', le=GAIN_CEILING),
+    _nonnegative('sigma', 'Sigma-modification sigma_phi, eq. (43)', '', le=1.0e3),
     Param(
         'initial_weight',
         'double[]',
         'Initial constant Fourier weight',
         units='V',
-        validation=Validation(length='n'),
+        validation=Validation(ge=-COMMAND_CEILING, le=COMMAND_CEILING, length='n'),
     ),
 )
 
@@ -291,12 +333,15 @@ DAFC_PARAMS = (
     LYAPUNOV_Q,
     ADAPT,
     _positive(
-        'k1', 'Integral weight k1 in x1 = e + k1*int(e), x2 = e_dot + k1*e, eqs. (16)-(17)', '1/s'
+        'k1',
+        'Integral weight k1 in x1 = e + k1*int(e), x2 = e_dot + k1*e, eqs. (16)-(17)',
+        '1/s',
+        le=RATE_CEILING,
     ),
-    _positive('kp', 'kp of A, eq. (21)', '1/s^2'),
-    _positive('kd', 'kd of A, eq. (21)', '1/s'),
-    _positive('alpha', 'Adaptation rate alpha, eq. (29)', ''),
-    _nonnegative('leakage', 'Leakage (sigma-modification) of the fuzzy weights', '1/s'),
+    _positive('kp', 'kp of A, eq. (21)', '1/s^2', le=GAIN_CEILING),
+    _positive('kd', 'kd of A, eq. (21)', '1/s', le=RATE_CEILING),
+    _positive('alpha', 'Adaptation rate alpha, eq. (29)', '', le=GAIN_CEILING),
+    _nonnegative('leakage', 'Leakage (sigma-modification) of the fuzzy weights', '1/s', le=1.0e3),
     Param(
         'fuzzy_inputs',
         'string',
@@ -307,26 +352,26 @@ DAFC_PARAMS = (
         'membership_width',
         'double',
         'Gaussian membership width sigma',
-        validation=Validation(gt=0.0),
+        validation=Validation(gt=0.0, le=1.0e3),
     ),
     Param(
         'centres_1',
         'double[]',
         'Centres of the three memberships of the first input, per joint',
-        validation=Validation(length='3n'),
+        validation=Validation(ge=-1.0e3, le=1.0e3, length='3n'),
     ),
     Param(
         'centres_2',
         'double[]',
         'Centres of the three memberships of the second input, per joint',
-        validation=Validation(length='3n'),
+        validation=Validation(ge=-1.0e3, le=1.0e3, length='3n'),
     ),
     Param(
         'initial_weight',
         'double[]',
         'Initial value of every fuzzy weight',
         units='V',
-        validation=Validation(length='n'),
+        validation=Validation(ge=-COMMAND_CEILING, le=COMMAND_CEILING, length='n'),
     ),
 )
 
@@ -353,7 +398,13 @@ BRIDGE_PARAMS = (
     _BY_NAME['u_max'],
     _BY_NAME['duration'],
     _BY_NAME['autostart'],
-    _BY_NAME['command_timeout'],
+    # a rig always times out: a silent controller must never leave the motor driven
+    replace(
+        _BY_NAME['command_timeout'],
+        description='Zero volts when no valid command came for this long (never 0 on a rig); '
+        'while running it may only be shortened',
+        validation=Validation(gt=0.0, le=60.0),
+    ),
     _BY_NAME['command_limit'],
     _BY_NAME['sensor.velocity_cutoff'],
     _BY_NAME['disturbance.kind'],
@@ -387,21 +438,21 @@ BRIDGE_PARAMS = (
         'double',
         'Time between attempts to reopen a lost port',
         units='s',
-        validation=Validation(gt=0.0),
+        validation=Validation(gt=0.0, le=60.0),
     ),
     Param(
         'calibration.joint_gain',
         'double[]',
         'Joint potentiometer gain',
         units='rad/count',
-        validation=Validation(gt=0.0, length='n'),
+        validation=Validation(gt=0.0, le=1.0, length='n'),
     ),
     Param(
         'calibration.joint_zero',
         'double[]',
         'Joint potentiometer counts at q = 0',
         units='count',
-        validation=Validation(length='n'),
+        validation=Validation(ge=-COUNT_CEILING, le=COUNT_CEILING, length='n'),
     ),
     _direction('calibration.joint_direction', 'Sign of q per count'),
     Param(
@@ -409,14 +460,14 @@ BRIDGE_PARAMS = (
         'double[]',
         'Motor potentiometer gain in rotor angle (pot gain / r)',
         units='rad/count',
-        validation=Validation(gt=0.0, length='n'),
+        validation=Validation(gt=0.0, le=1.0, length='n'),
     ),
     Param(
         'calibration.motor_zero',
         'double[]',
         'Motor potentiometer counts at theta_m = 0',
         units='count',
-        validation=Validation(length='n'),
+        validation=Validation(ge=-COUNT_CEILING, le=COUNT_CEILING, length='n'),
     ),
     _direction('calibration.motor_direction', 'Sign of theta_m per count'),
     Param(
@@ -424,7 +475,7 @@ BRIDGE_PARAMS = (
         'double',
         'Armature voltage at full PWM duty',
         units='V',
-        validation=Validation(gt=0.0),
+        validation=Validation(gt=0.0, le=VOLTAGE_CEILING),
     ),
     _direction('calibration.voltage_direction', 'Sign of duty that drives q positive'),
 )
@@ -439,21 +490,21 @@ EMULATOR_PARAMS = (
         'double',
         'Standard deviation of the ADC noise',
         units='count',
-        validation=Validation(ge=0.0),
+        validation=Validation(ge=0.0, le=1.0e3),
     ),
     Param(
         'joint_pot.rad_per_count',
         'double[]',
         'Joint potentiometer: link radians per count',
         units='rad/count',
-        validation=Validation(gt=0.0, length='n'),
+        validation=Validation(gt=0.0, le=1.0, length='n'),
     ),
     Param(
         'joint_pot.zero_count',
         'double[]',
         'Joint potentiometer counts at q = 0',
         units='count',
-        validation=Validation(ge=0.0, length='n'),
+        validation=Validation(ge=0.0, le=COUNT_CEILING, length='n'),
     ),
     _direction('joint_pot.direction', 'Sign of counts per radian of q'),
     Param(
@@ -461,14 +512,14 @@ EMULATOR_PARAMS = (
         'double[]',
         'Motor potentiometer (gearbox output): radians per count',
         units='rad/count',
-        validation=Validation(gt=0.0, length='n'),
+        validation=Validation(gt=0.0, le=1.0, length='n'),
     ),
     Param(
         'motor_pot.zero_count',
         'double[]',
         'Motor potentiometer counts at theta_m = 0',
         units='count',
-        validation=Validation(ge=0.0, length='n'),
+        validation=Validation(ge=0.0, le=COUNT_CEILING, length='n'),
     ),
     _direction('motor_pot.direction', 'Sign of counts per radian of r theta_m'),
     Param(
@@ -476,7 +527,7 @@ EMULATOR_PARAMS = (
         'double',
         'Armature voltage at full PWM duty',
         units='V',
-        validation=Validation(gt=0.0),
+        validation=Validation(gt=0.0, le=VOLTAGE_CEILING),
     ),
     _direction('voltage_direction', 'Sign of duty that drives q positive'),
     Param(

@@ -59,6 +59,10 @@ class Param:
     units: str = ''
     validation: Validation = Validation()
     only_for: Optional[Tuple[str, str]] = None
+    # a safety limit: while a node runs it may be tightened (lowered), never loosened; with
+    # zero_means_never, 0 is the loosest value of all (a timeout that never fires)
+    tighten_only: bool = False
+    zero_means_never: bool = False
 
     # what the checks and the ROS descriptors read
     @property
@@ -116,6 +120,24 @@ class Param:
         )
         hi = '' if self.high is None else f'<= {self.high:g}'
         return ' and '.join(p for p in (lo, hi) if p)
+
+
+def loosening(param: Param, old: Any, new: Any) -> Optional[str]:
+    """None if `new` may replace `old` while a node runs, else why not (a safety limit
+    loosened)."""
+    if not param.tighten_only:
+        return None
+
+    def strictness(value: float) -> float:
+        return math.inf if param.zero_means_never and value == 0 else float(value)
+
+    if strictness(new) > strictness(old):
+        return (
+            f'may only be tightened while the node runs: {new:g} is looser than {old:g}'
+            f'{" (0 means never)" if param.zero_means_never else ""}; '
+            'restart the node to loosen it'
+        )
+    return None
 
 
 def _scalar_ok(param: Param, value: Any) -> Optional[str]:

@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState
 
 from ..core.config import node_specs, validate_node
 from ..core.errors import ParameterError
-from ..core.parameters import check_value
+from ..core.parameters import check_value, loosening
 from ..messages import ns_from_time  # noqa: F401  (the nodes' name for it)
 from ..topics import (ACTUATOR, CLOCK, GROUND_TRUTH, INDEXES, JOINT_STATES, MOTOR_STATES,  # noqa: F401
                       REFERENCE, START, applied_voltage_topic, voltage_command_topic)
@@ -87,9 +87,14 @@ def load_parameters(node, node_name, dynamic=(), on_change=None):
         for param in parameters:
             if param.name not in dynamic:
                 continue   # read-only ones are refused by rclpy itself
+            spec, value = specs[param.name], _plain(param.value)
             try:
-                check_value(specs[param.name], _plain(param.value), n, f'{node_name}.{param.name}')
+                check_value(spec, value, n, f'{node_name}.{param.name}')
+                looser = loosening(spec, node.get_parameter(param.name).value, value)
+                if looser:
+                    raise ParameterError(f'{node_name}.{param.name}', looser)
             except ParameterError as exc:
+                node.get_logger().warn(f'refused {param.name} = {value!r}: {exc}')
                 return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
 

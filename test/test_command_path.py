@@ -6,6 +6,7 @@ import pytest
 
 from fjedr_ros.core.command_gate import CommandGate, Rejection, check_command
 from fjedr_ros.core.pairing import StampPairer
+from fjedr_ros.core.stamps import AHEAD_TOLERANCE_NS, StampGate, Verdict
 
 MS = 1_000_000
 
@@ -105,3 +106,54 @@ def test_unanswered_states_are_bounded():
         pairer.add_state(k, k)
     pairer.ready(None)
     assert sorted(pairer.states) == list(range(150, 250))
+
+
+# -- which stamps a node believes (core/stamps.py) ----------------------------------------------
+S = 1_000_000_000  # ns per second
+H = 10_000_000  # a 10 ms sample
+
+
+def test_a_stamp_far_ahead_of_the_clock_is_rejected_and_never_becomes_the_latest():
+    gate = StampGate()
+    assert [gate.check(k * H, k * H) for k in range(3)] == [Verdict.NEW] * 3
+    assert gate.check(2_000_000_000 * S, 3 * H) is Verdict.AHEAD  # the forged sample of #15
+    assert gate.latest == 2 * H
+    assert gate.check(3 * H, 3 * H) is Verdict.NEW  # the real ones go on
+    assert gate.check(3 * H + AHEAD_TOLERANCE_NS + 1, 3 * H) is Verdict.AHEAD
+    assert (
+        gate.check(3 * H + AHEAD_TOLERANCE_NS, 3 * H) is Verdict.NEW
+    )  # the tolerance itself is in
+    assert gate.check(2**31 * S, 2**31 * S) is Verdict.AHEAD  # beyond builtin_interfaces/Time
+
+
+def test_repeats_and_stamps_behind_are_told_apart():
+    gate = StampGate()
+    for k in range(5):
+        gate.check(k * H, k * H)
+    assert gate.check(4 * H, 4 * H) is Verdict.REPEAT
+    assert gate.check(2 * H, 4 * H) is Verdict.BEHIND
+    assert gate.latest == 4 * H
+
+
+def test_one_that_slipped_through_is_left_behind_after_three_consistent_stamps():
+    """A forged stamp within the tolerance is believed; the real stamps after it are behind it and
+    increase: after three of them the gate follows them again."""
+    gate = StampGate()
+    gate.check(0, 0)
+    assert gate.check(S, 0) is Verdict.NEW  # 1 s ahead: slips through
+    assert [gate.check(k * H, k * H) for k in (1, 2)] == [Verdict.BEHIND] * 2
+    assert gate.check(3 * H, 3 * H) is Verdict.RESYNC and gate.latest == 3 * H
+    assert gate.check(4 * H, 4 * H) is Verdict.NEW
+    # not consistent (going back again) restarts the count
+    gate.check(S, 4 * H)
+    assert [gate.check(s, 6 * H) for s in (5 * H, 4 * H, 5 * H)] == [Verdict.BEHIND] * 3
+    assert gate.check(6 * H, 6 * H) is Verdict.RESYNC
+
+
+def test_a_clock_that_went_back_resynchronises_at_once():
+    """Sim time restarted (a new plant): the node's clock is now far behind the latest stamp."""
+    gate = StampGate()
+    for k in range(500):
+        gate.check(k * H, k * H)
+    assert gate.check(0, 0) is Verdict.RESYNC and gate.latest == 0
+    assert gate.check(H, H) is Verdict.NEW

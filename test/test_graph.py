@@ -62,7 +62,17 @@ def test_plant_turns_a_20_V_command_into_12_V_applied(ros, tmp_path):
 def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
     refs, sub = _collector(ros, Reference, common.REFERENCE)
     clock = ros.create_publisher(Clock, common.CLOCK, common.DATA_QOS)
-    times_ns = [0, 10_000_000, 1_234_560_000, 15_000_000_000, 29_990_000_000]
+    times_ns = [
+        0,
+        10_000_000,
+        1_234_560_000,
+        1_500_000_000,
+        15_000_000_000,
+        15_250_000_000,
+        29_990_000_000,
+        2**31 * 10**9 - 10_000_000,
+        2**31 * 10**9 - 5_000_000,
+    ]
     wait_counts(ros, {common.REFERENCE: (0, 1), common.CLOCK: (1, 0)})
     with nodes(tmp_path, ('trajectory_generator', ros_args(SINGLE_LINK, sim_time=True))) as procs:
         # its own /clock subscription and its time source's
@@ -70,26 +80,35 @@ def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
         wait_matched(ros, [sub, clock], processes=procs)
         for ns in times_ns + [times_ns[-1]]:
             clock.publish(Clock(clock=common.time_from_ns(ns)))
-        # each clock's own stamp, and from the second clock on one interval ahead as well; the
-        # last clock comes twice (a plant re-announcing a sample): its reference goes out again
+        # each clock's own stamp, and one interval ahead as well where the interval can be a
+        # sample period (at most 1 s: not after the jumps to 1.23456, 15 and 29.99 s, nor after
+        # the last one, whose look-ahead would not fit builtin_interfaces/Time: once it wrapped
+        # to -4.97 s); the last clock comes twice (a plant re-announcing a sample): its reference
+        # goes out again
         expected = [
             0,
             10_000_000,
             20_000_000,
             1_234_560_000,
-            2_459_120_000,
+            1_500_000_000,
+            1_765_440_000,
             15_000_000_000,
-            28_765_440_000,
+            15_250_000_000,
+            15_500_000_000,
             29_990_000_000,
-            44_980_000_000,
-            29_990_000_000,
+            2**31 * 10**9 - 10_000_000,
+            2**31 * 10**9 - 5_000_000,
+            2**31 * 10**9 - 5_000_000,
         ]
         spin_until(ros, lambda: len(refs) >= len(expected), processes=procs)
         time.sleep(0.2)
         rclpy.spin_once(ros, timeout_sec=0.05)
     assert [common.ns_from_time(m.header.stamp) for m in refs] == expected  # in order
+    assert 'does not fit builtin_interfaces/Time' in procs[0].log_path.read_text()
     w = 2 * math.pi / 5
-    for msg in refs:
+    for msg in refs[
+        :-3
+    ]:  # (at 2**31 s, sin(w t) has lost its digits: only the stamps count there)
         t = common.ns_from_time(msg.header.stamp) * 1e-9
         assert msg.position[0] == pytest.approx(1.26 - 0.63 * math.sin(w * t), abs=1e-12)
         assert msg.velocity[0] == pytest.approx(-0.63 * w * math.cos(w * t), abs=1e-12)

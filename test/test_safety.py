@@ -179,8 +179,9 @@ def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):
         os.kill(procs[2].process.pid, signal.SIGKILL)
         killed_at = len(applied)
         spin_until(ros, lambda: len(applied) > killed_at + 30, processes=procs[:2])
-    # Judged on the samples, not on when this process heard of them (it may lag the plant): after the
-    # controller's last command the plant holds it at most 50 ms (5 samples, plus the tick in flight)
+    # Judged on the samples, not on when this process heard of them (it may lag the plant):
+    # after the controller's last command the plant holds it at most 50 ms (5 samples, plus the
+    # tick in flight)
     # and then applies 0 V to the end.
     volts = [m.applied[0] for m in applied]
     zero_from = len(volts) - next(i for i, v in enumerate(reversed(volts)) if v != 0.0)
@@ -274,3 +275,118 @@ def test_parameters_set_while_running_are_checked_and_invalid_ones_refused(ros, 
         spin_until(
             ros, lambda: 'gamma_p is now [120.0]' in procs[0].log_path.read_text(), processes=procs
         )
+
+
+FORGED = 2_000_000_000 * 10**9  # sec = 2,000,000,000: the stamp of the forged pair
+
+
+def _forged_pair(ros):
+    """A JointState and a Reference of joint1, plausible values, stamped far in the future."""
+    state = common.joint_state(common.time_from_ns(FORGED), ['joint1'], [1.0], [0.0])
+    ref = Reference(name=['joint1'], position=[1.3], velocity=[0.0], acceleration=[0.0])
+    ref.header.stamp = common.time_from_ns(FORGED)
+    act = ActuatorState(
+        name=['joint1'],
+        u_max=12.0,
+        command=[1.0],
+        applied=[1.0],
+        disturbance=[0.0],
+        saturated=[False],
+    )
+    act.header.stamp = common.time_from_ns(FORGED)
+    return state, ref, act
+
+
+def test_a_forged_future_stamp_neither_drives_nor_disables_the_controller_or_the_metrics(
+    ros, tmp_path
+):
+    """Reproduces #15: the forged pair sent before the first real sample (it once made a 39 V
+    command) and again mid-run, while plant (real time), trajectory, FAT and metrics run (it once
+    made the controller refuse every real sample: the link fell)."""
+    override = tmp_path / 'short.yaml'
+    override.write_text(
+        'plant_simulator:\n  ros__parameters:\n    timing: realtime\n    autostart: false\n'
+        '    duration: 3.0\n    command_timeout: 0.05\n'
+        'metrics:\n  ros__parameters:\n    window_start: 1.0\n    window_end: 3.0\n'
+    )
+    files = [SINGLE_LINK, override]
+    from fjedr_msgs.msg import ControllerState, Indexes
+    from std_msgs.msg import Empty
+
+    commands, sub_cmd = _sub(ros, Float64, JOINT_TOPIC)
+    internal, sub_internal = _sub(ros, ControllerState, '/fat_controller/state')
+    actuator, sub_act = _sub(ros, ActuatorState, common.ACTUATOR)
+    indexes, sub_idx = _sub(ros, Indexes, common.INDEXES)
+    forge_state = ros.create_publisher(JointState, common.JOINT_STATES, common.DATA_QOS)
+    forge_truth = ros.create_publisher(JointState, common.GROUND_TRUTH, common.DATA_QOS)
+    forge_ref = ros.create_publisher(Reference, common.REFERENCE, common.DATA_QOS)
+    forge_act = ros.create_publisher(ActuatorState, common.ACTUATOR, common.DATA_QOS)
+    start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
+    specs = [
+        ('plant_simulator', ros_args(*files)),
+        ('trajectory_generator', ros_args(*files, sim_time=True)),
+        ('fat_controller', ros_args(*files, sim_time=True)),
+        ('metrics', ros_args(*files, sim_time=True)),
+    ]
+    state, ref, act = _forged_pair(ros)
+
+    def forge(wait=False):
+        forge_ref.publish(ref)
+        forge_state.publish(state)
+        forge_truth.publish(state)
+        forge_act.publish(act)
+        for pub in (forge_ref, forge_state, forge_truth, forge_act) if wait else ():
+            assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5))
+
+    with nodes(tmp_path, *specs) as procs:
+        wait_matched(
+            ros,
+            [
+                sub_cmd,
+                sub_internal,
+                sub_act,
+                sub_idx,
+                forge_state,
+                forge_truth,
+                forge_ref,
+                forge_act,
+                start,
+            ],
+            processes=procs,
+        )
+        forge(wait=True)  # before the first real sample
+        time.sleep(0.3)
+        rclpy.spin_once(ros, timeout_sec=0.1)
+        assert commands == [] and internal == []  # nothing answered it
+        spin_until(ros, lambda: start.publish(Empty()) or actuator, processes=procs)
+        spin_until(ros, lambda: len(actuator) > 100, processes=procs)
+        forge()  # mid-run
+        log = procs[0].log_path
+        spin_until(
+            ros, lambda: 'finished at t = 3 s' in log.read_text(), timeout=60, processes=procs
+        )
+        h = 10_000_000
+        spin_until(
+            ros,
+            lambda: (
+                indexes
+                and indexes[-1].complete
+                and 299 * h in {ns_from_time(m.header.stamp) for m in internal}
+            ),
+            timeout=10,
+            processes=procs,
+        )
+        controller_log = procs[2].log_path.read_text()
+        metrics_log = procs[3].log_path.read_text()
+    answered = {ns_from_time(m.header.stamp) // h for m in internal}
+    assert FORGED // h not in answered
+    assert all(abs(c.data) < 1000 for c in commands)
+    # the run went on: the controller answered the samples after the mid-run forgery (once, it
+    # refused every one of them), all but a few that a loaded machine may leave unanswered
+    assert len(answered & set(range(150, 300))) >= 140, sorted(set(range(150, 300)) - answered)
+    assert 'is ahead of this node\'s clock' in controller_log
+    assert controller_log.count('rejected a message on /fjedr/joint_states') >= 1
+    assert controller_log.count('rejected a message on /fjedr/reference') >= 1
+    assert 'is ahead of this node\'s clock' in metrics_log
+    final = indexes[-1]
+    assert final.complete and final.sample_count >= 190 and final.max_abs_e[0] < 0.5

@@ -19,6 +19,7 @@ from sensor_msgs.msg import JointState
 from ..core.config import node_specs, validate_node
 from ..core.errors import ParameterError
 from ..core.parameters import check_value, loosening
+from ..core.stamps import fits_time
 from ..messages import ns_from_time  # noqa: F401  (the nodes' name for it)
 from ..topics import (ACTUATOR, CLOCK, GROUND_TRUTH, INDEXES, JOINT_STATES, MOTOR_STATES,  # noqa: F401
                       REFERENCE, START, applied_voltage_topic, voltage_command_topic)
@@ -124,7 +125,11 @@ class WarnEvery:
 
 
 def time_from_ns(ns):
+    """builtin_interfaces/Time of a stamp in ns; ValueError if it does not fit (int32 seconds:
+    once a look-ahead past 2**31 s wrapped to a negative stamp)."""
     from builtin_interfaces.msg import Time
+    if not fits_time(ns):
+        raise ValueError(f'{ns * 1e-9:.9g} s does not fit builtin_interfaces/Time (0 to 2**31 s)')
     return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
 
 

@@ -5,6 +5,7 @@ and the actuator's applied voltage of each sample by stamp (the reference: the l
 on sim time), and feeds the core's IndexAccumulator. It publishes the indexes every 10 samples and
 at every sample from the one that completes the window (which it logs as a table).
 """
+
 import sys
 
 import numpy as np
@@ -14,6 +15,7 @@ from sensor_msgs.msg import JointState
 
 from ..core.config import METRICS_NODE
 from ..core.metrics import INDEX_NAMES, IndexAccumulator
+from ..core.stamps import StampGate, Verdict
 from . import common
 
 
@@ -30,29 +32,72 @@ class Metrics(Node):
         self.states, self.actuators, self.references = {}, {}, {}
         self.latest_reference = None
         self.last_stamp = None
+        # per stream: a forged or stray stamp never becomes the latest; a clock that went back
+        # and stayed back (a new run) starts the indexes over
+        self.gates = {
+            id(store): StampGate() for store in (self.states, self.actuators, self.references)
+        }
+        self.rejected = 0
         self.done = False
         self.lost = 0
         self.samples = 0
         qos = common.DATA_QOS
         self.pub = self.create_publisher(Indexes, common.INDEXES, common.DURABLE_QOS)
-        self.create_subscription(JointState, p['joint_state_topic'], lambda m: self.on(self.states, m), qos)
-        self.create_subscription(ActuatorState, common.ACTUATOR, lambda m: self.on(self.actuators, m), qos)
+        self.create_subscription(
+            JointState, p['joint_state_topic'], lambda m: self.on(self.states, m), qos
+        )
+        self.create_subscription(
+            ActuatorState, common.ACTUATOR, lambda m: self.on(self.actuators, m), qos
+        )
         self.create_subscription(Reference, common.REFERENCE, self.on_reference, qos)
 
     def on_reference(self, msg):
+        stamp = common.ns_from_time(msg.header.stamp)
+        if self.gates[id(self.references)].ahead(stamp, self.get_clock().now().nanoseconds):
+            return self.reject(common.REFERENCE, stamp)
         self.latest_reference = msg
         if self.exact_pairing:
             self.on(self.references, msg)
         else:
             self.match()
 
+    def reject(self, topic, stamp):
+        self.rejected += 1
+        self.get_logger().warn(
+            f'rejected a message on {topic}: its stamp {stamp * 1e-9:.9g} s is ahead of this '
+            f'node\'s clock ({self.get_clock().now().nanoseconds * 1e-9:.9g} s): not a sample of '
+            f'this run; {self.rejected} rejected so far',
+            throttle_duration_sec=1.0,
+        )
+
+    def start_over(self, stamp):
+        self.get_logger().warn(
+            f'the clock went back to {stamp * 1e-9:g} s and stayed there: a new run; the '
+            f'indexes start over'
+        )
+        self.acc = IndexAccumulator(self.n, None, 0.0, self.window)
+        for store in (self.states, self.actuators, self.references):
+            store.clear()
+        for gate in self.gates.values():
+            gate.latest = None
+            gate.behind.clear()
+        self.last_stamp, self.done, self.samples = None, False, 0
+
     def on(self, store, msg):
         if list(msg.name) != self.names:
-            self.get_logger().warn(f'ignored a message naming {list(msg.name)}', throttle_duration_sec=1.0)
+            self.get_logger().warn(
+                f'ignored a message naming {list(msg.name)}', throttle_duration_sec=1.0
+            )
             return
         stamp = common.ns_from_time(msg.header.stamp)
+        verdict = self.gates[id(store)].check(stamp, self.get_clock().now().nanoseconds)
+        if verdict is Verdict.AHEAD:
+            return self.reject(msg.__class__.__name__, stamp)
+        if verdict is Verdict.RESYNC and store is self.states:
+            self.start_over(stamp)
+            self.gates[id(store)].check(stamp, self.get_clock().now().nanoseconds)
         if self.last_stamp is not None and stamp <= self.last_stamp:
-            return   # a sample already counted (a lock-step plant may publish a sample again)
+            return  # a sample already counted (a lock-step plant may publish a sample again)
         store[stamp] = msg
         self.match()
 
@@ -61,18 +106,25 @@ class Metrics(Node):
             ref = self.references.pop(stamp, None) if self.exact_pairing else self.latest_reference
             if ref is None:
                 if not any(s > stamp for s in self.references):
-                    return          # not here yet
+                    return  # not here yet
                 # a later reference came, so this one is lost: drop the sample rather than stall
                 self.lost += 1
-                self.get_logger().warn(f'no reference for t = {stamp * 1e-9:g} s: sample dropped '
-                                       f'({self.lost} so far)', throttle_duration_sec=1.0)
+                self.get_logger().warn(
+                    f'no reference for t = {stamp * 1e-9:g} s: sample dropped '
+                    f'({self.lost} so far)',
+                    throttle_duration_sec=1.0,
+                )
                 del self.states[stamp], self.actuators[stamp]
                 continue
             state, act = self.states.pop(stamp), self.actuators.pop(stamp)
-            self.add(stamp, np.array(ref.position) - np.array(state.position), np.array(act.applied),
-                     np.array(act.saturated, dtype=bool))
+            self.add(
+                stamp,
+                np.array(ref.position) - np.array(state.position),
+                np.array(act.applied),
+                np.array(act.saturated, dtype=bool),
+            )
 
-    PUBLISH_EVERY = 10    # samples between Indexes messages (and the one that completes the window)
+    PUBLISH_EVERY = 10  # samples between Indexes messages (and the one that completes the window)
 
     def add(self, stamp, e, v, saturated):
         t = stamp * 1e-9
@@ -102,8 +154,12 @@ class Metrics(Node):
         self.pub.publish(msg)
         if complete and not self.done:
             self.done = True
-            rows = ', '.join(f'{k} = {[round(x, 6) for x in getattr(msg, k)]}' for k in INDEX_NAMES)
-            self.get_logger().info(f'indexes over {self.window[0]:g} <= t <= {self.window[1]:g} s: {rows}')
+            rows = ', '.join(
+                f'{k} = {[round(x, 6) for x in getattr(msg, k)]}' for k in INDEX_NAMES
+            )
+            self.get_logger().info(
+                f'indexes over {self.window[0]:g} <= t <= {self.window[1]:g} s: {rows}'
+            )
 
 
 def main(args=None):

@@ -1,13 +1,16 @@
-"""trajectory_generator: q_d, q_d_dot, q_d_ddot per joint on /fjedr/reference (fjedr_msgs/Reference).
+"""trajectory_generator: q_d, q_d_dot, q_d_ddot per joint on /fjedr/reference
+(fjedr_msgs/Reference).
 
 With use_sim_time it publishes the reference for every /clock message (one per sample), and one
-sample ahead: on /clock t_k it also publishes the reference for t_k + (t_k - t_(k-1)), so that a
+sample ahead: on /clock t_k it also publishes the reference for t_k + (t_k - t_(k-1)) (when that
+interval can be a sample period), so that a
 controller has the reference of a sample before the sample's state comes, and the trajectory is
 off the critical path from a state to its command (in lock-step and in real time alike). A
 reference is published once per stamp, unless the same clock comes again (a lock-step plant
 re-announcing a sample nobody answered). Without use_sim_time: on a wall-clock timer every
 publish_period.
 """
+
 from collections import deque
 import sys
 
@@ -15,9 +18,13 @@ from fjedr_msgs.msg import Reference
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from ..core.config import TRAJECTORY_NODE
+from ..core.config import SAMPLE_PERIOD, TRAJECTORY_NODE
 from ..core.builders import build_trajectory
+from ..core.stamps import fits_time
 from . import common
+
+
+LONGEST_PERIOD_NS = round(SAMPLE_PERIOD.high * 1e9)  # the schema's longest sample period
 
 
 class TrajectoryGenerator(Node):
@@ -27,12 +34,14 @@ class TrajectoryGenerator(Node):
         self.names = p['joint_names']
         self.trajectory = build_trajectory(p)
         self.pub = self.create_publisher(Reference, common.REFERENCE, common.DURABLE_QOS)
-        self.sent = deque(maxlen=8)     # the stamps (ns) published lately
+        self.sent = deque(maxlen=8)  # the stamps (ns) published lately
         self.last_clock = None
         if self.get_parameter('use_sim_time').value:
             self.create_subscription(Clock, common.CLOCK, self.on_clock, common.DATA_QOS)
         else:
-            self.create_timer(p['publish_period'], lambda: self.publish(self.get_clock().now().to_msg()))
+            self.create_timer(
+                p['publish_period'], lambda: self.publish(self.get_clock().now().to_msg())
+            )
 
     def on_clock(self, msg):
         now = common.ns_from_time(msg.clock)
@@ -40,9 +49,19 @@ class TrajectoryGenerator(Node):
         # its reference went out before a controller had subscribed, so it goes out again
         if now not in self.sent or now == self.last_clock:
             self.publish(msg.clock)
-        if self.last_clock is not None and now > self.last_clock:
-            ahead = 2 * now - self.last_clock
-            if ahead not in self.sent:
+        # the look-ahead is one sample period on: only for an interval that can be one (a jump
+        # of the clock is a new run, a paused plant or a stray /clock), and only to a time that
+        # builtin_interfaces/Time can carry
+        interval = None if self.last_clock is None else now - self.last_clock
+        if interval is not None and 0 < interval <= LONGEST_PERIOD_NS:
+            ahead = now + interval
+            if not fits_time(ahead):
+                self.get_logger().warn(
+                    f'no look-ahead reference after t = {now * 1e-9:.9g} s: '
+                    f'{ahead * 1e-9:.9g} s does not fit builtin_interfaces/Time',
+                    throttle_duration_sec=5.0,
+                )
+            elif ahead not in self.sent:
                 self.publish(common.time_from_ns(ahead))
         self.last_clock = now
 

@@ -1,0 +1,76 @@
+"""Which message stamps a node may believe, without ROS.
+
+A sample's stamp is the plant's clock. A message stamped far ahead of the receiving node's own
+clock (sim time from /clock, or the wall clock) is not a sample of this run: a forged or stray
+message. Believed, it would become the node's "latest" stamp and every real sample after it would
+look old, which once disabled a controller for good. So a stamp too far ahead is rejected and
+never moves "latest". The clock may go back (sim time restarted: a new run), or "latest" may have
+come from a message that slipped through: the node follows the stamps again at once when its own
+clock is now far behind "latest", and otherwise after `resync_after` stamps behind "latest" that
+increase among themselves.
+
+Stamps are integer nanoseconds. Times that do not fit builtin_interfaces/Time (int32 seconds,
+from 0 here: a plant's clock starts at 0) are refused by `fits_time`.
+"""
+
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import List, Optional
+
+# How far ahead of a node's clock a stamp may be: the trajectory's look-ahead is one sample
+# period (at most 1 s, SAMPLE_PERIOD's ceiling), and a /clock message may still be in flight
+# behind its sample (the plant publishes it after the joint state): twice the longest period.
+AHEAD_TOLERANCE_NS = 2_000_000_000
+RESYNC_AFTER = 3  # stamps behind "latest", increasing, before the node follows them
+TIME_MAX_NS = (2**31 - 1) * 1_000_000_000 + 999_999_999  # builtin_interfaces/Time's largest
+
+
+def fits_time(stamp_ns: int) -> bool:
+    """True if the stamp is a time builtin_interfaces/Time can carry (0 <= sec < 2**31)."""
+    return 0 <= stamp_ns <= TIME_MAX_NS
+
+
+class Verdict(Enum):
+    NEW = 'new'  # later than every stamp so far: use it
+    REPEAT = 'repeat'  # the latest stamp again (a lock-step plant re-announcing a sample)
+    AHEAD = 'ahead'  # too far ahead of the node's clock: reject, report
+    BEHIND = 'behind'  # earlier than the latest: reject, report
+    RESYNC = 'resync'  # the clock went back and stayed back: follow it from this stamp on
+
+
+@dataclass
+class StampGate:
+    """The latest believable stamp of one stream of samples."""
+
+    ahead_tolerance_ns: int = AHEAD_TOLERANCE_NS
+    resync_after: int = RESYNC_AFTER
+    latest: Optional[int] = None
+    behind: List[int] = field(default_factory=list)  # the current run of stamps behind latest
+
+    def ahead(self, stamp: int, now: int) -> bool:
+        return stamp > now + self.ahead_tolerance_ns or not fits_time(stamp)
+
+    def check(self, stamp: int, now: int) -> Verdict:
+        """What to do with a message stamped `stamp` when the node's clock reads `now` (ns)."""
+        if self.ahead(stamp, now):
+            return Verdict.AHEAD
+        if self.latest is not None and stamp < self.latest and self.ahead(self.latest, now):
+            # the node's own clock went back behind the latest stamp (sim time restarted, or the
+            # latest came from a message that slipped through): the latest is the implausible one
+            self.latest = stamp
+            self.behind.clear()
+            return Verdict.RESYNC
+        if self.latest is None or stamp > self.latest:
+            self.latest = stamp
+            self.behind.clear()
+            return Verdict.NEW
+        if stamp == self.latest:
+            return Verdict.REPEAT
+        if self.behind and stamp <= self.behind[-1]:
+            self.behind.clear()  # not a consistent new timeline: start counting again
+        self.behind.append(stamp)
+        if len(self.behind) >= self.resync_after:
+            self.latest = stamp
+            self.behind.clear()
+            return Verdict.RESYNC
+        return Verdict.BEHIND

@@ -27,12 +27,18 @@ def test_a_child_that_ignores_sigint_and_sigterm_is_killed_and_reaped(tmp_path, 
     stubborn = processes.start_process(
         'stubborn', [sys.executable, '-c', STUBBORN], tmp_path / 'log', {}
     )
-    deadline = time.monotonic() + 30
-    while 'ready' not in (tmp_path / 'log').read_text() and time.monotonic() < deadline:
-        time.sleep(0.02)  # its handlers are installed
     polite = processes.start_process(
-        'polite', [sys.executable, '-c', 'import time; time.sleep(120)'], tmp_path / 'log2', {}
+        'polite',
+        [sys.executable, '-c', 'import time; print("ready", flush=True); time.sleep(120)'],
+        tmp_path / 'log2',
+        {},
     )
+    deadline = time.monotonic() + 30
+    # both are running their own code (a SIGINT while the interpreter still starts up ends it
+    # with status 1, not by KeyboardInterrupt: seen once on a loaded machine)
+    for log in (tmp_path / 'log', tmp_path / 'log2'):
+        while 'ready' not in log.read_text() and time.monotonic() < deadline:
+            time.sleep(0.02)
     processes.stop_processes([stubborn, polite])
     # both reaped (a return code is only known once the child is waited for)
     assert stubborn.process.returncode == -9  # it took SIGKILL

@@ -1,5 +1,7 @@
 """The graph's topic names (absolute; remap with --ros-args -r). No ROS import: the report uses them."""
 
+from typing import Optional, Sequence
+
 JOINT_STATES = '/fjedr/joint_states'  # measured q, q_dot (what a controller sees)
 MOTOR_STATES = '/fjedr/motor_states'  # measured theta_m, theta_m_dot; effort: I_a
 GROUND_TRUTH = '/fjedr/ground_truth/joint_states'  # the simulator's true q, q_dot
@@ -8,6 +10,8 @@ REFERENCE = '/fjedr/reference'  # fjedr_msgs/Reference
 INDEXES = '/fjedr/indexes'  # fjedr_msgs/Indexes
 START = '/fjedr/start'  # std_msgs/Empty: start a plant with autostart false
 CLOCK = '/clock'
+VOLTAGE_COMMANDS = '/fjedr/voltage_commands'  # sensor_msgs/JointState: every joint's command, V
+DIAGNOSTICS = '/diagnostics'
 
 
 def voltage_command_topic(joint: str) -> str:
@@ -16,3 +20,32 @@ def voltage_command_topic(joint: str) -> str:
 
 def applied_voltage_topic(joint: str) -> str:
     return f'/fjedr/{joint}/applied_voltage'
+
+
+# The type of each of the project's own topics: the recorder records these with their own type,
+# whatever else a stranger publishes on them (a String on an applied-voltage topic once took the
+# plant's voltages out of a bag).
+_OWN_TYPES = {
+    JOINT_STATES: 'sensor_msgs/msg/JointState',
+    MOTOR_STATES: 'sensor_msgs/msg/JointState',
+    GROUND_TRUTH: 'sensor_msgs/msg/JointState',
+    ACTUATOR: 'fjedr_msgs/msg/ActuatorState',
+    REFERENCE: 'fjedr_msgs/msg/Reference',
+    INDEXES: 'fjedr_msgs/msg/Indexes',
+    START: 'std_msgs/msg/Empty',
+    CLOCK: 'rosgraph_msgs/msg/Clock',
+    VOLTAGE_COMMANDS: 'sensor_msgs/msg/JointState',
+    DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
+}
+
+
+def own_type(topic: str, joints: Sequence[str]) -> Optional[str]:
+    """The message type of one of the project's topics (its joints' included), else None."""
+    if topic in _OWN_TYPES:
+        return _OWN_TYPES[topic]
+    per_joint = {voltage_command_topic(j) for j in joints} | {applied_voltage_topic(j) for j in joints}
+    if topic in per_joint:
+        return 'std_msgs/msg/Float64'
+    if topic.endswith('_controller/state') and topic.count('/') == 2:
+        return 'fjedr_msgs/msg/ControllerState'
+    return None

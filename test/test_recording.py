@@ -201,3 +201,61 @@ def test_figures_are_drawn_from_the_bag_data(tmp_path):
     _, v = by_name['fig10_disturbance_voltage.png'].lines['DAFC']
     np.testing.assert_array_equal(v, run.v[:, 0])
     assert run.disturbance_time == pytest.approx(2.0)
+
+
+STRANGER = """
+import sys, time
+import rclpy
+from std_msgs.msg import String
+rclpy.init()
+node = rclpy.create_node('stranger')
+pubs = [node.create_publisher(String, topic, 10) for topic in sys.argv[1:]]
+k = 0
+while True:
+    for pub in pubs:
+        pub.publish(String(data=f'stranger {k}'))
+    k += 1
+    time.sleep(0.02)
+"""
+
+
+def test_a_stranger_on_one_of_the_projects_topics_takes_nothing_from_the_bag(ros, tmp_path):
+    """Reproduces #15: a std_msgs/String publisher on /fjedr/joint1/applied_voltage before the
+    plant started was once recorded as that topic, and none of the plant's voltages were. A
+    stranger's type on a topic the project does not know is recorded, and a conflict there is
+    reported too. (One DDS participant cannot hold two types on a topic: the stranger is a
+    process of its own.)"""
+    applied = common.applied_voltage_topic('joint1')
+    bag = tmp_path / 'bag'
+    args = ros_args(node='recorder', output=str(bag), storage='mcap', topics="['/fjedr/*']",
+                    joint_names='[joint1]')
+    stranger = subprocess.Popen([sys.executable, '-c', STRANGER, applied, '/fjedr/notes'],
+                                start_new_session=True)
+    try:
+        spin_until(ros, lambda: ros.count_publishers(applied) == 1 and ros.count_publishers('/fjedr/notes') == 1)
+        with nodes(tmp_path, ('recorder', args)) as procs:
+            spin_until(ros, lambda: ros.count_subscribers('/fjedr/notes') == 1, processes=procs)
+            plant = ros.create_publisher(Float64, applied, common.DURABLE_QOS)
+            spin_until(ros, lambda: plant.get_subscription_count() == 1, processes=procs)
+            for k in range(50):
+                plant.publish(Float64(data=k * 0.1))
+            assert plant.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
+            other = ros.create_publisher(Float64, '/fjedr/notes', common.DATA_QOS)  # a conflict there
+            spin_until(ros, lambda: 'type conflict on /fjedr/notes' in procs[0].log_path.read_text(),
+                       processes=procs)
+            procs[0].process.send_signal(signal.SIGINT)
+            procs[0].process.wait(timeout=30)
+            log = procs[0].log_path.read_text()
+            ros.destroy_publisher(other)
+            ros.destroy_publisher(plant)
+    finally:
+        stranger.kill()
+        stranger.wait()
+    got = _read(bag)
+    assert [m.data for _, m in got[applied]] == [k * 0.1 for k in range(50)]   # every voltage, nothing else
+    notes = [m.data for _, m in got['/fjedr/notes']]
+    assert notes and all(n.startswith('stranger ') for n in notes)
+    assert (f'type conflict on {applied}: a publisher of std_msgs/msg/String, but {applied} is recorded as '
+            'std_msgs/msg/Float64') in log
+    assert 'type conflicts, not recorded: std_msgs/msg/String on /fjedr/joint1/applied_voltage' in log
+    assert 'std_msgs/msg/Float64 on /fjedr/notes' in log

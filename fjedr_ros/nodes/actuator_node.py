@@ -24,7 +24,7 @@ from std_msgs.msg import Empty, Float64
 from ..core.command_gate import CommandGate
 from . import common
 
-VOLTAGE_COMMANDS = '/fjedr/voltage_commands'   # all joints in one sensor_msgs/JointState (effort: V)
+from ..topics import VOLTAGE_COMMANDS  # noqa: E402,F401  (all joints in one JointState; effort: V)
 _GATE_FIELDS = {'command_timeout': 'timeout', 'command_limit': 'command_limit'}
 
 

@@ -20,12 +20,14 @@ from rclpy.qos import DurabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from ..bags import bag_qos, typestore
+from ..topics import own_type
 from ..journal import Journal
 from ..core.config import RECORDER_NODE
 from ..core.errors import ParameterError
 from . import common
 
 STORAGE = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+DRAIN_LIMIT = 2.0   # s: the longest a stopping recorder takes what DDS still holds
 
 
 def message_class(msgtype):
@@ -55,6 +57,9 @@ class Recorder(Node):
         self.writer.open()
         self.journal = Journal(self.output)
         self.topics = {}    # name -> [connection, count]
+        self.recorded_types = {}   # name -> the message type recorded
+        self.conflicts = set()     # (topic, other type) reported
+        self.joints = p.get('joint_names') or []
         self.closed = False
         self.create_timer(0.1, self.discover)
         self.discover()
@@ -62,13 +67,20 @@ class Recorder(Node):
 
     def discover(self):
         for name, types in self.get_topic_names_and_types():
-            if name in self.topics or not any(fnmatch(name, pattern) for pattern in self.patterns):
+            if not any(fnmatch(name, pattern) for pattern in self.patterns):
                 continue
-            publishers = self.get_publishers_info_by_topic(name)
+            own = own_type(name, self.joints)
+            if name in self.topics:
+                self.note_conflicts(name, types, own)
+                continue
+            # the project's own topics with their own type, whoever else publishes on them; a
+            # stranger's type only on a topic the project does not know
+            msgtype = own or types[0]
+            self.note_conflicts(name, types, own)
+            publishers = [info for info in self.get_publishers_info_by_topic(name) if info.topic_type == msgtype]
+            if not publishers:
+                continue   # no publisher of the type to record yet (readers only, or only strangers)
             offered = [info.qos_profile.durability for info in publishers]
-            if not offered:
-                continue   # only readers so far: nothing to record, and no QoS to match yet
-            msgtype = types[0]
             try:
                 cls = message_class(msgtype)
                 # the bag keeps what the publishers offer, so that a replay offers it too
@@ -79,9 +91,19 @@ class Recorder(Node):
                 self.topics[name] = None
                 continue
             self.topics[name] = [connection, 0]
+            self.recorded_types[name] = msgtype
             self.journal.connection(name, msgtype)
             self.create_subscription(cls, name, lambda data, name=name: self.on_message(name, data),
                                      recording_qos(offered), raw=True)
+
+    def note_conflicts(self, name, types, own):
+        """Report, once each, a type on a topic other than the one recorded (or the project's own)."""
+        expected = self.recorded_types.get(name) or own or types[0]
+        for other in types:
+            if other != expected and (name, other) not in self.conflicts:
+                self.conflicts.add((name, other))
+                self.get_logger().warn(f'type conflict on {name}: a publisher of {other}, but {name} is recorded as '
+                                       f'{expected}; the {other} messages are not recorded')
 
     def on_message(self, name, data):
         entry = self.topics[name]
@@ -96,10 +118,12 @@ class Recorder(Node):
     def on_shutdown(self):
         if self.closed:
             return
-        # take what has arrived but not been handed to us yet: quiet for 0.2 s means nothing is left
-        quiet_since = time.monotonic()
+        # take what has arrived but not been handed to us yet: quiet for 0.2 s means nothing is
+        # left; a publisher that never pauses (a stranger's `ros2 topic pub`) must not keep the
+        # bag open, so 2 s at most
+        quiet_since = started = time.monotonic()
         total = sum(self.counts().values())
-        while time.monotonic() - quiet_since < 0.2:
+        while time.monotonic() - quiet_since < 0.2 and time.monotonic() - started < DRAIN_LIMIT:
             self.executor.spin_once(timeout_sec=0.02)
             now_total = sum(self.counts().values())
             if now_total != total:
@@ -109,6 +133,9 @@ class Recorder(Node):
         self.closed = True
         lines = ', '.join(f'{name}: {count}' for name, count in self.counts().items())
         print(f'recorder: wrote {self.output} ({total} messages; {lines})', flush=True)
+        if self.conflicts:
+            print('recorder: type conflicts, not recorded: ' + ', '.join(f'{t} on {n}' for n, t in sorted(self.conflicts)),
+                  flush=True)
 
 
 def main(args=None):

@@ -3,6 +3,7 @@ import json
 import signal
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -259,3 +260,78 @@ def test_a_stranger_on_one_of_the_projects_topics_takes_nothing_from_the_bag(ros
             'std_msgs/msg/Float64') in log
     assert 'type conflicts, not recorded: std_msgs/msg/String on /fjedr/joint1/applied_voltage' in log
     assert 'std_msgs/msg/Float64 on /fjedr/notes' in log
+
+
+@pytest.fixture
+def small_disk(tmp_path):
+    """A 256 KiB tmpfs (root only: skipped, saying why, where it cannot be mounted)."""
+    mount = tmp_path / 'small_disk'
+    mount.mkdir()
+    done = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=256k', 'tmpfs', str(mount)],
+                          capture_output=True, text=True)
+    if done.returncode != 0:
+        pytest.skip(f'cannot mount a small tmpfs here (needs root): {done.stderr.strip()}')
+    try:
+        yield mount
+    finally:
+        subprocess.run(['umount', '-l', str(mount)], check=False)
+
+
+def test_a_full_disk_stops_the_recorder_with_a_readable_bag_and_an_error(ros, tmp_path, small_disk):
+    """Reproduces #15: recording onto a 256 KiB tmpfs once died of SIGBUS in the journal (a store
+    through the map onto a full file system) with an empty bag and no word."""
+    bag = small_disk / 'bag'
+    args = ros_args(node='recorder', output=str(bag), storage='mcap', topics="['/rt/*']", joint_names='[a]')
+    pub = ros.create_publisher(Float64, '/rt/value', common.DATA_QOS)
+    from diagnostic_msgs.msg import DiagnosticArray
+    diagnostics = []
+    sub = ros.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, 10)
+    with nodes(tmp_path, ('recorder', args)) as procs:
+        spin_until(ros, lambda: pub.get_subscription_count() == 1 and sub.get_publisher_count() == 1,
+                   processes=())
+        sent = 0
+        while procs[0].process.poll() is None and sent < 200_000:    # far more than 256 KiB holds
+            pub.publish(Float64(data=float(sent)))
+            sent += 1
+            if sent % 100 == 0:
+                rclpy.spin_once(ros, timeout_sec=0.001)
+        procs[0].process.wait(timeout=30)
+        spin_until(ros, lambda: diagnostics, timeout=5)
+        log = procs[0].log_path.read_text()
+    assert procs[0].process.returncode == 1, log[-2000:]                    # the run is marked failed
+    assert 'disk full: recording stopped after' in log and 'Bus error' not in log
+    assert diagnostics[-1].status[0].level in (2, b'\x02') and 'disk full' in diagnostics[-1].status[0].message
+    got = _read(bag)                                          # readable, metadata written
+    values = [m.data for _, m in got['/rt/value']]
+    assert len(values) > 1000 and values == [float(k) for k in range(len(values))]   # what it had, in order
+    recorded = int(log.split('disk full: recording stopped after ')[1].split()[0])
+    assert recorded == len(values)
+
+
+@pytest.mark.parametrize('where', ['under_a_file', 'proc', 'read_only'])
+def test_a_bag_folder_that_cannot_be_written_is_refused_naming_it(tmp_path, where):
+    """#15: these once ended in an OSError traceback."""
+    if where == 'under_a_file':
+        (tmp_path / 'a_file').write_text('')
+        output = tmp_path / 'a_file' / 'bag'
+    elif where == 'proc':
+        output = Path('/proc/fjedr_bag')
+    else:
+        ro = tmp_path / 'ro'
+        ro.mkdir()
+        mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'ro,size=64k', 'tmpfs', str(ro)],
+                                 capture_output=True, text=True)
+        if mounted.returncode != 0:
+            pytest.skip(f'cannot mount a read-only tmpfs here (needs root): {mounted.stderr.strip()}')
+        output = ro / 'bag'
+    try:
+        p = subprocess.run([sys.executable, '-m', 'fjedr_ros.nodes.recorder',
+                            *ros_args(node='recorder', output=str(output), storage='mcap', topics="['/rt/*']",
+                                     joint_names='[a]')],
+                           capture_output=True, text=True, timeout=60)
+    finally:
+        if where == 'read_only':
+            subprocess.run(['umount', '-l', str(tmp_path / 'ro')], check=False)
+    assert p.returncode == 2, p.stderr[-2000:]
+    assert f"'recorder.output' is {output}: cannot write a bag there" in p.stderr
+    assert 'Traceback' not in p.stderr

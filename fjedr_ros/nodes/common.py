@@ -255,6 +255,8 @@ def run_nodes(makers, args=None):
             node.get_logger().info(f'spinning in {type(executor).__name__}')
         while not stop and status == 0:
             executor.spin_once(timeout_sec=0.1)
+            # a node that stops itself (the recorder on a full disk) sets its exit_status
+            status = next((n.exit_status for n in nodes if getattr(n, 'exit_status', None)), 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

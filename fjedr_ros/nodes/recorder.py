@@ -15,13 +15,14 @@ import time
 from fnmatch import fnmatch
 from pathlib import Path
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from ..bags import bag_qos, typestore
 from ..topics import own_type
-from ..journal import Journal
+from ..journal import JOURNAL, Journal, JournalFull
 from ..core.config import RECORDER_NODE
 from ..core.errors import ParameterError
 from . import common
@@ -53,9 +54,15 @@ class Recorder(Node):
                                  'not overwrite a bag; remove it or choose another folder', common.params_files())
         self.patterns = p['topics']
         self.store = typestore()
-        self.writer = Writer(self.output, version=9, storage_plugin=STORAGE[p['storage']])
-        self.writer.open()
-        self.journal = Journal(self.output)
+        try:
+            self.writer = Writer(self.output, version=9, storage_plugin=STORAGE[p['storage']])
+            self.writer.open()
+            self.journal = Journal(self.output)
+        except OSError as exc:   # a read-only file system, a path under a file, /proc, a full disk
+            raise ParameterError(f'{RECORDER_NODE}.output', f'is {self.output}: cannot write a bag there '
+                                 f'({exc.strerror or exc}); choose another folder', common.params_files()) from None
+        self.exit_status = None   # set when the recorder stops itself (common.run_nodes exits with it)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.topics = {}    # name -> [connection, count]
         self.recorded_types = {}   # name -> the message type recorded
         self.conflicts = set()     # (topic, other type) reported
@@ -92,7 +99,10 @@ class Recorder(Node):
                 continue
             self.topics[name] = [connection, 0]
             self.recorded_types[name] = msgtype
-            self.journal.connection(name, msgtype)
+            try:
+                self.journal.connection(name, msgtype)
+            except JournalFull as exc:
+                return self.disk_full(exc)
             self.create_subscription(cls, name, lambda data, name=name: self.on_message(name, data),
                                      recording_qos(offered), raw=True)
 
@@ -106,11 +116,50 @@ class Recorder(Node):
                                        f'{expected}; the {other} messages are not recorded')
 
     def on_message(self, name, data):
+        if self.closed:
+            return
         entry = self.topics[name]
         stamp = time.time_ns()
-        self.journal.message(name, stamp, data)
+        try:
+            self.journal.message(name, stamp, data)
+        except JournalFull as exc:
+            return self.disk_full(exc)
         self.writer.write(entry[0], stamp, data)
         entry[1] += 1
+
+    def disk_full(self, exc):
+        """No room on the file system: stop recording, close the bag with what it has, say so on
+        /diagnostics and in the log, and exit non-zero (the launcher marks the run failed)."""
+        if self.closed:
+            return
+        total = sum(self.counts().values())
+        message = (f'disk full: recording stopped after {total} messages ({exc.strerror}); the bag '
+                   f'{self.output} holds them')
+        # every message is in the writer's memory as well: the journal's room is what the bag needs
+        journal = self.journal.snapshot()
+        self.journal.discard()
+        try:
+            self.writer.close()
+        except OSError as close_error:
+            message = self.keep_journal(journal, total, close_error)
+        self.closed = True
+        self.get_logger().error(message)
+        status = DiagnosticStatus(level=DiagnosticStatus.ERROR, name=f'{self.get_name()}: recorder',
+                                  hardware_id='fjedr_recorder', message=message)
+        self.pub_diagnostics.publish(DiagnosticArray(status=[status]))
+        self.exit_status = 1
+
+    def keep_journal(self, journal, total, close_error):
+        """The bag could not be closed either: leave the journal, for fjedr-bag-recover."""
+        for partial in self.output.iterdir():
+            partial.unlink()
+        try:
+            (self.output / JOURNAL).write_bytes(journal)
+        except OSError as exc:
+            return f'disk full: the bag could not be closed ({close_error}) nor its journal kept ({exc}): ' \
+                   f'{total} messages lost'
+        return (f'disk full: the bag could not be closed ({close_error.strerror}); its {total} messages are in '
+                f'{self.output / JOURNAL}: free space and run fjedr-bag-recover {self.output}')
 
     def counts(self):
         return {name: e[1] for name, e in sorted(self.topics.items()) if e is not None}
@@ -128,6 +177,8 @@ class Recorder(Node):
             now_total = sum(self.counts().values())
             if now_total != total:
                 total, quiet_since = now_total, time.monotonic()
+        if self.closed:   # the disk filled while draining: closed already, and said so
+            return
         self.writer.close()
         self.journal.discard()
         self.closed = True

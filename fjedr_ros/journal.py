@@ -53,7 +53,8 @@ class Journal:
                 exc.errno, f'no room for the journal ({exc.strerror})', str(self.path)
             ) from exc
         # the bag is written when the recorder closes, from memory, once the journal is gone: keep
-        # room for it (an MCAP takes at most twice the journal's bytes: 43 against 29 for a Float64)
+        # room for it (an MCAP takes at most twice the journal's bytes: 43 against 29 for a
+        # Float64)
         disk = os.statvfs(self.path)
         room = disk.f_bavail * disk.f_frsize + size
         if room < BAG_ROOM_FACTOR * size + self.CHUNK:
@@ -93,7 +94,8 @@ class Journal:
 def read_journal(
     path: Union[str, Path],
 ) -> Tuple[Dict[int, Tuple[str, str]], List[Tuple[int, int, bytes]]]:
-    """(connections {id: (topic, msgtype)}, messages [(id, timestamp, data)]), a cut-off tail ignored."""
+    """(connections {id: (topic, msgtype)}, messages [(id, timestamp, data)]), a cut-off tail
+    ignored."""
     return parse_journal(Path(path).read_bytes(), path)
 
 
@@ -131,7 +133,8 @@ def parse_journal(
 
 
 def recover(bag: Union[str, Path], storage: str = 'mcap') -> int:
-    """Rebuild `bag` from its journal; the broken files move to `<bag>.partial`. Returns the count."""
+    """Rebuild `bag` from its journal; the broken files move to `<bag>.partial`. Returns the
+    count."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     from .bags import typestore

@@ -1,4 +1,5 @@
-"""The graph's topic names (absolute; remap with --ros-args -r). No ROS import: the report uses them."""
+"""The graph's topic names (absolute; remap with --ros-args -r). No ROS import: the report uses
+them."""
 
 from typing import Optional, Sequence
 
@@ -43,7 +44,9 @@ def own_type(topic: str, joints: Sequence[str]) -> Optional[str]:
     """The message type of one of the project's topics (its joints' included), else None."""
     if topic in _OWN_TYPES:
         return _OWN_TYPES[topic]
-    per_joint = {voltage_command_topic(j) for j in joints} | {applied_voltage_topic(j) for j in joints}
+    per_joint = {voltage_command_topic(j) for j in joints} | {
+        applied_voltage_topic(j) for j in joints
+    }
     if topic in per_joint:
         return 'std_msgs/msg/Float64'
     if topic.endswith('_controller/state') and topic.count('/') == 2:

@@ -1,4 +1,5 @@
 """Recording with the recorder node and reporting from its bags."""
+
 import json
 import signal
 import subprocess
@@ -27,32 +28,50 @@ N = 500
 
 def _record(ros, tmp_path, storage, stop_signal, expect_clean=True):
     bag = tmp_path / f'bag_{storage}'
-    pubs = {'/rt/joints': ros.create_publisher(JointState, '/rt/joints', common.DATA_QOS),
-            '/rt/reference': ros.create_publisher(Reference, '/rt/reference', common.DATA_QOS),
-            '/rt/value': ros.create_publisher(Float64, '/rt/value', common.DATA_QOS)}
-    args = ros_args(node='recorder', output=str(bag), storage=storage, topics="['/rt/*']", joint_names='[a, b]')
+    pubs = {
+        '/rt/joints': ros.create_publisher(JointState, '/rt/joints', common.DATA_QOS),
+        '/rt/reference': ros.create_publisher(Reference, '/rt/reference', common.DATA_QOS),
+        '/rt/value': ros.create_publisher(Float64, '/rt/value', common.DATA_QOS),
+    }
+    args = ros_args(
+        node='recorder', output=str(bag), storage=storage, topics="['/rt/*']", joint_names='[a, b]'
+    )
     sent = []
     wait_counts(ros, {t: (1, 0) for t in pubs})
     with nodes(tmp_path, ('recorder', args)) as procs:
         wait_counts(ros, {t: (1, 1) for t in pubs}, processes=procs)
-        spin_until(ros, lambda: all(p.get_subscription_count() == 1 for p in pubs.values()), processes=procs)
+        spin_until(
+            ros,
+            lambda: all(p.get_subscription_count() == 1 for p in pubs.values()),
+            processes=procs,
+        )
         for k in range(N):
             stamp = common.time_from_ns(k * 10_000_000)
             js = common.joint_state(stamp, ['a', 'b'], [k * 0.1, -k * 0.2], [1.0 / (k + 1), 2.0])
-            ref = Reference(name=['a', 'b'], position=[k * 1e-3, 0.5], velocity=[1.0, -1.0], acceleration=[0.0, 9.0])
+            ref = Reference(
+                name=['a', 'b'],
+                position=[k * 1e-3, 0.5],
+                velocity=[1.0, -1.0],
+                acceleration=[0.0, 9.0],
+            )
             ref.header.stamp = stamp
             pubs['/rt/joints'].publish(js)
             pubs['/rt/reference'].publish(ref)
             pubs['/rt/value'].publish(Float64(data=k + 0.25))
             sent.append((js, ref, k + 0.25))
-        for pub in pubs.values():   # reliable: wait until the recorder has acknowledged everything
+        for pub in pubs.values():  # reliable: wait until the recorder has acknowledged everything
             assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
         if stop_signal == signal.SIGKILL:
             # acked means DDS has it; SIGKILL loses what no callback took yet: kill once the
             # journal holds every message (what the recorder did, not how long we waited)
             from fjedr_ros.journal import JOURNAL, read_journal
-            spin_until(ros, lambda: len(read_journal(bag / JOURNAL)[1]) >= len(pubs) * N,
-                       timeout=30, processes=procs)
+
+            spin_until(
+                ros,
+                lambda: len(read_journal(bag / JOURNAL)[1]) >= len(pubs) * N,
+                timeout=30,
+                processes=procs,
+            )
         # SIGINT and SIGTERM right away: the recorder must take what DDS holds before it closes
         procs[0].process.send_signal(stop_signal)
         procs[0].process.wait(timeout=30)
@@ -66,26 +85,36 @@ def _read(bag):
     out = {}
     with AnyReader([bag], default_typestore=typestore()) as reader:
         for conn, timestamp, raw in reader.messages():
-            out.setdefault(conn.topic, []).append((timestamp, reader.deserialize(raw, conn.msgtype)))
+            out.setdefault(conn.topic, []).append(
+                (timestamp, reader.deserialize(raw, conn.msgtype))
+            )
     return out
 
 
-@pytest.mark.parametrize('storage, stop_signal', [('mcap', signal.SIGINT), ('sqlite3', signal.SIGINT),
-                                                  ('mcap', signal.SIGTERM)])
+@pytest.mark.parametrize(
+    'storage, stop_signal',
+    [('mcap', signal.SIGINT), ('sqlite3', signal.SIGINT), ('mcap', signal.SIGTERM)],
+)
 def test_a_bag_read_back_equals_what_was_published(ros, tmp_path, storage, stop_signal):
     bag, sent, log = _record(ros, tmp_path, storage, stop_signal)
     assert (bag / 'metadata.yaml').is_file()
-    assert list(bag.glob('*.db3' if storage == 'sqlite3' else '*.mcap'))      # the storage asked for
+    assert list(bag.glob('*.db3' if storage == 'sqlite3' else '*.mcap'))  # the storage asked for
     assert f"/rt/joints: {N}" in log and f"/rt/reference: {N}" in log and f"/rt/value: {N}" in log
     got = _read(bag)
-    assert {t: len(m) for t, m in got.items()} == {'/rt/joints': N, '/rt/reference': N, '/rt/value': N}
-    for k, ((_, js), (_, ref), (_, value)) in enumerate(zip(got['/rt/joints'], got['/rt/reference'], got['/rt/value'])):
-        s_js, s_ref, s_value = sent[k]                # in order, nothing lost, values equal
+    assert {t: len(m) for t, m in got.items()} == {
+        '/rt/joints': N,
+        '/rt/reference': N,
+        '/rt/value': N,
+    }
+    for k, ((_, js), (_, ref), (_, value)) in enumerate(
+        zip(got['/rt/joints'], got['/rt/reference'], got['/rt/value'])
+    ):
+        s_js, s_ref, s_value = sent[k]  # in order, nothing lost, values equal
         assert js.header.stamp.sec * 10**9 + js.header.stamp.nanosec == k * 10_000_000
         assert list(js.name) == ['a', 'b']
         np.testing.assert_array_equal(js.position, s_js.position)
         np.testing.assert_array_equal(js.velocity, s_js.velocity)
-        assert list(ref.name) == ['a', 'b']       # the project's own type round-trips
+        assert list(ref.name) == ['a', 'b']  # the project's own type round-trips
         np.testing.assert_array_equal(ref.position, s_ref.position)
         np.testing.assert_array_equal(ref.acceleration, s_ref.acceleration)
         assert ref.header.stamp.nanosec == s_ref.header.stamp.nanosec
@@ -94,20 +123,34 @@ def test_a_bag_read_back_equals_what_was_published(ros, tmp_path, storage, stop_
 
 def test_a_bag_killed_with_sigkill_is_recovered_from_its_journal(ros, tmp_path):
     from fjedr_ros.journal import JOURNAL
+
     bag, sent, _ = _record(ros, tmp_path, 'mcap', signal.SIGKILL, expect_clean=False)
-    assert not (bag / 'metadata.yaml').exists() and (bag / JOURNAL).is_file()   # what SIGKILL leaves
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.bag_recover', str(bag)], capture_output=True, text=True,
-                       timeout=120)
+    assert (
+        not (bag / 'metadata.yaml').exists() and (bag / JOURNAL).is_file()
+    )  # what SIGKILL leaves
+    p = subprocess.run(
+        [sys.executable, '-m', 'fjedr_ros.cli.bag_recover', str(bag)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 0, p.stderr
     assert f'rebuilt with {3 * N} messages' in p.stdout
     got = _read(bag)
-    assert {t: len(m) for t, m in got.items()} == {'/rt/joints': N, '/rt/reference': N, '/rt/value': N}
+    assert {t: len(m) for t, m in got.items()} == {
+        '/rt/joints': N,
+        '/rt/reference': N,
+        '/rt/value': N,
+    }
     assert [m.data for _, m in got['/rt/value']] == [s[2] for s in sent]
-    np.testing.assert_array_equal([m.position[1] for _, m in got['/rt/joints']], [s[0].position[1] for s in sent])
+    np.testing.assert_array_equal(
+        [m.position[1] for _, m in got['/rt/joints']], [s[0].position[1] for s in sent]
+    )
 
 
 def test_a_cleanly_closed_bag_keeps_no_journal(ros, tmp_path):
     from fjedr_ros.journal import JOURNAL
+
     bag, _, _ = _record(ros, tmp_path, 'mcap', signal.SIGINT)
     assert not (bag / JOURNAL).exists()
 
@@ -119,13 +162,20 @@ def test_the_recorder_takes_what_a_node_published_before_their_match(ros, tmp_pa
     durable = ros.create_publisher(Float64, '/rt/durable', common.DURABLE_QOS)
     volatile = ros.create_publisher(Float64, '/rt/volatile', common.DATA_QOS)
     wait_counts(ros, {'/rt/durable': (1, 0), '/rt/volatile': (1, 0)})
-    for k in range(5):              # nobody listens yet
+    for k in range(5):  # nobody listens yet
         durable.publish(Float64(data=float(k)))
         volatile.publish(Float64(data=float(k)))
-    args = ros_args(node='recorder', output=str(bag), storage='mcap', topics="['/rt/*']", joint_names='[a]')
+    args = ros_args(
+        node='recorder', output=str(bag), storage='mcap', topics="['/rt/*']", joint_names='[a]'
+    )
     with nodes(tmp_path, ('recorder', args)) as procs:
-        spin_until(ros, lambda: durable.get_subscription_count() == 1 and volatile.get_subscription_count() == 1,
-                   processes=procs)
+        spin_until(
+            ros,
+            lambda: (
+                durable.get_subscription_count() == 1 and volatile.get_subscription_count() == 1
+            ),
+            processes=procs,
+        )
         for k in range(5, 10):
             durable.publish(Float64(data=float(k)))
             volatile.publish(Float64(data=float(k)))
@@ -140,8 +190,9 @@ def test_the_recorder_takes_what_a_node_published_before_their_match(ros, tmp_pa
     # the bag keeps each topic's offered QoS, so that `ros2 bag play` offers it again (discovery
     # carries reliability and durability; history and depth are the writer's own: unknown)
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-    topics = {t['topic_metadata']['name']: t['topic_metadata']
-              for t in info['topics_with_message_count']}
+    topics = {
+        t['topic_metadata']['name']: t['topic_metadata'] for t in info['topics_with_message_count']
+    }
     for name, durability in (('/rt/durable', 'transient_local'), ('/rt/volatile', 'volatile')):
         (offered,) = topics[name]['offered_qos_profiles']
         assert (offered['durability'], offered['reliability']) == (durability, 'reliable'), name
@@ -151,46 +202,132 @@ def test_the_recorder_takes_what_a_node_published_before_their_match(ros, tmp_pa
 def test_the_recorder_refuses_to_overwrite_a_bag(tmp_path):
     existing = tmp_path / 'bag'
     existing.mkdir()
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.nodes.recorder',
-                        *ros_args(node='recorder', output=str(existing), storage='mcap', topics="['/x']",
-                                  joint_names='[a]')], capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.nodes.recorder',
+            *ros_args(
+                node='recorder',
+                output=str(existing),
+                storage='mcap',
+                topics="['/x']",
+                joint_names='[a]',
+            ),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 2
     assert "'recorder.output'" in p.stderr and 'does not overwrite' in p.stderr
 
 
 def test_report_from_bags_equals_the_metrics_node_and_the_batch_simulator(tmp_path):
     out = tmp_path / 'exp'
-    launch = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--controller', 'fat', '--scenario',
-                             'disturbance', '--duration', '20', '--disturbance-time', '10', '--out', str(out)],
-                            capture_output=True, text=True, cwd=REPO, timeout=300)
+    launch = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--json',
+            '--controller',
+            'fat',
+            '--scenario',
+            'disturbance',
+            '--duration',
+            '20',
+            '--disturbance-time',
+            '10',
+            '--out',
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
     assert launch.returncode == 0, launch.stderr[-3000:]
-    metrics_node = json.loads(launch.stdout.strip().splitlines()[-1])['results']['disturbance']['fat']
+    metrics_node = json.loads(launch.stdout.strip().splitlines()[-1])['results']['disturbance'][
+        'fat'
+    ]
     bag = out / 'bags' / 'disturbance_fat'
-    rep = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.report', '--json', str(bag), '--out', str(tmp_path / 'report')],
-                         capture_output=True, text=True, cwd=REPO, timeout=300)
+    rep = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.report',
+            '--json',
+            str(bag),
+            '--out',
+            str(tmp_path / 'report'),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
     assert rep.returncode == 0, rep.stderr
     run = json.loads(rep.stdout.strip().splitlines()[-1])['runs'][0]
     assert (run['controller'], run['scenario']) == ('fat', 'disturbance')
-    sim = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.sim', '--controller', 'fat', '--duration', '20',
-                          '--disturbance', '60', '--disturbance-time', '10'], capture_output=True, text=True,
-                         cwd=REPO, timeout=300)
+    sim = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.sim',
+            '--controller',
+            'fat',
+            '--duration',
+            '20',
+            '--disturbance',
+            '60',
+            '--disturbance-time',
+            '10',
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
     batch = json.loads(sim.stdout.strip().splitlines()[-1])
     for key, value in run['indexes'].items():
         assert value[0] == pytest.approx(metrics_node[key][0], rel=1e-9, abs=1e-12), key
         assert value[0] == pytest.approx(batch[key][0], rel=1e-9, abs=1e-12), key
-    assert len(list((tmp_path / 'report').glob('fig*.png'))) == 4    # the disturbed run's Figs. 8-11
+    assert len(list((tmp_path / 'report').glob('fig*.png'))) == 4  # the disturbed run's Figs. 8-11
 
 
 def test_figures_are_drawn_from_the_bag_data(tmp_path):
     """The curves of Figs. 8 and 10 are the bag's q and v, sample for sample."""
     from fjedr_ros.report import read_run, report
+
     out = tmp_path / 'exp'
-    launch = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--controller', 'dafc', '--scenario',
-                             'disturbance', '--duration', '4', '--disturbance-time', '2', '--out', str(out),
-                             '--storage', 'sqlite3'], capture_output=True, text=True, cwd=REPO, timeout=300)
+    launch = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--json',
+            '--controller',
+            'dafc',
+            '--scenario',
+            'disturbance',
+            '--duration',
+            '4',
+            '--disturbance-time',
+            '2',
+            '--out',
+            str(out),
+            '--storage',
+            'sqlite3',
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
     assert launch.returncode == 0, launch.stderr[-3000:]
     bag = out / 'bags' / 'disturbance_dafc'
-    assert list(bag.glob('*.db3'))                  # --storage reached the recorder
+    assert list(bag.glob('*.db3'))  # --storage reached the recorder
     run = read_run(bag)
     # whole: the nodes that stop before the recorder wait until it has acknowledged their last messages
     assert len(run.t) == 401 and run.t[-1] == pytest.approx(4.0), (len(run.t), run.t[-1])
@@ -228,12 +365,23 @@ def test_a_stranger_on_one_of_the_projects_topics_takes_nothing_from_the_bag(ros
     process of its own.)"""
     applied = common.applied_voltage_topic('joint1')
     bag = tmp_path / 'bag'
-    args = ros_args(node='recorder', output=str(bag), storage='mcap', topics="['/fjedr/*']",
-                    joint_names='[joint1]')
-    stranger = subprocess.Popen([sys.executable, '-c', STRANGER, applied, '/fjedr/notes'],
-                                start_new_session=True)
+    args = ros_args(
+        node='recorder',
+        output=str(bag),
+        storage='mcap',
+        topics="['/fjedr/*']",
+        joint_names='[joint1]',
+    )
+    stranger = subprocess.Popen(
+        [sys.executable, '-c', STRANGER, applied, '/fjedr/notes'], start_new_session=True
+    )
     try:
-        spin_until(ros, lambda: ros.count_publishers(applied) == 1 and ros.count_publishers('/fjedr/notes') == 1)
+        spin_until(
+            ros,
+            lambda: (
+                ros.count_publishers(applied) == 1 and ros.count_publishers('/fjedr/notes') == 1
+            ),
+        )
         with nodes(tmp_path, ('recorder', args)) as procs:
             spin_until(ros, lambda: ros.count_subscribers('/fjedr/notes') == 1, processes=procs)
             plant = ros.create_publisher(Float64, applied, common.DURABLE_QOS)
@@ -241,9 +389,14 @@ def test_a_stranger_on_one_of_the_projects_topics_takes_nothing_from_the_bag(ros
             for k in range(50):
                 plant.publish(Float64(data=k * 0.1))
             assert plant.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
-            other = ros.create_publisher(Float64, '/fjedr/notes', common.DATA_QOS)  # a conflict there
-            spin_until(ros, lambda: 'type conflict on /fjedr/notes' in procs[0].log_path.read_text(),
-                       processes=procs)
+            other = ros.create_publisher(
+                Float64, '/fjedr/notes', common.DATA_QOS
+            )  # a conflict there
+            spin_until(
+                ros,
+                lambda: 'type conflict on /fjedr/notes' in procs[0].log_path.read_text(),
+                processes=procs,
+            )
             procs[0].process.send_signal(signal.SIGINT)
             procs[0].process.wait(timeout=30)
             log = procs[0].log_path.read_text()
@@ -253,12 +406,19 @@ def test_a_stranger_on_one_of_the_projects_topics_takes_nothing_from_the_bag(ros
         stranger.kill()
         stranger.wait()
     got = _read(bag)
-    assert [m.data for _, m in got[applied]] == [k * 0.1 for k in range(50)]   # every voltage, nothing else
+    assert [m.data for _, m in got[applied]] == [
+        k * 0.1 for k in range(50)
+    ]  # every voltage, nothing else
     notes = [m.data for _, m in got['/fjedr/notes']]
     assert notes and all(n.startswith('stranger ') for n in notes)
-    assert (f'type conflict on {applied}: a publisher of std_msgs/msg/String, but {applied} is recorded as '
-            'std_msgs/msg/Float64') in log
-    assert 'type conflicts, not recorded: std_msgs/msg/String on /fjedr/joint1/applied_voltage' in log
+    assert (
+        f'type conflict on {applied}: a publisher of std_msgs/msg/String, '
+        f'but {applied} is recorded as '
+        'std_msgs/msg/Float64'
+    ) in log
+    assert (
+        'type conflicts, not recorded: std_msgs/msg/String on /fjedr/joint1/applied_voltage' in log
+    )
     assert 'std_msgs/msg/Float64 on /fjedr/notes' in log
 
 
@@ -267,8 +427,11 @@ def small_disk(tmp_path):
     """A 256 KiB tmpfs (root only: skipped, saying why, where it cannot be mounted)."""
     mount = tmp_path / 'small_disk'
     mount.mkdir()
-    done = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'size=256k', 'tmpfs', str(mount)],
-                          capture_output=True, text=True)
+    done = subprocess.run(
+        ['mount', '-t', 'tmpfs', '-o', 'size=256k', 'tmpfs', str(mount)],
+        capture_output=True,
+        text=True,
+    )
     if done.returncode != 0:
         pytest.skip(f'cannot mount a small tmpfs here (needs root): {done.stderr.strip()}')
     try:
@@ -277,20 +440,28 @@ def small_disk(tmp_path):
         subprocess.run(['umount', '-l', str(mount)], check=False)
 
 
-def test_a_full_disk_stops_the_recorder_with_a_readable_bag_and_an_error(ros, tmp_path, small_disk):
+def test_a_full_disk_stops_the_recorder_with_a_readable_bag_and_an_error(
+    ros, tmp_path, small_disk
+):
     """Reproduces #15: recording onto a 256 KiB tmpfs once died of SIGBUS in the journal (a store
     through the map onto a full file system) with an empty bag and no word."""
     bag = small_disk / 'bag'
-    args = ros_args(node='recorder', output=str(bag), storage='mcap', topics="['/rt/*']", joint_names='[a]')
+    args = ros_args(
+        node='recorder', output=str(bag), storage='mcap', topics="['/rt/*']", joint_names='[a]'
+    )
     pub = ros.create_publisher(Float64, '/rt/value', common.DATA_QOS)
     from diagnostic_msgs.msg import DiagnosticArray
+
     diagnostics = []
     sub = ros.create_subscription(DiagnosticArray, '/diagnostics', diagnostics.append, 10)
     with nodes(tmp_path, ('recorder', args)) as procs:
-        spin_until(ros, lambda: pub.get_subscription_count() == 1 and sub.get_publisher_count() == 1,
-                   processes=())
+        spin_until(
+            ros,
+            lambda: pub.get_subscription_count() == 1 and sub.get_publisher_count() == 1,
+            processes=(),
+        )
         sent = 0
-        while procs[0].process.poll() is None and sent < 200_000:    # far more than 256 KiB holds
+        while procs[0].process.poll() is None and sent < 200_000:  # far more than 256 KiB holds
             pub.publish(Float64(data=float(sent)))
             sent += 1
             if sent % 100 == 0:
@@ -298,12 +469,17 @@ def test_a_full_disk_stops_the_recorder_with_a_readable_bag_and_an_error(ros, tm
         procs[0].process.wait(timeout=30)
         spin_until(ros, lambda: diagnostics, timeout=5)
         log = procs[0].log_path.read_text()
-    assert procs[0].process.returncode == 1, log[-2000:]                    # the run is marked failed
+    assert procs[0].process.returncode == 1, log[-2000:]  # the run is marked failed
     assert 'disk full: recording stopped after' in log and 'Bus error' not in log
-    assert diagnostics[-1].status[0].level in (2, b'\x02') and 'disk full' in diagnostics[-1].status[0].message
-    got = _read(bag)                                          # readable, metadata written
+    assert (
+        diagnostics[-1].status[0].level in (2, b'\x02')
+        and 'disk full' in diagnostics[-1].status[0].message
+    )
+    got = _read(bag)  # readable, metadata written
     values = [m.data for _, m in got['/rt/value']]
-    assert len(values) > 1000 and values == [float(k) for k in range(len(values))]   # what it had, in order
+    assert len(values) > 1000 and values == [
+        float(k) for k in range(len(values))
+    ]  # what it had, in order
     recorded = int(log.split('disk full: recording stopped after ')[1].split()[0])
     assert recorded == len(values)
 
@@ -319,16 +495,34 @@ def test_a_bag_folder_that_cannot_be_written_is_refused_naming_it(tmp_path, wher
     else:
         ro = tmp_path / 'ro'
         ro.mkdir()
-        mounted = subprocess.run(['mount', '-t', 'tmpfs', '-o', 'ro,size=64k', 'tmpfs', str(ro)],
-                                 capture_output=True, text=True)
+        mounted = subprocess.run(
+            ['mount', '-t', 'tmpfs', '-o', 'ro,size=64k', 'tmpfs', str(ro)],
+            capture_output=True,
+            text=True,
+        )
         if mounted.returncode != 0:
-            pytest.skip(f'cannot mount a read-only tmpfs here (needs root): {mounted.stderr.strip()}')
+            pytest.skip(
+                f'cannot mount a read-only tmpfs here (needs root): {mounted.stderr.strip()}'
+            )
         output = ro / 'bag'
     try:
-        p = subprocess.run([sys.executable, '-m', 'fjedr_ros.nodes.recorder',
-                            *ros_args(node='recorder', output=str(output), storage='mcap', topics="['/rt/*']",
-                                     joint_names='[a]')],
-                           capture_output=True, text=True, timeout=60)
+        p = subprocess.run(
+            [
+                sys.executable,
+                '-m',
+                'fjedr_ros.nodes.recorder',
+                *ros_args(
+                    node='recorder',
+                    output=str(output),
+                    storage='mcap',
+                    topics="['/rt/*']",
+                    joint_names='[a]',
+                ),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
     finally:
         if where == 'read_only':
             subprocess.run(['umount', '-l', str(tmp_path / 'ro')], check=False)

@@ -1,7 +1,8 @@
 """recorder: writes the experiment's topics into a rosbag2 bag with rosbags (MCAP or SQLite3).
 
 Subscribes, raw, to every topic that matches `topics` (names or shell patterns; new topics are
-picked up once they have a publisher) with reliable, deep QoS, transient-local where every publisher
+picked up once they have a publisher) with reliable, deep QoS, transient-local where every
+publisher
 offers it (as the fjedr_ros nodes do), and writes the CDR bytes as they came, with the
 message definitions (fjedr_msgs included) so that `ros2 bag info/play` and rosbags' AnyReader read
 the bag. It refuses an existing output folder. On SIGINT or SIGTERM it takes what DDS still holds,
@@ -9,6 +10,7 @@ closes the bag (metadata.yaml) and says how many messages it recorded per topic.
 goes to a write-ahead journal in the bag folder (fjedr_ros/journal.py), removed on a clean close:
 after a SIGKILL, `fjedr-bag-recover BAG` rebuilds the bag from it.
 """
+
 import importlib
 import sys
 import time
@@ -28,7 +30,7 @@ from ..core.errors import ParameterError
 from . import common
 
 STORAGE = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
-DRAIN_LIMIT = 2.0   # s: the longest a stopping recorder takes what DDS still holds
+DRAIN_LIMIT = 2.0  # s: the longest a stopping recorder takes what DDS still holds
 
 
 def message_class(msgtype):
@@ -50,22 +52,32 @@ class Recorder(Node):
         p = common.load_parameters(self, RECORDER_NODE)
         self.output = Path(p['output'])
         if self.output.exists():
-            raise ParameterError(f'{RECORDER_NODE}.output', f'is {self.output}, which exists: the recorder does '
-                                 'not overwrite a bag; remove it or choose another folder', common.params_files())
+            raise ParameterError(
+                f'{RECORDER_NODE}.output',
+                f'is {self.output}, which exists: the recorder does '
+                'not overwrite a bag; remove it or choose another folder',
+                common.params_files(),
+            )
         self.patterns = p['topics']
         self.store = typestore()
         try:
             self.writer = Writer(self.output, version=9, storage_plugin=STORAGE[p['storage']])
             self.writer.open()
             self.journal = Journal(self.output)
-        except OSError as exc:   # a read-only file system, a path under a file, /proc, a full disk
-            raise ParameterError(f'{RECORDER_NODE}.output', f'is {self.output}: cannot write a bag there '
-                                 f'({exc.strerror or exc}); choose another folder', common.params_files()) from None
-        self.exit_status = None   # set when the recorder stops itself (common.run_nodes exits with it)
+        except OSError as exc:  # a read-only file system, a path under a file, /proc, a full disk
+            raise ParameterError(
+                f'{RECORDER_NODE}.output',
+                f'is {self.output}: cannot write a bag there '
+                f'({exc.strerror or exc}); choose another folder',
+                common.params_files(),
+            ) from None
+        self.exit_status = (
+            None  # set when the recorder stops itself (common.run_nodes exits with it)
+        )
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.topics = {}    # name -> [connection, count]
-        self.recorded_types = {}   # name -> the message type recorded
-        self.conflicts = set()     # (topic, other type) reported
+        self.topics = {}  # name -> [connection, count]
+        self.recorded_types = {}  # name -> the message type recorded
+        self.conflicts = set()  # (topic, other type) reported
         self.joints = p.get('joint_names') or []
         self.closed = False
         self.create_timer(0.1, self.discover)
@@ -84,15 +96,23 @@ class Recorder(Node):
             # stranger's type only on a topic the project does not know
             msgtype = own or types[0]
             self.note_conflicts(name, types, own)
-            publishers = [info for info in self.get_publishers_info_by_topic(name) if info.topic_type == msgtype]
+            publishers = [
+                info
+                for info in self.get_publishers_info_by_topic(name)
+                if info.topic_type == msgtype
+            ]
             if not publishers:
-                continue   # no publisher of the type to record yet (readers only, or only strangers)
+                continue  # no publisher of that type yet (readers only, or only strangers)
             offered = [info.qos_profile.durability for info in publishers]
             try:
                 cls = message_class(msgtype)
                 # the bag keeps what the publishers offer, so that a replay offers it too
-                connection = self.writer.add_connection(name, msgtype, typestore=self.store, offered_qos_profiles=[
-                    bag_qos(info.qos_profile) for info in publishers])
+                connection = self.writer.add_connection(
+                    name,
+                    msgtype,
+                    typestore=self.store,
+                    offered_qos_profiles=[bag_qos(info.qos_profile) for info in publishers],
+                )
             except Exception as exc:  # a type this process cannot load: say so, record the rest
                 self.get_logger().warn(f'cannot record {name} ({msgtype}): {exc}')
                 self.topics[name] = None
@@ -103,17 +123,25 @@ class Recorder(Node):
                 self.journal.connection(name, msgtype)
             except JournalFull as exc:
                 return self.disk_full(exc)
-            self.create_subscription(cls, name, lambda data, name=name: self.on_message(name, data),
-                                     recording_qos(offered), raw=True)
+            self.create_subscription(
+                cls,
+                name,
+                lambda data, name=name: self.on_message(name, data),
+                recording_qos(offered),
+                raw=True,
+            )
 
     def note_conflicts(self, name, types, own):
-        """Report, once each, a type on a topic other than the one recorded (or the project's own)."""
+        """Report, once each, a type on a topic other than the one recorded (or the project's
+        own)."""
         expected = self.recorded_types.get(name) or own or types[0]
         for other in types:
             if other != expected and (name, other) not in self.conflicts:
                 self.conflicts.add((name, other))
-                self.get_logger().warn(f'type conflict on {name}: a publisher of {other}, but {name} is recorded as '
-                                       f'{expected}; the {other} messages are not recorded')
+                self.get_logger().warn(
+                    f'type conflict on {name}: a publisher of {other}, but {name} is recorded as '
+                    f'{expected}; the {other} messages are not recorded'
+                )
 
     def on_message(self, name, data):
         if self.closed:
@@ -133,8 +161,10 @@ class Recorder(Node):
         if self.closed:
             return
         total = sum(self.counts().values())
-        message = (f'disk full: recording stopped after {total} messages ({exc.strerror}); the bag '
-                   f'{self.output} holds them')
+        message = (
+            f'disk full: recording stopped after {total} messages ({exc.strerror}); the bag '
+            f'{self.output} holds them'
+        )
         # every message is in the writer's memory as well: the journal's room is what the bag needs
         journal = self.journal.snapshot()
         self.journal.discard()
@@ -144,8 +174,12 @@ class Recorder(Node):
             message = self.keep_journal(journal, total, close_error)
         self.closed = True
         self.get_logger().error(message)
-        status = DiagnosticStatus(level=DiagnosticStatus.ERROR, name=f'{self.get_name()}: recorder',
-                                  hardware_id='fjedr_recorder', message=message)
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.ERROR,
+            name=f'{self.get_name()}: recorder',
+            hardware_id='fjedr_recorder',
+            message=message,
+        )
         self.pub_diagnostics.publish(DiagnosticArray(status=[status]))
         self.exit_status = 1
 
@@ -156,10 +190,16 @@ class Recorder(Node):
         try:
             (self.output / JOURNAL).write_bytes(journal)
         except OSError as exc:
-            return f'disk full: the bag could not be closed ({close_error}) nor its journal kept ({exc}): ' \
-                   f'{total} messages lost'
-        return (f'disk full: the bag could not be closed ({close_error.strerror}); its {total} messages are in '
-                f'{self.output / JOURNAL}: free space and run fjedr-bag-recover {self.output}')
+            return (
+                f'disk full: the bag could not be closed ({close_error}) '
+                f'nor its journal kept ({exc}): '
+                f'{total} messages lost'
+            )
+        return (
+            f'disk full: the bag could not be closed ({close_error.strerror}); '
+            f'its {total} messages are in '
+            f'{self.output / JOURNAL}: free space and run fjedr-bag-recover {self.output}'
+        )
 
     def counts(self):
         return {name: e[1] for name, e in sorted(self.topics.items()) if e is not None}
@@ -177,7 +217,7 @@ class Recorder(Node):
             now_total = sum(self.counts().values())
             if now_total != total:
                 total, quiet_since = now_total, time.monotonic()
-        if self.closed:   # the disk filled while draining: closed already, and said so
+        if self.closed:  # the disk filled while draining: closed already, and said so
             return
         self.writer.close()
         self.journal.discard()
@@ -185,8 +225,11 @@ class Recorder(Node):
         lines = ', '.join(f'{name}: {count}' for name, count in self.counts().items())
         print(f'recorder: wrote {self.output} ({total} messages; {lines})', flush=True)
         if self.conflicts:
-            print('recorder: type conflicts, not recorded: ' + ', '.join(f'{t} on {n}' for n, t in sorted(self.conflicts)),
-                  flush=True)
+            print(
+                'recorder: type conflicts, not recorded: '
+                + ', '.join(f'{t} on {n}' for n, t in sorted(self.conflicts)),
+                flush=True,
+            )
 
 
 def main(args=None):

@@ -588,3 +588,40 @@ def test_launcher_refuses_invalid_parameters_before_starting_nodes(tmp_path):
     )
     assert p.returncode == 2 and 'fat_controller.gamma_p[0]' in p.stderr
     assert not list((tmp_path / 'o').glob('*/*.log'))
+
+
+@pytest.mark.parametrize(
+    'case, expected',
+    [
+        ('malformed', "is not valid YAML"),
+        ('missing', 'cannot be read: No such file or directory'),
+        ('directory', 'cannot be read: Is a directory'),
+        ('sim_time', "'plant_simulator.use_sim_time' is true, but this node is the graph's clock"),
+        ('joint_name', "'plant_simulator.joint_names' holds '../../x y': a joint name is a letter"),
+        ('empty_joints', "'plant_simulator.joint_names' is an empty list"),
+    ],
+)
+def test_a_node_given_bad_files_or_arguments_says_why_and_exits_2(tmp_path, case, expected):
+    """#15: each of these was once a traceback (rcl's RCLError, InvalidTopicNameException, 'is
+    missing' for an empty list), or for use_sim_time a silent wait for ever."""
+    extra = []
+    if case == 'malformed':
+        bad = tmp_path / 'bad.yaml'
+        bad.write_text('plant_simulator: [unclosed\n')
+        extra = ['--params-file', str(bad)]
+    elif case == 'missing':
+        extra = ['--params-file', str(tmp_path / 'nowhere.yaml')]
+    elif case == 'directory':
+        extra = ['--params-file', str(tmp_path)]
+    elif case == 'sim_time':
+        extra = ['-p', 'use_sim_time:=true']
+    elif case == 'joint_name':
+        extra = ['-p', 'plant_simulator:joint_names:=[../../x y]']
+    else:
+        empty = tmp_path / 'empty.yaml'
+        empty.write_text('plant_simulator:\n  ros__parameters:\n    joint_names: []\n')
+        extra = ['--params-file', str(empty)]
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.nodes.plant_simulator', *ros_args(SINGLE_LINK), *extra],
+                       capture_output=True, text=True, timeout=60)
+    assert p.returncode == 2, p.stderr[-2000:]
+    assert expected in p.stderr and 'Traceback' not in p.stderr, p.stderr[-2000:]

@@ -5,6 +5,7 @@ The core objects are built from the validated values in builders.py.
 """
 
 import copy
+import re
 from dataclasses import dataclass, replace
 from typing import Any, Callable, Dict, Optional, Sequence, Tuple
 
@@ -25,6 +26,7 @@ ROBOT_MODELS = ('single_link', 'planar_arm')
 TIMINGS = ('lockstep', 'realtime')
 
 JOINT_NAMES = Param('joint_names', 'string[]', 'Joint names, in order; their number sets n')
+JOINT_NAME = re.compile(r'[A-Za-z][A-Za-z0-9_]*')
 SAMPLE_PERIOD = Param(
     'sample_period',
     'double',
@@ -582,12 +584,23 @@ def joint_count(node: str, values: Dict[str, Any], sources: Dict[str, str]) -> i
     names = validate_section(node, (JOINT_NAMES,), {'joint_names': names}, sources, 0)[
         'joint_names'
     ]
-    if not names or len(set(names)) != len(names):
+    if not names:
         raise ParameterError(
-            f'{node}.joint_names',
-            'must hold at least one name, each once',
-            sources.get('joint_names'),
+            f'{node}.joint_names', 'is empty; name at least one joint', sources.get('joint_names')
         )
+    if len(set(names)) != len(names):
+        raise ParameterError(
+            f'{node}.joint_names', 'must name each joint once', sources.get('joint_names')
+        )
+    for name in names:
+        # a joint's name is part of its topics' names (/fjedr/<joint>/voltage_command)
+        if not JOINT_NAME.fullmatch(name):
+            raise ParameterError(
+                f'{node}.joint_names',
+                f'holds {name!r}: a joint name is a letter, then letters, digits or _ '
+                '(it is part of the joint\'s topic names)',
+                sources.get('joint_names'),
+            )
     return len(names)
 
 

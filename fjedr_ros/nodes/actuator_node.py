@@ -22,6 +22,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64
 
 from ..core.command_gate import CommandGate
+from ..core.errors import ParameterError
 from . import common
 
 from ..topics import VOLTAGE_COMMANDS  # noqa: E402,F401  (all joints in one JointState; effort: V)
@@ -39,6 +40,10 @@ class ActuatorNode(Node):
         self.node_name = node_name
         p = common.load_parameters(self, node_name, ('command_timeout', 'command_limit'),
                                    lambda name, value: setattr(self.gate, _GATE_FIELDS[name], value))
+        if self.get_parameter('use_sim_time').value:
+            # it would wait, silently and for ever, for the /clock it is the one to publish
+            raise ParameterError(f'{node_name}.use_sim_time', 'is true, but this node is the graph\'s clock '
+                                 '(it publishes /clock): leave use_sim_time false for it', common.params_files())
         self.p = p
         self.names = p['joint_names']
         self.n = len(self.names)

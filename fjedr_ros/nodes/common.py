@@ -10,6 +10,7 @@ import rclpy
 import rclpy.duration
 import rclpy.executors
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -18,7 +19,7 @@ from sensor_msgs.msg import JointState
 
 from ..core.config import node_specs, validate_node
 from ..core.errors import ParameterError
-from ..core.parameters import check_value, loosening
+from ..core.parameters import check_value, load_parameter_files, loosening
 from ..core.stamps import fits_time
 from ..messages import ns_from_time  # noqa: F401  (the nodes' name for it)
 from ..topics import (ACTUATOR, CLOCK, GROUND_TRUTH, INDEXES, JOINT_STATES, MOTOR_STATES,  # noqa: F401
@@ -58,11 +59,14 @@ def _plain(value):
     return list(value) if isinstance(value, (array.array, tuple)) else value
 
 
+def params_file_arguments(argv):
+    """The paths given with --params-file."""
+    return [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == '--params-file']
+
+
 def params_files():
     """The --params-file arguments of this process, to name in error messages."""
-    argv = sys.argv
-    files = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == '--params-file']
-    return ', '.join(files) or 'parameter overrides'
+    return ', '.join(params_file_arguments(sys.argv)) or 'parameter overrides'
 
 
 def load_parameters(node, node_name, dynamic=(), on_change=None):
@@ -77,6 +81,12 @@ def load_parameters(node, node_name, dynamic=(), on_change=None):
     overrides = {name: _plain(p.value) for name, p in node._parameter_overrides.items()
                  if name not in _ROS_OWN and not name.startswith('qos_overrides.')}
     source = params_files()
+    # rcl drops an empty list (it cannot tell its type): say that it is empty, not missing
+    in_files, file_sources = load_parameter_files(params_file_arguments(sys.argv)).section(node_name)
+    for name, value in in_files.items():
+        if value == [] and overrides.get(name) in (None, []):
+            raise ParameterError(f'{node_name}.{name}', 'is an empty list; give at least one value',
+                                 file_sources.get(name))
     values = validate_node(node_name, overrides, {k: source for k in overrides})
     specs = {spec.name: spec for spec in node_specs(node_name, values)}
     n = len(values.get('joint_names') or ())
@@ -228,13 +238,20 @@ def run_nodes(makers, args=None):
     stop in the reverse order of makers: the first (a recorder) takes what the others said last.
     Returns the exit status: 2 when a node refused its parameters (the ones made before it stop).
     """
+    names = ', '.join(name for name, _ in makers)
     try:
         timeout = delivery_timeout()
         kind = executor_kind()
-    except ValueError as exc:
-        print(f'{", ".join(name for name, _ in makers)}: refusing to start: {exc}', file=sys.stderr, flush=True)
+        # rcl's own reading of a bad file is a traceback: read each one first, naming it
+        load_parameter_files(params_file_arguments(sys.argv if args is None else args))
+    except (ValueError, ParameterError) as exc:
+        print(f'{names}: refusing to start: {exc}', file=sys.stderr, flush=True)
         return 2
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:   # what rcl refuses in the arguments themselves
+        print(f'{names}: refusing to start: {exc}', file=sys.stderr, flush=True)
+        return 2
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, frame: stop.append(signum))

@@ -141,6 +141,8 @@ def recover(bag: Union[str, Path], storage: str = 'mcap') -> int:
 
     bag = Path(bag)
     journal = bag / JOURNAL
+    if not bag.exists():
+        raise FileNotFoundError(f'{bag} does not exist')
     if not journal.is_file():
         raise FileNotFoundError(
             f'{bag} has no {JOURNAL}: nothing to recover (a bag closed cleanly has none)'

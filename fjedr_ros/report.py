@@ -6,12 +6,13 @@ reports (none: nominal). Samples are aligned by header stamp; the indexes are re
 core's accumulator over the window the metrics node used (recorded on /fjedr/indexes).
 """
 
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
-from rosbags.highlevel import AnyReader
+from rosbags.highlevel import AnyReader, AnyReaderError
 
 from .bags import typestore
 from .messages import indexes_from_msg, ns_from_time
@@ -78,15 +79,22 @@ def read_run(bag: Union[str, Path]) -> 'RecordedRun':
         raise ReportError(f'{bag} is not a rosbag2 bag (no metadata.yaml)')
     wanted = {ACTUATOR, GROUND_TRUTH, JOINT_STATES, REFERENCE, INDEXES}
     messages: Dict[str, List[Any]] = {}
-    with AnyReader([bag], default_typestore=typestore()) as reader:
-        connections = [
-            c
-            for c in reader.connections
-            if c.topic in wanted or c.topic.endswith('_controller/state')
-        ]
-        for conn, _, raw in reader.messages(connections=connections):
-            key = 'controller' if conn.topic.endswith('_controller/state') else conn.topic
-            messages.setdefault(key, []).append(reader.deserialize(raw, conn.msgtype))
+    try:
+        with AnyReader([bag], default_typestore=typestore()) as reader:
+            connections = [
+                c
+                for c in reader.connections
+                if c.topic in wanted or c.topic.endswith('_controller/state')
+            ]
+            for conn, _, raw in reader.messages(connections=connections):
+                key = 'controller' if conn.topic.endswith('_controller/state') else conn.topic
+                messages.setdefault(key, []).append(reader.deserialize(raw, conn.msgtype))
+    except (AnyReaderError, OverflowError, struct.error, ValueError, KeyError, OSError) as exc:
+        # a truncated or corrupted file: rosbags raises what it meets in the bytes
+        raise ReportError(
+            f'{bag} cannot be read ({type(exc).__name__}: {exc}): the bag is truncated or '
+            'corrupted; if its recorder was killed, fjedr-bag-recover rebuilds it from its journal'
+        ) from None
     # the simulator's ground truth; a rig has none, and its error is the measured one
     position_topic = GROUND_TRUTH if GROUND_TRUTH in messages else JOINT_STATES
     missing = [t for t in (position_topic, ACTUATOR, REFERENCE, 'controller') if t not in messages]

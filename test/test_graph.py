@@ -597,7 +597,10 @@ def test_launcher_refuses_invalid_parameters_before_starting_nodes(tmp_path):
         ('missing', 'cannot be read: No such file or directory'),
         ('directory', 'cannot be read: Is a directory'),
         ('sim_time', "'plant_simulator.use_sim_time' is true, but this node is the graph's clock"),
-        ('joint_name', "'plant_simulator.joint_names' holds '../../x y': a joint name is a letter"),
+        (
+            'joint_name',
+            "'plant_simulator.joint_names' holds '../../x y': a joint name is a letter",
+        ),
         ('empty_joints', "'plant_simulator.joint_names' is an empty list"),
     ],
 )
@@ -621,7 +624,11 @@ def test_a_node_given_bad_files_or_arguments_says_why_and_exits_2(tmp_path, case
         empty = tmp_path / 'empty.yaml'
         empty.write_text('plant_simulator:\n  ros__parameters:\n    joint_names: []\n')
         extra = ['--params-file', str(empty)]
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.nodes.plant_simulator', *ros_args(SINGLE_LINK), *extra],
-                       capture_output=True, text=True, timeout=60)
+    p = subprocess.run(
+        [sys.executable, '-m', 'fjedr_ros.nodes.plant_simulator', *ros_args(SINGLE_LINK), *extra],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert p.returncode == 2, p.stderr[-2000:]
     assert expected in p.stderr and 'Traceback' not in p.stderr, p.stderr[-2000:]

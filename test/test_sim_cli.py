@@ -1,4 +1,5 @@
 """fjedr-sim as a user runs it: the installed console script and python -m."""
+
 import csv
 import json
 import shutil
@@ -31,7 +32,15 @@ def test_single_run_prints_indexes_as_json_on_the_last_line(tmp_path, module):
     assert last['controller'] == 'fat' and last['joint_names'] == ['joint1']
     assert {'max_abs_e', 'rms_e', 'iae', 'peak_abs_v', 'rms_v', 'saturation_fraction'} <= set(last)
     rows = list(csv.reader(out.open()))
-    assert rows[0] == ['t', 'q_d_joint1', 'q_joint1', 'e_joint1', 'u_joint1', 'v_joint1', 'phi_hat_joint1']
+    assert rows[0] == [
+        't',
+        'q_d_joint1',
+        'q_joint1',
+        'e_joint1',
+        'u_joint1',
+        'v_joint1',
+        'phi_hat_joint1',
+    ]
     assert len(rows) == 1 + 301
     t, qd, q, e = (float(x) for x in rows[-1][:4])
     assert t == pytest.approx(3.0) and e == pytest.approx(qd - q, abs=1e-9)
@@ -39,7 +48,9 @@ def test_single_run_prints_indexes_as_json_on_the_last_line(tmp_path, module):
 
 def test_two_link_run_has_columns_per_joint(tmp_path):
     out = tmp_path / 'arm.csv'
-    p = run('--params', str(TWO_LINK), '--controller', 'dafc', '--duration', '2', '--csv', str(out))
+    p = run(
+        '--params', str(TWO_LINK), '--controller', 'dafc', '--duration', '2', '--csv', str(out)
+    )
     assert p.returncode == 0, p.stderr
     header = next(csv.reader(out.open()))
     assert header[:5] == ['t', 'q_d_shoulder', 'q_d_elbow', 'q_shoulder', 'q_elbow']
@@ -47,9 +58,18 @@ def test_two_link_run_has_columns_per_joint(tmp_path):
 
 
 def test_disturbance_options_reach_the_plant():
-    """A 60 V step on the armature (eq. 3) cannot be rejected with |v| <= 12 V; the same step on the
-    command before the limiter can."""
-    common = ('--controller', 'fat', '--duration', '20', '--disturbance', '60', '--disturbance-time', '10')
+    """A 60 V step on the armature (eq. 3) cannot be rejected with |v| <= 12 V; the same step on
+    the command before the limiter can."""
+    common = (
+        '--controller',
+        'fat',
+        '--duration',
+        '20',
+        '--disturbance',
+        '60',
+        '--disturbance-time',
+        '10',
+    )
     armature = json.loads(run(*common, '--disturbance-entry', 'armature').stdout.splitlines()[-1])
     command = json.loads(run(*common, '--disturbance-entry', 'command').stdout.splitlines()[-1])
     assert armature['max_abs_e'][0] > 3.0
@@ -69,11 +89,17 @@ def test_compare_prints_table_1_beside_the_paper(tmp_path):
     assert len(list(tmp_path.glob('fig*.png'))) == 8
 
 
-@pytest.mark.parametrize('override, name', [
-    ('plant_simulator:\n  ros__parameters:\n    motor:\n      resistance: [0.0]\n', 'plant_simulator.motor.resistance[0]'),
-    ('plant_simulator:\n  ros__parameters:\n    u_max: -1.0\n', 'plant_simulator.u_max'),
-    ('fat_controller:\n  ros__parameters:\n    gama_p: [1.0]\n', 'fat_controller.gama_p'),
-])
+@pytest.mark.parametrize(
+    'override, name',
+    [
+        (
+            'plant_simulator:\n  ros__parameters:\n    motor:\n      resistance: [0.0]\n',
+            'plant_simulator.motor.resistance[0]',
+        ),
+        ('plant_simulator:\n  ros__parameters:\n    u_max: -1.0\n', 'plant_simulator.u_max'),
+        ('fat_controller:\n  ros__parameters:\n    gama_p: [1.0]\n', 'fat_controller.gama_p'),
+    ],
+)
 def test_invalid_parameters_exit_2_naming_parameter_and_file(tmp_path, override, name):
     path = tmp_path / 'bad.yaml'
     path.write_text(override)
@@ -104,3 +130,106 @@ def test_compare_prints_the_pinned_table_1():
             for name, values in indexes.items():
                 got_values = got['results'][scenario][controller][name]
                 assert got_values == pytest.approx(values, rel=1e-6), (scenario, controller, name)
+
+
+def _command(module, *args, timeout=120):
+    return subprocess.run(
+        [sys.executable, '-m', f'fjedr_ros.cli.{module}', *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=REPO,
+    )
+
+
+@pytest.mark.parametrize(
+    'module, args, expected',
+    [
+        # once 745 GiB asked of numpy and an ArrayMemoryError traceback
+        ('sim', ['--duration', '1e9'], 'GiB, more than 50% of this machine'),
+        (
+            'sweep',
+            ['--duration', '-1'],
+            '--duration must be a positive number of seconds',
+        ),  # "negative dimensions"
+        (
+            'sweep',
+            ['--runs', '10000000'],
+            'for 10000000 joint(s) or runs the records need about 1.57e+03 GiB',
+        ),
+    ],
+)
+def test_a_run_too_big_or_of_no_length_is_refused_before_it_starts(module, args, expected):
+    p = _command(module, *args)
+    assert p.returncode == 2, p.stderr[-2000:]
+    assert expected in p.stderr and 'Traceback' not in p.stderr
+
+
+def test_ctrl_c_during_a_sweep_says_so_and_writes_nothing(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / 'sweep.csv'
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.sweep',
+            '--runs',
+            '2000',
+            '--duration',
+            '300',
+            '--csv',
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
+    time.sleep(3.0)  # inside the sweep's loop (the imports and the set-up take about a second)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr[-2000:]
+    assert 'fjedr-sweep: interrupted: nothing written' in stderr and 'Traceback' not in stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize('damage', ['truncated', 'corrupted'])
+def test_a_damaged_bag_is_reported_naming_it(tmp_path, damage):
+    """#15: fjedr-report on a truncated or corrupted MCAP once ended in AnyReaderError or
+    OverflowError tracebacks."""
+    sim = _command(
+        'experiment',
+        '--controller',
+        'fat',
+        '--scenario',
+        'nominal',
+        '--duration',
+        '1',
+        '--out',
+        str(tmp_path / 'run'),
+        timeout=300,
+    )
+    assert sim.returncode == 0, sim.stderr[-2000:]
+    recorded = tmp_path / 'run' / 'bags' / 'nominal_fat'
+    mcap = next(recorded.glob('*.mcap'))
+    data = mcap.read_bytes()
+    if damage == 'truncated':
+        mcap.write_bytes(data[: len(data) // 2])
+    else:
+        middle = len(data) // 2
+        mcap.write_bytes(
+            data[:middle]
+            + bytes(b ^ 0xFF for b in data[middle : middle + 400])
+            + data[middle + 400 :]
+        )
+    p = _command('report', str(recorded), '--out', str(tmp_path / 'report'))
+    assert p.returncode == 2, p.stderr[-2000:]
+    assert f'{recorded} cannot be read' in p.stderr and 'Traceback' not in p.stderr
+
+
+def test_bag_recover_on_a_path_that_does_not_exist_says_so(tmp_path):
+    p = _command('bag_recover', str(tmp_path / 'nowhere'))
+    assert p.returncode == 2
+    assert f'{tmp_path / "nowhere"} does not exist' in p.stderr

@@ -18,7 +18,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from ..core.config import PLANT_NODE, ExperimentConfig
-from ..core.errors import ParameterError
+from ..core.errors import ParameterError, SimulationError
 from ..core.metrics import INDEX_NAMES
 from ..core.sweep import run_sweep
 from ..study import CONTROLLERS, DisturbanceOptions, default_params, disturbance_overrides
@@ -51,6 +51,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = p.parse_args(argv)
     if args.runs < 1:
         p.error('--runs must be at least 1')
+    if not (args.duration > 0 and np.isfinite(args.duration)):
+        p.error('--duration must be a positive number of seconds')
     try:
         paths = args.params or default_params()
         base = ExperimentConfig.from_files(paths)
@@ -68,9 +70,12 @@ def main(argv: Optional[List[str]] = None) -> int:
             config, args.controller, args.runs, variations, args.duration
         )
         wall = time.perf_counter() - started
-    except ParameterError as exc:
+    except (ParameterError, SimulationError) as exc:
         print(f'fjedr-sweep: error: {exc}', file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print('fjedr-sweep: interrupted: nothing written', file=sys.stderr)
+        return 130
     if args.csv:
         header = ['run'] + [c for c, _ in columns] + list(INDEX_NAMES)
         data = np.column_stack(

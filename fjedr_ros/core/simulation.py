@@ -6,6 +6,7 @@ applies sat(u_k - phi(t)) throughout the period). The ROS graph runs the same
 sequence over topics in lock-step mode.
 """
 
+import os
 from dataclasses import dataclass
 
 from typing import Dict, List, Optional, Tuple
@@ -16,6 +17,7 @@ from .config import CONTROLLER_NODES, METRICS_NODE, PLANT_NODE, TRAJECTORY_NODE,
 from .builders import build_controller, build_plant, build_sensor, build_trajectory
 from .metrics import compute_indexes
 from .controllers.base import Controller
+from .errors import ParameterError
 from .plant import FJEDRPlant
 from .sensing import Sensor
 from .trajectory import Reference, Trajectory
@@ -45,6 +47,28 @@ class SimulationResult:
         return compute_indexes(self.t, self.e, self.v, u_max, sample_period, window)
 
 
+MEMORY_SHARE = 0.5  # of the machine's memory, the most one run's records may take
+
+
+def check_memory(n: int, duration: float, h: float, per_joint_sample: int) -> None:
+    """Refuse, before allocating, records that would not fit (`per_joint_sample` floats per joint
+    and sample): once `--duration 1e9` asked numpy for 745 GiB and died of it. In a sweep, n
+    counts the runs."""
+    if not (np.isfinite(duration) and duration > 0):
+        raise ParameterError(
+            '--duration', f'must be a positive number of seconds, not {duration:g}'
+        )
+    needed = (int(round(duration / h)) + 1) * n * per_joint_sample * 8
+    total = os.sysconf('SC_PAGE_SIZE') * os.sysconf('SC_PHYS_PAGES')
+    if needed > MEMORY_SHARE * total:
+        raise ParameterError(
+            '--duration',
+            f'is {duration:g} s: at h = {h:g} s for {n} joint(s) or runs the records need about '
+            f'{needed / 2**30:.3g} GiB, more than {MEMORY_SHARE:.0%} of this machine\'s '
+            f'{total / 2**30:.3g} GiB; shorten the duration (or the number of runs)',
+        )
+
+
 def simulate(
     plant: FJEDRPlant,
     controller: Controller,
@@ -58,9 +82,11 @@ def simulate(
 ) -> SimulationResult:
     """keep_states=False keeps q rather than the whole state, and the weights' norms rather than
     the weights: what a sweep of many runs needs, in a third of the memory."""
+    n = plant.n
+    weights_per_joint = controller.weights.size // n if keep_states else 1
+    check_memory(n, duration, h, 5 + (5 if keep_states else 1) + weights_per_joint)
     steps = int(round(duration / h))
     x, _ = plant.rest_state(initial_positions, hold_current=hold_current)
-    n = plant.n
     rec = {k: np.empty((steps + 1, n)) for k in ('u', 'v', 'estimate', 'e', 'edot')}
     states = np.empty((steps + 1, 5 * n if keep_states else n))
     weights = np.empty((steps + 1,) + (controller.weights.shape if keep_states else (n,)))

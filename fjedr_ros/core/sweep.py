@@ -30,7 +30,7 @@ from .integration import ETDRK4
 from .metrics import compute_indexes
 from .plant import MOTOR_FIELDS, FJEDRPlant, MotorParameters
 from .robot import SingleLink
-from .simulation import SimulationResult, effective_window, simulate
+from .simulation import SimulationResult, check_memory, effective_window, simulate
 from .trajectory import Trajectory
 from .types import FloatArray, NetVoltage, Vector
 
@@ -154,6 +154,10 @@ def run_sweep(
         raise ParameterError(
             f'{PLANT_NODE}.robot.model', 'must be single_link for a sweep (one run per joint)'
         )
+    # before a single per-run array is made (ten million runs once took minutes to refuse)
+    check_memory(
+        runs, duration, config.nodes[PLANT_NODE]['sample_period'], 7 if not keep_states else 25
+    )
     plant_p = _widen(PLANT_NODE, config.nodes[PLANT_NODE], runs, variations)
     ctrl_node = CONTROLLER_NODES[kind]
     ctrl_p = _widen(ctrl_node, config.nodes[ctrl_node], runs, variations)

@@ -42,8 +42,10 @@ class ActuatorNode(Node):
                                    lambda name, value: setattr(self.gate, _GATE_FIELDS[name], value))
         if self.get_parameter('use_sim_time').value:
             # it would wait, silently and for ever, for the /clock it is the one to publish
-            raise ParameterError(f'{node_name}.use_sim_time', 'is true, but this node is the graph\'s clock '
-                                 '(it publishes /clock): leave use_sim_time false for it', common.params_files())
+            raise ParameterError(f'{node_name}.use_sim_time',
+                                 'is true, but this node is the graph\'s clock '
+                                 '(it publishes /clock): leave use_sim_time false for it',
+                                 common.params_files())
         self.p = p
         self.names = p['joint_names']
         self.n = len(self.names)

@@ -82,10 +82,12 @@ def load_parameters(node, node_name, dynamic=(), on_change=None):
                  if name not in _ROS_OWN and not name.startswith('qos_overrides.')}
     source = params_files()
     # rcl drops an empty list (it cannot tell its type): say that it is empty, not missing
-    in_files, file_sources = load_parameter_files(params_file_arguments(sys.argv)).section(node_name)
+    files = load_parameter_files(params_file_arguments(sys.argv))
+    in_files, file_sources = files.section(node_name)
     for name, value in in_files.items():
         if value == [] and overrides.get(name) in (None, []):
-            raise ParameterError(f'{node_name}.{name}', 'is an empty list; give at least one value',
+            raise ParameterError(f'{node_name}.{name}',
+                                 'is an empty list; give at least one value',
                                  file_sources.get(name))
     values = validate_node(node_name, overrides, {k: source for k in overrides})
     specs = {spec.name: spec for spec in node_specs(node_name, values)}

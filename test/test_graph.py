@@ -285,14 +285,20 @@ def _answered_by(applied, answers):
 
 
 def _late_count(answer):
-    """The samples at whose tick no fresh command had come: the plant's `late` count."""
-    return sum(1 for k, a in enumerate(answer) if a is None or (k > 0 and a == answer[k - 1]))
+    """The samples at whose tick no fresh command had come, while commands were coming: the
+    plant's `late` count (before the first command, a sample has none at all: counted apart)."""
+    return sum(1 for k, a in enumerate(answer) if a is not None and k > 0 and a == answer[k - 1])
+
+
+def _without_command(answer):
+    return sum(1 for a in answer if a is None)
 
 
 def test_a_late_command_in_real_time_is_counted_and_the_previous_one_held(ros, tmp_path):
     """The test as the controller: each sample k gets its own command 2 V + k mV, and every 20th is
     withheld until the next sample has come (late, by construction): the previous command is held
-    for it, and the plant counts every sample whose tick found no fresh command."""
+    for it, and the plant counts every sample whose tick found no fresh command. The first five
+    get no answer: samples without a command, counted apart from the late ones."""
     files = _real_time_plant(tmp_path, SINGLE_LINK, 2.0)
     h_ns = 10_000_000
     actuator, sub_act = _collector(ros, ActuatorState, common.ACTUATOR)
@@ -306,6 +312,8 @@ def test_a_late_command_in_real_time_is_counted_and_the_previous_one_held(ros, t
 
     def on_state(msg):
         k = common.ns_from_time(msg.header.stamp) // h_ns
+        if k < 5:
+            return  # the first five samples get no answer at all: no command, not late
         if withheld and withheld[-1] == k - 1:
             command.publish(Float64(data=own(k - 1)))  # the late answer, after sample k came
         if k % 20 == 10:
@@ -328,11 +336,13 @@ def test_a_late_command_in_real_time_is_counted_and_the_previous_one_held(ros, t
         text = log.read_text()
     applied = {k: m.applied[0] for k, m in _by_stamp(actuator, h_ns).items()}
     assert sorted(applied) == list(range(201))
-    late = re.search(r'\(201 samples, (\d+) late', text)
+    late = re.search(r'\(201 samples, (\d+) late, (\d+) without a command', text)
     assert late, text[-2000:]
     answer = _answered_by([applied[k] for k in range(201)], [own(k) for k in range(201)])
     assert all(answer[k] != k for k in withheld if k < 200)  # withheld: never its own
-    assert int(late.group(1)) == _late_count(answer)
+    assert int(late.group(1)) == _late_count(answer) >= len(withheld) - 1
+    # the first five samples had no command at all (nothing had come yet): counted apart
+    assert int(late.group(2)) == _without_command(answer) == 5
 
 
 def test_a_real_time_run_is_the_lockstep_run_with_its_late_commands_held(ros, tmp_path):
@@ -380,8 +390,9 @@ def test_a_real_time_run_is_the_lockstep_run_with_its_late_commands_held(ros, tm
     answer = _answered_by(
         [act[k].command[0] for k in range(steps)], [ctrl[k].command[0] for k in range(steps)]
     )
-    count = int(re.search(r'\((\d+) samples, (\d+) late', text).group(2))
-    assert count == _late_count(answer), (count, answer)
+    counts = re.search(r'\((\d+) samples, (\d+) late, (\d+) without a command', text)
+    assert int(counts.group(2)) == _late_count(answer), (counts.group(0), answer)
+    assert int(counts.group(3)) == _without_command(answer), (counts.group(0), answer)
 
     from fjedr_ros.core.builders import build_plant, build_sensor, build_trajectory
     from fjedr_ros.core.config import PLANT_NODE, TRAJECTORY_NODE

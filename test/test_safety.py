@@ -85,6 +85,9 @@ def test_bad_commands_are_never_applied_and_are_counted(ros, tmp_path):
     assert values['rejected_malformed'] == '3'  # two joints, unknown name, effort length
     assert diagnostics[-1].status[0].level in (1, b'\x01')  # WARN
     assert f'rejected a command on {JOINT_TOPIC}: data is not finite' in log
+    # rate-limited per reason, not per field: the out-of-range one right after the NaNs is told too
+    assert (f'rejected a command on {JOINT_TOPIC}: data is 1e+09 V, beyond the command limit of '
+            '1000 V') in log
     assert (
         f"rejected a command on {VOLTAGE_COMMANDS}: name names unknown joint(s) ['joint2']" in log
     )

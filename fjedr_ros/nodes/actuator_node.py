@@ -60,7 +60,8 @@ class ActuatorNode(Node):
         self.started = False
         self.finished = False
         self.warn = common.WarnEvery(self.get_logger())
-        self.late_steps = 0
+        self.late_steps = 0           # ticks whose commands came too late (the previous was held)
+        self.no_command_steps = 0     # ticks with no valid command at all (none yet, or stale)
         # real time: state published -> every command in (ns), and the timer's period (ns)
         self.latencies, self.periods = [], []
         self._published_at = self._last_tick = None
@@ -105,10 +106,18 @@ class ActuatorNode(Node):
             self.periods.append(now - self._last_tick)
         self._last_tick = now
 
+    def count_incomplete(self):
+        """A tick found this sample's commands incomplete: late, if valid commands are coming
+        (the previous one is held), else a sample without a command at all (counted apart)."""
+        if self.gate.stale(self.get_clock().now().nanoseconds) or self.gate.last_valid_ns is None:
+            self.no_command_steps += 1
+        else:
+            self.late_steps += 1
+
     # -- commands -------------------------------------------------------------------------------
     def reject(self, topic, rejected):
         total = self.gate.reject(rejected)
-        self.warn((topic, rejected.field), f'rejected a command on {topic}: {rejected.field} {rejected.problem}; '
+        self.warn((topic, rejected.field, rejected.reason), f'rejected a command on {topic}: {rejected.field} {rejected.problem}; '
                                            f'never applied ({total} rejected so far)')
 
     def on_joint_command(self, i, msg):
@@ -172,6 +181,7 @@ class ActuatorNode(Node):
         if self.rejections:
             problems.append(f'{sum(self.rejections.values())} command(s) rejected')
         values = {'sample': self.k, 'time': f'{self.k * self.h:.3f}', 'late_samples': self.late_steps,
+                  'samples_without_command': self.no_command_steps,
                   'timed_out': self.timed_out, 'rejected_non_finite': self.rejections['non_finite'],
                   'rejected_out_of_range': self.rejections['out_of_range'],
                   'rejected_malformed': self.rejections['malformed']}

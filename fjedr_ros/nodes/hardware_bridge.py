@@ -115,7 +115,7 @@ class HardwareBridge(ActuatorNode):
         self.tick_period()
         self.publish_deferred()
         if self.awaiting:              # no complete answer this period: hold (or zero) the duty
-            self.late_steps += 1
+            self.count_incomplete()
             self.apply()
         if self.past_duration():
             return self.finish()
@@ -202,7 +202,9 @@ class HardwareBridge(ActuatorNode):
         if self.link is not None:
             self.link.stop()
         self.get_logger().info(f'finished at t = {self.k * self.h:g} s ({self.k + 1} samples, {self.missed_samples} '
-                               f'missed, {self.late_steps} late); board stopped at 0 V')
+                               f'missed, {self.late_steps} late, {self.no_command_steps} without a '
+                               'command); '
+                               'board stopped at 0 V')
         self.get_logger().info(f'timing: {self.timing_summary()}; link: {self.link_counters()}')
 
     # -- health ---------------------------------------------------------------------------------

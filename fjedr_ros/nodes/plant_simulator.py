@@ -126,7 +126,7 @@ class PlantSimulator(ActuatorNode):
         self.publish_deferred()
         if self.awaiting:
             if not all(self.received):
-                self.late_steps += 1
+                self.count_incomplete()
             self.apply()
         self.step()
 
@@ -149,7 +149,8 @@ class PlantSimulator(ActuatorNode):
             if self.timer is not None:
                 self.timer.cancel()
             self.get_logger().info(f'finished at t = {self.k * self.h:g} s ({self.k + 1} samples, '
-                                   f'{self.late_steps} late, {sum(self.rejections.values())} commands rejected)')
+                                   f'{self.late_steps} late, {self.no_command_steps} without a command, '
+                                   f'{sum(self.rejections.values())} commands rejected)')
             if not self.lockstep:
                 self.get_logger().info(f'timing: {self.timing_summary()}')
             return

@@ -202,8 +202,8 @@ class HardwareBridge(ActuatorNode):
         if self.link is not None:
             self.link.stop()
         self.get_logger().info(f'finished at t = {self.k * self.h:g} s ({self.k + 1} samples, {self.missed_samples} '
-                               f'missed, {self.late_steps} late, {self.no_command_steps} without a '
-                               'command); '
+                               f'missed, {self.late_steps} late, {self.no_command_steps} '
+                               'without a command); '
                                'board stopped at 0 V')
         self.get_logger().info(f'timing: {self.timing_summary()}; link: {self.link_counters()}')
 

@@ -7,6 +7,7 @@ import pytest
 from fjedr_ros.core.command_gate import CommandGate, Rejection, check_command
 from fjedr_ros.core.pairing import StampPairer
 from fjedr_ros.core.stamps import AHEAD_TOLERANCE_NS, StampGate, Verdict
+from fjedr_ros.core.streaming import StreamingHistogram
 
 MS = 1_000_000
 
@@ -157,3 +158,17 @@ def test_a_clock_that_went_back_resynchronises_at_once():
         gate.check(k * H, k * H)
     assert gate.check(0, 0) is Verdict.RESYNC and gate.latest == 0
     assert gate.check(H, H) is Verdict.NEW
+
+
+def test_streaming_quantiles_are_within_a_bin_of_numpy_and_the_memory_is_fixed():
+    """The real-time plant's latencies and periods over a run that never ends (#15: two lists grew
+    by about 350 MB a day)."""
+    rng = np.random.default_rng(3)
+    values = rng.lognormal(mean=np.log(500e3), sigma=0.8, size=200_000)  # ns, about 0.5 ms
+    hist = StreamingHistogram()
+    size = hist.counts.nbytes
+    for v in values:
+        hist.add(v)
+    assert hist.counts.nbytes == size and hist.count == len(values) and hist.max == values.max()
+    for q in (0.5, 0.9, 0.99):
+        assert hist.quantile(q) == pytest.approx(np.quantile(values, q), rel=0.011)

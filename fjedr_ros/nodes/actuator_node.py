@@ -22,6 +22,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64
 
 from ..core.command_gate import CommandGate
+from ..core.streaming import StreamingHistogram
 from ..core.errors import ParameterError
 from . import common
 
@@ -63,7 +64,9 @@ class ActuatorNode(Node):
         self.late_steps = 0           # ticks whose commands came too late (the previous was held)
         self.no_command_steps = 0     # ticks with no valid command at all (none yet, or stale)
         # real time: state published -> every command in (ns), and the timer's period (ns)
-        self.latencies, self.periods = [], []
+        # in constant memory, however long a run (duration 0 runs for ever)
+        self.latencies, self.period_errors = StreamingHistogram(), StreamingHistogram()
+        self.missed_periods = 0
         self._published_at = self._last_tick = None
 
         qos, offered = common.DATA_QOS, common.DURABLE_QOS
@@ -103,7 +106,9 @@ class ActuatorNode(Node):
         """Record the timer's period (real time)."""
         now = time.perf_counter_ns()
         if self._last_tick is not None:
-            self.periods.append(now - self._last_tick)
+            period = now - self._last_tick
+            self.period_errors.add(period - self.h_ns)
+            self.missed_periods += period > 1.5 * self.h_ns
         self._last_tick = now
 
     def count_incomplete(self):
@@ -138,7 +143,7 @@ class ActuatorNode(Node):
             self.received[i] = True
         complete = self.awaiting and all(self.received) and not complete_before
         if complete and self._published_at is not None:
-            self.latencies.append(time.perf_counter_ns() - self._published_at)
+            self.latencies.add(time.perf_counter_ns() - self._published_at)
         if self.gate.accept(values, self.get_clock().now().nanoseconds):
             self.get_logger().info('valid commands are back: applying them again')
         if complete:
@@ -200,14 +205,13 @@ class ActuatorNode(Node):
     def timing_summary(self):
         """Real time: latency (state published -> every command received) and the timer's period
         error, in microseconds; a missed period is one longer than 1.5 h."""
-        lat = np.array(self.latencies) * 1e-3
-        err = (np.array(self.periods) - self.h_ns) * 1e-3
-        if not len(lat) or not len(err):
+        lat, err = self.latencies, self.period_errors
+        if not lat.count or not err.count:
             return 'no samples'
-        missed = int(np.sum(np.array(self.periods) > 1.5 * self.h_ns))
-        return (f'latency median {np.median(lat):.0f} us, p99 {np.percentile(lat, 99):.0f} us, max {lat.max():.0f} us '
-                f'over {len(lat)} samples; period error median {np.median(np.abs(err)):.0f} us, '
-                f'p99 {np.percentile(np.abs(err), 99):.0f} us, max {np.abs(err).max():.0f} us; missed periods {missed}')
+        return (f'latency median {lat.quantile(0.5) * 1e-3:.0f} us, p99 {lat.quantile(0.99) * 1e-3:.0f} us, '
+                f'max {lat.max * 1e-3:.0f} us over {lat.count} samples; period error median '
+                f'{err.quantile(0.5) * 1e-3:.0f} us, p99 {err.quantile(0.99) * 1e-3:.0f} us, '
+                f'max {err.max * 1e-3:.0f} us; missed periods {self.missed_periods}')
 
     def past_duration(self):
         return self.duration > 0 and (self.k + 1) * self.h > self.duration + 1e-9

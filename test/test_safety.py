@@ -86,8 +86,9 @@ def test_bad_commands_are_never_applied_and_are_counted(ros, tmp_path):
     assert diagnostics[-1].status[0].level in (1, b'\x01')  # WARN
     assert f'rejected a command on {JOINT_TOPIC}: data is not finite' in log
     # rate-limited per reason, not per field: the out-of-range one right after the NaNs is told too
-    assert (f'rejected a command on {JOINT_TOPIC}: data is 1e+09 V, beyond the command limit of '
-            '1000 V') in log
+    assert (
+        f'rejected a command on {JOINT_TOPIC}: data is 1e+09 V, beyond the command limit of 1000 V'
+    ) in log
     assert (
         f"rejected a command on {VOLTAGE_COMMANDS}: name names unknown joint(s) ['joint2']" in log
     )
@@ -393,3 +394,68 @@ def test_a_forged_future_stamp_neither_drives_nor_disables_the_controller_or_the
     assert 'is ahead of this node\'s clock' in metrics_log
     final = indexes[-1]
     assert final.complete and final.sample_count >= 190 and final.max_abs_e[0] < 0.5
+
+
+def test_a_second_clock_state_source_or_controller_is_reported_by_the_nodes_that_use_it(
+    ros, tmp_path
+):
+    """#15: a second plant_simulator made the first hold 0 V for 10 s with only the controller's
+    stamp warnings to show why; a second controller on a lock-step plant had 155 commands rejected
+    silently. Here the test is the stranger: a publisher of /clock, of the joint states and of a
+    command, beside a plant, a trajectory and a controller."""
+    from rosgraph_msgs.msg import Clock
+
+    specs = [
+        ('plant_simulator', ros_args(SINGLE_LINK)),
+        ('trajectory_generator', ros_args(SINGLE_LINK, sim_time=True)),
+        ('fat_controller', ros_args(SINGLE_LINK, sim_time=True)),
+    ]
+    diagnostics, sub_diag = _sub(ros, DiagnosticArray, '/diagnostics')
+    with nodes(tmp_path, *specs) as procs:
+        wait_counts(ros, {JOINT_TOPIC: (1, 1)}, processes=procs)
+        # the plant's own /clock only (a stopped test's plant may linger in discovery a while)
+        spin_until(ros, lambda: ros.count_publishers(common.CLOCK) == 1, processes=procs)
+        strangers = [
+            ros.create_publisher(Clock, common.CLOCK, common.DATA_QOS),
+            ros.create_publisher(JointState, common.JOINT_STATES, common.DATA_QOS),
+            ros.create_publisher(Float64, JOINT_TOPIC, common.DATA_QOS),
+        ]
+
+        def said(proc, text):
+            return text in proc.log_path.read_text()
+
+        spin_until(
+            ros,
+            lambda: (
+                said(procs[0], f'{JOINT_TOPIC} has 2 publishers')
+                and said(procs[0], '/clock has 2 publishers')
+                and said(procs[1], '/clock has 2 publishers')
+                and said(procs[2], '/fjedr/joint_states has 2 publishers')
+            ),
+            timeout=15,
+            processes=procs,
+        )
+        spin_until(
+            ros,
+            lambda: any('has 2 publishers' in s.message for d in diagnostics for s in d.status),
+            timeout=5,
+            processes=procs,
+        )
+        for pub in strangers:
+            ros.destroy_publisher(pub)
+        spin_until(
+            ros,
+            lambda: said(procs[0], f'{JOINT_TOPIC} has one publisher again'),
+            timeout=15,
+            processes=procs,
+        )
+        plant_log = procs[0].log_path.read_text()
+    assert (
+        f'{JOINT_TOPIC} has 2 publishers (/fat_controller, /fjedr_test_probe), '
+        'where the graph has one '
+        '(the controller)' in plant_log
+    )
+    assert (
+        '/clock has 2 publishers (/fjedr_test_probe, /plant_simulator), '
+        'where the graph has one (this node)' in plant_log
+    )

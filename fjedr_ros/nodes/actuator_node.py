@@ -81,6 +81,10 @@ class ActuatorNode(Node):
                                      lambda msg, i=i: self.on_joint_command(i, msg), qos)
         self.create_subscription(JointState, VOLTAGE_COMMANDS, self.on_joint_state_command, qos)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # this node is the clock; each command topic has one controller
+        self.publishers_watch = common.PublisherWatch(
+            self, {common.CLOCK: 'this node', **{common.voltage_command_topic(j): 'the controller'
+                                                for j in self.names}})
         self.create_timer(1.0, self.publish_diagnostics)
         if not p['autostart']:
             self.create_subscription(Empty, common.START, lambda _msg: self.start(), qos)
@@ -185,6 +189,7 @@ class ActuatorNode(Node):
             problems.append(f'no valid command for {self.gate.timeout:g} s: holding 0 V')
         if self.rejections:
             problems.append(f'{sum(self.rejections.values())} command(s) rejected')
+        problems += self.publishers_watch.problems()
         values = {'sample': self.k, 'time': f'{self.k * self.h:.3f}', 'late_samples': self.late_steps,
                   'samples_without_command': self.no_command_steps,
                   'timed_out': self.timed_out, 'rejected_non_finite': self.rejections['non_finite'],

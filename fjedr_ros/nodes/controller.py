@@ -52,6 +52,8 @@ class ControllerNode(Node):
         self.pub_state = self.create_publisher(ControllerState, '~/state', common.DURABLE_QOS)
         self.create_subscription(JointState, common.JOINT_STATES, self.on_state, qos)
         self.create_subscription(Reference, common.REFERENCE, self.on_reference, qos)
+        self.publishers_watch = common.PublisherWatch(
+            self, {common.CLOCK: 'the plant', common.JOINT_STATES: 'the plant'})
 
     def on_parameter(self, name, value):
         self.controller.set_gain(name, np.asarray(value, dtype=float))

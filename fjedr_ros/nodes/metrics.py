@@ -50,6 +50,9 @@ class Metrics(Node):
             ActuatorState, common.ACTUATOR, lambda m: self.on(self.actuators, m), qos
         )
         self.create_subscription(Reference, common.REFERENCE, self.on_reference, qos)
+        self.publishers_watch = common.PublisherWatch(
+            self, {common.CLOCK: 'the plant', p['joint_state_topic']: 'the plant',
+                   common.ACTUATOR: 'the plant'})
 
     def on_reference(self, msg):
         stamp = common.ns_from_time(msg.header.stamp)

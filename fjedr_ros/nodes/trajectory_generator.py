@@ -38,6 +38,7 @@ class TrajectoryGenerator(Node):
         self.last_clock = None
         if self.get_parameter('use_sim_time').value:
             self.create_subscription(Clock, common.CLOCK, self.on_clock, common.DATA_QOS)
+            self.publishers_watch = common.PublisherWatch(self, {common.CLOCK: 'the plant'})
         else:
             self.create_timer(
                 p['publish_period'], lambda: self.publish(self.get_clock().now().to_msg())

@@ -12,21 +12,30 @@ are allocated (posix_fallocate) before the map may store into them: a store thro
 full file system is a SIGBUS that kills the recorder with its bag, while a refused allocation is
 JournalFull, an error the recorder can meet (stop, close the bag with what it has, say so).
 
-Records: b'C' id:u32 topic msgtype (each u16 length + UTF-8), b'M' id:u32 timestamp:u64 length:u32
-data. A record's kind byte is written last, so a record the kill cut short reads as the end.
+Records: a marker (4 bytes), the kind byte, the body's length (u32), the body, and a CRC-32 of
+kind, length and body. Bodies: b'C' id:u32 topic msgtype (each u16 length + UTF-8), b'M' id:u32
+timestamp:u64 data. A record's marker is written last, so a record the kill cut short reads as
+the end. Damage inside the file (a bad disk block, a stray write) breaks a record's checksum: the
+reader then looks for the next marker whose record checks, recovers every valid record after the
+damage, and says how many bytes it skipped.
 """
 
 import errno
 import mmap
+import zlib
+from dataclasses import dataclass
 import os
 import shutil
 import struct
 from pathlib import Path
-from typing import Dict, List, Tuple, Union
+from typing import Dict, List, Optional, Tuple, Union
 
 JOURNAL = 'fjedr_journal.bin'
 BAG_ROOM_FACTOR = 2  # bytes a bag may need per journal byte
-_MAGIC = b'FJEDRJ1\n'
+_MAGIC = b'FJEDRJ2\n'
+_MARKER = b'\xa5FJ\x5a'
+_HEAD = struct.Struct('<cI')  # kind, body length
+_CRC = struct.Struct('<I')
 
 
 class JournalFull(OSError):
@@ -65,24 +74,27 @@ class Journal:
         if end > len(self.map):
             self._allocate(end + self.CHUNK)  # blocks first: never a store onto a full disk
             self.map.resize(end + self.CHUNK)
-        self.map[self.end + 1 : end] = record[1:]
-        self.map[self.end] = record[0]  # last: only a whole record is ever visible
+        marker = len(_MARKER)
+        self.map[self.end + marker : end] = record[marker:]
+        self.map[self.end : self.end + marker] = record[:marker]  # last: whole records only
         self.end = end
 
     def snapshot(self) -> bytes:
         """The journal's records, as a file of its own would hold them."""
         return bytes(self.map[: self.end])
 
+    def _record(self, kind: bytes, body: bytes) -> None:
+        head = _HEAD.pack(kind, len(body))
+        self._append(_MARKER + head + body + _CRC.pack(zlib.crc32(body, zlib.crc32(head))))
+
     def connection(self, topic: str, msgtype: str) -> None:
         cid = len(self.ids)
         self.ids[topic] = cid
         t, m = topic.encode(), msgtype.encode()
-        self._append(b'C' + struct.pack('<IH', cid, len(t)) + t + struct.pack('<H', len(m)) + m)
+        self._record(b'C', struct.pack('<IH', cid, len(t)) + t + struct.pack('<H', len(m)) + m)
 
     def message(self, topic: str, timestamp: int, data: bytes) -> None:
-        self._append(
-            b'M' + struct.pack('<IQI', self.ids[topic], timestamp, len(data)) + bytes(data)
-        )
+        self._record(b'M', struct.pack('<IQ', self.ids[topic], timestamp) + bytes(data))
 
     def discard(self) -> None:
         """The bag closed cleanly: the journal is not needed."""
@@ -91,48 +103,96 @@ class Journal:
         self.path.unlink(missing_ok=True)
 
 
-def read_journal(
-    path: Union[str, Path],
-) -> Tuple[Dict[int, Tuple[str, str]], List[Tuple[int, int, bytes]]]:
-    """(connections {id: (topic, msgtype)}, messages [(id, timestamp, data)]), a cut-off tail
-    ignored."""
+@dataclass
+class JournalContents:
+    connections: Dict[int, Tuple[str, str]]  # id -> (topic, msgtype)
+    messages: List[Tuple[int, int, bytes]]  # (id, timestamp, data)
+    skipped_bytes: int = 0  # damage inside the file, passed over
+    damaged_stretches: int = 0
+
+
+def read_journal(path: Union[str, Path]) -> JournalContents:
+    """Every valid record of a journal; a cut-off tail ends it, damage inside it is skipped."""
     return parse_journal(Path(path).read_bytes(), path)
 
 
-def parse_journal(
-    raw: bytes, path: Union[str, Path] = 'the journal'
-) -> Tuple[Dict[int, Tuple[str, str]], List[Tuple[int, int, bytes]]]:
+def parse_journal(raw: bytes, path: Union[str, Path] = 'the journal') -> JournalContents:
     if not raw.startswith(_MAGIC):
-        raise ValueError(f'{path} is not an fjedr_ros journal')
-    pos, connections, messages = len(_MAGIC), {}, []
+        raise ValueError(f'{path} is not an fjedr_ros journal (or one of an older format)')
+    out = JournalContents({}, [])
+    pos = len(_MAGIC)
+    while pos < len(raw):
+        record = _record_at(raw, pos)
+        if record is not None:
+            kind, body, pos = record
+            _take(out, kind, body)
+            continue
+        if not raw[pos:].strip(b'\0'):
+            break  # the zero fill after the last record (or a record cut short by a kill)
+        following = _next_record(raw, pos + 1)
+        if following is None:  # nothing valid after this: a record the kill cut short
+            break
+        out.skipped_bytes += following - pos
+        out.damaged_stretches += 1
+        pos = following
+    return out
+
+
+def _record_at(raw: bytes, pos: int) -> Optional[Tuple[bytes, bytes, int]]:
+    """(kind, body, next position) of a whole record with a valid checksum at pos, else None."""
+    if raw[pos : pos + len(_MARKER)] != _MARKER:
+        return None
+    start = pos + len(_MARKER)
+    if start + _HEAD.size > len(raw):
+        return None
+    kind, length = _HEAD.unpack_from(raw, start)
+    body_at = start + _HEAD.size
+    end = body_at + length + _CRC.size
+    if kind not in (b'C', b'M') or end > len(raw):
+        return None
+    body = raw[body_at : body_at + length]
+    (crc,) = _CRC.unpack_from(raw, body_at + length)
+    if crc != zlib.crc32(body, zlib.crc32(raw[start:body_at])):
+        return None
+    return kind, body, end
+
+
+def _next_record(raw: bytes, pos: int) -> Optional[int]:
+    while True:
+        pos = raw.find(_MARKER, pos)
+        if pos < 0:
+            return None
+        if _record_at(raw, pos) is not None:
+            return pos
+        pos += 1
+
+
+def _take(out: JournalContents, kind: bytes, body: bytes) -> None:
     try:
-        while pos < len(raw):
-            kind = raw[pos : pos + 1]
-            if kind == b'C':
-                cid, n = struct.unpack_from('<IH', raw, pos + 1)
-                (m,) = struct.unpack_from('<H', raw, pos + 7 + n)
-                end = pos + 9 + n + m
-                if len(raw) < end:
-                    break
-                connections[cid] = (
-                    raw[pos + 7 : pos + 7 + n].decode(),
-                    raw[pos + 9 + n : end].decode(),
-                )
-                pos = end
-            elif kind == b'M':
-                cid, timestamp, n = struct.unpack_from('<IQI', raw, pos + 1)
-                if len(raw) < pos + 17 + n:
-                    break
-                messages.append((cid, timestamp, raw[pos + 17 : pos + 17 + n]))
-                pos += 17 + n
-            else:
-                break  # the zero fill after the last record, or a record not yet complete
-    except (struct.error, UnicodeDecodeError):
-        pass  # the record the kill cut short
-    return connections, messages
+        if kind == b'C':
+            cid, n = struct.unpack_from('<IH', body)
+            (m,) = struct.unpack_from('<H', body, 6 + n)
+            out.connections[cid] = (body[6 : 6 + n].decode(), body[8 + n : 8 + n + m].decode())
+        else:
+            cid, timestamp = struct.unpack_from('<IQ', body)
+            out.messages.append((cid, timestamp, body[12:]))
+    except (struct.error, UnicodeDecodeError):  # a body that checks but does not parse
+        out.damaged_stretches += 1
 
 
-def recover(bag: Union[str, Path], storage: str = 'mcap') -> int:
+@dataclass(frozen=True)
+class Recovery:
+    written: int  # messages in the rebuilt bag
+    skipped_bytes: int  # damaged bytes passed over
+    damaged_stretches: int
+    orphans: int  # valid messages whose topic's record was in the damage
+
+    @property
+    def complete(self) -> bool:
+        return not (self.skipped_bytes or self.damaged_stretches or self.orphans)
+
+
+def recover(bag: Union[str, Path], storage: str = 'mcap') -> Recovery:
     """Rebuild `bag` from its journal; the broken files move to `<bag>.partial`. Returns the
     count."""
     from rosbags.rosbag2 import StoragePlugin, Writer
@@ -147,7 +207,8 @@ def recover(bag: Union[str, Path], storage: str = 'mcap') -> int:
         raise FileNotFoundError(
             f'{bag} has no {JOURNAL}: nothing to recover (a bag closed cleanly has none)'
         )
-    connections, messages = read_journal(journal)
+    contents = read_journal(journal)
+    connections, messages = contents.connections, contents.messages
     partial = bag.with_name(bag.name + '.partial')
     if partial.exists():
         raise FileExistsError(f'{partial} exists: move it away first')
@@ -159,6 +220,12 @@ def recover(bag: Union[str, Path], storage: str = 'mcap') -> int:
             cid: writer.add_connection(topic, msgtype, typestore=store)
             for cid, (topic, msgtype) in sorted(connections.items())
         }
+        orphans = 0
         for cid, timestamp, data in messages:
+            if cid not in conns:  # its connection record was in a damaged stretch
+                orphans += 1
+                continue
             writer.write(conns[cid], timestamp, data)
-    return len(messages)
+    return Recovery(
+        len(messages) - orphans, contents.skipped_bytes, contents.damaged_stretches, orphans
+    )

@@ -68,7 +68,7 @@ def _record(ros, tmp_path, storage, stop_signal, expect_clean=True):
 
             spin_until(
                 ros,
-                lambda: len(read_journal(bag / JOURNAL)[1]) >= len(pubs) * N,
+                lambda: len(read_journal(bag / JOURNAL).messages) >= len(pubs) * N,
                 timeout=30,
                 processes=procs,
             )

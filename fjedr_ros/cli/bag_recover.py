@@ -19,15 +19,23 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     args = parser.parse_args(argv)
     try:
-        count = recover(args.bag, args.storage)
+        done = recover(args.bag, args.storage)
     except (FileNotFoundError, FileExistsError, ValueError) as exc:
         print(f'fjedr-bag-recover: error: {exc}', file=sys.stderr)
         return 2
     print(
-        f'fjedr-bag-recover: {args.bag} rebuilt with {count} messages; the broken files are in '
-        f'{args.bag}.partial'
+        f'fjedr-bag-recover: {args.bag} rebuilt with {done.written} messages; '
+        f'the broken files are in {args.bag}.partial'
     )
-    return 0
+    if done.complete:
+        return 0
+    print(
+        f'fjedr-bag-recover: the journal was damaged: {done.skipped_bytes} bytes skipped in '
+        f'{done.damaged_stretches} stretch(es); {done.orphans} message(s) of a topic whose '
+        'record was in the damage left out; every valid record after the damage was recovered',
+        file=sys.stderr,
+    )
+    return 1
 
 
 if __name__ == '__main__':

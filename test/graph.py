@@ -9,8 +9,32 @@ from pathlib import Path
 
 from fjedr_ros.launch.processes import NodeProcess, stop_processes
 
-# One domain per test run (so parallel runs never hear each other), set before rclpy starts.
-DOMAIN_ID = int(os.environ.get('FJEDR_TEST_DOMAIN_ID', 1 + os.getpid() % 101))
+
+
+def _claim_domain():
+    """One domain per test run, so that parallel runs never hear each other: a lock per domain
+    id under /tmp, held while this process lives (a domain taken from the pid alone once put two
+    runs on one machine into one graph)."""
+    import fcntl
+    folder = Path('/tmp/fjedr_test_domains')
+    folder.mkdir(exist_ok=True)
+    for i in range(101):
+        candidate = 1 + (os.getpid() + i) % 101
+        lock = open(folder / f'{candidate}.lock', 'w')
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            lock.close()
+            continue
+        return candidate, lock
+    raise RuntimeError('every ROS domain 1-101 is taken by another fjedr_ros test run')
+
+
+# set before rclpy starts; FJEDR_TEST_DOMAIN_ID chooses one by hand
+if os.environ.get('FJEDR_TEST_DOMAIN_ID'):
+    DOMAIN_ID = int(os.environ['FJEDR_TEST_DOMAIN_ID'])
+else:
+    DOMAIN_ID, _DOMAIN_LOCK = _claim_domain()
 os.environ['ROS_DOMAIN_ID'] = str(DOMAIN_ID)
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 

@@ -417,14 +417,16 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
         raise
     assert launcher.returncode == 0, stderr[-3000:]
     got = json.loads(stdout.strip().splitlines()[-1])['results']['disturbance']
-    for controller in (
-        'fat',
-        'dafc',
-    ):  # a healthy link: the comparison is of the loop, not of faults
+    # a healthy link: the comparison is of the loop, not of faults. At most 2 % of the samples
+    # missed: the emulator is a real-time process of its own, and with both cores busy its replies
+    # come late now and then (42 of 3001 once, with the suite and two busy loops beside it); a
+    # faulty link misses more, or loses the board
+    for controller in ('fat', 'dafc'):
         log = (out / 'logs' / f'disturbance_{controller}' / 'hardware_bridge.log').read_text()
         finished = re.search(r'finished at t = 30 s \(3001 samples, (\d+) missed', log)
         assert finished, log[-2000:]
-        assert 'lost the board' not in log and int(finished.group(1)) <= 30, log[-2000:]
+        assert 'lost the board' not in log, log[-2000:]
+        assert int(finished.group(1)) <= 60, log[-2000:]
     config = ExperimentConfig.from_files(RIG_FILES[:1], {PLANT_NODE: {'disturbance.kind': 'step'}})
     # The DAFC's RMS e alone gets 10 %: under the 60 V step (eq. (3)'s sign) it bangs between the
     # limits for seconds (32 % of the samples saturated), where a command held one period longer

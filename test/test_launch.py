@@ -5,6 +5,7 @@ import time
 
 import pytest
 
+import graph  # noqa: F401  (this run's ROS domain)
 from conftest import SINGLE_LINK
 from fjedr_ros.core.errors import ParameterError
 from fjedr_ros.launch import processes
@@ -80,3 +81,100 @@ def test_a_plan_validates_once_and_names_what_is_wrong(tmp_path):
             tmp_path / 'r',
             [],
         )
+
+
+# `ros2 run` as Jazzy's ros2run runs an executable: a child it waits for, through every
+# KeyboardInterrupt, forwarding no signal (ros2cli's ros2run/api run_executable, re-written here:
+# no ros2cli on PyPI)
+FAKE_ROS2 = '''#!{python}
+import os, subprocess, sys
+package, executable, argv = sys.argv[2], sys.argv[3], sys.argv[4:]
+path = os.path.join(sys.prefix, 'lib', package, executable)
+process = subprocess.Popen([path] + argv)
+while process.returncode is None:
+    try:
+        process.communicate()
+    except KeyboardInterrupt:
+        pass
+sys.exit(process.returncode)
+'''
+
+
+@pytest.mark.parametrize(
+    'how',
+    [
+        'SIGINT to the group',
+        'SIGTERM to the group',
+        'SIGTERM to the wrapper',
+        'SIGINT to the node',
+        'SIGTERM to the node',
+    ],
+)
+def test_a_node_started_by_ros2_run_stops_however_it_is_signalled(tmp_path, how):
+    """#15: a `ros2 run` wrapper once outlived SIGINT, and a node under one needed SIGKILL; a
+    SIGTERM to the wrapper alone leaves its node an orphan unless the node stops with its
+    parent."""
+    import os
+    import signal
+    import subprocess
+
+    wrapper = tmp_path / 'ros2'
+    wrapper.write_text(FAKE_ROS2.format(python=sys.executable))
+    wrapper.chmod(0o755)
+    log = tmp_path / 'run.log'
+    with open(log, 'w') as out:
+        proc = subprocess.Popen(
+            [
+                str(wrapper),
+                'run',
+                'fjedr_ros',
+                'plant_simulator',
+                '--ros-args',
+                '--params-file',
+                str(SINGLE_LINK),
+            ],
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+    try:
+        deadline = time.monotonic() + 60
+        while 'spinning in' not in log.read_text():
+            assert time.monotonic() < deadline and proc.poll() is None, log.read_text()
+            time.sleep(0.05)
+        node = int(
+            subprocess.run(
+                ['pgrep', '-P', str(proc.pid)], capture_output=True, text=True
+            ).stdout.split()[0]
+        )
+        sig = signal.SIGINT if how.startswith('SIGINT') else signal.SIGTERM
+        if how.endswith('group'):
+            os.killpg(proc.pid, sig)
+        elif how.endswith('wrapper'):
+            os.kill(proc.pid, sig)
+        else:
+            os.kill(node, sig)
+        # within the node's delivery-wait bound (3 s), with room for a loaded machine
+        deadline = time.monotonic() + 15
+        while (
+            os.path.exists(f'/proc/{node}') and _state(node) != 'Z' and time.monotonic() < deadline
+        ):
+            time.sleep(0.05)
+        assert not os.path.exists(f'/proc/{node}') or _state(node) == 'Z', (
+            f'the node outlived {how}'
+        )
+        assert 'stopping: 0 V applied' in log.read_text()  # the clean way out
+        proc.wait(15)  # and the wrapper is gone too
+    finally:
+        try:  # the wrapper's group holds the node too, orphaned or not
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
+
+
+def _state(pid):
+    try:
+        return open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()[0]
+    except OSError:
+        return 'gone'

@@ -225,3 +225,4 @@ class ActuatorNode(Node):
         """Zero volts on the way out: what an amplifier is told when its driver stops."""
         for pub in self.pub_applied:
             pub.publish(Float64(data=0.0))
+        self.get_logger().info('stopping: 0 V applied')

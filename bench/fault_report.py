@@ -5,6 +5,7 @@
 Outcomes: the largest |v| the actuator applied, the time from the fault to zero volts, and the
 messages lost (published but not in the bag). Runs in its own ROS domain on localhost.
 """
+
 import argparse
 import json
 import math
@@ -39,8 +40,12 @@ TOPIC = common.voltage_command_topic('joint1')
 def start(module, *args, log_dir):
     log = log_dir / f'{module}.log'
     with open(log, 'w') as f:
-        proc = subprocess.Popen([sys.executable, '-m', f'fjedr_ros.nodes.{module}', '--ros-args', *args],
-                                stdout=f, stderr=subprocess.STDOUT, start_new_session=True)
+        proc = subprocess.Popen(
+            [sys.executable, '-m', f'fjedr_ros.nodes.{module}', '--ros-args', *args],
+            stdout=f,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
     return NodeProcess(module, proc, log)
 
 
@@ -60,8 +65,16 @@ def wait_subscribed(node, pub, timeout=20):
 
 
 def realtime_plant(log_dir):
-    return start('plant_simulator', '--params-file', str(PARAMS), '-p', 'plant_simulator:timing:=realtime',
-                 '-p', 'plant_simulator:duration:=0.0', log_dir=log_dir)
+    return start(
+        'plant_simulator',
+        '--params-file',
+        str(PARAMS),
+        '-p',
+        'plant_simulator:timing:=realtime',
+        '-p',
+        'plant_simulator:duration:=0.0',
+        log_dir=log_dir,
+    )
 
 
 def bad_commands(node, log_dir):
@@ -75,19 +88,33 @@ def bad_commands(node, log_dir):
     try:
         wait_subscribed(node, single)
         wait_subscribed(node, multi)
-        faults = [('NaN command', lambda: single.publish(Float64(data=math.nan))),
-                  ('+inf command', lambda: single.publish(Float64(data=math.inf))),
-                  ('1e9 V command', lambda: single.publish(Float64(data=1e9))),
-                  ('unknown joint name', lambda: multi.publish(JointState(name=['elbow'], effort=[1e3]))),
-                  ('wrong joint count', lambda: multi.publish(JointState(name=['joint1', 'joint2'], effort=[9e2, 9e2])))]
+        faults = [
+            ('NaN command', lambda: single.publish(Float64(data=math.nan))),
+            ('+inf command', lambda: single.publish(Float64(data=math.inf))),
+            ('1e9 V command', lambda: single.publish(Float64(data=1e9))),
+            (
+                'unknown joint name',
+                lambda: multi.publish(JointState(name=['elbow'], effort=[1e3])),
+            ),
+            (
+                'wrong joint count',
+                lambda: multi.publish(JointState(name=['joint1', 'joint2'], effort=[9e2, 9e2])),
+            ),
+        ]
         for name, inject in faults:
             spin_for(node, 0.3, lambda: single.publish(Float64(data=4.0)))
             applied.clear()
-            spin_for(node, 0.5, inject)               # the bad command alone, every loop
+            spin_for(node, 0.5, inject)  # the bad command alone, every loop
             v = [abs(m.applied[0]) for m in applied]
-            rows.append({'fault': name, 'largest |v| (V)': max(v, default=0.0),
-                         'time to 0 V (s)': _time_to_zero(applied), 'lost': '—',
-                         'outcome': 'rejected, never applied; plant kept running'})
+            rows.append(
+                {
+                    'fault': name,
+                    'largest |v| (V)': max(v, default=0.0),
+                    'time to 0 V (s)': _time_to_zero(applied),
+                    'lost': '—',
+                    'outcome': 'rejected, never applied; plant kept running',
+                }
+            )
     finally:
         stop_processes([plant])
         node.destroy_subscription(sub)
@@ -97,7 +124,11 @@ def bad_commands(node, log_dir):
 
 
 def _time_to_zero(samples, since=None):
-    t0 = samples[0].header.stamp.sec + samples[0].header.stamp.nanosec * 1e-9 if since is None else since
+    t0 = (
+        samples[0].header.stamp.sec + samples[0].header.stamp.nanosec * 1e-9
+        if since is None
+        else since
+    )
     for m in samples:
         if m.applied[0] == 0.0:
             return round(m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 - t0, 3)
@@ -107,17 +138,38 @@ def _time_to_zero(samples, since=None):
 def killed_controller(log_dir):
     """fjedr-experiment in real time; the controller SIGKILLed 1.5 s in."""
     out = log_dir / 'killed'
-    launcher = subprocess.Popen([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--controller', 'fat', '--scenario',
-                                 'nominal', '--timing', 'realtime', '--duration', '60', '--out', str(out)],
-                                cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                start_new_session=True)
+    launcher = subprocess.Popen(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--controller',
+            'fat',
+            '--scenario',
+            'nominal',
+            '--timing',
+            'realtime',
+            '--duration',
+            '60',
+            '--out',
+            str(out),
+        ],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
     victim = None
     end = time.monotonic() + 90
     while victim is None and time.monotonic() < end:
         time.sleep(0.2)
         log = out / 'logs' / 'nominal_fat' / 'plant_simulator.log'
-        ps = subprocess.run(['pgrep', '-f', f'fjedr_ros.nodes.fat_controller.*{out}'], capture_output=True,
-                            text=True).stdout.split()
+        ps = subprocess.run(
+            ['pgrep', '-f', f'fjedr_ros.nodes.fat_controller.*{out}'],
+            capture_output=True,
+            text=True,
+        ).stdout.split()
         if ps and log.exists() and 'starting' in log.read_text():
             victim = int(ps[0])
     time.sleep(1.5)
@@ -125,17 +177,28 @@ def killed_controller(log_dir):
     _, stderr = launcher.communicate(timeout=120)
     applied_topic = common.applied_voltage_topic('joint1')
     with AnyReader([out / 'bags' / 'nominal_fat'], default_typestore=typestore()) as reader:
-        conns = [c for c in reader.connections if c.topic in (applied_topic, '/fat_controller/state')]
+        conns = [
+            c for c in reader.connections if c.topic in (applied_topic, '/fat_controller/state')
+        ]
         msgs = {c.topic: [] for c in conns}
-        for c, received, raw in reader.messages(connections=conns):     # bag time: when it was received
+        for c, received, raw in reader.messages(
+            connections=conns
+        ):  # bag time: when it was received
             msgs[c.topic].append((received * 1e-9, reader.deserialize(raw, c.msgtype)))
-    t_last = msgs['/fat_controller/state'][-1][0]       # the controller's last word
+    t_last = msgs['/fat_controller/state'][-1][0]  # the controller's last word
     zero = next((t for t, m in msgs[applied_topic] if t > t_last and m.data == 0.0), None)
     largest = max(abs(m.data) for _, m in msgs[applied_topic])
     named = 'node fat_controller exited with status -9' in stderr
-    return [{'fault': 'controller SIGKILLed mid-run (real time)', 'largest |v| (V)': largest,
-             'time to 0 V (s)': None if zero is None else round(zero - t_last, 3), 'lost': '0 (bag readable)',
-             'outcome': f'launcher exit {launcher.returncode}' + (', names the node and -9' if named else '')}]
+    return [
+        {
+            'fault': 'controller SIGKILLed mid-run (real time)',
+            'largest |v| (V)': largest,
+            'time to 0 V (s)': None if zero is None else round(zero - t_last, 3),
+            'lost': '0 (bag readable)',
+            'outcome': f'launcher exit {launcher.returncode}'
+            + (', names the node and -9' if named else ''),
+        }
+    ]
 
 
 def stale(node, log_dir):
@@ -153,16 +216,32 @@ def stale(node, log_dir):
         stop_processes([plant])
         node.destroy_subscription(sub)
         node.destroy_publisher(pub)
-    return [{'fault': 'commands stop (command_timeout 0.05 s)', 'largest |v| (V)': 4.0,
-             'time to 0 V (s)': _time_to_zero(applied, since=last.sec + last.nanosec * 1e-9), 'lost': '—',
-             'outcome': 'holds 0 V, says so once, resumes on fresh commands'}]
+    return [
+        {
+            'fault': 'commands stop (command_timeout 0.05 s)',
+            'largest |v| (V)': 4.0,
+            'time to 0 V (s)': _time_to_zero(applied, since=last.sec + last.nanosec * 1e-9),
+            'lost': '—',
+            'outcome': 'holds 0 V, says so once, resumes on fresh commands',
+        }
+    ]
 
 
 def recorder(node, log_dir, stop_signal, label):
     bag = log_dir / f'bag_{label}'
     pub = node.create_publisher(Float64, '/fault/x', common.DATA_QOS)
-    rec = start('recorder', '-p', f'recorder:output:={bag}', '-p', 'recorder:storage:=mcap',
-                '-p', "recorder:topics:=['/fault/*']", '-p', 'joint_names:=[a]', log_dir=log_dir)
+    rec = start(
+        'recorder',
+        '-p',
+        f'recorder:output:={bag}',
+        '-p',
+        'recorder:storage:=mcap',
+        '-p',
+        "recorder:topics:=['/fault/*']",
+        '-p',
+        'joint_names:=[a]',
+        log_dir=log_dir,
+    )
     sent = 2000
     try:
         wait_subscribed(node, pub)
@@ -178,12 +257,316 @@ def recorder(node, log_dir, stop_signal, label):
     outcome = 'bag closed with its metadata'
     if stop_signal == signal.SIGKILL:
         from fjedr_ros.journal import recover
+
         recover(bag)
         outcome = 'no metadata; fjedr-bag-recover rebuilt the bag from its journal'
     with AnyReader([bag], default_typestore=typestore()) as reader:
         got = sum(c.msgcount for c in reader.connections)
-    return [{'fault': f'recorder {label}', 'largest |v| (V)': '—', 'time to 0 V (s)': '—',
-             'lost': f'{sent - got} of {sent}', 'outcome': outcome}]
+    return [
+        {
+            'fault': f'recorder {label}',
+            'largest |v| (V)': '—',
+            'time to 0 V (s)': '—',
+            'lost': f'{sent - got} of {sent}',
+            'outcome': outcome,
+        }
+    ]
+
+
+# -- the hardening cases (#15): each reproduced as it was found; what was applied, what was lost
+
+STRANGER = """
+import sys, time
+import rclpy
+from std_msgs.msg import String
+rclpy.init()
+node = rclpy.create_node('stranger')
+pub = node.create_publisher(String, sys.argv[1], 10)
+while True:
+    pub.publish(String(data='not a voltage'))
+    time.sleep(0.02)
+"""
+
+
+def stranger_on_a_recorded_topic(node, log_dir):
+    """A std_msgs/String publisher on the applied-voltage topic before the plant starts."""
+    applied_topic = common.applied_voltage_topic('joint1')
+    heard = []
+    sub = node.create_subscription(Float64, applied_topic, heard.append, common.DATA_QOS)
+    pub = node.create_publisher(Float64, TOPIC, common.DATA_QOS)
+    stranger = subprocess.Popen(
+        [sys.executable, '-c', STRANGER, applied_topic], start_new_session=True
+    )
+    bag = log_dir / 'bag_stranger'
+    rec = start(
+        'recorder',
+        '-p',
+        f'recorder:output:={bag}',
+        '-p',
+        'recorder:storage:=mcap',
+        '-p',
+        "recorder:topics:=['/fjedr/*']",
+        '-p',
+        'joint_names:=[joint1]',
+        log_dir=log_dir,
+    )
+    try:
+        spin_for(node, 2.0)  # the stranger is seen first
+        plant = realtime_plant(log_dir)
+        try:
+            end = (
+                time.monotonic() + 30
+            )  # the recorder subscribes to the commands too: wait for the plant
+            while pub.get_subscription_count() < 2 and time.monotonic() < end:
+                rclpy.spin_once(node, timeout_sec=0.05)
+            spin_for(node, 1.0, lambda: pub.publish(Float64(data=4.0)))
+        finally:
+            stop_processes([plant])
+        spin_for(node, 0.5)
+        os.kill(rec.process.pid, signal.SIGINT)
+        rec.process.wait(timeout=30)
+    finally:
+        stop_processes([rec])
+        stranger.kill()
+        stranger.wait()
+        node.destroy_subscription(sub)
+        node.destroy_publisher(pub)
+    with AnyReader([bag], default_typestore=typestore()) as reader:
+        types = {c.msgtype for c in reader.connections if c.topic == applied_topic}
+        recorded = sum(
+            c.msgcount
+            for c in reader.connections
+            if c.topic == applied_topic and c.msgtype == 'std_msgs/msg/Float64'
+        )
+    reported = 'type conflict on /fjedr/joint1/applied_voltage' in rec.log_path.read_text()
+    return [
+        {
+            'fault': 'a String publisher on /fjedr/joint1/applied_voltage before the plant',
+            'largest |v| (V)': max((abs(m.data) for m in heard), default=0.0),
+            'time to 0 V (s)': '—',
+            'lost': f'{max(0, len(heard) - recorded)} of {len(heard)} voltages',
+            'outcome': f'recorded as {", ".join(sorted(types))}'
+            + ('; the conflict reported' if reported else '; no conflict reported'),
+        }
+    ]
+
+
+def forged_future_sample(node, log_dir):
+    """A JointState and a Reference stamped 2,000,000,000 s, mid-run (plant in real time, FAT)."""
+    from fjedr_msgs.msg import ControllerState, Reference
+
+    applied, answers = [], []
+    subs = [
+        node.create_subscription(ActuatorState, common.ACTUATOR, applied.append, common.DATA_QOS),
+        node.create_subscription(
+            ControllerState, '/fat_controller/state', answers.append, common.DATA_QOS
+        ),
+    ]
+    forge_state = node.create_publisher(JointState, common.JOINT_STATES, common.DATA_QOS)
+    forge_ref = node.create_publisher(Reference, common.REFERENCE, common.DATA_QOS)
+    procs = [
+        realtime_plant(log_dir),
+        start(
+            'trajectory_generator',
+            '--params-file',
+            str(PARAMS),
+            '-p',
+            'use_sim_time:=true',
+            log_dir=log_dir,
+        ),
+        start(
+            'fat_controller',
+            '--params-file',
+            str(PARAMS),
+            '-p',
+            'use_sim_time:=true',
+            log_dir=log_dir,
+        ),
+    ]
+    forged = common.time_from_ns(2_000_000_000 * 10**9)
+    try:
+        wait_subscribed(node, forge_state)
+        wait_subscribed(node, forge_ref)
+        spin_for(node, 2.0)
+        state = common.joint_state(forged, ['joint1'], [1.0], [0.0])
+        ref = Reference(name=['joint1'], position=[1.3], velocity=[0.0], acceleration=[0.0])
+        ref.header.stamp = forged
+        forge_ref.publish(ref)
+        forge_state.publish(state)
+        answers.clear()
+        applied.clear()
+        spin_for(node, 3.0)
+    finally:
+        stop_processes(procs)
+        for sub in subs:
+            node.destroy_subscription(sub)
+        node.destroy_publisher(forge_state)
+        node.destroy_publisher(forge_ref)
+    samples = {common.ns_from_time(m.header.stamp) for m in applied}
+    answered = {common.ns_from_time(m.header.stamp) for m in answers}
+    reported = 'is ahead of this node' in procs[2].log_path.read_text()
+    return [
+        {
+            'fault': 'a forged JointState and Reference stamped 2e9 s, mid-run',
+            'largest |v| (V)': round(max((abs(m.applied[0]) for m in applied), default=0.0), 2),
+            'time to 0 V (s)': '—',
+            'lost': f'{len(samples - answered)} of {len(samples)} samples unanswered after it',
+            'outcome': ('rejected and reported' if reported else 'not reported')
+            + ('; the controller went on' if answered else '; the controller stopped answering'),
+        }
+    ]
+
+
+def disable_the_timeout_at_run_time(node, log_dir):
+    """`ros2 param set /plant_simulator command_timeout 0.0` while running, then one 6 V
+    command."""
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+
+    applied = []
+    sub = node.create_subscription(ActuatorState, common.ACTUATOR, applied.append, common.DATA_QOS)
+    pub = node.create_publisher(Float64, TOPIC, common.DATA_QOS)
+    plant = realtime_plant(log_dir)
+    client = node.create_client(SetParameters, '/plant_simulator/set_parameters')
+    try:
+        wait_subscribed(node, pub)
+        client.wait_for_service(timeout_sec=20)
+        future = client.call_async(
+            SetParameters.Request(
+                parameters=[Parameter('command_timeout', value=0.0).to_parameter_msg()]
+            )
+        )
+        rclpy.spin_until_future_complete(node, future, timeout_sec=20)
+        accepted = future.result() is not None and future.result().results[0].successful
+        pub.publish(Float64(data=6.0))
+        applied.clear()
+        spin_for(node, 1.0)
+    finally:
+        stop_processes([plant])
+        node.destroy_subscription(sub)
+        node.destroy_publisher(pub)
+        node.destroy_client(client)
+    six = [m for m in applied if m.applied[0] == 6.0]
+    zero = next(
+        (
+            m
+            for m in applied
+            if six
+            and m.applied[0] == 0.0
+            and common.ns_from_time(m.header.stamp) > common.ns_from_time(six[-1].header.stamp)
+        ),
+        None,
+    )
+    held = (
+        (common.ns_from_time(zero.header.stamp) - common.ns_from_time(six[0].header.stamp)) * 1e-9
+        if zero
+        else None
+    )
+    return [
+        {
+            'fault': 'command_timeout set to 0.0 at run time, then one 6 V command',
+            'largest |v| (V)': max((abs(m.applied[0]) for m in applied), default=0.0),
+            'time to 0 V (s)': None if held is None else round(held, 3),
+            'lost': '—',
+            'outcome': 'accepted (!)'
+            if accepted
+            else 'refused (only tightened at run time); 0 V after the timeout',
+        }
+    ]
+
+
+def volts_beyond_the_ceiling(log_dir):
+    """A parameter file with u_max: 1.0e6 (a 500 V command was once applied)."""
+    bad = log_dir / 'u_max.yaml'
+    bad.write_text('plant_simulator:\n  ros__parameters:\n    u_max: 1.0e6\n')
+    p = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.nodes.plant_simulator',
+            '--ros-args',
+            '--params-file',
+            str(PARAMS),
+            '--params-file',
+            str(bad),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    refused = p.returncode == 2 and 'u_max' in p.stderr
+    return [
+        {
+            'fault': 'a parameter file with u_max 1e6 V',
+            'largest |v| (V)': '0 (never started)' if refused else '?',
+            'time to 0 V (s)': '—',
+            'lost': '—',
+            'outcome': f'exit {p.returncode}: '
+            + (p.stderr.strip().splitlines() or [''])[-1].split(': ')[-1],
+        }
+    ]
+
+
+def full_disk(node, log_dir):
+    """Recording onto a 256 KiB tmpfs (root only; else a row that says it was not run)."""
+    mount = log_dir / 'small_disk'
+    mount.mkdir()
+    done = subprocess.run(
+        ['mount', '-t', 'tmpfs', '-o', 'size=256k', 'tmpfs', str(mount)],
+        capture_output=True,
+        text=True,
+    )
+    if done.returncode != 0:
+        return [
+            {
+                'fault': 'recording onto a full disk',
+                'largest |v| (V)': '—',
+                'time to 0 V (s)': '—',
+                'lost': '—',
+                'outcome': f'not run: cannot mount a tmpfs ({done.stderr.strip()})',
+            }
+        ]
+    bag = mount / 'bag'
+    pub = node.create_publisher(Float64, '/fault/x', common.DATA_QOS)
+    rec = start(
+        'recorder',
+        '-p',
+        f'recorder:output:={bag}',
+        '-p',
+        'recorder:storage:=mcap',
+        '-p',
+        "recorder:topics:=['/fault/*']",
+        '-p',
+        'joint_names:=[a]',
+        log_dir=log_dir,
+    )
+    sent = 0
+    try:
+        wait_subscribed(node, pub)
+        while rec.process.poll() is None and sent < 200_000:
+            pub.publish(Float64(data=float(sent)))
+            sent += 1
+            if sent % 100 == 0:
+                rclpy.spin_once(node, timeout_sec=0.001)
+        rec.process.wait(timeout=30)
+        with AnyReader([bag], default_typestore=typestore()) as reader:
+            got = sum(c.msgcount for c in reader.connections)
+        log = rec.log_path.read_text()
+        said = 'disk full' in log
+    finally:
+        stop_processes([rec])
+        node.destroy_publisher(pub)
+        subprocess.run(['umount', '-l', str(mount)], check=False)
+    return [
+        {
+            'fault': 'recording onto a 256 KiB tmpfs',
+            'largest |v| (V)': '—',
+            'time to 0 V (s)': '—',
+            'lost': f'0 of the {got} taken ({sent - got} sent after it stopped)',
+            'outcome': f'recorder exit {rec.process.returncode}'
+            + (', "disk full" logged; bag readable' if said else ', bag readable'),
+        }
+    ]
 
 
 def main():
@@ -191,25 +574,42 @@ def main():
     parser.add_argument('--write', metavar='FILE')
     args = parser.parse_args()
     import tempfile
+
     log_dir = Path(tempfile.mkdtemp(prefix='fjedr-faults-'))
     rclpy.init()
     node = rclpy.create_node('fault_injector')
     try:
         rows = bad_commands(node, log_dir) + stale(node, log_dir)
-        for sig, label in ((signal.SIGINT, 'SIGINT'), (signal.SIGTERM, 'SIGTERM'), (signal.SIGKILL, 'SIGKILL')):
+        for sig, label in (
+            (signal.SIGINT, 'SIGINT'),
+            (signal.SIGTERM, 'SIGTERM'),
+            (signal.SIGKILL, 'SIGKILL'),
+        ):
             rows += recorder(node, log_dir, sig, label)
+        rows += stranger_on_a_recorded_topic(node, log_dir)
+        rows += forged_future_sample(node, log_dir)
+        rows += disable_the_timeout_at_run_time(node, log_dir)
+        rows += volts_beyond_the_ceiling(log_dir)
+        rows += full_disk(node, log_dir)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
     rows += killed_controller(log_dir)
     keys = ['fault', 'largest |v| (V)', 'time to 0 V (s)', 'lost', 'outcome']
-    lines = ['| ' + ' | '.join(k.replace('|', '\\|') for k in keys) + ' |', '|' + '---|' * len(keys)]
+    lines = [
+        '| ' + ' | '.join(k.replace('|', '\\|') for k in keys) + ' |',
+        '|' + '---|' * len(keys),
+    ]
     lines += ['| ' + ' | '.join(str(r[k]) for k in keys) + ' |' for r in rows]
-    intro = (f'u_max = 12 V; real-time plant, h = 10 ms. {time.strftime("%Y-%m-%d")}. For the bad-command rows, '
-             '4 V commands stop and only bad ones come: a bad command is no valid command, so the plant reaches '
-             '0 V after command_timeout. Largest |v|: over everything the actuator applied.')
+    intro = (
+        f'u_max = 12 V; real-time plant, h = 10 ms. {time.strftime("%Y-%m-%d")}. '
+        'For the bad-command rows, 4 V commands stop and only bad ones come: '
+        'a bad command is no valid command, so the plant reaches '
+        '0 V after command_timeout. Largest |v|: over everything the actuator applied.'
+    )
     publish([intro, ''] + lines, args.write, 'Fault report', 'fault_report.py')
     print(json.dumps(rows))
+
 
 if __name__ == '__main__':
     main()

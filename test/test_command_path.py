@@ -172,3 +172,14 @@ def test_streaming_quantiles_are_within_a_bin_of_numpy_and_the_memory_is_fixed()
     assert hist.counts.nbytes == size and hist.count == len(values) and hist.max == values.max()
     for q in (0.5, 0.9, 0.99):
         assert hist.quantile(q) == pytest.approx(np.quantile(values, q), rel=0.011)
+
+
+def test_a_restarted_sim_time_resynchronises_at_once_even_for_a_short_run():
+    """A lock-step plant restarted after 1 s (less than the tolerance): the node's own clock went
+    back, so the first stamp of the new run is followed, not left waiting for two more (the
+    lock-step plant would only ever announce that one again)."""
+    gate = StampGate()
+    for k in range(101):
+        gate.check(k * H, k * H)
+    assert gate.check(0, S) is Verdict.BEHIND  # the new run's first state, before its /clock
+    assert gate.check(0, 0) is Verdict.RESYNC  # announced again, the clock now back at 0

@@ -459,3 +459,31 @@ def test_a_second_clock_state_source_or_controller_is_reported_by_the_nodes_that
         '/clock has 2 publishers (/fjedr_test_probe, /plant_simulator), '
         'where the graph has one (this node)' in plant_log
     )
+
+
+def test_the_controller_follows_a_restarted_plant(ros, tmp_path):
+    """#15: after a genuine clock reset (a new plant: sim time from 0 again) the nodes
+    resynchronise. Two lock-step runs of 1 s, one after the other, with the same trajectory and
+    controller: the second plant can only finish if the controller answers every one of its
+    samples."""
+    override = tmp_path / 'short.yaml'
+    override.write_text('plant_simulator:\n  ros__parameters:\n    duration: 1.0\n')
+    files = [SINGLE_LINK, override]
+    graph_nodes = [
+        ('trajectory_generator', ros_args(*files, sim_time=True)),
+        ('fat_controller', ros_args(*files, sim_time=True)),
+    ]
+    with nodes(tmp_path, *graph_nodes) as procs:
+        for run in ('first', 'second'):
+            run_dir = tmp_path / run
+            run_dir.mkdir()
+            with nodes(run_dir, ('plant_simulator', ros_args(*files))) as plant:
+                spin_until(
+                    ros,
+                    lambda: 'finished at t = 1 s' in plant[0].log_path.read_text(),
+                    timeout=60,
+                    processes=[*procs, *plant],
+                )
+            assert '(101 samples' in (run_dir / 'plant_simulator.log').read_text()
+        log = procs[1].log_path.read_text()
+    assert 'resynchronised' in log

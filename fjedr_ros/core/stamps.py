@@ -6,8 +6,8 @@ message. Believed, it would become the node's "latest" stamp and every real samp
 look old, which once disabled a controller for good. So a stamp too far ahead is rejected and
 never moves "latest". The clock may go back (sim time restarted: a new run), or "latest" may have
 come from a message that slipped through: the node follows the stamps again at once when its own
-clock is now far behind "latest", and otherwise after `resync_after` stamps behind "latest" that
-increase among themselves.
+clock went back since "latest" was taken, or is now far behind it, and otherwise after
+`resync_after` stamps behind "latest" that increase among themselves.
 
 Stamps are integer nanoseconds. Times that do not fit builtin_interfaces/Time (int32 seconds,
 from 0 here: a plant's clock starts at 0) are refused by `fits_time`.
@@ -46,6 +46,7 @@ class StampGate:
     resync_after: int = RESYNC_AFTER
     latest: Optional[int] = None
     behind: List[int] = field(default_factory=list)  # the current run of stamps behind latest
+    clock_at_latest: Optional[int] = None  # the node's clock when latest was taken
 
     def ahead(self, stamp: int, now: int) -> bool:
         return stamp > now + self.ahead_tolerance_ns or not fits_time(stamp)
@@ -54,15 +55,18 @@ class StampGate:
         """What to do with a message stamped `stamp` when the node's clock reads `now` (ns)."""
         if self.ahead(stamp, now):
             return Verdict.AHEAD
-        if self.latest is not None and stamp < self.latest and self.ahead(self.latest, now):
-            # the node's own clock went back behind the latest stamp (sim time restarted, or the
-            # latest came from a message that slipped through): the latest is the implausible one
-            self.latest = stamp
-            self.behind.clear()
+        clock_went_back = self.clock_at_latest is not None and now < self.clock_at_latest
+        if (
+            self.latest is not None
+            and stamp < self.latest
+            and (clock_went_back or self.ahead(self.latest, now))
+        ):
+            # the node's own clock went back (sim time restarted: a new run), or it is now far
+            # behind the latest stamp (which came from a message that slipped through)
+            self._take(stamp, now)
             return Verdict.RESYNC
         if self.latest is None or stamp > self.latest:
-            self.latest = stamp
-            self.behind.clear()
+            self._take(stamp, now)
             return Verdict.NEW
         if stamp == self.latest:
             return Verdict.REPEAT
@@ -70,7 +74,10 @@ class StampGate:
             self.behind.clear()  # not a consistent new timeline: start counting again
         self.behind.append(stamp)
         if len(self.behind) >= self.resync_after:
-            self.latest = stamp
-            self.behind.clear()
+            self._take(stamp, now)
             return Verdict.RESYNC
         return Verdict.BEHIND
+
+    def _take(self, stamp: int, now: int) -> None:
+        self.latest, self.clock_at_latest = stamp, now
+        self.behind.clear()

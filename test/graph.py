@@ -10,12 +10,12 @@ from pathlib import Path
 from fjedr_ros.launch.processes import NodeProcess, stop_processes
 
 
-
 def _claim_domain():
     """One domain per test run, so that parallel runs never hear each other: a lock per domain
     id under /tmp, held while this process lives (a domain taken from the pid alone once put two
     runs on one machine into one graph)."""
     import fcntl
+
     folder = Path('/tmp/fjedr_test_domains')
     folder.mkdir(exist_ok=True)
     for i in range(101):
@@ -186,3 +186,14 @@ class ParameterClient:
         from rcl_interfaces.srv import GetParameters
 
         return self.call(self.get_client, GetParameters.Request(names=[name])).values[0]
+
+
+def run_node(module, args, env=None, timeout=60):
+    """A node run to its end (one that is to refuse its input): its status, stdout and stderr."""
+    return subprocess.run(
+        [sys.executable, '-m', f'fjedr_ros.nodes.{module}', *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env=env,
+    )

@@ -12,7 +12,7 @@ import pytest
 
 import graph  # noqa: F401  (this run's ROS domain)
 from emulator import RIG_FILES, Emulator
-from graph import ParameterClient, nodes, ros_args, spin_until, wait_matched
+from graph import ParameterClient, nodes, ros_args, run_node, spin_until, wait_matched
 
 import rclpy  # noqa: E402,F401  (pinned: a broken wheel fails the suite, never skips it)
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
@@ -282,17 +282,7 @@ def test_line_faults_are_counted_reported_and_never_a_wrong_voltage(ros, tmp_pat
 
 
 def test_a_rig_refuses_to_disable_its_command_timeout_at_start(tmp_path):
-    p = subprocess.run(
-        [
-            sys.executable,
-            '-m',
-            'fjedr_ros.nodes.hardware_bridge',
-            *ros_args(*RIG_FILES, node=BRIDGE, command_timeout=0.0),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    p = run_node('hardware_bridge', [*ros_args(*RIG_FILES, node=BRIDGE, command_timeout=0.0)])
     assert p.returncode == 2
     assert "'hardware_bridge.command_timeout' must be > 0 and <= 60, not 0" in p.stderr
 
@@ -346,8 +336,7 @@ def test_the_rigs_safety_limits_can_only_be_tightened_while_it_runs(ros, tmp_pat
     ) in reasons[1]
     assert (
         "'hardware_bridge.command_limit' may only be tightened while the node runs: "
-        "5000 is looser than 1000"
-        in reasons[2]
+        "5000 is looser than 1000" in reasons[2]
     )
     assert all('read-only' in reason for reason in reasons[3:])
     assert log.count('refused command_timeout') == 2 and log.count('refused command_limit') == 1
@@ -362,16 +351,9 @@ def test_the_rigs_safety_limits_can_only_be_tightened_while_it_runs(ros, tmp_pat
 
 
 def test_the_bridge_refuses_to_start_on_a_bad_calibration(tmp_path):
-    p = subprocess.run(
-        [
-            sys.executable,
-            '-m',
-            'fjedr_ros.nodes.hardware_bridge',
-            *ros_args(*RIG_FILES, node=BRIDGE, **{'calibration.voltage_direction': '[0.0]'}),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
+    p = run_node(
+        'hardware_bridge',
+        [*ros_args(*RIG_FILES, node=BRIDGE, **{'calibration.voltage_direction': '[0.0]'})],
     )
     assert p.returncode == 2
     assert (

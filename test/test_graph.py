@@ -13,7 +13,7 @@ import pytest
 
 import graph  # noqa: F401  (sets this run's ROS domain before rclpy starts)
 from conftest import REPO, SINGLE_LINK, TWO_LINK
-from graph import nodes, ros_args, spin_until, until_answered, wait_counts, wait_matched
+from graph import nodes, ros_args, run_node, spin_until, until_answered, wait_counts, wait_matched
 
 import rclpy  # noqa: E402  (pinned: a broken wheel fails the suite, never skips it)
 from fjedr_msgs.msg import ActuatorState, ControllerState, Reference  # noqa: E402
@@ -471,11 +471,9 @@ def test_FJEDR_EXECUTOR_single_runs_the_graph_on_the_single_threaded_executor(
 
 
 def test_an_unknown_FJEDR_EXECUTOR_is_refused_naming_it(tmp_path):
-    p = subprocess.run(
-        [sys.executable, '-m', 'fjedr_ros.nodes.trajectory_generator', *ros_args(SINGLE_LINK)],
-        capture_output=True,
-        text=True,
-        timeout=60,
+    p = run_node(
+        'trajectory_generator',
+        [*ros_args(SINGLE_LINK)],
         env={**os.environ, 'FJEDR_EXECUTOR': 'multi'},
     )
     assert p.returncode == 2
@@ -504,12 +502,7 @@ def test_a_nodes_entry_in_a_file_beats_an_unqualified_p(tmp_path, override, timi
 def test_node_refuses_an_invalid_parameter_and_names_it(tmp_path):
     bad = tmp_path / 'bad.yaml'
     bad.write_text('plant_simulator:\n  ros__parameters:\n    u_max: -1.0\n')
-    p = subprocess.run(
-        [sys.executable, '-m', 'fjedr_ros.nodes.plant_simulator', *ros_args(SINGLE_LINK, bad)],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    p = run_node('plant_simulator', [*ros_args(SINGLE_LINK, bad)])
     assert p.returncode == 2
     assert "'plant_simulator.u_max' must be > 0" in p.stderr and str(bad) in p.stderr
 
@@ -635,11 +628,6 @@ def test_a_node_given_bad_files_or_arguments_says_why_and_exits_2(tmp_path, case
         empty = tmp_path / 'empty.yaml'
         empty.write_text('plant_simulator:\n  ros__parameters:\n    joint_names: []\n')
         extra = ['--params-file', str(empty)]
-    p = subprocess.run(
-        [sys.executable, '-m', 'fjedr_ros.nodes.plant_simulator', *ros_args(SINGLE_LINK), *extra],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    p = run_node('plant_simulator', [*ros_args(SINGLE_LINK), *extra])
     assert p.returncode == 2, p.stderr[-2000:]
     assert expected in p.stderr and 'Traceback' not in p.stderr, p.stderr[-2000:]

@@ -12,7 +12,7 @@ import yaml
 
 import graph  # noqa: F401  (this run's ROS domain)
 from conftest import REPO
-from graph import nodes, ros_args, spin_until, wait_counts
+from graph import nodes, ros_args, run_node, spin_until, wait_counts
 
 import rclpy  # noqa: E402  (pinned: a broken wheel fails the suite, never skips it)
 from fjedr_msgs.msg import Reference  # noqa: E402
@@ -202,22 +202,17 @@ def test_the_recorder_takes_what_a_node_published_before_their_match(ros, tmp_pa
 def test_the_recorder_refuses_to_overwrite_a_bag(tmp_path):
     existing = tmp_path / 'bag'
     existing.mkdir()
-    p = subprocess.run(
+    p = run_node(
+        'recorder',
         [
-            sys.executable,
-            '-m',
-            'fjedr_ros.nodes.recorder',
             *ros_args(
                 node='recorder',
                 output=str(existing),
                 storage='mcap',
                 topics="['/x']",
                 joint_names='[a]',
-            ),
+            )
         ],
-        capture_output=True,
-        text=True,
-        timeout=60,
     )
     assert p.returncode == 2
     assert "'recorder.output'" in p.stderr and 'does not overwrite' in p.stderr
@@ -506,22 +501,17 @@ def test_a_bag_folder_that_cannot_be_written_is_refused_naming_it(tmp_path, wher
             )
         output = ro / 'bag'
     try:
-        p = subprocess.run(
+        p = run_node(
+            'recorder',
             [
-                sys.executable,
-                '-m',
-                'fjedr_ros.nodes.recorder',
                 *ros_args(
                     node='recorder',
                     output=str(output),
                     storage='mcap',
                     topics="['/rt/*']",
                     joint_names='[a]',
-                ),
+                )
             ],
-            capture_output=True,
-            text=True,
-            timeout=60,
         )
     finally:
         if where == 'read_only':

@@ -49,6 +49,22 @@ def start(module, *args, log_dir):
     return NodeProcess(module, proc, log)
 
 
+def start_recorder(bag, topics, joints, log_dir):
+    """The recorder into `bag` (MCAP), recording one topic pattern."""
+    return start(
+        'recorder',
+        '-p',
+        f'recorder:output:={bag}',
+        '-p',
+        'recorder:storage:=mcap',
+        '-p',
+        f"recorder:topics:=['{topics}']",
+        '-p',
+        f'joint_names:=[{joints}]',
+        log_dir=log_dir,
+    )
+
+
 def spin_for(node, seconds, step=None):
     end = time.monotonic() + seconds
     while time.monotonic() < end:
@@ -230,18 +246,7 @@ def stale(node, log_dir):
 def recorder(node, log_dir, stop_signal, label):
     bag = log_dir / f'bag_{label}'
     pub = node.create_publisher(Float64, '/fault/x', common.DATA_QOS)
-    rec = start(
-        'recorder',
-        '-p',
-        f'recorder:output:={bag}',
-        '-p',
-        'recorder:storage:=mcap',
-        '-p',
-        "recorder:topics:=['/fault/*']",
-        '-p',
-        'joint_names:=[a]',
-        log_dir=log_dir,
-    )
+    rec = start_recorder(bag, '/fault/*', 'a', log_dir)
     sent = 2000
     try:
         wait_subscribed(node, pub)
@@ -298,18 +303,7 @@ def stranger_on_a_recorded_topic(node, log_dir):
         [sys.executable, '-c', STRANGER, applied_topic], start_new_session=True
     )
     bag = log_dir / 'bag_stranger'
-    rec = start(
-        'recorder',
-        '-p',
-        f'recorder:output:={bag}',
-        '-p',
-        'recorder:storage:=mcap',
-        '-p',
-        "recorder:topics:=['/fjedr/*']",
-        '-p',
-        'joint_names:=[joint1]',
-        log_dir=log_dir,
-    )
+    rec = start_recorder(bag, '/fjedr/*', 'joint1', log_dir)
     try:
         spin_for(node, 2.0)  # the stranger is seen first
         plant = realtime_plant(log_dir)
@@ -528,18 +522,7 @@ def full_disk(node, log_dir):
         ]
     bag = mount / 'bag'
     pub = node.create_publisher(Float64, '/fault/x', common.DATA_QOS)
-    rec = start(
-        'recorder',
-        '-p',
-        f'recorder:output:={bag}',
-        '-p',
-        'recorder:storage:=mcap',
-        '-p',
-        "recorder:topics:=['/fault/*']",
-        '-p',
-        'joint_names:=[a]',
-        log_dir=log_dir,
-    )
+    rec = start_recorder(bag, '/fault/*', 'a', log_dir)
     sent = 0
     try:
         wait_subscribed(node, pub)

@@ -12,6 +12,7 @@ import rclpy.duration
 import rclpy.executors
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy._rclpy_pybind11 import RCLError
+from rclpy.clock import Clock, ClockType
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -147,7 +148,8 @@ class PublisherWatch:
         self.node, self.topics = node, dict(topics)   # topic -> what its one publisher is
         self.seen = {}
         self.current = {}
-        node.create_timer(1.0, self.check)
+        # on the steady clock: a node on sim time would else check only while /clock advances
+        node.create_timer(1.0, self.check, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def check(self):
         for topic, what in self.topics.items():

@@ -1,11 +1,11 @@
 """The controller nodes (dafc_controller, fat_controller): a core controller between topics.
 
 Subscribes /fjedr/joint_states (sensor_msgs/JointState) and /fjedr/reference
-(fjedr_msgs/Reference);
-for each state it publishes the voltage command per joint on /fjedr/<joint>/voltage_command
-(std_msgs/Float64) and its internal state on ~/state (fjedr_msgs/ControllerState). With
-use_sim_time (lock-step) a state is paired with the reference of the same stamp; in real time with
-the latest reference.
+(fjedr_msgs/Reference); for each state it publishes the voltage command per joint on
+/fjedr/<joint>/voltage_command (std_msgs/Float64) and its internal state on ~/state
+(fjedr_msgs/ControllerState). With use_sim_time (lock-step) a state is paired with the reference of
+the same stamp; in real time with the latest reference. A state or reference stamped far ahead of
+the node's clock is rejected (core/stamps.py).
 """
 
 import math

@@ -2,8 +2,7 @@
 
 Subscribes, raw, to every topic that matches `topics` (names or shell patterns; new topics are
 picked up once they have a publisher) with reliable, deep QoS, transient-local where every
-publisher
-offers it (as the fjedr_ros nodes do), and writes the CDR bytes as they came, with the
+publisher offers it (as the fjedr_ros nodes do), and writes the CDR bytes as they came, with the
 message definitions (fjedr_msgs included) so that `ros2 bag info/play` and rosbags' AnyReader read
 the bag. It refuses an existing output folder. On SIGINT or SIGTERM it takes what DDS still holds,
 closes the bag (metadata.yaml) and says how many messages it recorded per topic. Every message also
@@ -71,9 +70,8 @@ class Recorder(Node):
                 f'({exc.strerror or exc}); choose another folder',
                 common.params_files(),
             ) from None
-        self.exit_status = (
-            None  # set when the recorder stops itself (common.run_nodes exits with it)
-        )
+        # set when the recorder stops itself (common.run_nodes exits with it)
+        self.exit_status = None
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.topics = {}  # name -> [connection, count]
         self.recorded_types = {}  # name -> the message type recorded
@@ -85,6 +83,8 @@ class Recorder(Node):
         self.get_logger().info(f'recording {self.patterns} into {self.output} ({p["storage"]})')
 
     def discover(self):
+        if self.closed:  # the disk filled: nothing more is recorded
+            return
         for name, types in self.get_topic_names_and_types():
             if not any(fnmatch(name, pattern) for pattern in self.patterns):
                 continue

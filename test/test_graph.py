@@ -341,8 +341,9 @@ def test_a_late_command_in_real_time_is_counted_and_the_previous_one_held(ros, t
     answer = _answered_by([applied[k] for k in range(201)], [own(k) for k in range(201)])
     assert all(answer[k] != k for k in withheld if k < 200)  # withheld: never its own
     assert int(late.group(1)) == _late_count(answer) >= len(withheld) - 1
-    # the first five samples had no command at all (nothing had come yet): counted apart
-    assert int(late.group(2)) == _without_command(answer) == 5
+    # the first five samples (or more: an answer late under load) had no command at all, nothing
+    # having come yet: counted apart, as the samples show
+    assert int(late.group(2)) == _without_command(answer) >= 5
 
 
 def test_a_real_time_run_is_the_lockstep_run_with_its_late_commands_held(ros, tmp_path):

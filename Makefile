@@ -2,7 +2,7 @@
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
-SOURCES := $(shell find fjedr_ros params scripts -type f -not -name '*.pyc') setup.py setup.cfg package.xml
+SOURCES := $(shell find fjedr_ros params urdf scripts -type f -not -name '*.pyc') setup.py setup.cfg package.xml
 # make experiment RIG=emulator: the same experiment through hardware_bridge and the device emulator
 RIG ?= simulator
 ifndef RESULTS

@@ -57,17 +57,8 @@ def plant_from(config, **plant_overrides):
 
 def zoh_replay(plant, x0, voltages, h, method='LSODA', rtol=1e-10, atol=1e-12, rhs=None):
     """Integrate a model with scipy solve_ivp, restarting at every sample (zero-order hold)."""
-    from scipy.integrate import solve_ivp
-    rhs = rhs or plant.rhs
-    x = np.asarray(x0, dtype=float)
-    out = [x]
-    for k, v in enumerate(voltages):
-        sol = solve_ivp(lambda t, y: rhs(t, y, v), (k * h, (k + 1) * h), x, method=method,
-                        rtol=rtol, atol=atol)
-        assert sol.success, sol.message
-        x = sol.y[:, -1]
-        out.append(x)
-    return np.array(out)
+    from fjedr_ros.core.integration import zero_order_hold_reference
+    return zero_order_hold_reference(rhs or plant.rhs, x0, voltages, h, method, rtol, atol)
 
 
 def core_replay(plant, x0, voltages, h):

@@ -88,6 +88,7 @@ DEPENDENCIES = {
     'yaml': ('python3-yaml', 'PyYAML'),
     'serial': ('python3-serial', 'pyserial'),
     'rosbags': (None, 'rosbags'),
+    'pinocchio': ('pinocchio', 'pin'),
 }
 
 

@@ -14,6 +14,7 @@ from .plant import MOTOR_FIELDS, FJEDRPlant, MotorParameters
 from .robot import PlanarArm, RigidBody, SingleLink
 from .sensing import Sensor
 from .trajectory import JointReference, Trajectory
+from .urdf_robot import UrdfRobot, read_urdf
 from .types import FloatArray
 
 
@@ -24,6 +25,9 @@ def _arr(values, name):
 def build_robot(p: Values) -> RigidBody:
     if p['robot.model'] == 'single_link':
         return SingleLink(p['robot.link_inertia'][0], p['robot.link_mgl'][0])
+    if p['robot.model'] == 'urdf':  # robot.urdf is a checked absolute path (config.py)
+        path = p['robot.urdf']
+        return UrdfRobot(read_urdf(path), p['joint_names'], p['robot.gravity'], path)
     return PlanarArm(
         _arr(p, 'robot.lengths'),
         _arr(p, 'robot.masses'),

@@ -11,9 +11,10 @@ from typing import Any, Callable, Dict, Optional, Sequence, Tuple
 
 from .controllers.dafc import FUZZY_INPUTS
 from .disturbance import KINDS as DISTURBANCE_KINDS
-from .errors import ParameterError
+from .errors import ModelError, ParameterError
 from .parameters import Param, ParameterSet, Validation, load_parameter_files, validate_section
 from .sensing import VELOCITY_MODES
+from .urdf_robot import UrdfRobot, read_urdf, resolve_urdf_path
 
 PLANT_NODE = 'plant_simulator'
 TRAJECTORY_NODE = 'trajectory_generator'
@@ -22,7 +23,7 @@ FAT_NODE = 'fat_controller'
 METRICS_NODE = 'metrics'
 CONTROLLER_NODES = {'dafc': DAFC_NODE, 'fat': FAT_NODE}
 DISTURBANCE_ENTRIES = ('armature', 'command')
-ROBOT_MODELS = ('single_link', 'planar_arm')
+ROBOT_MODELS = ('single_link', 'planar_arm', 'urdf')
 TIMINGS = ('lockstep', 'realtime')
 
 JOINT_NAMES = Param('joint_names', 'string[]', 'Joint names, in order; their number sets n')
@@ -79,6 +80,7 @@ def _nonnegative(name: str, description: str, units: str, *, le: float) -> Param
 
 _SINGLE = ('robot.model', 'single_link')
 _ARM = ('robot.model', 'planar_arm')
+_URDF = ('robot.model', 'urdf')
 
 PLANT_PARAMS = (
     JOINT_NAMES,
@@ -133,6 +135,21 @@ PLANT_PARAMS = (
         units='kg*m^2',
         validation=Validation(ge=0.0, le=1.0e4, length='n'),
         only_for=_ARM,
+    ),
+    Param(
+        'robot.urdf',
+        'string',
+        'The URDF: an absolute path, one relative to the parameter file, or '
+        'package://<package>/<path>; joint_names picks its actuated joints',
+        only_for=_URDF,
+    ),
+    Param(
+        'robot.gravity',
+        'double[]',
+        "Gravity in the URDF's world (root link) frame",
+        units='m/s^2',
+        validation=Validation(ge=-1.0e3, le=1.0e3, length='3'),
+        only_for=_URDF,
     ),
     _nonnegative('link_friction', 'Link viscous friction', 'N*m*s/rad', le=1.0e4),
     _positive('motor.stiffness', 'Joint coupling stiffness K', 'N*m/rad', le=1.0e7),
@@ -649,6 +666,21 @@ def _single_link_has_one_joint(node: str, n: int, p: Values, sources: Sources) -
         )
 
 
+def _urdf_serves_as_the_robot(node: str, n: int, p: Values, sources: Sources) -> None:
+    """robot.urdf resolved to a file that Pinocchio reads, with every joint of joint_names in it
+    revolute and every link's inertia sound: refused here, before anything starts."""
+    if p['robot.model'] != 'urdf':
+        return
+    source = sources.get('robot.urdf')
+    try:
+        p['robot.urdf'] = resolve_urdf_path(p['robot.urdf'], source)
+        UrdfRobot(
+            read_urdf(p['robot.urdf']), p['joint_names'], p['robot.gravity'], p['robot.urdf']
+        )
+    except ModelError as exc:
+        raise ParameterError(f'{node}.robot.urdf', str(exc), source) from None
+
+
 def _window_is_not_empty(node: str, n: int, p: Values, sources: Sources) -> None:
     if p['window_end'] <= p['window_start']:
         raise ParameterError(
@@ -669,7 +701,11 @@ def _amplifier_gives_u_max(node: str, n: int, p: Values, sources: Sources) -> No
 NODE_SPECS = {
     spec.node: spec
     for spec in (
-        NodeSpec(PLANT_NODE, PLANT_PARAMS, checks=(_single_link_has_one_joint,)),
+        NodeSpec(
+            PLANT_NODE,
+            PLANT_PARAMS,
+            checks=(_single_link_has_one_joint, _urdf_serves_as_the_robot),
+        ),
         NodeSpec(TRAJECTORY_NODE, TRAJECTORY_PARAMS, per_joint=JOINT_REFERENCE_PARAMS),
         NodeSpec(DAFC_NODE, DAFC_PARAMS),
         NodeSpec(FAT_NODE, FAT_PARAMS),

@@ -19,3 +19,13 @@ class ParameterError(ValueError):
 
 class SimulationError(RuntimeError):
     """The simulation cannot go on (a non-finite state, an inconsistent input)."""
+
+
+class ModelError(ValueError):
+    """A robot model (a URDF) cannot serve as eq. (1): it does not parse, lacks an actuated joint,
+    or has a bad inertia. The message names the file and the joint or link."""
+
+    def __init__(self, source: str, problem: str) -> None:
+        self.source = source
+        self.problem = problem
+        super().__init__(f'{source}: {problem}')

@@ -6,6 +6,7 @@ is slow. Cox & Matthews' fourth-order scheme, with the phi-functions from one ma
 of an augmented matrix (scipy.linalg.expm), which also copes with a singular A.
 """
 
+import math
 from typing import Callable, List, Optional
 
 import numpy as np
@@ -26,11 +27,72 @@ def phi_functions(a: FloatArray, h: float, order: int = 3) -> List[FloatArray]:
     return [e[..., :m, k * m : (k + 1) * m] for k in range(order + 1)]
 
 
+# the largest condition number of A's eigenvectors for which the coefficients come from them
+EIGENVECTOR_CONDITION_LIMIT = 1e6
+
+
+def _scalar_phi(z: np.ndarray) -> List[np.ndarray]:
+    """exp(z), phi_1(z), phi_2(z), phi_3(z) of complex scalars, by their Taylor series where
+    |z| < 1 (the closed forms lose digits there to cancellation)."""
+    small = np.abs(z) < 1.0
+    zs = np.where(small, 0.0, z)
+    zs_safe = np.where(small, 1.0, zs)
+    e = np.exp(z)
+    closed = [
+        e,
+        (e - 1.0) / zs_safe,
+        (e - 1.0 - zs) / zs_safe**2,
+        (e - 1.0 - zs - zs**2 / 2.0) / zs_safe**3,
+    ]
+    out = []
+    for k in range(4):
+        # phi_k(z) = sum_j z^j / (j + k)!: 22 terms reach double precision for |z| < 1
+        series = np.zeros_like(z)
+        term = np.full_like(z, 1.0 / math.factorial(k))
+        for j in range(22):
+            series = series + term
+            term = term * z / (j + k + 1)
+        out.append(np.where(small, series, closed[k]))
+    return out
+
+
+def eigen_coefficients(a: FloatArray, h: float) -> Optional[List[FloatArray]]:
+    """ETDRK4's six coefficient matrices from A's eigenvectors, or None where they are too badly
+    conditioned (a nearly defective A) for the result to be trusted.
+
+    A = V diag(lambda) V^-1 gives f(hA) = V diag(f(h lambda)) V^-1 for every phi-function: one
+    eigendecomposition of the m x m matrix instead of an exponential of a 4m x 4m one, which is
+    what makes remaking an arm's integrator, as D(q) changes, cheap enough for six joints."""
+    lam, v = np.linalg.eig(a)
+    if np.linalg.cond(v) > EIGENVECTOR_CONDITION_LIMIT:
+        return None
+    v_inv = np.linalg.inv(v)
+    e_half, p1_half, _, _ = _scalar_phi(lam * (h / 2))
+    e_full, p1, p2, p3 = _scalar_phi(lam * h)
+    weights = [
+        e_half,
+        (h / 2) * p1_half,
+        e_full,
+        h * (p1 - 3 * p2 + 4 * p3),
+        h * 2 * (p2 - 2 * p3),
+        h * (4 * p3 - p2),
+    ]
+    return [((v * w) @ v_inv).real for w in weights]
+
+
 class ETDRK4:
     """Coefficients of one ETDRK4 step of length h for the matrix A."""
 
-    def __init__(self, a: FloatArray, h: float) -> None:
+    def __init__(self, a: FloatArray, h: float, method: str = 'auto') -> None:
+        """method: 'eigen' (A's eigenvectors, where well conditioned), 'expm' (the augmented
+        exponential, always), or 'auto': eigen where it can, else expm."""
         self.h = h
+        made = eigen_coefficients(a, h) if a.ndim == 2 and method != 'expm' else None
+        if method == 'eigen' and made is None:
+            raise ValueError('A has no well-conditioned eigenvectors (or is a stack)')
+        if made is not None:
+            self.e_half, self.half_phi1, self.e_full, self.f1, self.f2, self.f3 = made
+            return
         # one exponential, at h/2; the full step's functions by the doubling formulas
         # phi_k(2z) = 2^-k (e^z phi_k(z) + sum_j phi_j(z) / (k - j)!)  (Skaflestad & Wright 2009)
         e_half, phi1_half, phi2_half, phi3_half = phi_functions(a, h / 2, order=3)
@@ -111,3 +173,29 @@ class LowRankETDRK4:
         wc = w(t + h, c)
         out = self.e_full.dot(x) + self.f1.dot(wx) + self.f2.dot(wa + wb) + self.f3.dot(wc)
         return out if u is None else out + self.u_end.dot(u)
+
+
+def zero_order_hold_reference(
+    rhs: Callable[[float, FloatArray, FloatArray], FloatArray],
+    x0: FloatArray,
+    voltages: FloatArray,
+    h: float,
+    method: str = 'LSODA',
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+) -> FloatArray:
+    """The states at every sample of x' = rhs(t, x, v_k), v_k held over [kh, (k+1)h], by scipy's
+    solve_ivp restarted at every sample: the reference the exponential integrator is judged by."""
+    from scipy.integrate import solve_ivp
+
+    x = np.asarray(x0, dtype=float)
+    out = [x]
+    for k, v in enumerate(voltages):
+        sol = solve_ivp(
+            lambda t, y: rhs(t, y, v), (k * h, (k + 1) * h), x, method=method, rtol=rtol, atol=atol
+        )
+        if not sol.success:
+            raise RuntimeError(f'the reference solution failed at sample {k}: {sol.message}')
+        x = sol.y[:, -1]
+        out.append(x)
+    return np.array(out)

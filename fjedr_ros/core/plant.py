@@ -45,7 +45,8 @@ MOTOR_FIELDS = tuple(f.name for f in fields(MotorParameters))
 class FJEDRPlant:
     """Link, motor and armature dynamics with a saturating voltage actuator."""
 
-    INERTIA_REFRESH = 1e-3  # relative change of D(q) that makes an arm's integrator anew
+    INERTIA_REFRESH = 1e-3  # change of an entry D_ij(q), against sqrt(D_ii D_jj), that makes an
+    # arm's integrator anew
 
     def __init__(
         self,
@@ -93,13 +94,7 @@ class FJEDRPlant:
         m = self.motors
         q, qd, th, thd, ia = self.split(x)
         coupling = m.stiffness * (m.gear_ratio * th - q)
-        link_torque = (
-            coupling
-            - self.link_friction * qd
-            - self.robot.coriolis(q, qd) @ qd
-            - self.robot.gravity(q)
-        )
-        qdd = np.linalg.solve(self.robot.inertia(q), link_torque)
+        qdd = self.robot.accelerations(q, qd, coupling - self.link_friction * qd)
         thdd = (
             m.torque_constant * ia - m.rotor_damping * thd - m.gear_ratio * coupling
         ) / m.rotor_inertia
@@ -223,21 +218,22 @@ class FJEDRPlant:
         """The ETDRK4 coefficients and the matrix A they were made for.
 
         D(q) changes with the configuration: A is frozen at D(q) of the start of a control period
-        and made again only once D has moved by more than INERTIA_REFRESH (relative, Frobenius)
-        from the D it was made for. N = rhs - A x is exact for any A, so a slightly stale A only
-        leaves a small stiff remainder to the explicit stages, while an exponential of a 20n x 20n
-        matrix each period would make an arm's step cost grow with n^3."""
+        and made again only once an entry D_ij has moved by more than INERTIA_REFRESH times
+        sqrt(D_ii D_jj) from the D it was made for. N = rhs - A x is exact for any A, so
+        a slightly stale A only leaves a small stiff remainder to the explicit stages. Making the
+        coefficients takes one eigendecomposition of the 5n x 5n A (integration.py)."""
         if self.robot.constant_inertia and h in self._steppers:
             return self._steppers[h][:2]
         q = self.split(x)[0]
         d = self.robot.inertia(q)
         made = self._steppers.get(h)
-        if made is not None and np.linalg.norm(
-            d - made[2]
-        ) <= self.INERTIA_REFRESH * np.linalg.norm(made[2]):
+        if made is not None and (np.abs(d - made[2]) <= self.INERTIA_REFRESH * made[3]).all():
             return made[:2]
         a = self.linear_part(q)
-        made = (ETDRK4(a, h / self.substeps), a, d)
+        # each entry against the inertias of the joints it couples, sqrt(D_ii D_jj), so that a
+        # change of a wrist's small inertias counts as much as one of a shoulder's large ones
+        scale = np.sqrt(np.outer(np.diag(d), np.diag(d)))
+        made = (ETDRK4(a, h / self.substeps), a, d, scale)
         self._steppers[h] = made
         self.refreshes += 1
         return made[:2]

@@ -24,6 +24,21 @@ class RigidBody(Protocol):
 
     def gravity(self, q: Vector) -> FloatArray: ...
 
+    def accelerations(self, q: Vector, qdot: Vector, torque: Vector) -> FloatArray:
+        """q_ddot of eq. (1)'s link side: D(q)^-1 (torque - C(q, q_dot) q_dot - g(q))."""
+        ...
+
+
+def accelerations_from_terms(
+    robot: RigidBody, q: Vector, qdot: Vector, torque: Vector
+) -> FloatArray:
+    """q_ddot from D, C and g: what an analytic model does (a URDF model runs ABA instead)."""
+    qdot = np.asarray(qdot, dtype=float)
+    bias = robot.coriolis(q, qdot) @ qdot + robot.gravity(q)
+    return np.asarray(
+        np.linalg.solve(robot.inertia(q), np.asarray(torque, dtype=float) - bias), dtype=float
+    )
+
 
 class SingleLink:
     """One rigid link on a horizontal axis: D = inertia, C = 0, g(q) = mgl*sin(q)."""
@@ -43,6 +58,9 @@ class SingleLink:
 
     def gravity(self, q: Vector) -> FloatArray:
         return self._mgl * np.sin(np.asarray(q, dtype=float))
+
+    def accelerations(self, q: Vector, qdot: Vector, torque: Vector) -> FloatArray:
+        return (np.asarray(torque) - self.gravity(q)) / self._inertia[0]
 
 
 class PlanarArm:
@@ -118,3 +136,6 @@ class PlanarArm:
         # so dU/dq_k = sum_i m_i g dy_i/dq_k = sum_i m_i g jy[i, k]
         _, _, jy = self._jacobians(q)
         return GRAVITY * (self.masses @ jy)
+
+    def accelerations(self, q: Vector, qdot: Vector, torque: Vector) -> FloatArray:
+        return accelerations_from_terms(self, q, qdot, torque)

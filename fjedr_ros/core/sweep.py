@@ -54,22 +54,14 @@ class IndependentLinks:
     def gravity(self, q: Vector) -> FloatArray:
         return self.mgls * np.sin(np.asarray(q, dtype=float))
 
+    def accelerations(self, q: Vector, qdot: Vector, torque: Vector) -> FloatArray:
+        return (np.asarray(torque) - self.gravity(q)) / self.inertias
+
 
 class SweepPlant(FJEDRPlant):
     """The FJEDR plant of independent links, integrated block by block."""
 
     robot: IndependentLinks
-
-    def rhs_net(self, x: Vector, net_voltage: Vector) -> FloatArray:
-        m = self.motors
-        q, qd, th, thd, ia = self.split(x)
-        coupling = m.stiffness * (m.gear_ratio * th - q)
-        qdd = (coupling - self.link_friction * qd - self.robot.gravity(q)) / self.robot.inertias
-        thdd = (
-            m.torque_constant * ia - m.rotor_damping * thd - m.gear_ratio * coupling
-        ) / m.rotor_inertia
-        iad = (net_voltage - m.resistance * ia - m.back_emf_constant * thd) / m.inductance
-        return np.concatenate([qd, qdd, thd, thdd, iad])
 
     def linear_blocks(self) -> FloatArray:
         """Each run's 5x5 linear part: the single-link plant's, with that run's parameters."""

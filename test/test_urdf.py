@@ -1,0 +1,254 @@
+"""Robots from URDF (Pinocchio): the same eq. (1) as the analytic models, the shipped UR5e and its
+drive rule, and every bad URDF refused before anything runs."""
+
+import copy
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import REPO, SINGLE_LINK, TWO_LINK
+from fjedr_ros.core.builders import build_robot
+from fjedr_ros.core.config import PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
+from fjedr_ros.core.drive_sizing import drives_for
+from fjedr_ros.core.errors import ModelError, ParameterError
+from fjedr_ros.core.plant import MOTOR_FIELDS
+from fjedr_ros.core.robot import PlanarArm, SingleLink
+from fjedr_ros.core.simulation import run_experiment
+from fjedr_ros.core.urdf_robot import UrdfRobot, read_urdf
+
+URDF = REPO / 'urdf'
+UR5E = REPO / 'params' / 'ur5e.yaml'
+GRAVITY = [0.0, 0.0, -9.81]
+SIM = shutil.which('fjedr-sim', path=str(Path(sys.executable).parent))
+
+
+def as_urdf(config, urdf, source):
+    """The same experiment with robot.model: urdf, the file named as `source` wrote it."""
+    params = copy.deepcopy(config.raw)
+    plant = params.values[PLANT_NODE]
+    for key in [k for k in plant if k.startswith('robot.')]:
+        del plant[key]
+    plant.update({'robot.model': 'urdf', 'robot.urdf': urdf, 'robot.gravity': GRAVITY})
+    params.sources[PLANT_NODE].update({k: str(source) for k in plant if k.startswith('robot.')})
+    return ExperimentConfig.from_parameter_set(params, config.paths)
+
+
+def urdf_robot(name, joints):
+    return UrdfRobot(read_urdf(str(URDF / name)), joints, GRAVITY, name)
+
+
+def test_the_single_link_urdf_is_the_analytic_single_link():
+    urdf, analytic = urdf_robot('single_link.urdf', ['joint1']), SingleLink(1.5097, 2.962)
+    rng = np.random.default_rng(7)
+    for q, qd, tau in rng.uniform(-3, 3, size=(20, 3, 1)):
+        np.testing.assert_allclose(urdf.inertia(q), analytic.inertia(q), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(urdf.gravity(q), analytic.gravity(q), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(urdf.coriolis(q, qd) @ qd, 0.0, atol=1e-9)
+        np.testing.assert_allclose(
+            urdf.accelerations(q, qd, tau), analytic.accelerations(q, qd, tau), atol=1e-9
+        )
+
+
+def test_the_two_link_urdf_is_the_analytic_planar_arm():
+    """D, C q_dot, g and q_ddot at random configurations and velocities, to 1e-9; the elbow is a
+    continuous joint and the tool frame a fixed one (merged), as URDFs have them."""
+    urdf = urdf_robot('two_link.urdf', ['shoulder', 'elbow'])
+    analytic = PlanarArm([0.5, 0.4], [1.5, 0.8], [0.25, 0.2], [0.031, 0.011])
+    rng = np.random.default_rng(8)
+    for q, qd, tau in rng.uniform(-3, 3, size=(50, 3, 2)):
+        np.testing.assert_allclose(urdf.inertia(q), analytic.inertia(q), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(
+            urdf.coriolis(q, qd) @ qd, analytic.coriolis(q, qd) @ qd, rtol=0, atol=1e-9
+        )
+        np.testing.assert_allclose(urdf.gravity(q), analytic.gravity(q), rtol=0, atol=1e-9)
+        np.testing.assert_allclose(
+            urdf.accelerations(q, qd, tau), analytic.accelerations(q, qd, tau), rtol=0, atol=1e-9
+        )
+
+
+def test_joint_names_set_the_order_whatever_the_urdfs():
+    forward = urdf_robot('two_link.urdf', ['shoulder', 'elbow'])
+    backward = urdf_robot('two_link.urdf', ['elbow', 'shoulder'])
+    q, qd = np.array([0.3, -1.1]), np.array([0.7, 0.2])
+    swap = [1, 0]
+    np.testing.assert_allclose(backward.inertia(q[swap]), forward.inertia(q)[np.ix_(swap, swap)])
+    np.testing.assert_allclose(backward.gravity(q[swap]), forward.gravity(q)[swap])
+    np.testing.assert_allclose(
+        backward.accelerations(q[swap], qd[swap], q[swap]), forward.accelerations(q, qd, q)[swap]
+    )
+
+
+def test_a_joint_left_out_of_joint_names_is_locked_at_zero():
+    """The shoulder alone, the elbow locked straight: the arm's D_11 and g_1 at q_2 = 0."""
+    shoulder = urdf_robot('two_link.urdf', ['shoulder'])
+    arm = PlanarArm([0.5, 0.4], [1.5, 0.8], [0.25, 0.2], [0.031, 0.011])
+    for q in (0.0, 0.9, -2.0):
+        np.testing.assert_allclose(
+            shoulder.inertia([q]), arm.inertia([q, 0.0])[:1, :1], atol=1e-12
+        )
+        np.testing.assert_allclose(shoulder.gravity([q]), arm.gravity([q, 0.0])[0], atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    'params, urdf',
+    [
+        (SINGLE_LINK, '../urdf/single_link.urdf'),
+        (TWO_LINK, 'package://fjedr_ros/urdf/two_link.urdf'),
+    ],
+)
+@pytest.mark.parametrize('controller', ['fat', 'dafc'])
+def test_the_closed_loop_on_the_urdf_model_is_the_analytic_ones(params, urdf, controller):
+    """The 30 s experiment with the 60 V step on the URDF robot equals the analytic one to 1e-8 rad
+    at every sample (a path relative to the parameter file, and a package:// one)."""
+    disturbed = {PLANT_NODE: {'disturbance.kind': 'step'}}
+    analytic = ExperimentConfig.from_files([params], disturbed)
+    from_urdf = as_urdf(analytic, urdf, params).with_overrides(disturbed)
+    assert from_urdf.nodes[PLANT_NODE]['robot.urdf'] == str(URDF / Path(urdf).name)
+    expected, _, _ = run_experiment(analytic, controller, 30.0)
+    got, _, _ = run_experiment(from_urdf, controller, 30.0)
+    assert np.max(np.abs(expected.v)) == 12.0  # saturated: the hard case
+    assert np.max(np.abs(got.q - expected.q)) <= 1e-8
+
+
+def test_the_ur5e_drives_are_the_rules():
+    """params/ur5e.yaml's motor section is what the rule of drive_sizing.py gives (to its six
+    digits), and the rule keeps every joint's voltage -> acceleration gain in [0.9, 1.12] over
+    the configurations the reference visits, the gravity load within half of u_max."""
+    config = ExperimentConfig.from_files([UR5E])
+    plant = config.nodes[PLANT_NODE]
+    drives = drives_for(plant, config.nodes[TRAJECTORY_NODE])
+    for name in MOTOR_FIELDS:
+        np.testing.assert_allclose(plant[f'motor.{name}'], drives[name], rtol=1e-5, err_msg=name)
+    assert np.all(drives['gain_min'] >= 0.9) and np.all(drives['gain_max'] <= 1.12)
+    assert np.all(drives['holding_voltage'] <= 0.5 * plant['u_max'] + 1e-12)
+    limits = 2 * np.pi  # the UR5e's +-2 pi on every joint (urdf/ur5e.urdf)
+    offsets = np.array(
+        [config.nodes[TRAJECTORY_NODE][f'{j}.offset'] for j in plant['joint_names']]
+    )
+    amplitudes = [
+        config.nodes[TRAJECTORY_NODE][f'{j}.sine_amplitudes'] for j in plant['joint_names']
+    ]
+    assert np.all(np.abs(offsets) + np.abs(np.array(amplitudes)).sum(axis=1) < limits)
+
+
+def test_the_ur5e_runs_with_both_controllers_and_the_fat_tracks_every_joint():
+    """The six-joint arm with the paper's gains on every joint: both controllers run the 30 s
+    experiment with and without the 60 V step; undisturbed, the FAT keeps every joint within
+    0.05 rad over 15-30 s (as the single link's FAT, 3.7e-3 rad, it is the tighter of the two)."""
+    undisturbed = ExperimentConfig.from_files([UR5E])
+    disturbed = undisturbed.with_overrides({PLANT_NODE: {'disturbance.kind': 'step'}})
+    for config in (undisturbed, disturbed):
+        for controller in ('fat', 'dafc'):
+            result, indexes, _ = run_experiment(config, controller, 30.0)
+            assert result.q.shape == (3001, 6) and np.isfinite(result.q).all()
+            if config is undisturbed and controller == 'fat':
+                assert max(indexes['max_abs_e']) <= 0.05, indexes['max_abs_e']
+
+
+BAD_URDFS = {
+    'does not parse': ('<robot name="x"><link name="a">', ['j1'], 'is not valid XML'),
+    'joint not in it': (
+        '<robot name="x"><link name="a"/></robot>',
+        ['j1'],
+        "has no joint 'j1'",
+    ),
+    'joint not revolute': (
+        '<robot name="x"><link name="a"/><link name="b"><inertial><mass value="1"/>'
+        '<inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<joint name="j1" type="prismatic"><parent link="a"/><child link="b"/>'
+        '<limit lower="0" upper="1" effort="1" velocity="1"/></joint></robot>',
+        ['j1'],
+        "joint 'j1' is 'prismatic'",
+    ),
+    'inertia not positive definite': (
+        '<robot name="x"><link name="a"/><link name="b"><inertial><mass value="1"/>'
+        '<inertia ixx="1" iyy="-1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 1 0"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>',
+        ['j1'],
+        "link 'b' has an inertia that is not positive definite",
+    ),
+    'no mass below the joint': (
+        '<robot name="x"><link name="a"/><link name="b"/>'
+        '<joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 1 0"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>',
+        ['j1'],
+        "joint 'j1' moves no mass",
+    ),
+}
+
+
+@pytest.mark.parametrize('case', sorted(BAD_URDFS))
+def test_a_bad_urdf_is_refused_naming_the_file_and_the_joint(tmp_path, case):
+    text, joints, problem = BAD_URDFS[case]
+    path = tmp_path / 'bad.urdf'
+    path.write_text(text)
+    with pytest.raises(ModelError) as raised:
+        UrdfRobot(read_urdf(str(path)), joints, GRAVITY, str(path))
+    assert str(raised.value).startswith(f'{path}: ') and problem in str(raised.value)
+
+
+def _urdf_params(tmp_path, urdf_text, joint='joint1'):
+    """A copy of the single-link file with its robot from a URDF beside it."""
+    (tmp_path / 'robot.urdf').write_text(urdf_text)
+    text = SINGLE_LINK.read_text().replace('joint1', joint)
+    text = text.replace(
+        '      model: single_link\n',
+        '      model: urdf\n      urdf: robot.urdf\n      gravity: [0.0, 0.0, -9.81]\n',
+    )
+    lines = [
+        line for line in text.splitlines() if 'link_inertia' not in line and 'link_mgl' not in line
+    ]
+    params = tmp_path / 'robot.yaml'
+    params.write_text('\n'.join(lines) + '\n')
+    return params
+
+
+@pytest.mark.parametrize('case', sorted(BAD_URDFS) + ['missing file'])
+def test_fjedr_sim_stops_with_status_2_before_it_runs_for_a_bad_urdf(tmp_path, case):
+    text, joints, problem = BAD_URDFS.get(case, ('', ['joint1'], 'does not exist'))
+    params = _urdf_params(tmp_path, text, joints[0])
+    if case == 'missing file':
+        (tmp_path / 'robot.urdf').unlink()
+    p = subprocess.run(
+        [SIM, '--params', str(params), '--controller', 'fat', '--duration', '1'],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert p.returncode == 2, p.stderr
+    assert str(tmp_path / 'robot.urdf') in p.stderr and problem in p.stderr
+    assert 'robot.urdf' in p.stderr and p.stdout == ''
+
+
+def test_a_urdf_robot_runs_through_fjedr_sim_from_a_parameter_file_beside_it(tmp_path):
+    params = _urdf_params(tmp_path, (URDF / 'single_link.urdf').read_text())
+    p = subprocess.run(
+        [SIM, '--params', str(params), '--controller', 'fat', '--duration', '2'],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path.parent,  # the path is the file's, not the working folder's
+    )
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout.splitlines()[-1])['joint_names'] == ['joint1']
+
+
+def test_the_urdf_path_of_a_missing_package_is_refused():
+    config = ExperimentConfig.from_files([TWO_LINK])
+    with pytest.raises(ParameterError, match="no_such_package"):
+        as_urdf(config, 'package://no_such_package/urdf/arm.urdf', TWO_LINK)
+
+
+def test_gravity_comes_from_the_parameter():
+    config = as_urdf(
+        ExperimentConfig.from_files([SINGLE_LINK]), '../urdf/single_link.urdf', SINGLE_LINK
+    )
+    p = dict(config.nodes[PLANT_NODE])
+    p['robot.gravity'] = [0.0, 0.0, -1.62]  # the Moon
+    np.testing.assert_allclose(build_robot(p).gravity([0.5]), 2.962 * 1.62 / 9.81 * np.sin(0.5))

@@ -24,6 +24,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>pinocchio</exec_depend>
+  <exec_depend>python3-threadpoolctl</exec_depend>
   <!-- rosbags is not in rosdep: pip install rosbags==0.11.9 (see README) -->
 
   <test_depend>python3-pytest</test_depend>

@@ -12,7 +12,8 @@ bare Python loop sleeping to the same period (no ROS) measures what the machine 
 periodic wake-up over the same time, and another runs beside each graph run: a pause of the
 virtual machine misses periods in any program.
 Issue 6's targets at 100 Hz: p99 latency under 2 ms and no
-missed period (one longer than 1.5 periods).
+missed period (one longer than 1.5 periods). Then the six-joint UR5e (params/ur5e.yaml) at 100 Hz,
+whose target is no missed period beyond the bare loop's.
 """
 import argparse
 import os
@@ -29,7 +30,11 @@ from benchlib import publish  # noqa: E402
 REPO = Path(__file__).resolve().parent.parent
 
 
-def run(rate_hz, seconds, executor, container=False):
+SINGLE_LINK = REPO / 'params' / 'single_link.yaml'
+UR5E = REPO / 'params' / 'ur5e.yaml'
+
+
+def run(rate_hz, seconds, executor, container=False, params=SINGLE_LINK):
     """The plant's timing line, and what a bare loop beside the graph, over the same minute, did."""
     beside = subprocess.Popen([sys.executable, __file__, '--bare', str(rate_hz), '--seconds', str(seconds)],
                               stdout=subprocess.PIPE, text=True)
@@ -38,7 +43,7 @@ def run(rate_hz, seconds, executor, container=False):
     override.write_text(f'plant_simulator:\n  ros__parameters:\n    sample_period: {1.0 / rate_hz!r}\n')
     subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--controller', 'fat', '--scenario', 'nominal',
                     '--timing', 'realtime', '--duration', str(seconds), '--no-record', '--out', str(out),
-                    '--params', str(REPO / 'params' / 'single_link.yaml'), '--params', str(override)]
+                    '--params', str(params), '--params', str(override)]
                    + (['--container'] if container else []),
                    capture_output=True, text=True, cwd=REPO, check=True,
                    env={**os.environ, 'FJEDR_EXECUTOR': executor})
@@ -81,6 +86,11 @@ def main():
         for executor in ('events', 'single'):
             lines.append(f'- {rate} Hz, {executor} executor: {run(rate, args.seconds, executor)}')
         lines.append(f'- {rate} Hz, container (events executor): {run(rate, args.seconds, "events", container=True)}')
+    # the six-joint arm (params/ur5e.yaml, a URDF robot): six commands per sample, a heavier plant
+    lines.append(f'- UR5e (6 joints), 100 Hz, bare Python loop (no ROS): {bare_loop(100, args.seconds)}')
+    lines.append(f'- UR5e (6 joints), 100 Hz, events executor: {run(100, args.seconds, "events", params=UR5E)}')
+    lines.append('- UR5e (6 joints), 100 Hz, container (events executor): '
+                 f'{run(100, args.seconds, "events", container=True, params=UR5E)}')
     lines += ['', 'A missed period is one longer than 1.5 periods. The bare loop\'s are the machine\'s own (a '
               'pause of the virtual machine holds every process), alone and beside each graph run over the same '
               'minute (started with the launcher, a few seconds before the plant); the graph\'s beyond them are '

@@ -1,11 +1,18 @@
-"""Scaling with the number of joints: cost per control step of the core and of the graph.
+"""Scaling with the number of joints: cost per control step of the core and of the graph, and the
+core's accuracy against a reference solution.
 
-    python bench/scaling.py [--write docs/scaling.md]
+    python bench/scaling.py [--write docs/scaling.md] [--seconds 30]
 
-n-link planar arms (n = 1, 2, 6, 12) of light links with the 2-link example's motors, FAT on every
-joint, 10 s lock-step runs; the core's cost per step from fjedr's simulate, the graph's from the
-launcher's own simulated-time rate.
+The robots: the paper's single link (analytic, and from its URDF), the 2-link arm, the UR5e
+(params/ur5e.yaml) and a twelve-joint spatial chain whose URDF this script writes (chain_urdf),
+each joint with a drive by the rule of fjedr_ros/core/drive_sizing.py. Per robot, side by side in
+one run: the FAT closed loop on the core over the 30 s experiment (cost per step, and simulated
+seconds per wall second), the largest difference of q from scipy's LSODA at rtol 1e-10 driven by
+the same zero-order-hold voltages, and the lock-step graph's cost per step (fjedr-experiment).
+Issue 17's targets: the six-joint arm at >= 20x real time and the twelve-joint chain at >= 10x,
+each within 1e-6 rad of the reference; the graph in lock-step at >= 3x for the six joints.
 """
+
 import argparse
 import platform
 import re
@@ -15,82 +22,169 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
 import yaml
 
-from fjedr_ros.core.config import ExperimentConfig
-from fjedr_ros.core.plant import FJEDRPlant
+from fjedr_ros.core.builders import build_plant
+from fjedr_ros.core.config import PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
+from fjedr_ros.core.drive_sizing import drives_for
+from fjedr_ros.core.integration import zero_order_hold_reference
+from fjedr_ros.core.plant import MOTOR_FIELDS
 from fjedr_ros.core.simulation import run_experiment
 
 from benchlib import publish  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
-TWO_LINK = REPO / 'params' / 'two_link.yaml'
-SECONDS = 10.0
+PARAMS = REPO / 'params'
+H = 0.01
 
 
-def arm_params(n, folder):
-    """params for an n-link arm, from the 2-link file with every per-joint list resized."""
-    doc = yaml.safe_load(TWO_LINK.read_text())
+def chain_urdf(n):
+    """A spatial n-joint chain standing up: joints about y and x in turn, links along z getting
+    shorter and lighter towards the tip (cylinders of 4 cm radius)."""
+    parts = ['<?xml version="1.0"?>', f'<robot name="chain_{n}">', '  <link name="base_link"/>']
+    parent = 'base_link'
+    offset = 0.0
+    for i in range(n):
+        length, mass, radius = 0.25 - 0.01 * i, 4.0 * 0.9**i, 0.04
+        side = mass * (3 * radius**2 + length**2) / 12
+        axis = '0 1 0' if i % 2 == 0 else '1 0 0'
+        parts += [
+            f'  <joint name="j{i + 1}" type="revolute">',
+            f'    <parent link="{parent}"/>',
+            f'    <child link="l{i + 1}"/>',
+            f'    <origin xyz="0 0 {offset}" rpy="0 0 0"/>',
+            f'    <axis xyz="{axis}"/>',
+            '    <limit lower="-3.14" upper="3.14" effort="100" velocity="3"/>',
+            '  </joint>',
+            f'  <link name="l{i + 1}">',
+            '    <inertial>',
+            f'      <origin xyz="0 0 {length / 2}" rpy="0 0 0"/>',
+            f'      <mass value="{mass}"/>',
+            f'      <inertia ixx="{side}" iyy="{side}" izz="{mass * radius**2 / 2}" '
+            'ixy="0" ixz="0" iyz="0"/>',
+            '    </inertial>',
+            '  </link>',
+        ]
+        parent, offset = f'l{i + 1}', length
+    return '\n'.join(parts + ['</robot>', ''])
+
+
+def chain_params(n, folder):
+    """params for the chain: the UR5e file's controllers resized to n joints, the reference of
+    eq. (60) on every joint about a bent pose, and the drives by the rule."""
+    urdf = Path(folder) / f'chain_{n}.urdf'
+    urdf.write_text(chain_urdf(n))
+    doc = yaml.safe_load((PARAMS / 'ur5e.yaml').read_text())
     names = [f'j{i + 1}' for i in range(n)]
     doc['/**']['ros__parameters']['joint_names'] = names
-    plant = doc['plant_simulator']['ros__parameters']
 
     def resize(section):
         for key, value in list(section.items()):
             if isinstance(value, dict):
                 resize(value)
-            elif isinstance(value, list) and len(value) == 2 and key != 'lyapunov_q':
+            elif isinstance(value, list) and len(value) == 6 and key != 'positions':
                 section[key] = [value[0]] * n
-            elif isinstance(value, list) and len(value) == 6:
+            elif isinstance(value, list) and len(value) == 18:
                 section[key] = value[:3] * n
+
     for node in ('plant_simulator', 'fat_controller', 'dafc_controller'):
         resize(doc[node]['ros__parameters'])
-    plant['robot'] = {'model': 'planar_arm', 'lengths': [0.2] * n, 'masses': [0.2] * n, 'com': [0.1] * n,
-                      'com_inertias': [0.0007] * n}
-
-    plant['initial']['positions'] = [0.3] * n
-    traj = {'publish_period': 0.01}
-    for name in names:
-        traj[name] = {'offset': 0.3, 'sine_amplitudes': [0.1], 'sine_periods': [5.0], 'sine_phases': [0.0],
-                      'step_size': 0.0, 'step_time': 0.0}
+    offsets = [0.3 if i % 2 == 0 else -0.3 for i in range(n)]
+    plant = doc['plant_simulator']['ros__parameters']
+    plant['robot']['urdf'] = str(urdf)
+    plant['initial']['positions'] = offsets
+    plant['integration_substeps'] = 8  # its chattering tip joints excite the stiff modes
+    traj = {'publish_period': H}
+    for name, offset in zip(names, offsets):
+        traj[name] = {'offset': offset, 'sine_amplitudes': [-0.2], 'sine_periods': [5.0],
+                      'sine_phases': [0.0], 'step_size': 0.0, 'step_time': 0.0}
     doc['trajectory_generator']['ros__parameters'] = traj
-    path = Path(folder) / f'arm_{n}.yaml'
+    path = Path(folder) / f'chain_{n}.yaml'
+    path.write_text(yaml.safe_dump(doc, default_flow_style=None))
+    config = ExperimentConfig.from_files([path])
+    drives = drives_for(config.nodes[PLANT_NODE], config.nodes[TRAJECTORY_NODE])
+    plant['motor'] = {k: [float(x) for x in drives[k]] for k in MOTOR_FIELDS}
     path.write_text(yaml.safe_dump(doc, default_flow_style=None))
     return path
+
+
+def urdf_single_link(folder):
+    """The paper's single link with its robot from urdf/single_link.urdf."""
+    doc = yaml.safe_load((PARAMS / 'single_link.yaml').read_text())
+    doc['plant_simulator']['ros__parameters']['robot'] = {
+        'model': 'urdf', 'urdf': str(REPO / 'urdf' / 'single_link.urdf'), 'gravity': [0.0, 0.0, -9.81]}
+    path = Path(folder) / 'single_link_urdf.yaml'
+    path.write_text(yaml.safe_dump(doc, default_flow_style=None))
+    return path
+
+
+def two_link_urdf(folder):
+    doc = yaml.safe_load((PARAMS / 'two_link.yaml').read_text())
+    doc['plant_simulator']['ros__parameters']['robot'] = {
+        'model': 'urdf', 'urdf': str(REPO / 'urdf' / 'two_link.urdf'), 'gravity': [0.0, 0.0, -9.81]}
+    path = Path(folder) / 'two_link_urdf.yaml'
+    path.write_text(yaml.safe_dump(doc, default_flow_style=None))
+    return path
+
+
+def core_cost(config, seconds, repeat=3):
+    """The best of `repeat` FAT closed-loop runs: seconds per step, and the run."""
+    best, result = np.inf, None
+    for _ in range(repeat):
+        started = time.perf_counter()
+        result, _, _ = run_experiment(config, 'fat', seconds)
+        best = min(best, time.perf_counter() - started)
+    return best / (seconds / H + 1), result
+
+
+def graph_cost(path, seconds, folder, label):
+    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--params', str(path),
+                        '--controller', 'fat', '--scenario', 'nominal', '--duration', str(seconds),
+                        '--no-record', '--out', str(Path(folder) / f'out_{label}')],
+                       capture_output=True, text=True, cwd=REPO, check=True)
+    rate = float(re.findall(r'\(\s*([0-9.]+)x real time\)', p.stderr)[-1])
+    return H / rate
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--write', metavar='FILE')
+    parser.add_argument('--seconds', type=float, default=30.0)
     args = parser.parse_args()
     folder = Path(tempfile.mkdtemp(prefix='fjedr-scaling-'))
+    robots = [
+        ('single link (analytic)', 1, PARAMS / 'single_link.yaml'),
+        ('single link (URDF)', 1, urdf_single_link(folder)),
+        ('2-link arm (URDF)', 2, two_link_urdf(folder)),
+        ('UR5e (URDF)', 6, PARAMS / 'ur5e.yaml'),
+        ('12-joint chain (URDF, generated)', 12, chain_params(12, folder)),
+    ]
     lines = [f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}, 2 cores, '
-             f'{SECONDS:g} s lock-step runs, FAT', '',
-             '| joints | core per step, integrator made every period (us) | core per step (us) | '
-             'max difference of q (rad) | graph per step (us) | graph / core |',
-             '|---:|---:|---:|---:|---:|---:|']
-    for n in (1, 2, 6, 12):
-        path = arm_params(n, folder)
+             f'{args.seconds:g} s FAT runs (the core: best of 3), one lock-step graph run each', '',
+             '| robot | joints | core per step (us) | core, x real time | max difference of q from LSODA (rad) '
+             '| integrator remade (share of steps) | graph per step, lock-step (us) | graph, x real time |',
+             '|---|---:|---:|---:|---:|---:|---:|---:|']
+    for label, n, path in robots:
         config = ExperimentConfig.from_files([path])
-        runs = {}
-        for refresh in (0.0, FJEDRPlant.INERTIA_REFRESH):
-            saved, FJEDRPlant.INERTIA_REFRESH = FJEDRPlant.INERTIA_REFRESH, refresh
-            started = time.perf_counter()
-            result, _, _ = run_experiment(config, 'fat', SECONDS)
-            runs[refresh] = ((time.perf_counter() - started) / (SECONDS / 0.01 + 1) * 1e6, result.q)
-            FJEDRPlant.INERTIA_REFRESH = saved
-        (every, q_every), (core, q) = runs[0.0], runs[FJEDRPlant.INERTIA_REFRESH]
-        p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--params', str(path), '--controller', 'fat',
-                            '--scenario', 'nominal', '--duration', str(SECONDS), '--no-record',
-                            '--out', str(folder / f'out_{n}')], capture_output=True, text=True, cwd=REPO, check=True)
-        rate = float(re.findall(r'\(\s*([0-9.]+)x real time\)', p.stderr)[-1])
-        graph = 0.01 / rate * 1e6
-        lines.append(f'| {n} | {every:.0f} | {core:.0f} | {abs(q - q_every).max():.1e} | {graph:.0f} | '
-                     f'{graph / core:.1f} |')
+        per_step, result = core_cost(config, args.seconds)
+        plant = build_plant(config.nodes[PLANT_NODE])
+        reference = zero_order_hold_reference(plant.rhs, result.states[0], result.v[:-1], H)
+        gap = float(np.max(np.abs(reference[:, :n] - result.states[:, :n])))
+        replay = build_plant(config.nodes[PLANT_NODE])
+        x = result.states[0]
+        for k, u in enumerate(result.u[:-1]):
+            x = replay.advance(k * H, x, u, H)
+        remade = replay.refreshes / (len(result.u) - 1)
+        graph = graph_cost(path, args.seconds, folder, label.split()[0] + str(n))
+        lines.append(f'| {label} | {n} | {per_step * 1e6:.0f} | {H / per_step:.0f} | {gap:.1e} | {remade:.2f} | '
+                     f'{graph * 1e6:.0f} | {H / graph:.1f} |')
         print(lines[-1], flush=True)
-    lines += ['', f'The integrator of an arm is made again when D(q) has moved by more than '
-              f'{FJEDRPlant.INERTIA_REFRESH:g} (relative) since it was made (docs/design.md); the first '
-              'columns compare that with making it every period, on the same run.']
+    lines += ['', 'The reference integrates the plant with LSODA (rtol 1e-10, atol 1e-12) from sample to sample with '
+              'the voltages the core applied, so the difference is the integrator\'s alone. An arm\'s integrator '
+              'is made anew when an entry D_ij of D(q) has moved by more than 0.1 % of sqrt(D_ii D_jj) since it '
+              'was made, from one eigendecomposition of A (docs/design.md). The 12-joint chain\'s URDF is '
+              'written by this script (chain_urdf): links 0.25 m to 0.14 m, 4 kg to 1.25 kg, 8 integrator steps per period.']
     publish(lines, args.write, 'Scaling with the number of joints', 'scaling.py')
 
 

@@ -5,7 +5,7 @@ runs[scenario][controller] is a mapping with arrays t, q_d, q, e, v, estimate (c
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Union
+from typing import Any, Dict, List, Optional, Sequence, Union
 
 import matplotlib
 
@@ -83,51 +83,62 @@ def paper_figures(
     out_dir: Union[str, Path],
     u_max: float,
     disturbance_time: Optional[float] = None,
-    joint: int = 0,
-    joint_name: Optional[str] = None,
+    joint_names: Sequence[str] = (),
 ) -> List['Figure']:
-    """Write fig04.png ... fig11.png into out_dir; returns a Figure for each."""
+    """Write fig04.png ... fig11.png into out_dir, a panel per joint; returns a Figure for each
+    (its lines labelled 'joint: curve' where there are several joints)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    n = next(iter(next(iter(runs.values())).values()))['q'].shape[1] if runs else 1
+    names = list(joint_names) or [f'joint {j + 1}' for j in range(n)]
     figures = []
     for number, scenario, what, title in PAPER_FIGURES:
         if scenario not in runs:
             continue
-        fig, ax = plt.subplots(figsize=(7.5, 3.6), constrained_layout=True)
-        _draw(ax, what, runs[scenario], joint, u_max)
-        if scenario == 'disturbance' and disturbance_time is not None:
-            ax.axvline(disturbance_time, color='k', lw=0.8, alpha=0.6)
-            ax.annotate(
-                'disturbance',
-                (disturbance_time, 1.0),
-                xycoords=('data', 'axes fraction'),
-                fontsize=8,
-                ha='left',
-                va='top',
-            )
-        ax.set_xlabel('time t (s)')
-        ax.set_title(
-            f'Fig. {number}. {title}' + (f' — {joint_name}' if joint_name else ''), fontsize=10
+        fig, axes = plt.subplots(
+            n, 1, figsize=(7.5, 3.6 if n == 1 else 1.2 + 2.0 * n), sharex=True,
+            constrained_layout=True, squeeze=False,
         )
-        ax.grid(alpha=0.3)
-        if any(not str(ln.get_label()).startswith('_') for ln in ax.get_lines()):
-            ax.legend(fontsize=8, loc='best')
-        else:
-            ax.text(
-                0.5,
-                0.5,
-                'no FAT run in this scenario',
-                transform=ax.transAxes,
-                ha='center',
-                color='grey',
+        lines = {}
+        for j, ax in enumerate(axes[:, 0]):
+            _draw(ax, what, runs[scenario], j, u_max)
+            if scenario == 'disturbance' and disturbance_time is not None:
+                ax.axvline(disturbance_time, color='k', lw=0.8, alpha=0.6)
+                ax.annotate(
+                    'disturbance',
+                    (disturbance_time, 1.0),
+                    xycoords=('data', 'axes fraction'),
+                    fontsize=8,
+                    ha='left',
+                    va='top',
+                )
+            ax.grid(alpha=0.3)
+            if n > 1:
+                ax.set_title(names[j], fontsize=9, loc='left')
+            drawn = [ln for ln in ax.get_lines() if not str(ln.get_label()).startswith('_')]
+            if drawn and j == 0:
+                ax.legend(fontsize=8, loc='best')
+            elif not drawn:
+                ax.text(
+                    0.5,
+                    0.5,
+                    'no FAT run in this scenario',
+                    transform=ax.transAxes,
+                    ha='center',
+                    color='grey',
+                )
+            prefix = f'{names[j]}: ' if n > 1 else ''
+            lines.update(
+                {f'{prefix}{ln.get_label()}': (ln.get_xdata(), ln.get_ydata()) for ln in drawn}
             )
+        axes[-1, 0].set_xlabel('time t (s)')
+        heading = f'Fig. {number}. {title}' + (f' — {names[0]}' if n == 1 and joint_names else '')
+        if n == 1:
+            axes[0, 0].set_title(heading, fontsize=10)
+        else:
+            fig.suptitle(heading, fontsize=10)
         path = out / f'fig{number:02d}_{scenario}_{what}.png'
         fig.savefig(path, dpi=110)
-        lines = {
-            str(ln.get_label()): (ln.get_xdata(), ln.get_ydata())
-            for ln in ax.get_lines()
-            if not str(ln.get_label()).startswith('_')
-        }
         plt.close(fig)
         figures.append(Figure(path, lines))
     return figures

@@ -164,13 +164,13 @@ def report(
         results.setdefault(r.scenario, {})[r.controller] = r.indexes()
         signals.setdefault(r.scenario, {})[r.controller] = r.signals()
     out = Path(out_dir)
-    write_table1(out, results)
+    write_table1(out, results, runs[0].names)
     from .figures import paper_figures
 
     disturbance_time = next(
         (r.disturbance_time for r in runs if r.disturbance_time is not None), None
     )
     figures = paper_figures(
-        signals, out, runs[0].u_max, disturbance_time, joint_name=runs[0].names[0]
+        signals, out, runs[0].u_max, disturbance_time, joint_names=runs[0].names
     )
     return runs, results, figures

@@ -151,9 +151,9 @@ def compare(
             out,
             plant['u_max'],
             plant['disturbance.time'][0],
-            joint_name=plant['joint_names'][0],
+            joint_names=plant['joint_names'],
         )
-        write_table1(out, results)
+        write_table1(out, results, plant['joint_names'])
     return Comparison(results, window, list(base.nodes[PLANT_NODE]['joint_names']), written)
 
 

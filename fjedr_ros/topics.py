@@ -13,6 +13,7 @@ START = '/fjedr/start'  # std_msgs/Empty: start a plant with autostart false
 CLOCK = '/clock'
 VOLTAGE_COMMANDS = '/fjedr/voltage_commands'  # sensor_msgs/JointState: every joint's command, V
 DIAGNOSTICS = '/diagnostics'
+ROBOT_DESCRIPTION = '/robot_description'  # std_msgs/String: the URDF, as robot_state_publisher
 
 
 def voltage_command_topic(joint: str) -> str:
@@ -37,6 +38,7 @@ _OWN_TYPES = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
     VOLTAGE_COMMANDS: 'sensor_msgs/msg/JointState',
     DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
+    ROBOT_DESCRIPTION: 'std_msgs/msg/String',
 }
 
 

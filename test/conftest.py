@@ -11,6 +11,7 @@ REPO = Path(__file__).resolve().parent.parent
 PARAMS = REPO / 'params'
 SINGLE_LINK = PARAMS / 'single_link.yaml'
 TWO_LINK = PARAMS / 'two_link.yaml'
+UR5E = PARAMS / 'ur5e.yaml'
 
 
 @pytest.fixture

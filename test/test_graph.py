@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 import graph  # noqa: F401  (sets this run's ROS domain before rclpy starts)
-from conftest import REPO, SINGLE_LINK, TWO_LINK
+from conftest import REPO, SINGLE_LINK, TWO_LINK, UR5E
 from graph import nodes, ros_args, run_node, spin_until, until_answered, wait_counts, wait_matched
 
 import rclpy  # noqa: E402  (pinned: a broken wheel fails the suite, never skips it)
@@ -176,15 +176,22 @@ def test_controller_answers_each_state_with_the_command_its_core_computes(ros, t
 
 # The voltage's bound: the controller's gains turn the round-off left in q (1e-14 rad on the single
 # link, 7e-13 rad on the arm) into volts: measured
-# 3e-12 V on the single link and 1.4e-9 V on the arm's saturated FAT loop.
+# 3e-12 V on the single link, 1.4e-9 V on the arm's saturated FAT loop and 9.4e-7 V on the UR5e's
+# (its q within 1e-9 rad all the same: its wrists' small inertias make the loop the most sensitive).
 @pytest.mark.parametrize(
     'params, kind, volts_tol',
-    [(SINGLE_LINK, 'dafc', 1e-9), (SINGLE_LINK, 'fat', 1e-9), (TWO_LINK, 'fat', 1e-8)],
-    ids=['single_link-dafc', 'single_link-fat', 'two_link-fat'],
+    [
+        (SINGLE_LINK, 'dafc', 1e-9),
+        (SINGLE_LINK, 'fat', 1e-9),
+        (TWO_LINK, 'fat', 1e-8),
+        (UR5E, 'fat', 1e-5),
+    ],
+    ids=['single_link-dafc', 'single_link-fat', 'two_link-fat', 'ur5e-fat'],
 )
 def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, volts_tol):
     """The 30 s disturbed experiment through the five nodes: every sample of every joint equal to
-    1e-9 rad. The two-link arm is the case where the plant must wait for every joint's command."""
+    1e-9 rad. The arms are the case where the plant must wait for every joint's command; the UR5e
+    is a robot from its URDF (Pinocchio in the plant node, package:// resolved there)."""
     override = tmp_path / 'disturbed.yaml'
     override.write_text(
         'plant_simulator:\n  ros__parameters:\n    disturbance:\n      kind: step\n'

@@ -89,6 +89,7 @@ DEPENDENCIES = {
     'serial': ('python3-serial', 'pyserial'),
     'rosbags': (None, 'rosbags'),
     'pinocchio': ('pinocchio', 'pin'),
+    'threadpoolctl': ('python3-threadpoolctl', 'threadpoolctl'),
 }
 
 

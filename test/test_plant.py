@@ -168,13 +168,13 @@ def test_the_low_rank_integrator_is_the_general_one_for_a_constant_inertia(singl
 
 
 def test_an_arms_integrator_is_made_again_only_when_its_inertia_has_moved(two_link_config):
-    """The two-link arm over 3 s of sine voltages: with INERTIA_REFRESH the coefficients are made
-    in fewer than half the periods (each entry D_ij is judged against sqrt(D_ii D_jj), so the
-    elbow's small inertia sets the pace: 119 of 300 here), and the motion stays within 1e-6 rad
-    of LSODA and of the arm integrated with coefficients made every period (tolerance 0)."""
+    """The two-link arm over 3 s of sine voltages: with STIFFNESS_LEFT the coefficients are made
+    in fewer than a third of the periods (its light elbow on a stiff spring sets the pace), and
+    the motion stays within 1e-6 rad of LSODA and of the arm integrated with coefficients made
+    every period (STIFFNESS_LEFT 0)."""
     t = np.arange(300) * H
     fresh = plant_from(two_link_config)
-    fresh.INERTIA_REFRESH = 0.0
+    fresh.STIFFNESS_LEFT = 0.0
     frozen = plant_from(two_link_config)
     x0, v_hold = frozen.rest_state(np.array([0.8, 0.4]))
     voltages = v_hold + np.stack([3 * np.sin(2 * t), -2 * np.cos(3 * t)], axis=1)
@@ -182,7 +182,7 @@ def test_an_arms_integrator_is_made_again_only_when_its_inertia_has_moved(two_li
     reused = core_replay(frozen, x0, voltages, H)
     reference = zoh_replay(frozen, x0, voltages, H)
     assert fresh.refreshes == 300
-    assert frozen.refreshes < 150
+    assert frozen.refreshes < 100
     assert np.max(np.abs(reused[:, :2] - every_period[:, :2])) <= 1e-6
     assert np.max(np.abs(reused[:, :2] - reference[:, :2])) <= 1e-6
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import REPO, SINGLE_LINK, TWO_LINK
+from conftest import REPO, SINGLE_LINK, TWO_LINK, UR5E
 from fjedr_ros.core.builders import build_robot
 from fjedr_ros.core.config import PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
 from fjedr_ros.core.drive_sizing import drives_for
@@ -22,7 +22,7 @@ from fjedr_ros.core.simulation import run_experiment
 from fjedr_ros.core.urdf_robot import UrdfRobot, read_urdf
 
 URDF = REPO / 'urdf'
-UR5E = REPO / 'params' / 'ur5e.yaml'
+
 GRAVITY = [0.0, 0.0, -9.81]
 SIM = shutil.which('fjedr-sim', path=str(Path(sys.executable).parent))
 
@@ -252,3 +252,60 @@ def test_gravity_comes_from_the_parameter():
     p = dict(config.nodes[PLANT_NODE])
     p['robot.gravity'] = [0.0, 0.0, -1.62]  # the Moon
     np.testing.assert_allclose(build_robot(p).gravity([0.5]), 2.962 * 1.62 / 9.81 * np.sin(0.5))
+
+
+def test_fjedr_experiment_runs_the_ur5e_over_the_graph_and_the_report_shows_every_joint(tmp_path):
+    """Both controllers, both scenarios, through the nodes and the recorder; fjedr-report's Table 1
+    has a table per joint, its CSV a row per joint, every figure a panel per joint (the lines of
+    all six), and the bag holds the URDF on /robot_description, as robot_state_publisher gives it."""
+    import graph  # noqa: F401  (this test run's ROS domain)
+
+    out = tmp_path / 'out'
+    run = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--params',
+            str(UR5E),
+            '--duration',
+            '3',
+            '--disturbance-time',
+            '1.5',
+            '--out',
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        cwd=tmp_path,
+    )
+    assert run.returncode == 0, run.stderr[-3000:]
+    joints = ExperimentConfig.from_files([UR5E]).nodes[PLANT_NODE]['joint_names']
+    assert all(f'Joint {name}:' in run.stdout for name in joints)
+    bags = sorted((out / 'bags').iterdir())
+    assert [b.name for b in bags] == [
+        'disturbance_dafc',
+        'disturbance_fat',
+        'nominal_dafc',
+        'nominal_fat',
+    ]
+    from fjedr_ros.report import report
+
+    runs, results, figures = report(bags, tmp_path / 'report')
+    assert all(r.names == joints and r.q.shape[1] == 6 for r in runs)
+    table = (tmp_path / 'report' / 'table1.md').read_text()
+    assert [line for line in table.splitlines() if line.startswith('Joint ')] == [
+        f'Joint {name}:' for name in joints
+    ]
+    rows = (tmp_path / 'report' / 'table1.csv').read_text().splitlines()[1:]
+    assert sorted({row.split(',')[0] for row in rows}) == sorted(joints) and len(rows) == 6 * 4
+    assert len(figures) == 8
+    tracking = next(f for f in figures if f.path.name == 'fig04_nominal_tracking.png')
+    assert {label.split(': ')[0] for label in tracking.lines} == set(joints)
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bags[0]]) as reader:
+        described = [c for c in reader.connections if c.topic == '/robot_description']
+        messages = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(described)]
+    assert [m.data for m in messages] == [(URDF / 'ur5e.urdf').read_text()]

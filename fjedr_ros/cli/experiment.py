@@ -129,7 +129,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         set(r) == set(CONTROLLERS) for r in results.values()
     ):
         print(f'Table 1 over the ROS graph ({outcome.timing}), indexes over the metrics window:')
-        print(format_table1_markdown(results))
+        print(format_table1_markdown(results, outcome.joint_names))
     print(f'node logs: {out / "logs"}' + (f'; bags: {out / "bags"}' if outcome.bags else ''))
     if args.json:
         print(

@@ -30,7 +30,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     except (ReportError, FileNotFoundError) as exc:
         print(f'fjedr-report: error: {exc}', file=sys.stderr)
         return 2
-    table = format_table1_markdown(results)
+    table = format_table1_markdown(results, runs[0].names)
     if table.count('\n') > 1:
         print(table)
     print(f'Table 1 (table1.md, table1.csv) and {len(figures)} figures written to {out}/')

@@ -61,10 +61,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         if args.compare:
             table = compare(paths, args.duration, options, args.csv, args.figures)
             print(
-                f'Table 1: indexes over {table.window[0]:g} <= t <= {table.window[1]:g} s (joint '
-                f'{table.joint_names[0]}); the paper reports the disturbance scenario'
+                f'Table 1: indexes over {table.window[0]:g} <= t <= {table.window[1]:g} s; the '
+                'paper reports the disturbance scenario'
             )
-            print(format_table1_markdown(table.results))
+            print(format_table1_markdown(table.results, table.joint_names))
             if args.figures:
                 print(f'Table 1 and {len(table.figures)} figures written to {args.figures}/')
             print(

@@ -77,7 +77,10 @@ def eigen_coefficients(a: FloatArray, h: float) -> Optional[List[FloatArray]]:
         h * 2 * (p2 - 2 * p3),
         h * (4 * p3 - p2),
     ]
-    return [((v * w) @ v_inv).real for w in weights]
+    m = len(lam)
+    # the six V diag(w) V^-1 in one product: (6m x m) @ (m x m)
+    scaled = (v[None, :, :] * np.stack(weights)[:, None, :]).reshape(6 * m, m)
+    return list((scaled @ v_inv).real.reshape(6, m, m))
 
 
 class ETDRK4:

@@ -45,8 +45,9 @@ MOTOR_FIELDS = tuple(f.name for f in fields(MotorParameters))
 class FJEDRPlant:
     """Link, motor and armature dynamics with a saturating voltage actuator."""
 
-    INERTIA_REFRESH = 1e-3  # change of an entry D_ij(q), against sqrt(D_ii D_jj), that makes an
-    # arm's integrator anew
+    # How much of the spring's stiffness an arm's integrator may leave to its explicit stages when
+    # D(q) has moved since it was made: (relative change of D) * max(K / D_ii) * (h / substeps)^2
+    STIFFNESS_LEFT = 0.01
 
     def __init__(
         self,
@@ -218,8 +219,8 @@ class FJEDRPlant:
         """The ETDRK4 coefficients and the matrix A they were made for.
 
         D(q) changes with the configuration: A is frozen at D(q) of the start of a control period
-        and made again only once an entry D_ij has moved by more than INERTIA_REFRESH times
-        sqrt(D_ii D_jj) from the D it was made for. N = rhs - A x is exact for any A, so
+        and made again only once an entry D_ij has moved from the D it was made for by more than
+        sqrt(D_ii D_jj) times STIFFNESS_LEFT / (max(K / D_ii) (h / substeps)^2) (at most 10 %). N = rhs - A x is exact for any A, so
         a slightly stale A only leaves a small stiff remainder to the explicit stages. Making the
         coefficients takes one eigendecomposition of the 5n x 5n A (integration.py)."""
         if self.robot.constant_inertia and h in self._steppers:
@@ -227,13 +228,16 @@ class FJEDRPlant:
         q = self.split(x)[0]
         d = self.robot.inertia(q)
         made = self._steppers.get(h)
-        if made is not None and (np.abs(d - made[2]) <= self.INERTIA_REFRESH * made[3]).all():
+        if made is not None and (np.abs(d - made[2]) <= made[3]).all():
             return made[:2]
         a = self.linear_part(q)
-        # each entry against the inertias of the joints it couples, sqrt(D_ii D_jj), so that a
-        # change of a wrist's small inertias counts as much as one of a shoulder's large ones
-        scale = np.sqrt(np.outer(np.diag(d), np.diag(d)))
-        made = (ETDRK4(a, h / self.substeps), a, d, scale)
+        # each entry D_ij against sqrt(D_ii D_jj), so that a wrist's small inertias count as much
+        # as a shoulder's large ones; the stiffer the springs for the step, the smaller the change
+        diagonal = np.diag(d)
+        hs = h / self.substeps
+        stiffness = float(np.max(self.motors.stiffness / diagonal)) * hs * hs
+        allowed = min(self.STIFFNESS_LEFT / stiffness, 0.1) * np.sqrt(np.outer(diagonal, diagonal))
+        made = (ETDRK4(a, hs), a, d, allowed)
         self._steppers[h] = made
         self.refreshes += 1
         return made[:2]

@@ -14,6 +14,7 @@ from typing import Dict, List, Optional, Tuple
 import numpy as np
 
 from .config import CONTROLLER_NODES, METRICS_NODE, PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
+from .threads import one_blas_thread
 from .builders import build_controller, build_plant, build_sensor, build_trajectory
 from .metrics import compute_indexes
 from .controllers.base import Controller
@@ -69,6 +70,32 @@ def check_memory(n: int, duration: float, h: float, per_joint_sample: int) -> No
         )
 
 
+def _run_loop(
+    plant, controller, sensor, steps, t, h, x, reference, rec, states, weights, keep_states
+):
+    """The closed loop, sample by sample, into the arrays of simulate()."""
+    n = plant.n
+    q_d, qd_d, qdd_d = reference
+    us, vs, estimates, es, edots = (rec[k] for k in ('u', 'v', 'estimate', 'e', 'edot'))
+    for k in range(steps + 1):
+        tk = float(t[k])  # a Python float: cheaper than a numpy scalar in every use below
+        dt = h if k else 0.0
+        meas = sensor.measure(x, dt)
+        u = controller.step(tk, dt, Reference(q_d[k], qd_d[k], qdd_d[k]), meas)
+        if k < steps:  # the applied voltage and the next state at once (one limiter call)
+            v, x_next = plant.actuate_and_advance(tk, x, u, h)
+        else:
+            v, x_next = plant.actuate(tk, u), x
+        state = controller.state
+        assert state is not None  # a step leaves its state
+        us[k], vs[k], estimates[k], es[k], edots[k] = u, v, state.estimate, state.e, state.edot
+        if keep_states:
+            weights[k], states[k] = controller.weights, x
+        else:
+            weights[k], states[k] = state.weight_norm, x[:n]
+        x = x_next
+
+
 def simulate(
     plant: FJEDRPlant,
     controller: Controller,
@@ -95,23 +122,21 @@ def simulate(
     controller.reset()
     q_d, qd_d, qdd_d = trajectory.sample(t)
     us, vs, estimates, es, edots = (rec[k] for k in ('u', 'v', 'estimate', 'e', 'edot'))
-    for k in range(steps + 1):
-        tk = float(t[k])  # a Python float: cheaper than a numpy scalar in every use below
-        dt = h if k else 0.0
-        meas = sensor.measure(x, dt)
-        u = controller.step(tk, dt, Reference(q_d[k], qd_d[k], qdd_d[k]), meas)
-        if k < steps:  # the applied voltage and the next state at once (one limiter call)
-            v, x_next = plant.actuate_and_advance(tk, x, u, h)
-        else:
-            v, x_next = plant.actuate(tk, u), x
-        state = controller.state
-        assert state is not None  # a step leaves its state
-        us[k], vs[k], estimates[k], es[k], edots[k] = u, v, state.estimate, state.e, state.edot
-        if keep_states:
-            weights[k], states[k] = controller.weights, x
-        else:
-            weights[k], states[k] = state.weight_norm, x[:n]
-        x = x_next
+    with one_blas_thread():
+        _run_loop(
+            plant,
+            controller,
+            sensor,
+            steps,
+            t,
+            h,
+            x,
+            (q_d, qd_d, qdd_d),
+            rec,
+            states,
+            weights,
+            keep_states,
+        )
     q = states[:, :n]
     return SimulationResult(
         t=t,

@@ -8,6 +8,7 @@ while eq. (1)'s q is one angle per joint. The flexible joint and the drive are n
 (it has no standard place for them): they stay in the parameter file, per joint.
 """
 
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import List, Optional, Sequence
@@ -26,7 +27,8 @@ PACKAGE_SCHEME = 'package://'
 
 def _package_share(package: str) -> Path:
     """A package's share folder: for fjedr_ros imported from its source tree, the tree itself (it
-    holds urdf/ and params/ as the installed share folder does); else the ament index's."""
+    holds urdf/ and params/ as the installed share folder does); else the ament index's; else,
+    for fjedr_ros, the share folder of the environment it is installed in."""
     source_tree = Path(__file__).resolve().parents[2]
     if package == 'fjedr_ros' and (source_tree / 'package.xml').is_file():
         return source_tree
@@ -38,6 +40,10 @@ def _package_share(package: str) -> Path:
 
         return Path(get_package_share_directory(package))
     except (ImportError, PackageNotFoundError, OSError, ValueError):
+        # fjedr_ros installed by pip into an environment not sourced as an ament prefix
+        installed = Path(sys.prefix) / 'share' / package
+        if package == 'fjedr_ros' and (installed / 'package.xml').is_file():
+            return installed
         raise ModelError(
             f'{PACKAGE_SCHEME}{package}',
             f"names package '{package}', which the ament index (AMENT_PREFIX_PATH) does not hold",

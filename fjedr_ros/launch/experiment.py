@@ -22,6 +22,7 @@ class ExperimentOutcome:
     timing: str
     bags: List[Path]
     runs: List[Dict[str, Any]]  # per run: wall and CPU seconds
+    joint_names: List[str]
 
 
 def choose_domain(requested: Optional[int], environment: Mapping[str, str]) -> int:
@@ -129,4 +130,5 @@ def run_experiments(
         options.effective_timing,
         [run.bag for run in plans if run.bag is not None],
         runs,
+        list(plans[0].joint_names),
     )

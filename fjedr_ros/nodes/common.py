@@ -39,6 +39,9 @@ DATA_QOS = QoSProfile(**_DATA)
 # those first samples all the same. Every node's own subscription stays volatile (DATA_QOS): a
 # restarted plant must never act on old commands.
 DURABLE_QOS = QoSProfile(**_DATA, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# /robot_description as robot_state_publisher offers it: the latest one, to whoever comes later
+DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 _ROS_TYPES = {'double': Parameter.Type.DOUBLE, 'integer': Parameter.Type.INTEGER, 'bool': Parameter.Type.BOOL,
               'string': Parameter.Type.STRING, 'double[]': Parameter.Type.DOUBLE_ARRAY,

@@ -18,9 +18,12 @@ from typing import NamedTuple
 import numpy as np
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 from ..core.config import PLANT_NODE
 from ..core.builders import build_plant, build_sensor
+from ..core.threads import one_blas_thread
+from ..topics import ROBOT_DESCRIPTION
 from . import common
 from .actuator_node import ActuatorNode
 
@@ -42,11 +45,16 @@ class PlantSimulator(ActuatorNode):
         super().__init__(PLANT_NODE)
         p = self.p
         self.plant = build_plant(p)
+        self._blas_limit = one_blas_thread()  # held while the node runs (threads.py says why)
         self.sensor = build_sensor(p)
         self.lockstep = p['timing'] == 'lockstep'
         self.x, _ = self.plant.rest_state(np.asarray(p['initial.positions'], dtype=float),
                                           hold_current=p['initial.hold_current'])
         self.pub_truth = self.create_publisher(JointState, common.GROUND_TRUTH, common.DURABLE_QOS)
+        if p['robot.model'] == 'urdf':  # for RViz or Foxglove to draw the arm from the joint states
+            self.pub_description = self.create_publisher(String, ROBOT_DESCRIPTION,
+                                                         common.DESCRIPTION_QOS)
+            self.pub_description.publish(String(data=self.plant.robot.urdf))
         self.timer = None
         self.pending = None          # the messages of the sample awaiting its commands
         self.actuation = None        # what the actuator did at the previous sample, not yet published

@@ -87,9 +87,10 @@ def main():
             lines.append(f'- {rate} Hz, {executor} executor: {run(rate, args.seconds, executor)}')
         lines.append(f'- {rate} Hz, container (events executor): {run(rate, args.seconds, "events", container=True)}')
     # the six-joint arm (params/ur5e.yaml, a URDF robot): six commands per sample, a heavier plant
-    lines.append(f'- UR5e (6 joints), 100 Hz, bare Python loop (no ROS): {bare_loop(100, args.seconds)}')
-    lines.append(f'- UR5e (6 joints), 100 Hz, events executor: {run(100, args.seconds, "events", params=UR5E)}')
-    lines.append('- UR5e (6 joints), 100 Hz, container (events executor): '
+    arm = '- UR5e (6 joints), 100 Hz'
+    lines.append(f'{arm}, bare Python loop (no ROS): {bare_loop(100, args.seconds)}')
+    lines.append(f'{arm}, events executor: {run(100, args.seconds, "events", params=UR5E)}')
+    lines.append(f'{arm}, container (events executor): '
                  f'{run(100, args.seconds, "events", container=True, params=UR5E)}')
     lines += ['', 'A missed period is one longer than 1.5 periods. The bare loop\'s are the machine\'s own (a '
               'pause of the virtual machine holds every process), alone and beside each graph run over the same '

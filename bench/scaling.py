@@ -7,10 +7,11 @@ The robots: the paper's single link (analytic, and from its URDF), the 2-link ar
 (params/ur5e.yaml) and a twelve-joint spatial chain whose URDF this script writes (chain_urdf),
 each joint with a drive by the rule of fjedr_ros/core/drive_sizing.py. Per robot, side by side in
 one run: the FAT closed loop on the core over the 30 s experiment (cost per step, and simulated
-seconds per wall second), the largest difference of q from scipy's LSODA at rtol 1e-10 driven by
-the same zero-order-hold voltages, and the lock-step graph's cost per step (fjedr-experiment).
+seconds per wall second), the largest difference of q from the same closed loop on scipy's LSODA
+at rtol 1e-10 (each period's voltage held), and the lock-step graph's cost per step.
 Issue 17's targets: the six-joint arm at >= 20x real time and the twelve-joint chain at >= 10x,
-each within 1e-6 rad of the reference; the graph in lock-step at >= 3x for the six joints.
+each within 1e-6 rad of the reference (a closed loop on LSODA); the graph in lock-step at >= 3x for
+the six joints.
 """
 
 import argparse
@@ -29,7 +30,7 @@ from fjedr_ros.core.builders import build_plant
 from fjedr_ros.core.config import PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
 from fjedr_ros.core.drive_sizing import drives_for
 from fjedr_ros.core.integration import zero_order_hold_reference
-from fjedr_ros.core.plant import MOTOR_FIELDS
+from fjedr_ros.core.plant import MOTOR_FIELDS, FJEDRPlant
 from fjedr_ros.core.simulation import run_experiment
 
 from benchlib import publish  # noqa: E402
@@ -40,26 +41,26 @@ H = 0.01
 
 
 def chain_urdf(n):
-    """A spatial n-joint chain standing up: joints about y and x in turn, links along z getting
-    shorter and lighter towards the tip (cylinders of 4 cm radius)."""
+    """A spatial n-joint chain hanging from its base: joints about y and x in turn, links along -z
+    getting shorter and lighter towards the tip (cylinders of 4 cm radius)."""
     parts = ['<?xml version="1.0"?>', f'<robot name="chain_{n}">', '  <link name="base_link"/>']
     parent = 'base_link'
     offset = 0.0
     for i in range(n):
-        length, mass, radius = 0.25 - 0.01 * i, 4.0 * 0.9**i, 0.04
+        length, mass, radius = 0.1, 0.5 * 0.9**i, 0.02
         side = mass * (3 * radius**2 + length**2) / 12
         axis = '0 1 0' if i % 2 == 0 else '1 0 0'
         parts += [
             f'  <joint name="j{i + 1}" type="revolute">',
             f'    <parent link="{parent}"/>',
             f'    <child link="l{i + 1}"/>',
-            f'    <origin xyz="0 0 {offset}" rpy="0 0 0"/>',
+            f'    <origin xyz="0 0 {-offset}" rpy="0 0 0"/>',
             f'    <axis xyz="{axis}"/>',
             '    <limit lower="-3.14" upper="3.14" effort="100" velocity="3"/>',
             '  </joint>',
             f'  <link name="l{i + 1}">',
             '    <inertial>',
-            f'      <origin xyz="0 0 {length / 2}" rpy="0 0 0"/>',
+            f'      <origin xyz="0 0 {-length / 2}" rpy="0 0 0"/>',
             f'      <mass value="{mass}"/>',
             f'      <inertia ixx="{side}" iyy="{side}" izz="{mass * radius**2 / 2}" '
             'ixy="0" ixz="0" iyz="0"/>',
@@ -97,8 +98,14 @@ def chain_params(n, folder):
     plant['integration_substeps'] = 8  # its chattering tip joints excite the stiff modes
     traj = {'publish_period': H}
     for name, offset in zip(names, offsets):
-        traj[name] = {'offset': offset, 'sine_amplitudes': [-0.2], 'sine_periods': [5.0],
-                      'sine_phases': [0.0], 'step_size': 0.0, 'step_time': 0.0}
+        traj[name] = {
+            'offset': offset,
+            'sine_amplitudes': [-0.2],
+            'sine_periods': [5.0],
+            'sine_phases': [0.0],
+            'step_size': 0.0,
+            'step_time': 0.0,
+        }
     doc['trajectory_generator']['ros__parameters'] = traj
     path = Path(folder) / f'chain_{n}.yaml'
     path.write_text(yaml.safe_dump(doc, default_flow_style=None))
@@ -113,7 +120,10 @@ def urdf_single_link(folder):
     """The paper's single link with its robot from urdf/single_link.urdf."""
     doc = yaml.safe_load((PARAMS / 'single_link.yaml').read_text())
     doc['plant_simulator']['ros__parameters']['robot'] = {
-        'model': 'urdf', 'urdf': str(REPO / 'urdf' / 'single_link.urdf'), 'gravity': [0.0, 0.0, -9.81]}
+        'model': 'urdf',
+        'urdf': str(REPO / 'urdf' / 'single_link.urdf'),
+        'gravity': [0.0, 0.0, -9.81],
+    }
     path = Path(folder) / 'single_link_urdf.yaml'
     path.write_text(yaml.safe_dump(doc, default_flow_style=None))
     return path
@@ -122,10 +132,32 @@ def urdf_single_link(folder):
 def two_link_urdf(folder):
     doc = yaml.safe_load((PARAMS / 'two_link.yaml').read_text())
     doc['plant_simulator']['ros__parameters']['robot'] = {
-        'model': 'urdf', 'urdf': str(REPO / 'urdf' / 'two_link.urdf'), 'gravity': [0.0, 0.0, -9.81]}
+        'model': 'urdf',
+        'urdf': str(REPO / 'urdf' / 'two_link.urdf'),
+        'gravity': [0.0, 0.0, -9.81],
+    }
     path = Path(folder) / 'two_link_urdf.yaml'
     path.write_text(yaml.safe_dump(doc, default_flow_style=None))
     return path
+
+
+class ReferencePlant(FJEDRPlant):
+    """The same plant, each period integrated by LSODA at rtol 1e-10 from the sample's state, with
+    the voltage held: the reference a closed loop is judged by."""
+
+    def actuate_and_advance(self, t, x, u, h):
+        v = self.actuate(t, u)
+        return v, zero_order_hold_reference(lambda tau, y, _: self.rhs(t + tau, y, v), x, [v], h)[
+            -1
+        ]
+
+
+def reference_run(config, seconds):
+    """The FAT closed loop on the reference plant (its controller sees the reference's states)."""
+    p = config.nodes[PLANT_NODE]
+    plant = build_plant(p)
+    plant.__class__ = ReferencePlant  # the same parameters, integrated the other way
+    return run_experiment(config, 'fat', seconds, plant=plant)[0]
 
 
 def core_cost(config, seconds, repeat=3):
@@ -139,10 +171,29 @@ def core_cost(config, seconds, repeat=3):
 
 
 def graph_cost(path, seconds, folder, label):
-    p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--params', str(path),
-                        '--controller', 'fat', '--scenario', 'nominal', '--duration', str(seconds),
-                        '--no-record', '--out', str(Path(folder) / f'out_{label}')],
-                       capture_output=True, text=True, cwd=REPO, check=True)
+    p = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--json',
+            '--params',
+            str(path),
+            '--controller',
+            'fat',
+            '--scenario',
+            'nominal',
+            '--duration',
+            str(seconds),
+            '--no-record',
+            '--out',
+            str(Path(folder) / f'out_{label}'),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        check=True,
+    )
     rate = float(re.findall(r'\(\s*([0-9.]+)x real time\)', p.stderr)[-1])
     return H / rate
 
@@ -160,31 +211,81 @@ def main():
         ('UR5e (URDF)', 6, PARAMS / 'ur5e.yaml'),
         ('12-joint chain (URDF, generated)', 12, chain_params(12, folder)),
     ]
-    lines = [f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}, 2 cores, '
-             f'{args.seconds:g} s FAT runs (the core: best of 3), one lock-step graph run each', '',
-             '| robot | joints | core per step (us) | core, x real time | max difference of q from LSODA (rad) '
-             '| integrator remade (share of steps) | graph per step, lock-step (us) | graph, x real time |',
-             '|---|---:|---:|---:|---:|---:|---:|---:|']
+    machine = (
+        f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}'
+    )
+    columns = [
+        'robot',
+        'joints',
+        'core per step (us)',
+        'core, x real time',
+        'max difference of q from the reference, closed loop (rad)',
+        'the same, open loop over 1 s (rad)',
+        'integrator remade (share of steps)',
+        'graph per step, lock-step (us)',
+        'graph, x real time',
+        'FAT max \\|e\\| over 15-30 s, worst joint (rad)',
+        'largest command (V)',
+    ]
+    lines = [
+        f'{machine}, 2 cores, {args.seconds:g} s FAT runs (the core: best of 3), one lock-step '
+        'graph run each',
+        '',
+        '| ' + ' | '.join(columns) + ' |',
+        '|---|' + '---:|' * (len(columns) - 1),
+    ]
     for label, n, path in robots:
         config = ExperimentConfig.from_files([path])
         per_step, result = core_cost(config, args.seconds)
+        closed = reference_run(config, args.seconds)
+        gap = float(np.max(np.abs(closed.q - result.q)))
+        # the core's voltages replayed open loop: an arm's unstable poses (a raised upper arm) grow
+        # any difference from there, so this is shown for the first second
         plant = build_plant(config.nodes[PLANT_NODE])
-        reference = zero_order_hold_reference(plant.rhs, result.states[0], result.v[:-1], H)
-        gap = float(np.max(np.abs(reference[:, :n] - result.states[:, :n])))
+        second = int(round(1.0 / H))
+        open_loop = zero_order_hold_reference(plant.rhs, result.states[0], result.v[:second], H)
+        open_gap = float(np.max(np.abs(open_loop[:, :n] - result.states[: second + 1, :n])))
         replay = build_plant(config.nodes[PLANT_NODE])
         x = result.states[0]
         for k, u in enumerate(result.u[:-1]):
             x = replay.advance(k * H, x, u, H)
         remade = replay.refreshes / (len(result.u) - 1)
         graph = graph_cost(path, args.seconds, folder, label.split()[0] + str(n))
-        lines.append(f'| {label} | {n} | {per_step * 1e6:.0f} | {H / per_step:.0f} | {gap:.1e} | {remade:.2f} | '
-                     f'{graph * 1e6:.0f} | {H / graph:.1f} |')
+        worst = max(
+            result.indexes(config.nodes[PLANT_NODE]['u_max'], H, (15.0, 30.0))['max_abs_e']
+        )
+        cells = [
+            label,
+            n,
+            f'{per_step * 1e6:.0f}',
+            f'{H / per_step:.0f}',
+            f'{gap:.1e}',
+            f'{open_gap:.1e}',
+            f'{remade:.2f}',
+            f'{graph * 1e6:.0f}',
+            f'{H / graph:.1f}',
+            f'{worst:.3g}',
+            f'{np.abs(result.u).max():.0f}',
+        ]
+        lines.append('| ' + ' | '.join(map(str, cells)) + ' |')
         print(lines[-1], flush=True)
-    lines += ['', 'The reference integrates the plant with LSODA (rtol 1e-10, atol 1e-12) from sample to sample with '
-              'the voltages the core applied, so the difference is the integrator\'s alone. An arm\'s integrator '
-              'is made anew when an entry D_ij of D(q) has moved by more than 0.1 % of sqrt(D_ii D_jj) since it '
-              'was made, from one eigendecomposition of A (docs/design.md). The 12-joint chain\'s URDF is '
-              'written by this script (chain_urdf): links 0.25 m to 0.14 m, 4 kg to 1.25 kg, 8 integrator steps per period.']
+    lines += [
+        '',
+        "Where the FAT does not track (the chain's distal joints: a large max |e| and commands "
+        'far beyond u_max, chattering against the limits), the drive rule that serves the UR5e does '
+        'not serve that robot, and its closed loop amplifies any difference; the open-loop column '
+        "is then the integrator's own accuracy.",
+        '',
+        'The reference integrates the plant with LSODA (rtol 1e-10, atol 1e-12) from sample to '
+        "sample, each period with its voltage held, in the same closed loop: the FAT sees the "
+        "reference's state and its voltage is held over the period, as in the core. Replayed open "
+        "loop with the core's voltages, an arm in an unstable pose (a raised upper arm) grows any "
+        'difference exponentially, so that comparison is shown over the first second only. An '
+        "arm's integrator is made anew, from one eigendecomposition of A, when D(q) has moved so "
+        'far from the D it was made for that the stiffness left to its explicit stages passes '
+        "FJEDRPlant.STIFFNESS_LEFT (docs/design.md). The 12-joint chain's URDF is written by this "
+        'script (chain_urdf): links of 0.1 m, 0.5 kg to 0.16 kg, 8 integrator steps per period.',
+    ]
     publish(lines, args.write, 'Scaling with the number of joints', 'scaling.py')
 
 

@@ -275,6 +275,47 @@ def bounds_section():
     return lines
 
 
+def ur5e_section():
+    """The six-joint UR5e (params/ur5e.yaml): its drives by the rule, and Table 1 per joint."""
+    from fjedr_ros.core.drive_sizing import drives_for
+    config = ExperimentConfig.from_files([DOCS.parent / 'params' / 'ur5e.yaml'])
+    plant = config.nodes[PLANT_NODE]
+    drives = drives_for(plant, config.nodes[TRAJECTORY_NODE])
+    names = plant['joint_names']
+    rows = ['| joint | D_ii over the reference (kg·m²) | M = Km/(r R) (N·m/V) | J (kg·m²) '
+            '| R (Ω) | K (N·m/rad) | gain b(q) | gravity holding (V) |',
+            '|---|---|---:|---:|---:|---:|---|---:|']
+    for j, name in enumerate(names):
+        d = {key: value[j] for key, value in drives.items()}
+        m = d['torque_constant'] / (d['gear_ratio'] * d['resistance'])
+        rows.append(f"| `{name}` | {d['inertia_min']:.4g} – {d['inertia_max']:.4g} "
+                    f"| {m:.4g} | {d['rotor_inertia']:.3g} | {d['resistance']:.4g} "
+                    f"| {d['stiffness']:.4g} | {d['gain_min']:.3f} – {d['gain_max']:.3f} "
+                    f"| {d['holding_voltage']:.2f} |")
+    FACTS['ur5e_drive_table'] = '\n'.join(rows)
+    FACTS['ur5e_gain_min'] = f"{drives['gain_min'].min():.2f}"
+    FACTS['ur5e_gain_max'] = f"{drives['gain_max'].max():.2f}"
+    lines = ['## The six-joint UR5e (`params/ur5e.yaml`)', '',
+             "Both controllers with the single link's gains on every joint (drives by the rule of "
+             'parameters.md), the 30 s experiment with eq. (60) on every joint; indexes over '
+             '15 <= t <= 30 s.', '',
+             '| joint | scenario | DAFC max \\|e\\| | FAT max \\|e\\| | DAFC RMS e | FAT RMS e |',
+             '|---|---|---:|---:|---:|---:|']
+    results = {}
+    for scenario, plant_overrides in (('nominal', {}), ('disturbance', DISTURBED)):
+        for c in ('dafc', 'fat'):
+            scenario_config = config.with_overrides({PLANT_NODE: plant_overrides})
+            _, results[scenario, c], _ = run_experiment(scenario_config, c, 30.0)
+    for j, name in enumerate(names):
+        for scenario in ('nominal', 'disturbance'):
+            d, f = results[scenario, 'dafc'], results[scenario, 'fat']
+            lines.append(f"| `{name}` | {scenario} | {d['max_abs_e'][j]:.4f} "
+                         f"| {f['max_abs_e'][j]:.4f} | {d['rms_e'][j]:.4f} "
+                         f"| {f['rms_e'][j]:.4f} |")
+    FACTS['ur5e_fat_nominal_worst'] = f"{max(results['nominal', 'fat']['max_abs_e']):.4f}"
+    return lines + ['']
+
+
 def ceilings_facts():
     """The table of every bounded number in the parameter specs (the hardening ceilings)."""
     from fjedr_ros.core.config import NODE_SPECS
@@ -296,7 +337,7 @@ def main():
              f'From `params/single_link.yaml`, Python {sys.version.split()[0]}, numpy {np.__version__}.', '']
     for section in (rig_section, table1_section, pinned_table_section, disturbance_entry_section,
                     dafc_inputs_section, dafc_readings_section, lyapunov_q_section, velocity_section,
-                    weight_drift_section, bounds_section):
+                    weight_drift_section, bounds_section, ur5e_section):
         lines += section()
         print(f'{section.__name__}: done', flush=True)
     (DOCS / 'results.md').write_text('\n'.join(lines), encoding='utf-8')

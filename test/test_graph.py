@@ -176,8 +176,9 @@ def test_controller_answers_each_state_with_the_command_its_core_computes(ros, t
 
 # The voltage's bound: the controller's gains turn the round-off left in q (1e-14 rad on the single
 # link, 7e-13 rad on the arm) into volts: measured
-# 3e-12 V on the single link, 1.4e-9 V on the arm's saturated FAT loop and 9.4e-7 V on the UR5e's
-# (its q within 1e-9 rad all the same: its wrists' small inertias make the loop the most sensitive).
+# 3e-12 V on the single link, 1.4e-9 V on the arm's saturated FAT loop and 9.4e-7 V on the
+# UR5e's (its q within 1e-9 rad all the same: its wrists' small inertias make it the most
+# sensitive loop).
 @pytest.mark.parametrize(
     'params, kind, volts_tol',
     [

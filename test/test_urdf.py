@@ -257,7 +257,8 @@ def test_gravity_comes_from_the_parameter():
 def test_fjedr_experiment_runs_the_ur5e_over_the_graph_and_the_report_shows_every_joint(tmp_path):
     """Both controllers, both scenarios, through the nodes and the recorder; fjedr-report's Table 1
     has a table per joint, its CSV a row per joint, every figure a panel per joint (the lines of
-    all six), and the bag holds the URDF on /robot_description, as robot_state_publisher gives it."""
+    all six), and the bag holds the URDF on /robot_description, as robot_state_publisher gives
+    it."""
     import graph  # noqa: F401  (this test run's ROS domain)
 
     out = tmp_path / 'out'
@@ -309,3 +310,17 @@ def test_fjedr_experiment_runs_the_ur5e_over_the_graph_and_the_report_shows_ever
         described = [c for c in reader.connections if c.topic == '/robot_description']
         messages = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages(described)]
     assert [m.data for m in messages] == [(URDF / 'ur5e.urdf').read_text()]
+
+
+@pytest.mark.parametrize('case', ['joint not in it', 'inertia not positive definite'])
+def test_the_plant_node_refuses_a_bad_urdf_before_it_starts(tmp_path, case):
+    """The node, as ros2 run starts it with the parameter file beside the URDF: exit status 2, the
+    file and the joint or link named, no traceback."""
+    from graph import run_node, ros_args
+
+    text, joints, problem = BAD_URDFS[case]
+    params = _urdf_params(tmp_path, text, joints[0])
+    p = run_node('plant_simulator', ros_args(params))
+    assert p.returncode == 2, p.stderr[-2000:]
+    assert str(tmp_path / 'robot.urdf') in p.stderr and problem in p.stderr
+    assert 'Traceback' not in p.stderr

@@ -35,24 +35,24 @@ def _scalar_phi(z: np.ndarray) -> List[np.ndarray]:
     """exp(z), phi_1(z), phi_2(z), phi_3(z) of complex scalars, by their Taylor series where
     |z| < 1 (the closed forms lose digits there to cancellation)."""
     small = np.abs(z) < 1.0
-    zs = np.where(small, 0.0, z)
-    zs_safe = np.where(small, 1.0, zs)
-    e = np.exp(z)
-    closed = [
-        e,
-        (e - 1.0) / zs_safe,
-        (e - 1.0 - zs) / zs_safe**2,
-        (e - 1.0 - zs - zs**2 / 2.0) / zs_safe**3,
+    zs = np.where(small, 1.0, z)  # the closed forms, where they are used
+    e = np.exp(zs)
+    out = [
+        np.exp(z),
+        (e - 1.0) / zs,
+        (e - 1.0 - zs) / zs**2,
+        (e - 1.0 - zs - zs**2 / 2.0) / zs**3,
     ]
-    out = []
-    for k in range(4):
-        # phi_k(z) = sum_j z^j / (j + k)!: 22 terms reach double precision for |z| < 1
-        series = np.zeros_like(z)
-        term = np.full_like(z, 1.0 / math.factorial(k))
-        for j in range(22):
-            series = series + term
-            term = term * z / (j + k + 1)
-        out.append(np.where(small, series, closed[k]))
+    if small.any():
+        zk = z[small]
+        for k in range(4):
+            # phi_k(z) = sum_j z^j / (j + k)!: 22 terms reach double precision for |z| < 1
+            series = np.zeros_like(zk)
+            term = np.full_like(zk, 1.0 / math.factorial(k))
+            for j in range(22):
+                series = series + term
+                term = term * zk / (j + k + 1)
+            out[k][small] = series
     return out
 
 

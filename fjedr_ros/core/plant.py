@@ -80,6 +80,15 @@ class FJEDRPlant:
         self.low_rank = bool(low_rank)  # False: the general path, for a test to compare
         self._steppers: Dict[Any, Any] = {}
         self.refreshes = 0  # how many times the integrator was made (for the benchmarks)
+        j, coil = motors.rotor_inertia, motors.inductance
+        self._per_rotor_and_coil = (
+            motors.torque_constant / j,
+            motors.rotor_damping / j,
+            motors.gear_ratio / j,
+            1.0 / coil,
+            motors.resistance / coil,
+            motors.back_emf_constant / coil,
+        )
 
     # -- the model ---------------------------------------------------------------------------
     def split(self, x: Vector) -> FloatArray:
@@ -96,10 +105,10 @@ class FJEDRPlant:
         q, qd, th, thd, ia = self.split(x)
         coupling = m.stiffness * (m.gear_ratio * th - q)
         qdd = self.robot.accelerations(q, qd, coupling - self.link_friction * qd)
-        thdd = (
-            m.torque_constant * ia - m.rotor_damping * thd - m.gear_ratio * coupling
-        ) / m.rotor_inertia
-        iad = (net_voltage - m.resistance * ia - m.back_emf_constant * thd) / m.inductance
+        # eq. (2) and (3) divided through by J and L, with the quotients made once (__init__)
+        km_j, b_j, r_j, inv_l, r_l, kb_l = self._per_rotor_and_coil
+        thdd = km_j * ia - b_j * thd - r_j * coupling
+        iad = np.asarray(net_voltage) * inv_l - r_l * ia - kb_l * thd
         return np.concatenate([qd, qdd, thd, thdd, iad])
 
     def linear_part(self, q: Vector) -> FloatArray:
@@ -220,8 +229,9 @@ class FJEDRPlant:
 
         D(q) changes with the configuration: A is frozen at D(q) of the start of a control period
         and made again only once an entry D_ij has moved from the D it was made for by more than
-        sqrt(D_ii D_jj) times STIFFNESS_LEFT / (max(K / D_ii) (h / substeps)^2) (at most 10 %). N = rhs - A x is exact for any A, so
-        a slightly stale A only leaves a small stiff remainder to the explicit stages. Making the
+        sqrt(D_ii D_jj) times STIFFNESS_LEFT / (max(K / D_ii) (h / substeps)^2) (at most 10 %).
+        N = rhs - A x is exact for any A, so a slightly stale A only leaves a small stiff
+        remainder to the explicit stages. Making the
         coefficients takes one eigendecomposition of the 5n x 5n A (integration.py)."""
         if self.robot.constant_inertia and h in self._steppers:
             return self._steppers[h][:2]

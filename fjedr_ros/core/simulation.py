@@ -164,9 +164,13 @@ def effective_window(window: Tuple[float, float], duration: float) -> Tuple[floa
 
 
 def run_experiment(
-    config: ExperimentConfig, controller_kind: str, duration: float
+    config: ExperimentConfig,
+    controller_kind: str,
+    duration: float,
+    plant: Optional[FJEDRPlant] = None,
 ) -> Tuple[SimulationResult, Indexes, Tuple[float, float]]:
-    """One run from validated parameters; returns (result, indexes, window used)."""
+    """One run from validated parameters; returns (result, indexes, window used). `plant`: another
+    integration of the same plant (a benchmark's reference), instead of the one built from them."""
     plant_p = config.nodes[PLANT_NODE]
     trajectory = build_trajectory(config.nodes[TRAJECTORY_NODE])
     controller = build_controller(
@@ -174,7 +178,7 @@ def run_experiment(
     )
     h = plant_p['sample_period']
     result = simulate(
-        build_plant(plant_p),
+        plant or build_plant(plant_p),
         controller,
         trajectory,
         build_sensor(plant_p),

@@ -1,12 +1,11 @@
 """BLAS on one thread for the plant's matrices.
 
 An arm's plant multiplies and decomposes 5n x 5n matrices (n joints) every step: too small for
-BLAS threads to pay, and on a busy machine a thread that waits for a core costs milliseconds (a
-12-joint step took 19 ms with OpenBLAS's threads beside a test run, 5 ms with one). threadpoolctl
-sets the limit for the libraries numpy and scipy have loaded.
+BLAS threads to pay, and on a busy machine a thread that waits for a core stalls the step.
+threadpoolctl sets the limit for the libraries numpy and scipy have loaded.
 """
 
-from threadpoolctl import threadpool_limits
+from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
 
 def one_blas_thread() -> threadpool_limits:

@@ -51,7 +51,7 @@ class PlantSimulator(ActuatorNode):
         self.x, _ = self.plant.rest_state(np.asarray(p['initial.positions'], dtype=float),
                                           hold_current=p['initial.hold_current'])
         self.pub_truth = self.create_publisher(JointState, common.GROUND_TRUTH, common.DURABLE_QOS)
-        if p['robot.model'] == 'urdf':  # for RViz or Foxglove to draw the arm from the joint states
+        if p['robot.model'] == 'urdf':  # for RViz or Foxglove to draw the arm from joint states
             self.pub_description = self.create_publisher(String, ROBOT_DESCRIPTION,
                                                          common.DESCRIPTION_QOS)
             self.pub_description.publish(String(data=self.plant.robot.urdf))

@@ -320,7 +320,27 @@ def test_the_plant_node_refuses_a_bad_urdf_before_it_starts(tmp_path, case):
 
     text, joints, problem = BAD_URDFS[case]
     params = _urdf_params(tmp_path, text, joints[0])
-    p = run_node('plant_simulator', ros_args(params))
+    other = tmp_path / 'elsewhere'
+    other.mkdir()
+    (other / 'more.yaml').write_text('plant_simulator:\n  ros__parameters:\n    duration: 1.0\n')
+    # two files: the URDF is read from beside the one that names it
+    p = run_node('plant_simulator', ros_args(params, other / 'more.yaml'))
     assert p.returncode == 2, p.stderr[-2000:]
     assert str(tmp_path / 'robot.urdf') in p.stderr and problem in p.stderr
     assert 'Traceback' not in p.stderr
+
+
+def test_gravity_defaults_to_minus_z_and_an_absolute_path_serves(tmp_path):
+    """robot.gravity left out is [0, 0, -9.81] m/s^2; robot.urdf may be absolute."""
+    params = tmp_path / 'arm.yaml'
+    text = TWO_LINK.read_text()
+    start, end = text.index('    robot:\n'), text.index('    link_friction:')
+    params.write_text(
+        text[:start]
+        + f'    robot:\n      model: urdf\n      urdf: {URDF / "two_link.urdf"}\n'
+        + text[end:]
+    )
+    plant = ExperimentConfig.from_files([params]).nodes[PLANT_NODE]
+    assert plant['robot.gravity'] == [0.0, 0.0, -9.81]
+    arm = PlanarArm([0.5, 0.4], [1.5, 0.8], [0.25, 0.2], [0.031, 0.011])
+    np.testing.assert_allclose(build_robot(plant).gravity([0.4, 0.2]), arm.gravity([0.4, 0.2]))

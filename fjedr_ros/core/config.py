@@ -150,6 +150,7 @@ PLANT_PARAMS = (
         units='m/s^2',
         validation=Validation(ge=-1.0e3, le=1.0e3, length='3'),
         only_for=_URDF,
+        default=[0.0, 0.0, -9.81],
     ),
     _nonnegative('link_friction', 'Link viscous friction', 'N*m*s/rad', le=1.0e4),
     _positive('motor.stiffness', 'Joint coupling stiffness K', 'N*m/rad', le=1.0e7),

@@ -35,7 +35,7 @@ class DriveFamily:
     torque_constant: float = 0.1  # Km = Kb, N*m/A = V*s/rad
     electrical_time: float = 1.0e-3  # L / R, s
     rotor_damping: float = 2.0e-5  # B, N*m*s/rad
-    coupling_frequency: float = 30.0  # Hz: sqrt(K / max D_ii) = 2 pi f
+    coupling_frequency: float = 60.0  # Hz: sqrt(K / max D_ii) = 2 pi f
 
 
 def size_drives(

@@ -31,6 +31,9 @@ def phi_functions(a: FloatArray, h: float, order: int = 3) -> List[FloatArray]:
 EIGENVECTOR_CONDITION_LIMIT = 1e6
 
 
+_PHI3_SERIES = [1.0 / math.factorial(j + 3) for j in range(22)]
+
+
 def _scalar_phi(z: np.ndarray) -> List[np.ndarray]:
     """exp(z), phi_1(z), phi_2(z), phi_3(z) of complex scalars, by their Taylor series where
     |z| < 1 (the closed forms lose digits there to cancellation)."""
@@ -45,14 +48,14 @@ def _scalar_phi(z: np.ndarray) -> List[np.ndarray]:
     ]
     if small.any():
         zk = z[small]
-        for k in range(4):
-            # phi_k(z) = sum_j z^j / (j + k)!: 22 terms reach double precision for |z| < 1
-            series = np.zeros_like(zk)
-            term = np.full_like(zk, 1.0 / math.factorial(k))
-            for j in range(22):
-                series = series + term
-                term = term * zk / (j + k + 1)
-            out[k][small] = series
+        # phi_3(z) = sum_j z^j / (j + 3)! by Horner (22 terms: double precision for |z| < 1), then
+        # phi_k(z) = z phi_(k+1)(z) + 1/k! down to phi_0 = exp
+        phi = np.full_like(zk, _PHI3_SERIES[-1])
+        for c in _PHI3_SERIES[-2::-1]:
+            phi = phi * zk + c
+        for k in (3, 2, 1, 0):
+            out[k][small] = phi
+            phi = phi * zk + 1.0 / math.factorial(k - 1) if k else phi
     return out
 
 
@@ -64,9 +67,13 @@ def eigen_coefficients(a: FloatArray, h: float) -> Optional[List[FloatArray]]:
     eigendecomposition of the m x m matrix instead of an exponential of a 4m x 4m one, which is
     what makes remaking an arm's integrator, as D(q) changes, cheap enough for six joints."""
     lam, v = np.linalg.eig(a)
-    if np.linalg.cond(v) > EIGENVECTOR_CONDITION_LIMIT:
+    try:
+        v_inv = np.linalg.inv(v)
+    except np.linalg.LinAlgError:
         return None
-    v_inv = np.linalg.inv(v)
+    # the 1-norm condition number: no SVD beside the eigendecomposition
+    if np.abs(v).sum(axis=0).max() * np.abs(v_inv).sum(axis=0).max() > EIGENVECTOR_CONDITION_LIMIT:
+        return None
     e_half, p1_half, _, _ = _scalar_phi(lam * (h / 2))
     e_full, p1, p2, p3 = _scalar_phi(lam * h)
     weights = [

@@ -63,6 +63,8 @@ class Param:
     # zero_means_never, 0 is the loosest value of all (a timeout that never fires)
     tighten_only: bool = False
     zero_means_never: bool = False
+    # the value where no file gives one (None: the parameter must be given)
+    default: Any = None
 
     # what the checks and the ROS descriptors read
     @property
@@ -295,7 +297,9 @@ def validate_section(
         checked[name] = check_value(spec, value, n, f'{node}.{name}', where)
     for spec in specs:
         applies = not spec.only_for or values.get(spec.only_for[0]) == spec.only_for[1]
-        if applies and spec.name not in checked:
+        if applies and spec.name not in checked and spec.default is not None:
+            checked[spec.name] = spec.default
+        elif applies and spec.name not in checked:
             file_list = sorted(set(sources.values())) or ['(no file)']
             raise ParameterError(f'{node}.{spec.name}', 'is missing', ', '.join(file_list))
     return checked

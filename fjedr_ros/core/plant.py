@@ -80,6 +80,7 @@ class FJEDRPlant:
         self.low_rank = bool(low_rank)  # False: the general path, for a test to compare
         self._steppers: Dict[Any, Any] = {}
         self.refreshes = 0  # how many times the integrator was made (for the benchmarks)
+        self._motor_side: Optional[FloatArray] = None  # linear_part's rows without D(q)
         j, coil = motors.rotor_inertia, motors.inductance
         self._per_rotor_and_coil = (
             motors.torque_constant / j,
@@ -111,35 +112,30 @@ class FJEDRPlant:
         iad = np.asarray(net_voltage) * inv_l - r_l * ia - kb_l * thd
         return np.concatenate([qd, qdd, thd, thdd, iad])
 
-    def linear_part(self, q: Vector) -> FloatArray:
-        """The Jacobian of rhs without gravity and Coriolis, with D frozen at D(q)."""
+    def linear_part(self, q: Vector, inertia: Optional[FloatArray] = None) -> FloatArray:
+        """The Jacobian of rhs without gravity and Coriolis, with D frozen at D(q) (`inertia`: D(q)
+        when the caller has it)."""
         m, n = self.motors, self.n
-        d_inv = np.linalg.inv(self.robot.inertia(q))
-        k, r = np.diag(m.stiffness), np.diag(m.gear_ratio)
-        eye, zero = np.eye(n), np.zeros((n, n))
-        j_inv = np.diag(1.0 / m.rotor_inertia)
-        l_inv = np.diag(1.0 / m.inductance)
-        return np.block(
-            [
-                [zero, eye, zero, zero, zero],
-                [-d_inv @ k, -d_inv @ np.diag(self.link_friction), d_inv @ k @ r, zero, zero],
-                [zero, zero, zero, eye, zero],
-                [
-                    j_inv @ r @ k,
-                    zero,
-                    -j_inv @ r @ r @ k,
-                    -j_inv @ np.diag(m.rotor_damping),
-                    j_inv @ np.diag(m.torque_constant),
-                ],
-                [
-                    zero,
-                    zero,
-                    zero,
-                    -l_inv @ np.diag(m.back_emf_constant),
-                    -l_inv @ np.diag(m.resistance),
-                ],
-            ]
-        )
+        if self._motor_side is None:  # the rows that do not depend on q, made once
+            a = np.zeros((5 * n, 5 * n))
+            k, r = m.stiffness, m.gear_ratio
+            a[:n, n : 2 * n] = np.eye(n)
+            a[2 * n : 3 * n, 3 * n : 4 * n] = np.eye(n)
+            rows = slice(3 * n, 4 * n)
+            a[rows, :n] = np.diag(r * k / m.rotor_inertia)
+            a[rows, 2 * n : 3 * n] = np.diag(-r * r * k / m.rotor_inertia)
+            a[rows, 3 * n : 4 * n] = np.diag(-m.rotor_damping / m.rotor_inertia)
+            a[rows, 4 * n :] = np.diag(m.torque_constant / m.rotor_inertia)
+            a[4 * n :, 3 * n : 4 * n] = np.diag(-m.back_emf_constant / m.inductance)
+            a[4 * n :, 4 * n :] = np.diag(-m.resistance / m.inductance)
+            self._motor_side = a
+        a = self._motor_side.copy()
+        d_inv = np.linalg.inv(self.robot.inertia(q) if inertia is None else inertia)
+        # D^-1 times a diagonal matrix: its columns scaled
+        a[n : 2 * n, :n] = -d_inv * m.stiffness
+        a[n : 2 * n, n : 2 * n] = -d_inv * self.link_friction
+        a[n : 2 * n, 2 * n : 3 * n] = d_inv * (m.stiffness * m.gear_ratio)
+        return a
 
     # -- actuator and time stepping ----------------------------------------------------------
     def actuate(self, t: float, u: Vector) -> FloatArray:
@@ -240,7 +236,7 @@ class FJEDRPlant:
         made = self._steppers.get(h)
         if made is not None and (np.abs(d - made[2]) <= made[3]).all():
             return made[:2]
-        a = self.linear_part(q)
+        a = self.linear_part(q, d)
         # each entry D_ij against sqrt(D_ii D_jj), so that a wrist's small inertias count as much
         # as a shoulder's large ones; the stiffer the springs for the step, the smaller the change
         diagonal = np.diag(d)

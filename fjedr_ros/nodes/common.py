@@ -94,7 +94,10 @@ def load_parameters(node, node_name, dynamic=(), on_change=None):
             raise ParameterError(f'{node_name}.{name}',
                                  'is an empty list; give at least one value',
                                  file_sources.get(name))
-    values = validate_node(node_name, overrides, {k: source for k in overrides})
+    # each value's own file where a file gave it (a relative robot.urdf is read from beside it)
+    sources = {k: file_sources[k] if k in file_sources and in_files.get(k) == v else source
+               for k, v in overrides.items()}
+    values = validate_node(node_name, overrides, sources)
     specs = {spec.name: spec for spec in node_specs(node_name, values)}
     n = len(values.get('joint_names') or ())
     for spec in specs.values():

@@ -5,7 +5,8 @@ core's accuracy against a reference solution.
 
 The robots: the paper's single link (analytic, and from its URDF), the 2-link arm, the UR5e
 (params/ur5e.yaml) and a twelve-joint spatial chain whose URDF this script writes (chain_urdf),
-each joint with a drive by the rule of fjedr_ros/core/drive_sizing.py. Per robot, side by side in
+each joint with a drive by the rule of fjedr_ros/core/drive_sizing.py (and the chain once more with
+its springs at 30 Hz, where the rule fails). Per robot, side by side in
 one run: the FAT closed loop on the core over the 30 s experiment (cost per step, and simulated
 seconds per wall second), the largest difference of q from the same closed loop on scipy's LSODA
 at rtol 1e-10 (each period's voltage held), and the lock-step graph's cost per step.
@@ -28,7 +29,7 @@ import yaml
 
 from fjedr_ros.core.builders import build_plant
 from fjedr_ros.core.config import PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
-from fjedr_ros.core.drive_sizing import drives_for
+from fjedr_ros.core.drive_sizing import DriveFamily, drives_for
 from fjedr_ros.core.integration import zero_order_hold_reference
 from fjedr_ros.core.plant import MOTOR_FIELDS, FJEDRPlant
 from fjedr_ros.core.simulation import run_experiment
@@ -71,10 +72,11 @@ def chain_urdf(n):
     return '\n'.join(parts + ['</robot>', ''])
 
 
-def chain_params(n, folder):
+def chain_params(n, folder, family=DriveFamily()):
     """params for the chain: the UR5e file's controllers resized to n joints, the reference of
     eq. (60) on every joint about a bent pose, and the drives by the rule."""
-    urdf = Path(folder) / f'chain_{n}.urdf'
+    tag = f'{n}_{family.coupling_frequency:g}'
+    urdf = Path(folder) / f'chain_{tag}.urdf'
     urdf.write_text(chain_urdf(n))
     doc = yaml.safe_load((PARAMS / 'ur5e.yaml').read_text())
     names = [f'j{i + 1}' for i in range(n)]
@@ -107,36 +109,24 @@ def chain_params(n, folder):
             'step_time': 0.0,
         }
     doc['trajectory_generator']['ros__parameters'] = traj
-    path = Path(folder) / f'chain_{n}.yaml'
+    path = Path(folder) / f'chain_{tag}.yaml'
     path.write_text(yaml.safe_dump(doc, default_flow_style=None))
     config = ExperimentConfig.from_files([path])
-    drives = drives_for(config.nodes[PLANT_NODE], config.nodes[TRAJECTORY_NODE])
+    drives = drives_for(config.nodes[PLANT_NODE], config.nodes[TRAJECTORY_NODE], family)
     plant['motor'] = {k: [float(x) for x in drives[k]] for k in MOTOR_FIELDS}
     path.write_text(yaml.safe_dump(doc, default_flow_style=None))
     return path
 
 
-def urdf_single_link(folder):
-    """The paper's single link with its robot from urdf/single_link.urdf."""
-    doc = yaml.safe_load((PARAMS / 'single_link.yaml').read_text())
+def with_urdf_robot(params, urdf, folder):
+    """A shipped parameter file with its robot read from its URDF in urdf/ (the same robot)."""
+    doc = yaml.safe_load((PARAMS / params).read_text())
     doc['plant_simulator']['ros__parameters']['robot'] = {
         'model': 'urdf',
-        'urdf': str(REPO / 'urdf' / 'single_link.urdf'),
+        'urdf': str(REPO / 'urdf' / urdf),
         'gravity': [0.0, 0.0, -9.81],
     }
-    path = Path(folder) / 'single_link_urdf.yaml'
-    path.write_text(yaml.safe_dump(doc, default_flow_style=None))
-    return path
-
-
-def two_link_urdf(folder):
-    doc = yaml.safe_load((PARAMS / 'two_link.yaml').read_text())
-    doc['plant_simulator']['ros__parameters']['robot'] = {
-        'model': 'urdf',
-        'urdf': str(REPO / 'urdf' / 'two_link.urdf'),
-        'gravity': [0.0, 0.0, -9.81],
-    }
-    path = Path(folder) / 'two_link_urdf.yaml'
+    path = Path(folder) / f'{Path(params).stem}_urdf.yaml'
     path.write_text(yaml.safe_dump(doc, default_flow_style=None))
     return path
 
@@ -206,10 +196,15 @@ def main():
     folder = Path(tempfile.mkdtemp(prefix='fjedr-scaling-'))
     robots = [
         ('single link (analytic)', 1, PARAMS / 'single_link.yaml'),
-        ('single link (URDF)', 1, urdf_single_link(folder)),
-        ('2-link arm (URDF)', 2, two_link_urdf(folder)),
+        ('single link (URDF)', 1, with_urdf_robot('single_link.yaml', 'single_link.urdf', folder)),
+        ('2-link arm (URDF)', 2, with_urdf_robot('two_link.yaml', 'two_link.urdf', folder)),
         ('UR5e (URDF)', 6, PARAMS / 'ur5e.yaml'),
         ('12-joint chain (URDF, generated)', 12, chain_params(12, folder)),
+        (
+            '12-joint chain, its springs at 30 Hz',
+            12,
+            chain_params(12, folder, DriveFamily(coupling_frequency=30.0)),
+        ),
     ]
     machine = (
         f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}'
@@ -234,7 +229,7 @@ def main():
         '| ' + ' | '.join(columns) + ' |',
         '|---|' + '---:|' * (len(columns) - 1),
     ]
-    for label, n, path in robots:
+    for row, (label, n, path) in enumerate(robots):
         config = ExperimentConfig.from_files([path])
         per_step, result = core_cost(config, args.seconds)
         closed = reference_run(config, args.seconds)
@@ -250,7 +245,9 @@ def main():
         for k, u in enumerate(result.u[:-1]):
             x = replay.advance(k * H, x, u, H)
         remade = replay.refreshes / (len(result.u) - 1)
-        graph = graph_cost(path, args.seconds, folder, label.split()[0] + str(n))
+        # the 30 Hz chain's commands pass command_limit: the plant rejects them (never applied)
+        # and the lock-step graph stops, as it must
+        graph = None if '30 Hz' in label else graph_cost(path, args.seconds, folder, f'run{row}')
         worst = max(
             result.indexes(config.nodes[PLANT_NODE]['u_max'], H, (15.0, 30.0))['max_abs_e']
         )
@@ -262,8 +259,8 @@ def main():
             f'{gap:.1e}',
             f'{open_gap:.1e}',
             f'{remade:.2f}',
-            f'{graph * 1e6:.0f}',
-            f'{H / graph:.1f}',
+            '—' if graph is None else f'{graph * 1e6:.0f}',
+            '—' if graph is None else f'{H / graph:.1f}',
             f'{worst:.3g}',
             f'{np.abs(result.u).max():.0f}',
         ]
@@ -271,10 +268,12 @@ def main():
         print(lines[-1], flush=True)
     lines += [
         '',
-        "Where the FAT does not track (the chain's distal joints: a large max |e| and commands "
-        'far beyond u_max, chattering against the limits), the drive rule that serves the UR5e does '
-        'not serve that robot, and its closed loop amplifies any difference; the open-loop column '
-        "is then the integrator's own accuracy.",
+        'The last row is the same chain with its springs at 30 Hz instead of the rule\'s 60 Hz: '
+        'inside the 100 Hz loop\'s band, where the FAT does not track its distal joints (a large '
+        'max |e|, commands far beyond u_max, chattering against the limits) and its closed loop '
+        "amplifies any difference; the open-loop column is then the integrator's own accuracy. "
+        'Its commands pass the plant node\'s command_limit (1000 V): the node rejects them, never '
+        'applying one, and the lock-step graph stops, so it has no graph figures.',
         '',
         'The reference integrates the plant with LSODA (rtol 1e-10, atol 1e-12) from sample to '
         "sample, each period with its voltage held, in the same closed loop: the FAT sees the "

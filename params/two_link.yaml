@@ -26,7 +26,7 @@ plant_simulator:
       resistance: [2.0, 2.0]
       inductance: [0.002, 0.002]
     u_max: 12.0
-    integration_substeps: 2        # D(q) changes within a period: 2 steps keep the error < 1e-7 rad
+    integration_substeps: 2        # within 1e-6 rad of LSODA over 3 s of sine voltages (test_plant.py)
     initial:
       positions: [0.8, 0.4]
       hold_current: false

@@ -88,11 +88,14 @@ def reference_samples(trajectory: Trajectory, h: float) -> FloatArray:
     return trajectory.sample(np.arange(0.0, period, h))[0]
 
 
-def drives_for(plant: Values, trajectory: Values) -> Dict[str, FloatArray]:
+def drives_for(
+    plant: Values, trajectory: Values, family: DriveFamily = DriveFamily()
+) -> Dict[str, FloatArray]:
     """size_drives for a parameter file's robot over its reference (its plant and trajectory
     sections)."""
     return size_drives(
         build_robot(plant),
         reference_samples(build_trajectory(trajectory), plant['sample_period']),
         plant['u_max'],
+        family,
     )

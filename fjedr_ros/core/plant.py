@@ -290,21 +290,37 @@ class FJEDRPlant:
         """advance() over a piece of time that holds no breakpoint."""
         return self._integrate(t, x, self.net_armature_voltage(t, u), h)
 
+    def _nonlinear_part(self, a: FloatArray, net: NetVoltage):
+        """N(tau, y) = rhs - A y for the A of linear_part: only the link's accelerations are
+        nonlinear (gravity, Coriolis, D(q) away from the D that A was made at); the other rows of
+        rhs are A's own, so that their N is the armature's input alone, net / L. The same as
+        rhs_net(y, net) - a @ y, in a fraction of its operations (an arm's step is mostly these)."""
+        n, m = self.n, self.motors
+        link = a[n : 2 * n]
+        accelerations = self.robot.accelerations
+        k, r, friction, inv_l = m.stiffness, m.gear_ratio, self.link_friction, 1.0 / m.inductance
+
+        def forcing(voltage):
+            out = np.zeros(5 * n)
+            out[4 * n :] = voltage * inv_l
+            return out
+
+        constant = None if callable(net) else forcing(net)
+
+        def nonlinear(tau, y):
+            q, qd, th = y[:n], y[n : 2 * n], y[2 * n : 3 * n]
+            out = forcing(net(tau)) if constant is None else constant.copy()
+            out[n : 2 * n] = accelerations(q, qd, k * (r * th - q) - friction * qd) - link.dot(y)
+            return out
+
+        return nonlinear
+
     def _integrate(self, t: float, x: FloatArray, net: NetVoltage, h: float) -> FloatArray:
         """x after h for the net armature voltage `net` (constant, or a function of time)."""
         if self.robot.constant_inertia and self.low_rank:
             return self._advance_low_rank(t, x, net, h)
         stepper, a = self._stepper(x, h)
-        rhs_net = self.rhs_net
-        if callable(net):
-
-            def nonlinear(tau, y):
-                return rhs_net(y, net(tau)) - a @ y
-        else:
-
-            def nonlinear(tau, y):
-                return rhs_net(y, net) - a @ y
-
+        nonlinear = self._nonlinear_part(a, net)
         hs = h / self.substeps
         for i in range(self.substeps):
             x = stepper.step(t + i * hs, x, nonlinear)

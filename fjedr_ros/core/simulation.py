@@ -9,6 +9,7 @@ sequence over topics in lock-step mode.
 import os
 from dataclasses import dataclass
 
+from contextlib import nullcontext
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
@@ -122,7 +123,9 @@ def simulate(
     controller.reset()
     q_d, qd_d, qdd_d = trajectory.sample(t)
     us, vs, estimates, es, edots = (rec[k] for k in ('u', 'v', 'estimate', 'e', 'edot'))
-    with one_blas_thread():
+    # an arm's 5n x 5n matrices on one BLAS thread (threads.py); the single link's are 5 x 5,
+    # below any BLAS threading, and it is spared threadpoolctl's look at the loaded libraries
+    with nullcontext() if plant.robot.constant_inertia else one_blas_thread():
         _run_loop(
             plant,
             controller,

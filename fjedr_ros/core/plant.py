@@ -11,7 +11,7 @@ import math
 from bisect import bisect_right
 from dataclasses import dataclass, fields
 
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -290,28 +290,39 @@ class FJEDRPlant:
         """advance() over a piece of time that holds no breakpoint."""
         return self._integrate(t, x, self.net_armature_voltage(t, u), h)
 
-    def _nonlinear_part(self, a: FloatArray, net: NetVoltage):
+    def _nonlinear_part(
+        self, a: FloatArray, net: NetVoltage
+    ) -> Callable[[float, FloatArray], FloatArray]:
         """N(tau, y) = rhs - A y for the A of linear_part: only the link's accelerations are
         nonlinear (gravity, Coriolis, D(q) away from the D that A was made at); the other rows of
         rhs are A's own, so that their N is the armature's input alone, net / L. The same as
-        rhs_net(y, net) - a @ y, in a fraction of its operations (an arm's step is mostly these)."""
+        rhs_net(y, net) - a @ y, in a fraction of its operations (an arm's step is mostly
+        these)."""
         n, m = self.n, self.motors
         link = a[n : 2 * n]
         accelerations = self.robot.accelerations
         k, r, friction, inv_l = m.stiffness, m.gear_ratio, self.link_friction, 1.0 / m.inductance
 
-        def forcing(voltage):
+        def forcing(voltage: FloatArray) -> FloatArray:
             out = np.zeros(5 * n)
             out[4 * n :] = voltage * inv_l
             return out
 
-        constant = None if callable(net) else forcing(net)
-
-        def nonlinear(tau, y):
+        def with_link_rows(out: FloatArray, y: FloatArray) -> FloatArray:
             q, qd, th = y[:n], y[n : 2 * n], y[2 * n : 3 * n]
-            out = forcing(net(tau)) if constant is None else constant.copy()
             out[n : 2 * n] = accelerations(q, qd, k * (r * th - q) - friction * qd) - link.dot(y)
             return out
+
+        if callable(net):
+            voltage_of_time = net
+
+            def nonlinear(tau: float, y: FloatArray) -> FloatArray:
+                return with_link_rows(forcing(voltage_of_time(tau)), y)
+        else:
+            constant = forcing(net)
+
+            def nonlinear(tau: float, y: FloatArray) -> FloatArray:
+                return with_link_rows(constant.copy(), y)
 
         return nonlinear
 

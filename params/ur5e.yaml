@@ -26,6 +26,7 @@ plant_simulator:
       inductance: [0.000435954, 0.000271975, 0.000339298, 0.00203107, 0.00801137, 0.954683]
     u_max: 12.0
     integration_substeps: 8        # within 1e-6 rad of a reference, and the fastest so (docs/scaling.md)
+    integration_refresh: 0.01      # looser than the default 0.001; scaling.md gives its accuracy
     initial:
       positions: [0.0, -1.2, 1.2, -1.57, -1.57, 0.0]
       hold_current: false

@@ -168,14 +168,14 @@ def test_the_low_rank_integrator_is_the_general_one_for_a_constant_inertia(singl
 
 
 def test_an_arms_integrator_is_made_again_only_when_its_inertia_has_moved(two_link_config):
-    """The two-link arm over 3 s of sine voltages: with STIFFNESS_LEFT the coefficients are made
-    in fewer than a third of the periods (its light elbow on a stiff spring sets the pace), and
-    the motion stays within 1e-6 rad of LSODA and of the arm integrated with coefficients made
-    every period (STIFFNESS_LEFT 0)."""
+    """The two-link arm over 3 s of sine voltages: with integration_refresh 0.01 (the UR5e's) the
+    coefficients are made in fewer than a third of the periods (its light elbow on a stiff spring
+    sets the pace), and the motion stays within 1e-6 rad of LSODA and of the arm integrated with
+    coefficients made every period (integration_refresh 0)."""
     t = np.arange(300) * H
     fresh = plant_from(two_link_config)
-    fresh.STIFFNESS_LEFT = 0.0
-    frozen = plant_from(two_link_config)
+    fresh.stiffness_left = 0.0
+    frozen = plant_from(two_link_config, integration_refresh=0.01)
     x0, v_hold = frozen.rest_state(np.array([0.8, 0.4]))
     voltages = v_hold + np.stack([3 * np.sin(2 * t), -2 * np.cos(3 * t)], axis=1)
     every_period = core_replay(fresh, x0, voltages, H)

@@ -59,6 +59,7 @@ def build_plant(p: Values) -> FJEDRPlant:
         armature_disturbance=build_disturbance(p, 'armature'),
         command_disturbance=build_disturbance(p, 'command'),
         substeps=p['integration_substeps'],
+        stiffness_left=p['integration_refresh'],
     )
 
 

@@ -175,6 +175,15 @@ PLANT_PARAMS = (
         validation=Validation(ge=1, le=1000),
     ),
     Param(
+        'integration_refresh',
+        'double',
+        "An arm's integrator is made again once D(q) has moved so far that the spring stiffness "
+        'left to its explicit stages, (change of D / D) * max(K / D_ii) * (h / substeps)^2, '
+        'passes this (smaller: more accurate, slower)',
+        validation=Validation(gt=0.0, le=1.0),
+        default=0.001,
+    ),
+    Param(
         'initial.positions',
         'double[]',
         'Initial joint positions (at rest, coupling holding gravity)',

@@ -45,9 +45,6 @@ MOTOR_FIELDS = tuple(f.name for f in fields(MotorParameters))
 class FJEDRPlant:
     """Link, motor and armature dynamics with a saturating voltage actuator."""
 
-    # How much of the spring's stiffness an arm's integrator may leave to its explicit stages when
-    # D(q) has moved since it was made: (relative change of D) * max(K / D_ii) * (h / substeps)^2
-    STIFFNESS_LEFT = 0.01
 
     def __init__(
         self,
@@ -59,6 +56,7 @@ class FJEDRPlant:
         command_disturbance: Disturbance = NO_DISTURBANCE,
         substeps: int = 1,
         low_rank: bool = True,
+        stiffness_left: float = 0.001,
     ) -> None:
         self.robot = robot
         self.n = robot.n
@@ -78,6 +76,9 @@ class FJEDRPlant:
         ] = {}  # for a piecewise-constant phi: (command, armature) phi, None if 0
         self.substeps = int(substeps)
         self.low_rank = bool(low_rank)  # False: the general path, for a test to compare
+        # how much of the springs' stiffness an arm's integrator may leave to its explicit stages
+        # once D(q) has moved: (relative change of D) * max(K / D_ii) * (h / substeps)^2
+        self.stiffness_left = float(stiffness_left)
         self._steppers: Dict[Any, Any] = {}
         self.refreshes = 0  # how many times the integrator was made (for the benchmarks)
         self._motor_side: Optional[FloatArray] = None  # linear_part's rows without D(q)
@@ -225,10 +226,10 @@ class FJEDRPlant:
 
         D(q) changes with the configuration: A is frozen at D(q) of the start of a control period
         and made again only once an entry D_ij has moved from the D it was made for by more than
-        sqrt(D_ii D_jj) times STIFFNESS_LEFT / (max(K / D_ii) (h / substeps)^2) (at most 10 %).
+        sqrt(D_ii D_jj) times stiffness_left / (max(K / D_ii) (h / substeps)^2) (at most 10 %).
         N = rhs - A x is exact for any A, so a slightly stale A only leaves a small stiff
-        remainder to the explicit stages. Making the
-        coefficients takes one eigendecomposition of the 5n x 5n A (integration.py)."""
+        remainder to the explicit stages. Making the coefficients takes one eigendecomposition of
+        the 5n x 5n A (integration.py)."""
         if self.robot.constant_inertia and h in self._steppers:
             return self._steppers[h][:2]
         q = self.split(x)[0]
@@ -242,7 +243,7 @@ class FJEDRPlant:
         diagonal = np.diag(d)
         hs = h / self.substeps
         stiffness = float(np.max(self.motors.stiffness / diagonal)) * hs * hs
-        allowed = min(self.STIFFNESS_LEFT / stiffness, 0.1) * np.sqrt(np.outer(diagonal, diagonal))
+        allowed = min(self.stiffness_left / stiffness, 0.1) * np.sqrt(np.outer(diagonal, diagonal))
         made = (ETDRK4(a, hs), a, d, allowed)
         self._steppers[h] = made
         self.refreshes += 1

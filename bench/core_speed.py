@@ -69,14 +69,14 @@ def main():
             out.append(x)
         return np.array(out)
     core_wall, core_x = best_of(args.repeat, core)
-    plant.low_rank = False           # the general path: ETDRK4 on rhs - A x, as for an arm
+    plant.low_rank = False           # the general path: ETDRK4 with N = rhs - A x, as for an arm
     general_wall, general_x = best_of(args.repeat, core)
     plant.low_rank = True
     reference = lsoda(plant, x0, voltages, 1e-11, 1e-13)
     core_err = np.max(np.abs(core_x[:, 0] - reference[:, 0]))
     say(f'plant alone (the amplifier\'s limiter included), exponential integrator: {core_wall:.3f} s = {DURATION / core_wall:.0f}x real time, '
           f'max error {core_err:.1e} rad')
-    say(f'plant alone, the same integrator on the general path (rhs - A x every stage): {general_wall:.3f} s = '
+    say(f'plant alone, the same integrator on the general path (N = rhs - A x every stage): {general_wall:.3f} s = '
         f'{DURATION / general_wall:.0f}x real time; the low-rank path is {general_wall / core_wall:.1f}x faster '
         f'and differs from it by {np.max(np.abs(general_x - core_x)):.1e}')
     for rtol in (1e-6, 1e-8):

@@ -72,14 +72,21 @@ def test_the_two_link_urdf_is_the_analytic_planar_arm():
 
 
 def test_joint_names_set_the_order_whatever_the_urdfs():
-    forward = urdf_robot('two_link.urdf', ['shoulder', 'elbow'])
+    """joint_names in the URDF's reverse order: the analytic arm's D, g and q_ddot, permuted
+    (judged against the analytic model, so that a mapping wrong both ways cannot pass)."""
     backward = urdf_robot('two_link.urdf', ['elbow', 'shoulder'])
+    arm = PlanarArm([0.5, 0.4], [1.5, 0.8], [0.25, 0.2], [0.031, 0.011])
     q, qd = np.array([0.3, -1.1]), np.array([0.7, 0.2])
     swap = [1, 0]
-    np.testing.assert_allclose(backward.inertia(q[swap]), forward.inertia(q)[np.ix_(swap, swap)])
-    np.testing.assert_allclose(backward.gravity(q[swap]), forward.gravity(q)[swap])
     np.testing.assert_allclose(
-        backward.accelerations(q[swap], qd[swap], q[swap]), forward.accelerations(q, qd, q)[swap]
+        backward.inertia(q[swap]), arm.inertia(q)[np.ix_(swap, swap)], rtol=0, atol=1e-9
+    )
+    np.testing.assert_allclose(backward.gravity(q[swap]), arm.gravity(q)[swap], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        backward.accelerations(q[swap], qd[swap], q[swap]),
+        arm.accelerations(q, qd, q)[swap],
+        rtol=0,
+        atol=1e-9,
     )
 
 

@@ -34,5 +34,12 @@ setup(
             'fjedr-rig-emulator = fjedr_ros.cli.rig_emulator:main',
             'fjedr-calibrate = fjedr_ros.cli.calibrate:main',
         ],
+        # controllers are plug-ins (fjedr_ros/core/controllers/plugin.py); ours register as any
+        'fjedr_ros.controllers': [
+            'dafc = fjedr_ros.core.controllers.dafc:PLUGIN',
+            'fat = fjedr_ros.core.controllers.fat:PLUGIN',
+            'pd = fjedr_ros.core.controllers.baselines:PD_PLUGIN',
+            'pid = fjedr_ros.core.controllers.baselines:PID_PLUGIN',
+        ],
     },
 )

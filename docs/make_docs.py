@@ -17,8 +17,8 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from fjedr_ros.core.config import (DAFC_NODE, FAT_NODE, PLANT_NODE, TRAJECTORY_NODE,  # noqa: E402
-                                   ExperimentConfig)
+from fjedr_ros.core.config import (PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig,  # noqa: E402
+                                   controller_node)
 from fjedr_ros.core.builders import build_plant, build_trajectory
 from fjedr_ros.core.simulation import run_experiment  # noqa: E402
 from fjedr_ros.figures import paper_figures  # noqa: E402
@@ -32,7 +32,7 @@ FACTS = {}    # name -> text, for parameters.template.md
 
 
 def run(controller, plant=None, controller_params=None, duration=30.0):
-    node = {'fat': FAT_NODE, 'dafc': DAFC_NODE}[controller]
+    node = controller_node(controller)
     overrides = {PLANT_NODE: plant or {}, node: controller_params or {}}
     config = ExperimentConfig.from_files([PARAMS], overrides)
     result, indexes, _ = run_experiment(config, controller, duration)

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple, Union
 
 from .core.bounds import BoundCheck, analyse_run
-from .core.config import FAT_NODE, PLANT_NODE, ExperimentConfig
+from .core.config import PLANT_NODE, ExperimentConfig, controller_node
 from .core.simulation import run_experiment
 
 
@@ -27,7 +27,7 @@ def runs(
                 PLANT_NODE: {'disturbance.kind': 'none' if scenario == 'nominal' else 'step'}
             }
             if kind == 'fat' and sigma is not None:
-                overrides[FAT_NODE] = {'sigma': [sigma] * base.n}
+                overrides[controller_node('fat')] = {'sigma': [sigma] * base.n}
             config = base.with_overrides(overrides)
             result, _, _ = run_experiment(config, kind, duration)
             for check in analyse_run(config, kind, result):

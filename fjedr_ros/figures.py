@@ -12,9 +12,21 @@ import matplotlib
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 
-from .tables import CONTROLLER_LABELS  # noqa: E402
+from .tables import controller_label  # noqa: E402
 
-COLOURS = {'dafc': 'tab:red', 'fat': 'tab:blue'}
+
+def controller_colour(kind: str, position: int) -> str:
+    """A controller's colour: its plug-in's, else the next of a palette the shipped ones do not
+    use (a line per controller, each its own colour)."""
+    from .core.controllers.plugin import registry
+
+    plugin = registry().plugins.get(kind)
+    if plugin is not None and plugin.colour:
+        return plugin.colour
+    palette = ('tab:orange', 'tab:purple', 'tab:brown', 'tab:pink', 'tab:olive', 'tab:cyan')
+    return palette[position % len(palette)]
+
+
 # (figure number, scenario, what, title)
 PAPER_FIGURES = (
     (4, 'nominal', 'tracking', 'Output tracking performance'),
@@ -37,11 +49,11 @@ def _draw(ax, what, runs, joint, u_max):
     first = next(iter(runs.values()))
     if what == 'tracking':
         ax.plot(first['t'], first['q_d'][:, joint], 'k--', lw=1.2, label='desired $q_d$')
-    for controller, r in runs.items():
+    for position, (controller, r) in enumerate(runs.items()):
         style = dict(
-            color=COLOURS.get(controller),
+            color=controller_colour(controller, position),
             lw=1.0,
-            label=CONTROLLER_LABELS.get(controller, controller),
+            label=controller_label(controller),
         )
         if what == 'tracking':
             ax.plot(r['t'], r['q'][:, joint], **style)
@@ -96,8 +108,12 @@ def paper_figures(
         if scenario not in runs:
             continue
         fig, axes = plt.subplots(
-            n, 1, figsize=(7.5, 3.6 if n == 1 else 1.2 + 2.0 * n), sharex=True,
-            constrained_layout=True, squeeze=False,
+            n,
+            1,
+            figsize=(7.5, 3.6 if n == 1 else 1.2 + 2.0 * n),
+            sharex=True,
+            constrained_layout=True,
+            squeeze=False,
         )
         lines = {}
         for j, ax in enumerate(axes[:, 0]):

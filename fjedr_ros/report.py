@@ -143,7 +143,7 @@ def read_run(bag: Union[str, Path]) -> 'RecordedRun':
 
 
 def report(
-    bags: Sequence[Union[str, Path]], out_dir: Union[str, Path]
+    bags: Sequence[Union[str, Path]], out_dir: Union[str, Path], reference: str = 'dafc'
 ) -> Tuple[List['RecordedRun'], Dict[str, Dict[str, Indexes]], list]:
     runs = [read_run(b) for b in bags]
     seen: Dict[Tuple[str, str], Path] = {}
@@ -157,14 +157,22 @@ def report(
     results: Dict[str, Dict[str, Indexes]] = {}
     signals: Dict[str, Dict[str, Dict[str, np.ndarray]]] = {}
     order = {'nominal': 0, 'disturbance': 1}
+    from .core.controllers.plugin import known_kinds
+
+    kinds = known_kinds()
+    # the paper's order, whatever the bags' names; controllers as registered, unknown ones last
     runs.sort(
-        key=lambda r: (order[r.scenario], r.controller)
-    )  # the paper's order, whatever the bags' names
+        key=lambda r: (
+            order[r.scenario],
+            kinds.index(r.controller) if r.controller in kinds else len(kinds),
+            r.controller,
+        )
+    )
     for r in runs:
         results.setdefault(r.scenario, {})[r.controller] = r.indexes()
         signals.setdefault(r.scenario, {})[r.controller] = r.signals()
     out = Path(out_dir)
-    write_table1(out, results, runs[0].names)
+    write_table1(out, results, runs[0].names, reference)
     from .figures import paper_figures
 
     disturbance_time = next(

@@ -1,5 +1,6 @@
-"""The paper's study, shared by the commands: its controllers and scenarios, the shipped parameter
-files, the disturbance options, and the experiment on the numerical core (fjedr-sim's library).
+"""The paper's study, shared by the commands: its scenarios, the shipped parameter files, the
+disturbance options, and the experiment on the numerical core (fjedr-sim's library). The
+controllers are the registered ones (core/controllers/plugin.py) that the files give a section.
 """
 
 import sys
@@ -10,11 +11,15 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 
 from .core.config import PLANT_NODE, ExperimentConfig
+from .core.controllers.plugin import PAPER_KINDS, controller_plugin, parse_kinds
 from .core.simulation import SimulationResult, run_experiment
 from .tables import write_table1
 
-CONTROLLERS = ('dafc', 'fat')
 SCENARIOS = ('nominal', 'disturbance')
+CONTROLLER_HELP = (
+    'a registered controller (dafc, fat, pd, pid, or a plug-in\'s); repeat it or separate names '
+    'with commas for several; "all": every registered one; "both": dafc and fat'
+)
 PAPER_STEP_VOLTS = 60.0  # the paper's disturbance, when the parameter files configure none
 PathLike = Union[str, Path]
 Indexes = Dict[str, List[float]]
@@ -70,6 +75,22 @@ def scenario_overrides(
     return over
 
 
+def controller_kinds(
+    words: Optional[Sequence[str]], default: Optional[Tuple[str, ...]] = None
+) -> Optional[Tuple[str, ...]]:
+    """The --controller words as checked kinds ('both': the paper's two); `default` when none
+    was given. Raises ParameterError naming --controller and the registered kinds."""
+    if not words:
+        return default
+    return parse_kinds([','.join(PAPER_KINDS) if w == 'both' else w for w in words])
+
+
+def reference_kind(name: str) -> str:
+    """The --reference controller, checked (it need not be among the runs: then no improvement
+    column)."""
+    return controller_plugin(name, '--reference').kind
+
+
 def load_config(
     paths: Sequence[PathLike], plant_overrides: Optional[Dict[str, Any]] = None
 ) -> ExperimentConfig:
@@ -112,16 +133,24 @@ def compare(
     options: DisturbanceOptions,
     csv: Optional[PathLike] = None,
     figures: Optional[PathLike] = None,
+    controllers: Optional[Sequence[str]] = None,
+    reference: str = 'dafc',
 ) -> Comparison:
-    """Both controllers without and with the disturbance (Table 1).
+    """The controllers without and with the disturbance (Table 1).
 
     Args:
         csv: a file name; each run goes to <stem>_<controller>_<scenario>.csv beside it.
         figures: a folder for Table 1 (Markdown, CSV) and Figures 4-11.
+        controllers: the registered controllers to run (None: every one the files give a
+            section, in the registry's order).
+        reference: the controller the improvement column is measured against.
     Raises:
         ParameterError: a parameter file or an option is invalid.
     """
     base = load_config(paths)
+    kinds = tuple(controllers) if controllers else base.controllers
+    for kind in kinds:
+        base.controller_params(kind)  # each controller's section, before the first run
     results: Dict[str, Dict[str, Indexes]] = {}
     runs: Dict[str, Dict[str, Dict[str, Any]]] = {}
     window = (0.0, 0.0)
@@ -129,7 +158,7 @@ def compare(
     for scenario in SCENARIOS:
         config = base.with_overrides({PLANT_NODE: scenario_overrides(base, scenario, options)})
         results[scenario], runs[scenario] = {}, {}
-        for controller in CONTROLLERS:
+        for controller in kinds:
             result, indexes, window = run_experiment(config, controller, duration)
             results[scenario][controller] = indexes
             runs[scenario][controller] = vars(result)
@@ -153,7 +182,7 @@ def compare(
             plant['disturbance.time'][0],
             joint_names=plant['joint_names'],
         )
-        write_table1(out, results, plant['joint_names'])
+        write_table1(out, results, plant['joint_names'], reference)
     return Comparison(results, window, list(base.nodes[PLANT_NODE]['joint_names']), written)
 
 

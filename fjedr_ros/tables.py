@@ -1,8 +1,13 @@
-"""Table 1 of the paper beside ours: formatting shared by fjedr-sim --compare, the launcher and
-the report."""
+"""Table 1 of the paper beside ours, a column per controller: formatting shared by fjedr-sim
+--compare, the launcher and the report.
+
+The paper's values stand beside its two controllers (the disturbance scenario); a controller the
+paper does not have shows none. Each controller other than the reference gets an improvement
+column: 100 (reference - controller) / reference, the paper's "improvement concerning the DAFC".
+"""
 
 from pathlib import Path
-from typing import Dict, List, Sequence, Union
+from typing import Dict, List, Optional, Sequence, Union
 
 Results = Dict[str, Dict[str, Dict[str, List[float]]]]  # {scenario: {controller: indexes}}
 
@@ -11,41 +16,29 @@ PAPER_TABLE1 = {
     'dafc': {'max_abs_e': 2.9485, 'rms_e': 0.902},
     'fat': {'max_abs_e': 0.4089, 'rms_e': 0.09653},
 }
+PAPER_SCENARIO = 'disturbance'
 INDEX_LABELS = {'max_abs_e': r'max \|e\| (rad)', 'rms_e': 'RMS e (rad)'}
-CONTROLLER_LABELS = {'dafc': 'DAFC', 'fat': 'FAT (proposed)'}
 
 
-def improvement(dafc: float, fat: float) -> float:
-    """The paper's 'improvement concerning the DAFC', in per cent."""
-    return 100.0 * (dafc - fat) / dafc
+def controller_label(kind: str) -> str:
+    """How tables and figures name a controller: its plug-in's label, else its kind."""
+    from .core.controllers.plugin import registry
+
+    plugin = registry().plugins.get(kind)
+    return plugin.label if plugin is not None else kind
 
 
-def table1_rows(results: Results, joint: int = 0) -> List[tuple]:
-    """Rows (scenario, index, dafc, fat, improvement %, paper dafc, paper fat, paper improvement %).
+def improvement(reference: float, other: float) -> float:
+    """The paper's 'improvement concerning the DAFC', in per cent, against any reference."""
+    return 100.0 * (reference - other) / reference
 
-    results: {scenario: {controller: indexes}}, indexes as from IndexAccumulator.result().
-    """
-    rows = []
-    for scenario, by_controller in results.items():
-        if not {'dafc', 'fat'} <= set(by_controller):
-            continue  # Table 1 compares the two; a scenario with one of them has no row
-        for index, label in INDEX_LABELS.items():
-            dafc = by_controller['dafc'][index][joint]
-            fat = by_controller['fat'][index][joint]
-            paper = PAPER_TABLE1 if scenario == 'disturbance' else None
-            rows.append(
-                (
-                    scenario,
-                    label,
-                    dafc,
-                    fat,
-                    improvement(dafc, fat),
-                    paper['dafc'][index] if paper else None,
-                    paper['fat'][index] if paper else None,
-                    improvement(paper['dafc'][index], paper['fat'][index]) if paper else None,
-                )
-            )
-    return rows
+
+def controllers_in(results: Results) -> List[str]:
+    """Every controller of the results, in the order they were run."""
+    kinds: List[str] = []
+    for by_controller in results.values():
+        kinds += [k for k in by_controller if k not in kinds]
+    return kinds
 
 
 def _joint_count(results: Results) -> int:
@@ -55,50 +48,137 @@ def _joint_count(results: Results) -> int:
     return 1
 
 
-def format_table1_markdown(results: Results, names: Sequence[str] = ()) -> str:
-    """Table 1; for an arm, one table per joint, each under its joint's name."""
-    def cell(x, fmt):
-        return '—' if x is None else format(x, fmt)
+def _reference_of(kinds: Sequence[str], reference: str) -> Optional[str]:
+    return reference if reference in kinds and len(kinds) > 1 else None
 
-    # no scenario with both controllers: the header alone, as for one joint
-    n = _joint_count(results) if table1_rows(results) else 1
+
+def table1_rows(results: Results, joint: int = 0, reference: str = 'dafc') -> List[dict]:
+    """One row per scenario and index: {'scenario', 'index', 'label', 'values': {kind: value},
+    'improvement': {kind: %} against `reference`, 'paper': {kind: value}, 'paper_improvement'}."""
+    kinds = controllers_in(results)
+    ref = _reference_of(kinds, reference)
+    rows = []
+    for scenario, by_controller in results.items():
+        for index, label in INDEX_LABELS.items():
+            values = {k: by_controller[k][index][joint] for k in kinds if k in by_controller}
+            paper = (
+                {k: PAPER_TABLE1[k][index] for k in kinds if k in PAPER_TABLE1}
+                if scenario == PAPER_SCENARIO
+                else {}
+            )
+            rows.append(
+                {
+                    'scenario': scenario,
+                    'index': index,
+                    'label': label,
+                    'values': values,
+                    'improvement': {
+                        k: improvement(values[ref], v)
+                        for k, v in values.items()
+                        if ref in values and k != ref
+                    },
+                    'paper': paper,
+                    'paper_improvement': (
+                        improvement(paper['dafc'], paper['fat']) if len(paper) == 2 else None
+                    ),
+                }
+            )
+    return rows
+
+
+def format_table1_markdown(
+    results: Results, names: Sequence[str] = (), reference: str = 'dafc'
+) -> str:
+    """Table 1: a column per controller, an improvement column per controller against
+    `reference`, the paper's values; for an arm, one table per joint under its joint's name."""
+
+    def cell(x, fmt, suffix=''):
+        return '—' if x is None else format(x, fmt) + suffix
+
+    kinds = controllers_in(results)
+    ref = _reference_of(kinds, reference)
+    others = [k for k in kinds if ref is not None and k != ref]
+    paper = [k for k in kinds if k in PAPER_TABLE1]
+    header = (
+        ['scenario', 'index']
+        + [controller_label(k) for k in kinds]
+        + [f'{controller_label(k)} vs {controller_label(ref)}' for k in others if ref]
+        + [f'paper {controller_label(k)}' for k in paper]
+        + (['paper improvement'] if len(paper) == 2 else [])
+    )
+    n = _joint_count(results)
     blocks = []
     for joint in range(n):
-        lines = [f'Joint {names[joint] if joint < len(names) else joint + 1}:', ''] if n > 1 else []
+        lines = (
+            [f'Joint {names[joint] if joint < len(names) else joint + 1}:', ''] if n > 1 else []
+        )
         lines += [
-            '| scenario | index | DAFC | FAT | improvement | paper DAFC | paper FAT | '
-            'paper improvement |',
-            '|---|---|---:|---:|---:|---:|---:|---:|',
+            '| ' + ' | '.join(header) + ' |',
+            '|---|---|' + '---:|' * (len(header) - 2),
         ]
-        for s, label, d, f, imp, pd, pf, pimp in table1_rows(results, joint):
-            lines.append(
-                f'| {s} | {label} | {d:.4f} | {f:.4f} | {imp:.1f} % | {cell(pd, ".4f")} | '
-                f'{cell(pf, ".5g")} | {cell(pimp, ".1f")}{"" if pimp is None else " %"} |'
-            )
+        for row in table1_rows(results, joint, reference):
+            cells = [row['scenario'], row['label']]
+            cells += [cell(row['values'].get(k), '.4f') for k in kinds]
+            cells += [cell(row['improvement'].get(k), '.1f', ' %') for k in others]
+            cells += [cell(row['paper'].get(k), '.5g') for k in paper]
+            if len(paper) == 2:
+                cells.append(cell(row['paper_improvement'], '.1f', ' %'))
+            lines.append('| ' + ' | '.join(cells) + ' |')
         blocks.append('\n'.join(lines))
+    baselines = [k for k in kinds if _is_baseline(k)]
+    if baselines:
+        blocks.append(
+            'Baselines the paper does not have: '
+            + ', '.join(controller_label(k) for k in baselines)
+            + '.'
+        )
     return '\n\n'.join(blocks)
 
 
-def write_table1(out_dir: Union[str, Path], results: Results, names: Sequence[str] = ()) -> None:
-    """table1.md and table1.csv in out_dir (the CSV with a row per joint, scenario and index)."""
+def _is_baseline(kind: str) -> bool:
+    from .core.controllers.plugin import registry
+
+    plugin = registry().plugins.get(kind)
+    return plugin is not None and plugin.baseline
+
+
+def write_table1(
+    out_dir: Union[str, Path],
+    results: Results,
+    names: Sequence[str] = (),
+    reference: str = 'dafc',
+) -> None:
+    """table1.md and table1.csv in out_dir (the CSV with a row per joint, scenario and index, a
+    column per controller, `improvement_<kind>_percent` against the reference, `paper_<kind>`)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    (out / 'table1.md').write_text(format_table1_markdown(results, names) + '\n', encoding='utf-8')
-    header = (
-        'joint,scenario,index,dafc,fat,improvement_percent,paper_dafc,paper_fat,'
-        'paper_improvement_percent'
+    (out / 'table1.md').write_text(
+        format_table1_markdown(results, names, reference) + '\n', encoding='utf-8'
     )
-    lines = [header]
+    kinds = controllers_in(results)
+    ref = _reference_of(kinds, reference)
+    others = [k for k in kinds if ref is not None and k != ref]
+    paper = [k for k in kinds if k in PAPER_TABLE1]
+    header = (
+        ['joint', 'scenario', 'index']
+        + kinds
+        + [f'improvement_{k}_percent' for k in others]
+        + [f'paper_{k}' for k in paper]
+        + (['paper_improvement_percent'] if len(paper) == 2 else [])
+    )
+
+    def cell(x):
+        return '' if x is None else f'{x:.6g}'
+
+    lines = [','.join(header)]
     for joint in range(_joint_count(results)):
         name = names[joint] if joint < len(names) else str(joint + 1)
-        lines += [
-            ','.join(
-                [name]
-                + [
-                    '' if x is None else (f'{x:.6g}' if isinstance(x, float) else x.replace('\\', ''))
-                    for x in row
-                ]
-            )
-            for row in table1_rows(results, joint)
-        ]
+        for row in table1_rows(results, joint, reference):
+            cells = [name, row['scenario'], row['index']]
+            cells += [cell(row['values'].get(k)) for k in kinds]
+            cells += [cell(row['improvement'].get(k)) for k in others]
+            cells += [cell(row['paper'].get(k)) for k in paper]
+            if len(paper) == 2:
+                cells.append(cell(row['paper_improvement']))
+            lines.append(','.join(cells))
     (out / 'table1.csv').write_text('\n'.join(lines) + '\n', encoding='utf-8')

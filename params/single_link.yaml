@@ -81,6 +81,21 @@ dafc_controller:
     adapt: true
     initial_weight: [0.0]
 
+# Baselines the paper does not have (docs/parameters.md, "Baselines"): the FAT's error dynamics
+# with no estimate, and a PID with anti-windup at the actuator's limit
+pd_controller:
+  ros__parameters:
+    gamma_p: [150.0]               # the FAT's Gamma_p
+    gamma_d: [24.45]               # the FAT's Gamma_d
+
+pid_controller:
+  ros__parameters:
+    kp: [150.0]                    # V/rad, the FAT's Gamma_p
+    ki: [150.0]                    # V/(rad*s): integral time T_i = kp / ki = 1 s
+    kd: [24.45]                    # V*s/rad, the FAT's Gamma_d
+    u_limit: [12.0]                # V, the plant's u_max
+    tracking_time: [0.404]         # s, sqrt(T_i * T_d) with T_d = kd / kp (Astrom & Hagglund)
+
 metrics:
   ros__parameters:
     joint_state_topic: /fjedr/ground_truth/joint_states
@@ -90,5 +105,5 @@ metrics:
 recorder:
   ros__parameters:
     storage: mcap                  # or sqlite3
-    topics: ['/clock', '/robot_description', '/fjedr/*', '/dafc_controller/state', '/fat_controller/state']
+    topics: ['/clock', '/robot_description', '/fjedr/*', '/*_controller/state']
     # output: the bag folder, given per run (fjedr-experiment does; -p output:=PATH by hand)

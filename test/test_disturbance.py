@@ -11,7 +11,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from conftest import SINGLE_LINK, TWO_LINK, core_replay, plant_from
-from fjedr_ros.core.config import CONTROLLER_NODES, PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
+from fjedr_ros.core.config import PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
 from fjedr_ros.core.builders import build_controller, build_plant, build_sensor, build_trajectory
 from fjedr_ros.core.disturbance import Disturbance
 from fjedr_ros.core.simulation import simulate
@@ -115,7 +115,7 @@ def _check(case, duration=30.0, low_rank=True, params=SINGLE_LINK, controller='f
     trajectory = build_trajectory(config.nodes[TRAJECTORY_NODE])
     result = simulate(
         plant,
-        build_controller(controller, config.nodes[CONTROLLER_NODES[controller]], trajectory),
+        build_controller(controller, config.controller_params(controller), trajectory),
         trajectory,
         build_sensor(p),
         duration,

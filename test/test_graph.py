@@ -21,7 +21,7 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from fjedr_ros.core.config import CONTROLLER_NODES, ExperimentConfig  # noqa: E402
+from fjedr_ros.core.config import controller_node, ExperimentConfig  # noqa: E402
 from fjedr_ros.core.builders import build_controller  # noqa: E402
 from fjedr_ros.core.sensing import Measurement  # noqa: E402
 from fjedr_ros.core.simulation import run_experiment  # noqa: E402
@@ -118,9 +118,9 @@ def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
 @pytest.mark.parametrize('kind', ['dafc', 'fat'])
 def test_controller_answers_each_state_with_the_command_its_core_computes(ros, tmp_path, kind):
     config = ExperimentConfig.from_files([SINGLE_LINK])
-    core = build_controller(kind, config.nodes[CONTROLLER_NODES[kind]], trajectory=None)
+    core = build_controller(kind, config.controller_params(kind), trajectory=None)
     commands, sub_cmd = _collector(ros, Float64, common.voltage_command_topic('joint1'))
-    internal, sub_state = _collector(ros, ControllerState, f'/{CONTROLLER_NODES[kind]}/state')
+    internal, sub_state = _collector(ros, ControllerState, f'/{controller_node(kind)}/state')
     pub_state = ros.create_publisher(JointState, common.JOINT_STATES, common.DATA_QOS)
     pub_ref = ros.create_publisher(Reference, common.REFERENCE, common.DATA_QOS)
     rng = np.random.default_rng(5)
@@ -409,7 +409,7 @@ def test_a_real_time_run_is_the_lockstep_run_with_its_late_commands_held(ros, tm
 
     plant_p = config.nodes[PLANT_NODE]
     trajectory = build_trajectory(config.nodes[TRAJECTORY_NODE])
-    inner = build_controller('fat', config.nodes[CONTROLLER_NODES['fat']], trajectory)
+    inner = build_controller('fat', config.controller_params('fat'), trajectory)
 
     class AsThePlantApplied:
         """The controller as the plant saw it: at sample k, the answer to sample answer[k]."""

@@ -25,7 +25,7 @@ from fjedr_msgs.msg import ActuatorState, Reference  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from fjedr_ros.core.config import CONTROLLER_NODES, ExperimentConfig  # noqa: E402
+from fjedr_ros.core.config import ExperimentConfig  # noqa: E402
 from fjedr_ros.core.builders import build_controller  # noqa: E402
 from fjedr_ros.core.sensing import Measurement  # noqa: E402
 from fjedr_ros.core.trajectory import Reference as CoreReference  # noqa: E402
@@ -202,7 +202,7 @@ def test_controller_rejects_bad_states_and_references_without_corrupting_its_wei
 ):
     kind = 'fat'
     config = ExperimentConfig.from_files([SINGLE_LINK])
-    core = build_controller(kind, config.nodes[CONTROLLER_NODES[kind]], trajectory=None)
+    core = build_controller(kind, config.controller_params(kind), trajectory=None)
     commands, sub_cmd = _sub(ros, Float64, JOINT_TOPIC)
     pub_state = ros.create_publisher(JointState, common.JOINT_STATES, common.DATA_QOS)
     pub_ref = ros.create_publisher(Reference, common.REFERENCE, common.DATA_QOS)

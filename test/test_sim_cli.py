@@ -85,7 +85,14 @@ def test_compare_prints_table_1_beside_the_paper(tmp_path):
     # the paper's finding: under the disturbance the FAT tracks far better than the DAFC
     assert dist['fat']['max_abs_e'][0] < 0.5 * dist['dafc']['max_abs_e'][0]
     assert dist['fat']['rms_e'][0] < 0.5 * dist['dafc']['rms_e'][0]
-    assert (tmp_path / 'table1.md').read_text().count('\n') == 6
+    table = (tmp_path / 'table1.md').read_text()
+    rows = [line for line in table.splitlines() if line.startswith('|')]
+    assert len(rows) == 6  # header, rule, two scenarios of two indexes
+    # a column per controller of the files, the baselines labelled as such
+    assert rows[0].startswith(
+        '| scenario | index | DAFC | FAT (proposed) | PD (baseline) | PID (baseline) |'
+    )
+    assert 'Baselines the paper does not have: PD (baseline), PID (baseline).' in table
     assert len(list(tmp_path.glob('fig*.png'))) == 8
 
 
@@ -125,7 +132,7 @@ def test_compare_prints_the_pinned_table_1():
     assert got['window'] == pinned['window'] == [15.0, 30.0]
     assert set(got['results']) == {'nominal', 'disturbance'}
     for scenario, controllers in pinned['results'].items():
-        assert set(got['results'][scenario]) == set(controllers) == {'dafc', 'fat'}
+        assert set(got['results'][scenario]) == set(controllers) == {'dafc', 'fat', 'pd', 'pid'}
         for controller, indexes in controllers.items():
             for name, values in indexes.items():
                 got_values = got['results'][scenario][controller][name]

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO, SINGLE_LINK
-from fjedr_ros.core.config import FAT_NODE, PLANT_NODE, ExperimentConfig
+from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig, controller_node
 from fjedr_ros.core.errors import ParameterError
 from fjedr_ros.core.simulation import run_experiment
 from fjedr_ros.core.sweep import run_sweep
@@ -16,7 +16,7 @@ from fjedr_ros.core.sweep import run_sweep
 @pytest.mark.parametrize('kind, gain', [('fat', 'gamma_p'), ('dafc', 'alpha')])
 def test_each_run_of_a_sweep_equals_its_single_run(kind, gain):
     config = ExperimentConfig.from_files([SINGLE_LINK], {PLANT_NODE: {'disturbance.kind': 'step'}})
-    node = {'fat': FAT_NODE, 'dafc': 'dafc_controller'}[kind]
+    node = controller_node(kind)
     variations = {PLANT_NODE: {'motor.resistance': np.array([1.8, 2.0, 2.2]),
                                'disturbance.amplitude': np.array([30.0, 60.0, 90.0]),
                                'robot.link_mgl': np.array([2.5, 2.962, 3.4])},
@@ -64,7 +64,9 @@ def test_fjedr_sweep_writes_a_row_per_run_and_a_figure(tmp_path):
                        timeout=300)
     assert p.returncode == 0, p.stderr
     summary = json.loads(p.stdout.strip().splitlines()[-1])
-    rows = np.loadtxt(csv, delimiter=',', skiprows=1)
+    # columns: run, controller, the varied resistance, then the indexes
+    assert {line.split(',')[1] for line in csv.read_text().splitlines()[1:]} == {'fat'}
+    rows = np.loadtxt(csv, delimiter=',', skiprows=1, usecols=[0] + list(range(2, 9)))
     assert summary['runs'] == 20 and rows.shape == (20, 2 + 6)
     # the summary is of the runs in the CSV (columns: run, the varied resistance, then the indexes)
     for key, column in (('max_abs_e', 2), ('rms_e', 3)):

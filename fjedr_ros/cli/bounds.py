@@ -16,13 +16,15 @@ from typing import List, Optional
 
 from ..bounds_report import figures, markdown, runs
 from ..core.errors import ParameterError
-from ..study import CONTROLLERS, SCENARIOS, default_params
+from ..core.controllers.plugin import PAPER_KINDS
+from ..study import SCENARIOS, default_params
 
 
 def main(argv: Optional[List[str]] = None) -> int:
     p = argparse.ArgumentParser(prog='fjedr-bounds', description=__doc__.split('\n\n')[0])
     p.add_argument('--params', action='append', metavar='FILE')
-    p.add_argument('--controller', choices=CONTROLLERS + ('both',), default='both')
+    # the paper's bounds, eqs. (32) and (57), are the DAFC's and the FAT's
+    p.add_argument('--controller', choices=PAPER_KINDS + ('both',), default='both')
     p.add_argument('--scenario', choices=SCENARIOS + ('both',), default='both')
     p.add_argument(
         '--sigma', type=float, help="the FAT's sigma-modification (default: the parameter file's)"
@@ -33,7 +35,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     )
     p.add_argument('--markdown', metavar='FILE', help='also write the table as Markdown')
     args = p.parse_args(argv)
-    controllers = CONTROLLERS if args.controller == 'both' else (args.controller,)
+    controllers = PAPER_KINDS if args.controller == 'both' else (args.controller,)
     scenarios = SCENARIOS if args.scenario == 'both' else (args.scenario,)
     try:
         rows = list(

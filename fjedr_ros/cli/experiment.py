@@ -1,7 +1,8 @@
 """fjedr-experiment: the paper's experiment over real topics, each node its own OS process.
 
-    fjedr-experiment                       # both controllers, without and with the disturbance
+    fjedr-experiment                       # every controller, without and with the disturbance
     fjedr-experiment --controller fat --timing realtime --duration 20
+    fjedr-experiment --controller fat,smc --params params/single_link.yaml --params smc.yaml
     fjedr-experiment --container           # every node in one process (nodes/container.py)
 
 ROS `launch` is not available here, so this command does its job (fjedr_ros.launch): it validates
@@ -26,13 +27,30 @@ from ..core.errors import ParameterError
 from ..launch.experiment import run_experiments
 from ..launch.plan import RIGS, TIMINGS, ExperimentOptions
 from ..launch.processes import LaunchError
-from ..study import CONTROLLERS, SCENARIOS, DisturbanceOptions
+from ..study import (
+    CONTROLLER_HELP,
+    controller_kinds,
+    reference_kind,
+    SCENARIOS,
+    DisturbanceOptions,
+)
 from ..tables import format_table1_markdown
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='fjedr-experiment', description=__doc__.split('\n\n')[0])
-    p.add_argument('--controller', choices=CONTROLLERS + ('both',), default='both')
+    p.add_argument(
+        '--controller',
+        action='append',
+        metavar='NAME',
+        help=f'{CONTROLLER_HELP} (default: every one the parameter files give a section)',
+    )
+    p.add_argument(
+        '--reference',
+        default='dafc',
+        metavar='NAME',
+        help='the controller Table 1\'s improvement column is measured against (default: dafc)',
+    )
     p.add_argument(
         '--params',
         action='append',
@@ -100,7 +118,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     out = Path(args.out) if args.out else Path('results') / time.strftime('%Y%m%d-%H%M%S')
     try:
         options = ExperimentOptions(
-            controllers=CONTROLLERS if args.controller == 'both' else (args.controller,),
+            controllers=controller_kinds(args.controller),
             scenarios=SCENARIOS if args.scenario == 'both' else (args.scenario,),
             params=tuple(args.params or ()),
             timing=args.timing,
@@ -114,6 +132,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             container=args.container,
             domain_id=args.domain_id,
         )
+        reference = reference_kind(args.reference)
         outcome = run_experiments(options, out)
     except ParameterError as exc:
         print(f'fjedr-experiment: error: {exc}', file=sys.stderr)
@@ -125,11 +144,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         print('\nfjedr-experiment: interrupted; every node stopped', file=sys.stderr)
         return 130
     results = outcome.results
-    if set(results) == set(SCENARIOS) and all(
-        set(r) == set(CONTROLLERS) for r in results.values()
-    ):
+    if results:
         print(f'Table 1 over the ROS graph ({outcome.timing}), indexes over the metrics window:')
-        print(format_table1_markdown(results, outcome.joint_names))
+        print(format_table1_markdown(results, outcome.joint_names, reference))
     print(f'node logs: {out / "logs"}' + (f'; bags: {out / "bags"}' if outcome.bags else ''))
     if args.json:
         print(

@@ -3,7 +3,9 @@
     fjedr-report results/<run>/bags/*  [--out DIR] [--json]
 
 Each bag is one run (one controller, one scenario), as fjedr-experiment records them; the
-library (fjedr_ros.report) says how a bag is read.
+library (fjedr_ros.report) says how a bag is read. Table 1 has a column per controller found in
+the bags; a controller's kind comes from its bag, so a plug-in's runs are reported whether or not
+the plug-in is installed where the report is made.
 """
 
 import argparse
@@ -12,7 +14,9 @@ import sys
 from pathlib import Path
 from typing import List, Optional
 
+from ..core.errors import ParameterError
 from ..report import ReportError, report
+from ..study import reference_kind
 from ..tables import format_table1_markdown
 
 
@@ -23,14 +27,21 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument(
         '--json', action='store_true', help='also print every run and its indexes as one JSON line'
     )
+    parser.add_argument(
+        '--reference',
+        default='dafc',
+        metavar='NAME',
+        help='the controller the improvement column is measured against (default: dafc)',
+    )
     args = parser.parse_args(argv)
     out = Path(args.out) if args.out else Path(args.bags[0]).resolve().parent.parent
     try:
-        runs, results, figures = report(args.bags, out)
-    except (ReportError, FileNotFoundError) as exc:
+        reference = reference_kind(args.reference)
+        runs, results, figures = report(args.bags, out, reference)
+    except (ReportError, ParameterError, FileNotFoundError) as exc:
         print(f'fjedr-report: error: {exc}', file=sys.stderr)
         return 2
-    table = format_table1_markdown(results, runs[0].names)
+    table = format_table1_markdown(results, runs[0].names, reference)
     if table.count('\n') > 1:
         print(table)
     print(f'Table 1 (table1.md, table1.csv) and {len(figures)} figures written to {out}/')

@@ -1,9 +1,11 @@
 """fjedr-sim: the paper's experiment on the numerical core, without ROS.
 
     fjedr-sim --controller fat --disturbance 60 --csv run.csv
-    fjedr-sim --compare            # both controllers, with and without the disturbance: Table 1
+    fjedr-sim --compare            # every controller, with and without the disturbance: Table 1
+    fjedr-sim --compare --controller fat,pid --reference pid
 
-The indexes are printed as one JSON object on the last line of standard output. Invalid
+The indexes are printed as one JSON object per controller, the last on the last line of
+standard output. Invalid
 parameters stop the run with a message naming the parameter and its file, exit status 2.
 """
 
@@ -16,13 +18,27 @@ import numpy as np
 
 from ..core.config import PLANT_NODE
 from ..core.errors import ParameterError, SimulationError
-from ..study import CONTROLLERS, DisturbanceOptions, compare, default_params, single
+from ..study import (
+    CONTROLLER_HELP,
+    controller_kinds,
+    reference_kind,
+    DisturbanceOptions,
+    compare,
+    default_params,
+    single,
+)
 from ..tables import format_table1_markdown
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='fjedr-sim', description=__doc__.split('\n\n')[0])
-    p.add_argument('--controller', choices=CONTROLLERS, default='fat')
+    p.add_argument(
+        '--controller',
+        action='append',
+        metavar='NAME',
+        help=f'{CONTROLLER_HELP} (default: fat; with --compare, every one the parameter files '
+        'give a section)',
+    )
     p.add_argument(
         '--params',
         action='append',
@@ -40,7 +56,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         '--compare',
         action='store_true',
-        help='both controllers, without and with the disturbance: Table 1',
+        help='the controllers without and with the disturbance: Table 1',
+    )
+    p.add_argument(
+        '--reference',
+        default='dafc',
+        metavar='NAME',
+        help='with --compare: the controller the improvement column is measured against '
+        '(default: dafc, as the paper)',
     )
     p.add_argument(
         '--figures',
@@ -59,12 +82,16 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         paths = args.params or default_params()
         if args.compare:
-            table = compare(paths, args.duration, options, args.csv, args.figures)
+            kinds = controller_kinds(args.controller)
+            reference = reference_kind(args.reference)
+            table = compare(
+                paths, args.duration, options, args.csv, args.figures, kinds, reference
+            )
             print(
                 f'Table 1: indexes over {table.window[0]:g} <= t <= {table.window[1]:g} s; the '
                 'paper reports the disturbance scenario'
             )
-            print(format_table1_markdown(table.results, table.joint_names))
+            print(format_table1_markdown(table.results, table.joint_names, reference))
             if args.figures:
                 print(f'Table 1 and {len(table.figures)} figures written to {args.figures}/')
             print(
@@ -77,23 +104,27 @@ def main(argv: Optional[List[str]] = None) -> int:
                 )
             )
         else:
-            run = single(paths, args.controller, args.duration, options, args.csv)
-            plant = run.config.nodes[PLANT_NODE]
-            print(
-                f'{args.controller}: {args.duration:g} s, disturbance {plant["disturbance.kind"]} '
-                f'({plant["disturbance.entry"]} entry)',
-                file=sys.stderr,
-            )
-            print(
-                json.dumps(
-                    {
-                        'controller': args.controller,
-                        'joint_names': plant['joint_names'],
-                        'window': list(run.window),
-                        **run.indexes,
-                    }
+            kinds = controller_kinds(args.controller, ('fat',)) or ()
+            if args.csv and len(kinds) > 1:
+                raise ParameterError('--csv', 'takes one controller\'s run; use --compare --csv')
+            for kind in kinds:
+                run = single(paths, kind, args.duration, options, args.csv)
+                plant = run.config.nodes[PLANT_NODE]
+                print(
+                    f'{kind}: {args.duration:g} s, disturbance {plant["disturbance.kind"]} '
+                    f'({plant["disturbance.entry"]} entry)',
+                    file=sys.stderr,
                 )
-            )
+                print(
+                    json.dumps(
+                        {
+                            'controller': kind,
+                            'joint_names': plant['joint_names'],
+                            'window': list(run.window),
+                            **run.indexes,
+                        }
+                    )
+                )
     except ParameterError as exc:
         print(f'fjedr-sim: error: {exc}', file=sys.stderr)
         return 2

@@ -193,14 +193,14 @@ def analyse_run(
         raise ValueError(
             'analyse_run needs the states and weights of every sample (keep_states=True)'
         )
-    from .config import CONTROLLER_NODES, PLANT_NODE, TRAJECTORY_NODE
+    from .config import PLANT_NODE, TRAJECTORY_NODE
     from .builders import build_controller, build_plant, build_trajectory
 
     plant_p = config.nodes[PLANT_NODE]
     plant = build_plant(plant_p)
     # Any: the DAFC's or the FAT's own gains are read below
     controller: Any = build_controller(
-        kind, config.nodes[CONTROLLER_NODES[kind]], build_trajectory(config.nodes[TRAJECTORY_NODE])
+        kind, config.controller_params(kind), build_trajectory(config.nodes[TRAJECTORY_NODE])
     )
     n, h = plant.n, plant_p['sample_period']
     if t0 is None:
@@ -210,7 +210,7 @@ def analyse_run(
     qdd = np.array(
         [plant.rhs(tk, xk, vk)[n : 2 * n] for tk, xk, vk in zip(result.t, result.states, result.v)]
     )
-    q_lyap = np.diag(np.asarray(config.nodes[CONTROLLER_NODES[kind]]['lyapunov_q'], dtype=float))
+    q_lyap = np.diag(np.asarray(config.controller_params(kind)['lyapunov_q'], dtype=float))
     checks = []
     for j in range(n):
         p = controller.lyapunov_p[j]

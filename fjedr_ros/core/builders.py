@@ -5,9 +5,9 @@ from typing import Optional
 
 import numpy as np
 
-from .config import FAT_NODE, JOINT_REFERENCE_PARAMS, TRAJECTORY_NODE, Values
-from .controllers import DAFCController, FATController
+from .config import JOINT_REFERENCE_PARAMS, TRAJECTORY_NODE, Values
 from .controllers.base import Controller
+from .controllers.plugin import controller_plugin
 from .disturbance import NO_DISTURBANCE, Disturbance
 from .errors import ParameterError
 from .plant import MOTOR_FIELDS, FJEDRPlant, MotorParameters
@@ -15,7 +15,6 @@ from .robot import PlanarArm, RigidBody, SingleLink
 from .sensing import Sensor
 from .trajectory import JointReference, Trajectory
 from .urdf_robot import UrdfRobot, read_urdf
-from .types import FloatArray
 
 
 def _arr(values, name):
@@ -94,55 +93,7 @@ def build_trajectory(p: Values) -> Trajectory:
     return Trajectory(joints)
 
 
-def fourier_periods(p: Values, trajectory: Optional[Trajectory]) -> FloatArray:
-    """fourier_period per joint, a 0 replaced by the reference's longest sine period."""
-    periods = _arr(p, 'fourier_period').copy()
-    if trajectory is None:
-        if np.any(periods == 0.0):
-            raise ParameterError(
-                f'{FAT_NODE}.fourier_period',
-                'is 0 (take it from the trajectory), but this '
-                'node does not see the trajectory: set the period in seconds',
-            )
-        return periods
-    for i, joint in enumerate(trajectory.joints):
-        if periods[i] == 0.0:
-            if joint.fundamental_period == 0.0:
-                raise ParameterError(
-                    f'{FAT_NODE}.fourier_period',
-                    f'is 0 for joint {i} but its reference has no sine to take it from',
-                )
-            periods[i] = joint.fundamental_period
-    return periods
-
-
 def build_controller(kind: str, p: Values, trajectory: Optional[Trajectory]) -> Controller:
-    n = len(p['joint_names'])
-    if kind == 'fat':
-        return FATController(
-            n,
-            _arr(p, 'gamma_p'),
-            _arr(p, 'gamma_d'),
-            fourier_periods(p, trajectory),
-            p['harmonics'],
-            _arr(p, 'adaptation_gain'),
-            _arr(p, 'sigma'),
-            p['lyapunov_q'],
-            p['adapt'],
-            _arr(p, 'initial_weight'),
-        )
-    return DAFCController(
-        n,
-        _arr(p, 'k1'),
-        _arr(p, 'kp'),
-        _arr(p, 'kd'),
-        _arr(p, 'alpha'),
-        _arr(p, 'centres_1'),
-        _arr(p, 'centres_2'),
-        p['membership_width'],
-        p['fuzzy_inputs'],
-        p['lyapunov_q'],
-        _arr(p, 'leakage'),
-        p['adapt'],
-        _arr(p, 'initial_weight'),
-    )
+    """The registered controller `kind` from its validated section (trajectory: None where a
+    node cannot see it)."""
+    return controller_plugin(kind).build(p, trajectory)

@@ -5,78 +5,44 @@ The core objects are built from the validated values in builders.py.
 """
 
 import copy
-import re
 from dataclasses import dataclass, replace
 from typing import Any, Callable, Dict, Optional, Sequence, Tuple
 
-from .controllers.dafc import FUZZY_INPUTS
 from .disturbance import KINDS as DISTURBANCE_KINDS
+from .controllers.plugin import (
+    PluginLoadError,
+    controller_plugin,
+    known_kinds,
+    plugin_of_node,
+    registry,
+)
 from .errors import ModelError, ParameterError
 from .parameters import Param, ParameterSet, Validation, load_parameter_files, validate_section
 from .sensing import VELOCITY_MODES
+from .shared_params import (  # noqa: F401  (config's names for them, as before)
+    ADAPT,
+    ANGLE_CEILING,
+    COMMAND_CEILING,
+    COUNT_CEILING,
+    GAIN_CEILING,
+    JOINT_NAME,
+    JOINT_NAMES,
+    LYAPUNOV_Q,
+    RATE_CEILING,
+    SAMPLE_PERIOD,
+    VOLTAGE_CEILING,
+    ANGLE as _ANGLE,
+    nonnegative_per_joint as _nonnegative,
+    positive_per_joint as _positive,
+)
 from .urdf_robot import UrdfRobot, read_urdf, resolve_urdf_path
 
 PLANT_NODE = 'plant_simulator'
 TRAJECTORY_NODE = 'trajectory_generator'
-DAFC_NODE = 'dafc_controller'
-FAT_NODE = 'fat_controller'
 METRICS_NODE = 'metrics'
-CONTROLLER_NODES = {'dafc': DAFC_NODE, 'fat': FAT_NODE}
 DISTURBANCE_ENTRIES = ('armature', 'command')
 ROBOT_MODELS = ('single_link', 'planar_arm', 'urdf')
 TIMINGS = ('lockstep', 'realtime')
-
-JOINT_NAMES = Param('joint_names', 'string[]', 'Joint names, in order; their number sets n')
-JOINT_NAME = re.compile(r'[A-Za-z][A-Za-z0-9_]*')
-SAMPLE_PERIOD = Param(
-    'sample_period',
-    'double',
-    'Control and sampling period h',
-    units='s',
-    validation=Validation(gt=0.0, le=1.0),
-)
-LYAPUNOV_Q = Param(
-    'lyapunov_q',
-    'double[]',
-    'Diagonal of Q in the Lyapunov equation A^T P + P A = -Q',
-    validation=Validation(gt=0.0, le=1.0e12, length='2'),
-)
-ADAPT = Param('adapt', 'bool', 'Adapt the weights (false: the fixed law with the initial weights)')
-
-
-# Ceilings. Every physical parameter and gain has an upper bound: a value beyond it is not of a
-# robot this package models (or overflows the arithmetic: 1e308 was once accepted), and a file that
-# holds one is refused before anything runs. The voltages' ceiling is the extra-low-voltage limit
-# for ripple-free DC (120 V, IEC 61140 / IEC 60449 band I): a drive above it needs protections
-# this package knows nothing of. docs/parameters.md lists every bound (make docs).
-VOLTAGE_CEILING = 120.0  # V: u_max, amplifier_volts
-COMMAND_CEILING = 10_000.0  # V: command_limit, the magnitude beyond which a command is a fault
-GAIN_CEILING = 1.0e6  # gains and adaptation gains (1/s^2 for the proportional ones)
-RATE_CEILING = 1.0e4  # derivative gains, 1/s
-ANGLE_CEILING = 1.0e3  # rad: positions and references (about 160 turns)
-COUNT_CEILING = 1.0e6  # ADC counts (a 16-bit ADC has 65,536)
-_ANGLE = Validation(ge=-ANGLE_CEILING, le=ANGLE_CEILING)
-
-
-def _positive(name: str, description: str, units: str, *, le: float) -> Param:
-    return Param(
-        name,
-        'double[]',
-        description,
-        units=units,
-        validation=Validation(gt=0.0, le=le, length='n'),
-    )
-
-
-def _nonnegative(name: str, description: str, units: str, *, le: float) -> Param:
-    return Param(
-        name,
-        'double[]',
-        description,
-        units=units,
-        validation=Validation(ge=0.0, le=le, length='n'),
-    )
-
 
 _SINGLE = ('robot.model', 'single_link')
 _ARM = ('robot.model', 'planar_arm')
@@ -325,82 +291,6 @@ JOINT_REFERENCE_PARAMS = (
     Param('step_size', 'double', 'Size of a step in q_d', units='rad', validation=_ANGLE),
     Param(
         'step_time', 'double', 'Time of the step in q_d', units='s', validation=Validation(ge=0.0)
-    ),
-)
-
-FAT_PARAMS = (
-    JOINT_NAMES,
-    LYAPUNOV_Q,
-    ADAPT,
-    _positive('gamma_p', 'Proportional gain Gamma_p, eq. (36)', '1/s^2', le=GAIN_CEILING),
-    _positive('gamma_d', 'Derivative gain Gamma_d, eq. (36)', '1/s', le=RATE_CEILING),
-    _nonnegative(
-        'fourier_period',
-        'Period of the Fourier basis (0: the reference\'s longest period)',
-        's',
-        le=1.0e4,
-    ),
-    Param(
-        'harmonics',
-        'integer',
-        'Harmonics in the Fourier basis (2: the paper\'s five terms)',
-        validation=Validation(ge=0, le=50),
-    ),
-    _positive('adaptation_gain', 'Q_phi = adaptation_gain * I, eq. (43)', '', le=GAIN_CEILING),
-    _nonnegative('sigma', 'Sigma-modification sigma_phi, eq. (43)', '', le=1.0e3),
-    Param(
-        'initial_weight',
-        'double[]',
-        'Initial constant Fourier weight',
-        units='V',
-        validation=Validation(ge=-COMMAND_CEILING, le=COMMAND_CEILING, length='n'),
-    ),
-)
-
-DAFC_PARAMS = (
-    JOINT_NAMES,
-    LYAPUNOV_Q,
-    ADAPT,
-    _positive(
-        'k1',
-        'Integral weight k1 in x1 = e + k1*int(e), x2 = e_dot + k1*e, eqs. (16)-(17)',
-        '1/s',
-        le=RATE_CEILING,
-    ),
-    _positive('kp', 'kp of A, eq. (21)', '1/s^2', le=GAIN_CEILING),
-    _positive('kd', 'kd of A, eq. (21)', '1/s', le=RATE_CEILING),
-    _positive('alpha', 'Adaptation rate alpha, eq. (29)', '', le=GAIN_CEILING),
-    _nonnegative('leakage', 'Leakage (sigma-modification) of the fuzzy weights', '1/s', le=1.0e3),
-    Param(
-        'fuzzy_inputs',
-        'string',
-        'Fuzzy inputs: (x1, x2) as eq. (14) or (q, q_dot) as Section 5',
-        validation=Validation(one_of=FUZZY_INPUTS),
-    ),
-    Param(
-        'membership_width',
-        'double',
-        'Gaussian membership width sigma',
-        validation=Validation(gt=0.0, le=1.0e3),
-    ),
-    Param(
-        'centres_1',
-        'double[]',
-        'Centres of the three memberships of the first input, per joint',
-        validation=Validation(ge=-1.0e3, le=1.0e3, length='3n'),
-    ),
-    Param(
-        'centres_2',
-        'double[]',
-        'Centres of the three memberships of the second input, per joint',
-        validation=Validation(ge=-1.0e3, le=1.0e3, length='3n'),
-    ),
-    Param(
-        'initial_weight',
-        'double[]',
-        'Initial value of every fuzzy weight',
-        units='V',
-        validation=Validation(ge=-COMMAND_CEILING, le=COMMAND_CEILING, length='n'),
     ),
 )
 
@@ -717,8 +607,6 @@ NODE_SPECS = {
             checks=(_single_link_has_one_joint, _urdf_serves_as_the_robot),
         ),
         NodeSpec(TRAJECTORY_NODE, TRAJECTORY_PARAMS, per_joint=JOINT_REFERENCE_PARAMS),
-        NodeSpec(DAFC_NODE, DAFC_PARAMS),
-        NodeSpec(FAT_NODE, FAT_PARAMS),
         NodeSpec(METRICS_NODE, METRICS_PARAMS, checks=(_window_is_not_empty,)),
         NodeSpec(RECORDER_NODE, RECORDER_PARAMS, joint_agnostic=True),
         NodeSpec(BRIDGE_NODE, BRIDGE_PARAMS, checks=(_amplifier_gives_u_max,)),
@@ -727,14 +615,44 @@ NODE_SPECS = {
 }
 
 
+# every controller node's own, beside its plug-in's parameters
+STEP_DEADLINE = Param(
+    'step_deadline',
+    'double',
+    'The longest a controller step may take (wall clock) before its command is withheld: a late '
+    "command is never sent, and the plant's command timeout brings 0 V (0: no deadline, as in "
+    'lock-step, where the plant waits; the launcher sets the sample period in real time)',
+    units='s',
+    validation=Validation(ge=0.0, le=10.0),
+    default=0.0,
+)
+
+
+def controller_node(kind: str) -> str:
+    """The node (and parameter section) of a registered controller; ParameterError if unknown."""
+    return controller_plugin(kind).node
+
+
+def node_spec(node: str) -> NodeSpec:
+    """The spec of a node of fjedr_ros or of a registered controller's node."""
+    if node in NODE_SPECS:
+        return NODE_SPECS[node]
+    plugin = plugin_of_node(node)
+    if plugin is None:
+        raise ParameterError(node, 'is not a node of fjedr_ros nor of a registered controller')
+    return NodeSpec(
+        plugin.node, (JOINT_NAMES, STEP_DEADLINE) + plugin.params, checks=plugin.checks
+    )
+
+
 def node_specs(node: str, values: Values) -> Tuple[Param, ...]:
     """The parameter specs of a node; the trajectory's depend on its joint names."""
-    return NODE_SPECS[node].specs(values)
+    return node_spec(node).specs(values)
 
 
 def validate_node(node: str, values: Values, sources: Sources) -> Values:
     """A node's valid parameters, {name: value}. Raises ParameterError naming the first bad one."""
-    return NODE_SPECS[node].validate(values, sources)
+    return node_spec(node).validate(values, sources)
 
 
 @dataclass
@@ -773,24 +691,32 @@ class ExperimentConfig:
         cls, params: ParameterSet, paths: Tuple[str, ...]
     ) -> 'ExperimentConfig':
         nodes = {}
-        for node in (PLANT_NODE, TRAJECTORY_NODE, DAFC_NODE, FAT_NODE, METRICS_NODE):
+        for node in (PLANT_NODE, TRAJECTORY_NODE, METRICS_NODE):
             values, sources = params.section(node)
             if not values:
                 raise ParameterError(
                     node, 'has no section in the parameter files', ', '.join(map(str, paths))
                 )
             nodes[node] = validate_node(node, values, sources)
-        for node in (BRIDGE_NODE, EMULATOR_SECTION):  # present only where a rig is used
+        # present only where a rig is used, and the sections of the controllers the files tune
+        controllers = [p.node for p in registry().plugins.values()]
+        for node in (BRIDGE_NODE, EMULATOR_SECTION, *controllers):
             values, sources = params.section(node)
             if node in params.values:
                 nodes[node] = validate_node(node, values, sources)
         unknown = set(params.values) - set(nodes) - {RECORDER_NODE}  # the recorder's are its own
         if unknown:
             name = sorted(unknown)[0]
+            source = next(iter(params.sources[name].values()), None)
+            kind = name[: -len('_controller')] if name.endswith('_controller') else None
+            if kind in registry().broken:
+                raise PluginLoadError(name, f"is the section of controller '{kind}', which "
+                                      f'{registry().broken[kind]}', source)
             raise ParameterError(
                 name,
-                'is not a node of fjedr_ros (unknown section)',
-                next(iter(params.sources[name].values()), None),
+                'is not a node of fjedr_ros nor of a registered controller (unknown section; '
+                f'registered controllers: {", ".join(known_kinds())})',
+                source,
             )
         names = nodes[PLANT_NODE]['joint_names']
         for node, values in nodes.items():
@@ -804,3 +730,20 @@ class ExperimentConfig:
     @property
     def n(self) -> int:
         return len(self.nodes[PLANT_NODE]['joint_names'])
+
+    @property
+    def controllers(self) -> Tuple[str, ...]:
+        """The registered controllers the files give a section, in the registry's order."""
+        return tuple(k for k, p in registry().plugins.items() if p.node in self.nodes)
+
+    def controller_params(self, kind: str) -> Values:
+        """The validated section of controller `kind`; ParameterError naming what is missing."""
+        node = controller_node(kind)
+        if node not in self.nodes:
+            raise ParameterError(
+                node,
+                f"has no section in the parameter files: give controller '{kind}' its parameters "
+                'in a file passed with --params',
+                ', '.join(map(str, self.paths)) or None,
+            )
+        return self.nodes[node]

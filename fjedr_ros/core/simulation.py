@@ -14,7 +14,7 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from .config import CONTROLLER_NODES, METRICS_NODE, PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
+from .config import METRICS_NODE, PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
 from .threads import one_blas_thread
 from .builders import build_controller, build_plant, build_sensor, build_trajectory
 from .metrics import compute_indexes
@@ -177,7 +177,7 @@ def run_experiment(
     plant_p = config.nodes[PLANT_NODE]
     trajectory = build_trajectory(config.nodes[TRAJECTORY_NODE])
     controller = build_controller(
-        controller_kind, config.nodes[CONTROLLER_NODES[controller_kind]], trajectory
+        controller_kind, config.controller_params(controller_kind), trajectory
     )
     h = plant_p['sample_period']
     result = simulate(

@@ -11,11 +11,11 @@ from typing import Any, Dict, Set, Tuple
 import numpy as np
 
 from .config import (
-    CONTROLLER_NODES,
     METRICS_NODE,
     PLANT_NODE,
     TRAJECTORY_NODE,
     ExperimentConfig,
+    controller_node,
     node_specs,
 )
 from .builders import (
@@ -151,8 +151,7 @@ def run_sweep(
         runs, duration, config.nodes[PLANT_NODE]['sample_period'], 7 if not keep_states else 25
     )
     plant_p = _widen(PLANT_NODE, config.nodes[PLANT_NODE], runs, variations)
-    ctrl_node = CONTROLLER_NODES[kind]
-    ctrl_p = _widen(ctrl_node, config.nodes[ctrl_node], runs, variations)
+    ctrl_p = _widen(controller_node(kind), config.controller_params(kind), runs, variations)
     single = build_plant(config.nodes[PLANT_NODE])
     motors = MotorParameters(*(plant_p[f'motor.{f}'] for f in MOTOR_FIELDS))
     plant = SweepPlant(

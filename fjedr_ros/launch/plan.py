@@ -8,15 +8,15 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import yaml
 
-from ..core.config import (BRIDGE_NODE, CONTROLLER_NODES, EMULATOR_SECTION, FAT_NODE, METRICS_NODE,
+from ..core.config import (BRIDGE_NODE, EMULATOR_SECTION, METRICS_NODE, controller_node,
                            PLANT_NODE, RECORDER_NODE, TRAJECTORY_NODE, ExperimentConfig)
-from ..core.builders import build_trajectory, fourier_periods
+from ..core.builders import build_trajectory
+from ..core.controllers.plugin import controller_plugin
 from ..core.errors import ParameterError
 from ..core.parameters import load_parameter_files
 from ..core.simulation import effective_window
 from ..rig import require_command_entry
 from ..study import (
-    CONTROLLERS,
     SCENARIOS,
     DisturbanceOptions,
     PathLike,
@@ -33,7 +33,7 @@ TIMINGS = ('lockstep', 'realtime')
 class ExperimentOptions:
     """What fjedr-experiment is asked to do (its command line, as a library call takes it)."""
 
-    controllers: Tuple[str, ...] = CONTROLLERS
+    controllers: Optional[Tuple[str, ...]] = None  # None: every one the files give a section
     scenarios: Tuple[str, ...] = SCENARIOS
     params: Tuple[PathLike, ...] = ()  # empty: the shipped params/single_link.yaml
     timing: Optional[str] = None  # None: lockstep with the simulator, realtime on a rig
@@ -106,7 +106,13 @@ class RunPlan:
         nodes = [
             plant,
             NodeCommand(TRAJECTORY_NODE, 'trajectory_generator', True),
-            NodeCommand(CONTROLLER_NODES[self.controller], f'{self.controller}_controller', True),
+            # the generic controller node, told its kind (node-qualified: in a container too)
+            NodeCommand(
+                controller_node(self.controller),
+                'controller',
+                True,
+                ('-p', f'{controller_node(self.controller)}:kind:={self.controller}'),
+            ),
             NodeCommand(METRICS_NODE, 'metrics', True),
         ]
         if self.bag is not None:
@@ -228,12 +234,21 @@ def plan_run(
         PLANT_NODE: plant,
         METRICS_NODE: {'window_start': start, 'window_end': end},
     }
-    if controller == 'fat':
-        # a 0 period means "the trajectory's": the FAT node cannot see the trajectory, we can
-        periods = fourier_periods(
-            base.nodes[FAT_NODE], build_trajectory(base.nodes[TRAJECTORY_NODE])
+    plugin = controller_plugin(controller)
+    ctrl: Dict[str, Any] = {}
+    if plugin.node_overrides is not None:
+        # what only the trajectory gives (the FAT's period 0): the node cannot see it, we can
+        ctrl.update(
+            plugin.node_overrides(
+                base.controller_params(controller), build_trajectory(base.nodes[TRAJECTORY_NODE])
+            )
         )
-        overrides[FAT_NODE] = {'fourier_period': [float(x) for x in periods]}
+    if options.effective_timing == 'realtime':
+        # a command computed later than one sample is never sent (nodes/controller.py)
+        clock = BRIDGE_NODE if options.rig != 'simulator' else PLANT_NODE
+        ctrl['step_deadline'] = float(base.nodes[clock]['sample_period'])
+    if ctrl:
+        overrides[plugin.node] = ctrl
     run_dir = Path(work_dir) / 'logs' / f'{scenario}_{controller}'
     run_dir.mkdir(parents=True, exist_ok=True)
     port = None
@@ -280,8 +295,11 @@ def plan_experiment(
     """Every (scenario, controller) run of the options, in order."""
     base_paths = rig_param_files(options.rig, options.params or default_params)
     base = ExperimentConfig.from_files(base_paths)
+    controllers = options.controllers or base.controllers
+    for c in controllers:
+        base.controller_params(c)  # a controller without its section stops here, named
     return [
         plan_run(options, s, c, base, base_paths, work_dir)
         for s in options.scenarios
-        for c in options.controllers
+        for c in controllers
     ]

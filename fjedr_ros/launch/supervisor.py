@@ -6,7 +6,7 @@ import time
 from contextlib import contextmanager
 from typing import Any, Callable, Iterator, List, Optional, Tuple
 
-from ..core.config import BRIDGE_NODE, CONTROLLER_NODES
+from ..core.config import BRIDGE_NODE, controller_node
 from ..messages import ns_from_time
 from .plan import RunPlan
 from .processes import LaunchError, check_alive, cpu_snapshot
@@ -84,7 +84,7 @@ class Supervisor:
             (c.START, 1, 1),
             (c.INDEXES, 1, 1 + rec),
             (c.CLOCK, 1, 1 + rec),
-            (f'/{CONTROLLER_NODES[run.controller]}/state', 1, rec),
+            (f'/{controller_node(run.controller)}/state', 1, rec),
         ]
         if run.rig == 'simulator':
             topics.append((c.GROUND_TRUTH, 1, 1 - measured_by_metrics + rec))

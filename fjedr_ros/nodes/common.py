@@ -74,17 +74,19 @@ def params_files():
     return ', '.join(params_file_arguments(sys.argv)) or 'parameter overrides'
 
 
-def load_parameters(node, node_name, dynamic=(), on_change=None):
+def load_parameters(node, node_name, dynamic=(), on_change=None, own=()):
     """Validate this node's parameter overrides with the core's specs, then declare them.
 
     rclpy keeps the overrides of a node (from --params-file and -p) until they are declared; they
     are read here first, so that an unknown, missing or invalid one stops the node with the same
     message fjedr-sim gives, naming the parameter. The names in `dynamic` may be set while the node
     runs: a new value is checked against the same spec (refused with the reason, the old value
-    kept) and then handed to on_change(name, value); every other parameter is read-only.
+    kept) and then handed to on_change(name, value); every other parameter is read-only. The
+    names in `own` are the node's own business (the generic controller's `kind`): not validated
+    here, the node declares them.
     """
     overrides = {name: _plain(p.value) for name, p in node._parameter_overrides.items()
-                 if name not in _ROS_OWN and not name.startswith('qos_overrides.')}
+                 if name not in _ROS_OWN + tuple(own) and not name.startswith('qos_overrides.')}
     source = params_files()
     # rcl drops an empty list (it cannot tell its type): say that it is empty, not missing
     files = load_parameter_files(params_file_arguments(sys.argv))

@@ -19,23 +19,27 @@ import sys
 
 from rclpy.utilities import remove_ros_args
 
-from ..core.config import BRIDGE_NODE, DAFC_NODE, FAT_NODE, METRICS_NODE, PLANT_NODE, RECORDER_NODE, TRAJECTORY_NODE
+from ..core.config import BRIDGE_NODE, METRICS_NODE, PLANT_NODE, RECORDER_NODE, TRAJECTORY_NODE
+from ..core.controllers.plugin import registry
 from . import common
 
 USAGE = 'usage: container NODE [NODE ...] [--ros-args ...]'
 
 
 def factories():
-    """Node name (the same as its executable's) -> what makes it."""
+    """Node name (the same as its executable's; a controller's is `<kind>_controller`, for every
+    registered controller) -> what makes it."""
     from .controller import ControllerNode
     from .hardware_bridge import HardwareBridge
     from .metrics import Metrics
     from .plant_simulator import PlantSimulator
     from .recorder import Recorder
     from .trajectory_generator import TrajectoryGenerator
-    return {PLANT_NODE: PlantSimulator, BRIDGE_NODE: HardwareBridge, TRAJECTORY_NODE: TrajectoryGenerator,
-            DAFC_NODE: lambda: ControllerNode('dafc'), FAT_NODE: lambda: ControllerNode('fat'),
+    made = {PLANT_NODE: PlantSimulator, BRIDGE_NODE: HardwareBridge, TRAJECTORY_NODE: TrajectoryGenerator,
             METRICS_NODE: Metrics, RECORDER_NODE: Recorder}
+    for kind, plugin in registry().plugins.items():
+        made[plugin.node] = lambda kind=kind: ControllerNode(kind)
+    return made
 
 
 def main(args=None):

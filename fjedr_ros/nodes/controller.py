@@ -1,4 +1,9 @@
-"""The controller nodes (dafc_controller, fat_controller): a core controller between topics.
+"""The controller node: any registered controller (core/controllers/plugin.py) between topics.
+
+    ros2 run fjedr_ros controller --ros-args -p kind:=fat --params-file params/single_link.yaml
+
+The node is named `<kind>_controller` and reads that section of the parameter files (the
+dafc_controller and fat_controller executables are this node with their kind).
 
 Subscribes /fjedr/joint_states (sensor_msgs/JointState) and /fjedr/reference
 (fjedr_msgs/Reference); for each state it publishes the voltage command per joint on
@@ -6,37 +11,62 @@ Subscribes /fjedr/joint_states (sensor_msgs/JointState) and /fjedr/reference
 (fjedr_msgs/ControllerState). With use_sim_time (lock-step) a state is paired with the reference of
 the same stamp; in real time with the latest reference. A state or reference stamped far ahead of
 the node's clock is rejected (core/stamps.py).
+
+A step that raises, returns a command that is not n finite numbers, or takes longer than
+step_deadline sends no command for that sample (the plant's command timeout then brings 0 V):
+the node logs it and reports it on /diagnostics, naming the controller and the error.
 """
 
-import math
+import sys
+import time
 
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from fjedr_msgs.msg import ControllerState, Reference
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from ..core.config import CONTROLLER_NODES
 from ..core.builders import build_controller
+from ..core.controllers.plugin import controller_plugin
+from ..core.errors import ParameterError
 from ..core.pairing import StampPairer
 from ..core.sensing import Measurement
 from ..core.stamps import StampGate, Verdict
 from ..core.trajectory import Reference as CoreReference
 from . import common
 
-
-# gains that may change while the controller runs (its adaptive weights are kept)
-DYNAMIC = {'fat': ('gamma_p', 'gamma_d', 'adaptation_gain', 'sigma'), 'dafc': ('alpha', 'leakage')}
+KIND = 'kind'  # the generic node's own parameter: which registered controller it runs
 
 
 class ControllerNode(Node):
     def __init__(self, kind):
+        plugin = controller_plugin(kind, KIND)
         self.kind = kind
-        super().__init__(CONTROLLER_NODES[kind])
-        p = common.load_parameters(self, CONTROLLER_NODES[kind], DYNAMIC[kind], self.on_parameter)
+        super().__init__(plugin.node)
+        # the plug-in's dynamic gains may change while it runs (its adaptive weights are kept)
+        p = common.load_parameters(
+            self, plugin.node, plugin.dynamic, self.on_parameter, own=(KIND,)
+        )
+        self.declare_parameter(
+            KIND,
+            kind,
+            ParameterDescriptor(
+                description='The registered controller this node runs', read_only=True
+            ),
+        )
         self.names = p['joint_names']
         self.n = len(self.names)
         self.controller = build_controller(kind, p, trajectory=None)
+        self.deadline = p['step_deadline']
+        self.faults = {}  # what went wrong -> how many samples, since the start
+        self.fault_since_report = None
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(
+            1.0, self.publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
         # lock-step (use_sim_time): a state with the reference of its stamp; else the latest one
         self.pairer = StampPairer(exact=bool(self.get_parameter('use_sim_time').value))
         self.state_stamps = StampGate()  # a forged or stray stamp never becomes the latest
@@ -53,7 +83,8 @@ class ControllerNode(Node):
         self.create_subscription(JointState, common.JOINT_STATES, self.on_state, qos)
         self.create_subscription(Reference, common.REFERENCE, self.on_reference, qos)
         self.publishers_watch = common.PublisherWatch(
-            self, {common.CLOCK: 'the plant', common.JOINT_STATES: 'the plant'})
+            self, {common.CLOCK: 'the plant', common.JOINT_STATES: 'the plant'}
+        )
 
     def on_parameter(self, name, value):
         self.controller.set_gain(name, np.asarray(value, dtype=float))
@@ -87,8 +118,11 @@ class ControllerNode(Node):
         if verdict is Verdict.RESYNC:
             self.resync(stamp)
         elif stamp == self.last_stamp:
-            # the lock-step plant published this sample again: our answer did not reach it
-            return self.publish_commands(self.last_command)
+            # the lock-step plant published this sample again: our answer did not reach it (or
+            # the step faulted and there was none)
+            if self.last_command is not None:
+                self.publish_commands(self.last_command)
+            return
         self.pairer.add_state(stamp, msg)
         self.try_steps()
 
@@ -135,12 +169,10 @@ class ControllerNode(Node):
         )
         zeros = np.zeros(self.n)
         measurement = Measurement(np.array(state.position), np.array(state.velocity), zeros, zeros)
-        u = self.controller.step(t, dt, reference, measurement)
-        if not all(math.isfinite(x) for x in u):
-            # never send a non-finite voltage: the plant would reject it; zero volts instead
-            self.get_logger().error(f'non-finite command {list(u)} at t = {t:g} s: sending 0 V')
-            u = zeros
+        u, problem = self.checked_step(t, dt, reference, measurement)
         self.last_command = u
+        if problem is not None:
+            return self.fault(t, problem)
         self.publish_commands(u)
         s = self.controller.state
         msg = ControllerState()
@@ -154,13 +186,103 @@ class ControllerNode(Node):
         msg.weight_norm = [float(x) for x in s.weight_norm]
         self.pub_state.publish(msg)
 
+    def checked_step(self, t, dt, reference, measurement):
+        """(u, None), or (None, what went wrong): a plug-in's step is not trusted to return n
+        finite numbers in time, or to return at all."""
+        started = time.perf_counter()
+        try:
+            u = np.asarray(self.controller.step(t, dt, reference, measurement), dtype=float)
+        except Exception as exc:  # whatever a plug-in raises, the node goes on without its command
+            return None, f'the step raised {type(exc).__name__}: {exc}'
+        took = time.perf_counter() - started
+        if u.shape != (self.n,):
+            return None, f'the step returned a command of shape {u.shape}, not ({self.n},)'
+        if not np.all(np.isfinite(u)):
+            return None, f'the step returned a non-finite command {[float(x) for x in u]}'
+        if self.deadline > 0.0 and took > self.deadline:
+            return None, (
+                f'the step took {took * 1e3:.1f} ms, longer than step_deadline '
+                f'({self.deadline * 1e3:g} ms): its command is late'
+            )
+        if self.controller.state is None:
+            return None, 'the step left no state'
+        return u, None
+
+    def fault(self, t, problem):
+        """No command for this sample: the plant's timeout brings 0 V. Logged (once a second per
+        kind of fault) and reported on /diagnostics."""
+        key = problem.split(':')[0] if 'took' not in problem else 'late'
+        self.faults[key] = self.faults.get(key, 0) + 1
+        self.fault_since_report = (t, problem)
+        self.warn(
+            ('fault', key),
+            f'{self.kind}: {problem} at t = {t:g} s: no command sent for this '
+            f'sample ({sum(self.faults.values())} so far)',
+        )
+
+    def publish_diagnostics(self):
+        status = DiagnosticStatus(name=f'{self.get_name()}: controller', hardware_id=self.kind)
+        if self.fault_since_report is not None:
+            t, problem = self.fault_since_report
+            status.level = DiagnosticStatus.ERROR
+            status.message = f'{self.kind}: {problem} (t = {t:g} s); no command sent for it'
+        else:
+            status.level = DiagnosticStatus.OK
+            status.message = (
+                f'{self.kind}: stepping'
+                if self.last_stamp is not None
+                else f'{self.kind}: waiting'
+            )
+        status.values = [
+            KeyValue(key='kind', value=self.kind),
+            KeyValue(key='faulted samples', value=str(sum(self.faults.values()))),
+        ]
+        status.values += [
+            KeyValue(key=f'fault: {k}', value=str(v)) for k, v in sorted(self.faults.items())
+        ]
+        self.fault_since_report = None
+        self.pub_diagnostics.publish(DiagnosticArray(status=[status]))
+
     def publish_commands(self, u):
         for pub, value in zip(self.pub_commands, u):
             pub.publish(Float64(data=float(value)))
 
 
-def main_for(kind):
-    def main(args=None):
-        return common.run_node(lambda: ControllerNode(kind), CONTROLLER_NODES[kind], args)
+def kind_from_arguments(argv):
+    """The kind given as `-p kind:=NAME` (or `-p NAME_controller:kind:=NAME`) after --ros-args:
+    read before the node exists, since it names the node."""
+    found = None
+    for i, word in enumerate(argv[:-1]):
+        if word in ('-p', '--param') and ':=' in argv[i + 1]:
+            name, value = argv[i + 1].split(':=', 1)
+            if name == KIND or name == f'{value}_controller:{KIND}':
+                found = value.strip().strip('\'"')
+    return found
 
-    return main
+
+def main(args=None):
+    argv = sys.argv if args is None else args
+    kind = kind_from_arguments(argv)
+    try:
+        if kind is None:
+            raise ParameterError(
+                KIND, 'is not given: run the controller node with --ros-args -p kind:=NAME'
+            )
+        node = controller_plugin(kind, KIND).node
+    except ParameterError as exc:
+        print(f'controller: refusing to start: {exc}', file=sys.stderr, flush=True)
+        return 2
+    return common.run_node(lambda: ControllerNode(kind), node, args)
+
+
+def main_for(kind):
+    """The main() of the dafc_controller and fat_controller executables, kept as they were."""
+
+    def main_of_kind(args=None):
+        return common.run_node(lambda: ControllerNode(kind), controller_plugin(kind).node, args)
+
+    return main_of_kind
+
+
+if __name__ == '__main__':
+    sys.exit(main())

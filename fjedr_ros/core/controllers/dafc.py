@@ -11,12 +11,25 @@ product inference, centre-average defuzzification (Psi sums to one). The fuzzy i
 (`inputs='states'`).
 """
 
+from typing import Any, Optional
+
 import numpy as np
 
+from ..parameters import Param, Validation
 from ..sensing import Measurement
+from ..shared_params import (
+    ADAPT,
+    COMMAND_CEILING,
+    GAIN_CEILING,
+    LYAPUNOV_Q,
+    RATE_CEILING,
+    nonnegative_per_joint,
+    positive_per_joint,
+)
 from ..trajectory import Reference
 from ..types import FloatArray, Vector
 from .base import AdaptiveController
+from .plugin import ControllerPlugin, Values
 
 FUZZY_INPUTS = ('errors', 'states')
 
@@ -106,3 +119,84 @@ class DAFCController(AdaptiveController):
             )
         self._record(e, edot, u, u)
         return u
+
+
+DAFC_PARAMS = (
+    LYAPUNOV_Q,
+    ADAPT,
+    positive_per_joint(
+        'k1',
+        'Integral weight k1 in x1 = e + k1*int(e), x2 = e_dot + k1*e, eqs. (16)-(17)',
+        '1/s',
+        le=RATE_CEILING,
+    ),
+    positive_per_joint('kp', 'kp of A, eq. (21)', '1/s^2', le=GAIN_CEILING),
+    positive_per_joint('kd', 'kd of A, eq. (21)', '1/s', le=RATE_CEILING),
+    positive_per_joint('alpha', 'Adaptation rate alpha, eq. (29)', '', le=GAIN_CEILING),
+    nonnegative_per_joint(
+        'leakage', 'Leakage (sigma-modification) of the fuzzy weights', '1/s', le=1.0e3
+    ),
+    Param(
+        'fuzzy_inputs',
+        'string',
+        'Fuzzy inputs: (x1, x2) as eq. (14) or (q, q_dot) as Section 5',
+        validation=Validation(one_of=FUZZY_INPUTS),
+    ),
+    Param(
+        'membership_width',
+        'double',
+        'Gaussian membership width sigma',
+        validation=Validation(gt=0.0, le=1.0e3),
+    ),
+    Param(
+        'centres_1',
+        'double[]',
+        'Centres of the three memberships of the first input, per joint',
+        validation=Validation(ge=-1.0e3, le=1.0e3, length='3n'),
+    ),
+    Param(
+        'centres_2',
+        'double[]',
+        'Centres of the three memberships of the second input, per joint',
+        validation=Validation(ge=-1.0e3, le=1.0e3, length='3n'),
+    ),
+    Param(
+        'initial_weight',
+        'double[]',
+        'Initial value of every fuzzy weight',
+        units='V',
+        validation=Validation(ge=-COMMAND_CEILING, le=COMMAND_CEILING, length='n'),
+    ),
+)
+
+
+def build(p: Values, trajectory: Optional[Any] = None) -> DAFCController:
+    def arr(name):
+        return np.asarray(p[name], dtype=float)
+
+    return DAFCController(
+        len(p['joint_names']),
+        arr('k1'),
+        arr('kp'),
+        arr('kd'),
+        arr('alpha'),
+        arr('centres_1'),
+        arr('centres_2'),
+        p['membership_width'],
+        p['fuzzy_inputs'],
+        p['lyapunov_q'],
+        arr('leakage'),
+        p['adapt'],
+        arr('initial_weight'),
+    )
+
+
+PLUGIN = ControllerPlugin(
+    'dafc',
+    'DAFC',
+    DAFC_PARAMS,
+    build,
+    description='Decentralized direct adaptive fuzzy controller, eqs. (14)-(29)',
+    dynamic=('alpha', 'leakage'),
+    colour='tab:red',
+)

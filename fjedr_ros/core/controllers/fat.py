@@ -5,12 +5,26 @@ dW/dt = Q_phi^-1 (Z H^T P x - sigma W),  x = [e, e_dot]                    (43)
 with Z(t) = [1, sin wt, cos wt, ..., sin Hwt, cos Hwt] and P from (46).
 """
 
+from typing import Optional
+
 import numpy as np
 
+from ..errors import ParameterError
+from ..parameters import Param, Validation
 from ..sensing import Measurement
-from ..trajectory import Reference
+from ..shared_params import (
+    ADAPT,
+    COMMAND_CEILING,
+    GAIN_CEILING,
+    LYAPUNOV_Q,
+    RATE_CEILING,
+    nonnegative_per_joint,
+    positive_per_joint,
+)
+from ..trajectory import Reference, Trajectory
 from ..types import FloatArray, Vector
 from .base import AdaptiveController
+from .plugin import ControllerPlugin, Values
 
 
 class FATController(AdaptiveController):
@@ -72,3 +86,95 @@ class FATController(AdaptiveController):
             ) / self.adaptation_gain[:, None]
         self._record(e, edot, u, estimate)
         return u
+
+
+FAT_PARAMS = (
+    LYAPUNOV_Q,
+    ADAPT,
+    positive_per_joint('gamma_p', 'Proportional gain Gamma_p, eq. (36)', '1/s^2', le=GAIN_CEILING),
+    positive_per_joint('gamma_d', 'Derivative gain Gamma_d, eq. (36)', '1/s', le=RATE_CEILING),
+    nonnegative_per_joint(
+        'fourier_period',
+        'Period of the Fourier basis (0: the reference\'s longest period)',
+        's',
+        le=1.0e4,
+    ),
+    Param(
+        'harmonics',
+        'integer',
+        'Harmonics in the Fourier basis (2: the paper\'s five terms)',
+        validation=Validation(ge=0, le=50),
+    ),
+    positive_per_joint(
+        'adaptation_gain', 'Q_phi = adaptation_gain * I, eq. (43)', '', le=GAIN_CEILING
+    ),
+    nonnegative_per_joint('sigma', 'Sigma-modification sigma_phi, eq. (43)', '', le=1.0e3),
+    Param(
+        'initial_weight',
+        'double[]',
+        'Initial constant Fourier weight',
+        units='V',
+        validation=Validation(ge=-COMMAND_CEILING, le=COMMAND_CEILING, length='n'),
+    ),
+)
+
+
+NODE = 'fat_controller'
+
+
+def fourier_periods(p: Values, trajectory: Optional[Trajectory]) -> FloatArray:
+    """fourier_period per joint, a 0 replaced by the reference's longest sine period."""
+    periods = np.asarray(p['fourier_period'], dtype=float).copy()
+    if trajectory is None:
+        if np.any(periods == 0.0):
+            raise ParameterError(
+                f'{NODE}.fourier_period',
+                'is 0 (take it from the trajectory), but this '
+                'node does not see the trajectory: set the period in seconds',
+            )
+        return periods
+    for i, joint in enumerate(trajectory.joints):
+        if periods[i] == 0.0:
+            if joint.fundamental_period == 0.0:
+                raise ParameterError(
+                    f'{NODE}.fourier_period',
+                    f'is 0 for joint {i} but its reference has no sine to take it from',
+                )
+            periods[i] = joint.fundamental_period
+    return periods
+
+
+def build(p: Values, trajectory: Optional[Trajectory] = None) -> FATController:
+    def arr(name):
+        return np.asarray(p[name], dtype=float)
+
+    return FATController(
+        len(p['joint_names']),
+        arr('gamma_p'),
+        arr('gamma_d'),
+        fourier_periods(p, trajectory),
+        p['harmonics'],
+        arr('adaptation_gain'),
+        arr('sigma'),
+        p['lyapunov_q'],
+        p['adapt'],
+        arr('initial_weight'),
+    )
+
+
+def periods_for_the_node(p: Values, trajectory: Trajectory) -> Values:
+    """A 0 period means "the trajectory's": the node cannot see the trajectory; the launcher
+    can."""
+    return {'fourier_period': [float(x) for x in fourier_periods(p, trajectory)]}
+
+
+PLUGIN = ControllerPlugin(
+    'fat',
+    'FAT (proposed)',
+    FAT_PARAMS,
+    build,
+    description='Regressor-free adaptive controller, a Fourier-series estimate: eqs. (34)-(46)',
+    dynamic=('gamma_p', 'gamma_d', 'adaptation_gain', 'sigma'),
+    node_overrides=periods_for_the_node,
+    colour='tab:blue',
+)

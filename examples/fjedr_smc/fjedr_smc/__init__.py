@@ -1,0 +1,1 @@
+"""fjedr_smc: a sliding-mode voltage controller, registered with fjedr_ros as controller `smc`."""

@@ -1,0 +1,48 @@
+"""A PD controller that, from `fault_from` seconds on, faults as `fault` says: raises, returns a
+non-finite or wrongly shaped command, or sleeps past any deadline. For test_plugins.py."""
+
+import time
+
+import numpy as np
+
+from fjedr_ros.core.controllers.baselines import PDController, PD_PARAMS
+from fjedr_ros.core.controllers.plugin import ControllerPlugin
+from fjedr_ros.core.parameters import Param, Validation
+
+FAULTS = ('none', 'raise', 'non_finite', 'shape', 'slow')
+
+
+class FaultyController(PDController):
+    def __init__(self, n, fault, fault_from, **gains):
+        self.fault, self.fault_from = fault, fault_from
+        super().__init__(n, **gains)
+
+    def step(self, t, dt, reference, measurement):
+        u = super().step(t, dt, reference, measurement)
+        if t < self.fault_from or self.fault == 'none':
+            return u
+        if self.fault == 'raise':
+            raise RuntimeError('injected fault')
+        if self.fault == 'non_finite':
+            return u * np.nan
+        if self.fault == 'shape':
+            return np.concatenate([u, u])
+        time.sleep(0.3)  # 'slow'
+        return u
+
+
+def build(p, trajectory=None):
+    gains = {k: np.asarray(p[k], dtype=float) for k in ('gamma_p', 'gamma_d')}
+    return FaultyController(len(p['joint_names']), p['fault'], p['fault_from'], **gains)
+
+
+PLUGIN = ControllerPlugin(
+    'faulty',
+    'Faulty (test)',
+    PD_PARAMS
+    + (
+        Param('fault', 'string', 'The fault to inject', validation=Validation(one_of=FAULTS)),
+        Param('fault_from', 'double', 'When the faults begin', units='s'),
+    ),
+    build,
+)

@@ -1,0 +1,237 @@
+"""Controller plug-ins: the registry, the baselines' known results, the example plug-in through
+every command and the graph, and a faulting plug-in that never drives the plant."""
+
+import json
+import math
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import graph  # noqa: F401  (this run's ROS domain, before rclpy starts)
+import rclpy
+from conftest import REPO, SINGLE_LINK
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from fjedr_msgs.msg import Reference
+from graph import nodes, ros_args, until_answered, wait_counts, wait_matched
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from fjedr_ros.core.config import ExperimentConfig
+from fjedr_ros.core.controllers.baselines import PIDController
+from fjedr_ros.core.controllers.plugin import known_kinds
+from fjedr_ros.core.errors import ParameterError
+from fjedr_ros.core.sensing import Measurement
+from fjedr_ros.core.simulation import run_experiment
+from fjedr_ros.core.trajectory import Reference as CoreReference
+from fjedr_ros.nodes import common
+
+EXAMPLE = REPO / 'examples' / 'fjedr_smc'
+SMC_PARAMS = EXAMPLE / 'params' / 'smc.yaml'
+FAULTY = REPO / 'test' / 'plugins' / 'fjedr_faulty'
+BIN = Path(sys.executable).parent
+JOINT_TOPIC = common.voltage_command_topic('joint1')
+
+
+def _install(source: Path, target: Path) -> Path:
+    """pip-install a plug-in package into a folder of its own (a copy of its source, so that the
+    build leaves nothing in the checkout); PYTHONPATH=<folder> then registers it."""
+    copy = target / 'src'
+    shutil.copytree(source, copy)
+    p = subprocess.run(
+        [sys.executable, '-m', 'pip', 'install', '--quiet', '--disable-pip-version-check',
+         '--no-deps', '--no-build-isolation', '--target', str(target / 'site'), str(copy)],
+        capture_output=True, text=True, timeout=300,
+    )
+    assert p.returncode == 0, p.stderr
+    return target / 'site'
+
+
+@pytest.fixture(scope='module')
+def plugin_path(tmp_path_factory):
+    """The example and the test plug-ins, installed outside the venv (nothing to uninstall)."""
+    root = tmp_path_factory.mktemp('plugins')
+    sites = [_install(src, root / src.name) for src in (EXAMPLE, FAULTY)]
+    return ':'.join(map(str, sites))
+
+
+@pytest.fixture
+def with_plugins(plugin_path, monkeypatch):
+    """Every process started from here on finds the plug-ins."""
+    monkeypatch.setenv('PYTHONPATH', plugin_path)
+    return plugin_path
+
+
+def _command(name, *args, timeout=300):
+    return subprocess.run([str(BIN / name), *args], capture_output=True, text=True, cwd=REPO,
+                          timeout=timeout)
+
+
+def test_the_shipped_controllers_register_as_plug_ins_in_the_papers_order():
+    assert known_kinds()[:4] == ('dafc', 'fat', 'pd', 'pid')
+
+
+def test_an_unknown_controller_stops_every_command_with_the_registered_names(tmp_path):
+    for name, args in (
+        ('fjedr-sim', ('--controller', 'nope')),
+        ('fjedr-sim', ('--compare', '--controller', 'fat,nope')),
+        ('fjedr-sweep', ('--controller', 'nope', '--runs', '2')),
+        ('fjedr-experiment', ('--controller', 'nope', '--out', str(tmp_path / 'x'))),
+        ('fjedr-report', (str(tmp_path), '--reference', 'nope')),
+    ):
+        p = _command(name, *args, timeout=120)
+        assert p.returncode == 2, (name, p.stderr)
+        assert "'nope', which is not a registered controller; registered: dafc, fat, pd, pid" in p.stderr
+        assert 'Traceback' not in p.stderr
+    p = graph.run_node('controller', ['--ros-args', '-p', 'kind:=nope'])
+    assert p.returncode == 2 and "parameter 'kind' is 'nope'" in p.stderr
+    p = graph.run_node('controller', ['--ros-args', '--params-file', str(SINGLE_LINK)])
+    assert p.returncode == 2 and 'run the controller node with --ros-args -p kind:=NAME' in p.stderr
+
+
+def test_a_controller_without_its_section_is_named():
+    config = ExperimentConfig.from_files([SINGLE_LINK])
+    with pytest.raises(ParameterError, match="'pid_controller' has no section"):
+        ExperimentConfig.from_files([REPO / 'params' / 'two_link.yaml']).controller_params('pid')
+    assert config.controllers == ('dafc', 'fat', 'pd', 'pid')
+
+
+def test_pd_is_the_fat_with_adaptation_off_and_zero_weights():
+    """The known result: eq. (36) with W = 0 is the PD baseline, over the disturbed closed loop."""
+    base = ExperimentConfig.from_files([SINGLE_LINK])
+    over = {'plant_simulator': {'disturbance.kind': 'step'},
+            'fat_controller': {'adapt': False, 'initial_weight': [0.0]}}
+    config = base.with_overrides(over)
+    fat, _, _ = run_experiment(config, 'fat', 20.0)
+    pd, _, _ = run_experiment(config, 'pd', 20.0)
+    np.testing.assert_allclose(pd.u, fat.u, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(pd.q, fat.q, rtol=0, atol=1e-12)
+
+
+def _pid(tracking_time):
+    return PIDController(1, kp=[150.0], ki=[150.0], kd=[24.45], u_limit=[12.0],
+                         tracking_time=[tracking_time])
+
+
+def _hold_error(pid, e, seconds, h=0.01):
+    """Steps with a constant error e (reference e, measurement 0, no rates); returns u and v."""
+    ref = CoreReference(np.array([e]), np.zeros(1), np.zeros(1))
+    meas = Measurement(np.zeros(1), np.zeros(1), None, None)
+    us = [pid.step(k * h, h if k else 0.0, ref, meas)[0] for k in range(int(seconds / h) + 1)]
+    return np.array(us), float(pid.kp[0] * e + pid.integral[0])
+
+
+def test_pid_integrates_by_forward_euler_while_unsaturated():
+    pid = _pid(0.404)
+    us, _ = _hold_error(pid, 0.01, 0.5)  # 1.5 V + 1.5 V/s: far from 12 V over 0.5 s
+    k = np.arange(len(us))
+    np.testing.assert_allclose(us, 150 * 0.01 + 150 * 0.01 * 0.01 * k, rtol=1e-12)
+
+
+def test_pid_anti_windup_holds_the_integral_where_the_command_just_saturates():
+    """Back-calculation: with the command saturated, v - u settles at ki * T_t * e (the integral
+    bounded), where without it (T_t -> infinity) the integral grows with time."""
+    e, tt = 0.5, 0.404
+    us, v = _hold_error(_pid(tt), e, 20.0)
+    assert np.all(us == 12.0)
+    assert v - 12.0 == pytest.approx(150 * tt * e, rel=1e-6)
+    _, wound = _hold_error(_pid(1.0e3), e, 20.0)
+    assert wound - 12.0 > 0.9 * 150 * e * 20.0  # about ki e t: wound up
+
+
+def test_the_example_plugin_runs_through_fjedr_sim(with_plugins):
+    args = ('--params', str(SINGLE_LINK), '--params', str(SMC_PARAMS), '--duration', '20')
+    p = _command('fjedr-sim', '--controller', 'smc', '--disturbance', '60', *args)
+    assert p.returncode == 0, p.stderr
+    run = json.loads(p.stdout.strip().splitlines()[-1])
+    assert run['controller'] == 'smc' and run['max_abs_e'][0] < 1.0
+    p = _command('fjedr-sim', '--compare', '--controller', 'fat,smc', '--reference', 'fat', *args)
+    assert p.returncode == 0, p.stderr
+    assert 'SMC (example plug-in) vs FAT (proposed)' in p.stdout
+    assert set(json.loads(p.stdout.strip().splitlines()[-1])['results']['nominal']) == {'fat', 'smc'}
+
+
+def test_the_example_plugin_runs_over_the_lockstep_graph_and_in_the_report(with_plugins, tmp_path):
+    """The launcher starts the generic node for the plug-in; its indexes equal fjedr-sim's, and
+    fjedr-report finds its bags and gives it a column."""
+    params = ('--params', str(SINGLE_LINK), '--params', str(SMC_PARAMS), '--duration', '5')
+    p = _command('fjedr-experiment', '--controller', 'smc', '--scenario', 'nominal', '--json',
+                 '--out', str(tmp_path / 'run'), *params, timeout=600)
+    assert p.returncode == 0, p.stderr + p.stdout
+    graph_run = json.loads(p.stdout.strip().splitlines()[-1])['results']['nominal']['smc']
+    sim = _command('fjedr-sim', '--controller', 'smc', *params)
+    core = json.loads(sim.stdout.strip().splitlines()[-1])
+    for index in ('max_abs_e', 'rms_e', 'rms_v'):
+        assert graph_run[index][0] == pytest.approx(core[index][0], rel=1e-9, abs=1e-12), index
+    r = _command('fjedr-report', str(tmp_path / 'run' / 'bags' / 'nominal_smc'), '--out',
+                 str(tmp_path / 'report'))
+    assert r.returncode == 0, r.stderr
+    rows = (tmp_path / 'report' / 'table1.csv').read_text().splitlines()
+    assert rows[0] == 'joint,scenario,index,smc'
+    assert float(rows[1].split(',')[3]) == pytest.approx(core['max_abs_e'][0], rel=1e-6)
+
+
+def test_a_plugin_that_does_not_load_is_named(with_plugins):
+    p = _command('fjedr-sim', '--controller', 'broken')
+    assert p.returncode == 2
+    assert "'broken' does not load (entry point 'broken = fjedr_faulty:NOT_THERE'" in p.stderr
+
+
+def _sub(ros, msg_type, topic, qos=common.DATA_QOS):
+    received = []
+    return received, ros.create_subscription(msg_type, topic, received.append, qos)
+
+
+@pytest.mark.parametrize(
+    'fault, says',
+    [
+        ('raise', 'the step raised RuntimeError: injected fault'),
+        ('non_finite', 'the step returned a non-finite command [nan]'),
+        ('shape', 'the step returned a command of shape (2,), not (1,)'),
+        ('slow', 'longer than step_deadline (100 ms): its command is late'),
+    ],
+)
+def test_a_faulting_plugin_sends_no_command_and_reports_it(ros, tmp_path, with_plugins, fault, says):
+    """From fault_from = 0.5 s on, each sample's step faults: the node sends no command for it
+    (the plant's timeout brings 0 V: test_safety) and /diagnostics names the controller and the
+    fault; the samples before are answered as the PD would."""
+    commands, sub_cmd = _sub(ros, Float64, JOINT_TOPIC)
+    diagnostics, sub_diag = _sub(ros, DiagnosticArray, '/diagnostics', 10)
+    pub_state = ros.create_publisher(JointState, common.JOINT_STATES, common.DATA_QOS)
+    pub_ref = ros.create_publisher(Reference, common.REFERENCE, common.DATA_QOS)
+    h = 100_000_000  # 0.1 s between samples: the good steps are far within the deadline
+
+    def publish(k):
+        r = Reference(name=['joint1'], position=[1.3], velocity=[0.0], acceleration=[0.0])
+        r.header.stamp = common.time_from_ns(k * h)
+        pub_ref.publish(r)
+        pub_state.publish(common.joint_state(common.time_from_ns(k * h), ['joint1'], [1.2], [0.0]))
+
+    extra = {'fault': fault, 'fault_from': 0.5, 'step_deadline': 0.1, 'kind': 'faulty',
+             'gamma_p': '[150.0]', 'gamma_d': '[24.45]'}
+    args = ros_args(SINGLE_LINK, node='faulty_controller', sim_time=True, **extra)
+    with nodes(tmp_path, ('controller', args)) as procs:
+        wait_counts(ros, {JOINT_TOPIC: (1, 1), common.JOINT_STATES: (1, 1)}, processes=procs)
+        wait_matched(ros, [sub_cmd, pub_state, pub_ref], processes=procs)
+        for k in range(5):  # t = 0 to 0.4 s: answered
+            until_answered(ros, lambda: publish(k), lambda: len(commands) == k + 1, procs)
+        for k in range(5, 8):  # t = 0.5 s on: every step faults
+            publish(k)
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and not any(
+            s.level == DiagnosticStatus.ERROR and says in s.message for m in diagnostics for s in m.status
+        ):
+            rclpy.spin_once(ros, timeout_sec=0.1)
+        log = procs[0].log_path.read_text()
+    assert [c.data for c in commands] == pytest.approx([150.0 * 0.1] * 5, rel=1e-12)
+    status = next(s for m in diagnostics for s in m.status if s.level == DiagnosticStatus.ERROR and says in s.message)
+    assert status.name == 'faulty_controller: controller' and status.message.startswith('faulty: ')
+    faulted = {kv.key: kv.value for kv in status.values}
+    assert faulted['kind'] == 'faulty' and int(faulted['faulted samples']) >= 1
+    assert says in log and 'no command sent for this sample' in log
+    assert all(math.isfinite(c.data) for c in commands)
+    sub_cmd.destroy(), sub_diag.destroy()

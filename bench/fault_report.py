@@ -182,7 +182,7 @@ def killed_controller(log_dir):
         time.sleep(0.2)
         log = out / 'logs' / 'nominal_fat' / 'plant_simulator.log'
         ps = subprocess.run(
-            ['pgrep', '-f', f'fjedr_ros.nodes.fat_controller.*{out}'],
+            ['pgrep', '-f', f'fjedr_ros.nodes.controller.*{out}'],
             capture_output=True,
             text=True,
         ).stdout.split()

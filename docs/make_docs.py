@@ -117,23 +117,73 @@ def baselines_section():
     rows = ['## Baselines: what adaptation buys', '',
             '| controller | scenario | max \\|e\\| (rad) | RMS e (rad) | saturated fraction |',
             '|---|---|---:|---:|---:|']
-    for c, label, over in (('fat', 'FAT', {}), ('pd', 'PD (the FAT with W = 0)', {}),
-                           ('pid', 'PID, anti-windup at ±12 V', {}),
-                           ('pid', 'PID, limit raised to 100 V', {'u_limit': [100.0]})):
+    cases = (('fat', 'FAT', {}), ('pd', 'PD (the FAT with W = 0)', {}),
+             ('pid', 'PID, anti-windup at ±12 V', {}),
+             ('pid', 'PID, limit raised to 100 V', {'u_limit': [100.0]}))
+    for c, label, over in cases:
         for scenario, plant in (('nominal', {}), ('disturbance', DISTURBED)):
             _, indexes = run(c, plant, over)
             rows.append(f'| {label} | {scenario} | {fmt(indexes)} |')
-    return rows + ['',
-                   'The PD is eq. (36) with the Fourier estimate removed: the FAT\'s gain over it '
-                   'under the step is what the adaptation buys. The PID is bounded at the '
-                   'actuator\'s ±12 V, as a PID with anti-windup is; but the paper\'s disturbance '
-                   'enters the command before the limiter (v = sat(u − φ), docs/design.md), so '
-                   'rejecting 60 V takes a command near 72 V, which the FAT\'s and the PD\'s '
-                   'unbounded commands give and the bounded PID cannot: it saturates and the link '
-                   'falls away. With its limit raised to 100 V (the last rows, to show the cause, '
-                   'not a recommended setting) it rejects the step. The shipped gains are the '
-                   'FAT\'s Γp, Γd for both baselines and T_i = 1 s for the PID (parameters.md); no '
-                   'controller here is tuned for the step.', '']
+    return rows + ['', ' '.join((
+        "The PD is eq. (36) with the Fourier estimate removed: the FAT's gain over it under the",
+        "step is what the adaptation buys. The PID is bounded at the actuator's ±12 V, as a PID",
+        "with anti-windup is; but the paper's disturbance enters the command before the limiter",
+        '(v = sat(u − φ), docs/design.md), so rejecting 60 V takes a command near 72 V, which',
+        "the FAT's and the PD's unbounded commands give and the bounded PID cannot: it saturates",
+        'and the link falls away. With its limit raised to 100 V (the last rows, to show the',
+        'cause, not a recommended setting) it rejects the step. The shipped gains are the',
+        "FAT's Γp, Γd for both baselines and T_i = 1 s for the PID (parameters.md); no controller",
+        'here is tuned for the step (the next section tunes them).')), '']
+
+
+def tuned_alike_section():
+    """The outcome of bench/tuning.py (docs/tuning.json): does the FAT still win when both are
+    tuned alike?"""
+    record = json.loads((DOCS / 'tuning.json').read_text())
+    rows = {(r['controller'], r['gains'], r['scenario']): r for r in record['held_out']}
+    scenarios = list(dict.fromkeys(r['scenario'] for r in record['held_out']))
+    paper = scenarios[0]
+    b = record['budget']
+    sims = b['population'] * (b['generations'] + 1)
+
+    def cell(kind, gains, scenario=paper):
+        r = rows[(kind, gains, scenario)]
+        return f"{r['max_abs_e_worst']:.4f} | {r['rms_e_worst']:.4f}"
+
+    lines = ['## Tuned alike (`fjedr-tune`)', '', ' '.join((
+        "Every controller's free parameters tuned by the same differential evolution",
+        f"(seed {b['seed']}, population {b['population']}, {b['generations']} generations:",
+        f'{sims} simulations each) on a 40 V step at 10 s, then run on the paper\'s 60 V step,',
+        'which the tuning never saw ([tuning.md](tuning.md) has every held-out scenario, the',
+        'tuned values and the time, from `bench/tuning.py`).')), '',
+        '| controller | shipped: max \\|e\\| (rad) | RMS e | tuned: max \\|e\\| | RMS e |',
+        '|---|---:|---:|---:|---:|']
+    for kind, label in (('dafc', 'DAFC'), ('fat', 'FAT'), ('pd', 'PD'), ('pid', 'PID')):
+        lines.append(f'| {label} | {cell(kind, "shipped")} | {cell(kind, "tuned")} |')
+    worst = {k: max(rows[(k, 'tuned', s)]['max_abs_e_worst'] for s in scenarios)
+             for k in ('dafc', 'fat')}
+    tuned_rms = {k: rows[(k, 'tuned', paper)]['rms_e_worst'] for k in ('dafc', 'fat')}
+    if tuned_rms['dafc'] < tuned_rms['fat']:
+        verdict = ('With both tuned alike the ranking of Table 1 does not hold: the tuned DAFC '
+                   "tracks the paper's step better than the tuned FAT")
+    else:
+        verdict = "With both tuned alike the FAT still tracks the paper's step better"
+    if worst['fat'] > worst['dafc']:
+        robust = ('the FAT tuned on one step is fragile on others, while the tuned DAFC holds '
+                  '(tuning.md: the FAT\'s adaptation gain at its bound, the 80 V step)')
+    else:
+        robust = 'the tuned FAT is the more robust'
+    lines += ['', ' '.join((
+        f'{verdict}. Over every held-out scenario the tuned DAFC\'s worst max|e| is',
+        f"{worst['dafc']:.3f} rad and the tuned FAT's {worst['fat']:.3f} rad: {robust}.",
+        "What the paper shows is then a comparison of gains as much as of controllers: the",
+        'shipped DAFC gains, which the paper does not give (parameters.md), are far from the',
+        'best ones. Several tuned values lie at their bounds (k_d ≤ 1/h = 100 s⁻¹,',
+        'k_p ≤ 1000 s⁻², the adaptation gains at theirs): the simulated sensor has no noise, so',
+        'nothing but the bounds stops high gains, and on a rig they would amplify its noise.',
+        'The PID cannot reject the step at any gains (the section above says why), so its',
+        'tuning has nothing to find.')), '']
+    return lines
 
 
 def pinned_table_section():
@@ -363,7 +413,8 @@ def main():
     ceilings_facts()
     lines = ['# Results (generated by `make docs`; do not edit)', '',
              f'From `params/single_link.yaml`, Python {sys.version.split()[0]}, numpy {np.__version__}.', '']
-    for section in (rig_section, table1_section, baselines_section, pinned_table_section,
+    for section in (rig_section, table1_section, baselines_section, tuned_alike_section,
+                    pinned_table_section,
                     disturbance_entry_section,
                     dafc_inputs_section, dafc_readings_section, lyapunov_q_section, velocity_section,
                     weight_drift_section, bounds_section, ur5e_section):

@@ -382,6 +382,8 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
             '--json',
             '--rig',
             'emulator',
+            '--controller',
+            'both',
             '--scenario',
             'disturbance',
             '--out',

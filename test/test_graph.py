@@ -549,7 +549,7 @@ def test_launcher_names_a_node_that_dies_and_stops_the_rest(tmp_path):
         while time.monotonic() < deadline and victim is None:
             time.sleep(0.5)
             ps = subprocess.run(
-                ['pgrep', '-f', f'fjedr_ros.nodes.fat_controller.*{out}'],
+                ['pgrep', '-f', f'fjedr_ros.nodes.controller.*{out}'],
                 capture_output=True,
                 text=True,
             ).stdout.split()

@@ -15,6 +15,7 @@ NODES = (
     'trajectory_generator',
     'dafc_controller',
     'fat_controller',
+    'controller',
     'metrics',
     'recorder',
     'container',

@@ -27,6 +27,7 @@ TYPED = [
     'fjedr_ros/bounds_report.py',
     'fjedr_ros/journal.py',
     'fjedr_ros/tables.py',
+    'fjedr_ros/tune_report.py',
     'fjedr_ros/figures.py',
     'fjedr_ros/bags.py',
     'fjedr_ros/topics.py',

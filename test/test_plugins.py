@@ -43,9 +43,22 @@ def _install(source: Path, target: Path) -> Path:
     copy = target / 'src'
     shutil.copytree(source, copy)
     p = subprocess.run(
-        [sys.executable, '-m', 'pip', 'install', '--quiet', '--disable-pip-version-check',
-         '--no-deps', '--no-build-isolation', '--target', str(target / 'site'), str(copy)],
-        capture_output=True, text=True, timeout=300,
+        [
+            sys.executable,
+            '-m',
+            'pip',
+            'install',
+            '--quiet',
+            '--disable-pip-version-check',
+            '--no-deps',
+            '--no-build-isolation',
+            '--target',
+            str(target / 'site'),
+            str(copy),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
     )
     assert p.returncode == 0, p.stderr
     return target / 'site'
@@ -67,8 +80,9 @@ def with_plugins(plugin_path, monkeypatch):
 
 
 def _command(name, *args, timeout=300):
-    return subprocess.run([str(BIN / name), *args], capture_output=True, text=True, cwd=REPO,
-                          timeout=timeout)
+    return subprocess.run(
+        [str(BIN / name), *args], capture_output=True, text=True, cwd=REPO, timeout=timeout
+    )
 
 
 def test_the_shipped_controllers_register_as_plug_ins_in_the_papers_order():
@@ -85,12 +99,17 @@ def test_an_unknown_controller_stops_every_command_with_the_registered_names(tmp
     ):
         p = _command(name, *args, timeout=120)
         assert p.returncode == 2, (name, p.stderr)
-        assert "'nope', which is not a registered controller; registered: dafc, fat, pd, pid" in p.stderr
+        assert (
+            "'nope', which is not a registered controller; registered: dafc, fat, pd, pid"
+            in p.stderr
+        )
         assert 'Traceback' not in p.stderr
     p = graph.run_node('controller', ['--ros-args', '-p', 'kind:=nope'])
     assert p.returncode == 2 and "parameter 'kind' is 'nope'" in p.stderr
     p = graph.run_node('controller', ['--ros-args', '--params-file', str(SINGLE_LINK)])
-    assert p.returncode == 2 and 'run the controller node with --ros-args -p kind:=NAME' in p.stderr
+    assert (
+        p.returncode == 2 and 'run the controller node with --ros-args -p kind:=NAME' in p.stderr
+    )
 
 
 def test_a_controller_without_its_section_is_named():
@@ -103,8 +122,10 @@ def test_a_controller_without_its_section_is_named():
 def test_pd_is_the_fat_with_adaptation_off_and_zero_weights():
     """The known result: eq. (36) with W = 0 is the PD baseline, over the disturbed closed loop."""
     base = ExperimentConfig.from_files([SINGLE_LINK])
-    over = {'plant_simulator': {'disturbance.kind': 'step'},
-            'fat_controller': {'adapt': False, 'initial_weight': [0.0]}}
+    over = {
+        'plant_simulator': {'disturbance.kind': 'step'},
+        'fat_controller': {'adapt': False, 'initial_weight': [0.0]},
+    }
     config = base.with_overrides(over)
     fat, _, _ = run_experiment(config, 'fat', 20.0)
     pd, _, _ = run_experiment(config, 'pd', 20.0)
@@ -113,8 +134,9 @@ def test_pd_is_the_fat_with_adaptation_off_and_zero_weights():
 
 
 def _pid(tracking_time):
-    return PIDController(1, kp=[150.0], ki=[150.0], kd=[24.45], u_limit=[12.0],
-                         tracking_time=[tracking_time])
+    return PIDController(
+        1, kp=[150.0], ki=[150.0], kd=[24.45], u_limit=[12.0], tracking_time=[tracking_time]
+    )
 
 
 def _hold_error(pid, e, seconds, h=0.01):
@@ -152,23 +174,40 @@ def test_the_example_plugin_runs_through_fjedr_sim(with_plugins):
     p = _command('fjedr-sim', '--compare', '--controller', 'fat,smc', '--reference', 'fat', *args)
     assert p.returncode == 0, p.stderr
     assert 'SMC (example plug-in) vs FAT (proposed)' in p.stdout
-    assert set(json.loads(p.stdout.strip().splitlines()[-1])['results']['nominal']) == {'fat', 'smc'}
+    assert set(json.loads(p.stdout.strip().splitlines()[-1])['results']['nominal']) == {
+        'fat',
+        'smc',
+    }
 
 
 def test_the_example_plugin_runs_over_the_lockstep_graph_and_in_the_report(with_plugins, tmp_path):
     """The launcher starts the generic node for the plug-in; its indexes equal fjedr-sim's, and
     fjedr-report finds its bags and gives it a column."""
     params = ('--params', str(SINGLE_LINK), '--params', str(SMC_PARAMS), '--duration', '5')
-    p = _command('fjedr-experiment', '--controller', 'smc', '--scenario', 'nominal', '--json',
-                 '--out', str(tmp_path / 'run'), *params, timeout=600)
+    p = _command(
+        'fjedr-experiment',
+        '--controller',
+        'smc',
+        '--scenario',
+        'nominal',
+        '--json',
+        '--out',
+        str(tmp_path / 'run'),
+        *params,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr + p.stdout
     graph_run = json.loads(p.stdout.strip().splitlines()[-1])['results']['nominal']['smc']
     sim = _command('fjedr-sim', '--controller', 'smc', *params)
     core = json.loads(sim.stdout.strip().splitlines()[-1])
     for index in ('max_abs_e', 'rms_e', 'rms_v'):
         assert graph_run[index][0] == pytest.approx(core[index][0], rel=1e-9, abs=1e-12), index
-    r = _command('fjedr-report', str(tmp_path / 'run' / 'bags' / 'nominal_smc'), '--out',
-                 str(tmp_path / 'report'))
+    r = _command(
+        'fjedr-report',
+        str(tmp_path / 'run' / 'bags' / 'nominal_smc'),
+        '--out',
+        str(tmp_path / 'report'),
+    )
     assert r.returncode == 0, r.stderr
     rows = (tmp_path / 'report' / 'table1.csv').read_text().splitlines()
     assert rows[0] == 'joint,scenario,index,smc'
@@ -195,7 +234,9 @@ def _sub(ros, msg_type, topic, qos=common.DATA_QOS):
         ('slow', 'longer than step_deadline (100 ms): its command is late'),
     ],
 )
-def test_a_faulting_plugin_sends_no_command_and_reports_it(ros, tmp_path, with_plugins, fault, says):
+def test_a_faulting_plugin_sends_no_command_and_reports_it(
+    ros, tmp_path, with_plugins, fault, says
+):
     """From fault_from = 0.5 s on, each sample's step faults: the node sends no command for it
     (the plant's timeout brings 0 V: test_safety) and /diagnostics names the controller and the
     fault; the samples before are answered as the PD would."""
@@ -211,8 +252,14 @@ def test_a_faulting_plugin_sends_no_command_and_reports_it(ros, tmp_path, with_p
         pub_ref.publish(r)
         pub_state.publish(common.joint_state(common.time_from_ns(k * h), ['joint1'], [1.2], [0.0]))
 
-    extra = {'fault': fault, 'fault_from': 0.5, 'step_deadline': 0.1, 'kind': 'faulty',
-             'gamma_p': '[150.0]', 'gamma_d': '[24.45]'}
+    extra = {
+        'fault': fault,
+        'fault_from': 0.5,
+        'step_deadline': 0.1,
+        'kind': 'faulty',
+        'gamma_p': '[150.0]',
+        'gamma_d': '[24.45]',
+    }
     args = ros_args(SINGLE_LINK, node='faulty_controller', sim_time=True, **extra)
     with nodes(tmp_path, ('controller', args)) as procs:
         wait_counts(ros, {JOINT_TOPIC: (1, 1), common.JOINT_STATES: (1, 1)}, processes=procs)
@@ -223,15 +270,59 @@ def test_a_faulting_plugin_sends_no_command_and_reports_it(ros, tmp_path, with_p
             publish(k)
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and not any(
-            s.level == DiagnosticStatus.ERROR and says in s.message for m in diagnostics for s in m.status
+            s.level == DiagnosticStatus.ERROR and says in s.message
+            for m in diagnostics
+            for s in m.status
         ):
             rclpy.spin_once(ros, timeout_sec=0.1)
         log = procs[0].log_path.read_text()
     assert [c.data for c in commands] == pytest.approx([150.0 * 0.1] * 5, rel=1e-12)
-    status = next(s for m in diagnostics for s in m.status if s.level == DiagnosticStatus.ERROR and says in s.message)
+    status = next(
+        s
+        for m in diagnostics
+        for s in m.status
+        if s.level == DiagnosticStatus.ERROR and says in s.message
+    )
     assert status.name == 'faulty_controller: controller' and status.message.startswith('faulty: ')
     faulted = {kv.key: kv.value for kv in status.values}
     assert faulted['kind'] == 'faulty' and int(faulted['faulted samples']) >= 1
     assert says in log and 'no command sent for this sample' in log
     assert all(math.isfinite(c.data) for c in commands)
     sub_cmd.destroy(), sub_diag.destroy()
+
+
+class _Step:
+    """A controller whose step does what it is told, for the guard."""
+
+    def __init__(self, result, state=True, takes=0.0):
+        self.result, self.takes = result, takes
+        self.state = object() if state else None
+
+    def step(self, t, dt, reference, measurement):
+        if isinstance(self.result, Exception):
+            raise self.result
+        return self.result
+
+
+@pytest.mark.parametrize(
+    'controller, kind',
+    [
+        (_Step(ValueError('bad')), 'raised'),
+        (_Step(np.zeros(2)), 'shape'),
+        (_Step(np.array([np.inf])), 'non_finite'),
+        (_Step(np.ones(1), takes=0.2), 'late'),
+        (_Step(np.ones(1), state=False), 'no_state'),
+    ],
+)
+def test_the_guard_names_each_fault_and_passes_a_good_step(controller, kind):
+    from fjedr_ros.core.controllers.guard import guarded_step
+
+    ticks = iter([0.0, controller.takes])
+    ref = CoreReference(np.zeros(1), np.zeros(1), np.zeros(1))
+    meas = Measurement(np.zeros(1), np.zeros(1), None, None)
+    u, fault = guarded_step(controller, 1, 0.1, 0.0, 0.0, ref, meas, clock=lambda: next(ticks))
+    assert u is None and fault.kind == kind
+    good = _Step(np.array([3.0]), takes=0.05)
+    ticks = iter([0.0, good.takes])
+    u, fault = guarded_step(good, 1, 0.1, 0.0, 0.0, ref, meas, clock=lambda: next(ticks))
+    assert fault is None and u.tolist() == [3.0]

@@ -18,7 +18,6 @@ the node logs it and reports it on /diagnostics, naming the controller and the e
 """
 
 import sys
-import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -30,6 +29,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from ..core.builders import build_controller
+from ..core.controllers.guard import guarded_step
 from ..core.controllers.plugin import controller_plugin
 from ..core.errors import ParameterError
 from ..core.pairing import StampPairer
@@ -169,10 +169,12 @@ class ControllerNode(Node):
         )
         zeros = np.zeros(self.n)
         measurement = Measurement(np.array(state.position), np.array(state.velocity), zeros, zeros)
-        u, problem = self.checked_step(t, dt, reference, measurement)
+        u, fault = guarded_step(
+            self.controller, self.n, self.deadline, t, dt, reference, measurement
+        )
         self.last_command = u
-        if problem is not None:
-            return self.fault(t, problem)
+        if fault is not None:
+            return self.fault(t, fault)
         self.publish_commands(u)
         s = self.controller.state
         msg = ControllerState()
@@ -186,37 +188,14 @@ class ControllerNode(Node):
         msg.weight_norm = [float(x) for x in s.weight_norm]
         self.pub_state.publish(msg)
 
-    def checked_step(self, t, dt, reference, measurement):
-        """(u, None), or (None, what went wrong): a plug-in's step is not trusted to return n
-        finite numbers in time, or to return at all."""
-        started = time.perf_counter()
-        try:
-            u = np.asarray(self.controller.step(t, dt, reference, measurement), dtype=float)
-        except Exception as exc:  # whatever a plug-in raises, the node goes on without its command
-            return None, f'the step raised {type(exc).__name__}: {exc}'
-        took = time.perf_counter() - started
-        if u.shape != (self.n,):
-            return None, f'the step returned a command of shape {u.shape}, not ({self.n},)'
-        if not np.all(np.isfinite(u)):
-            return None, f'the step returned a non-finite command {[float(x) for x in u]}'
-        if self.deadline > 0.0 and took > self.deadline:
-            return None, (
-                f'the step took {took * 1e3:.1f} ms, longer than step_deadline '
-                f'({self.deadline * 1e3:g} ms): its command is late'
-            )
-        if self.controller.state is None:
-            return None, 'the step left no state'
-        return u, None
-
-    def fault(self, t, problem):
+    def fault(self, t, fault):
         """No command for this sample: the plant's timeout brings 0 V. Logged (once a second per
         kind of fault) and reported on /diagnostics."""
-        key = problem.split(':')[0] if 'took' not in problem else 'late'
-        self.faults[key] = self.faults.get(key, 0) + 1
-        self.fault_since_report = (t, problem)
+        self.faults[fault.kind] = self.faults.get(fault.kind, 0) + 1
+        self.fault_since_report = (t, fault.text)
         self.warn(
-            ('fault', key),
-            f'{self.kind}: {problem} at t = {t:g} s: no command sent for this '
+            ('fault', fault.kind),
+            f'{self.kind}: {fault.text} at t = {t:g} s: no command sent for this '
             f'sample ({sum(self.faults.values())} so far)',
         )
 

@@ -14,7 +14,7 @@ from typing import Any, Optional
 import numpy as np
 
 from fjedr_ros.core.controllers.base import ControllerState
-from fjedr_ros.core.controllers.plugin import ControllerPlugin, Values
+from fjedr_ros.core.controllers.plugin import ControllerPlugin, Tunable, Values
 from fjedr_ros.core.parameters import Param, Validation
 from fjedr_ros.core.shared_params import COMMAND_CEILING, RATE_CEILING, positive_per_joint
 
@@ -49,8 +49,9 @@ class SlidingModeController:
 
 
 PARAMS = (
-    positive_per_joint('lambda', 'Slope of the sliding surface s = e_dot + lambda e', '1/s',
-                       le=RATE_CEILING),
+    positive_per_joint(
+        'lambda', 'Slope of the sliding surface s = e_dot + lambda e', '1/s', le=RATE_CEILING
+    ),
     positive_per_joint('k', 'Proportional gain on s', '1/s', le=RATE_CEILING),
     Param(
         'eta',
@@ -59,8 +60,7 @@ PARAMS = (
         units='V',
         validation=Validation(ge=0.0, le=COMMAND_CEILING, length='n'),
     ),
-    positive_per_joint('boundary', 'Boundary-layer width of sat(s / boundary)', 'rad/s',
-                       le=1.0e3),
+    positive_per_joint('boundary', 'Boundary-layer width of sat(s / boundary)', 'rad/s', le=1.0e3),
 )
 
 
@@ -80,4 +80,6 @@ PLUGIN = ControllerPlugin(
     build,
     description='Sliding-mode voltage controller with a boundary layer',
     dynamic=('k', 'eta', 'boundary'),
+    # what fjedr-tune may choose, as for the shipped controllers
+    tunable=(Tunable('lambda', 1.0, 100.0), Tunable('k', 1.0, 100.0), Tunable('eta', 0.1, 100.0)),
 )

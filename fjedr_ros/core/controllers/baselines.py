@@ -19,7 +19,7 @@ from ..shared_params import GAIN_CEILING, RATE_CEILING, VOLTAGE_CEILING, positiv
 from ..trajectory import Reference
 from ..types import FloatArray, Vector
 from .base import ControllerState
-from .plugin import ControllerPlugin, Values
+from .plugin import ControllerPlugin, Tunable, Values
 
 
 class FixedGainController:
@@ -143,6 +143,7 @@ PD_PLUGIN = ControllerPlugin(
     dynamic=PDController.gain_names,
     baseline=True,
     colour='tab:gray',
+    tunable=(Tunable('gamma_p', 10.0, 1000.0), Tunable('gamma_d', 2.0, 100.0)),
 )
 
 PID_PLUGIN = ControllerPlugin(
@@ -154,4 +155,9 @@ PID_PLUGIN = ControllerPlugin(
     dynamic=('kp', 'ki', 'kd', 'tracking_time'),
     baseline=True,
     colour='tab:green',
+    tunable=(
+        Tunable('kp', 10.0, 1000.0),
+        Tunable('ki', 1.0, 1000.0),
+        Tunable('kd', 2.0, 100.0),
+    ),
 )

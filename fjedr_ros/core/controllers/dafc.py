@@ -29,7 +29,7 @@ from ..shared_params import (
 from ..trajectory import Reference
 from ..types import FloatArray, Vector
 from .base import AdaptiveController
-from .plugin import ControllerPlugin, Values
+from .plugin import ControllerPlugin, Tunable, Values
 
 FUZZY_INPUTS = ('errors', 'states')
 
@@ -199,4 +199,10 @@ PLUGIN = ControllerPlugin(
     description='Decentralized direct adaptive fuzzy controller, eqs. (14)-(29)',
     dynamic=('alpha', 'leakage'),
     colour='tab:red',
+    tunable=(
+        Tunable('kp', 10.0, 1000.0),
+        Tunable('kd', 2.0, 100.0),
+        Tunable('alpha', 0.01, 100.0),
+        Tunable('k1', 0.1, 10.0),
+    ),
 )

@@ -24,7 +24,7 @@ from ..shared_params import (
 from ..trajectory import Reference, Trajectory
 from ..types import FloatArray, Vector
 from .base import AdaptiveController
-from .plugin import ControllerPlugin, Values
+from .plugin import ControllerPlugin, Tunable, Values
 
 
 class FATController(AdaptiveController):
@@ -177,4 +177,9 @@ PLUGIN = ControllerPlugin(
     dynamic=('gamma_p', 'gamma_d', 'adaptation_gain', 'sigma'),
     node_overrides=periods_for_the_node,
     colour='tab:blue',
+    tunable=(
+        Tunable('gamma_p', 10.0, 1000.0),
+        Tunable('gamma_d', 2.0, 100.0),
+        Tunable('adaptation_gain', 0.5, 500.0),
+    ),
 )

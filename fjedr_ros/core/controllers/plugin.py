@@ -33,6 +33,17 @@ Check = Callable[[str, int, Values, Mapping[str, Optional[str]]], None]
 
 
 @dataclass(frozen=True)
+class Tunable:
+    """A parameter fjedr-tune may choose (one value for every joint), within [low, high];
+    `log`: searched on a logarithmic scale (a gain spanning decades)."""
+
+    name: str
+    low: float
+    high: float
+    log: bool = True
+
+
+@dataclass(frozen=True)
 class ControllerPlugin:
     """A controller the benchmark can run.
 
@@ -45,6 +56,7 @@ class ControllerPlugin:
         (the launcher writes them into the node's parameter file).
     baseline: a baseline the paper does not have (tables say so).
     colour: its colour in figures (None: one of matplotlib's cycle).
+    tunable: the parameters fjedr-tune chooses, with their bounds (those a paper does not fix).
     """
 
     kind: str
@@ -57,6 +69,7 @@ class ControllerPlugin:
     node_overrides: Optional[Callable[[Values, Any], Values]] = None
     baseline: bool = False
     colour: Optional[str] = None
+    tunable: Tuple[Tunable, ...] = ()
 
     @property
     def node(self) -> str:

@@ -1,0 +1,93 @@
+"""fjedr-tune: tune controllers alike (one optimizer, one budget), then judge them on held-out
+scenarios.
+
+    fjedr-tune                          # dafc, fat, pd, pid; population 64, 30 generations
+    fjedr-tune --controller fat,pid --population 32 --generations 10 --out results/tune
+
+Each controller's free parameters (its plug-in's `tunable`, with their bounds) are searched by
+differential evolution (scipy, fixed seed, no early stop) on a 40 V step at 10 s; every
+generation is one vectorized batch of single-link runs. The tuned and the shipped values are then
+run on held-out scenarios: the paper's 60 V step, no disturbance, an 80 V step at 20 s, and 100
+plants with their parameters spread. Writes tuned.yaml (a parameter file every command accepts),
+tuning.md, held_out.csv, convergence.png and tuning.json into --out; prints the tables and, on
+the last line, a JSON summary.
+"""
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+from typing import List, Optional
+
+from ..core.errors import ParameterError, SimulationError
+from ..core.tuning import Budget, held_out, tune
+from ..study import CONTROLLER_HELP, controller_kinds, default_params, load_config
+from ..tune_report import held_out_markdown, tuning_markdown, write_outputs
+
+DEFAULT_CONTROLLERS = ('dafc', 'fat', 'pd', 'pid')
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    p = argparse.ArgumentParser(prog='fjedr-tune', description=__doc__.split('\n\n')[0])
+    p.add_argument(
+        '--controller',
+        action='append',
+        metavar='NAME',
+        help=f'{CONTROLLER_HELP} (default: {",".join(DEFAULT_CONTROLLERS)})',
+    )
+    p.add_argument('--params', action='append', metavar='FILE')
+    p.add_argument('--population', type=int, default=Budget.population)
+    p.add_argument('--generations', type=int, default=Budget.generations)
+    p.add_argument('--seed', type=int, default=Budget.seed)
+    p.add_argument(
+        '--out', metavar='DIR', help='where to write (default: results/tune-<date-time>)'
+    )
+    args = p.parse_args(argv)
+    out = Path(args.out) if args.out else Path('results') / time.strftime('tune-%Y%m%d-%H%M%S')
+    try:
+        kinds = controller_kinds(args.controller, DEFAULT_CONTROLLERS) or ()
+        budget = Budget(args.population, args.generations, args.seed)
+        base = load_config(args.params or default_params())
+        for kind in kinds:
+            base.controller_params(kind)
+        results, rows = [], []
+        for kind in kinds:
+            print(
+                f'{kind}: tuning, {budget.simulations} simulations ...',
+                file=sys.stderr,
+                flush=True,
+            )
+            result = tune(base, kind, budget, clock=time.perf_counter)
+            results.append(result)
+            rows += held_out(base, result)
+        files = write_outputs(out, results, rows, budget, base.n)
+    except (ParameterError, SimulationError) as exc:
+        print(f'fjedr-tune: error: {exc}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print('fjedr-tune: interrupted: nothing written', file=sys.stderr)
+        return 130
+    print(tuning_markdown(results, budget))
+    print()
+    print(held_out_markdown(rows))
+    print(f'written to {out}/: ' + ', '.join(Path(f).name for f in files.values()))
+    print(
+        json.dumps(
+            {
+                'out': str(out),
+                'budget': vars(budget),
+                'tuned': {r.kind: r.tuned for r in results},
+                'cost': {
+                    r.kind: {'tuned': r.best_cost, 'shipped': r.shipped_cost} for r in results
+                },
+                'simulations': {r.kind: r.simulations for r in results},
+                'seconds': {r.kind: r.seconds for r in results},
+            }
+        )
+    )
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

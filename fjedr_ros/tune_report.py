@@ -1,0 +1,128 @@
+"""What fjedr-tune writes: the tuned parameter file, the held-out table (Markdown, CSV), the
+convergence figure and a JSON record (the library of the command; the tuning is core/tuning.py)."""
+
+import json
+from pathlib import Path
+from typing import Dict, List, Sequence, Union
+
+import yaml
+
+from .core.tuning import Budget, TuningResult, tuned_parameter_file
+from .tables import controller_label
+
+PathLike = Union[str, Path]
+COLUMNS = ('max_abs_e_worst', 'max_abs_e_median', 'rms_e_worst', 'rms_e_median')
+
+
+def tuning_markdown(results: Sequence[TuningResult], budget: Budget) -> str:
+    lines = [
+        f'Differential evolution, seed {budget.seed}: population {budget.population}, '
+        f'{budget.generations} generations, {budget.simulations} simulations per controller.',
+        '',
+        '| controller | tuned | shipped | tuning RMS e, tuned (rad) | shipped (rad) | simulations '
+        '| seconds |',
+        '|---|---|---|---:|---:|---:|---:|',
+    ]
+    for r in results:
+        tuned = ', '.join(f'{k} = {v:.4g}' for k, v in r.tuned.items())
+        shipped = ', '.join(f'{k} = {v:.4g}' for k, v in r.shipped.items())
+        lines.append(
+            f'| {controller_label(r.kind)} | {tuned} | {shipped} | {r.best_cost:.4f} | '
+            f'{r.shipped_cost:.4f} | {r.simulations} | {r.seconds:.1f} |'
+        )
+    return '\n'.join(lines)
+
+
+def held_out_markdown(rows: Sequence[Dict[str, object]]) -> str:
+    lines = [
+        '| scenario | controller | gains | runs | max \\|e\\| worst (rad) | max \\|e\\| median | '
+        'RMS e worst (rad) | RMS e median |',
+        '|---|---|---|---:|---:|---:|---:|---:|',
+    ]
+    order = list(dict.fromkeys(str(r['scenario']) for r in rows))  # as held_out ran them
+    for row in sorted(rows, key=lambda r: order.index(str(r['scenario']))):
+        cells = [f'{row[c]:.4f}' for c in COLUMNS]
+        lines.append(
+            f"| {row['scenario']} | {controller_label(str(row['controller']))} | {row['gains']} | "
+            f"{row['runs']} | " + ' | '.join(cells) + ' |'
+        )
+    return '\n'.join(lines)
+
+
+def convergence_figure(results: Sequence[TuningResult], path: PathLike) -> None:
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    from .figures import controller_colour
+
+    fig, ax = plt.subplots(figsize=(7, 3.8), constrained_layout=True)
+    for position, r in enumerate(results):
+        colour = controller_colour(r.kind, position)
+        ax.plot(
+            range(1, len(r.history) + 1),
+            r.history,
+            color=colour,
+            lw=1.2,
+            label=f'{controller_label(r.kind)}',
+        )
+        ax.axhline(r.shipped_cost, color=colour, ls=':', lw=1.0)
+    ax.set_yscale('log')
+    ax.set_xlabel('simulations')
+    ax.set_ylabel('best RMS e on the tuning scenario (rad)')
+    ax.set_title('Convergence (dotted: the shipped gains)', fontsize=10)
+    ax.grid(alpha=0.3, which='both')
+    ax.legend(fontsize=8)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def write_outputs(
+    out: PathLike,
+    results: Sequence[TuningResult],
+    rows: List[Dict[str, object]],
+    budget: Budget,
+    n: int,
+) -> Dict[str, str]:
+    """Every file of a tuning run into `out`; returns {what: path}."""
+    folder = Path(out)
+    folder.mkdir(parents=True, exist_ok=True)
+    files = {
+        'parameters': folder / 'tuned.yaml',
+        'table': folder / 'tuning.md',
+        'held_out_csv': folder / 'held_out.csv',
+        'figure': folder / 'convergence.png',
+        'json': folder / 'tuning.json',
+    }
+    header = (
+        '# Tuned by fjedr-tune (docs/results.md, "Tuned alike"): pass after the robot\'s file,\n'
+        '#   fjedr-sim --compare --params params/single_link.yaml --params tuned.yaml\n'
+    )
+    files['parameters'].write_text(
+        header + yaml.safe_dump(tuned_parameter_file(results, n), default_flow_style=None),
+        encoding='utf-8',
+    )
+    files['table'].write_text(
+        tuning_markdown(results, budget) + '\n\nHeld out:\n\n' + held_out_markdown(rows) + '\n',
+        encoding='utf-8',
+    )
+    csv = [','.join(('scenario', 'controller', 'gains', 'runs') + COLUMNS)]
+    csv += [
+        ','.join(
+            [f'"{r["scenario"]}"', str(r['controller']), str(r['gains']), str(r['runs'])]
+            + [f'{r[c]:.6g}' for c in COLUMNS]
+        )
+        for r in rows
+    ]
+    files['held_out_csv'].write_text('\n'.join(csv) + '\n', encoding='utf-8')
+    convergence_figure(results, files['figure'])
+    record = {
+        'budget': vars(budget),
+        'results': [
+            {k: v for k, v in vars(r).items() if k not in ('history', 'names')} for r in results
+        ],
+        'held_out': rows,
+    }
+    files['json'].write_text(json.dumps(record, indent=1) + '\n', encoding='utf-8')
+    return {k: str(v) for k, v in files.items()}

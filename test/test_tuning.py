@@ -1,0 +1,155 @@
+"""fjedr-tune: the batch objective equals single runs, the budget is the same for every
+controller, a seed reproduces its result, and the documented run is what the command gives."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import REPO, SINGLE_LINK
+
+from fjedr_ros.core.config import ExperimentConfig
+from fjedr_ros.core.errors import ParameterError
+from fjedr_ros.core.simulation import run_experiment
+from fjedr_ros.core.tuning import HELD_OUT, TUNING_SCENARIO, Budget, evaluate, tune
+
+BIN = Path(sys.executable).parent
+DOCUMENTED = json.loads((REPO / 'docs' / 'tuning.json').read_text())
+
+
+@pytest.fixture(scope='module')
+def base():
+    return ExperimentConfig.from_files([SINGLE_LINK])
+
+
+@pytest.mark.parametrize('kind', ['dafc', 'fat', 'pd', 'pid'])
+def test_a_population_in_one_batch_equals_its_members_run_one_by_one(base, kind):
+    """The known result the tuner rests on: member i of the vectorized batch is the single run
+    with member i's gains (the tuning scenario, each index to 1e-9)."""
+    from fjedr_ros.core.tuning import _scenario_config, tunables
+
+    names = [t.name for t in tunables(kind)]
+    rng = np.random.default_rng(3)
+    values = np.array(
+        [
+            [t.low * (t.high / t.low) ** rng.uniform(0.2, 0.8) for t in tunables(kind)]
+            for _ in range(3)
+        ]
+    )
+    batch = evaluate(base, kind, values, TUNING_SCENARIO)
+    scenario = _scenario_config(base, TUNING_SCENARIO)
+    for i, row in enumerate(values):
+        node = f'{kind}_controller'
+        config = scenario.with_overrides({node: {n: [float(v)] for n, v in zip(names, row)}})
+        _, single, _ = run_experiment(config, kind, TUNING_SCENARIO.duration)
+        for index in ('rms_e', 'max_abs_e'):
+            assert batch[index][i] == pytest.approx(single[index][0], rel=1e-9), (i, index)
+
+
+def test_every_controller_gets_the_same_budget_and_a_seed_reproduces_its_result(base):
+    budget = Budget(population=8, generations=2, seed=5)
+    first = {k: tune(base, k, budget) for k in ('fat', 'pd')}
+    assert {r.simulations for r in first.values()} == {budget.simulations} == {8 * 3}
+    again = tune(base, 'pd', budget)
+    assert again.tuned == first['pd'].tuned and again.history == first['pd'].history
+    other = tune(base, 'pd', Budget(population=8, generations=2, seed=6))
+    assert other.tuned != first['pd'].tuned
+    for r in first.values():
+        assert all(np.diff(r.history) <= 0)  # the best so far
+        assert r.best_cost == r.history[-1] <= r.history[0]
+
+
+def test_bad_budgets_and_untunable_controllers_are_refused(base):
+    with pytest.raises(ParameterError, match='--population'):
+        Budget(population=2)
+    with pytest.raises(ParameterError, match='--generations'):
+        Budget(generations=-1)
+    p = subprocess.run(
+        [str(BIN / 'fjedr-tune'), '--controller', 'nope'],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert p.returncode == 2 and 'not a registered controller' in p.stderr
+
+
+@pytest.fixture(scope='module')
+def documented_run(tmp_path_factory):
+    """The documented tuning (docs/tuning.md), run as a user runs it."""
+    out = tmp_path_factory.mktemp('tune')
+    budget = DOCUMENTED['budget']
+    p = subprocess.run(
+        [
+            str(BIN / 'fjedr-tune'),
+            '--population',
+            str(budget['population']),
+            '--generations',
+            str(budget['generations']),
+            '--seed',
+            str(budget['seed']),
+            '--out',
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=1800,
+        cwd=REPO,
+    )
+    assert p.returncode == 0, p.stderr
+    return out, json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def test_fjedr_tune_reproduces_its_documented_result(documented_run):
+    out, summary = documented_run
+    documented = {r['kind']: r for r in DOCUMENTED['results']}
+    assert set(summary['tuned']) == set(documented) == {'dafc', 'fat', 'pd', 'pid'}
+    for kind, tuned in summary['tuned'].items():
+        assert tuned == pytest.approx(documented[kind]['tuned'], rel=1e-9), kind
+        assert summary['cost'][kind]['tuned'] == pytest.approx(
+            documented[kind]['best_cost'], rel=1e-9
+        )
+        assert summary['simulations'][kind] == documented[kind]['simulations']
+    for name in ('tuned.yaml', 'tuning.md', 'held_out.csv', 'convergence.png', 'tuning.json'):
+        assert (out / name).is_file(), name
+
+
+def test_the_tuned_parameter_file_is_accepted_and_gives_the_held_out_indexes(documented_run):
+    """tuned.yaml after the robot's file: fjedr-sim on the paper's 60 V step gives the held-out
+    row of the tuned FAT."""
+    out, _ = documented_run
+    record = json.loads((out / 'tuning.json').read_text())
+    paper = HELD_OUT[0]
+    row = next(
+        r
+        for r in record['held_out']
+        if r['controller'] == 'fat' and r['gains'] == 'tuned' and r['scenario'] == paper.name
+    )
+    p = subprocess.run(
+        [
+            str(BIN / 'fjedr-sim'),
+            '--controller',
+            'fat',
+            '--params',
+            str(SINGLE_LINK),
+            '--params',
+            str(out / 'tuned.yaml'),
+            '--disturbance',
+            str(paper.volts),
+            '--disturbance-time',
+            str(paper.time),
+            '--duration',
+            str(paper.duration),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stderr
+    run = json.loads(p.stdout.strip().splitlines()[-1])
+    assert run['max_abs_e'][0] == pytest.approx(row['max_abs_e_worst'], rel=1e-9)
+    assert run['rms_e'][0] == pytest.approx(row['rms_e_worst'], rel=1e-9)
+    assert shutil.which('fjedr-tune', path=str(BIN))

@@ -75,6 +75,27 @@ def scenario_overrides(
     return over
 
 
+def add_controller_arguments(parser: Any, default: Optional[str], reference: bool = False) -> None:
+    """--controller (repeatable, comma-separated; `default` says what none means, None: no such
+    option) and, for the commands that print Table 1, --reference; controller_kinds() and
+    reference_kind() check what they got."""
+    if default is not None:
+        parser.add_argument(
+            '--controller',
+            action='append',
+            metavar='NAME',
+            help=f'{CONTROLLER_HELP} (default: {default})',
+        )
+    if reference:
+        parser.add_argument(
+            '--reference',
+            default='dafc',
+            metavar='NAME',
+            help='the controller the improvement columns are measured against (default: dafc, '
+            'as the paper)',
+        )
+
+
 def controller_kinds(
     words: Optional[Sequence[str]], default: Optional[Tuple[str, ...]] = None
 ) -> Optional[Tuple[str, ...]]:

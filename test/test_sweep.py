@@ -79,3 +79,29 @@ def test_fjedr_sweep_writes_a_row_per_run_and_a_figure(tmp_path):
     bad = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.sweep', '--vary', 'plant_simulator.u_max=1:2'],
                          capture_output=True, text=True, cwd=REPO, timeout=120)
     assert bad.returncode == 2 and 'plant_simulator.u_max' in bad.stderr
+
+
+def _sweep(*args, timeout=300):
+    return subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.sweep', *args],
+                          capture_output=True, text=True, cwd=REPO, timeout=timeout)
+
+
+def test_fjedr_sweep_runs_several_controllers_on_the_same_draws(tmp_path):
+    csv = tmp_path / 'sweep.csv'
+    p = _sweep('--runs', '4', '--duration', '16', '--controller', 'fat,pd', '--disturbance', '60',
+               '--vary', 'plant_simulator.motor.resistance=1.8:2.2',
+               '--vary', 'pd_controller.gamma_p=100:200', '--csv', str(csv))
+    assert p.returncode == 0, p.stderr
+    summary = json.loads(p.stdout.strip().splitlines()[-1])
+    assert summary['controller'] == ['fat', 'pd'] and set(summary['controllers']) == {'fat', 'pd'}
+    rows = [line.split(',') for line in csv.read_text().splitlines()]
+    assert rows[0][:4] == ['run', 'controller', 'plant_simulator.motor.resistance',
+                           'pd_controller.gamma_p']
+    fat = [r for r in rows[1:] if r[1] == 'fat']
+    pd = [r for r in rows[1:] if r[1] == 'pd']
+    assert len(fat) == len(pd) == 4
+    assert [r[2] for r in fat] == [r[2] for r in pd]  # the same plants for both
+    bad = _sweep('--controller', 'fat', '--runs', '2', '--vary', 'pd_controller.gamma_p=100:200',
+                 timeout=120)
+    assert bad.returncode == 2
+    assert "'--vary pd_controller' is not the plant nor a controller" in bad.stderr

@@ -33,13 +33,10 @@ def test_a_population_in_one_batch_equals_its_members_run_one_by_one(base, kind)
     from fjedr_ros.core.tuning import _scenario_config, tunables
 
     names = [t.name for t in tunables(kind)]
-    rng = np.random.default_rng(3)
-    values = np.array(
-        [
-            [t.low * (t.high / t.low) ** rng.uniform(0.2, 0.8) for t in tunables(kind)]
-            for _ in range(3)
-        ]
-    )
+    # near the shipped values, where the runs track: a run that saturates and falls away
+    # amplifies round-off (the batch sums in another order) far beyond 1e-9
+    shipped = np.array([base.controller_params(kind)[n][0] for n in names])
+    values = shipped * np.random.default_rng(3).uniform(0.8, 1.25, (3, len(names)))
     batch = evaluate(base, kind, values, TUNING_SCENARIO)
     scenario = _scenario_config(base, TUNING_SCENARIO)
     for i, row in enumerate(values):

@@ -28,7 +28,7 @@ from ..launch.experiment import run_experiments
 from ..launch.plan import RIGS, TIMINGS, ExperimentOptions
 from ..launch.processes import LaunchError
 from ..study import (
-    CONTROLLER_HELP,
+    add_controller_arguments,
     controller_kinds,
     reference_kind,
     SCENARIOS,
@@ -39,18 +39,7 @@ from ..tables import format_table1_markdown
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='fjedr-experiment', description=__doc__.split('\n\n')[0])
-    p.add_argument(
-        '--controller',
-        action='append',
-        metavar='NAME',
-        help=f'{CONTROLLER_HELP} (default: every one the parameter files give a section)',
-    )
-    p.add_argument(
-        '--reference',
-        default='dafc',
-        metavar='NAME',
-        help='the controller Table 1\'s improvement column is measured against (default: dafc)',
-    )
+    add_controller_arguments(p, 'every one the parameter files give a section', reference=True)
     p.add_argument(
         '--params',
         action='append',

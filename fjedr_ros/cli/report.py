@@ -16,7 +16,7 @@ from typing import List, Optional
 
 from ..core.errors import ParameterError
 from ..report import ReportError, report
-from ..study import reference_kind
+from ..study import add_controller_arguments, reference_kind
 from ..tables import format_table1_markdown
 
 
@@ -27,12 +27,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument(
         '--json', action='store_true', help='also print every run and its indexes as one JSON line'
     )
-    parser.add_argument(
-        '--reference',
-        default='dafc',
-        metavar='NAME',
-        help='the controller the improvement column is measured against (default: dafc)',
-    )
+    add_controller_arguments(parser, None, reference=True)
     args = parser.parse_args(argv)
     out = Path(args.out) if args.out else Path(args.bags[0]).resolve().parent.parent
     try:

@@ -19,7 +19,7 @@ import numpy as np
 from ..core.config import PLANT_NODE
 from ..core.errors import ParameterError, SimulationError
 from ..study import (
-    CONTROLLER_HELP,
+    add_controller_arguments,
     controller_kinds,
     reference_kind,
     DisturbanceOptions,
@@ -32,12 +32,8 @@ from ..tables import format_table1_markdown
 
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='fjedr-sim', description=__doc__.split('\n\n')[0])
-    p.add_argument(
-        '--controller',
-        action='append',
-        metavar='NAME',
-        help=f'{CONTROLLER_HELP} (default: fat; with --compare, every one the parameter files '
-        'give a section)',
+    add_controller_arguments(
+        p, 'fat; with --compare, every one the parameter files give a section', reference=True
     )
     p.add_argument(
         '--params',
@@ -57,13 +53,6 @@ def build_parser() -> argparse.ArgumentParser:
         '--compare',
         action='store_true',
         help='the controllers without and with the disturbance: Table 1',
-    )
-    p.add_argument(
-        '--reference',
-        default='dafc',
-        metavar='NAME',
-        help='with --compare: the controller the improvement column is measured against '
-        '(default: dafc, as the paper)',
     )
     p.add_argument(
         '--figures',

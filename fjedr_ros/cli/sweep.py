@@ -24,7 +24,7 @@ from ..core.errors import ParameterError, SimulationError
 from ..core.metrics import INDEX_NAMES
 from ..core.sweep import run_sweep
 from ..study import (
-    CONTROLLER_HELP,
+    add_controller_arguments,
     controller_kinds,
     DisturbanceOptions,
     default_params,
@@ -48,12 +48,7 @@ def parse_variation(text: str) -> Tuple[str, str, float, float]:
 def main(argv: Optional[List[str]] = None) -> int:
     p = argparse.ArgumentParser(prog='fjedr-sweep', description=__doc__.split('\n\n')[0])
     p.add_argument('--runs', type=int, default=100)
-    p.add_argument(
-        '--controller',
-        action='append',
-        metavar='NAME',
-        help=f'{CONTROLLER_HELP} (default: fat)',
-    )
+    add_controller_arguments(p, 'fat')
     p.add_argument('--params', action='append', metavar='FILE')
     p.add_argument('--duration', type=float, default=30.0)
     p.add_argument('--disturbance', type=float, metavar='VOLTS')

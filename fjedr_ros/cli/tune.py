@@ -22,7 +22,7 @@ from typing import List, Optional
 
 from ..core.errors import ParameterError, SimulationError
 from ..core.tuning import Budget, held_out, tune
-from ..study import CONTROLLER_HELP, controller_kinds, default_params, load_config
+from ..study import add_controller_arguments, controller_kinds, default_params, load_config
 from ..tune_report import held_out_markdown, tuning_markdown, write_outputs
 
 DEFAULT_CONTROLLERS = ('dafc', 'fat', 'pd', 'pid')
@@ -30,12 +30,7 @@ DEFAULT_CONTROLLERS = ('dafc', 'fat', 'pd', 'pid')
 
 def main(argv: Optional[List[str]] = None) -> int:
     p = argparse.ArgumentParser(prog='fjedr-tune', description=__doc__.split('\n\n')[0])
-    p.add_argument(
-        '--controller',
-        action='append',
-        metavar='NAME',
-        help=f'{CONTROLLER_HELP} (default: {",".join(DEFAULT_CONTROLLERS)})',
-    )
+    add_controller_arguments(p, ','.join(DEFAULT_CONTROLLERS))
     p.add_argument('--params', action='append', metavar='FILE')
     p.add_argument('--population', type=int, default=Budget.population)
     p.add_argument('--generations', type=int, default=Budget.generations)

@@ -57,3 +57,14 @@ def nonnegative_per_joint(name: str, description: str, units: str, *, le: float)
         units=units,
         validation=Validation(ge=0.0, le=le, length='n'),
     )
+
+
+def volts_per_joint(name: str, description: str) -> Param:
+    """A voltage per joint, within the command ceiling (an initial weight, a switching gain)."""
+    return Param(
+        name,
+        'double[]',
+        description,
+        units='V',
+        validation=Validation(ge=-COMMAND_CEILING, le=COMMAND_CEILING, length='n'),
+    )

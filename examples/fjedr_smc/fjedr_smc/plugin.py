@@ -14,9 +14,9 @@ from typing import Any, Optional
 import numpy as np
 
 from fjedr_ros.core.controllers.base import ControllerState
-from fjedr_ros.core.controllers.plugin import ControllerPlugin, Tunable, Values
+from fjedr_ros.core.controllers.plugin import ControllerPlugin, Tunable, Values, per_joint
 from fjedr_ros.core.parameters import Param, Validation
-from fjedr_ros.core.shared_params import COMMAND_CEILING, RATE_CEILING, positive_per_joint
+from fjedr_ros.core.shared_params import RATE_CEILING, positive_per_joint
 
 
 class SlidingModeController:
@@ -58,18 +58,19 @@ PARAMS = (
         'double[]',
         'Switching gain: the uncertainty the switching term holds against',
         units='V',
-        validation=Validation(ge=0.0, le=COMMAND_CEILING, length='n'),
+        validation=Validation(ge=0.0, le=1.0e3, length='n'),
     ),
     positive_per_joint('boundary', 'Boundary-layer width of sat(s / boundary)', 'rad/s', le=1.0e3),
 )
 
 
 def build(p: Values, trajectory: Optional[Any] = None) -> SlidingModeController:
-    def arr(name):
-        return np.asarray(p[name], dtype=float)
-
     return SlidingModeController(
-        len(p['joint_names']), arr('lambda'), arr('k'), arr('eta'), arr('boundary')
+        len(p['joint_names']),
+        per_joint(p, 'lambda'),
+        per_joint(p, 'k'),
+        per_joint(p, 'eta'),
+        per_joint(p, 'boundary'),
     )
 
 

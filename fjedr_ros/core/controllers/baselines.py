@@ -19,7 +19,7 @@ from ..shared_params import GAIN_CEILING, RATE_CEILING, VOLTAGE_CEILING, positiv
 from ..trajectory import Reference
 from ..types import FloatArray, Vector
 from .base import ControllerState
-from .plugin import ControllerPlugin, Tunable, Values
+from .plugin import ControllerPlugin, Tunable, Values, per_joint
 
 
 class FixedGainController:
@@ -123,7 +123,7 @@ PID_PARAMS = (
 
 
 def _gains(p: Values, names: Tuple[str, ...]) -> dict:
-    return {name: np.asarray(p[name], dtype=float) for name in names}
+    return {name: per_joint(p, name) for name in names}
 
 
 def build_pd(p: Values, trajectory: Optional[Any] = None) -> PDController:

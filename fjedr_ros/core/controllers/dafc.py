@@ -19,17 +19,17 @@ from ..parameters import Param, Validation
 from ..sensing import Measurement
 from ..shared_params import (
     ADAPT,
-    COMMAND_CEILING,
     GAIN_CEILING,
     LYAPUNOV_Q,
     RATE_CEILING,
     nonnegative_per_joint,
     positive_per_joint,
+    volts_per_joint,
 )
 from ..trajectory import Reference
 from ..types import FloatArray, Vector
 from .base import AdaptiveController
-from .plugin import ControllerPlugin, Tunable, Values
+from .plugin import ControllerPlugin, Tunable, Values, per_joint
 
 FUZZY_INPUTS = ('errors', 'states')
 
@@ -160,34 +160,25 @@ DAFC_PARAMS = (
         'Centres of the three memberships of the second input, per joint',
         validation=Validation(ge=-1.0e3, le=1.0e3, length='3n'),
     ),
-    Param(
-        'initial_weight',
-        'double[]',
-        'Initial value of every fuzzy weight',
-        units='V',
-        validation=Validation(ge=-COMMAND_CEILING, le=COMMAND_CEILING, length='n'),
-    ),
+    volts_per_joint('initial_weight', 'Initial value of every fuzzy weight'),
 )
 
 
 def build(p: Values, trajectory: Optional[Any] = None) -> DAFCController:
-    def arr(name):
-        return np.asarray(p[name], dtype=float)
-
     return DAFCController(
         len(p['joint_names']),
-        arr('k1'),
-        arr('kp'),
-        arr('kd'),
-        arr('alpha'),
-        arr('centres_1'),
-        arr('centres_2'),
+        per_joint(p, 'k1'),
+        per_joint(p, 'kp'),
+        per_joint(p, 'kd'),
+        per_joint(p, 'alpha'),
+        per_joint(p, 'centres_1'),
+        per_joint(p, 'centres_2'),
         p['membership_width'],
         p['fuzzy_inputs'],
         p['lyapunov_q'],
-        arr('leakage'),
+        per_joint(p, 'leakage'),
         p['adapt'],
-        arr('initial_weight'),
+        per_joint(p, 'initial_weight'),
     )
 
 

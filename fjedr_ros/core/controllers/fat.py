@@ -14,17 +14,17 @@ from ..parameters import Param, Validation
 from ..sensing import Measurement
 from ..shared_params import (
     ADAPT,
-    COMMAND_CEILING,
     GAIN_CEILING,
     LYAPUNOV_Q,
     RATE_CEILING,
     nonnegative_per_joint,
     positive_per_joint,
+    volts_per_joint,
 )
 from ..trajectory import Reference, Trajectory
 from ..types import FloatArray, Vector
 from .base import AdaptiveController
-from .plugin import ControllerPlugin, Tunable, Values
+from .plugin import ControllerPlugin, Tunable, Values, per_joint
 
 
 class FATController(AdaptiveController):
@@ -109,13 +109,7 @@ FAT_PARAMS = (
         'adaptation_gain', 'Q_phi = adaptation_gain * I, eq. (43)', '', le=GAIN_CEILING
     ),
     nonnegative_per_joint('sigma', 'Sigma-modification sigma_phi, eq. (43)', '', le=1.0e3),
-    Param(
-        'initial_weight',
-        'double[]',
-        'Initial constant Fourier weight',
-        units='V',
-        validation=Validation(ge=-COMMAND_CEILING, le=COMMAND_CEILING, length='n'),
-    ),
+    volts_per_joint('initial_weight', 'Initial constant Fourier weight'),
 )
 
 
@@ -145,20 +139,17 @@ def fourier_periods(p: Values, trajectory: Optional[Trajectory]) -> FloatArray:
 
 
 def build(p: Values, trajectory: Optional[Trajectory] = None) -> FATController:
-    def arr(name):
-        return np.asarray(p[name], dtype=float)
-
     return FATController(
         len(p['joint_names']),
-        arr('gamma_p'),
-        arr('gamma_d'),
+        per_joint(p, 'gamma_p'),
+        per_joint(p, 'gamma_d'),
         fourier_periods(p, trajectory),
         p['harmonics'],
-        arr('adaptation_gain'),
-        arr('sigma'),
+        per_joint(p, 'adaptation_gain'),
+        per_joint(p, 'sigma'),
         p['lyapunov_q'],
         p['adapt'],
-        arr('initial_weight'),
+        per_joint(p, 'initial_weight'),
     )
 
 

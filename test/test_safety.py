@@ -96,7 +96,11 @@ def test_bad_commands_are_never_applied_and_are_counted(ros, tmp_path):
 
 
 def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
-    applied, sub_applied = _sub(ros, ActuatorState, common.ACTUATOR)
+    # transient local, as the recorder: every sample from the plant's first, whenever it matched
+    applied = []
+    sub_applied = ros.create_subscription(
+        ActuatorState, common.ACTUATOR, applied.append, common.DURABLE_QOS
+    )
     command = ros.create_publisher(Float64, JOINT_TOPIC, common.DATA_QOS)
     wait_counts(ros, {JOINT_TOPIC: (1, 0)})
     timeout, h = 0.2, 0.01
@@ -153,16 +157,20 @@ def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
     assert all(x == 0.0 for x in v[kz:resumed])
     assert v[resumed - 1] == 0.0 and all(x in second for x in v[resumed:] if x != 0.0)
     assert v[-1] == 0.0
-    # Reported once per episode, not once per sample: before the first command came, and each time
-    # the commands stopped. That is twice here, unless this process stalled for 0.2 s while sending
-    # (a real stale command on a loaded machine): every stop the samples show counts.
+    # Reported once per episode, not once per sample: each time the commands stopped (twice here,
+    # unless this process stalled for 0.2 s while sending: every stop the samples show counts), and
+    # at the plant's first sample if no command had come by then (a command can come first when
+    # discovery is quick): judged on the samples, from the first.
     nonzero_from = next(i for i, x in enumerate(v) if x != 0.0)
     stops = sum(
         1 for a, b in zip(v[nonzero_from:], v[nonzero_from + 1 :]) if a != 0.0 and b == 0.0
     )
     assert stops >= 2
-    assert log.count('no valid command for 0.2 s: holding 0 V') == 1 + stops
-    assert log.count('valid commands are back') == stops  # the last episode lasts to the end
+    assert applied[0].header.stamp.sec == 0 and applied[0].header.stamp.nanosec <= 10_000_000
+    before_first = 1 if v[0] == 0.0 else 0
+    assert log.count('no valid command for 0.2 s: holding 0 V') == before_first + stops
+    # every episode but the last (it lasts to the end) ends with the commands back
+    assert log.count('valid commands are back') == before_first + stops - 1
 
 
 def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):

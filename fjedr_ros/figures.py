@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Union
 
 import matplotlib
+import numpy as np
 
 matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
@@ -65,6 +66,8 @@ def _draw(ax, what, runs, joint, u_max):
             ax.plot(r['t'], r['v'][:, joint], **style)
         elif what == 'estimate' and controller == 'fat':
             ax.plot(r['t'], r['estimate'][:, joint], **style)
+    if what in ('tracking', 'error', 'abs_error'):
+        _keep_in_scale(ax, what, runs, joint)
     if what == 'voltage':
         for sign in (1, -1):
             ax.axhline(sign * u_max, color='grey', ls=':', lw=1.0)
@@ -79,6 +82,36 @@ def _draw(ax, what, runs, joint, u_max):
             'voltage': 'applied voltage v (V)',
             'estimate': 'estimate ℘̂ (V)',
         }[what]
+    )
+
+
+# a run whose error grows beyond this many times the reference's span has left the experiment
+# (a baseline that cannot hold the link): the axes keep the others readable and say so
+OFF_SCALE = 5.0
+
+
+def _keep_in_scale(ax, what, runs, joint):
+    first = next(iter(runs.values()))
+    span = max(float(np.ptp(first['q_d'][:, joint])), 0.1)
+    off = [c for c, r in runs.items() if np.max(np.abs(r['e'][:, joint])) > OFF_SCALE * span]
+    kept = [r for c, r in runs.items() if c not in off]
+    if not off or not kept:
+        return
+    key = {'tracking': 'q', 'error': 'e', 'abs_error': 'e'}[what]
+    values = [abs(r[key][:, joint]) if what == 'abs_error' else r[key][:, joint] for r in kept]
+    if what == 'tracking':
+        values.append(first['q_d'][:, joint])
+    low, high = min(float(np.min(v)) for v in values), max(float(np.max(v)) for v in values)
+    margin = 0.1 * max(high - low, 1e-3)
+    ax.set_ylim(low - margin, high + margin)
+    ax.annotate(
+        'off scale: ' + ', '.join(controller_label(c) for c in off),
+        (0.99, 0.02),
+        xycoords='axes fraction',
+        fontsize=8,
+        ha='right',
+        va='bottom',
+        color='grey',
     )
 
 

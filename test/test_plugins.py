@@ -180,6 +180,66 @@ def test_the_example_plugin_runs_through_fjedr_sim(with_plugins):
     }
 
 
+def test_the_example_plugin_runs_through_fjedr_sweep_and_fjedr_tune(with_plugins, tmp_path):
+    """The sweep widens the plug-in's per-joint parameters like any controller's, and the tuner
+    searches its declared tunables: its runs equal fjedr-sim's."""
+    params = ('--params', str(SINGLE_LINK), '--params', str(SMC_PARAMS))
+    p = _command(
+        'fjedr-sweep',
+        '--controller',
+        'smc',
+        '--runs',
+        '3',
+        '--duration',
+        '16',
+        '--disturbance',
+        '60',
+        '--vary',
+        'smc_controller.eta=5:20',
+        '--csv',
+        str(tmp_path / 'sweep.csv'),
+        *params,
+    )
+    assert p.returncode == 0, p.stderr
+    rows = [r.split(',') for r in (tmp_path / 'sweep.csv').read_text().splitlines()]
+    assert rows[0][:3] == ['run', 'controller', 'smc_controller.eta'] and len(rows) == 4
+    eta, max_e = rows[1][2], float(rows[1][3])
+    override = tmp_path / 'eta.yaml'
+    override.write_text(f'smc_controller:\n  ros__parameters:\n    eta: [{eta}]\n')
+    single = _command(
+        'fjedr-sim',
+        '--controller',
+        'smc',
+        '--duration',
+        '16',
+        '--disturbance',
+        '60',
+        *params,
+        '--params',
+        str(override),
+    )
+    assert json.loads(single.stdout.strip().splitlines()[-1])['max_abs_e'][0] == pytest.approx(
+        max_e, rel=1e-8
+    )
+    p = _command(
+        'fjedr-tune',
+        '--controller',
+        'smc',
+        '--population',
+        '5',
+        '--generations',
+        '1',
+        '--out',
+        str(tmp_path / 'tune'),
+        *params,
+    )
+    assert p.returncode == 0, p.stderr
+    summary = json.loads(p.stdout.strip().splitlines()[-1])
+    assert set(summary['tuned']['smc']) == {'lambda', 'k', 'eta'}
+    assert summary['simulations']['smc'] == 10
+    assert 'smc_controller' in (tmp_path / 'tune' / 'tuned.yaml').read_text()
+
+
 def test_the_example_plugin_runs_over_the_lockstep_graph_and_in_the_report(with_plugins, tmp_path):
     """The launcher starts the generic node for the plug-in; its indexes equal fjedr-sim's, and
     fjedr-report finds its bags and gives it a column."""

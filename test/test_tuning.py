@@ -56,8 +56,10 @@ def test_every_controller_gets_the_same_budget_and_a_seed_reproduces_its_result(
     other = tune(base, 'pd', Budget(population=8, generations=2, seed=6))
     assert other.tuned != first['pd'].tuned
     for r in first.values():
-        assert all(np.diff(r.history) <= 0)  # the best so far
-        assert r.best_cost == r.history[-1] <= r.history[0]
+        # the tuned values, run again by name, give the cost the search reported for them
+        again_cost = evaluate(base, r.kind, np.array([list(r.tuned.values())]), TUNING_SCENARIO)
+        assert again_cost['rms_e'][0] == pytest.approx(r.best_cost, rel=1e-12)
+        assert r.best_cost == min(r.history)  # scipy keeps the best it evaluated
 
 
 def test_bad_budgets_and_untunable_controllers_are_refused(base):

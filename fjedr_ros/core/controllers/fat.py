@@ -113,7 +113,7 @@ FAT_PARAMS = (
 )
 
 
-NODE = 'fat_controller'
+NODE = 'fat_controller'  # PLUGIN.node, which errors here name before PLUGIN exists
 
 
 def fourier_periods(p: Values, trajectory: Optional[Trajectory]) -> FloatArray:

@@ -25,6 +25,11 @@
   <exec_depend>python3-serial</exec_depend>
   <exec_depend>pinocchio</exec_depend>
   <exec_depend>python3-threadpoolctl</exec_depend>
+  <!-- Debian's python3-dask, -distributed, -pyarrow, -tqdm; where rosdep lacks one, pip install the pin of requirements.txt -->
+  <exec_depend>python3-dask</exec_depend>
+  <exec_depend>python3-distributed</exec_depend>
+  <exec_depend>python3-pyarrow</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
   <!-- rosbags is not in rosdep: pip install rosbags==0.11.9 (see README) -->
 
   <test_depend>python3-pytest</test_depend>

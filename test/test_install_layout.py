@@ -91,6 +91,10 @@ DEPENDENCIES = {
     'rosbags': (None, 'rosbags'),
     'pinocchio': ('pinocchio', 'pin'),
     'threadpoolctl': ('python3-threadpoolctl', 'threadpoolctl'),
+    'dask': ('python3-dask', 'dask'),
+    'distributed': ('python3-distributed', 'distributed'),
+    'pyarrow': ('python3-pyarrow', 'pyarrow'),
+    'tqdm': ('python3-tqdm', 'tqdm'),
 }
 
 

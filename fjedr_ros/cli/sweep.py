@@ -1,52 +1,58 @@
-"""fjedr-sweep: many runs of the single-link experiment at once (Monte Carlo over parameters).
+"""fjedr-sweep: many runs of the single-link experiment (Monte Carlo over parameters), here or on
+a Dask cluster, streamed to a result folder.
 
     fjedr-sweep --runs 1000 --controller fat --disturbance 60 \\
         --vary plant_simulator.motor.resistance=1.8:2.2 --vary fat_controller.gamma_p=100:200 \\
         --csv sweep.csv --figure sweep.png
-    fjedr-sweep --runs 1000 --controller fat,pid --vary plant_simulator.motor.resistance=1.8:2.2
+    fjedr-sweep --runs 100000 --controller dafc,fat --out study/ --workers 2 \\
+        --vary plant_simulator.motor.resistance=1.6:2.4 \\
+        --vary plant_simulator.motor.stiffness=1050:1950
+    fjedr-sweep ... --out study/ --resume          # after Ctrl-C or a lost client: what is missing
+    fjedr-sweep ... --out study/ --scheduler tcp://head:8786   # an existing cluster
 
 Each --vary NODE.PARAMETER=LOW:HIGH draws the parameter uniformly per run (one value per joint
-parameters only); with several controllers every one runs the same draws of the plant. Writes
-one row of indexes per run and controller (CSV) and a figure of how they spread; the last line of
-standard output is a JSON summary with the wall time per run.
+parameters only), from the master --seed and the run's index alone: a sweep's results do not
+depend on --chunk-runs, --workers or --scheduler. With several controllers every one runs the
+same draws of the plant. --out DIR keeps a Parquet file per chunk (a row per run) as chunks
+finish; fjedr-report --sweep DIR draws its pictures. --csv writes a row per run and controller,
+--figure how the indexes spread; the last line of standard output is a JSON summary.
 """
 
 import argparse
 import json
 import sys
+import tempfile
 import time
-from typing import Dict, List, Optional, Tuple
+from contextlib import ExitStack
+from pathlib import Path
+from typing import Dict, List, Optional
 
 import numpy as np
 
-from ..core.config import PLANT_NODE, ExperimentConfig, controller_node
+from ..cluster import add_cluster_arguments, dask_client
+from ..core.config import PLANT_NODE, ExperimentConfig
 from ..core.errors import ParameterError, SimulationError
-from ..core.metrics import INDEX_NAMES
-from ..core.sweep import run_sweep
+from ..core.sweep_plan import SweepPlan, Variation
+from ..core.sweep_store import ResultFolder, fill
 from ..study import (
+    DisturbanceOptions,
     add_controller_arguments,
     controller_kinds,
-    DisturbanceOptions,
     default_params,
     disturbance_overrides,
 )
-from ..tables import controller_label
+from ..sweep_report import histograms, summary, write_long_csv
+
+DEFAULT_CHUNK_RUNS = 1000
 
 
-def parse_variation(text: str) -> Tuple[str, str, float, float]:
-    try:
-        name, bounds = text.split('=', 1)
-        node, parameter = name.split('.', 1)
-        low, high = (float(x) for x in bounds.split(':'))
-    except ValueError:
-        raise ParameterError('--vary', f'{text!r} is not NODE.PARAMETER=LOW:HIGH') from None
-    if not (np.isfinite(low) and np.isfinite(high) and low <= high):
-        raise ParameterError('--vary', f'{text!r}: LOW and HIGH must be finite with LOW <= HIGH')
-    return node, parameter, low, high
-
-
-def main(argv: Optional[List[str]] = None) -> int:
-    p = argparse.ArgumentParser(prog='fjedr-sweep', description=__doc__.split('\n\n')[0])
+def parse_arguments(argv: Optional[List[str]]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(
+        prog='fjedr-sweep',
+        description=__doc__.split('\n\n')[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=__doc__.split('\n\n', 1)[1],
+    )
     p.add_argument('--runs', type=int, default=100)
     add_controller_arguments(p, 'fat')
     p.add_argument('--params', action='append', metavar='FILE')
@@ -54,115 +60,145 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument('--disturbance', type=float, metavar='VOLTS')
     p.add_argument('--disturbance-time', type=float, metavar='S')
     p.add_argument('--vary', action='append', default=[], metavar='NODE.PARAMETER=LOW:HIGH')
-    p.add_argument('--seed', type=int, default=0)
-    p.add_argument('--csv', metavar='FILE')
-    p.add_argument('--figure', metavar='FILE')
-    args = p.parse_args(argv)
-    if args.runs < 1:
-        p.error('--runs must be at least 1')
-    if not (args.duration > 0 and np.isfinite(args.duration)):
-        p.error('--duration must be a positive number of seconds')
-    try:
-        kinds = controller_kinds(args.controller, ('fat',)) or ()
-        paths = args.params or default_params()
-        base = ExperimentConfig.from_files(paths)
-        options = DisturbanceOptions(args.disturbance, args.disturbance_time)
-        config = base.with_overrides({PLANT_NODE: disturbance_overrides(base.n, options)})
-        rng = np.random.default_rng(args.seed)
-        variations: Dict[str, Dict[str, np.ndarray]] = {}
-        columns: List[Tuple[str, np.ndarray]] = []
-        for text in args.vary:
-            node, parameter, low, high = parse_variation(text)
-            variations.setdefault(node, {})[parameter] = rng.uniform(low, high, args.runs)
-            columns.append((f'{node}.{parameter}', variations[node][parameter]))
-        nodes = {PLANT_NODE} | {controller_node(k) for k in kinds}
-        for node in variations:
-            if node not in nodes:
-                raise ParameterError(
-                    f'--vary {node}',
-                    f'is not the plant nor a controller of this sweep ({", ".join(kinds)})',
-                )
-        started = time.perf_counter()
-        by_kind = {}
-        for kind in kinds:
-            by_kind[kind], window, _ = run_sweep(
-                config, kind, args.runs, variations, args.duration
-            )
-        wall = time.perf_counter() - started
-    except (ParameterError, SimulationError) as exc:
-        print(f'fjedr-sweep: error: {exc}', file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print('fjedr-sweep: interrupted: nothing written', file=sys.stderr)
-        return 130
-    if args.csv:
-        header = ['run', 'controller'] + [c for c, _ in columns] + list(INDEX_NAMES)
-        lines = [','.join(header)]
-        for kind, indexes in by_kind.items():
-            for i in range(args.runs):
-                numbers = [v[i] for _, v in columns] + [indexes[k][i] for k in INDEX_NAMES]
-                lines.append(','.join([str(i), kind] + [f'{x:.10g}' for x in numbers]))
-        with open(args.csv, 'w', encoding='utf-8') as f:
-            f.write('\n'.join(lines) + '\n')
-    if args.figure:
-        import matplotlib
-
-        matplotlib.use('Agg')
-        import matplotlib.pyplot as plt
-
-        from ..figures import controller_colour
-
-        fig, axes = plt.subplots(1, 2, figsize=(9, 3.4), constrained_layout=True)
-        for ax, key, label in zip(axes, ('max_abs_e', 'rms_e'), ('max |e| (rad)', 'RMS e (rad)')):
-            for position, (kind, indexes) in enumerate(by_kind.items()):
-                ax.hist(
-                    indexes[key],
-                    bins=min(50, max(5, args.runs // 10)),
-                    color=controller_colour(kind, position),
-                    alpha=0.8 if len(by_kind) == 1 else 0.5,
-                    label=controller_label(kind),
-                )
-            if len(by_kind) > 1:
-                ax.legend(fontsize=8)
-            ax.set_xlabel(f'{label}, {window[0]:g} ≤ t ≤ {window[1]:g} s')
-            ax.set_ylabel('runs')
-            ax.grid(alpha=0.3)
-        fig.suptitle(
-            f'{", ".join(map(controller_label, kinds))}: {args.runs} runs, varied: '
-            + (', '.join(c for c, _ in columns) or 'nothing'),
-            fontsize=9,
-        )
-        fig.savefig(args.figure, dpi=110)
-        plt.close(fig)
-    runs = args.runs * len(kinds)
-    summary = {
-        'controller': kinds[0] if len(kinds) == 1 else list(kinds),
-        'runs': args.runs,
-        'wall_s': wall,
-        'wall_per_run_ms': 1e3 * wall / runs,
-        'window': list(window),
-    }
-
-    def spread(indexes):
-        return {
-            key: {
-                'min': float(indexes[key].min()),
-                'median': float(np.median(indexes[key])),
-                'max': float(indexes[key].max()),
-            }
-            for key in ('max_abs_e', 'rms_e')
-        }
-
-    if len(kinds) == 1:
-        summary.update(spread(by_kind[kinds[0]]))
-    else:
-        summary['controllers'] = {kind: spread(indexes) for kind, indexes in by_kind.items()}
-    print(
-        f'{runs} runs of {args.duration:g} s in {wall:.2f} s '
-        f'({summary["wall_per_run_ms"]:.2f} ms per run)'
+    p.add_argument('--seed', type=int, default=0, help='the master seed (>= 0)')
+    p.add_argument(
+        '--chunk-runs',
+        type=int,
+        default=DEFAULT_CHUNK_RUNS,
+        metavar='N',
+        help=f'runs per chunk, one vectorized batch (default {DEFAULT_CHUNK_RUNS})',
     )
-    print(json.dumps(summary))
+    p.add_argument('--out', metavar='DIR', help='the result folder: a Parquet file per chunk')
+    p.add_argument(
+        '--resume',
+        action='store_true',
+        help='finish the sweep that --out holds (same arguments): only missing chunks run',
+    )
+    p.add_argument('--no-progress', action='store_true', help='no progress bar on stderr')
+    p.add_argument('--csv', metavar='FILE', help='a row per run and controller')
+    p.add_argument('--figure', metavar='FILE', help='histograms of max |e| and RMS e')
+    add_cluster_arguments(p)
+    args = p.parse_args(argv)
+    if args.resume and not args.out:
+        p.error('--resume needs --out DIR, the folder to finish')
+    return args
+
+
+def make_plan(args: argparse.Namespace) -> SweepPlan:
+    kinds = controller_kinds(args.controller, ('fat',)) or ()
+    base = ExperimentConfig.from_files(args.params or default_params())
+    options = DisturbanceOptions(args.disturbance, args.disturbance_time)
+    config = base.with_overrides({PLANT_NODE: disturbance_overrides(base.n, options)})
+    variations = tuple(Variation.parse(text) for text in args.vary)
+    return SweepPlan(
+        config, tuple(kinds), variations, args.runs, args.seed, args.duration, args.chunk_runs
+    )
+
+
+def _progress_bar(total: int, initial: int, disabled: bool):
+    from tqdm import tqdm
+
+    return tqdm(
+        total=total,
+        initial=initial,
+        unit='run',
+        desc='fjedr-sweep',
+        file=sys.stderr,
+        disable=disabled,
+        mininterval=0.5,
+        smoothing=0.1,
+    )
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    args = parse_arguments(argv)
+    folder: Optional[ResultFolder] = None
+    with ExitStack() as stack:
+        try:
+            plan = make_plan(args)
+            client = stack.enter_context(
+                dask_client(args.workers, args.scheduler, args.connect_timeout)
+            )
+            path = args.out or stack.enter_context(tempfile.TemporaryDirectory()) + '/sweep'
+            folder = ResultFolder.create(path, plan, args.resume)
+            missing = folder.missing()
+            done_runs = plan.runs - sum(folder.chunk_rows(i) for i in missing)
+            bar = stack.enter_context(_progress_bar(plan.runs, done_runs, args.no_progress))
+            computed = []
+
+            def finished(index: int, runs: int) -> None:
+                computed.append(runs)
+                bar.update(runs)
+
+            started = time.perf_counter()
+            fill(folder, plan, client, finished)
+            wall = time.perf_counter() - started
+            bar.close()
+        except (ParameterError, SimulationError) as exc:
+            print(f'fjedr-sweep: error: {exc}', file=sys.stderr)
+            return 2
+        except KeyboardInterrupt:
+            if args.out and folder is not None:
+                left = len(folder.missing())
+                print(
+                    f'fjedr-sweep: interrupted: {folder.chunks - left} of {folder.chunks} chunks '
+                    f'are in {args.out}; finish with the same command and --resume',
+                    file=sys.stderr,
+                )
+            else:
+                print('fjedr-sweep: interrupted: nothing written', file=sys.stderr)
+            return 130
+        if args.csv:
+            write_long_csv(folder, args.csv)
+        if args.figure:
+            histograms(folder, args.figure)
+        print_summary(plan, folder, computed, wall, args)
     return 0
+
+
+def print_summary(
+    plan: SweepPlan,
+    folder: ResultFolder,
+    computed: List[int],
+    wall: float,
+    args: argparse.Namespace,
+) -> None:
+    """The spread of the indexes over the whole folder; the time of what this call computed."""
+    spread = summary(folder)
+    simulations = sum(computed) * len(plan.kinds)
+    out: Dict[str, object] = {
+        'controller': plan.kinds[0] if len(plan.kinds) == 1 else list(plan.kinds),
+        'runs': plan.runs,
+        'chunks': plan.chunks,
+        'chunks_computed': len(computed),
+        'wall_s': wall,
+        'window': list(plan.window),
+        'out': str(Path(args.out).resolve()) if args.out else None,
+        'workers': args.workers,
+        'scheduler': args.scheduler,
+    }
+    if simulations:
+        out['wall_per_run_ms'] = 1e3 * wall / simulations
+    if len(plan.kinds) == 1:
+        out.update(spread[plan.kinds[0]])
+    else:
+        out['controllers'] = spread
+    failed = {kind: s['failed'] for kind, s in spread.items() if s['failed']}
+    if failed:
+        out['failed'] = failed
+    print(
+        f'{simulations} runs of {plan.duration:g} s: {len(computed)} of {plan.chunks} chunks '
+        f'computed in {wall:.2f} s'
+        + (f' ({out["wall_per_run_ms"]:.2f} ms per run)' if 'wall_per_run_ms' in out else '')
+        + (f'; runs whose plant failed: {failed}' if failed else '')
+    )
+    print(json.dumps(out, allow_nan=False, default=_finite))
+
+
+def _finite(value: object) -> object:
+    if isinstance(value, np.generic):
+        return value.item()
+    raise TypeError(f'{type(value).__name__} is not JSON')
 
 
 if __name__ == '__main__':

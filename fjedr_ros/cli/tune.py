@@ -6,7 +6,8 @@ scenarios.
 
 Each controller's free parameters (its plug-in's `tunable`, with their bounds) are searched by
 differential evolution (scipy, fixed seed, no early stop) on a 40 V step at 10 s; every
-generation is one vectorized batch of single-link runs. The tuned and the shipped values are then
+generation is one vectorized batch of single-link runs (with --workers or --scheduler, a batch
+per Dask worker, as fjedr-sweep's chunks). The tuned and the shipped values are then
 run on held-out scenarios: the paper's 60 V step, no disturbance, an 80 V step at 20 s, and 100
 plants with their parameters spread. Writes tuned.yaml (a parameter file every command accepts),
 tuning.md, held_out.csv, convergence.png and tuning.json into --out; prints the tables and, on
@@ -20,6 +21,7 @@ import time
 from pathlib import Path
 from typing import List, Optional
 
+from ..cluster import add_cluster_arguments, dask_client
 from ..core.errors import ParameterError, SimulationError
 from ..core.tuning import Budget, held_out, tune
 from ..study import add_controller_arguments, controller_kinds, default_params, load_config
@@ -38,6 +40,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     p.add_argument(
         '--out', metavar='DIR', help='where to write (default: results/tune-<date-time>)'
     )
+    add_cluster_arguments(p)
     args = p.parse_args(argv)
     out = Path(args.out) if args.out else Path('results') / time.strftime('tune-%Y%m%d-%H%M%S')
     try:
@@ -47,15 +50,16 @@ def main(argv: Optional[List[str]] = None) -> int:
         for kind in kinds:
             base.controller_params(kind)
         results, rows = [], []
-        for kind in kinds:
-            print(
-                f'{kind}: tuning, {budget.simulations} simulations ...',
-                file=sys.stderr,
-                flush=True,
-            )
-            result = tune(base, kind, budget, clock=time.perf_counter)
-            results.append(result)
-            rows += held_out(base, result)
+        with dask_client(args.workers, args.scheduler, args.connect_timeout) as client:
+            for kind in kinds:
+                print(
+                    f'{kind}: tuning, {budget.simulations} simulations ...',
+                    file=sys.stderr,
+                    flush=True,
+                )
+                result = tune(base, kind, budget, clock=time.perf_counter, client=client)
+                results.append(result)
+                rows += held_out(base, result, client=client)
         files = write_outputs(out, results, rows, budget, base.n)
     except (ParameterError, SimulationError) as exc:
         print(f'fjedr-tune: error: {exc}', file=sys.stderr)

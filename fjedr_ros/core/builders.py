@@ -1,7 +1,7 @@
 """The core objects of a node's validated parameters: robot, plant, disturbance, sensor, trajectory
 and controllers (the parameters themselves are declared in config.py)."""
 
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 
@@ -62,14 +62,15 @@ def build_plant(p: Values) -> FJEDRPlant:
     )
 
 
-def build_sensor(p: Values) -> Sensor:
+def build_sensor(p: Values, noise_seeds: Optional[Sequence[int]] = None) -> Sensor:
+    """noise_seeds: one per joint (a sweep's runs), instead of the one `sensor.seed`."""
     return Sensor(
         len(p['joint_names']),
         p['sensor.position_resolution'],
         p['sensor.position_noise'],
         p['sensor.velocity'],
         p['sensor.velocity_cutoff'],
-        p['sensor.seed'],
+        p['sensor.seed'] if noise_seeds is None else noise_seeds,
     )
 
 

@@ -8,7 +8,7 @@ a = exp(-2 pi f_c h).
 
 from dataclasses import dataclass
 
-from typing import Optional
+from typing import Optional, Sequence, Union
 
 import numpy as np
 from .types import FloatArray, Vector
@@ -56,6 +56,44 @@ class VelocityFilter:
         return velocities
 
 
+class _OneStream:
+    """Standard normal noise for all 2n positions from one generator (a run's own seed)."""
+
+    def __init__(self, seed: int, size: int) -> None:
+        self._rng = np.random.default_rng(seed)
+        self._size = size
+
+    def draw(self) -> FloatArray:
+        return self._rng.normal(0.0, 1.0, size=self._size)
+
+
+class _JointStreams:
+    """One generator per joint, so that a joint's noise does not depend on how many joints share
+    the sensor: in a sweep a joint is a run, and its noise must be the same whatever the chunk it
+    falls in. Joint j's draws are [q_j, theta_m_j] per sample, the order of a one-joint sensor
+    seeded with seeds[j]. Drawn in blocks: one generator call per joint every BLOCK samples."""
+
+    BLOCK = 512
+
+    def __init__(self, seeds: Sequence[int], n: int) -> None:
+        if len(seeds) != n:
+            raise ValueError(f'{len(seeds)} noise seeds for {n} joints')
+        self._seeds = [int(s) for s in seeds]
+        self._rngs: list = []  # made at the first draw: a sensor without noise never draws
+        self._block = np.empty((0, 0, 2))
+        self._next = 0
+
+    def draw(self) -> FloatArray:
+        if not self._rngs:
+            self._rngs = [np.random.default_rng(s) for s in self._seeds]
+        if self._next == self._block.shape[1]:
+            self._block = np.stack([r.normal(0.0, 1.0, size=(self.BLOCK, 2)) for r in self._rngs])
+            self._next = 0
+        pair = self._block[:, self._next, :]
+        self._next += 1
+        return np.concatenate([pair[:, 0], pair[:, 1]])
+
+
 class Sensor:
     def __init__(
         self,
@@ -64,7 +102,7 @@ class Sensor:
         noise: float = 0.0,
         velocity: str = 'filtered',
         cutoff_hz: float = 20.0,
-        seed: int = 0,
+        seed: Union[int, Sequence[int]] = 0,
     ) -> None:
         if velocity not in VELOCITY_MODES:
             raise ValueError(f'velocity mode {velocity!r} is not one of {VELOCITY_MODES}')
@@ -73,7 +111,10 @@ class Sensor:
         self.noise = float(noise)
         self.velocity = velocity
         self.cutoff_hz = float(cutoff_hz)
-        self._rng = np.random.default_rng(seed)
+        if np.ndim(seed) == 0:
+            self._noise = _OneStream(int(seed), 2 * n)  # type: Union[_OneStream, _JointStreams]
+        else:
+            self._noise = _JointStreams(seed, n)
         self._filter = VelocityFilter(cutoff_hz)
         # where q, theta_m and their rates sit in the state [q, q_dot, theta_m, theta_m_dot, I_a]
         self._positions = np.r_[0:n, 2 * n : 3 * n]
@@ -81,7 +122,7 @@ class Sensor:
 
     def _adc(self, p):
         if self.noise > 0:
-            p = p + self._rng.normal(0.0, self.noise, size=p.shape)
+            p = p + self.noise * self._noise.draw()
         if self.resolution > 0:
             p = self.resolution * np.round(p / self.resolution)
         return p

@@ -6,7 +6,7 @@ linear part is then block-diagonal, one 5x5 block per run, and the integrator wo
 of blocks (one batched matrix exponential), so the cost per run falls as the batch grows.
 """
 
-from typing import Any, Dict, Set, Tuple
+from typing import Any, Dict, Optional, Sequence, Set, Tuple
 
 import numpy as np
 
@@ -25,9 +25,9 @@ from .builders import (
     build_sensor,
     build_trajectory,
 )
-from .errors import ParameterError
+from .errors import ParameterError, SimulationError
 from .integration import ETDRK4
-from .metrics import compute_indexes
+from .metrics import INDEX_NAMES, compute_indexes
 from .plant import MOTOR_FIELDS, FJEDRPlant, MotorParameters
 from .robot import SingleLink
 from .simulation import SimulationResult, check_memory, effective_window, simulate
@@ -108,7 +108,7 @@ def variable_parameters(node: str, values: Dict[str, Any]) -> Set[str]:
     }
 
 
-def _widen(node, values, runs, variations):
+def widen(node, values, runs, variations):
     """A single-link node's parameters for `runs` runs: per-joint values repeated, then varied."""
     out = dict(values)
     out['joint_names'] = [f'run{i}' for i in range(runs)]
@@ -129,6 +129,13 @@ def _widen(node, values, runs, variations):
     return out
 
 
+def check_sweepable(config: ExperimentConfig) -> None:
+    if config.n != 1 or config.nodes[PLANT_NODE]['robot.model'] != 'single_link':
+        raise ParameterError(
+            f'{PLANT_NODE}.robot.model', 'must be single_link for a sweep (one run per joint)'
+        )
+
+
 def run_sweep(
     config: ExperimentConfig,
     kind: str,
@@ -136,22 +143,21 @@ def run_sweep(
     variations: Dict[str, Dict[str, FloatArray]],
     duration: float,
     keep_states: bool = False,
+    noise_seeds: Optional[Sequence[int]] = None,
 ) -> Tuple[Dict[str, FloatArray], Tuple[float, float], SimulationResult]:
     """`runs` single-link experiments at once; variations: {node: {parameter: array of runs}}.
 
     Returns {index name: array of runs}, the window used, and the simulation result (without the
     states and weights of every sample unless keep_states: a sweep needs the indexes).
+    noise_seeds: each run's own position-noise seed (the sensor's one seed otherwise).
     """
-    if config.n != 1 or config.nodes[PLANT_NODE]['robot.model'] != 'single_link':
-        raise ParameterError(
-            f'{PLANT_NODE}.robot.model', 'must be single_link for a sweep (one run per joint)'
-        )
+    check_sweepable(config)
     # before a single per-run array is made (ten million runs once took minutes to refuse)
     check_memory(
         runs, duration, config.nodes[PLANT_NODE]['sample_period'], 7 if not keep_states else 25
     )
-    plant_p = _widen(PLANT_NODE, config.nodes[PLANT_NODE], runs, variations)
-    ctrl_p = _widen(controller_node(kind), config.controller_params(kind), runs, variations)
+    plant_p = widen(PLANT_NODE, config.nodes[PLANT_NODE], runs, variations)
+    ctrl_p = widen(controller_node(kind), config.controller_params(kind), runs, variations)
     single = build_plant(config.nodes[PLANT_NODE])
     motors = MotorParameters(*(plant_p[f'motor.{f}'] for f in MOTOR_FIELDS))
     plant = SweepPlant(
@@ -170,7 +176,7 @@ def run_sweep(
         plant,
         controller,
         trajectory,
-        build_sensor(plant_p),
+        build_sensor(plant_p, noise_seeds),
         duration,
         h,
         plant_p['initial.positions'],
@@ -181,3 +187,37 @@ def run_sweep(
     window = effective_window((m['window_start'], m['window_end']), duration)
     indexes = compute_indexes(result.t, result.e, result.v, single.u_max, h, window)
     return {k: np.asarray(v) for k, v in indexes.items()}, window, result
+
+
+def run_batch(
+    config: ExperimentConfig,
+    kind: str,
+    runs: int,
+    variations: Dict[str, Dict[str, FloatArray]],
+    duration: float,
+    noise_seeds: Optional[Sequence[int]] = None,
+) -> Tuple[Dict[str, FloatArray], FloatArray]:
+    """run_sweep's indexes, and which runs failed: a batch whose plant went non-finite is run
+    again run by run, so that one diverging run costs only itself; a failed run's indexes are NaN.
+    """
+    try:
+        indexes, _, _ = run_sweep(config, kind, runs, variations, duration, False, noise_seeds)
+        return indexes, np.zeros(runs, dtype=bool)
+    except SimulationError:
+        if runs == 1:
+            return {k: np.array([np.nan]) for k in INDEX_NAMES}, np.ones(1, dtype=bool)
+    single = [
+        run_batch(
+            config,
+            kind,
+            1,
+            {node: {k: v[i : i + 1] for k, v in vs.items()} for node, vs in variations.items()},
+            duration,
+            None if noise_seeds is None else noise_seeds[i : i + 1],
+        )
+        for i in range(runs)
+    ]
+    return (
+        {k: np.concatenate([one[0][k] for one in single]) for k in INDEX_NAMES},
+        np.concatenate([one[1] for one in single]),
+    )

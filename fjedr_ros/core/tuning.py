@@ -6,11 +6,12 @@ scipy's differential evolution searches them with a fixed seed, a Latin-hypercub
 same size for every controller and a fixed number of generations (no early stop, no polishing:
 the budget, population x (generations + 1) simulations, is the same whatever the controller).
 A generation is one vectorized batch of the single-link simulator (sweep.py), every member one
-run. The objective is the RMS error over the tuning scenario's window.
+run; given a distributed.Client, a batch per worker through chunks.completed, as a sweep's chunks.
+The objective is the RMS error over the tuning scenario's window.
 """
 
 from dataclasses import dataclass, field
-from typing import Callable, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 from scipy.optimize import differential_evolution
@@ -18,8 +19,10 @@ from scipy.stats import qmc
 
 from .config import METRICS_NODE, PLANT_NODE, ExperimentConfig, controller_node
 from .controllers.plugin import Tunable, controller_plugin
-from .errors import ParameterError, SimulationError
-from .sweep import run_sweep
+from .errors import ParameterError
+from .chunks import completed
+from .metrics import INDEX_NAMES
+from .sweep import run_batch
 from .types import FloatArray
 
 
@@ -127,17 +130,29 @@ def _first_joint_values(config: ExperimentConfig, kind: str) -> Dict[str, float]
     return {t.name: float(np.asarray(p[t.name], dtype=float)[0]) for t in tunables(kind)}
 
 
+def _batch_of(
+    shared: Tuple[ExperimentConfig, str, Dict[str, Dict[str, FloatArray]], float],
+    runs: Tuple[int, int],
+) -> Dict[str, FloatArray]:
+    """Runs [start, stop) of an evaluation, as one batch (a chunk for chunks.completed)."""
+    config, kind, variations, duration = shared
+    start, stop = runs
+    part = {n: {k: v[start:stop] for k, v in vs.items()} for n, vs in variations.items()}
+    return run_batch(config, kind, stop - start, part, duration)[0]
+
+
 def evaluate(
     base: ExperimentConfig,
     kind: str,
     values: FloatArray,
     scenario: Scenario,
     plants: Optional[Dict[str, FloatArray]] = None,
+    client: Optional[Any] = None,
 ) -> Dict[str, FloatArray]:
     """Every index of each member (rows of `values`, the tunables' values) on a scenario, as one
-    batch; a batch whose plant went non-finite is run member by member, a failed member's
-    indexes infinite. `plants`: per-run plant parameters, the batch's runs (values is then one
-    row, used for every run)."""
+    batch (run_batch: a failed member's indexes infinite). `plants`: per-run plant parameters,
+    the batch's runs (values is then one row, used for every run). client: a distributed.Client
+    to split the batch over, a chunk per worker (chunks.completed, as a sweep's)."""
     config = _scenario_config(base, scenario)
     names = [t.name for t in tunables(kind)]
     values = np.atleast_2d(np.asarray(values, dtype=float))
@@ -146,23 +161,15 @@ def evaluate(
     variations = {controller_node(kind): {n: rows[:, j].copy() for j, n in enumerate(names)}}
     if plants:
         variations[PLANT_NODE] = dict(plants)
-    try:
-        indexes, _, _ = run_sweep(config, kind, runs, variations, scenario.duration)
-        return indexes
-    except SimulationError:
-        if runs == 1:
-            return {'rms_e': np.array([np.inf]), 'max_abs_e': np.array([np.inf])}
-    one = [
-        evaluate(
-            base,
-            kind,
-            rows[i],
-            scenario,
-            {k: v[i : i + 1] for k, v in plants.items()} if plants else None,
-        )
-        for i in range(runs)
-    ]
-    return {k: np.concatenate([o[k] for o in one]) for k in ('rms_e', 'max_abs_e')}
+    parts = 1 if client is None else max(1, len(client.scheduler_info()['workers']))
+    edges = np.linspace(0, runs, min(parts, runs) + 1).round().astype(int)
+    shared = (config, kind, variations, scenario.duration)
+    indexes = {k: np.empty(runs) for k in INDEX_NAMES}
+    for (start, stop), got in completed(_batch_of, shared, zip(edges[:-1], edges[1:]), client):
+        for k in INDEX_NAMES:
+            indexes[k][start:stop] = got[k]
+    # a failed member costs infinity: the optimizer must never prefer it
+    return {k: np.where(np.isnan(v), np.inf, v) for k, v in indexes.items()}
 
 
 def plant_draws(base: ExperimentConfig, scenario: Scenario) -> Dict[str, FloatArray]:
@@ -182,8 +189,10 @@ def tune(
     budget: Budget,
     scenario: Scenario = TUNING_SCENARIO,
     clock: Callable[[], float] = lambda: 0.0,
+    client: Optional[Any] = None,
 ) -> TuningResult:
-    """Differential evolution on the scenario's RMS error, within the budget."""
+    """Differential evolution on the scenario's RMS error, within the budget; client: a
+    distributed.Client that computes each generation (evaluate)."""
     started = clock()
     names = tuple(t.name for t in tunables(kind))
     bounds = _search_bounds(kind)
@@ -194,7 +203,7 @@ def tune(
     history: List[float] = []
 
     def cost(z: FloatArray) -> FloatArray:  # z: (names, members), as vectorized DE passes it
-        rms = evaluate(base, kind, _decode(kind, z.T), scenario)['rms_e']
+        rms = evaluate(base, kind, _decode(kind, z.T), scenario, client=client)['rms_e']
         rms = np.where(np.isfinite(rms), rms, np.inf)
         for r in rms:
             history.append(min(r, history[-1]) if history else r)
@@ -231,7 +240,10 @@ def tune(
 
 
 def held_out(
-    base: ExperimentConfig, result: TuningResult, scenarios: Sequence[Scenario] = HELD_OUT
+    base: ExperimentConfig,
+    result: TuningResult,
+    scenarios: Sequence[Scenario] = HELD_OUT,
+    client: Optional[Any] = None,
 ) -> List[Dict[str, object]]:
     """The tuned and the shipped values on each held-out scenario: rows with the worst and
     median max|e| and RMS e over the scenario's plants (one plant: its indexes)."""
@@ -239,7 +251,9 @@ def held_out(
     for scenario in scenarios:
         plants = plant_draws(base, scenario) if scenario.plants else None
         for label, values in (('tuned', result.tuned), ('shipped', result.shipped)):
-            got = evaluate(base, result.kind, np.array([list(values.values())]), scenario, plants)
+            got = evaluate(
+                base, result.kind, np.array([list(values.values())]), scenario, plants, client
+            )
             rows.append(
                 {
                     'controller': result.kind,

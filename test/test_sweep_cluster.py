@@ -1,0 +1,300 @@
+"""A sweep split into chunks, here or on a Dask cluster: the same runs whatever the chunking and
+the workers, every run exactly once after a killed worker or a killed client, and bad input
+refused before anything is written."""
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from distributed import Client, LocalCluster
+
+from conftest import REPO, SINGLE_LINK
+from fjedr_ros.core.config import METRICS_NODE, PLANT_NODE, ExperimentConfig
+from fjedr_ros.core.errors import ParameterError
+from fjedr_ros.core.metrics import INDEX_NAMES
+from fjedr_ros.core.simulation import run_experiment
+from fjedr_ros.core.sweep_plan import SweepPlan, Variation, draws, run_chunk
+from fjedr_ros.core.sweep_store import ResultFolder, fill
+
+DURATION = 6.0
+# a short experiment with the step inside it, and position noise, so that every kind of per-run
+# randomness (parameters and noise) is exercised
+SHORT = {PLANT_NODE: {'disturbance.kind': 'step', 'disturbance.amplitude': [60.0], 'disturbance.time': [3.0],
+                      'sensor.position_noise': 1e-3},
+         METRICS_NODE: {'window_start': 3.0, 'window_end': 6.0}}
+VARY = ('plant_simulator.motor.resistance=1.6:2.4', 'fat_controller.gamma_p=100:200',
+        'plant_simulator.disturbance.amplitude=0:90')
+
+
+def _config():
+    return ExperimentConfig.from_files([SINGLE_LINK], SHORT)
+
+
+def _plan(runs=40, chunk_runs=40, kinds=('fat', 'pd'), seed=11):
+    return SweepPlan(_config(), kinds, tuple(Variation.parse(v) for v in VARY), runs, seed, DURATION, chunk_runs)
+
+
+def _table(folder):
+    return {name: folder.column(name) for name in folder.manifest['columns']}
+
+
+def _assert_same_runs(got, expected):
+    """Every column: integers and flags equal, floats to 1e-12 relative (the issue's bound where
+    float summation order may differ with the batch size: chunks of 7, 9 and 40 runs have come out
+    equal here, a batch of one run not always)."""
+    assert got.keys() == expected.keys()
+    for name in expected:
+        if got[name].dtype.kind == 'f':
+            np.testing.assert_allclose(got[name], expected[name], rtol=1e-12, atol=0, err_msg=name)
+        else:
+            assert np.array_equal(got[name], expected[name]), name
+
+
+@pytest.fixture(scope='module')
+def reference(tmp_path_factory):
+    """The plan in one chunk, here: what every other way of computing it must give."""
+    plan = _plan()
+    folder = ResultFolder.create(tmp_path_factory.mktemp('sweep') / 'one', plan, resume=False)
+    assert fill(folder, plan) == 1
+    return _table(folder)
+
+
+@pytest.fixture(scope='module')
+def cluster():
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        yield c
+
+
+def test_a_sweeps_runs_do_not_depend_on_the_chunking_nor_on_the_workers(reference, cluster, tmp_path):
+    """Bit for bit: the same draws, the same noise and the same indexes in one chunk, in chunks of
+    7 runs here, and in chunks of 9 runs on a two-worker cluster."""
+    assert reference['run'].tolist() == list(range(40))
+    assert len(set(reference['seed'].tolist())) == 40 and len(set(reference['noise_seed'].tolist())) == 40
+    assert not reference['fat.failed'].any() and not reference['pd.failed'].any()
+    plan = _plan(chunk_runs=7)
+    here = ResultFolder.create(tmp_path / 'here', plan, resume=False)
+    assert fill(here, plan) == 6
+    _assert_same_runs(_table(here), reference)
+    plan = _plan(chunk_runs=9)
+    there = ResultFolder.create(tmp_path / 'there', plan, resume=False)
+    with Client(cluster) as client:
+        assert fill(there, plan, client) == 5
+    _assert_same_runs(_table(there), reference)
+
+
+def test_a_runs_draws_come_from_the_master_seed_and_its_index_alone():
+    plan = _plan(runs=1000, chunk_runs=1000)
+    seeds, noise, values = draws(plan, 0, 1000)
+    seeds_b, noise_b, values_b = draws(plan, 400, 410)
+    assert np.array_equal(seeds[400:410], seeds_b) and np.array_equal(noise[400:410], noise_b)
+    for column, low, high in ((v.column, v.low, v.high) for v in plan.variations):
+        assert np.array_equal(values[column][400:410], values_b[column])
+        assert low <= values[column].min() and values[column].max() <= high
+        # uniform over the range: the mean of 1000 draws within 4 standard errors of the middle
+        assert abs(values[column].mean() - (low + high) / 2) < 4 * (high - low) / np.sqrt(12 * 1000)
+    other, _, _ = draws(_plan(runs=1000, seed=12), 0, 1000)
+    assert len(set(seeds.tolist()) & set(other.tolist())) == 0
+
+
+def test_each_run_of_a_chunk_is_the_single_run_with_its_rows_parameters_and_noise_seed(reference):
+    """A row is enough to run that experiment again by itself (fjedr-sim's path, its noise seed
+    as sensor.seed): the same indexes."""
+    for run in (3, 31):
+        row = {name: values[run] for name, values in reference.items()}
+        config = ExperimentConfig.from_files([SINGLE_LINK], {
+            PLANT_NODE: {**SHORT[PLANT_NODE], 'sensor.seed': int(row['noise_seed']),
+                         'motor.resistance': [row['plant_simulator.motor.resistance']],
+                         'disturbance.amplitude': [row['plant_simulator.disturbance.amplitude']]},
+            METRICS_NODE: SHORT[METRICS_NODE],
+            'fat_controller': {'gamma_p': [row['fat_controller.gamma_p']]}})
+        for kind in ('fat', 'pd'):
+            _, indexes, _ = run_experiment(config, kind, DURATION)
+            for name in INDEX_NAMES:
+                assert row[f'{kind}.joint1.{name}'] == pytest.approx(indexes[name][0], rel=1e-9, abs=1e-12), (run, kind, name)
+
+
+def test_a_run_whose_plant_fails_is_marked_and_costs_only_itself(monkeypatch, reference):
+    """The shipped plant does not diverge within the parameter ranges (a 1e306 V step is clipped),
+    so the failure is made: a batch holding a run with R > 2.2 ohm raises as a non-finite plant
+    does. Those runs are marked failed with NaN indexes; the others keep their values."""
+    from fjedr_ros.core import sweep
+    from fjedr_ros.core.errors import SimulationError
+
+    real = sweep.run_sweep
+
+    def diverging(config, kind, runs, variations, duration, *args):
+        if (variations[PLANT_NODE]['motor.resistance'] > 2.2).any():
+            raise SimulationError('the plant state is not finite at t = 1 s')
+        return real(config, kind, runs, variations, duration, *args)
+
+    monkeypatch.setattr(sweep, 'run_sweep', diverging)
+    table = run_chunk(_plan(), 0)
+    bad = reference['plant_simulator.motor.resistance'] > 2.2
+    assert 0 < bad.sum() < 40
+    for kind in ('fat', 'pd'):
+        assert np.array_equal(table[f'{kind}.failed'], bad)
+        for name in INDEX_NAMES:
+            column = f'{kind}.joint1.{name}'
+            assert np.isnan(table[column][bad]).all()
+            # the good runs ran as smaller batches: equal up to summation order
+            np.testing.assert_allclose(table[column][~bad], reference[column][~bad], rtol=1e-12, atol=0)
+
+
+def test_a_killed_worker_loses_no_run_and_repeats_none(reference, tmp_path):
+    """One worker process of two is killed after the first chunk arrives: Dask runs its chunks
+    again (on the other, or on the worker its nanny restarts), and the folder has every run
+    exactly once, equal to the reference."""
+    plan = _plan(chunk_runs=4)
+    folder = ResultFolder.create(tmp_path / 'killed', plan, resume=False)
+    arrived = []
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c, \
+            Client(c) as client:
+        pids = client.run(os.getpid)
+        victim = sorted(pids.values())[0]
+
+        def on_chunk(index, runs):
+            arrived.append(index)
+            if len(arrived) == 1:
+                os.kill(victim, signal.SIGKILL)
+
+        assert fill(folder, plan, client, on_chunk) == plan.chunks
+        after = client.run(os.getpid)
+    assert victim not in after.values()  # it did die (its nanny started another)
+    assert sorted(arrived) == list(range(plan.chunks))  # each chunk written once
+    table = _table(folder)
+    assert sorted(table['run'].tolist()) == list(range(40))
+    _assert_same_runs(table, reference)
+
+
+def _sweep_command(out, *extra):
+    return [sys.executable, '-m', 'fjedr_ros.cli.sweep', '--params', str(SINGLE_LINK), '--runs', '40',
+            '--duration', str(DURATION), '--controller', 'fat,pd', '--disturbance', '60',
+            '--disturbance-time', '3', '--seed', '11', '--out', str(out),
+            *[a for v in VARY for a in ('--vary', v)], *extra]
+
+
+def _reference_via_cli_options(chunk_runs):
+    """The CLI's plan (its disturbance options instead of SHORT's, no noise) in one chunk here."""
+    base = ExperimentConfig.from_files([SINGLE_LINK])
+    config = base.with_overrides({PLANT_NODE: {'disturbance.kind': 'step', 'disturbance.amplitude': [60.0],
+                                               'disturbance.time': [3.0]}})
+    plan = SweepPlan(config, ('fat', 'pd'), tuple(Variation.parse(v) for v in VARY), 40, 11, DURATION, chunk_runs)
+    return plan
+
+
+def _wait_for_chunks(folder, count, process, limit=300):
+    stop = time.monotonic() + limit
+    while time.monotonic() < stop:
+        if len(list(folder.glob('chunk-*.parquet'))) >= count:
+            return
+        assert process.poll() is None, process.communicate()
+        time.sleep(0.05)
+    pytest.fail(f'{count} chunks not written in {limit} s')
+
+
+@pytest.mark.parametrize('how', ['SIGKILL', 'SIGINT'])
+def test_a_sweep_stopped_midway_resumes_and_computes_only_what_is_missing(how, tmp_path):
+    """A killed client (SIGKILL) or Ctrl-C (SIGINT) leaves whole chunks only; --resume with the
+    same command computes the others, and the folder equals an uninterrupted sweep's."""
+    out = tmp_path / 'study'
+    first = subprocess.Popen(_sweep_command(out, '--chunk-runs', '2', '--no-progress'), cwd=REPO,
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_for_chunks(out, 3, first)
+    first.send_signal(getattr(signal, how))
+    _, stderr = first.communicate(timeout=120)
+    if how == 'SIGINT':
+        assert first.returncode == 130, stderr
+        assert 'of 20 chunks are in' in stderr and '--resume' in stderr and 'Traceback' not in stderr
+    else:
+        assert first.returncode == -signal.SIGKILL
+    folder = ResultFolder.open(out)
+    before = folder.done()
+    assert 3 <= len(before) < 20, 'stopped too late to test resuming'
+    again = subprocess.run(_sweep_command(out, '--chunk-runs', '2', '--resume'), cwd=REPO,
+                           capture_output=True, text=True, timeout=600)
+    assert again.returncode == 0, again.stderr
+    summary = json.loads(again.stdout.strip().splitlines()[-1])
+    assert summary['chunks_computed'] == 20 - len(before)
+    assert '100%' in again.stderr and 'run/s' in again.stderr  # the progress bar
+    plan = _reference_via_cli_options(40)
+    expected = ResultFolder.create(tmp_path / 'expected', plan, resume=False)
+    fill(expected, plan)
+    _assert_same_runs(_table(ResultFolder.open(out)), _table(expected))
+
+
+def test_resuming_refuses_another_sweeps_folder_and_a_new_sweep_refuses_a_full_one(tmp_path):
+    out = tmp_path / 'study'
+    done = subprocess.run(_sweep_command(out, '--runs', '4', '--no-progress'), cwd=REPO,
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    listing = sorted(p.name for p in out.iterdir())
+    other = subprocess.run(_sweep_command(out, '--runs', '4', '--seed', '12', '--resume'), cwd=REPO,
+                           capture_output=True, text=True, timeout=300)
+    assert other.returncode == 2
+    assert 'holds another sweep (seed is 11 there, 12 here)' in other.stderr, other.stderr
+    fresh = subprocess.run(_sweep_command(out, '--runs', '4'), cwd=REPO, capture_output=True, text=True,
+                           timeout=300)
+    assert fresh.returncode == 2 and 'already holds a sweep: pass --resume' in fresh.stderr
+    assert sorted(p.name for p in out.iterdir()) == listing
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def test_an_unreachable_scheduler_is_an_error_within_the_timeout_and_nothing_is_written(tmp_path):
+    out = tmp_path / 'study'
+    p = subprocess.run(_sweep_command(out, '--scheduler', f'tcp://127.0.0.1:{_free_port()}',
+                                      '--connect-timeout', '2'),
+                       cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2, p.stderr
+    assert "fjedr-sweep: error: parameter '--scheduler' tcp://127.0.0.1:" in p.stderr
+    assert 'could not be reached within 2 s' in p.stderr and 'Traceback' not in p.stderr
+    assert not out.exists()
+
+
+def test_a_sweep_on_an_existing_cluster_by_its_address_equals_the_one_here(cluster, tmp_path):
+    out = tmp_path / 'study'
+    p = subprocess.run(_sweep_command(out, '--scheduler', cluster.scheduler_address, '--chunk-runs', '16'),
+                       cwd=REPO, capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    summary = json.loads(p.stdout.strip().splitlines()[-1])
+    assert summary['scheduler'] == cluster.scheduler_address and summary['chunks_computed'] == 3
+    plan = _reference_via_cli_options(40)
+    expected = ResultFolder.create(tmp_path / 'expected', plan, resume=False)
+    fill(expected, plan)
+    _assert_same_runs(_table(ResultFolder.open(out)), _table(expected))
+
+
+@pytest.mark.parametrize('args, field', [
+    (('--vary', 'plant_simulator.motor.resistance'), "parameter '--vary' 'plant_simulator.motor.resistance' is not NODE.PARAMETER=LOW:HIGH"),
+    (('--vary', 'plant_simulator.motor.resistance=2:1'), 'the range is empty (LOW 2 > HIGH 1)'),
+    (('--vary', 'plant_simulator.motor.resistence=1:2'), 'plant_simulator.motor.resistence'),
+    (('--vary', 'plant_simulator.u_max=1:2'), 'cannot be varied in a sweep'),
+    (('--vary', 'trajectory_generator.joint1.offset=1:2'), 'is not the plant nor a controller of this sweep'),
+    (('--runs', '0'), "parameter '--runs' must be a whole number of at least 1, not 0"),
+    (('--chunk-runs', '0'), "parameter '--chunk-runs' must be a whole number of at least 1, not 0"),
+    (('--seed', '-1'), "parameter '--seed' must be a whole number of at least 0, not -1"),
+    (('--workers', '0'), "parameter '--workers' must be at least 1, not 0"),
+    (('--workers', '2', '--scheduler', 'tcp://127.0.0.1:1'), "parameter '--workers' and --scheduler exclude each other"),
+])
+def test_bad_input_is_refused_naming_the_field_and_nothing_is_written(args, field, tmp_path):
+    out = tmp_path / 'study'
+    p = subprocess.run(_sweep_command(out, *args), cwd=REPO, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2, (p.stdout, p.stderr)
+    assert field in p.stderr and 'Traceback' not in p.stderr, p.stderr
+    assert not out.exists()
+
+
+def test_a_plan_refuses_what_it_cannot_sweep():
+    with pytest.raises(ParameterError, match='is varied twice'):
+        SweepPlan(_config(), ('fat',), (Variation.parse('plant_simulator.motor.resistance=1:2'),) * 2, 4)
+    with pytest.raises(ParameterError, match='--controller'):
+        SweepPlan(_config(), (), (), 4)

@@ -9,7 +9,7 @@ ifndef RESULTS
 RESULTS := results/$(shell date +%Y%m%d-%H%M%S)
 endif
 
-.PHONY: experiment test docs clean venv
+.PHONY: experiment study test docs clean venv
 
 venv: $(VENV)/.installed
 
@@ -36,6 +36,10 @@ experiment: $(VENV)/.installed
 	$(VENV)/bin/fjedr-experiment --rig $(RIG) --out $(RESULTS)
 	$(VENV)/bin/fjedr-report $(RESULTS)/bags/* --out $(RESULTS)
 	@echo "make experiment: bags, Table 1 and Figures 4-11 in $(RESULTS)/"
+
+# The example robustness study (docs/scaling_out.md): 2 x 2000 runs on a local Dask cluster, and its pictures
+study: $(VENV)/.installed
+	PATH=$(abspath $(VENV))/bin:$$PATH examples/robustness_study.sh $(RESULTS)/robustness_study
 
 test: $(VENV)/.installed
 	$(PY) -m pytest test

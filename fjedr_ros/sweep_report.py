@@ -28,6 +28,7 @@ INDEX_LABELS = {
     'rms_v': 'RMS v (V)',
     'saturation_fraction': 'time saturated (share)',
 }
+WORST_LABEL = 'worst max |e| (rad); red: a run failed'
 DEFAULT_THRESHOLD = 0.5  # rad: a max|e| below which a run is said to still track
 QUANTILES = (0.0, 0.05, 0.25, 0.5, 0.75, 0.95, 1.0)
 
@@ -258,7 +259,7 @@ def robustness_map(
         top = float(finite_worst.max()) if finite_worst.size else 1.0
         bottom = float(finite_worst.min()) if finite_worst.size else 0.0
         for ax, values, label, cmap, limits in (
-            (row_axes[0], worst, 'worst max |e| (rad); red: a run failed', 'viridis', (bottom, top)),
+            (row_axes[0], worst, WORST_LABEL, 'viridis', (bottom, top)),
             (
                 row_axes[1],
                 share,

@@ -28,6 +28,8 @@ TYPED = [
     'fjedr_ros/journal.py',
     'fjedr_ros/tables.py',
     'fjedr_ros/tune_report.py',
+    'fjedr_ros/sweep_report.py',
+    'fjedr_ros/cluster.py',
     'fjedr_ros/figures.py',
     'fjedr_ros/bags.py',
     'fjedr_ros/topics.py',

@@ -157,11 +157,12 @@ def _command(module, *args, timeout=120):
         (
             'sweep',
             ['--duration', '-1'],
-            '--duration must be a positive number of seconds',
+            "parameter '--duration' must be a positive number of seconds",
         ),  # "negative dimensions"
         (
             'sweep',
-            ['--runs', '10000000'],
+            # a sweep is held a chunk at a time: a chunk that cannot be held is refused
+            ['--runs', '10000000', '--chunk-runs', '10000000'],
             'for 10000000 joint(s) or runs the records need about 1.57e+03 GiB',
         ),
     ],

@@ -1,6 +1,7 @@
 """A sweep split into chunks, here or on a Dask cluster: the same runs whatever the chunking and
 the workers, every run exactly once after a killed worker or a killed client, and bad input
 refused before anything is written."""
+
 import json
 import os
 import signal
@@ -24,11 +25,20 @@ from fjedr_ros.core.sweep_store import ResultFolder, fill
 DURATION = 6.0
 # a short experiment with the step inside it, and position noise, so that every kind of per-run
 # randomness (parameters and noise) is exercised
-SHORT = {PLANT_NODE: {'disturbance.kind': 'step', 'disturbance.amplitude': [60.0], 'disturbance.time': [3.0],
-                      'sensor.position_noise': 1e-3},
-         METRICS_NODE: {'window_start': 3.0, 'window_end': 6.0}}
-VARY = ('plant_simulator.motor.resistance=1.6:2.4', 'fat_controller.gamma_p=100:200',
-        'plant_simulator.disturbance.amplitude=0:90')
+SHORT = {
+    PLANT_NODE: {
+        'disturbance.kind': 'step',
+        'disturbance.amplitude': [60.0],
+        'disturbance.time': [3.0],
+        'sensor.position_noise': 1e-3,
+    },
+    METRICS_NODE: {'window_start': 3.0, 'window_end': 6.0},
+}
+VARY = (
+    'plant_simulator.motor.resistance=1.6:2.4',
+    'fat_controller.gamma_p=100:200',
+    'plant_simulator.disturbance.amplitude=0:90',
+)
 
 
 def _config():
@@ -36,7 +46,9 @@ def _config():
 
 
 def _plan(runs=40, chunk_runs=40, kinds=('fat', 'pd'), seed=11):
-    return SweepPlan(_config(), kinds, tuple(Variation.parse(v) for v in VARY), runs, seed, DURATION, chunk_runs)
+    return SweepPlan(
+        _config(), kinds, tuple(Variation.parse(v) for v in VARY), runs, seed, DURATION, chunk_runs
+    )
 
 
 def _table(folder):
@@ -66,15 +78,22 @@ def reference(tmp_path_factory):
 
 @pytest.fixture(scope='module')
 def cluster():
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as c:
         yield c
 
 
-def test_a_sweeps_runs_do_not_depend_on_the_chunking_nor_on_the_workers(reference, cluster, tmp_path):
+def test_a_sweeps_runs_do_not_depend_on_the_chunking_nor_on_the_workers(
+    reference, cluster, tmp_path
+):
     """Bit for bit: the same draws, the same noise and the same indexes in one chunk, in chunks of
     7 runs here, and in chunks of 9 runs on a two-worker cluster."""
     assert reference['run'].tolist() == list(range(40))
-    assert len(set(reference['seed'].tolist())) == 40 and len(set(reference['noise_seed'].tolist())) == 40
+    assert (
+        len(set(reference['seed'].tolist())) == 40
+        and len(set(reference['noise_seed'].tolist())) == 40
+    )
     assert not reference['fat.failed'].any() and not reference['pd.failed'].any()
     plan = _plan(chunk_runs=7)
     here = ResultFolder.create(tmp_path / 'here', plan, resume=False)
@@ -96,7 +115,9 @@ def test_a_runs_draws_come_from_the_master_seed_and_its_index_alone():
         assert np.array_equal(values[column][400:410], values_b[column])
         assert low <= values[column].min() and values[column].max() <= high
         # uniform over the range: the mean of 1000 draws within 4 standard errors of the middle
-        assert abs(values[column].mean() - (low + high) / 2) < 4 * (high - low) / np.sqrt(12 * 1000)
+        assert abs(values[column].mean() - (low + high) / 2) < 4 * (high - low) / np.sqrt(
+            12 * 1000
+        )
     other, _, _ = draws(_plan(runs=1000, seed=12), 0, 1000)
     assert len(set(seeds.tolist()) & set(other.tolist())) == 0
 
@@ -106,16 +127,25 @@ def test_each_run_of_a_chunk_is_the_single_run_with_its_rows_parameters_and_nois
     as sensor.seed): the same indexes."""
     for run in (3, 31):
         row = {name: values[run] for name, values in reference.items()}
-        config = ExperimentConfig.from_files([SINGLE_LINK], {
-            PLANT_NODE: {**SHORT[PLANT_NODE], 'sensor.seed': int(row['noise_seed']),
-                         'motor.resistance': [row['plant_simulator.motor.resistance']],
-                         'disturbance.amplitude': [row['plant_simulator.disturbance.amplitude']]},
-            METRICS_NODE: SHORT[METRICS_NODE],
-            'fat_controller': {'gamma_p': [row['fat_controller.gamma_p']]}})
+        config = ExperimentConfig.from_files(
+            [SINGLE_LINK],
+            {
+                PLANT_NODE: {
+                    **SHORT[PLANT_NODE],
+                    'sensor.seed': int(row['noise_seed']),
+                    'motor.resistance': [row['plant_simulator.motor.resistance']],
+                    'disturbance.amplitude': [row['plant_simulator.disturbance.amplitude']],
+                },
+                METRICS_NODE: SHORT[METRICS_NODE],
+                'fat_controller': {'gamma_p': [row['fat_controller.gamma_p']]},
+            },
+        )
         for kind in ('fat', 'pd'):
             _, indexes, _ = run_experiment(config, kind, DURATION)
             for name in INDEX_NAMES:
-                assert row[f'{kind}.joint1.{name}'] == pytest.approx(indexes[name][0], rel=1e-9, abs=1e-12), (run, kind, name)
+                assert row[f'{kind}.joint1.{name}'] == pytest.approx(
+                    indexes[name][0], rel=1e-9, abs=1e-12
+                ), (run, kind, name)
 
 
 def test_a_run_whose_plant_fails_is_marked_and_costs_only_itself(monkeypatch, reference):
@@ -142,7 +172,9 @@ def test_a_run_whose_plant_fails_is_marked_and_costs_only_itself(monkeypatch, re
             column = f'{kind}.joint1.{name}'
             assert np.isnan(table[column][bad]).all()
             # the good runs ran as smaller batches: equal up to summation order
-            np.testing.assert_allclose(table[column][~bad], reference[column][~bad], rtol=1e-12, atol=0)
+            np.testing.assert_allclose(
+                table[column][~bad], reference[column][~bad], rtol=1e-12, atol=0
+            )
 
 
 def test_a_killed_worker_loses_no_run_and_repeats_none(reference, tmp_path):
@@ -152,8 +184,12 @@ def test_a_killed_worker_loses_no_run_and_repeats_none(reference, tmp_path):
     plan = _plan(chunk_runs=4)
     folder = ResultFolder.create(tmp_path / 'killed', plan, resume=False)
     arrived = []
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c, \
-            Client(c) as client:
+    with (
+        LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as c,
+        Client(c) as client,
+    ):
         pids = client.run(os.getpid)
         victim = sorted(pids.values())[0]
 
@@ -172,18 +208,52 @@ def test_a_killed_worker_loses_no_run_and_repeats_none(reference, tmp_path):
 
 
 def _sweep_command(out, *extra):
-    return [sys.executable, '-m', 'fjedr_ros.cli.sweep', '--params', str(SINGLE_LINK), '--runs', '40',
-            '--duration', str(DURATION), '--controller', 'fat,pd', '--disturbance', '60',
-            '--disturbance-time', '3', '--seed', '11', '--out', str(out),
-            *[a for v in VARY for a in ('--vary', v)], *extra]
+    return [
+        sys.executable,
+        '-m',
+        'fjedr_ros.cli.sweep',
+        '--params',
+        str(SINGLE_LINK),
+        '--runs',
+        '40',
+        '--duration',
+        str(DURATION),
+        '--controller',
+        'fat,pd',
+        '--disturbance',
+        '60',
+        '--disturbance-time',
+        '3',
+        '--seed',
+        '11',
+        '--out',
+        str(out),
+        *[a for v in VARY for a in ('--vary', v)],
+        *extra,
+    ]
 
 
 def _reference_via_cli_options(chunk_runs):
     """The CLI's plan (its disturbance options instead of SHORT's, no noise) in one chunk here."""
     base = ExperimentConfig.from_files([SINGLE_LINK])
-    config = base.with_overrides({PLANT_NODE: {'disturbance.kind': 'step', 'disturbance.amplitude': [60.0],
-                                               'disturbance.time': [3.0]}})
-    plan = SweepPlan(config, ('fat', 'pd'), tuple(Variation.parse(v) for v in VARY), 40, 11, DURATION, chunk_runs)
+    config = base.with_overrides(
+        {
+            PLANT_NODE: {
+                'disturbance.kind': 'step',
+                'disturbance.amplitude': [60.0],
+                'disturbance.time': [3.0],
+            }
+        }
+    )
+    plan = SweepPlan(
+        config,
+        ('fat', 'pd'),
+        tuple(Variation.parse(v) for v in VARY),
+        40,
+        11,
+        DURATION,
+        chunk_runs,
+    )
     return plan
 
 
@@ -202,21 +272,33 @@ def test_a_sweep_stopped_midway_resumes_and_computes_only_what_is_missing(how, t
     """A killed client (SIGKILL) or Ctrl-C (SIGINT) leaves whole chunks only; --resume with the
     same command computes the others, and the folder equals an uninterrupted sweep's."""
     out = tmp_path / 'study'
-    first = subprocess.Popen(_sweep_command(out, '--chunk-runs', '2', '--no-progress'), cwd=REPO,
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = subprocess.Popen(
+        _sweep_command(out, '--chunk-runs', '2', '--no-progress'),
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     _wait_for_chunks(out, 3, first)
     first.send_signal(getattr(signal, how))
     _, stderr = first.communicate(timeout=120)
     if how == 'SIGINT':
         assert first.returncode == 130, stderr
-        assert 'of 20 chunks are in' in stderr and '--resume' in stderr and 'Traceback' not in stderr
+        assert (
+            'of 20 chunks are in' in stderr and '--resume' in stderr and 'Traceback' not in stderr
+        )
     else:
         assert first.returncode == -signal.SIGKILL
     folder = ResultFolder.open(out)
     before = folder.done()
     assert 3 <= len(before) < 20, 'stopped too late to test resuming'
-    again = subprocess.run(_sweep_command(out, '--chunk-runs', '2', '--resume'), cwd=REPO,
-                           capture_output=True, text=True, timeout=600)
+    again = subprocess.run(
+        _sweep_command(out, '--chunk-runs', '2', '--resume'),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert again.returncode == 0, again.stderr
     summary = json.loads(again.stdout.strip().splitlines()[-1])
     assert summary['chunks_computed'] == 20 - len(before)
@@ -229,16 +311,27 @@ def test_a_sweep_stopped_midway_resumes_and_computes_only_what_is_missing(how, t
 
 def test_resuming_refuses_another_sweeps_folder_and_a_new_sweep_refuses_a_full_one(tmp_path):
     out = tmp_path / 'study'
-    done = subprocess.run(_sweep_command(out, '--runs', '4', '--no-progress'), cwd=REPO,
-                          capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        _sweep_command(out, '--runs', '4', '--no-progress'),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     listing = sorted(p.name for p in out.iterdir())
-    other = subprocess.run(_sweep_command(out, '--runs', '4', '--seed', '12', '--resume'), cwd=REPO,
-                           capture_output=True, text=True, timeout=300)
+    other = subprocess.run(
+        _sweep_command(out, '--runs', '4', '--seed', '12', '--resume'),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert other.returncode == 2
     assert 'holds another sweep (seed is 11 there, 12 here)' in other.stderr, other.stderr
-    fresh = subprocess.run(_sweep_command(out, '--runs', '4'), cwd=REPO, capture_output=True, text=True,
-                           timeout=300)
+    fresh = subprocess.run(
+        _sweep_command(out, '--runs', '4'), cwd=REPO, capture_output=True, text=True, timeout=300
+    )
     assert fresh.returncode == 2 and 'already holds a sweep: pass --resume' in fresh.stderr
     assert sorted(p.name for p in out.iterdir()) == listing
 
@@ -251,9 +344,15 @@ def _free_port():
 
 def test_an_unreachable_scheduler_is_an_error_within_the_timeout_and_nothing_is_written(tmp_path):
     out = tmp_path / 'study'
-    p = subprocess.run(_sweep_command(out, '--scheduler', f'tcp://127.0.0.1:{_free_port()}',
-                                      '--connect-timeout', '2'),
-                       cwd=REPO, capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        _sweep_command(
+            out, '--scheduler', f'tcp://127.0.0.1:{_free_port()}', '--connect-timeout', '2'
+        ),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert p.returncode == 2, p.stderr
     assert "fjedr-sweep: error: parameter '--scheduler' tcp://127.0.0.1:" in p.stderr
     assert 'could not be reached within 2 s' in p.stderr and 'Traceback' not in p.stderr
@@ -262,8 +361,13 @@ def test_an_unreachable_scheduler_is_an_error_within_the_timeout_and_nothing_is_
 
 def test_a_sweep_on_an_existing_cluster_by_its_address_equals_the_one_here(cluster, tmp_path):
     out = tmp_path / 'study'
-    p = subprocess.run(_sweep_command(out, '--scheduler', cluster.scheduler_address, '--chunk-runs', '16'),
-                       cwd=REPO, capture_output=True, text=True, timeout=600)
+    p = subprocess.run(
+        _sweep_command(out, '--scheduler', cluster.scheduler_address, '--chunk-runs', '16'),
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert p.returncode == 0, p.stderr
     summary = json.loads(p.stdout.strip().splitlines()[-1])
     assert summary['scheduler'] == cluster.scheduler_address and summary['chunks_computed'] == 3
@@ -273,21 +377,41 @@ def test_a_sweep_on_an_existing_cluster_by_its_address_equals_the_one_here(clust
     _assert_same_runs(_table(ResultFolder.open(out)), _table(expected))
 
 
-@pytest.mark.parametrize('args, field', [
-    (('--vary', 'plant_simulator.motor.resistance'), "parameter '--vary' 'plant_simulator.motor.resistance' is not NODE.PARAMETER=LOW:HIGH"),
-    (('--vary', 'plant_simulator.motor.resistance=2:1'), 'the range is empty (LOW 2 > HIGH 1)'),
-    (('--vary', 'plant_simulator.motor.resistence=1:2'), 'plant_simulator.motor.resistence'),
-    (('--vary', 'plant_simulator.u_max=1:2'), 'cannot be varied in a sweep'),
-    (('--vary', 'trajectory_generator.joint1.offset=1:2'), 'is not the plant nor a controller of this sweep'),
-    (('--runs', '0'), "parameter '--runs' must be a whole number of at least 1, not 0"),
-    (('--chunk-runs', '0'), "parameter '--chunk-runs' must be a whole number of at least 1, not 0"),
-    (('--seed', '-1'), "parameter '--seed' must be a whole number of at least 0, not -1"),
-    (('--workers', '0'), "parameter '--workers' must be at least 1, not 0"),
-    (('--workers', '2', '--scheduler', 'tcp://127.0.0.1:1'), "parameter '--workers' and --scheduler exclude each other"),
-])
+@pytest.mark.parametrize(
+    'args, field',
+    [
+        (
+            ('--vary', 'plant_simulator.motor.resistance'),
+            "parameter '--vary' 'plant_simulator.motor.resistance' is not NODE.PARAMETER=LOW:HIGH",
+        ),
+        (
+            ('--vary', 'plant_simulator.motor.resistance=2:1'),
+            'the range is empty (LOW 2 > HIGH 1)',
+        ),
+        (('--vary', 'plant_simulator.motor.resistence=1:2'), 'plant_simulator.motor.resistence'),
+        (('--vary', 'plant_simulator.u_max=1:2'), 'cannot be varied in a sweep'),
+        (
+            ('--vary', 'trajectory_generator.joint1.offset=1:2'),
+            'is not the plant nor a controller of this sweep',
+        ),
+        (('--runs', '0'), "parameter '--runs' must be a whole number of at least 1, not 0"),
+        (
+            ('--chunk-runs', '0'),
+            "parameter '--chunk-runs' must be a whole number of at least 1, not 0",
+        ),
+        (('--seed', '-1'), "parameter '--seed' must be a whole number of at least 0, not -1"),
+        (('--workers', '0'), "parameter '--workers' must be at least 1, not 0"),
+        (
+            ('--workers', '2', '--scheduler', 'tcp://127.0.0.1:1'),
+            "parameter '--workers' and --scheduler exclude each other",
+        ),
+    ],
+)
 def test_bad_input_is_refused_naming_the_field_and_nothing_is_written(args, field, tmp_path):
     out = tmp_path / 'study'
-    p = subprocess.run(_sweep_command(out, *args), cwd=REPO, capture_output=True, text=True, timeout=120)
+    p = subprocess.run(
+        _sweep_command(out, *args), cwd=REPO, capture_output=True, text=True, timeout=120
+    )
     assert p.returncode == 2, (p.stdout, p.stderr)
     assert field in p.stderr and 'Traceback' not in p.stderr, p.stderr
     assert not out.exists()
@@ -295,6 +419,104 @@ def test_bad_input_is_refused_naming_the_field_and_nothing_is_written(args, fiel
 
 def test_a_plan_refuses_what_it_cannot_sweep():
     with pytest.raises(ParameterError, match='is varied twice'):
-        SweepPlan(_config(), ('fat',), (Variation.parse('plant_simulator.motor.resistance=1:2'),) * 2, 4)
+        SweepPlan(
+            _config(), ('fat',), (Variation.parse('plant_simulator.motor.resistance=1:2'),) * 2, 4
+        )
     with pytest.raises(ParameterError, match='--controller'):
         SweepPlan(_config(), (), (), 4)
+
+
+def test_the_example_study_runs_on_two_workers_and_draws_its_pictures(tmp_path):
+    """examples/robustness_study.sh as a user runs it (the installed commands): 2 x 2000 runs on
+    a local two-worker cluster, then fjedr-report --sweep. The pictures' numbers are checked
+    against the folder, and against Table 1 near its 60 V step (R within +-20 % of the rig's):
+    the shipped DAFC about 2.14 rad, the FAT about 0.30 rad."""
+    out = tmp_path / 'study'
+    env = dict(
+        os.environ, PATH=f'{os.path.dirname(sys.executable)}{os.pathsep}{os.environ["PATH"]}'
+    )
+    p = subprocess.run(
+        [str(REPO / 'examples' / 'robustness_study.sh'), str(out)],
+        capture_output=True,
+        text=True,
+        timeout=1200,
+        env=env,
+        cwd=tmp_path,
+    )
+    assert p.returncode == 0, p.stderr
+    assert 'robustness_map.png' in p.stdout and '"workers": 2' in p.stdout
+    folder = ResultFolder.open(out)
+    assert not folder.missing() and folder.controllers == ['dafc', 'fat'] and folder.runs == 2000
+    for name in ('distribution.png', 'robustness_map.png'):
+        assert (out / name).stat().st_size > 10_000
+    import csv
+
+    quantiles = {
+        (r['controller'], r['index']): r for r in csv.DictReader(open(out / 'distribution.csv'))
+    }
+    assert len(quantiles) == 2 * len(INDEX_NAMES)
+    for kind in ('dafc', 'fat'):
+        e = folder.column(f'{kind}.joint1.max_abs_e')
+        row = quantiles[(kind, 'max_abs_e')]
+        assert float(row['q50']) == pytest.approx(np.median(e), rel=1e-9)
+        assert float(row['q00']) == pytest.approx(e.min(), rel=1e-9) and float(
+            row['q100']
+        ) == pytest.approx(e.max(), rel=1e-9)
+    cells = list(csv.DictReader(open(out / 'robustness_map.csv')))
+    amplitude = folder.column('plant_simulator.disturbance.amplitude')
+    resistance = folder.column('plant_simulator.motor.resistance')
+    for kind in ('dafc', 'fat'):
+        mine = [c for c in cells if c['controller'] == kind]
+        assert sum(int(c['runs']) for c in mine) == 2000
+        e = folder.column(f'{kind}.joint1.max_abs_e')
+        for c in mine:
+            inside = (
+                (amplitude >= float(c['plant_simulator.disturbance.amplitude_low']))
+                & (amplitude < float(c['plant_simulator.disturbance.amplitude_high']))
+                & (resistance >= float(c['plant_simulator.motor.resistance_low']))
+                & (resistance < float(c['plant_simulator.motor.resistance_high']))
+            )
+            assert int(c['runs']) == inside.sum()
+            assert float(c['worst_max_abs_e']) == pytest.approx(e[inside].max(), rel=1e-9)
+            share = np.mean(e[inside] < 0.5)
+            assert float(c['share_below_0.5']) == pytest.approx(share, abs=1e-9)  # 10 digits
+    dafc = folder.column('dafc.joint1.max_abs_e')
+    fat = folder.column('fat.joint1.max_abs_e')
+    near_paper = np.abs(amplitude - 60.0) < 2.0  # Table 1's step, R within +-20 %
+    assert near_paper.sum() > 20
+    assert (dafc[near_paper] > 1.5).all() and (fat[near_paper] < 0.4).all()
+
+
+def test_fjedr_tune_on_two_workers_finds_what_it_finds_here(tmp_path):
+    """A generation split over a local cluster is the same batch of runs: the same costs, so the
+    same search and the same tuned gains."""
+    from fjedr_ros.core.tuning import Budget, tune
+
+    p = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.tune',
+            '--controller',
+            'pd',
+            '--population',
+            '6',
+            '--generations',
+            '2',
+            '--workers',
+            '2',
+            '--out',
+            str(tmp_path / 'tune'),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert p.returncode == 0, p.stderr
+    got = json.loads(p.stdout.strip().splitlines()[-1])
+    here = tune(ExperimentConfig.from_files([SINGLE_LINK]), 'pd', Budget(6, 2, 0))
+    assert got['simulations']['pd'] == here.simulations == 18
+    assert got['cost']['pd']['tuned'] == pytest.approx(here.best_cost, rel=1e-12)
+    for name, value in here.tuned.items():
+        assert got['tuned']['pd'][name] == pytest.approx(value, rel=1e-12)

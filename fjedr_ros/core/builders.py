@@ -1,7 +1,7 @@
 """The core objects of a node's validated parameters: robot, plant, disturbance, sensor, trajectory
 and controllers (the parameters themselves are declared in config.py)."""
 
-from typing import Optional, Sequence
+from typing import Optional, Sequence, Union
 
 import numpy as np
 
@@ -62,7 +62,9 @@ def build_plant(p: Values) -> FJEDRPlant:
     )
 
 
-def build_sensor(p: Values, noise_seeds: Optional[Sequence[int]] = None) -> Sensor:
+def build_sensor(
+    p: Values, noise_seeds: Optional[Union[Sequence[int], np.ndarray]] = None
+) -> Sensor:
     """noise_seeds: one per joint (a sweep's runs), instead of the one `sensor.seed`."""
     return Sensor(
         len(p['joint_names']),

@@ -75,7 +75,7 @@ class _JointStreams:
 
     BLOCK = 512
 
-    def __init__(self, seeds: Sequence[int], n: int) -> None:
+    def __init__(self, seeds: Union[Sequence[int], np.ndarray], n: int) -> None:
         if len(seeds) != n:
             raise ValueError(f'{len(seeds)} noise seeds for {n} joints')
         self._seeds = [int(s) for s in seeds]
@@ -102,7 +102,7 @@ class Sensor:
         noise: float = 0.0,
         velocity: str = 'filtered',
         cutoff_hz: float = 20.0,
-        seed: Union[int, Sequence[int]] = 0,
+        seed: Union[int, Sequence[int], np.ndarray] = 0,
     ) -> None:
         if velocity not in VELOCITY_MODES:
             raise ValueError(f'velocity mode {velocity!r} is not one of {VELOCITY_MODES}')
@@ -111,10 +111,11 @@ class Sensor:
         self.noise = float(noise)
         self.velocity = velocity
         self.cutoff_hz = float(cutoff_hz)
-        if np.ndim(seed) == 0:
-            self._noise = _OneStream(int(seed), 2 * n)  # type: Union[_OneStream, _JointStreams]
-        else:
-            self._noise = _JointStreams(seed, n)
+        self._noise: Union[_OneStream, _JointStreams] = (
+            _OneStream(int(seed), 2 * n)
+            if isinstance(seed, (int, np.integer))
+            else _JointStreams(seed, n)
+        )
         self._filter = VelocityFilter(cutoff_hz)
         # where q, theta_m and their rates sit in the state [q, q_dot, theta_m, theta_m_dot, I_a]
         self._positions = np.r_[0:n, 2 * n : 3 * n]

@@ -6,7 +6,7 @@ linear part is then block-diagonal, one 5x5 block per run, and the integrator wo
 of blocks (one batched matrix exponential), so the cost per run falls as the batch grows.
 """
 
-from typing import Any, Dict, Optional, Sequence, Set, Tuple
+from typing import Any, Dict, Optional, Sequence, Set, Tuple, Union
 
 import numpy as np
 
@@ -143,7 +143,7 @@ def run_sweep(
     variations: Dict[str, Dict[str, FloatArray]],
     duration: float,
     keep_states: bool = False,
-    noise_seeds: Optional[Sequence[int]] = None,
+    noise_seeds: Optional[Union[Sequence[int], np.ndarray]] = None,
 ) -> Tuple[Dict[str, FloatArray], Tuple[float, float], SimulationResult]:
     """`runs` single-link experiments at once; variations: {node: {parameter: array of runs}}.
 
@@ -195,7 +195,7 @@ def run_batch(
     runs: int,
     variations: Dict[str, Dict[str, FloatArray]],
     duration: float,
-    noise_seeds: Optional[Sequence[int]] = None,
+    noise_seeds: Optional[Union[Sequence[int], np.ndarray]] = None,
 ) -> Tuple[Dict[str, FloatArray], FloatArray]:
     """run_sweep's indexes, and which runs failed: a batch whose plant went non-finite is run
     again run by run, so that one diverging run costs only itself; a failed run's indexes are NaN.

@@ -6,9 +6,10 @@ local Dask cluster, side by side in one run.
 Memory: the peak resident memory (the process's own, from wait4) of `fjedr-sweep --out` computed
 here in chunks of 1000 runs, for 10,000 and 100,000 runs, beside the same sweeps as one batch
 (--chunk-runs = --runs), which is how fjedr-sweep held a sweep before it was chunked.
-Throughput: the same 4,000-run sweep (the 30 s experiment, FAT) computed here in one process and
-on a local cluster of 1 and 2 worker processes, in chunks of 250 and 1000 runs; the overhead per
-chunk is a cluster's time less the time here for the same chunks, over their number. From the
+Throughput: the same 2,000-run sweep (the 30 s experiment, FAT) computed here in one process and
+on a local cluster of 1 and 2 worker processes, in chunks of 250 and 1000 runs, best of 3 taking
+turns; the extra time per chunk is one worker's time less the time here for the same chunks,
+over their number. From the
 per-worker throughput, the workers ten million runs in an hour need; the block between the
 markers in docs/scaling_out.md is rewritten with it.
 """
@@ -33,7 +34,8 @@ VARY = [
     '--vary',
     'plant_simulator.disturbance.amplitude=30:90',
 ]
-THROUGHPUT_RUNS = 4000
+THROUGHPUT_RUNS = 2000
+REPEATS = 3
 TARGET_RUNS, TARGET_SECONDS = 10_000_000, 3600.0
 BEGIN, END = '<!-- bench/sweep_cluster.py: begin -->', '<!-- bench/sweep_cluster.py: end -->'
 
@@ -134,30 +136,44 @@ def main():
         f'## Throughput: {THROUGHPUT_RUNS:,} runs of the 30 s experiment, FAT',
         '',
         '| where | chunk (runs) | chunks | cluster start (s) | wall (s) | runs/s '
-        '| runs/s per worker | overhead per chunk (ms) |',
+        '| runs/s per worker | extra time per chunk (ms) |',
         '|---|---:|---:|---:|---:|---:|---:|---:|',
     ]
-    here = {}
+    # this VM's speed drifts by tens of percent within minutes: each configuration is timed
+    # REPEATS times, the configurations taking turns, and the best of each is kept
+    plans = {
+        c: SweepPlan(config, ('fat',), variations, THROUGHPUT_RUNS, 0, 30.0, c)
+        for c in (250, 1000)
+    }
+    best = {}
+    ups = {}
+    for _ in range(REPEATS):
+        for chunk, plan in plans.items():
+            for workers in (None, 1, 2):
+                wall, up = timed_fill(plan, workers)
+                key = (workers, chunk)
+                best[key] = min(best.get(key, wall), wall)
+                ups[key] = min(ups.get(key, up), up)
     per_worker = {}
-    for chunk in (250, 1000):
-        plan = SweepPlan(config, ('fat',), variations, THROUGHPUT_RUNS, 0, 30.0, chunk)
-        here[chunk], _ = timed_fill(plan, None)
+    for chunk, plan in plans.items():
+        here = best[(None, chunk)]
         lines.append(
-            f'| here, one process | {chunk} | {plan.chunks} | - | {here[chunk]:.1f} | '
-            f'{THROUGHPUT_RUNS / here[chunk]:.0f} | {THROUGHPUT_RUNS / here[chunk]:.0f} | - |'
+            f'| here, one process | {chunk} | {plan.chunks} | - | {here:.1f} | '
+            f'{THROUGHPUT_RUNS / here:.0f} | {THROUGHPUT_RUNS / here:.0f} | - |'
         )
         for workers in (1, 2):
-            wall, up = timed_fill(plan, workers)
+            wall = best[(workers, chunk)]
             rate = THROUGHPUT_RUNS / wall
             per_worker[(workers, chunk)] = rate / workers
-            overhead = (wall - here[chunk]) / plan.chunks * 1e3 if workers == 1 else None
+            extra = (wall - here) / plan.chunks * 1e3 if workers == 1 else None
             lines.append(
-                f'| local cluster, {workers} worker(s) | {chunk} | {plan.chunks} | {up:.1f} '
-                f'| {wall:.1f} | '
-                f'{rate:.0f} | {rate / workers:.0f} | '
-                + (f'{overhead:.0f}' if overhead is not None else '-')
+                f'| local cluster, {workers} worker(s) | {chunk} | {plan.chunks} '
+                f'| {ups[(workers, chunk)]:.1f} | {wall:.1f} | {rate:.0f} '
+                f'| {rate / workers:.0f} | '
+                + (f'{extra:.0f}' if extra is not None else '-')
                 + ' |'
             )
+    slower = {c: best[(1, c)] / best[(None, c)] - 1 for c in plans}
     rate = per_worker[(2, 1000)]
     workers = -(-TARGET_RUNS // int(rate * TARGET_SECONDS))
     projection = (
@@ -172,9 +188,12 @@ def main():
         '',
         projection,
         '',
-        'The overhead per chunk (1 worker against here) includes sending the result back and the '
-        'scheduler\'s work; it is what a chunk must be long against: a chunk of 1000 runs takes '
-        f'{here[1000] / (THROUGHPUT_RUNS / 1000):.1f} s here.',
+        f'The extra time per chunk is one worker\'s time less the time here for the same chunks, '
+        f'over their number: it holds the scheduling and the result\'s way back, and also the '
+        f'worker being slower at the same computation: one worker took {slower[250]:.0%} (chunks '
+        f'of 250) and {slower[1000]:.0%} (chunks of 1000) longer than here. A chunk of 1000 '
+        f'runs takes {best[(None, 1000)] / plans[1000].chunks:.1f} s here. Best of {REPEATS} '
+        'runs each, taking turns.',
     ]
     publish(lines, args.write, 'Sweeps in chunks and on a Dask cluster', 'sweep_cluster.py')
     if args.write:

@@ -233,6 +233,20 @@ def _sweep_command(out, *extra):
     ]
 
 
+def _run_sweep(out, *extra, timeout=600):
+    return subprocess.run(
+        _sweep_command(out, *extra), cwd=REPO, capture_output=True, text=True, timeout=timeout
+    )
+
+
+def _expected_table(tmp_path):
+    """The table the CLI's sweep must give, computed here in one chunk."""
+    plan = _reference_via_cli_options(40)
+    expected = ResultFolder.create(tmp_path / 'expected', plan, resume=False)
+    fill(expected, plan)
+    return _table(expected)
+
+
 def _reference_via_cli_options(chunk_runs):
     """The CLI's plan (its disturbance options instead of SHORT's, no noise) in one chunk here."""
     base = ExperimentConfig.from_files([SINGLE_LINK])
@@ -292,46 +306,23 @@ def test_a_sweep_stopped_midway_resumes_and_computes_only_what_is_missing(how, t
     folder = ResultFolder.open(out)
     before = folder.done()
     assert 3 <= len(before) < 20, 'stopped too late to test resuming'
-    again = subprocess.run(
-        _sweep_command(out, '--chunk-runs', '2', '--resume'),
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+    again = _run_sweep(out, '--chunk-runs', '2', '--resume')
     assert again.returncode == 0, again.stderr
     summary = json.loads(again.stdout.strip().splitlines()[-1])
     assert summary['chunks_computed'] == 20 - len(before)
     assert '100%' in again.stderr and 'run/s' in again.stderr  # the progress bar
-    plan = _reference_via_cli_options(40)
-    expected = ResultFolder.create(tmp_path / 'expected', plan, resume=False)
-    fill(expected, plan)
-    _assert_same_runs(_table(ResultFolder.open(out)), _table(expected))
+    _assert_same_runs(_table(ResultFolder.open(out)), _expected_table(tmp_path))
 
 
 def test_resuming_refuses_another_sweeps_folder_and_a_new_sweep_refuses_a_full_one(tmp_path):
     out = tmp_path / 'study'
-    done = subprocess.run(
-        _sweep_command(out, '--runs', '4', '--no-progress'),
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    done = _run_sweep(out, '--runs', '4', '--no-progress', timeout=300)
     assert done.returncode == 0, done.stderr
     listing = sorted(p.name for p in out.iterdir())
-    other = subprocess.run(
-        _sweep_command(out, '--runs', '4', '--seed', '12', '--resume'),
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    other = _run_sweep(out, '--runs', '4', '--seed', '12', '--resume', timeout=300)
     assert other.returncode == 2
     assert 'holds another sweep (seed is 11 there, 12 here)' in other.stderr, other.stderr
-    fresh = subprocess.run(
-        _sweep_command(out, '--runs', '4'), cwd=REPO, capture_output=True, text=True, timeout=300
-    )
+    fresh = _run_sweep(out, '--runs', '4', timeout=300)
     assert fresh.returncode == 2 and 'already holds a sweep: pass --resume' in fresh.stderr
     assert sorted(p.name for p in out.iterdir()) == listing
 
@@ -344,15 +335,8 @@ def _free_port():
 
 def test_an_unreachable_scheduler_is_an_error_within_the_timeout_and_nothing_is_written(tmp_path):
     out = tmp_path / 'study'
-    p = subprocess.run(
-        _sweep_command(
-            out, '--scheduler', f'tcp://127.0.0.1:{_free_port()}', '--connect-timeout', '2'
-        ),
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    address = f'tcp://127.0.0.1:{_free_port()}'
+    p = _run_sweep(out, '--scheduler', address, '--connect-timeout', '2', timeout=120)
     assert p.returncode == 2, p.stderr
     assert "fjedr-sweep: error: parameter '--scheduler' tcp://127.0.0.1:" in p.stderr
     assert 'could not be reached within 2 s' in p.stderr and 'Traceback' not in p.stderr
@@ -361,20 +345,13 @@ def test_an_unreachable_scheduler_is_an_error_within_the_timeout_and_nothing_is_
 
 def test_a_sweep_on_an_existing_cluster_by_its_address_equals_the_one_here(cluster, tmp_path):
     out = tmp_path / 'study'
-    p = subprocess.run(
-        _sweep_command(out, '--scheduler', cluster.scheduler_address, '--chunk-runs', '16'),
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=600,
+    p = _run_sweep(
+        out, '--scheduler', cluster.scheduler_address, '--chunk-runs', '16', timeout=600
     )
     assert p.returncode == 0, p.stderr
     summary = json.loads(p.stdout.strip().splitlines()[-1])
     assert summary['scheduler'] == cluster.scheduler_address and summary['chunks_computed'] == 3
-    plan = _reference_via_cli_options(40)
-    expected = ResultFolder.create(tmp_path / 'expected', plan, resume=False)
-    fill(expected, plan)
-    _assert_same_runs(_table(ResultFolder.open(out)), _table(expected))
+    _assert_same_runs(_table(ResultFolder.open(out)), _expected_table(tmp_path))
 
 
 @pytest.mark.parametrize(
@@ -409,9 +386,7 @@ def test_a_sweep_on_an_existing_cluster_by_its_address_equals_the_one_here(clust
 )
 def test_bad_input_is_refused_naming_the_field_and_nothing_is_written(args, field, tmp_path):
     out = tmp_path / 'study'
-    p = subprocess.run(
-        _sweep_command(out, *args), cwd=REPO, capture_output=True, text=True, timeout=120
-    )
+    p = _run_sweep(out, *args, timeout=120)
     assert p.returncode == 2, (p.stdout, p.stderr)
     assert field in p.stderr and 'Traceback' not in p.stderr, p.stderr
     assert not out.exists()

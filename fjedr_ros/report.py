@@ -16,7 +16,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 
 from .bags import typestore
 from .messages import indexes_from_msg, ns_from_time
-from .core.metrics import IndexAccumulator
+from .core.metrics import IndexAccumulator, StaleCommandEpisodes
 from .topics import ACTUATOR, GROUND_TRUTH, INDEXES, JOINT_STATES, REFERENCE
 from .tables import write_table1
 
@@ -46,6 +46,7 @@ class RecordedRun:
     window: tuple
     disturbance_time: Optional[float]  # None: no disturbance in the run
     metrics: dict  # the metrics node's last Indexes message, as indexes
+    stale: Tuple[int, float]  # stale-command episodes over the run, from the actuator's samples
 
     def indexes(self) -> Indexes:
         """As the metrics node computes them: each sample stands for the time since the previous one
@@ -139,7 +140,21 @@ def read_run(bag: Union[str, Path]) -> 'RecordedRun':
         window=window,
         disturbance_time=float(t[np.argmax(disturbed)]) if disturbed.any() else None,
         metrics=metrics,
+        # every sample the actuator published: a stale episode has no controller state to pair
+        stale=_stale_episodes(
+            np.array(sorted(act)) * 1e-9,
+            np.array([bool(act[s].command_stale) for s in sorted(act)]),
+        ),
     )
+
+
+def _stale_episodes(t: np.ndarray, held: np.ndarray) -> Tuple[int, float]:
+    """The episodes in which the plant held 0 V for a stale command, counted as the metrics node
+    counts them (each sample standing for the time since the previous one)."""
+    episodes = StaleCommandEpisodes()
+    for interval, h in zip(np.diff(t, prepend=t[0]), held):
+        episodes.update(bool(h), float(interval))
+    return episodes.episodes, episodes.seconds
 
 
 def report(
@@ -172,7 +187,8 @@ def report(
         results.setdefault(r.scenario, {})[r.controller] = r.indexes()
         signals.setdefault(r.scenario, {})[r.controller] = r.signals()
     out = Path(out_dir)
-    write_table1(out, results, runs[0].names, reference)
+    degraded = {(r.scenario, r.controller): r.stale for r in runs}
+    write_table1(out, results, runs[0].names, reference, degraded)
     from .figures import paper_figures
 
     disturbance_time = next(

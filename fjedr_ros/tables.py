@@ -7,7 +7,7 @@ column: 100 (reference - controller) / reference, the paper's "improvement conce
 """
 
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Union
+from typing import Dict, List, Optional, Sequence, Tuple, Union
 
 Results = Dict[str, Dict[str, Dict[str, List[float]]]]  # {scenario: {controller: indexes}}
 
@@ -86,11 +86,33 @@ def table1_rows(results: Results, joint: int = 0, reference: str = 'dafc') -> Li
     return rows
 
 
+# {(scenario, controller): (episodes, seconds)} of the runs during which the plant held 0 V for a
+# stale command (core/metrics.StaleCommandEpisodes)
+Degraded = Dict[Tuple[str, str], Tuple[int, float]]
+
+
+def degraded_note(degraded: Optional[Degraded]) -> str:
+    """What Table 1 says under it of the runs that were not the controllers' alone ('' if none)."""
+    marked = {key: value for key, value in (degraded or {}).items() if value[0]}
+    if not marked:
+        return ''
+    return 'Not the controller alone (the plant held 0 V for a stale command): ' + '; '.join(
+        f'{controller_label(kind)}, {scenario}: {episodes} episode(s), {seconds:.3g} s in all'
+        for (scenario, kind), (episodes, seconds) in sorted(marked.items())
+    ) + '. These indexes are marked *.'
+
+
 def format_table1_markdown(
-    results: Results, names: Sequence[str] = (), reference: str = 'dafc'
+    results: Results,
+    names: Sequence[str] = (),
+    reference: str = 'dafc',
+    degraded: Optional[Degraded] = None,
 ) -> str:
     """Table 1: a column per controller, an improvement column per controller against
-    `reference`, the paper's values; for an arm, one table per joint under its joint's name."""
+    `reference`, the paper's values; for an arm, one table per joint under its joint's name.
+    `degraded`: runs during which the plant held 0 V for a stale command: their cells are
+    marked * and a note under the table says how many episodes and how long."""
+    marked = {key for key, value in (degraded or {}).items() if value[0]}
 
     def cell(x, fmt, suffix=''):
         return '—' if x is None else format(x, fmt) + suffix
@@ -118,7 +140,10 @@ def format_table1_markdown(
         ]
         for row in table1_rows(results, joint, reference):
             cells = [row['scenario'], row['label']]
-            cells += [cell(row['values'].get(k), '.4f') for k in kinds]
+            cells += [
+                cell(row['values'].get(k), '.4f', ' *' if (row['scenario'], k) in marked else '')
+                for k in kinds
+            ]
             cells += [cell(row['improvement'].get(k), '.1f', ' %') for k in others]
             cells += [cell(row['paper'].get(k), '.5g') for k in paper]
             if len(paper) == 2:
@@ -132,6 +157,9 @@ def format_table1_markdown(
             + ', '.join(controller_label(k) for k in baselines)
             + '.'
         )
+    note = degraded_note(degraded)
+    if note:
+        blocks.append(note)
     return '\n\n'.join(blocks)
 
 
@@ -147,13 +175,14 @@ def write_table1(
     results: Results,
     names: Sequence[str] = (),
     reference: str = 'dafc',
+    degraded: Optional[Degraded] = None,
 ) -> None:
     """table1.md and table1.csv in out_dir (the CSV with a row per joint, scenario and index, a
     column per controller, `improvement_<kind>_percent` against the reference, `paper_<kind>`)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     (out / 'table1.md').write_text(
-        format_table1_markdown(results, names, reference) + '\n', encoding='utf-8'
+        format_table1_markdown(results, names, reference, degraded) + '\n', encoding='utf-8'
     )
     kinds = controllers_in(results)
     ref = _reference_of(kinds, reference)

@@ -93,3 +93,35 @@ def test_samples_fed_one_by_one_from_the_first_of_a_run_equal_the_batch():
     for key, values in batch.items():
         np.testing.assert_allclose(stream.result()[key], values, rtol=1e-12)
     assert stream.result()['rms_e'][0] == pytest.approx(np.sqrt(np.mean(e ** 2)), rel=1e-12)
+
+
+def test_stale_command_episodes_are_counted_once_each_with_their_time():
+    from fjedr_ros.core.metrics import StaleCommandEpisodes
+
+    episodes = StaleCommandEpisodes()
+    assert episodes.text() == ''
+    held = [False, True, True, False, False, True, False, True, True, True]
+    intervals = [0.0] + [0.01] * 9
+    intervals[8] = 0.02  # a missed sample: that one stands for two periods
+    for h, dt in zip(held, intervals):
+        episodes.update(h, dt)
+    assert episodes.episodes == 3 and episodes.samples == 6
+    assert episodes.seconds == pytest.approx(0.01 * 5 + 0.02, abs=1e-12)
+    said = 'the plant held 0 V for a stale command in 3 episode(s), 0.07 s'
+    assert episodes.text().startswith(said)
+
+
+def test_table1_marks_a_degraded_run_and_says_how_long():
+    from fjedr_ros.tables import format_table1_markdown
+
+    from fjedr_ros.core.metrics import INDEX_NAMES
+
+    indexes = {k: [0.1] for k in INDEX_NAMES}
+    results = {'nominal': {'dafc': indexes, 'fat': indexes}}
+    clean = format_table1_markdown(results, ['joint1'], 'dafc', {('nominal', 'fat'): (0, 0.0)})
+    assert '*' not in clean and 'stale' not in clean
+    marked = format_table1_markdown(results, ['joint1'], 'dafc', {('nominal', 'fat'): (2, 0.104)})
+    row = next(line for line in marked.splitlines() if 'max' in line)
+    # FAT's value, the second column, not DAFC's
+    assert row.count(' *') == 1 and row.index('0.1000 *') > row.index('0.1000 |')
+    assert 'FAT (proposed), nominal: 2 episode(s), 0.104 s in all' in marked

@@ -257,7 +257,10 @@ def test_the_example_plugin_runs_over_the_lockstep_graph_and_in_the_report(with_
         timeout=600,
     )
     assert p.returncode == 0, p.stderr + p.stdout
-    graph_run = json.loads(p.stdout.strip().splitlines()[-1])['results']['nominal']['smc']
+    outcome = json.loads(p.stdout.strip().splitlines()[-1])
+    graph_run = outcome['results']['nominal']['smc']
+    # lock-step: the plant waits for every command, so it never holds 0 V for a stale one
+    assert outcome['runs'][0]['stale_command_episodes'] == 0 and 'stale command' not in p.stdout
     sim = _command('fjedr-sim', '--controller', 'smc', *params)
     core = json.loads(sim.stdout.strip().splitlines()[-1])
     for index in ('max_abs_e', 'rms_e', 'rms_v'):
@@ -386,3 +389,37 @@ def test_the_guard_names_each_fault_and_passes_a_good_step(controller, kind):
     ticks = iter([0.0, good.takes])
     u, fault = guarded_step(good, 1, 0.1, 0.0, 0.0, ref, meas, clock=lambda: next(ticks))
     assert fault is None and u.tolist() == [3.0]
+
+
+def test_a_run_whose_plant_held_zero_volts_for_stale_commands_says_so(with_plugins, tmp_path):
+    """In real time, the faulty plug-in raises at every step from 3 s on: no command comes, the
+    plant holds 0 V after command_timeout until the run ends at 5 s. The metrics node counts the
+    episode, fjedr-experiment's Table 1 marks the run and says how long, and fjedr-report finds
+    the same from the bag's samples."""
+    params = tmp_path / 'faulty.yaml'
+    params.write_text(
+        'faulty_controller:\n  ros__parameters:\n    gamma_p: [150.0]\n    gamma_d: [24.45]\n'
+        "    fault: raise\n    fault_from: 3.0\n",
+        encoding='utf-8',
+    )
+    p = _command(
+        'fjedr-experiment', '--controller', 'faulty', '--scenario', 'nominal', '--timing',
+        'realtime', '--duration', '5', '--json', '--out', str(tmp_path / 'run'),
+        '--params', str(SINGLE_LINK), '--params', str(params), timeout=600,
+    )
+    assert p.returncode == 0, p.stderr + p.stdout
+    run = json.loads(p.stdout.strip().splitlines()[-1])['runs'][0]
+    episodes, seconds = run['stale_command_episodes'], run['stale_command_seconds']
+    # at least the fault's: from 3 s + command_timeout (0.05 s) to 5 s, within a few samples (the
+    # plant's clock in real time judges staleness; a loaded machine may add short episodes)
+    assert episodes >= 1 and 1.95 - 0.05 <= seconds <= 2.0 + 0.2, run
+    assert f'Faulty (test), nominal: {episodes} episode(s), {seconds:.3g} s in all' in p.stdout
+    r = _command(
+        'fjedr-report', str(tmp_path / 'run' / 'bags' / 'nominal_faulty'), '--out',
+        str(tmp_path / 'report'), '--json',
+    )
+    assert r.returncode == 0, r.stderr
+    from_bag = json.loads(r.stdout.strip().splitlines()[-1])['runs'][0]
+    assert from_bag['stale_command_episodes'] == episodes
+    assert from_bag['stale_command_seconds'] == pytest.approx(seconds, abs=0.021)  # 2 samples
+    assert 'for a stale command' in (tmp_path / 'report' / 'table1.md').read_text()

@@ -171,6 +171,11 @@ def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
     assert log.count('no valid command for 0.2 s: holding 0 V') == before_first + stops
     # every episode but the last (it lasts to the end) ends with the commands back
     assert log.count('valid commands are back') == before_first + stops - 1
+    # each sample says whether it was held for a stale command: exactly the 0 V samples after the
+    # first command (the wait for the first is not an episode: no command had gone stale)
+    ordered = sorted(applied, key=lambda m: ns_from_time(m.header.stamp))
+    held = [m.command_stale for m in ordered]
+    assert held == [i >= nonzero_from and x == 0.0 for i, x in enumerate(v)]
 
 
 def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):

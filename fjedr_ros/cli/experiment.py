@@ -135,7 +135,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     results = outcome.results
     if results:
         print(f'Table 1 over the ROS graph ({outcome.timing}), indexes over the metrics window:')
-        print(format_table1_markdown(results, outcome.joint_names, reference))
+        print(format_table1_markdown(results, outcome.joint_names, reference, outcome.degraded))
     print(f'node logs: {out / "logs"}' + (f'; bags: {out / "bags"}' if outcome.bags else ''))
     if args.json:
         print(

@@ -65,7 +65,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     except (ReportError, ParameterError, FileNotFoundError) as exc:
         print(f'fjedr-report: error: {exc}', file=sys.stderr)
         return 2
-    table = format_table1_markdown(results, runs[0].names, reference)
+    degraded = {(r.scenario, r.controller): r.stale for r in runs}
+    table = format_table1_markdown(results, runs[0].names, reference, degraded)
     if table.count('\n') > 1:
         print(table)
     print(f'Table 1 (table1.md, table1.csv) and {len(figures)} figures written to {out}/')
@@ -81,6 +82,8 @@ def main(argv: Optional[List[str]] = None) -> int:
                             'scenario': r.scenario,
                             'indexes': results[r.scenario][r.controller],
                             'metrics_node': r.metrics,
+                            'stale_command_episodes': r.stale[0],
+                            'stale_command_seconds': r.stale[1],
                         }
                         for r in runs
                     ],

@@ -25,6 +25,36 @@ INDEX_NAMES = ('max_abs_e', 'rms_e', 'iae', 'peak_abs_v', 'rms_v', 'saturation_f
 _TIME_TOL = 1e-9
 
 
+class StaleCommandEpisodes:
+    """The episodes in which the plant held 0 V because its command had gone stale (no valid
+    command for command_timeout after one had come): a run with any is not the controller's
+    alone, and its results must say so. Each sample says whether it was held; an episode is a
+    run of held samples; its time is theirs, each standing for the time since the previous
+    sample (as the indexes count them)."""
+
+    def __init__(self) -> None:
+        self.episodes = 0
+        self.samples = 0
+        self.seconds = 0.0
+        self._held = False
+
+    def update(self, held: bool, interval: float) -> None:
+        if held:
+            self.episodes += not self._held
+            self.samples += 1
+            self.seconds += interval
+        self._held = bool(held)
+
+    def text(self) -> str:
+        """'' for a run without any, else what its results must carry."""
+        if not self.episodes:
+            return ''
+        return (
+            f'the plant held 0 V for a stale command in {self.episodes} episode(s), '
+            f'{self.seconds:.3g} s in all: these indexes are not the controller\'s alone'
+        )
+
+
 class IndexAccumulator:
     def __init__(
         self,

@@ -8,8 +8,9 @@ from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional
 
 from ..core.config import RECORDER_NODE
-from ..messages import indexes_from_msg
+from ..messages import indexes_from_msg, stale_from_msg
 from ..study import Indexes, default_params
+from ..tables import Degraded
 from .plan import ExperimentOptions, RunPlan, plan_experiment
 from .processes import LaunchError, check_alive, start_process, stop_processes
 from .supervisor import MATCH_TIMEOUT, Progress, Supervisor
@@ -21,8 +22,9 @@ class ExperimentOutcome:
     domain_id: int
     timing: str
     bags: List[Path]
-    runs: List[Dict[str, Any]]  # per run: wall and CPU seconds
+    runs: List[Dict[str, Any]]  # per run: wall and CPU seconds, stale-command episodes
     joint_names: List[str]
+    degraded: Degraded  # {(scenario, controller): (episodes, seconds)} held at 0 V for stale
 
 
 def choose_domain(requested: Optional[int], environment: Mapping[str, str]) -> int:
@@ -102,6 +104,7 @@ def run_experiments(
             run.bag.parent.mkdir(parents=True, exist_ok=True)
     supervisor = Supervisor(domain)
     results: Dict[str, Dict[str, Indexes]] = {}
+    degraded: Degraded = {}
     try:
         for run in plans:
             start_nodes(run, env)
@@ -109,6 +112,7 @@ def run_experiments(
                 supervisor.wait_for_graph(run)
                 msg = supervisor.follow(run, progress)
                 results.setdefault(run.scenario, {})[run.controller] = indexes_from_msg(msg)
+                degraded[(run.scenario, run.controller)] = stale_from_msg(msg)
             finally:
                 # the recorder last, so that it has every message the others sent
                 stop_processes([p for p in run.processes if p.name != RECORDER_NODE])
@@ -121,6 +125,8 @@ def run_experiments(
             'controller': run.controller,
             'wall_seconds': run.wall_seconds,
             'cpu_seconds': run.cpu_seconds,
+            'stale_command_episodes': degraded.get((run.scenario, run.controller), (0, 0.0))[0],
+            'stale_command_seconds': degraded.get((run.scenario, run.controller), (0, 0.0))[1],
         }
         for run in plans
     ]
@@ -131,4 +137,5 @@ def run_experiments(
         [run.bag for run in plans if run.bag is not None],
         runs,
         list(plans[0].joint_names),
+        degraded,
     )

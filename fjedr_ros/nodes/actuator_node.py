@@ -169,9 +169,15 @@ class ActuatorNode(Node):
         return u
 
     # -- outputs --------------------------------------------------------------------------------
-    def publish_actuator(self, u, v, phi, u_max, stamp=None):
+    def held_for_stale(self):
+        """The actuator holds 0 V now because valid commands stopped coming (not because none has
+        come yet: the start, before the controller's first command, is not an episode)."""
+        return self.gate.timed_out and self.gate.last_valid_ns is not None
+
+    def publish_actuator(self, u, v, phi, u_max, stamp=None, stale=None):
         msg = ActuatorState()
         msg.header.stamp = self.stamp() if stamp is None else stamp
+        msg.command_stale = bool(self.held_for_stale() if stale is None else stale)
         msg.name = list(self.names)
         msg.u_max = u_max
         msg.command = [float(x) for x in u]

@@ -14,7 +14,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ..core.config import METRICS_NODE
-from ..core.metrics import INDEX_NAMES, IndexAccumulator
+from ..core.metrics import INDEX_NAMES, IndexAccumulator, StaleCommandEpisodes
 from ..core.stamps import StampGate, Verdict
 from . import common
 
@@ -28,6 +28,7 @@ class Metrics(Node):
         self.window = (p['window_start'], p['window_end'])
         # u_max is the plant's: a sample counts as saturated when the actuator says so
         self.acc = IndexAccumulator(self.n, None, 0.0, self.window)
+        self.stale = StaleCommandEpisodes()  # over the whole run: the results must say so
         self.exact_pairing = bool(self.get_parameter('use_sim_time').value)
         self.states, self.actuators, self.references = {}, {}, {}
         self.latest_reference = None
@@ -79,6 +80,7 @@ class Metrics(Node):
             f'indexes start over'
         )
         self.acc = IndexAccumulator(self.n, None, 0.0, self.window)
+        self.stale = StaleCommandEpisodes()
         for store in (self.states, self.actuators, self.references):
             store.clear()
         for gate in self.gates.values():
@@ -125,17 +127,27 @@ class Metrics(Node):
                 np.array(ref.position) - np.array(state.position),
                 np.array(act.applied),
                 np.array(act.saturated, dtype=bool),
+                bool(act.command_stale),
             )
 
     PUBLISH_EVERY = 10  # samples between Indexes messages (and the one that completes the window)
 
-    def add(self, stamp, e, v, saturated):
+    def add(self, stamp, e, v, saturated, stale=False):
         t = stamp * 1e-9
         # eq. (62)'s h, per sample: the time since the previous one (2 h after a missed sample;
         # the very first sample, with no interval known, stands for none)
         interval = 0.0 if self.last_stamp is None else (stamp - self.last_stamp) * 1e-9
         self.last_stamp = stamp
         self.acc.update(t, e, v, saturated, interval)
+        episodes = self.stale.episodes
+        self.stale.update(stale, interval)
+        if self.stale.episodes > episodes:
+            self.get_logger().warn(
+                f'the plant holds 0 V for a stale command at t = {t:g} s (episode '
+                f'{self.stale.episodes}): the indexes of this run are no longer the '
+                'controller\'s alone',
+                throttle_duration_sec=1.0,
+            )
         self.samples += 1
         complete = bool(self.acc.complete(t))
         # a message per sample would cost the graph more than the index computation; once the
@@ -151,6 +163,8 @@ class Metrics(Node):
         msg.window_start, msg.window_end = (float(w) for w in self.window)
         msg.sample_count = int(self.acc.count)
         msg.complete = complete
+        msg.stale_command_episodes = int(self.stale.episodes)
+        msg.stale_command_seconds = float(self.stale.seconds)
         if self.acc.count:
             for key, values in self.acc.result().items():
                 setattr(msg, key, [float(x) for x in values])
@@ -162,6 +176,7 @@ class Metrics(Node):
             )
             self.get_logger().info(
                 f'indexes over {self.window[0]:g} <= t <= {self.window[1]:g} s: {rows}'
+                + (f'; {self.stale.text()}' if self.stale.episodes else '')
             )
 
 

@@ -147,7 +147,7 @@ class PlantSimulator(ActuatorNode):
         self.v = self.plant.actuate(t, u)
         self.awaiting = False
         # published with the next sample, after its joint state (see _publish_pending)
-        self.actuation = (u, self.v, phi, self.plant.u_max, self.stamp())
+        self.actuation = (u, self.v, phi, self.plant.u_max, self.stamp(), self.held_for_stale())
 
     def step(self):
         if self.past_duration():

@@ -6,3 +6,4 @@ float64[] command        # u received, V
 float64[] applied        # v = sat(u [+ phi]), V; |v| <= u_max
 float64[] disturbance    # phi(t) at the sample, V (0 where none)
 bool[] saturated         # |u [+ phi]| >= u_max
+bool command_stale       # the command had gone stale (no valid one for command_timeout, after the first): the actuator held 0 V

@@ -11,3 +11,7 @@ float64[] iae            # rad*s
 float64[] peak_abs_v     # V
 float64[] rms_v          # V
 float64[] saturation_fraction
+# Over the whole run so far (not only the window): the episodes in which the plant held 0 V for a
+# stale command. A run with any is not the controller's alone; its results say so.
+uint32 stale_command_episodes
+float64 stale_command_seconds   # s, their time in all

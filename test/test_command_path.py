@@ -183,3 +183,30 @@ def test_a_restarted_sim_time_resynchronises_at_once_even_for_a_short_run():
         gate.check(k * H, k * H)
     assert gate.check(0, S) is Verdict.BEHIND  # the new run's first state, before its /clock
     assert gate.check(0, 0) is Verdict.RESYNC  # announced again, the clock now back at 0
+
+
+def test_command_sources_name_who_may_drive_and_everyone_else_is_a_stranger():
+    from fjedr_ros.core.command_sources import CommandSources
+    from fjedr_ros.core.errors import ParameterError
+
+    anyone = CommandSources()
+    assert not anyone.enforced and anyone.strangers(['/stray', '/fat_controller']) == ()
+    sources = CommandSources(['fat_controller', '/lab/dafc_controller'])
+    assert sources.allowed == ('/fat_controller', '/lab/dafc_controller')
+    assert sources.strangers(['/fat_controller']) == ()
+    # a node the graph cannot name yet is a stranger too, as is one in another namespace
+    got = sources.strangers(['/fat_controller', '/_NODE_NAME_UNKNOWN_', '/lab/fat_controller'])
+    assert got == ('/_NODE_NAME_UNKNOWN_', '/lab/fat_controller')
+    for bad in ('fat controller', '/fat_controller/', '', '/9lives'):
+        with pytest.raises(ParameterError, match='command_sources'):
+            CommandSources([bad])
+
+
+def test_a_bad_command_source_stops_the_files_naming_the_field():
+    from conftest import SINGLE_LINK
+    from fjedr_ros.core.config import ExperimentConfig
+    from fjedr_ros.core.errors import ParameterError
+
+    bad = {'plant_simulator': {'command_sources': ['fat controller']}}
+    with pytest.raises(ParameterError, match="plant_simulator.command_sources' 'fat controller'"):
+        ExperimentConfig.from_files([SINGLE_LINK], bad)

@@ -20,7 +20,7 @@ from graph import (
 )
 
 import rclpy  # noqa: E402  (pinned: a broken wheel fails the suite, never skips it)
-from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from fjedr_msgs.msg import ActuatorState, Reference  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
@@ -176,6 +176,66 @@ def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
     ordered = sorted(applied, key=lambda m: ns_from_time(m.header.stamp))
     held = [m.command_stale for m in ordered]
     assert held == [i >= nonzero_from and x == 0.0 for i, x in enumerate(v)]
+
+
+def test_only_the_named_command_source_drives_the_actuator(ros, tmp_path):
+    """command_sources names this test's probe node. Its commands drive; while a stranger (a
+    plain node with a Float64 publisher, as a stray `ros2 topic pub`) is on the command topic,
+    nothing from the topic is applied, the plant holds 0 V and names the stranger on /diagnostics
+    (ERROR); when the stranger leaves, the probe's commands drive again. The stranger's 7.77 V is
+    never applied."""
+    applied = []
+    sub_applied = ros.create_subscription(
+        ActuatorState, common.ACTUATOR, applied.append, common.DURABLE_QOS
+    )
+    diagnostics, sub_diag = _sub(ros, DiagnosticArray, '/diagnostics')
+    command = ros.create_publisher(Float64, JOINT_TOPIC, common.DATA_QOS)
+    args = ros_args(SINGLE_LINK, node='plant_simulator', timing='realtime', duration=0.0,
+                    command_timeout=0.2, command_sources='[/fjedr_test_probe]')
+    stranger = rclpy.create_node('stray_publisher')
+
+    def volts():
+        return [m.applied[0] for m in sorted(applied, key=lambda m: ns_from_time(m.header.stamp))]
+
+    def send(base, until, also=None, timeout=30.0):
+        sent = []
+        deadline = time.monotonic() + timeout
+        while not until(sent):
+            assert time.monotonic() < deadline, f'{timeout} s without it; applied: {volts()[-20:]}'
+            sent.append(base + 1e-3 * len(sent))
+            command.publish(Float64(data=sent[-1]))
+            if also is not None:
+                also.publish(Float64(data=7.77))
+            rclpy.spin_once(ros, timeout_sec=0.01)
+        return sent
+
+    def stranger_reported():
+        return any(s.level == DiagnosticStatus.ERROR and '/stray_publisher' in s.message
+                   for a in diagnostics for s in a.status if s.name.startswith('plant_simulator'))
+
+    try:
+        with nodes(tmp_path, ('plant_simulator', args)) as procs:
+            wait_counts(ros, {JOINT_TOPIC: (1, 1)}, processes=procs)
+            wait_matched(ros, [sub_applied, command, sub_diag], processes=procs)
+            first = send(4.0, lambda sent: set(volts()) & set(sent) and len(sent) > 30)
+            stray = stranger.create_publisher(Float64, JOINT_TOPIC, common.DATA_QOS)
+            second = send(3.0, lambda sent: stranger_reported(), also=stray)
+            second += send(3.0 + 1e-3 * len(second), lambda sent: len(sent) > 50, also=stray)
+            stranger.destroy_publisher(stray)
+            third = send(2.0, lambda sent: set(volts()) & set(sent) and len(sent) > 10)
+            log = procs[0].log_path.read_text()
+    finally:
+        stranger.destroy_node()
+    v = volts()
+    assert 7.77 not in v
+    assert set(v) <= {0.0, *first, *second, *third}
+    assert 'only /fjedr_test_probe drive the actuator' in log
+    assert '/stray_publisher publish on /fjedr/joint1/voltage_command' in log
+    assert 'no stranger on /fjedr/joint1/voltage_command any more' in log
+    # held at 0 V from the stranger's detection until the probe's commands drove again
+    first_third = next(i for i, x in enumerate(v) if x in third)
+    held = v[max(i for i, x in enumerate(v[:first_third]) if x != 0.0) + 1 : first_third]
+    assert len(held) >= 20 and set(held) == {0.0}
 
 
 def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):

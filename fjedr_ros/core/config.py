@@ -8,6 +8,7 @@ import copy
 from dataclasses import dataclass, replace
 from typing import Any, Callable, Dict, Optional, Sequence, Tuple
 
+from .command_sources import full_node_name
 from .disturbance import KINDS as DISTURBANCE_KINDS
 from .controllers.plugin import (
     PluginLoadError,
@@ -258,6 +259,13 @@ PLANT_PARAMS = (
         validation=Validation(gt=0.0, le=COMMAND_CEILING),
         tighten_only=True,
     ),
+    Param(
+        'command_sources',
+        'string[]',
+        'The nodes whose commands drive the actuator (/fat_controller): while any other node '
+        'publishes on a command topic the actuator holds 0 V; not given: any node drives',
+        optional=True,
+    ),
 )
 
 TRAJECTORY_PARAMS = (
@@ -325,6 +333,7 @@ BRIDGE_PARAMS = (
         validation=Validation(gt=0.0, le=60.0),
     ),
     _BY_NAME['command_limit'],
+    _BY_NAME['command_sources'],
     _BY_NAME['sensor.velocity_cutoff'],
     _BY_NAME['disturbance.kind'],
     _BY_NAME['disturbance.amplitude'],
@@ -581,6 +590,11 @@ def _urdf_serves_as_the_robot(node: str, n: int, p: Values, sources: Sources) ->
         raise ParameterError(f'{node}.robot.urdf', str(exc), source) from None
 
 
+def _command_sources_are_node_names(node: str, n: int, p: Values, sources: Sources) -> None:
+    for name in p.get('command_sources', ()):
+        full_node_name(name, f'{node}.command_sources')
+
+
 def _window_is_not_empty(node: str, n: int, p: Values, sources: Sources) -> None:
     if p['window_end'] <= p['window_start']:
         raise ParameterError(
@@ -604,12 +618,20 @@ NODE_SPECS = {
         NodeSpec(
             PLANT_NODE,
             PLANT_PARAMS,
-            checks=(_single_link_has_one_joint, _urdf_serves_as_the_robot),
+            checks=(
+                _single_link_has_one_joint,
+                _urdf_serves_as_the_robot,
+                _command_sources_are_node_names,
+            ),
         ),
         NodeSpec(TRAJECTORY_NODE, TRAJECTORY_PARAMS, per_joint=JOINT_REFERENCE_PARAMS),
         NodeSpec(METRICS_NODE, METRICS_PARAMS, checks=(_window_is_not_empty,)),
         NodeSpec(RECORDER_NODE, RECORDER_PARAMS, joint_agnostic=True),
-        NodeSpec(BRIDGE_NODE, BRIDGE_PARAMS, checks=(_amplifier_gives_u_max,)),
+        NodeSpec(
+            BRIDGE_NODE,
+            BRIDGE_PARAMS,
+            checks=(_amplifier_gives_u_max, _command_sources_are_node_names),
+        ),
         NodeSpec(EMULATOR_SECTION, EMULATOR_PARAMS),
     )
 }

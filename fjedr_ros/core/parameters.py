@@ -65,6 +65,9 @@ class Param:
     zero_means_never: bool = False
     # the value where no file gives one (None: the parameter must be given)
     default: Any = None
+    # may be left out altogether (no value, nothing declared): for what ROS cannot default, an
+    # empty list
+    optional: bool = False
 
     # what the checks and the ROS descriptors read
     @property
@@ -299,7 +302,7 @@ def validate_section(
         applies = not spec.only_for or values.get(spec.only_for[0]) == spec.only_for[1]
         if applies and spec.name not in checked and spec.default is not None:
             checked[spec.name] = spec.default
-        elif applies and spec.name not in checked:
+        elif applies and spec.name not in checked and not spec.optional:
             file_list = sorted(set(sources.values())) or ['(no file)']
             raise ParameterError(f'{node}.{spec.name}', 'is missing', ', '.join(file_list))
     return checked

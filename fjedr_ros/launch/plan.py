@@ -235,6 +235,9 @@ def plan_run(
         METRICS_NODE: {'window_start': start, 'window_end': end},
     }
     plugin = controller_plugin(controller)
+    # only this run's controller drives the actuator (core/command_sources.py)
+    sources = [f'/{plugin.node}']
+    plant['command_sources'] = sources
     ctrl: Dict[str, Any] = {}
     if plugin.node_overrides is not None:
         # what only the trajectory gives (the FAT's period 0): the node cannot see it, we can
@@ -257,6 +260,7 @@ def plan_run(
         overrides[BRIDGE_NODE] = bridge_overrides(
             {**base.nodes[PLANT_NODE], **plant}, float(options.duration), port
         )
+        overrides[BRIDGE_NODE]['command_sources'] = sources
     files = [str(p) for p in base_paths] + [str(_override_file(run_dir, overrides))]
     config = base.with_overrides(overrides, files[-1])   # errors name the override file
     p = config.nodes[PLANT_NODE]

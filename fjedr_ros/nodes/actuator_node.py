@@ -22,6 +22,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64
 
 from ..core.command_gate import CommandGate
+from ..core.command_sources import CommandSources
 from ..core.streaming import StreamingHistogram
 from ..core.errors import ParameterError
 from . import common
@@ -55,6 +56,11 @@ class ActuatorNode(Node):
         self.duration = p['duration']
         # the command checks and the stale-command timeout live in the core (core/command_gate.py)
         self.gate = CommandGate(self.names, p['command_limit'], p['command_timeout'])
+        # who may drive (core/command_sources.py): judged per command from the graph
+        self.sources = CommandSources(p.get('command_sources', ()))
+        self.get_logger().info(self.sources.describe())
+        self.foreign = {}             # command topic -> the strangers publishing on it now
+        self.foreign_commands = 0     # commands not applied because strangers were on their topic
         self.k = 0
         self.received = [False] * self.n
         self.awaiting = False
@@ -130,10 +136,49 @@ class ActuatorNode(Node):
                                            f'never applied ({total} rejected so far)')
 
     def on_joint_command(self, i, msg):
-        self._offer(common.voltage_command_topic(self.names[i]), self.gate.check_joint_command(i, msg.data))
+        topic = common.voltage_command_topic(self.names[i])
+        if not self._from_strangers(topic, [i]):
+            self._offer(topic, self.gate.check_joint_command(i, msg.data))
 
     def on_joint_state_command(self, msg):
-        self._offer(VOLTAGE_COMMANDS, self.gate.check_arm_command(msg.name, msg.effort))
+        if not self._from_strangers(VOLTAGE_COMMANDS, range(self.n)):
+            self._offer(VOLTAGE_COMMANDS, self.gate.check_arm_command(msg.name, msg.effort))
+
+    def _strangers(self, topic):
+        if not self.sources.enforced:
+            return ()
+        publishers = self.get_publishers_info_by_topic(topic)
+        return self.sources.strangers(f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                                      for i in publishers)
+
+    def _from_strangers(self, topic, joints):
+        """True if strangers publish on the topic: then this command is not applied (no message
+        can be told apart from theirs), the actuator holds 0 V, and in lock-step the sample still
+        counts as answered, so that the run goes on at 0 V rather than stall."""
+        strangers = self._strangers(topic)
+        if not strangers:
+            if self.foreign.pop(topic, None):
+                self._strangers_left(topic)
+            return False
+        if self.foreign.get(topic) != strangers:
+            self.get_logger().error(
+                f'{", ".join(strangers)} publish on {topic}, where only '
+                f'{", ".join(self.sources.allowed)} may: no command from it is applied while they '
+                'do; holding 0 V')
+        self.foreign[topic] = strangers
+        self.foreign_commands += 1
+        self._count_received(joints)
+        return True
+
+    def recheck_strangers(self):
+        """A topic whose strangers left, and where no command came since, drives again."""
+        for topic in list(self.foreign):
+            if not self._strangers(topic):
+                del self.foreign[topic]
+                self._strangers_left(topic)
+
+    def _strangers_left(self, topic):
+        self.get_logger().info(f'no stranger on {topic} any more: its commands drive again')
 
     def _offer(self, topic, checked):
         if isinstance(checked, dict):
@@ -142,14 +187,17 @@ class ActuatorNode(Node):
             self.reject(topic, checked)
 
     def accept(self, values):
+        if self.gate.accept(values, self.get_clock().now().nanoseconds):
+            self.get_logger().info('valid commands are back: applying them again')
+        self._count_received(values)
+
+    def _count_received(self, joints):
         complete_before = all(self.received)
-        for i in values:
+        for i in joints:
             self.received[i] = True
         complete = self.awaiting and all(self.received) and not complete_before
         if complete and self._published_at is not None:
             self.latencies.add(time.perf_counter_ns() - self._published_at)
-        if self.gate.accept(values, self.get_clock().now().nanoseconds):
-            self.get_logger().info('valid commands are back: applying them again')
         if complete:
             self.commands_complete()
 
@@ -166,7 +214,7 @@ class ActuatorNode(Node):
         u, began = self.gate.current(self.get_clock().now().nanoseconds, timeout_applies)
         if began:
             self.get_logger().warn(f'no valid command for {self.gate.timeout:g} s: holding 0 V')
-        return u
+        return np.zeros(self.n) if self.foreign else u
 
     # -- outputs --------------------------------------------------------------------------------
     def held_for_stale(self):
@@ -196,12 +244,19 @@ class ActuatorNode(Node):
         if self.rejections:
             problems.append(f'{sum(self.rejections.values())} command(s) rejected')
         problems += self.publishers_watch.problems()
+        self.recheck_strangers()
+        problems += [f'{", ".join(names)} on {topic}: not among command_sources; holding 0 V'
+                     for topic, names in self.foreign.items()]
         values = {'sample': self.k, 'time': f'{self.k * self.h:.3f}', 'late_samples': self.late_steps,
                   'samples_without_command': self.no_command_steps,
                   'timed_out': self.timed_out, 'rejected_non_finite': self.rejections['non_finite'],
                   'rejected_out_of_range': self.rejections['out_of_range'],
-                  'rejected_malformed': self.rejections['malformed']}
-        return problems, DiagnosticStatus.WARN if problems else DiagnosticStatus.OK, values
+                  'rejected_malformed': self.rejections['malformed'],
+                  'commands_from_strangers_not_applied': self.foreign_commands,
+                  'command_sources': ', '.join(self.sources.allowed) or '(any node)'}
+        level = (DiagnosticStatus.ERROR if self.foreign
+                 else DiagnosticStatus.WARN if problems else DiagnosticStatus.OK)
+        return problems, level, values
 
     def publish_diagnostics(self):
         problems, level, values = self.diagnostics()

@@ -213,3 +213,26 @@ def test_calibration_finds_a_differently_mounted_board(tmp_path):
     assert cal['calibration.joint_direction'] == [-1.0] and cal['calibration.motor_direction'] == [1.0]
     assert cal['calibration.joint_gain'][0] == pytest.approx(0.0014487, rel=1e-3)
     assert cal['calibration.motor_gain'][0] == pytest.approx(0.043461, rel=1e-3)
+
+
+def test_stopping_a_board_whose_port_is_gone_is_best_effort():
+    """tcdrain on a pseudo-terminal whose other end closed raises termios.error, which is not an
+    OSError: the bridge's stop at the end of a run must not die of it (the board's watchdog is
+    the backstop)."""
+    import termios
+
+    from fjedr_ros.rig.link import DeviceLink
+
+    class GonePort:
+        written = b''
+
+        def write(self, data):
+            self.written += data
+
+        def flush(self):
+            raise termios.error(5, 'Input/output error')
+
+    link = DeviceLink.__new__(DeviceLink)
+    link.port, link.port_name = GonePort(), '/dev/pts/gone'
+    link.stop()
+    assert link.port.written == proto.encode(proto.STOP, 0)

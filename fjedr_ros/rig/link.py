@@ -6,6 +6,7 @@ counted (it belongs to an earlier request); bytes that are not a valid frame are
 counted by the frame reader. Any failure of the port itself raises DeviceError: the caller
 treats the port as lost, and a new DeviceLink opens it again.
 """
+import termios
 import time
 from dataclasses import dataclass
 
@@ -114,11 +115,13 @@ class DeviceLink:
         self._write(proto.duty(seq & 0xFFFF, duties))
 
     def stop(self):
-        """Zero duty on every channel; best effort (the board's watchdog is the backstop)."""
+        """Zero duty on every channel; best effort (the board's watchdog is the backstop). A port
+        whose other end is gone fails in tcdrain with termios.error, not an OSError: once that
+        traceback ended a bridge whose emulator had been stopped first."""
         try:
             self._write(proto.encode(proto.STOP, 0))
             self.port.flush()
-        except (DeviceError, serial.SerialException, OSError):
+        except (DeviceError, serial.SerialException, OSError, termios.error):
             pass
 
     def counters(self):

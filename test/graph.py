@@ -77,7 +77,9 @@ def ros_args(*param_files, node=None, sim_time=False, **params):
     return args
 
 
-def spin_until(node, condition, timeout=30.0, processes=()):
+def spin_until(node, condition, timeout=30.0, processes=(), heard=None):
+    """Spin until condition() holds; on time-out the nodes' logs, and heard(): what this process
+    had received (so that a message lost on the way can be told from a node that stopped)."""
     import rclpy
 
     deadline = time.monotonic() + timeout
@@ -89,7 +91,9 @@ def spin_until(node, condition, timeout=30.0, processes=()):
         if condition():
             return
     raise AssertionError(
-        f'timed out after {timeout} s; node logs:\n'
+        f'timed out after {timeout} s'
+        + (f'; heard: {heard()}' if heard is not None else '')
+        + '; node logs:\n'
         + '\n'.join(f'--- {p.name}\n{p.log_tail()}' for p in processes)
     )
 

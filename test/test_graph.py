@@ -231,6 +231,10 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, 
             ),
             timeout=240,
             processes=procs,
+            heard=lambda: (
+                f'{len(actuator)} actuator states, {len(truth)} ground-truth states of {samples}; '
+                f'{len(indexes)} indexes, the last complete: {bool(indexes and indexes[-1].complete)}'
+            ),
         )
     # re-announced samples are duplicates: keep the first of each stamp
     by_stamp = {}

@@ -233,7 +233,8 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, 
             processes=procs,
             heard=lambda: (
                 f'{len(actuator)} actuator states, {len(truth)} ground-truth states of {samples}; '
-                f'{len(indexes)} indexes, the last complete: {bool(indexes and indexes[-1].complete)}'
+                f'{len(indexes)} indexes, the last complete: '
+                f'{bool(indexes and indexes[-1].complete)}'
             ),
         )
     # re-announced samples are duplicates: keep the first of each stamp

@@ -202,8 +202,12 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, 
     config = ExperimentConfig.from_files(files)
     batch, batch_indexes, _ = run_experiment(config, kind, 30.0)
     n = batch.q.shape[1]
-    truth, sub_truth = _collector(ros, JointState, common.GROUND_TRUTH)
-    actuator, sub_act = _collector(ros, ActuatorState, common.ACTUATOR)
+    # transient local, as the recorder: every sample from the plant's first, whenever this reader
+    # matched. A volatile one can match after the first sample went out (the graph still listing
+    # the previous test's plant lets the wait below pass early): twice in CI it heard 3000
+    # ground-truth states of 3001 and every actuator state (those go out a sample later)
+    truth, sub_truth = _collector(ros, JointState, common.GROUND_TRUTH, common.DURABLE_QOS)
+    actuator, sub_act = _collector(ros, ActuatorState, common.ACTUATOR, common.DURABLE_QOS)
     from fjedr_msgs.msg import Indexes
     from std_msgs.msg import Empty
 

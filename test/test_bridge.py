@@ -407,17 +407,25 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
     # missed and the FAT's max |e| beyond 5 %): the simulator is then no reference for the rig,
     # and the comparison is skipped, saying why. On a machine that kept time, a healthy link
     # misses at most 30 samples and never loses the board.
+    # A command that comes after the next period began is applied a period late (the bridge counts
+    # these 'late'): the same starvation, seen from the controller's side. Once in CI the DAFC's
+    # RMS was 11 % off with the bridge's timer on time; these counts, printed on failure, tell.
     starved = []
+    summaries = {}
     for controller in ('fat', 'dafc'):
         log = (out / 'logs' / f'disturbance_{controller}' / 'hardware_bridge.log').read_text()
-        finished = re.search(r'finished at t = 30 s \(3001 samples, (\d+) missed', log)
+        finished = re.search(r'finished at t = 30 s \(3001 samples, (\d+) missed, (\d+) late', log)
         late_periods = re.search(r'missed periods (\d+)', log)
         assert finished and late_periods, log[-2000:]
         assert 'lost the board' not in log, log[-2000:]
-        if int(late_periods.group(1)) > 10:
+        summaries[controller] = '\n'.join(
+            line for line in log.splitlines() if 'finished at' in line or 'timing:' in line
+        )
+        late_commands = int(finished.group(2))
+        if int(late_periods.group(1)) > 10 or late_commands > 10:
             starved.append(
-                f'{controller}: {late_periods.group(1)} late periods, '
-                f'{finished.group(1)} missed samples'
+                f'{controller}: {late_periods.group(1)} late periods, {late_commands} late '
+                f'commands, {finished.group(1)} missed samples'
             )
         else:
             assert int(finished.group(1)) <= 30, log[-2000:]
@@ -443,6 +451,7 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
             assert got[controller][index][0] == pytest.approx(expected[index][0], rel=rel), (
                 controller,
                 index,
+                summaries[controller],
             )
 
 

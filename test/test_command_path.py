@@ -1,9 +1,11 @@
-"""The command path without DDS: CommandGate (what may be applied, and the stale-command timeout)
-and StampPairer (a state with the reference of its stamp)."""
+"""The command path without DDS: CommandGate (what may be applied, and the stale-command timeout),
+StampPairer (a state with the reference of its stamp) and ArrivalWatch (a state that came too late
+to answer)."""
 
 import numpy as np
 import pytest
 
+from fjedr_ros.core.arrival import ArrivalWatch
 from fjedr_ros.core.command_gate import CommandGate, Rejection, check_command
 from fjedr_ros.core.pairing import StampPairer
 from fjedr_ros.core.stamps import AHEAD_TOLERANCE_NS, StampGate, Verdict
@@ -210,3 +212,51 @@ def test_a_bad_command_source_stops_the_files_naming_the_field():
     bad = {'plant_simulator': {'command_sources': ['fat controller']}}
     with pytest.raises(ParameterError, match="plant_simulator.command_sources' 'fat controller'"):
         ExperimentConfig.from_files([SINGLE_LINK], bad)
+
+
+def _feed(watch, samples):
+    """(stamp ns, received ns) pairs -> the arrivals."""
+    return [watch.arrived(stamp, received) for stamp, received in samples]
+
+
+def test_arrivals_at_a_steady_delay_on_another_clock_are_never_late():
+    """The receiving machine's clock is 1234 s off the plant's, the link 2 ms +- 1 ms: nothing is
+    late and there is no gap (only changes of the delay mean anything)."""
+    offset = 1234 * 10**9
+    jitter = [0, 1, 2, 1, 0, 2] * 50
+    samples = [(k * 10 * MS, k * 10 * MS + offset + (2 + jitter[k] - 1) * MS) for k in range(300)]
+    arrivals = _feed(ArrivalWatch(0.05), samples)
+    assert not any(a.late for a in arrivals)
+    assert all(a.gap is None for a in arrivals)
+    assert max(a.late_ns for a in arrivals) == 2 * MS
+
+
+def test_the_states_held_back_by_a_link_down_are_late_and_the_gap_is_named():
+    """The link down from t = 1.0 to 1.5 s: the plant's samples of that half second come all at
+    once when it returns, then on time again. Those more than 50 ms late are not to be answered
+    (the first ones of the burst), the pause is one gap named by its stamps, and the samples
+    after the burst are on time."""
+    h = 10 * MS
+    samples = [(k * h, k * h + 2 * MS) for k in range(100)]  # t < 1.0 s, on time
+    back = 1500 * MS + 2 * MS
+    samples += [(k * h, back + (k - 100) * MS // 10) for k in range(100, 151)]  # the burst
+    samples += [(k * h, k * h + 2 * MS) for k in range(151, 200)]  # on time again
+    watch = ArrivalWatch(0.05)
+    arrivals = _feed(watch, samples)
+    late = [k for k, a in enumerate(arrivals) if a.late]
+    # sample k of the burst came at 1.502 s + (k - 100) * 0.1 ms: late by about 1.5 s - 9.9 ms * k
+    # beyond the usual 2 ms, more than 50 ms up to k = 145
+    assert late == list(range(100, 146))
+    gaps = [a.gap for a in arrivals if a.gap is not None]
+    assert len(gaps) == 1 and watch.gaps == 1
+    assert (gaps[0].after_ns, gaps[0].until_ns) == (99 * h, 100 * h)
+    assert gaps[0].seconds == pytest.approx(0.51, abs=1e-9)
+    assert 'no joint state for 0.510 s' in gaps[0].describe()
+    assert watch.late_samples == 46
+
+
+def test_an_arrival_limit_of_zero_watches_nothing():
+    """Lock-step: the plant waits for every command, nothing is ever too late."""
+    watch = ArrivalWatch(0.0)
+    arrivals = _feed(watch, [(0, 0), (10 * MS, 5 * 10**9)])
+    assert not watch.active and not any(a.late or a.gap for a in arrivals)

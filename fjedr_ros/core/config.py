@@ -650,6 +650,20 @@ STEP_DEADLINE = Param(
 )
 
 
+ARRIVAL_LIMIT = Param(
+    'arrival_limit',
+    'double',
+    'Real time: a joint state that reaches the node this much later than the quickest one did is '
+    'stepped on but its command is not sent (it would reach the plant after the plant gave up '
+    'waiting, and act on a state that is gone), and a pause this long between joint states is '
+    "reported as a gap (0: none, as in lock-step; the launcher sets the plant's command_timeout "
+    'in real time)',
+    units='s',
+    validation=Validation(ge=0.0, le=10.0),
+    default=0.0,
+)
+
+
 def controller_node(kind: str) -> str:
     """The node (and parameter section) of a registered controller; ParameterError if unknown."""
     return controller_plugin(kind).node
@@ -663,7 +677,9 @@ def node_spec(node: str) -> NodeSpec:
     if plugin is None:
         raise ParameterError(node, 'is not a node of fjedr_ros nor of a registered controller')
     return NodeSpec(
-        plugin.node, (JOINT_NAMES, STEP_DEADLINE) + plugin.params, checks=plugin.checks
+        plugin.node,
+        (JOINT_NAMES, STEP_DEADLINE, ARRIVAL_LIMIT) + plugin.params,
+        checks=plugin.checks,
     )
 
 

@@ -14,8 +14,12 @@ the node's clock is rejected (core/stamps.py).
 
 A step that raises, returns a command that is not n finite numbers, or takes longer than
 step_deadline sends no command for that sample (the plant's command timeout then brings 0 V):
-the node logs it and reports it on /diagnostics, naming the controller and the error.
+the node logs it and reports it on /diagnostics, naming the controller and the error. In real time
+a state that came more than arrival_limit late (a network gap) is stepped on and not answered,
+and the gap is logged and reported (core/arrival.py).
 """
+
+import time
 
 import sys
 
@@ -28,6 +32,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
+from ..core.arrival import ArrivalWatch
 from ..core.builders import build_controller
 from ..core.controllers.guard import guarded_step
 from ..core.controllers.plugin import controller_plugin
@@ -61,6 +66,9 @@ class ControllerNode(Node):
         self.n = len(self.names)
         self.controller = build_controller(kind, p, trajectory=None)
         self.deadline = p['step_deadline']
+        self.arrivals = ArrivalWatch(p['arrival_limit'])
+        self.late_stamps = set()  # states that came late: stepped on, their commands not sent
+        self.last_gap = None
         self.faults = {}  # what went wrong -> how many samples, since the start
         self.fault_since_report = None
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -123,6 +131,15 @@ class ControllerNode(Node):
             if self.last_command is not None:
                 self.publish_commands(self.last_command)
             return
+        arrival = self.arrivals.arrived(stamp, time.monotonic_ns())
+        if arrival.gap is not None:
+            self.last_gap = arrival.gap
+            self.get_logger().warn(
+                f'{arrival.gap.describe()}: the link to the plant was interrupted or starved '
+                f'({self.arrivals.gaps} gap(s) so far)'
+            )
+        if arrival.late:
+            self.late_stamps.add(stamp)
         self.pairer.add_state(stamp, msg)
         self.try_steps()
 
@@ -175,7 +192,20 @@ class ControllerNode(Node):
         self.last_command = u
         if fault is not None:
             return self.fault(t, fault)
-        self.publish_commands(u)
+        if self.late_stamps and stamp >= min(self.late_stamps):
+            late = stamp in self.late_stamps
+            self.late_stamps = {s for s in self.late_stamps if s > stamp}  # none left behind
+        else:
+            late = False
+        if late:
+            self.warn(
+                'late',
+                f'the joint state of t = {t:g} s came more than arrival_limit '
+                f'({self.arrivals.limit_ns * 1e-9:g} s) late: its command is not sent '
+                f'({self.arrivals.late_samples} so far)',
+            )
+        else:
+            self.publish_commands(u)
         s = self.controller.state
         msg = ControllerState()
         msg.header.stamp = state.header.stamp
@@ -212,9 +242,16 @@ class ControllerNode(Node):
                 if self.last_stamp is not None
                 else f'{self.kind}: waiting'
             )
+        if self.last_gap is not None and status.level == DiagnosticStatus.OK:
+            status.level = DiagnosticStatus.WARN
+            status.message = f'{self.kind}: {self.last_gap.describe()}'
+        self.last_gap = None
         status.values = [
             KeyValue(key='kind', value=self.kind),
             KeyValue(key='faulted samples', value=str(sum(self.faults.values()))),
+            KeyValue(key='late samples not answered', value=str(self.arrivals.late_samples)),
+            KeyValue(key='gaps between samples', value=str(self.arrivals.gaps)),
+            KeyValue(key='longest gap (s)', value=f'{self.arrivals.longest_gap_s:.3f}'),
         ]
         status.values += [
             KeyValue(key=f'fault: {k}', value=str(v)) for k, v in sorted(self.faults.items())

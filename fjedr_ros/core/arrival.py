@@ -1,0 +1,78 @@
+"""How late the samples reach a node in real time, without ROS.
+
+Across a network a sample can come late: a link down for half a second, or a lost packet that
+reliable delivery sends again. A sample that comes more than `limit` later than usual is still
+one to learn from, but a command computed from it would reach the plant after the plant gave up
+waiting (the launcher sets `limit` to the plant's command timeout): applied, it would act on a
+state that is gone, a burst of them after the link returns. So a real-time controller steps on it
+and does not send that command, and a pause in the samples longer than `limit` is reported as a
+gap (the plant, on its side, holds 0 V and counts a stale-command episode).
+
+"Usual" is the smallest delay seen so far (receive time minus the sample's stamp): stamps are
+the plant's clock and receive times this node's, on another machine perhaps, so only their
+difference's changes mean anything; the smallest one is the link at its best. Times are integer
+nanoseconds.
+"""
+
+from dataclasses import dataclass
+from typing import Optional
+
+
+@dataclass(frozen=True)
+class Gap:
+    """No sample came for `seconds` (this node's clock): from the sample stamped `after_ns` to
+    the one stamped `until_ns`."""
+
+    after_ns: int
+    until_ns: int
+    seconds: float
+
+    def describe(self) -> str:
+        return (
+            f'no joint state for {self.seconds:.3f} s, between the samples of '
+            f't = {self.after_ns * 1e-9:.3f} s and t = {self.until_ns * 1e-9:.3f} s'
+        )
+
+
+@dataclass(frozen=True)
+class Arrival:
+    late_ns: int  # how much later than the usual delay this sample came
+    late: bool  # more than the limit: do not answer it
+    gap: Optional[Gap]  # the pause before it, if longer than the limit
+
+
+class ArrivalWatch:
+    """The arrivals of one stream of samples. A limit of 0 watches nothing (lock-step)."""
+
+    def __init__(self, limit_s: float) -> None:
+        self.limit_ns = round(limit_s * 1e9)
+        self.best_delay_ns: Optional[int] = None
+        self.previous: Optional[tuple] = None  # (stamp, received) of the previous sample
+        self.late_samples = 0
+        self.gaps = 0
+        self.longest_gap_s = 0.0
+
+    @property
+    def active(self) -> bool:
+        return self.limit_ns > 0
+
+    def arrived(self, stamp_ns: int, received_ns: int) -> Arrival:
+        """A sample stamped `stamp_ns` came at `received_ns` (this node's clock)."""
+        if not self.active:
+            return Arrival(0, False, None)
+        delay = received_ns - stamp_ns
+        if self.best_delay_ns is None or delay < self.best_delay_ns:
+            self.best_delay_ns = delay
+        late_ns = delay - self.best_delay_ns
+        gap = None
+        if self.previous is not None:
+            before_stamp, before_received = self.previous
+            pause = received_ns - before_received
+            if pause > self.limit_ns and stamp_ns > before_stamp:
+                gap = Gap(before_stamp, stamp_ns, pause * 1e-9)
+                self.gaps += 1
+                self.longest_gap_s = max(self.longest_gap_s, gap.seconds)
+        self.previous = (stamp_ns, received_ns)
+        late = late_ns > self.limit_ns
+        self.late_samples += late
+        return Arrival(late_ns, late, gap)

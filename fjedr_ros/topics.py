@@ -14,6 +14,8 @@ CLOCK = '/clock'
 VOLTAGE_COMMANDS = '/fjedr/voltage_commands'  # sensor_msgs/JointState: every joint's command, V
 DIAGNOSTICS = '/diagnostics'
 ROBOT_DESCRIPTION = '/robot_description'  # std_msgs/String: the URDF, as robot_state_publisher
+# std_msgs/String, JSON: on two machines each launcher's run and what it computes (not recorded)
+LAUNCHER_RUN = '/fjedr_launcher/run'
 
 
 def voltage_command_topic(joint: str) -> str:

@@ -4,6 +4,8 @@
     fjedr-experiment --controller fat --timing realtime --duration 20
     fjedr-experiment --controller fat,smc --params params/single_link.yaml --params smc.yaml
     fjedr-experiment --container           # every node in one process (nodes/container.py)
+    fjedr-experiment --side rig --rig serial --domain-id 7 --peer control-pc      # two machines:
+    fjedr-experiment --side control --rig serial --domain-id 7 --peer rig-pc      # one each
 
 ROS `launch` is not available here, so this command does its job (fjedr_ros.launch): it validates
 the parameters, starts every node with its parameter files in an isolated ROS_DOMAIN_ID (LOCALHOST
@@ -13,6 +15,13 @@ shows the tail of its log and exits 1. Every run is recorded by the recorder nod
 bag: <out>/bags/<scenario>_<controller> (out: results/<date-time> unless --out), which fjedr-report
 reads. It prints Table 1 beside the paper's values and where the files are; --json adds every
 index as one JSON line.
+
+On two machines (docs/two_machines.md) each runs its half with --side: rig (the plant simulator
+or the hardware bridge, and the device emulator) or control (trajectory, controller, metrics,
+recorder: the bags are there). Both wait for the whole graph and for the other side to be at the
+same run with the same parameters; the control side then starts the plant. Discovery: the other
+machine by --peer (ROS_STATIC_PEERS), else multicast on the subnet. Each side exits 0 when its half
+ran every run to its end, 1 when a node died, the graph did not connect or the other side left.
 """
 
 import argparse
@@ -25,7 +34,7 @@ from typing import List, Optional
 from ..core.config import STORAGE_FORMATS
 from ..core.errors import ParameterError
 from ..launch.experiment import run_experiments
-from ..launch.plan import RIGS, TIMINGS, ExperimentOptions
+from ..launch.plan import RIGS, SIDES, TIMINGS, ExperimentOptions
 from ..launch.processes import LaunchError
 from ..study import (
     add_controller_arguments,
@@ -96,6 +105,28 @@ def build_parser() -> argparse.ArgumentParser:
         help='ROS_DOMAIN_ID (default: $ROS_DOMAIN_ID if set, else a random one, 1-101)',
     )
     p.add_argument(
+        '--side',
+        choices=SIDES,
+        default='all',
+        help='all: every node here (default); rig or control: this machine\'s half of a '
+        'two-machine run (docs/two_machines.md)',
+    )
+    p.add_argument(
+        '--peer',
+        action='append',
+        metavar='HOST',
+        help='with --side: the other machine\'s address or name (repeatable; ROS_STATIC_PEERS); '
+        'without it, discovery by multicast on the subnet',
+    )
+    p.add_argument(
+        '--graph-timeout',
+        type=float,
+        default=60.0,
+        metavar='S',
+        help='how long to wait for the whole graph, on two machines for the other side '
+        '(default: 60 s)',
+    )
+    p.add_argument(
         '--json', action='store_true', help='also print every index and run as one JSON line'
     )
     return p
@@ -120,6 +151,9 @@ def main(argv: Optional[List[str]] = None) -> int:
             storage=args.storage,
             container=args.container,
             domain_id=args.domain_id,
+            side=args.side,
+            peers=tuple(args.peer or ()),
+            graph_timeout=args.graph_timeout,
         )
         reference = reference_kind(args.reference)
         outcome = run_experiments(options, out)
@@ -136,12 +170,17 @@ def main(argv: Optional[List[str]] = None) -> int:
     if results:
         print(f'Table 1 over the ROS graph ({outcome.timing}), indexes over the metrics window:')
         print(format_table1_markdown(results, outcome.joint_names, reference, outcome.degraded))
-    print(f'node logs: {out / "logs"}' + (f'; bags: {out / "bags"}' if outcome.bags else ''))
+    print(
+        f'node logs: {out / "logs"}'
+        + (f'; bags: {out / "bags"}' if outcome.bags else '')
+        + ('; the bags are on the control side' if args.side == 'rig' else '')
+    )
     if args.json:
         print(
             json.dumps(
                 {
                     'timing': outcome.timing,
+                    'side': args.side,
                     'domain_id': outcome.domain_id,
                     'bags': [str(b) for b in outcome.bags],
                     'results': results,

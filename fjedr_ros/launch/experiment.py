@@ -5,9 +5,10 @@ import random
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Set
 
 from ..core.config import RECORDER_NODE
+from ..core.errors import ParameterError
 from ..messages import indexes_from_msg, stale_from_msg
 from ..study import Indexes, default_params
 from ..tables import Degraded
@@ -27,12 +28,35 @@ class ExperimentOutcome:
     degraded: Degraded  # {(scenario, controller): (episodes, seconds)} held at 0 V for stale
 
 
-def choose_domain(requested: Optional[int], environment: Mapping[str, str]) -> int:
-    """The requested domain, else the caller's ROS_DOMAIN_ID (a test run's), else a random one."""
+def choose_domain(
+    requested: Optional[int], environment: Mapping[str, str], side: str = 'all'
+) -> int:
+    """The requested domain, else the caller's ROS_DOMAIN_ID (a test run's), else a random one
+    (on one machine only: the two machines of a run must be told the same).
+
+    Raises:
+        ParameterError: a side of a two-machine run without a domain.
+    """
     if requested is not None:
         return requested
     env_domain = environment.get('ROS_DOMAIN_ID', '').strip()
-    return int(env_domain) if env_domain.isdigit() else random.randint(1, 101)
+    if env_domain.isdigit():
+        return int(env_domain)
+    if side != 'all':
+        raise ParameterError(
+            '--domain-id',
+            f'must be given with --side {side} (or ROS_DOMAIN_ID set): both machines of the run '
+            'use the same domain',
+        )
+    return random.randint(1, 101)
+
+
+def discovery_environment(side: str, peers: Sequence[str]) -> Dict[str, str]:
+    """How this launcher's nodes find the others. One machine: localhost only, no static peers.
+    Two machines: the named peers (and localhost), or without peers multicast on the subnet."""
+    if side == 'all' or peers:
+        return {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_STATIC_PEERS': ';'.join(peers)}
+    return {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_STATIC_PEERS': ''}
 
 
 def show_progress(run: RunPlan, t: float, wall: float) -> None:
@@ -67,7 +91,8 @@ def _start_emulator(run: RunPlan, env: Mapping[str, str]) -> None:
 
 
 def start_nodes(run: RunPlan, env: Mapping[str, str]) -> None:
-    if run.rig == 'emulator':
+    """This side's nodes of the run (every node on one machine)."""
+    if run.runs_emulator:
         _start_emulator(run, env)
     nodes = run.node_commands()
     if run.container:
@@ -93,23 +118,24 @@ def run_experiments(
         LaunchError: a node died, or the graph did not connect or stalled.
     """
     plans = plan_experiment(options, Path(out_dir), default_params())
-    domain = choose_domain(options.domain_id, os.environ)
-    env = {
-        **os.environ,
-        'ROS_DOMAIN_ID': str(domain),
-        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
-    }
+    domain = choose_domain(options.domain_id, os.environ, options.side)
+    discovery = discovery_environment(options.side, options.peers)
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), **discovery}
     for run in plans:
-        if run.bag is not None:
+        if run.bag is not None and run.records_here:
             run.bag.parent.mkdir(parents=True, exist_ok=True)
-    supervisor = Supervisor(domain)
+    supervisor = Supervisor(domain, discovery, options.side)
     results: Dict[str, Dict[str, Indexes]] = {}
     degraded: Degraded = {}
+    previous_other_side: Set[bytes] = set()
     try:
-        for run in plans:
+        for index, run in enumerate(plans):
+            # two machines: the other side's nodes of the previous run are gone first
+            supervisor.wait_until_gone(previous_other_side, run, options.graph_timeout)
             start_nodes(run, env)
             try:
-                supervisor.wait_for_graph(run)
+                supervisor.wait_for_graph(run, index, options.graph_timeout)
+                previous_other_side = supervisor.other_side_endpoints(run)
                 msg = supervisor.follow(run, progress)
                 results.setdefault(run.scenario, {})[run.controller] = indexes_from_msg(msg)
                 degraded[(run.scenario, run.controller)] = stale_from_msg(msg)
@@ -134,7 +160,7 @@ def run_experiments(
         results,
         domain,
         options.effective_timing,
-        [run.bag for run in plans if run.bag is not None],
+        [run.bag for run in plans if run.bag is not None and run.records_here],
         runs,
         list(plans[0].joint_names),
         degraded,

@@ -1,10 +1,11 @@
 """The runs of an experiment, planned before any node starts: each run's parameter files (the
 user's, then the launcher's overrides, validated once) and the node processes it needs."""
 
+import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import yaml
 
@@ -23,10 +24,17 @@ from ..study import (
     params_dir,
     scenario_overrides,
 )
+from ..topics import (ACTUATOR, CLOCK, GROUND_TRUTH, INDEXES, JOINT_STATES, MOTOR_STATES,
+                      REFERENCE, START, applied_voltage_topic, voltage_command_topic)
 from .processes import NodeProcess
 
 RIGS = ('simulator', 'emulator', 'serial')
 TIMINGS = ('lockstep', 'realtime')
+# Which half of the graph this launcher runs: every node here (all), or on two machines the rig's
+# PC (the plant simulator or the hardware bridge, and the device emulator) and the control
+# machine (trajectory, controller, metrics, recorder). docs/two_machines.md
+SIDES = ('all', 'rig', 'control')
+RIG_SIDE_NODES = (PLANT_NODE, BRIDGE_NODE)
 
 
 @dataclass(frozen=True)
@@ -44,8 +52,27 @@ class ExperimentOptions:
     storage: str = 'mcap'
     container: bool = False  # every node in one process (nodes/container.py)
     domain_id: Optional[int] = None  # None: $ROS_DOMAIN_ID if set, else a random one
+    side: str = 'all'
+    peers: Tuple[str, ...] = ()  # ROS_STATIC_PEERS of a side; empty: multicast on the subnet
+    graph_timeout: float = 60.0  # s to wait for the whole graph (on two machines: the other side)
 
     def __post_init__(self) -> None:
+        if self.side not in SIDES:
+            raise ParameterError('--side', f'must be one of {", ".join(SIDES)}, not {self.side!r}')
+        if self.peers and self.side == 'all':
+            raise ParameterError(
+                '--peer',
+                'names the other machine of a two-machine run: give --side rig or --side control',
+            )
+        for peer in self.peers:
+            if not peer.strip() or ';' in peer or any(c.isspace() for c in peer):
+                raise ParameterError(
+                    '--peer', f'must be one host name or address per --peer, not {peer!r}'
+                )
+        if not self.graph_timeout > 0:
+            raise ParameterError(
+                '--graph-timeout', f'must be positive, not {self.graph_timeout:g}'
+            )
         if not self.duration > 0:
             raise ParameterError('--duration', f'must be positive, not {self.duration:g}')
         if self.rig not in RIGS:
@@ -72,6 +99,18 @@ class NodeCommand:
     extra_args: Tuple[str, ...] = ()
 
 
+PUBLISHER, SUBSCRIPTION = 'publisher', 'subscription'
+
+
+class Endpoint(NamedTuple):
+    topic: str
+    kind: str  # PUBLISHER or SUBSCRIPTION
+    node: str
+
+    def __str__(self) -> str:
+        return f"{self.node}'s {self.kind} on {self.topic}"
+
+
 @dataclass
 class RunPlan:
     scenario: str
@@ -88,6 +127,8 @@ class RunPlan:
     rig_port: Optional[str] = None  # the emulator's pseudo-terminal link
     truth_topic: str = ''  # what the metrics node measures the error on
     container: bool = False
+    side: str = 'all'
+    identity: Dict[str, Any] = field(default_factory=dict)  # two sides must run the same
     processes: List[NodeProcess] = field(default_factory=list)
     wall_seconds: Optional[float] = None  # from the start to the last indexes
     cpu_seconds: Optional[Dict[str, float]] = None  # per node, over the same span
@@ -97,7 +138,45 @@ class RunPlan:
         return f'{self.controller}/{self.scenario}'
 
     def node_commands(self) -> List[NodeCommand]:
-        """The graph's nodes, the recorder first so that it sees every topic appear."""
+        """This side's nodes of the graph, the recorder first so that it sees every topic
+        appear."""
+        return [n for n in self.graph_nodes() if self.side in ('all', side_of(n.node))]
+
+    @property
+    def runs_emulator(self) -> bool:
+        return self.rig == 'emulator' and self.side in ('all', 'rig')
+
+    @property
+    def records_here(self) -> bool:
+        return self.bag is not None and self.side in ('all', 'control')
+
+    def endpoints(self) -> List[Endpoint]:
+        """Every node's publishers and subscriptions that the run needs, named by node: the graph
+        is connected when each machine's view has all of them (counts alone were met by one
+        side's own readers while the other side had not yet seen them)."""
+        plant = PLANT_NODE if self.rig == 'simulator' else BRIDGE_NODE
+        ctrl = controller_node(self.controller)
+        commands = [voltage_command_topic(j) for j in self.joint_names]
+        applied = [applied_voltage_topic(j) for j in self.joint_names]
+        truth = [GROUND_TRUTH] if self.rig == 'simulator' else []
+        plant_out = [JOINT_STATES, MOTOR_STATES, ACTUATOR, CLOCK, *applied, *truth]
+        wanted = [
+            (plant, PUBLISHER, plant_out),
+            (plant, SUBSCRIPTION, [START, *commands]),
+            (TRAJECTORY_NODE, PUBLISHER, [REFERENCE]),
+            (TRAJECTORY_NODE, SUBSCRIPTION, [CLOCK]),
+            (ctrl, PUBLISHER, [*commands, f'/{ctrl}/state']),
+            (ctrl, SUBSCRIPTION, [JOINT_STATES, REFERENCE, CLOCK]),
+            (METRICS_NODE, PUBLISHER, [INDEXES]),
+            (METRICS_NODE, SUBSCRIPTION, [self.truth_topic, ACTUATOR, REFERENCE, CLOCK]),
+        ]
+        if self.bag is not None:
+            recorded = [*plant_out, REFERENCE, INDEXES, *commands, f'/{ctrl}/state']
+            wanted.append((RECORDER_NODE, SUBSCRIPTION, recorded))
+        return [Endpoint(t, kind, node) for node, kind, topics in wanted for t in topics]
+
+    def graph_nodes(self) -> List[NodeCommand]:
+        """Every node of the run's graph, on whichever side."""
         plant = (
             NodeCommand(PLANT_NODE, 'plant_simulator')
             if self.rig == 'simulator'
@@ -160,6 +239,44 @@ class RunPlan:
         for f in self.param_files:
             cmd += ['--params', f]
         return cmd
+
+
+def side_of(node: str) -> str:
+    """The machine a node runs on in a two-machine run: 'rig' or 'control'."""
+    return 'rig' if node in RIG_SIDE_NODES else 'control'
+
+
+def run_identity(
+    scenario: str, controller: str, timing: str, duration: float, config: ExperimentConfig
+) -> Dict[str, Any]:
+    """What a run computes, as JSON-able values: the same on both machines when their parameter
+    files say the same (the emulator's port, a path of this machine, left out)."""
+    values = json.loads(json.dumps(config.nodes, sort_keys=True, default=str))
+    values.get(BRIDGE_NODE, {}).pop('port', None)
+    return {
+        'scenario': scenario,
+        'controller': controller,
+        'timing': timing,
+        'duration': duration,
+        'parameters': values,
+    }
+
+
+def identity_difference(here: Dict[str, Any], there: Dict[str, Any]) -> Optional[str]:
+    """The first thing two sides' runs differ in, said as a user fixes it; None if the same."""
+    for key in ('scenario', 'controller', 'timing', 'duration'):
+        if here.get(key) != there.get(key):
+            return f'{key} is {there.get(key)!r} there, {here.get(key)!r} here'
+    mine, theirs = here.get('parameters', {}), there.get('parameters', {})
+    for node in sorted(set(mine) | set(theirs)):
+        a, b = mine.get(node, {}), theirs.get(node, {})
+        for name in sorted(set(a) | set(b)):
+            if a.get(name) != b.get(name):
+                return (
+                    f'parameter {node}.{name} is {b.get(name, "not set")!r} there, '
+                    f'{a.get(name, "not set")!r} here'
+                )
+    return None
 
 
 def rig_param_files(rig: str, paths: Sequence[PathLike]) -> List[str]:
@@ -250,6 +367,8 @@ def plan_run(
         # a command computed later than one sample is never sent (nodes/controller.py)
         clock = BRIDGE_NODE if options.rig != 'simulator' else PLANT_NODE
         ctrl['step_deadline'] = float(base.nodes[clock]['sample_period'])
+        # a state later than the plant waits for a command is not answered (core/arrival.py)
+        ctrl['arrival_limit'] = float(base.nodes[clock]['command_timeout'])
     if ctrl:
         overrides[plugin.node] = ctrl
     run_dir = Path(work_dir) / 'logs' / f'{scenario}_{controller}'
@@ -265,7 +384,7 @@ def plan_run(
     config = base.with_overrides(overrides, files[-1])   # errors name the override file
     p = config.nodes[PLANT_NODE]
     bag = Path(work_dir) / 'bags' / f'{scenario}_{controller}' if options.record else None
-    if bag is not None and bag.exists():
+    if bag is not None and bag.exists() and options.side != 'rig':
         raise ParameterError(
             '--out',
             f'holds a bag {bag} already; the recorder does not overwrite: choose another folder',
@@ -290,6 +409,10 @@ def plan_run(
         rig_port=port,
         truth_topic=config.nodes[METRICS_NODE]['joint_state_topic'],
         container=options.container,
+        side=options.side,
+        identity=run_identity(
+            scenario, controller, options.effective_timing, float(options.duration), config
+        ),
     )
 
 

@@ -1,20 +1,23 @@
 """The launcher's own ROS node: checks the graph, starts the plant, follows the indexes."""
 
+import json
 import os
 import sys
 import time
 from contextlib import contextmanager
-from typing import Any, Callable, Iterator, List, Optional, Tuple
+from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Set, Tuple
 
-from ..core.config import BRIDGE_NODE, controller_node
+from ..core.config import BRIDGE_NODE
 from ..messages import ns_from_time
-from .plan import RunPlan
+from ..topics import LAUNCHER_RUN
+from .plan import PUBLISHER, Endpoint, RunPlan, identity_difference, side_of
 from .processes import LaunchError, check_alive, cpu_snapshot
 
 MATCH_TIMEOUT = 60.0
 END_QUIET = 3.0  # s without new indexes after a real-time run's end: it is over
 STALL_TIMEOUT = 60.0  # s without new indexes: the graph is stuck
 RIG_START_TIMEOUT = 5.0  # s: a rig whose bridge reports an error and gives no sample by then
+PEER_LOST_TIMEOUT = 10.0  # s that the other machine's half may be missing from the graph mid-run
 
 Progress = Callable[[RunPlan, float, float], None]
 
@@ -37,24 +40,40 @@ def scoped_environment(**values: str) -> Iterator[None]:
 class Supervisor:
     """One rclpy node in the launcher's process, in the graph's domain."""
 
-    def __init__(self, domain_id: int) -> None:
+    def __init__(
+        self, domain_id: int, discovery: Mapping[str, str], side: str = 'all'
+    ) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-        from std_msgs.msg import Empty
+        from std_msgs.msg import Empty, String
 
         from fjedr_msgs.msg import Indexes
 
         from ..nodes import common
 
-        self.rclpy, self.common = rclpy, common
-        # rcl reads the discovery range once, in init: set for that call only, as the nodes get it
-        with scoped_environment(ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST'):
+        self.rclpy, self.common, self.side = rclpy, common, side
+        # rcl reads the discovery settings once, in init: set for that call only, as the nodes
+        # get them
+        with scoped_environment(**discovery):
             rclpy.init(
                 domain_id=domain_id, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO
             )
-        self.node = rclpy.create_node('fjedr_launcher')
-        self.start_pub = self.node.create_publisher(Empty, common.START, common.DATA_QOS)
-        self.empty = Empty
+        self.node = rclpy.create_node(
+            'fjedr_launcher' if side == 'all' else f'fjedr_launcher_{side}'
+        )
+        # on two machines only the control side starts the plant, once both halves are up
+        self.start_pub = (
+            None
+            if side == 'rig'
+            else self.node.create_publisher(Empty, common.START, common.DATA_QOS)
+        )
+        self.empty, self.string = Empty, String
+        # each side says which run it is at and what that run computes; the other compares
+        self.run_pub = self.node.create_publisher(String, LAUNCHER_RUN, common.DESCRIPTION_QOS)
+        self.other_run: Optional[Dict[str, Any]] = None
+        self.node.create_subscription(
+            String, LAUNCHER_RUN, self._on_other_run, common.DESCRIPTION_QOS
+        )
         self.latest: Any = None
         self.node.create_subscription(Indexes, common.INDEXES, self._on_indexes, common.DATA_QOS)
         self.diagnostic_error = DiagnosticStatus.ERROR  # bytes in rclpy, as the message field
@@ -64,6 +83,14 @@ class Supervisor:
     def _on_indexes(self, msg: Any) -> None:
         self.latest = msg
 
+    def _on_other_run(self, msg: Any) -> None:
+        try:
+            said = json.loads(msg.data)
+        except ValueError:
+            return
+        if isinstance(said, dict) and said.get('side') not in (None, self.side):
+            self.other_run = said
+
     def _on_diagnostics(self, msg: Any) -> None:
         """The bridge's ERROR (board not connected), to name when a rig run makes no progress."""
         for status in msg.status:
@@ -72,45 +99,112 @@ class Supervisor:
                     status.message if status.level == self.diagnostic_error else None
                 )
 
-    def expected_graph(self, run: RunPlan) -> List[Tuple[str, int, int]]:
-        """(topic, publishers, subscribers) once every node is up; the recorder adds one reader."""
-        c = self.common
-        rec = 0 if run.bag is None else 1
-        measured_by_metrics = 1 if run.truth_topic == c.JOINT_STATES else 0
-        topics = [
-            (c.JOINT_STATES, 1, 1 + measured_by_metrics + rec),
-            (c.ACTUATOR, 1, 1 + rec),
-            (c.REFERENCE, 1, 2 + rec),
-            (c.START, 1, 1),
-            (c.INDEXES, 1, 1 + rec),
-            (c.CLOCK, 1, 1 + rec),
-            (f'/{controller_node(run.controller)}/state', 1, rec),
-        ]
-        if run.rig == 'simulator':
-            topics.append((c.GROUND_TRUTH, 1, 1 - measured_by_metrics + rec))
-        topics += [(c.voltage_command_topic(j), 1, 1 + rec) for j in run.joint_names]
-        topics += [(c.applied_voltage_topic(j), 1, rec) for j in run.joint_names]
-        return topics
+    def _endpoint_infos(self, topic: str, kind: str) -> List[Any]:
+        if kind == PUBLISHER:
+            return list(self.node.get_publishers_info_by_topic(topic))
+        return list(self.node.get_subscriptions_info_by_topic(topic))
 
-    def wait_for_graph(self, run: RunPlan) -> None:
-        deadline = time.monotonic() + MATCH_TIMEOUT
-        missing: List[Tuple[str, int, int]] = []
+    def _missing(self, run: RunPlan) -> List[Endpoint]:
+        """The run's endpoints this node's graph does not list yet."""
+        seen: Dict[Tuple[str, str], Set[str]] = {}
+        missing = []
+        for e in run.endpoints():
+            if (e.topic, e.kind) not in seen:
+                seen[(e.topic, e.kind)] = {
+                    info.node_name for info in self._endpoint_infos(e.topic, e.kind)
+                }
+            if e.node not in seen[(e.topic, e.kind)]:
+                missing.append(e)
+        return missing
+
+    @staticmethod
+    def _describe(missing: List[Endpoint]) -> str:
+        shown = ', '.join(str(e) for e in missing[:6])
+        return shown + (f' and {len(missing) - 6} more' if len(missing) > 6 else '')
+
+    def wait_for_graph(self, run: RunPlan, index: int = 0, timeout: float = MATCH_TIMEOUT) -> None:
+        """Until every topic of the run has its publishers and subscribers, on whichever machine;
+        on two machines also until the other side says it is at the same run, computing the same.
+
+        Raises:
+            LaunchError: a node died, the graph did not connect in time, or the other machine
+                runs another experiment.
+        """
+        announcement = {'side': self.side, 'run': index, 'label': run.label, **run.identity}
+        deadline = time.monotonic() + timeout
+        next_say = 0.0
+        missing: List[Endpoint] = []
         while time.monotonic() < deadline:
             check_alive(run.processes, run.label)
+            if self.side != 'all' and time.monotonic() >= next_say:
+                # again each second: a transient-local message can miss a reader matched late
+                self.run_pub.publish(self.string(data=json.dumps(announcement)))
+                next_say = time.monotonic() + 1.0
             self.rclpy.spin_once(self.node, timeout_sec=0.1)
-            missing = [
-                (t, p, s)
-                for t, p, s in self.expected_graph(run)
-                if self.node.count_publishers(t) < p or self.node.count_subscribers(t) < s
-            ]
-            if not missing and self.start_pub.get_subscription_count() >= 1:
+            missing = self._missing(run)
+            unstarted = self.start_pub is not None and self.start_pub.get_subscription_count() < 1
+            if missing or unstarted:
+                continue
+            if self.side == 'all':
                 return
-        what = ', '.join(
-            f'{t} (publishers {self.node.count_publishers(t)}/{p}, subscribers '
-            f'{self.node.count_subscribers(t)}/{s})'
-            for t, p, s in missing
+            other = self.other_run
+            if other is not None and other.get('run') == index:
+                difference = identity_difference(run.identity, other)
+                if difference is not None:
+                    raise LaunchError(
+                        f'{run.label}: the {other.get("side")} side runs another experiment: '
+                        f'{difference}; start both sides with the same options and parameter '
+                        'files'
+                    )
+                return
+        if not missing and self.side != 'all':
+            other_side = 'control' if self.side == 'rig' else 'rig'
+            seen = self.other_run
+            where = f' (it is at run {seen["run"] + 1}: {seen.get("label")})' if seen else ''
+            raise LaunchError(
+                f'{run.label}: the graph is connected but the {other_side} side did not say it '
+                f'is at run {index + 1} within {timeout:g} s{where}'
+            )
+        raise LaunchError(
+            f'the graph did not connect within {timeout:g} s: {self._describe(missing)}'
+            + (
+                f' (this is the {self.side} side: is the other machine\'s fjedr-experiment '
+                'running, in the same domain, and can the two reach each other? '
+                'docs/two_machines.md)'
+                if self.side != 'all'
+                else ''
+            )
         )
-        raise LaunchError(f'the graph did not connect within {MATCH_TIMEOUT:g} s: {what}')
+
+    def other_side_endpoints(self, run: RunPlan) -> Set[bytes]:
+        """The endpoints of the other machine's nodes in this run's graph (empty on one machine),
+        so that the next run waits until they have left."""
+        if self.side == 'all':
+            return set()
+        found: Set[bytes] = set()
+        for topic, kind in {(e.topic, e.kind) for e in run.endpoints()}:
+            for info in self._endpoint_infos(topic, kind):
+                if (
+                    not info.node_name.startswith('fjedr_launcher')
+                    and side_of(info.node_name) != self.side
+                ):
+                    found.add(bytes(info.endpoint_gid))
+        return found
+
+    def wait_until_gone(self, endpoints: Set[bytes], run: RunPlan, timeout: float) -> None:
+        """Until none of `endpoints` (the other machine's nodes of the previous run) is in the
+        graph: a new run's recorder must not get the previous plant's samples."""
+        if not endpoints:
+            return
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            self.rclpy.spin_once(self.node, timeout_sec=0.1)
+            if not endpoints & self.other_side_endpoints(run):
+                return
+        raise LaunchError(
+            f'{run.label}: the other side\'s nodes of the previous run were still in the graph '
+            f'after {timeout:g} s'
+        )
 
     def follow(self, run: RunPlan, progress: Optional[Progress]) -> Any:
         """Start the plant and spin until the metrics have the last sample; returns its Indexes.
@@ -122,16 +216,27 @@ class Supervisor:
         last_ns = round(run.duration / run.sample_period) * round(run.sample_period * 1e9)
         cpu_before = cpu_snapshot(run.processes)
         started = time.monotonic()
-        next_start, next_report = 0.0, 0.0
+        next_start, next_report, next_check = 0.0, 0.0, 0.0
         last_change, last_seen = 0.0, None
+        lost_since: Optional[float] = None
         while True:
             check_alive(run.processes, run.label)
             now = time.monotonic() - started
-            if self.latest is None and now >= next_start:
+            if self.start_pub is not None and self.latest is None and now >= next_start:
                 self.start_pub.publish(
                     self.empty()
                 )  # again until the plant answers; it starts once
                 next_start = now + 0.5
+            if self.side != 'all' and now >= next_check:
+                next_check = now + 1.0
+                missing = self._missing(run)
+                lost_since = (lost_since if lost_since is not None else now) if missing else None
+                if lost_since is not None and now - lost_since > PEER_LOST_TIMEOUT:
+                    t = ns_from_time(self.latest.header.stamp) * 1e-9 if self.latest else 0.0
+                    raise LaunchError(
+                        f'{run.label}: at t = {t:g} s the other machine\'s half left the graph '
+                        f'for more than {PEER_LOST_TIMEOUT:g} s: {self._describe(missing)}'
+                    )
             self.rclpy.spin_once(self.node, timeout_sec=0.05)
             if self.latest is not last_seen:
                 last_seen, last_change = self.latest, now

@@ -28,6 +28,7 @@ from ..core.errors import ParameterError
 from . import common
 
 from ..topics import VOLTAGE_COMMANDS  # noqa: E402,F401  (all joints in one JointState; effort: V)
+START_MATCH_WAIT = 5.0  # s a start waits for this node's writers to match the graph's readers
 _GATE_FIELDS = {'command_timeout': 'timeout', 'command_limit': 'command_limit'}
 
 
@@ -92,10 +93,46 @@ class ActuatorNode(Node):
             self, {common.CLOCK: 'this node', **{common.voltage_command_topic(j): 'the controller'
                                                 for j in self.names}})
         self.create_timer(1.0, self.publish_diagnostics)
+        self._start_asked_ns = None
+        self._start_check = None
         if not p['autostart']:
-            self.create_subscription(Empty, common.START, lambda _msg: self.start(), qos)
+            self.create_subscription(Empty, common.START, lambda _m: self.start_when_matched(), qos)
 
     # -- start ----------------------------------------------------------------------------------
+    def data_publishers(self):
+        """The publishers of the samples: a reader of these must get them from the first."""
+        return [self.pub_joints, self.pub_motors, self.pub_actuator, *self.pub_applied,
+                self.pub_clock]
+
+    def unmatched_readers(self):
+        """Topics where the graph lists more readers than this node's writer has matched yet.
+        Discovery is not symmetric: another machine's reader is in this node's graph some time
+        before this writer sends to it (seen across two hosts: a metrics node that never got a
+        sample of a 3 s lock-step run), and a volatile reader gets nothing sent before."""
+        counts = [(pub.topic_name, pub.get_subscription_count(),
+                   self.count_subscribers(pub.topic_name)) for pub in self.data_publishers()]
+        return [c for c in counts if c[1] < c[2]]
+
+    def start_when_matched(self):
+        """/fjedr/start: start once every reader the graph lists is matched by this node's writers
+        (checked every 10 ms), or after START_MATCH_WAIT s anyway, saying which were not."""
+        if self.started or self._start_check is not None:
+            return
+        self._start_asked_ns = time.monotonic_ns()
+        self._start_check = self.create_timer(0.01, self._check_start)
+
+    def _check_start(self):
+        unmatched = self.unmatched_readers()
+        waited = (time.monotonic_ns() - self._start_asked_ns) * 1e-9
+        if unmatched and waited < START_MATCH_WAIT:
+            return
+        self.destroy_timer(self._start_check)
+        if unmatched:
+            self.get_logger().warning(
+                f'starting after {waited:.1f} s with readers not yet matched (topic, matched, in '
+                f'the graph): {unmatched}; they may miss the first samples')
+        self.start()
+
     def start(self):
         if self.started:
             return

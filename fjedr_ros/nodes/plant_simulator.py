@@ -69,6 +69,9 @@ class PlantSimulator(ActuatorNode):
                                f'disturbance {p["disturbance.kind"]} ({p["disturbance.entry"]})')
 
     # -- the sample cycle ------------------------------------------------------------------------
+    def data_publishers(self):
+        return [*super().data_publishers(), self.pub_truth]
+
     def start_sampling(self):
         if not self.lockstep:
             self.timer = self.create_timer(self.h, self.on_tick)

@@ -1,0 +1,297 @@
+"""The graph on two hosts: fjedr-experiment --side rig in one network namespace, --side control in
+another, joined by a veth pair (two_hosts.py), DDS over UDP only. The lock-step run equals the
+batch simulator, the real-time run the one-host run; a side alone, or two sides of different
+experiments, say so; nothing is left behind."""
+
+import json
+import os
+import re
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import REPO, SINGLE_LINK
+from two_hosts import HostsUnavailable, TwoHosts, wait_all
+
+from fjedr_ros.core.config import ExperimentConfig
+from fjedr_ros.report import read_run
+from fjedr_ros.study import DisturbanceOptions, run_experiment, scenario_overrides
+
+DOMAIN = '7'  # the namespaces are their own network: no other run can be in it
+
+
+@pytest.fixture
+def hosts():
+    """Two hosts for one test; afterwards, passed or failed, nothing of them is left."""
+    pair = TwoHosts()
+    try:
+        pair.create()
+    except HostsUnavailable as exc:
+        pytest.skip(f'two hosts cannot be made here: {exc}')
+    try:
+        yield pair
+    finally:
+        pair.remove()
+        left = {what: there for what, there in pair.exists().items() if there}
+        assert not left, f'left behind: {left}'
+        assert all(p.poll() is not None for p in pair.processes)
+
+
+def _side_command(hosts, side, out, *options, peer=True):
+    argv = [
+        sys.executable,
+        '-m',
+        'fjedr_ros.cli.experiment',
+        '--side',
+        side,
+        '--domain-id',
+        DOMAIN,
+        '--json',
+        '--out',
+        str(out),
+        *options,
+    ]
+    if peer:
+        argv += ['--peer', hosts.address[hosts.other(side)]]
+    return argv
+
+
+def _run_both(
+    hosts, tmp_path, options, timeout=400, peer=True, rig_options=(), control_options=()
+):
+    """Both sides of one experiment; (exit statuses, {side: (stdout+stderr text, out folder)})."""
+    started = {}
+    for side, extra in (('rig', rig_options), ('control', control_options)):
+        out = tmp_path / side
+        log = tmp_path / f'{side}.txt'
+        argv = _side_command(hosts, side, out, *options, *extra, peer=peer)
+        started[side] = (hosts.start(side, argv, {'PYTHONPATH': str(REPO)}, log), log, out)
+    codes = wait_all([p for p, _, _ in started.values()], timeout)
+    texts = {side: (log.read_text(), out) for side, (_, log, out) in started.items()}
+    return dict(zip(started, codes)), texts
+
+
+def _last_json(text):
+    return json.loads([line for line in text.splitlines() if line.startswith('{')][-1])
+
+
+def _link_packets(hosts, side):
+    """Packets received on `side`'s end of the link so far."""
+    text = subprocess.run(
+        ['ip', '-n', hosts.namespace[side], '-s', '-j', 'link', 'show', hosts.link[side]],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    return json.loads(text)[0]['stats64']['rx']['packets']
+
+
+def test_the_lockstep_experiment_on_two_hosts_equals_the_batch_simulator(hosts, tmp_path):
+    """The 30 s disturbed FAT run, the plant on one host and the controller, metrics and recorder
+    on the other: every sample of the recorded ground truth equal to the batch simulator's to
+    1e-9 rad, both sides' indexes equal to its indexes, and the data went over the link."""
+    codes, texts = _run_both(hosts, tmp_path, ['--controller', 'fat', '--scenario', 'disturbance'])
+    assert codes == {'rig': 0, 'control': 0}, {s: t[-3000:] for s, (t, _) in texts.items()}
+    config = ExperimentConfig.from_files(
+        [SINGLE_LINK], {'plant_simulator': {'disturbance.kind': 'step'}}
+    )
+    batch, batch_indexes, _ = run_experiment(config, 'fat', 30.0)
+    recorded = read_run(texts['control'][1] / 'bags' / 'disturbance_fat')
+    assert len(recorded.t) == 3001
+    np.testing.assert_allclose(recorded.t, np.arange(3001) * 0.01, rtol=0, atol=1e-12)
+    assert np.max(np.abs(recorded.q - batch.q)) <= 1e-9
+    for side in ('rig', 'control'):
+        result = _last_json(texts[side][0])
+        assert result['side'] == side
+        got = result['results']['disturbance']['fat']
+        for key, values in batch_indexes.items():
+            np.testing.assert_allclose(got[key], values, rtol=1e-9, atol=1e-12, err_msg=key)
+    assert not (texts['rig'][1] / 'bags').exists()  # the bags are on the control side
+    # each sample's joint state, ground truth, clock, actuator state and command crossed the link
+    assert _link_packets(hosts, 'control') > 3 * 3001
+    assert _link_packets(hosts, 'rig') > 3001
+
+
+def test_several_runs_on_two_hosts_found_by_multicast_on_the_subnet(hosts, tmp_path):
+    """No --peer: discovery by multicast over the link (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET),
+    four short runs one after the other, each equal to the batch simulator. Between runs each
+    side waits for the other's previous nodes to leave: a run's bag holds its own plant only."""
+    codes, texts = _run_both(
+        hosts,
+        tmp_path,
+        [
+            '--controller',
+            'fat,dafc',
+            '--scenario',
+            'both',
+            '--duration',
+            '4',
+            '--disturbance-time',
+            '2',
+        ],
+        peer=False,
+    )
+    assert codes == {'rig': 0, 'control': 0}, {s: t[-3000:] for s, (t, _) in texts.items()}
+    rig, control = (_last_json(texts[s][0])['results'] for s in ('rig', 'control'))
+    assert rig == control
+    base = ExperimentConfig.from_files([SINGLE_LINK])
+    for scenario in ('nominal', 'disturbance'):
+        plant = scenario_overrides(base, scenario, DisturbanceOptions(None, 2.0, None))
+        config = ExperimentConfig.from_files([SINGLE_LINK], {'plant_simulator': plant})
+        for kind in ('fat', 'dafc'):
+            batch, _, _ = run_experiment(config, kind, 4.0)
+            recorded = read_run(texts['control'][1] / 'bags' / f'{scenario}_{kind}')
+            assert len(recorded.t) == 401, (scenario, kind)
+            assert np.max(np.abs(recorded.q - batch.q)) <= 1e-9, (scenario, kind)
+
+
+def _plant_summary(out, run):
+    log = (out / 'logs' / run / 'plant_simulator.log').read_text()
+    finished = re.search(
+        r'finished at t = [\d.]+ s \((\d+) samples, (\d+) late, (\d+) without', log
+    )
+    missed = re.search(r'missed periods (\d+)', log)
+    assert finished and missed, log[-2000:]
+    return {
+        'late': int(finished.group(2)),
+        'without': int(finished.group(3)),
+        'missed_periods': int(missed.group(1)),
+        'timing': [line for line in log.splitlines() if 'timing:' in line][-1],
+    }
+
+
+def test_the_real_time_experiment_on_two_hosts_is_within_1_percent_of_one_host(hosts, tmp_path):
+    """The FAT under the 60 V step in real time, once on one host and once across the link: the
+    indexes agree to 1 %. A machine that did not keep real time (more than 10 late commands or
+    late periods in a run, counted by the plant) makes that run no reference: skipped, saying
+    so."""
+    options = ['--controller', 'fat', '--scenario', 'disturbance', '--timing', 'realtime']
+    one = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--json',
+            '--out',
+            str(tmp_path / 'one_host'),
+            *options,
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
+    assert one.returncode == 0, one.stderr[-3000:]
+    codes, texts = _run_both(hosts, tmp_path, options)
+    assert codes == {'rig': 0, 'control': 0}, {s: t[-3000:] for s, (t, _) in texts.items()}
+    summaries = {
+        'one host': _plant_summary(tmp_path / 'one_host', 'disturbance_fat'),
+        'two hosts': _plant_summary(texts['rig'][1], 'disturbance_fat'),
+    }
+    starved = [
+        f'{where}: {s["late"]} late commands, {s["missed_periods"]} late periods'
+        for where, s in summaries.items()
+        if s['late'] > 10 or s['missed_periods'] > 10
+    ]
+    if starved:
+        pytest.skip('this machine did not keep real time (' + '; '.join(starved) + ')')
+    here = _last_json(one.stdout)['results']['disturbance']['fat']
+    there = _last_json(texts['control'][0])['results']['disturbance']['fat']
+    for index in ('max_abs_e', 'rms_e'):
+        assert there[index][0] == pytest.approx(here[index][0], rel=0.01), (index, summaries)
+
+
+def test_a_side_alone_says_the_other_is_missing_and_exits_1(hosts, tmp_path):
+    """The control side started, the rig side never: exit 1 after --graph-timeout, naming what of
+    the graph it did not see and asking whether the other machine runs."""
+    log = tmp_path / 'control.txt'
+    p = hosts.start(
+        'control',
+        _side_command(
+            hosts,
+            'control',
+            tmp_path / 'control',
+            '--controller',
+            'fat',
+            '--scenario',
+            'nominal',
+            '--graph-timeout',
+            '5',
+        ),
+        {'PYTHONPATH': str(REPO)},
+        log,
+    )
+    assert wait_all([p], 120) == [1]
+    text = log.read_text()
+    assert "plant_simulator's publisher on /fjedr/joint_states" in text, text[-2000:]
+    assert "is the other machine's fjedr-experiment running" in text
+    assert 'Traceback' not in text
+
+
+def test_two_sides_of_different_experiments_refuse_to_run(hosts, tmp_path):
+    """The rig side told 20 s and the control side 30 s: each sees the other's run before the
+    start, both exit 1 naming the parameter that differs, and no sample is computed."""
+    codes, texts = _run_both(
+        hosts,
+        tmp_path,
+        ['--controller', 'fat', '--scenario', 'nominal'],
+        rig_options=('--duration', '20'),
+        timeout=200,
+    )
+    assert codes == {'rig': 1, 'control': 1}, {s: t[-3000:] for s, (t, _) in texts.items()}
+    for side, (text, out) in texts.items():
+        assert 'runs another experiment' in text, text[-2000:]
+        assert (
+            'duration is 30.0 there, 20.0 here' in text
+            or 'duration is 20.0 there, 30.0 here' in text
+        )
+        assert 'start both sides with the same options' in text
+    plant_log = (texts['rig'][1] / 'logs' / 'nominal_fat' / 'plant_simulator.log').read_text()
+    assert 'starting' not in plant_log
+
+
+def test_the_hosts_are_removed_even_when_the_test_body_fails(tmp_path):
+    """A failure inside the block: the namespaces, the link and the processes in them are gone."""
+    pair = TwoHosts(subnet=1)
+    try:
+        pair.create()
+    except HostsUnavailable as exc:
+        pytest.skip(f'two hosts cannot be made here: {exc}')
+    sleeper = None
+    try:
+        with pytest.raises(RuntimeError):
+            try:
+                sleeper = pair.start('rig', ['sleep', '600'], {}, tmp_path / 'sleep.txt')
+                raise RuntimeError('a failing test')
+            finally:
+                pair.remove()
+    finally:
+        pair.remove()
+    assert not any(pair.exists().values()), pair.exists()
+    assert sleeper is not None and sleeper.poll() is not None
+
+
+@pytest.mark.parametrize(
+    'argv, field',
+    [
+        (['--side', 'rig'], '--domain-id'),
+        (['--peer', '10.0.0.1'], '--peer'),
+        (['--side', 'control', '--domain-id', '3', '--peer', 'a;b'], '--peer'),
+        (['--side', 'control', '--domain-id', '3', '--graph-timeout', '0'], '--graph-timeout'),
+    ],
+)
+def test_a_side_badly_asked_for_stops_naming_the_option(tmp_path, argv, field):
+    env = {k: v for k, v in os.environ.items() if k != 'ROS_DOMAIN_ID'}
+    p = subprocess.run(
+        [sys.executable, '-m', 'fjedr_ros.cli.experiment', '--out', str(tmp_path / 'x'), *argv],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env=env,
+        timeout=120,
+    )
+    assert p.returncode == 2, p.stderr
+    assert f"parameter '{field}'" in p.stderr
+    assert not (tmp_path / 'x' / 'bags').exists()

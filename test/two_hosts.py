@@ -1,0 +1,217 @@
+"""Two "hosts" on this machine for the tests and the bench: two network namespaces joined by a
+veth pair, made for one use and removed after it, whatever happened (docs/two_machines.md).
+
+Each namespace has its loopback and one end of the pair; DDS between them goes over UDP only
+(FASTDDS_BUILTIN_TRANSPORTS=UDPv4: the namespaces share /dev/shm, so Fast DDS's shared memory
+would otherwise carry the data past the link). Faults are the link going down and random loss
+with nftables (`numgen random`), dropped on each side's way in.
+"""
+
+import os
+import shutil
+import signal
+import subprocess
+import time
+from contextlib import contextmanager
+from typing import Dict, Iterator, List, Optional, Sequence
+
+PREFIX = 'fjedr_h'  # every namespace and link this module makes starts so: a leftover is found
+UDP_ONLY = {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
+NFT_TABLE = 'fjedr_loss'
+
+
+class HostsUnavailable(RuntimeError):
+    """Network namespaces cannot be made here (not root, no iproute2, or the kernel refuses)."""
+
+
+def _ip(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+    return subprocess.run(['ip', *args], capture_output=True, text=True, check=check)
+
+
+def why_unavailable() -> Optional[str]:
+    """Why two hosts cannot be made on this machine, or None if they can."""
+    if shutil.which('ip') is None:
+        return 'no `ip` command (Debian package iproute2)'
+    if os.geteuid() != 0:
+        return 'network namespaces need root (the CI runs as root)'
+    return None
+
+
+def nft_unavailable() -> Optional[str]:
+    """Why random packet loss cannot be made (no nft), or None."""
+    if shutil.which('nft') is None:
+        return 'no `nft` command (Debian package nftables; .ci/run installs it)'
+    return None
+
+
+def remove_leftovers() -> None:
+    """Namespaces of this module whose making process is gone (its test killed before the
+    clean-up)."""
+    listed = _ip('netns', 'list', check=False).stdout.split()
+    for name in listed:
+        if not name.startswith(PREFIX):
+            continue
+        pid = name[len(PREFIX) :].split('_')[0]
+        if pid.isdigit() and not os.path.exists(f'/proc/{pid}'):
+            _kill_inside(name)
+            _ip('netns', 'del', name, check=False)
+
+
+def _kill_inside(namespace: str) -> None:
+    pids = _ip('netns', 'pids', namespace, check=False).stdout.split()
+    for pid in pids:
+        try:
+            os.kill(int(pid), signal.SIGKILL)
+        except (ProcessLookupError, ValueError):
+            pass
+
+
+class TwoHosts:
+    """`rig` and `control`, each a namespace with one end of a veth pair; `address[side]`."""
+
+    def __init__(self, subnet: int = 0) -> None:
+        tag = f'{PREFIX}{os.getpid()}_{subnet}'
+        self.namespace = {'rig': f'{tag}_r', 'control': f'{tag}_c'}
+        # interface names are at most 15 characters
+        short = f'fjh{os.getpid() % 100000}{subnet % 10}'
+        self.link = {'rig': f'{short}r', 'control': f'{short}c'}
+        base = f'10.{200 + subnet % 50}.{os.getpid() % 250}'
+        self.address = {'rig': f'{base}.1', 'control': f'{base}.2'}
+        self.processes: List[subprocess.Popen] = []
+
+    def other(self, side: str) -> str:
+        return 'control' if side == 'rig' else 'rig'
+
+    def create(self) -> None:
+        problem = why_unavailable()
+        if problem:
+            raise HostsUnavailable(problem)
+        remove_leftovers()
+        try:
+            for side, ns in self.namespace.items():
+                _ip('netns', 'add', ns)
+            _ip(
+                'link',
+                'add',
+                self.link['rig'],
+                'type',
+                'veth',
+                'peer',
+                'name',
+                self.link['control'],
+            )
+            for side, ns in self.namespace.items():
+                dev = self.link[side]
+                _ip('link', 'set', dev, 'netns', ns)
+                _ip('-n', ns, 'addr', 'add', f'{self.address[side]}/24', 'dev', dev)
+                _ip('-n', ns, 'link', 'set', dev, 'up')
+                _ip('-n', ns, 'link', 'set', 'lo', 'up')
+        except subprocess.CalledProcessError as exc:
+            self.remove()
+            raise HostsUnavailable(f'{" ".join(exc.cmd)}: {exc.stderr.strip()}') from exc
+
+    def remove(self) -> None:
+        """Every process started here, then the namespaces (the veth pair goes with them)."""
+        for p in self.processes:
+            if p.poll() is None:
+                try:
+                    os.killpg(p.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+        for p in self.processes:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                pass
+        for ns in self.namespace.values():
+            _kill_inside(ns)
+            _ip('netns', 'del', ns, check=False)
+
+    def exists(self) -> Dict[str, bool]:
+        """What of this pair is still on the machine (for the clean-up check)."""
+        listed = set(_ip('netns', 'list', check=False).stdout.split())
+        links = _ip('-o', 'link', 'show', check=False).stdout
+        return {
+            **{ns: ns in listed for ns in self.namespace.values()},
+            **{dev: f' {dev}@' in links or f' {dev}:' in links for dev in self.link.values()},
+        }
+
+    def command(self, side: str, argv: Sequence[str], env: Dict[str, str]) -> List[str]:
+        """`argv` run on `side`, with `env` (and UDP only) in its environment."""
+        settings = [f'{k}={v}' for k, v in {**env, **UDP_ONLY}.items()]
+        return ['ip', 'netns', 'exec', self.namespace[side], 'env', *settings, *argv]
+
+    def start(
+        self, side: str, argv: Sequence[str], env: Dict[str, str], log_path
+    ) -> subprocess.Popen:
+        """Start `argv` on `side` in its own process group, output into `log_path`."""
+        with open(log_path, 'w', encoding='utf-8') as log:
+            p = subprocess.Popen(
+                self.command(side, argv, env),
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                start_new_session=True,
+            )
+        self.processes.append(p)
+        return p
+
+    # -- faults ------------------------------------------------------------------------------
+    def set_link(self, up: bool, side: str = 'rig') -> None:
+        """The link down (or up again), from `side`'s end: both directions stop."""
+        _ip('-n', self.namespace[side], 'link', 'set', self.link[side], 'up' if up else 'down')
+
+    def drop_randomly(self, percent: float) -> None:
+        """Each packet coming in on either side's link is dropped with probability `percent` %."""
+        for side, ns in self.namespace.items():
+            subprocess.run(
+                ['ip', 'netns', 'exec', ns, 'nft', '-f', '-'],
+                input=(
+                    f'table inet {NFT_TABLE} {{\n'
+                    '  chain input {\n'
+                    '    type filter hook input priority 0; policy accept;\n'
+                    f'    iifname "{self.link[side]}" numgen random mod 10000 < '
+                    f'{round(percent * 100)} counter drop\n'
+                    '  }\n'
+                    '}\n'
+                ),
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+
+    def dropped(self) -> Dict[str, int]:
+        """Packets dropped so far on each side's way in (the nftables counter)."""
+        out = {}
+        for side, ns in self.namespace.items():
+            text = subprocess.run(
+                ['ip', 'netns', 'exec', ns, 'nft', 'list', 'table', 'inet', NFT_TABLE],
+                capture_output=True,
+                text=True,
+            ).stdout
+            words = text.split()
+            out[side] = int(words[words.index('packets') + 1]) if 'packets' in words else 0
+        return out
+
+
+@contextmanager
+def two_hosts(subnet: int = 0) -> Iterator[TwoHosts]:
+    """Two hosts for the block, removed after it even when it fails (HostsUnavailable if they
+    cannot be made)."""
+    hosts = TwoHosts(subnet)
+    hosts.create()
+    try:
+        yield hosts
+    finally:
+        hosts.remove()
+
+
+def wait_all(processes: Sequence[subprocess.Popen], timeout: float) -> List[Optional[int]]:
+    """Each process's exit status, None for one still running after `timeout` s in all."""
+    deadline = time.monotonic() + timeout
+    for p in processes:
+        try:
+            p.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            pass
+    return [p.poll() for p in processes]

@@ -260,3 +260,12 @@ def test_an_arrival_limit_of_zero_watches_nothing():
     watch = ArrivalWatch(0.0)
     arrivals = _feed(watch, [(0, 0), (10 * MS, 5 * 10**9)])
     assert not watch.active and not any(a.late or a.gap for a in arrivals)
+
+
+def test_a_plant_clock_falling_behind_the_wall_clock_does_not_make_samples_late():
+    """A real-time plant 0.1 % slow (its clock loses 1 ms a second): after 100 s the delay grew
+    by 100 ms, twice the limit, yet against the last 2 s no sample is late."""
+    samples = [(k * 10 * MS, k * 10 * MS * 1001 // 1000 + 2 * MS) for k in range(10000)]
+    arrivals = _feed(ArrivalWatch(0.05), samples)
+    assert not any(a.late for a in arrivals)
+    assert max(a.late_ns for a in arrivals) <= 2 * MS

@@ -8,14 +8,19 @@ state that is gone, a burst of them after the link returns. So a real-time contr
 and does not send that command, and a pause in the samples longer than `limit` is reported as a
 gap (the plant, on its side, holds 0 V and counts a stale-command episode).
 
-"Usual" is the smallest delay seen so far (receive time minus the sample's stamp): stamps are
-the plant's clock and receive times this node's, on another machine perhaps, so only their
-difference's changes mean anything; the smallest one is the link at its best. Times are integer
-nanoseconds.
+"Usual" is the smallest delay (receive time minus the sample's stamp) over the last `window`
+samples: stamps are the plant's clock and receive times this node's, on another machine perhaps,
+so only the changes of their difference mean anything, and the smallest is the link at its best.
+Over a recent window, not the whole run: a real-time plant's clock falls behind the wall clock by
+each period it was late (0.1 % is common), which over minutes would make every sample "late".
+Times are integer nanoseconds.
 """
 
+from collections import deque
 from dataclasses import dataclass
-from typing import Optional
+from typing import Deque, Optional, Tuple
+
+WINDOW = 200  # samples (2 s at 100 Hz) over which the usual delay is the smallest one
 
 
 @dataclass(frozen=True)
@@ -44,9 +49,12 @@ class Arrival:
 class ArrivalWatch:
     """The arrivals of one stream of samples. A limit of 0 watches nothing (lock-step)."""
 
-    def __init__(self, limit_s: float) -> None:
+    def __init__(self, limit_s: float, window: int = WINDOW) -> None:
         self.limit_ns = round(limit_s * 1e9)
-        self.best_delay_ns: Optional[int] = None
+        self.window = window
+        self.count = 0
+        # (index, delay) with increasing delays: the front is the window's smallest
+        self.smallest: Deque[Tuple[int, int]] = deque()
         self.previous: Optional[tuple] = None  # (stamp, received) of the previous sample
         self.late_samples = 0
         self.gaps = 0
@@ -61,9 +69,13 @@ class ArrivalWatch:
         if not self.active:
             return Arrival(0, False, None)
         delay = received_ns - stamp_ns
-        if self.best_delay_ns is None or delay < self.best_delay_ns:
-            self.best_delay_ns = delay
-        late_ns = delay - self.best_delay_ns
+        while self.smallest and self.smallest[-1][1] >= delay:
+            self.smallest.pop()
+        self.smallest.append((self.count, delay))
+        if self.smallest[0][0] <= self.count - self.window:
+            self.smallest.popleft()
+        self.count += 1
+        late_ns = delay - self.smallest[0][1]
         gap = None
         if self.previous is not None:
             before_stamp, before_received = self.previous

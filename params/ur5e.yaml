@@ -131,5 +131,5 @@ metrics:
 recorder:
   ros__parameters:
     storage: mcap                  # or sqlite3
-    topics: ['/clock', '/robot_description', '/fjedr/*', '/*_controller/state']
+    topics: ['/clock', '/robot_description', '/diagnostics', '/fjedr/*', '/*_controller/state']
     # output: the bag folder, given per run (fjedr-experiment does; -p output:=PATH by hand)

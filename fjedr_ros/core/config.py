@@ -268,8 +268,21 @@ PLANT_PARAMS = (
     ),
 )
 
+# the controller's joint states and the trajectory generator's /clock: the loop's samples
+LOOP_RELIABILITY = Param(
+    'loop_reliability',
+    'string',
+    "How the node reads the control loop's samples (the controller its joint states, the "
+    'trajectory generator /clock): reliable (lock-step: each is a step) or best_effort (real '
+    'time: a lost sample is not waited for, where reliable delivery holds the later ones back '
+    'until it is sent again; the launcher sets it in real time)',
+    validation=Validation(one_of=('reliable', 'best_effort')),
+    default='reliable',
+)
+
 TRAJECTORY_PARAMS = (
     JOINT_NAMES,
+    LOOP_RELIABILITY,
     Param(
         'publish_period',
         'double',
@@ -678,7 +691,7 @@ def node_spec(node: str) -> NodeSpec:
         raise ParameterError(node, 'is not a node of fjedr_ros nor of a registered controller')
     return NodeSpec(
         plugin.node,
-        (JOINT_NAMES, STEP_DEADLINE, ARRIVAL_LIMIT) + plugin.params,
+        (JOINT_NAMES, STEP_DEADLINE, ARRIVAL_LIMIT, LOOP_RELIABILITY) + plugin.params,
         checks=plugin.checks,
     )
 

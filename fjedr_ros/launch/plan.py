@@ -369,6 +369,8 @@ def plan_run(
         ctrl['step_deadline'] = float(base.nodes[clock]['sample_period'])
         # a state later than the plant waits for a command is not answered (core/arrival.py)
         ctrl['arrival_limit'] = float(base.nodes[clock]['command_timeout'])
+        ctrl['loop_reliability'] = 'best_effort'  # nodes/common.py REALTIME_LOOP_QOS says why
+        overrides[TRAJECTORY_NODE] = {'loop_reliability': 'best_effort'}
     if ctrl:
         overrides[plugin.node] = ctrl
     run_dir = Path(work_dir) / 'logs' / f'{scenario}_{controller}'

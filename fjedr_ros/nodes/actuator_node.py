@@ -69,6 +69,7 @@ class ActuatorNode(Node):
         self.finished = False
         self.warn = common.WarnEvery(self.get_logger())
         self.late_steps = 0           # ticks whose commands came too late (the previous was held)
+        self.stale_episodes = 0       # times valid commands stopped and 0 V was held
         self.no_command_steps = 0     # ticks with no valid command at all (none yet, or stale)
         # real time: state published -> every command in (ns), and the timer's period (ns)
         # in constant memory, however long a run (duration 0 runs for ever)
@@ -76,7 +77,8 @@ class ActuatorNode(Node):
         self.missed_periods = 0
         self._published_at = self._last_tick = None
 
-        qos, offered = common.DATA_QOS, common.DURABLE_QOS
+        offered = common.DURABLE_QOS
+        qos = common.DATA_QOS if p.get('timing') == 'lockstep' else common.REALTIME_LOOP_QOS
         self.pub_joints = self.create_publisher(JointState, common.JOINT_STATES, offered)
         self.pub_motors = self.create_publisher(JointState, common.MOTOR_STATES, offered)
         self.pub_actuator = self.create_publisher(ActuatorState, common.ACTUATOR, offered)
@@ -96,7 +98,8 @@ class ActuatorNode(Node):
         self._start_asked_ns = None
         self._start_check = None
         if not p['autostart']:
-            self.create_subscription(Empty, common.START, lambda _m: self.start_when_matched(), qos)
+            self.create_subscription(Empty, common.START, lambda _m: self.start_when_matched(),
+                                     common.DATA_QOS)
 
     # -- start ----------------------------------------------------------------------------------
     def data_publishers(self):
@@ -251,6 +254,10 @@ class ActuatorNode(Node):
         u, began = self.gate.current(self.get_clock().now().nanoseconds, timeout_applies)
         if began:
             self.get_logger().warn(f'no valid command for {self.gate.timeout:g} s: holding 0 V')
+            if self.held_for_stale():
+                # said at once, not at the next 1 Hz report: an episode may be over by then
+                self.stale_episodes += 1
+                self.publish_diagnostics()
         return np.zeros(self.n) if self.foreign else u
 
     # -- outputs --------------------------------------------------------------------------------
@@ -286,6 +293,7 @@ class ActuatorNode(Node):
                      for topic, names in self.foreign.items()]
         values = {'sample': self.k, 'time': f'{self.k * self.h:.3f}', 'late_samples': self.late_steps,
                   'samples_without_command': self.no_command_steps,
+                  'stale_command_episodes': self.stale_episodes,
                   'timed_out': self.timed_out, 'rejected_non_finite': self.rejections['non_finite'],
                   'rejected_out_of_range': self.rejections['out_of_range'],
                   'rejected_malformed': self.rejections['malformed'],

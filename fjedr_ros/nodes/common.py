@@ -39,6 +39,20 @@ DATA_QOS = QoSProfile(**_DATA)
 # those first samples all the same. Every node's own subscription stays volatile (DATA_QOS): a
 # restarted plant must never act on old commands.
 DURABLE_QOS = QoSProfile(**_DATA, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+# The control loop's readers in real time (the controller's joint states, the plant's commands):
+# a sample that is late is of no use, and reliable delivery holds every later sample back until a
+# lost one is sent again (1.6 s behind a 0.5 s link cut, measured between two hosts): best effort,
+# as sensor data in ROS 2. Lock-step stays reliable (each message is a step); the recorder and
+# the metrics node, outside the loop, stay reliable in both timings.
+REALTIME_LOOP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
+                               history=HistoryPolicy.KEEP_LAST)
+
+
+def loop_qos(reliability):
+    """The loop's readers: DATA_QOS (reliable) or REALTIME_LOOP_QOS (best_effort)."""
+    return DATA_QOS if reliability == 'reliable' else REALTIME_LOOP_QOS
+
+
 # /robot_description as robot_state_publisher offers it: the latest one, to whoever comes later
 DESCRIPTION_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -88,7 +88,8 @@ class ControllerNode(Node):
             for j in self.names
         ]
         self.pub_state = self.create_publisher(ControllerState, '~/state', common.DURABLE_QOS)
-        self.create_subscription(JointState, common.JOINT_STATES, self.on_state, qos)
+        state_qos = common.loop_qos(p['loop_reliability'])
+        self.create_subscription(JointState, common.JOINT_STATES, self.on_state, state_qos)
         self.create_subscription(Reference, common.REFERENCE, self.on_reference, qos)
         self.publishers_watch = common.PublisherWatch(
             self, {common.CLOCK: 'the plant', common.JOINT_STATES: 'the plant'}

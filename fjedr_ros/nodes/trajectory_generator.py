@@ -37,7 +37,8 @@ class TrajectoryGenerator(Node):
         self.sent = deque(maxlen=8)  # the stamps (ns) published lately
         self.last_clock = None
         if self.get_parameter('use_sim_time').value:
-            self.create_subscription(Clock, common.CLOCK, self.on_clock, common.DATA_QOS)
+            self.create_subscription(Clock, common.CLOCK, self.on_clock,
+                                     common.loop_qos(p['loop_reliability']))
             self.publishers_watch = common.PublisherWatch(self, {common.CLOCK: 'the plant'})
         else:
             self.create_timer(

@@ -9,7 +9,7 @@ ifndef RESULTS
 RESULTS := results/$(shell date +%Y%m%d-%H%M%S)
 endif
 
-.PHONY: experiment study test docs clean venv
+.PHONY: experiment study test docs clean venv system-packages
 
 venv: $(VENV)/.installed
 
@@ -41,7 +41,11 @@ experiment: $(VENV)/.installed
 study: $(VENV)/.installed
 	PATH=$(abspath $(VENV))/bin:$$PATH examples/robustness_study.sh $(RESULTS)/robustness_study
 
-test: $(VENV)/.installed
+# Debian's iproute2 and nftables for the two-host tests, where root can install them
+system-packages:
+	@tools/system_packages.sh
+
+test: $(VENV)/.installed system-packages
 	$(PY) -m pytest test
 
 docs: $(VENV)/.installed

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from conftest import REPO, SINGLE_LINK
-from two_hosts import HostsUnavailable, TwoHosts, wait_all
+from two_hosts import HostsUnavailable, TwoHosts, nft_unavailable, wait_all
 
 from fjedr_ros.core.config import ExperimentConfig
 from fjedr_ros.report import read_run
@@ -295,3 +295,174 @@ def test_a_side_badly_asked_for_stops_naming_the_option(tmp_path, argv, field):
     assert p.returncode == 2, p.stderr
     assert f"parameter '{field}'" in p.stderr
     assert not (tmp_path / 'x' / 'bags').exists()
+
+
+# -- network faults ------------------------------------------------------------------------------
+H = 0.01
+COMMAND_TIMEOUT = 0.05  # params/single_link.yaml
+
+
+def _bag_messages(bag, topic):
+    """[(stamp ns of the message, message)] of one topic of a bag, in recorded order."""
+    from rosbags.highlevel import AnyReader
+
+    from fjedr_ros.bags import typestore
+
+    with AnyReader([bag], default_typestore=typestore()) as reader:
+        connections = [c for c in reader.connections if c.topic == topic]
+        return [
+            reader.deserialize(raw, c.msgtype)
+            for c, _, raw in reader.messages(connections=connections)
+        ]
+
+
+def _wait_for_line(path, text, timeout):
+    import time
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists() and text in path.read_text(errors='replace'):
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def _start_real_time_pair(hosts, tmp_path, duration):
+    options = [
+        '--controller',
+        'fat',
+        '--scenario',
+        'nominal',
+        '--timing',
+        'realtime',
+        '--duration',
+        str(duration),
+    ]
+    started = {}
+    for side in ('rig', 'control'):
+        argv = _side_command(hosts, side, tmp_path / side, *options)
+        log = tmp_path / f'{side}.txt'
+        started[side] = hosts.start(side, argv, {'PYTHONPATH': str(REPO)}, log)
+    plant_log = tmp_path / 'rig' / 'logs' / 'nominal_fat' / 'plant_simulator.log'
+    assert _wait_for_line(plant_log, 'starting', 120), (tmp_path / 'rig.txt').read_text()[-2000:]
+    return started
+
+
+def _which_sample_answered(commands, answers):
+    """For each command the plant used, the sample the controller computed it for (None: 0 V,
+    nobody's). Each computed value differs, so a value names its sample."""
+    index = {}
+    for stamp, value in answers:
+        index.setdefault(value, stamp)
+    return [index.get(u) if u != 0.0 else None for u in commands]
+
+
+def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp_path):
+    """Real time, the FAT on one host and the plant on the other; 8 s after the plant starts
+    the link goes down for 0.5 s. The rig holds 0 V within command_timeout and a period or two
+    of the last command that came (and says so on /diagnostics at once), the control side reports
+    the gap, nothing from the held-back samples is ever applied, the loop resumes, the run is
+    marked as degraded, and both sides end normally."""
+    import time
+
+    started = _start_real_time_pair(hosts, tmp_path, 14)
+    time.sleep(8.0)
+    hosts.set_link(False)
+    time.sleep(0.5)
+    hosts.set_link(True)
+    codes = wait_all(list(started.values()), 200)
+    texts = {s: (tmp_path / f'{s}.txt').read_text() for s in started}
+    assert codes == [0, 0], {s: t[-3000:] for s, t in texts.items()}
+    bag = tmp_path / 'control' / 'bags' / 'nominal_fat'
+    actuator = _bag_messages(bag, '/fjedr/actuator')
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in actuator]
+    assert stamps == [k * 10**7 for k in range(1401)]  # every sample, none lost by the gap
+    stale = np.array([m.command_stale for m in actuator])
+    applied = np.array([m.applied[0] for m in actuator])
+    command = np.array([m.command[0] for m in actuator])
+    # the episodes of 0 V for a stale command; the longest is the cut's (a loaded machine may
+    # add short ones, each counted and reported the same way)
+    begins = np.flatnonzero(np.diff(stale.astype(int)) == 1) + 1
+    ends = [b + np.argmin(stale[b:]) for b in begins]  # the first sample driving again
+    assert len(begins) >= 1 and all(e > b for b, e in zip(begins, ends)), np.flatnonzero(stale)
+    begin, end = max(zip(begins, ends), key=lambda be: be[1] - be[0])
+    assert np.all(applied[stale] == 0.0)
+    # the last sample applying a fresh command before the cut: from it the command was held,
+    # then 0 V once no command had come for command_timeout (checked at each period, the command
+    # itself up to a period on its way)
+    fresh = [k for k in range(1, begin) if command[k] != command[k - 1]]
+    held_periods = begin - fresh[-1]
+    assert held_periods <= round(COMMAND_TIMEOUT / H) + 2, held_periods
+    # the control side saw the pause; the hold lasted no longer than it (the fresh states that
+    # follow it are answered at once)
+    controller_log = (
+        tmp_path / 'control' / 'logs' / 'nominal_fat' / 'fat_controller.log'
+    ).read_text()
+    gaps = [float(g) for g in re.findall(r'no joint state for ([\d.]+) s', controller_log)]
+    cut = [g for g in gaps if g >= 0.4]
+    assert len(cut) == 1, controller_log[-2000:]
+    assert (end - begin) * H <= cut[0] + 2 * H, (end - begin, cut)
+    # nothing applied was the answer to an old sample: the burst of held-back samples was not
+    # answered (each value the controller computed names its sample)
+    states = _bag_messages(bag, '/fat_controller/state')
+    answers = [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.command[0]) for m in states]
+    answered = _which_sample_answered(command, answers)
+    lag = [k - a // 10**7 for k, a in enumerate(answered) if a is not None]
+    assert max(lag) <= round(COMMAND_TIMEOUT / H), max(lag)
+    assert np.count_nonzero(applied[end:]) > 0.9 * (len(applied) - end)  # driving again
+    # /diagnostics, recorded: the plant's report of the hold, the controller's of the gap
+    diagnostics = [s for m in _bag_messages(bag, '/diagnostics') for s in m.status]
+    plant = [s for s in diagnostics if s.name.startswith('plant_simulator')]
+    assert any('holding 0 V' in s.message for s in plant), [s.message for s in plant]
+    episodes_said = [
+        int(v.value) for s in plant for v in s.values if v.key == 'stale_command_episodes'
+    ]
+    assert max(episodes_said) == len(begins)
+    controller = [s for s in diagnostics if s.name.startswith('fat_controller')]
+    assert any('no joint state for' in s.message for s in controller)
+    # the run is marked: the metrics node's count and Table 1
+    result = _last_json(texts['control'])
+    assert result['runs'][0]['stale_command_episodes'] == len(begins)
+    assert '*' in texts['control'].split('Table 1')[1]
+    assert 'Traceback' not in ''.join(texts.values())
+
+
+@pytest.mark.parametrize('percent', [1, 10])
+def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
+    hosts, tmp_path, percent
+):
+    """Real time across the link with each packet dropped at random (nftables numgen) with
+    probability 1 % or 10 % each way: the reliable topics still deliver (the bag has every sample,
+    the metrics node the last one), and every voltage applied is 0 V or the answer to a sample no
+    older than command_timeout, finite and within the limit."""
+    missing = nft_unavailable()
+    if missing:
+        pytest.skip(f'random packet loss cannot be made here: {missing}')
+    hosts.drop_randomly(percent)
+    started = _start_real_time_pair(hosts, tmp_path, 10)
+    codes = wait_all(list(started.values()), 200)
+    texts = {s: (tmp_path / f'{s}.txt').read_text() for s in started}
+    assert codes == [0, 0], {s: t[-3000:] for s, t in texts.items()}
+    dropped = hosts.dropped()
+    assert dropped['rig'] > 0 and dropped['control'] > 0, dropped
+    bag = tmp_path / 'control' / 'bags' / 'nominal_fat'
+    actuator = _bag_messages(bag, '/fjedr/actuator')
+    stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in actuator]
+    assert stamps == [k * 10**7 for k in range(1001)]
+    truth = _bag_messages(bag, '/fjedr/ground_truth/joint_states')
+    assert len({(m.header.stamp.sec, m.header.stamp.nanosec) for m in truth}) == 1001
+    result = _last_json(texts['control'])
+    assert result['results']['nominal']['fat']['max_abs_e'][0] < 0.5  # the loop held
+    applied = np.array([m.applied[0] for m in actuator])
+    command = np.array([m.command[0] for m in actuator])  # before the limit
+    stale = np.array([m.command_stale for m in actuator])
+    assert np.all(np.isfinite(applied)) and np.all(np.abs(applied) <= 12.0)
+    assert np.all(applied[stale] == 0.0)
+    states = _bag_messages(bag, '/fat_controller/state')
+    answers = [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.command[0]) for m in states]
+    answered = _which_sample_answered(command, answers)
+    assert all(a is not None or v == 0.0 for a, v in zip(answered, applied)), (
+        'a voltage nobody sent'
+    )
+    lag = [k - a // 10**7 for k, a in enumerate(answered) if a is not None]
+    assert min(lag) >= 0 and max(lag) <= round(COMMAND_TIMEOUT / H), (min(lag), max(lag))

@@ -7,6 +7,7 @@ would otherwise carry the data past the link). Faults are the link going down an
 with nftables (`numgen random`), dropped on each side's way in.
 """
 
+import json
 import os
 import shutil
 import signal
@@ -106,6 +107,15 @@ class TwoHosts:
                 _ip('-n', ns, 'addr', 'add', f'{self.address[side]}/24', 'dev', dev)
                 _ip('-n', ns, 'link', 'set', dev, 'up')
                 _ip('-n', ns, 'link', 'set', 'lo', 'up')
+            # static neighbours: after a link cut the kernel re-resolves an address only at its
+            # next ARP retry (up to 1 s), which is the network's delay, not the graph's
+            for side, ns in self.namespace.items():
+                other = self.other(side)
+                mac = json.loads(
+                    _ip('-n', self.namespace[other], '-j', 'link', 'show', self.link[other]).stdout
+                )[0]['address']
+                _ip('-n', ns, 'neigh', 'replace', self.address[other], 'lladdr', mac,
+                    'dev', self.link[side], 'nud', 'permanent')
         except subprocess.CalledProcessError as exc:
             self.remove()
             raise HostsUnavailable(f'{" ".join(exc.cmd)}: {exc.stderr.strip()}') from exc

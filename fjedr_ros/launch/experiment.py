@@ -16,6 +16,9 @@ from .plan import ExperimentOptions, RunPlan, plan_experiment
 from .processes import LaunchError, check_alive, start_process, stop_processes
 from .supervisor import MATCH_TIMEOUT, Progress, Supervisor
 
+# s the recorder waits, at a run's end on two machines, for the other side's nodes to have gone
+DELIVERY_WAIT = 15.0
+
 
 @dataclass
 class ExperimentOutcome:
@@ -140,8 +143,15 @@ def run_experiments(
                 results.setdefault(run.scenario, {})[run.controller] = indexes_from_msg(msg)
                 degraded[(run.scenario, run.controller)] = stale_from_msg(msg)
             finally:
-                # the recorder last, so that it has every message the others sent
+                # the recorder last, so that it has every message the others sent; on two
+                # machines also after the rig's nodes left: they wait, stopping, for their readers'
+                # acknowledgements, and a message lost on the link is sent again only while its
+                # writer lives
                 stop_processes([p for p in run.processes if p.name != RECORDER_NODE])
+                if run.records_here:
+                    supervisor.wait_until_gone(
+                        previous_other_side, run, DELIVERY_WAIT, required=False
+                    )
                 stop_processes([p for p in run.processes if p.name == RECORDER_NODE])
     finally:
         supervisor.close()

@@ -191,9 +191,12 @@ class Supervisor:
                     found.add(bytes(info.endpoint_gid))
         return found
 
-    def wait_until_gone(self, endpoints: Set[bytes], run: RunPlan, timeout: float) -> None:
-        """Until none of `endpoints` (the other machine's nodes of the previous run) is in the
-        graph: a new run's recorder must not get the previous plant's samples."""
+    def wait_until_gone(
+        self, endpoints: Set[bytes], run: RunPlan, timeout: float, required: bool = True
+    ) -> None:
+        """Until none of `endpoints` (the other machine's nodes of a run) is in the graph: a new
+        run's recorder must not get the previous plant's samples. Not `required`: at most
+        `timeout` s, then on without a word."""
         if not endpoints:
             return
         deadline = time.monotonic() + timeout
@@ -201,6 +204,8 @@ class Supervisor:
             self.rclpy.spin_once(self.node, timeout_sec=0.1)
             if not endpoints & self.other_side_endpoints(run):
                 return
+        if not required:
+            return
         raise LaunchError(
             f'{run.label}: the other side\'s nodes of the previous run were still in the graph '
             f'after {timeout:g} s'

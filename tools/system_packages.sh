@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# The Debian packages some tests need, installed where they can be (root with apt-get):
+#   iproute2  `ip netns` and veth: the two-host tests (test/two_hosts.py)
+#   nftables  random packet loss on the link between them (`numgen random`)
+# Elsewhere it says what is missing; those tests then skip, saying why.
+set -u
+missing=()
+command -v ip >/dev/null 2>&1 || missing+=(iproute2)
+command -v nft >/dev/null 2>&1 || missing+=(nftables)
+[ ${#missing[@]} -eq 0 ] && exit 0
+if [ "$(id -u)" -eq 0 ] && command -v apt-get >/dev/null 2>&1; then
+    echo "system_packages: installing ${missing[*]} (Debian)"
+    export DEBIAN_FRONTEND=noninteractive
+    if apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null 2>&1 ||
+       { apt-get update -qq >/dev/null 2>&1 &&
+         apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null 2>&1; }; then
+        exit 0
+    fi
+    echo "system_packages: could not install ${missing[*]}; the tests that need them skip"
+else
+    echo "system_packages: ${missing[*]} not installed (needs root and apt-get);" \
+         "the tests that need them skip"
+fi
+exit 0

@@ -1,7 +1,7 @@
 """rosbag2 bags with rosbags: the type store that knows fjedr_msgs, and reading a run back."""
 
 from pathlib import Path
-from typing import Any, List
+from typing import Any, List, Union
 
 from rosbags.interfaces import (
     Qos,
@@ -48,6 +48,19 @@ def typestore() -> Any:
         store.register(types)
         _TYPESTORE = store
     return _TYPESTORE
+
+
+def topic_messages(bag: Union[str, Path], topic: str) -> List[Any]:
+    """Every message of one topic of a bag, deserialized, in recorded order (none if the bag has
+    no such topic)."""
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([Path(bag)], default_typestore=typestore()) as reader:
+        connections = [c for c in reader.connections if c.topic == topic]
+        return [
+            reader.deserialize(raw, c.msgtype)
+            for c, _, raw in reader.messages(connections=connections)
+        ]
 
 
 def bag_qos(profile: Any) -> Qos:

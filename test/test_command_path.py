@@ -269,3 +269,15 @@ def test_a_plant_clock_falling_behind_the_wall_clock_does_not_make_samples_late(
     arrivals = _feed(ArrivalWatch(0.05), samples)
     assert not any(a.late for a in arrivals)
     assert max(a.late_ns for a in arrivals) <= 2 * MS
+
+
+def test_the_first_sample_offered_while_the_plant_waits_makes_nothing_late():
+    """A real-time plant publishes sample 0 every 0.5 s until it is answered and starts its
+    clock only then (1.2 s later here): the samples after it are on time, no gap is said."""
+    start = 1200 * MS
+    samples = [(0, 2 * MS), (0, 502 * MS), (0, 1002 * MS)]
+    samples += [(k * 10 * MS, start + k * 10 * MS + 2 * MS) for k in range(1, 300)]
+    watch = ArrivalWatch(0.05)
+    arrivals = _feed(watch, samples)
+    assert not any(a.late or a.gap for a in arrivals)
+    assert watch.late_samples == 0 and watch.gaps == 0

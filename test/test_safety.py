@@ -238,6 +238,52 @@ def test_only_the_named_command_source_drives_the_actuator(ros, tmp_path):
     assert len(held) >= 20 and set(held) == {0.0}
 
 
+def test_a_second_controller_in_the_same_domain_never_drives_the_plant(ros, tmp_path):
+    """The FAT drives a real-time plant whose command_sources name it; a second controller (the
+    PD, its own process, as someone starting another experiment in the domain) joins with its
+    plausible voltages: while it is there nothing is applied (0 V), /diagnostics names
+    /pd_controller; none of its commands is ever applied; when it stops, the FAT drives again."""
+    from fjedr_msgs.msg import ControllerState
+
+    applied, sub_applied = _sub(ros, ActuatorState, common.ACTUATOR)
+    diagnostics, sub_diag = _sub(ros, DiagnosticArray, '/diagnostics')
+    pd_said, sub_pd = _sub(ros, ControllerState, '/pd_controller/state')
+    plant = ros_args(SINGLE_LINK, node='plant_simulator', timing='realtime', duration=0.0,
+                     command_timeout=0.05, command_sources='[/fat_controller]')
+    specs = [
+        ('plant_simulator', plant),
+        ('trajectory_generator', ros_args(SINGLE_LINK, sim_time=True)),
+        ('fat_controller', ros_args(SINGLE_LINK, sim_time=True)),
+    ]
+
+    def driving():
+        return len(applied) > 50 and all(m.applied[0] != 0.0 for m in applied[-10:])
+
+    def second_reported():
+        return any(s.level == DiagnosticStatus.ERROR and '/pd_controller' in s.message
+                   for a in diagnostics for s in a.status if s.name.startswith('plant_simulator'))
+
+    with nodes(tmp_path, *specs) as procs:
+        wait_matched(ros, [sub_applied, sub_diag], processes=procs)
+        spin_until(ros, driving, processes=procs)
+        before = len(applied)
+        second = ros_args(SINGLE_LINK, sim_time=True) + ['-p', 'kind:=pd']
+        (tmp_path / 'second').mkdir()
+        with nodes(tmp_path / 'second', ('controller', second)) as pd:
+            spin_until(ros, lambda: second_reported() and len(pd_said) > 100,
+                       processes=procs + pd)
+            during = len(applied)
+        spin_until(ros, lambda: len(applied) > during + 50 and driving(), processes=procs)
+        log = procs[0].log_path.read_text()
+    pd_commands = {m.command[0] for m in pd_said}
+    assert not pd_commands & {m.command[0] for m in applied}
+    assert not pd_commands & {m.applied[0] for m in applied}
+    # judged on the samples: 0 V from the stranger's detection until it left
+    volts = [m.applied[0] for m in applied[before:during]]
+    assert volts[-20:] == [0.0] * 20, volts[-30:]
+    assert '/pd_controller publish on /fjedr/joint1/voltage_command' in log
+
+
 def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):
     applied, sub_applied = _sub(ros, ActuatorState, common.ACTUATOR)
     args = ros_args(

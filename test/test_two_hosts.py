@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from conftest import REPO, SINGLE_LINK
-from two_hosts import HostsUnavailable, TwoHosts, nft_unavailable, wait_all
+from two_hosts import HostsUnavailable, TwoHosts, nft_unavailable, wait_all, wait_for_text
 
+from fjedr_ros.bags import topic_messages
 from fjedr_ros.core.config import ExperimentConfig
 from fjedr_ros.report import read_run
 from fjedr_ros.study import DisturbanceOptions, run_experiment, scenario_overrides
@@ -302,31 +303,6 @@ H = 0.01
 COMMAND_TIMEOUT = 0.05  # params/single_link.yaml
 
 
-def _bag_messages(bag, topic):
-    """[(stamp ns of the message, message)] of one topic of a bag, in recorded order."""
-    from rosbags.highlevel import AnyReader
-
-    from fjedr_ros.bags import typestore
-
-    with AnyReader([bag], default_typestore=typestore()) as reader:
-        connections = [c for c in reader.connections if c.topic == topic]
-        return [
-            reader.deserialize(raw, c.msgtype)
-            for c, _, raw in reader.messages(connections=connections)
-        ]
-
-
-def _wait_for_line(path, text, timeout):
-    import time
-
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if path.exists() and text in path.read_text(errors='replace'):
-            return True
-        time.sleep(0.05)
-    return False
-
-
 def _start_real_time_pair(hosts, tmp_path, duration):
     options = [
         '--controller',
@@ -344,7 +320,7 @@ def _start_real_time_pair(hosts, tmp_path, duration):
         log = tmp_path / f'{side}.txt'
         started[side] = hosts.start(side, argv, {'PYTHONPATH': str(REPO)}, log)
     plant_log = tmp_path / 'rig' / 'logs' / 'nominal_fat' / 'plant_simulator.log'
-    assert _wait_for_line(plant_log, 'starting', 120), (tmp_path / 'rig.txt').read_text()[-2000:]
+    assert wait_for_text(plant_log, 'starting', 120), (tmp_path / 'rig.txt').read_text()[-2000:]
     return started
 
 
@@ -374,7 +350,7 @@ def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp
     texts = {s: (tmp_path / f'{s}.txt').read_text() for s in started}
     assert codes == [0, 0], {s: t[-3000:] for s, t in texts.items()}
     bag = tmp_path / 'control' / 'bags' / 'nominal_fat'
-    actuator = _bag_messages(bag, '/fjedr/actuator')
+    actuator = topic_messages(bag, '/fjedr/actuator')
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in actuator]
     assert stamps == [k * 10**7 for k in range(1401)]  # every sample, none lost by the gap
     stale = np.array([m.command_stale for m in actuator])
@@ -404,14 +380,14 @@ def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp
     assert (end - begin) * H <= cut[0] + 2 * H, (end - begin, cut)
     # nothing applied was the answer to an old sample: the burst of held-back samples was not
     # answered (each value the controller computed names its sample)
-    states = _bag_messages(bag, '/fat_controller/state')
+    states = topic_messages(bag, '/fat_controller/state')
     answers = [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.command[0]) for m in states]
     answered = _which_sample_answered(command, answers)
     lag = [k - a // 10**7 for k, a in enumerate(answered) if a is not None]
     assert max(lag) <= round(COMMAND_TIMEOUT / H), max(lag)
     assert np.count_nonzero(applied[end:]) > 0.9 * (len(applied) - end)  # driving again
     # /diagnostics, recorded: the plant's report of the hold, the controller's of the gap
-    diagnostics = [s for m in _bag_messages(bag, '/diagnostics') for s in m.status]
+    diagnostics = [s for m in topic_messages(bag, '/diagnostics') for s in m.status]
     plant = [s for s in diagnostics if s.name.startswith('plant_simulator')]
     assert any('holding 0 V' in s.message for s in plant), [s.message for s in plant]
     episodes_said = [
@@ -446,10 +422,10 @@ def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
     dropped = hosts.dropped()
     assert dropped['rig'] > 0 and dropped['control'] > 0, dropped
     bag = tmp_path / 'control' / 'bags' / 'nominal_fat'
-    actuator = _bag_messages(bag, '/fjedr/actuator')
+    actuator = topic_messages(bag, '/fjedr/actuator')
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in actuator]
     assert stamps == [k * 10**7 for k in range(1001)]
-    truth = _bag_messages(bag, '/fjedr/ground_truth/joint_states')
+    truth = topic_messages(bag, '/fjedr/ground_truth/joint_states')
     assert len({(m.header.stamp.sec, m.header.stamp.nanosec) for m in truth}) == 1001
     result = _last_json(texts['control'])
     assert result['results']['nominal']['fat']['max_abs_e'][0] < 0.5  # the loop held
@@ -458,11 +434,11 @@ def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
     stale = np.array([m.command_stale for m in actuator])
     assert np.all(np.isfinite(applied)) and np.all(np.abs(applied) <= 12.0)
     assert np.all(applied[stale] == 0.0)
-    states = _bag_messages(bag, '/fat_controller/state')
+    states = topic_messages(bag, '/fat_controller/state')
     answers = [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.command[0]) for m in states]
     answered = _which_sample_answered(command, answers)
-    assert all(a is not None or v == 0.0 for a, v in zip(answered, applied)), (
-        'a voltage nobody sent'
+    assert all(a is not None or u == 0.0 for a, u in zip(answered, command)), (
+        'a command nobody sent'
     )
     lag = [k - a // 10**7 for k, a in enumerate(answered) if a is not None]
     assert min(lag) >= 0 and max(lag) <= round(COMMAND_TIMEOUT / H), (min(lag), max(lag))

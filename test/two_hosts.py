@@ -107,18 +107,21 @@ class TwoHosts:
                 _ip('-n', ns, 'addr', 'add', f'{self.address[side]}/24', 'dev', dev)
                 _ip('-n', ns, 'link', 'set', dev, 'up')
                 _ip('-n', ns, 'link', 'set', 'lo', 'up')
-            # static neighbours: after a link cut the kernel re-resolves an address only at its
-            # next ARP retry (up to 1 s), which is the network's delay, not the graph's
-            for side, ns in self.namespace.items():
-                other = self.other(side)
-                mac = json.loads(
-                    _ip('-n', self.namespace[other], '-j', 'link', 'show', self.link[other]).stdout
-                )[0]['address']
-                _ip('-n', ns, 'neigh', 'replace', self.address[other], 'lladdr', mac,
-                    'dev', self.link[side], 'nud', 'permanent')
+            self._static_neighbours()
         except subprocess.CalledProcessError as exc:
             self.remove()
             raise HostsUnavailable(f'{" ".join(exc.cmd)}: {exc.stderr.strip()}') from exc
+
+    def _static_neighbours(self) -> None:
+        """Each side knows the other's MAC address for good: after a link cut the kernel would
+        re-resolve it only at its next ARP retry (up to 1 s later), which is the network's delay,
+        not the graph's. A link taken down flushes them: set_link restores them."""
+        for side, ns in self.namespace.items():
+            other = self.other(side)
+            shown = _ip('-n', self.namespace[other], '-j', 'link', 'show', self.link[other])
+            mac = json.loads(shown.stdout)[0]['address']
+            _ip('-n', ns, 'neigh', 'replace', self.address[other], 'lladdr', mac,
+                'dev', self.link[side], 'nud', 'permanent')
 
     def remove(self) -> None:
         """Every process started here, then the namespaces (the veth pair goes with them)."""
@@ -170,6 +173,8 @@ class TwoHosts:
     def set_link(self, up: bool, side: str = 'rig') -> None:
         """The link down (or up again), from `side`'s end: both directions stop."""
         _ip('-n', self.namespace[side], 'link', 'set', self.link[side], 'up' if up else 'down')
+        if up:
+            self._static_neighbours()
 
     def drop_randomly(self, percent: float) -> None:
         """Each packet coming in on either side's link is dropped with probability `percent` %."""
@@ -214,6 +219,16 @@ def two_hosts(subnet: int = 0) -> Iterator[TwoHosts]:
         yield hosts
     finally:
         hosts.remove()
+
+
+def wait_for_text(path, text: str, timeout: float) -> bool:
+    """Until the file at `path` holds `text` (a node's log line), at most `timeout` s."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if path.exists() and text in path.read_text(errors='replace'):
+            return True
+        time.sleep(0.05)
+    return False
 
 
 def wait_all(processes: Sequence[subprocess.Popen], timeout: float) -> List[Optional[int]]:

@@ -66,7 +66,9 @@ class ArrivalWatch:
 
     def arrived(self, stamp_ns: int, received_ns: int) -> Arrival:
         """A sample stamped `stamp_ns` came at `received_ns` (this node's clock)."""
-        if not self.active:
+        if not self.active or stamp_ns == 0:
+            # the first sample is not on the real-time clock: a plant publishes it, again if
+            # need be, until it is answered, and only then starts its timer
             return Arrival(0, False, None)
         delay = received_ns - stamp_ns
         while self.smallest and self.smallest[-1][1] >= delay:

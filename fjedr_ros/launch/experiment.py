@@ -13,11 +13,15 @@ from ..messages import indexes_from_msg, stale_from_msg
 from ..study import Indexes, default_params
 from ..tables import Degraded
 from .plan import ExperimentOptions, RunPlan, plan_experiment
-from .processes import LaunchError, check_alive, start_process, stop_processes
+from .processes import GRACE_SIGINT, LaunchError, check_alive, start_process, stop_processes
 from .supervisor import MATCH_TIMEOUT, Progress, Supervisor
 
-# s the recorder waits, at a run's end on two machines, for the other side's nodes to have gone
-DELIVERY_WAIT = 15.0
+# On two machines a message lost on the link is sent again at the writer's next heartbeat (3 s
+# in Fast DDS), so a stopping node waits longer for its readers' acknowledgements (unless
+# FJEDR_DELIVERY_TIMEOUT says otherwise), the launcher gives it that long after SIGINT, and the
+# recorder waits for the other side's nodes to have gone.
+TWO_MACHINE_DELIVERY = 15.0
+DELIVERY_WAIT = TWO_MACHINE_DELIVERY + 10.0
 
 
 @dataclass
@@ -124,10 +128,16 @@ def run_experiments(
     domain = choose_domain(options.domain_id, os.environ, options.side)
     discovery = discovery_environment(options.side, options.peers)
     env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), **discovery}
+    grace = GRACE_SIGINT
+    if options.side != 'all':
+        env.setdefault('FJEDR_DELIVERY_TIMEOUT', f'{TWO_MACHINE_DELIVERY:g}')
+        grace = GRACE_SIGINT + TWO_MACHINE_DELIVERY
     for run in plans:
         if run.bag is not None and run.records_here:
             run.bag.parent.mkdir(parents=True, exist_ok=True)
-    supervisor = Supervisor(domain, discovery, options.side)
+    supervisor = Supervisor(
+        domain, discovery, options.side, realtime=options.effective_timing == 'realtime'
+    )
     results: Dict[str, Dict[str, Indexes]] = {}
     degraded: Degraded = {}
     previous_other_side: Set[bytes] = set()
@@ -147,12 +157,12 @@ def run_experiments(
                 # machines also after the rig's nodes left: they wait, stopping, for their readers'
                 # acknowledgements, and a message lost on the link is sent again only while its
                 # writer lives
-                stop_processes([p for p in run.processes if p.name != RECORDER_NODE])
+                stop_processes([p for p in run.processes if p.name != RECORDER_NODE], grace)
                 if run.records_here:
                     supervisor.wait_until_gone(
                         previous_other_side, run, DELIVERY_WAIT, required=False
                     )
-                stop_processes([p for p in run.processes if p.name == RECORDER_NODE])
+                stop_processes([p for p in run.processes if p.name == RECORDER_NODE], grace)
     finally:
         supervisor.close()
     runs = [

@@ -72,10 +72,10 @@ def check_alive(processes: Iterable[NodeProcess], what: str) -> None:
             )
 
 
-def stop_processes(processes: List[NodeProcess]) -> None:
+def stop_processes(processes: List[NodeProcess], sigint_grace: float = GRACE_SIGINT) -> None:
     """SIGINT, then SIGTERM, then SIGKILL, each after a grace period; every process is reaped."""
     for sig, grace in (
-        (signal.SIGINT, GRACE_SIGINT),
+        (signal.SIGINT, sigint_grace),
         (signal.SIGTERM, GRACE_SIGTERM),
         (signal.SIGKILL, GRACE_SIGKILL),
     ):

@@ -41,7 +41,11 @@ class Supervisor:
     """One rclpy node in the launcher's process, in the graph's domain."""
 
     def __init__(
-        self, domain_id: int, discovery: Mapping[str, str], side: str = 'all'
+        self,
+        domain_id: int,
+        discovery: Mapping[str, str],
+        side: str = 'all',
+        realtime: bool = False,
     ) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -71,6 +75,13 @@ class Supervisor:
         # each side says which run it is at and what that run computes; the other compares
         self.run_pub = self.node.create_publisher(String, LAUNCHER_RUN, common.DESCRIPTION_QOS)
         self.other_run: Optional[Dict[str, Any]] = None
+        # real time: the plant's progress beside the indexes' (follow), its /clock, best effort
+        self.plant_clock_ns = 0
+        if realtime:
+            from rosgraph_msgs.msg import Clock
+
+            loop_qos = common.REALTIME_LOOP_QOS
+            self.node.create_subscription(Clock, common.CLOCK, self._on_clock, loop_qos)
         self.node.create_subscription(
             String, LAUNCHER_RUN, self._on_other_run, common.DESCRIPTION_QOS
         )
@@ -82,6 +93,9 @@ class Supervisor:
 
     def _on_indexes(self, msg: Any) -> None:
         self.latest = msg
+
+    def _on_clock(self, msg: Any) -> None:
+        self.plant_clock_ns = ns_from_time(msg.clock)
 
     def _on_other_run(self, msg: Any) -> None:
         try:
@@ -151,6 +165,7 @@ class Supervisor:
             if other is not None and other.get('run') == index:
                 difference = identity_difference(run.identity, other)
                 if difference is not None:
+                    self._make_sure_the_other_side_heard(announcement)
                     raise LaunchError(
                         f'{run.label}: the {other.get("side")} side runs another experiment: '
                         f'{difference}; start both sides with the same options and parameter '
@@ -175,6 +190,20 @@ class Supervisor:
                 else ''
             )
         )
+
+    def _make_sure_the_other_side_heard(self, announcement: Dict[str, Any]) -> None:
+        """Before refusing: the other side gets this side's run too (so that it refuses for the
+        same reason, not for a graph that stopped connecting), 5 s at most."""
+        from rclpy.duration import Duration
+
+        deadline = time.monotonic() + 5.0
+        self.run_pub.publish(self.string(data=json.dumps(announcement)))
+        while time.monotonic() < deadline:
+            self.rclpy.spin_once(self.node, timeout_sec=0.05)
+            if self.run_pub.get_subscription_count() >= 2:  # this node's reader and the other's
+                left = max(0.0, deadline - time.monotonic())
+                self.run_pub.wait_for_all_acked(Duration(seconds=left))
+                return
 
     def other_side_endpoints(self, run: RunPlan) -> Set[bytes]:
         """The endpoints of the other machine's nodes in this run's graph (empty on one machine),
@@ -223,6 +252,7 @@ class Supervisor:
         started = time.monotonic()
         next_start, next_report, next_check = 0.0, 0.0, 0.0
         last_change, last_seen = 0.0, None
+        self.plant_clock_ns, last_clock, last_tick = 0, 0, 0.0
         lost_since: Optional[float] = None
         while True:
             check_alive(run.processes, run.label)
@@ -245,12 +275,17 @@ class Supervisor:
             self.rclpy.spin_once(self.node, timeout_sec=0.05)
             if self.latest is not last_seen:
                 last_seen, last_change = self.latest, now
+            if self.plant_clock_ns != last_clock:
+                last_clock, last_tick = self.plant_clock_ns, now
             t_ns = ns_from_time(self.latest.header.stamp) if self.latest else 0
+            # over when neither the indexes nor the plant's clock have moved for END_QUIET s: on
+            # two machines the indexes may wait seconds for a lost message to be sent again
+            # while the plant still runs (its clock is read best effort)
             if (
                 run.timing == 'realtime'
                 and self.latest is not None
                 and now > run.duration
-                and now - last_change > END_QUIET
+                and now - max(last_change, last_tick) > END_QUIET
             ):
                 print(
                     f'\nfjedr-experiment: {run.label}: the run ended at t = {t_ns * 1e-9:g} s '
@@ -268,7 +303,7 @@ class Supervisor:
                     f'{run.label}: no sample after {RIG_START_TIMEOUT:g} s: '
                     f'{BRIDGE_NODE} says: {self.bridge_error}'
                 )
-            if now - last_change > STALL_TIMEOUT:
+            if now - max(last_change, last_tick) > STALL_TIMEOUT:
                 raise LaunchError(
                     f'{run.label}: no progress for {STALL_TIMEOUT:g} s at '
                     f't = {t_ns * 1e-9:g} s; see the node logs in {run.run_dir}'

@@ -85,10 +85,13 @@ class ActuatorNode(Node):
         self.pub_applied = [self.create_publisher(Float64, common.applied_voltage_topic(j), offered)
                             for j in self.names]
         self.pub_clock = self.create_publisher(Clock, common.CLOCK, offered)
-        for i, joint in enumerate(self.names):
-            self.create_subscription(Float64, common.voltage_command_topic(joint),
-                                     lambda msg, i=i: self.on_joint_command(i, msg), qos)
-        self.create_subscription(JointState, VOLTAGE_COMMANDS, self.on_joint_state_command, qos)
+        self.command_subs = {
+            common.voltage_command_topic(joint): self.create_subscription(
+                Float64, common.voltage_command_topic(joint),
+                lambda msg, i=i: self.on_joint_command(i, msg), qos)
+            for i, joint in enumerate(self.names)}
+        self.command_subs[VOLTAGE_COMMANDS] = self.create_subscription(
+            JointState, VOLTAGE_COMMANDS, self.on_joint_state_command, qos)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # this node is the clock; each command topic has one controller
         self.publishers_watch = common.PublisherWatch(
@@ -114,7 +117,20 @@ class ActuatorNode(Node):
         sample of a 3 s lock-step run), and a volatile reader gets nothing sent before."""
         counts = [(pub.topic_name, pub.get_subscription_count(),
                    self.count_subscribers(pub.topic_name)) for pub in self.data_publishers()]
-        return [c for c in counts if c[1] < c[2]]
+        # and the command readers: every writer the graph lists matched, and one of the
+        # command_sources among them (the launcher starts the plant when its graph is complete,
+        # but that is the launcher's view of the graph, not this node's)
+        counts += [(topic, sub.get_publisher_count(), self.count_publishers(topic))
+                   for topic, sub in self.command_subs.items()]
+        unmatched = [c for c in counts if c[1] < c[2]]
+        if self.sources.enforced and not any(
+                set(self.sources.allowed) & self._publisher_names(t) for t in self.command_subs):
+            unmatched.append(('command topics', 'none of', ', '.join(self.sources.allowed)))
+        return unmatched
+
+    def _publisher_names(self, topic):
+        return {f'{i.node_namespace.rstrip("/")}/{i.node_name}'
+                for i in self.get_publishers_info_by_topic(topic)}
 
     def start_when_matched(self):
         """/fjedr/start: start once every reader the graph lists is matched by this node's writers
@@ -187,9 +203,7 @@ class ActuatorNode(Node):
     def _strangers(self, topic):
         if not self.sources.enforced:
             return ()
-        publishers = self.get_publishers_info_by_topic(topic)
-        return self.sources.strangers(f'{i.node_namespace.rstrip("/")}/{i.node_name}'
-                                      for i in publishers)
+        return self.sources.strangers(self._publisher_names(topic))
 
     def _from_strangers(self, topic, joints):
         """True if strangers publish on the topic: then this command is not applied (no message

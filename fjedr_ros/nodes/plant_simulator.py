@@ -10,9 +10,11 @@ only when every joint's command for k has come: deterministic, as fast as the gr
 nobody answers within a second is published again (nodes started late, or a message sent before
 its subscription was matched), so the graph starts in any order. Timing `realtime`:
 a wall-clock timer every sample_period; the commands that came since the previous sample are
-applied at it, and after command_timeout without a valid command the voltage goes to zero.
+applied at it, and after command_timeout without a valid command the voltage goes to zero. With a
+controller in the graph the timer starts when the first sample is answered (5 s at most).
 """
 import sys
+import time
 from typing import NamedTuple
 
 import numpy as np
@@ -25,7 +27,9 @@ from ..core.builders import build_plant, build_sensor
 from ..core.threads import one_blas_thread
 from ..topics import ROBOT_DESCRIPTION
 from . import common
-from .actuator_node import ActuatorNode
+from .actuator_node import VOLTAGE_COMMANDS, ActuatorNode
+
+FIRST_ANSWER_WAIT = 5.0  # s real time waits for the controller's answer to the first sample
 
 
 class PendingSample(NamedTuple):
@@ -73,9 +77,44 @@ class PlantSimulator(ActuatorNode):
         return [*super().data_publishers(), self.pub_truth]
 
     def start_sampling(self):
-        if not self.lockstep:
-            self.timer = self.create_timer(self.h, self.on_tick)
         self.publish_sample()
+        if self.lockstep:
+            return
+        if self._controller_in_graph():
+            # Real time runs once the loop is closed: sample 0 waits for its answer (published
+            # again every 0.5 s), FIRST_ANSWER_WAIT s at most. Across two loaded hosts the first
+            # command came 0.8 s after the start, the link at 0 V meanwhile (and once in CI an arm
+            # fell under 10 % loss, most likely so); the simulated time can wait, a rig cannot.
+            self.publish_deferred()
+            self._first_answer_by = time.monotonic() + FIRST_ANSWER_WAIT
+            self._next_offer = time.monotonic() + 0.5
+            self._first_answer_wait = self.create_timer(0.05, self._await_first_answer)
+        else:
+            self._start_clock()
+
+    def _controller_in_graph(self):
+        topics = [common.voltage_command_topic(j) for j in self.names] + [VOLTAGE_COMMANDS]
+        return any(self.count_publishers(t) for t in topics)
+
+    def _start_clock(self):
+        if self.timer is None:
+            self.timer = self.create_timer(self.h, self.on_tick)
+
+    def _await_first_answer(self):
+        now = time.monotonic()
+        if self.timer is None and now >= self._first_answer_by:
+            self.get_logger().warning(
+                f'no answer to the first sample within {FIRST_ANSWER_WAIT:g} s: real time starts '
+                'without it')
+            self._start_clock()
+        if self.timer is not None:
+            self.destroy_timer(self._first_answer_wait)
+            return
+        if now >= self._next_offer:
+            self._next_offer = now + 0.5
+            self.deferred = True
+            self._publish_pending()
+            self.publish_deferred()
 
     def publish_sample(self):
         stamp = self.stamp()
@@ -128,6 +167,7 @@ class PlantSimulator(ActuatorNode):
             self.apply()
             self.step()
         else:
+            self._start_clock()  # the first sample answered: real time begins
             self.publish_deferred()
 
     def on_tick(self):

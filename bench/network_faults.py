@@ -46,6 +46,7 @@ CASES = (
 
 def run_case(folder, subnet, duration, loss, cut):
     """One two-host run; its figures."""
+    folder.mkdir(parents=True, exist_ok=True)
     hosts = TwoHosts(subnet)
     hosts.create()
     try:

@@ -41,7 +41,7 @@ DATA_QOS = QoSProfile(**_DATA)
 DURABLE_QOS = QoSProfile(**_DATA, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 # The control loop's readers in real time (the controller's joint states, the plant's commands):
 # a sample that is late is of no use, and reliable delivery holds every later sample back until a
-# lost one is sent again (about a second more after a 0.5 s link cut: bench/network_faults.py):
+# lost one is sent again (well beyond the end of a 0.5 s link cut: bench/network_faults.py):
 # best effort, as sensor data in ROS 2. Lock-step stays reliable (each message is a step); the
 # recorder and the metrics node, outside the loop, stay reliable in both timings.
 REALTIME_LOOP_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,

@@ -83,8 +83,8 @@ class PlantSimulator(ActuatorNode):
         if self._controller_in_graph():
             # Real time runs once the loop is closed: sample 0 waits for its answer (published
             # again every 0.5 s), FIRST_ANSWER_WAIT s at most. Across two loaded hosts the first
-            # command came 0.8 s after the start, the link at 0 V meanwhile (and once in CI an arm
-            # fell under 10 % loss, most likely so); the simulated time can wait, a rig cannot.
+            # command came most of a second after the start, the plant at 0 V meanwhile; the
+            # simulated time can wait, a rig cannot.
             self.publish_deferred()
             self._first_answer_by = time.monotonic() + FIRST_ANSWER_WAIT
             self._next_offer = time.monotonic() + 0.5

@@ -61,24 +61,10 @@ def run_case(folder, subnet, duration, loss, cut):
             'realtime',
             '--duration',
             str(duration),
-            '--domain-id',
-            '7',
-            '--json',
         ]
         procs = []
         for side in ('rig', 'control'):
-            argv = [
-                sys.executable,
-                '-m',
-                'fjedr_ros.cli.experiment',
-                '--side',
-                side,
-                '--peer',
-                hosts.address[hosts.other(side)],
-                '--out',
-                str(folder / side),
-                *options,
-            ]
+            argv = hosts.experiment_command(side, folder / side, *options)
             procs.append(
                 hosts.start(side, argv, {'PYTHONPATH': str(REPO)}, folder / f'{side}.txt')
             )

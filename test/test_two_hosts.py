@@ -20,8 +20,6 @@ from fjedr_ros.core.config import ExperimentConfig
 from fjedr_ros.report import read_run
 from fjedr_ros.study import DisturbanceOptions, run_experiment, scenario_overrides
 
-DOMAIN = '7'  # the namespaces are their own network: no other run can be in it
-
 
 @pytest.fixture
 def hosts():
@@ -41,22 +39,7 @@ def hosts():
 
 
 def _side_command(hosts, side, out, *options, peer=True):
-    argv = [
-        sys.executable,
-        '-m',
-        'fjedr_ros.cli.experiment',
-        '--side',
-        side,
-        '--domain-id',
-        DOMAIN,
-        '--json',
-        '--out',
-        str(out),
-        *options,
-    ]
-    if peer:
-        argv += ['--peer', hosts.address[hosts.other(side)]]
-    return argv
+    return hosts.experiment_command(side, out, *options, peer=peer)
 
 
 def _run_both(

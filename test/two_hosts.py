@@ -12,6 +12,7 @@ import os
 import shutil
 import signal
 import subprocess
+import sys
 import time
 from contextlib import contextmanager
 from typing import Dict, Iterator, List, Optional, Sequence
@@ -19,6 +20,7 @@ from typing import Dict, Iterator, List, Optional, Sequence
 PREFIX = 'fjedr_h'  # every namespace and link this module makes starts so: a leftover is found
 UDP_ONLY = {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 NFT_TABLE = 'fjedr_loss'
+DOMAIN = '7'  # the namespaces are their own network: no other run can be in it
 
 
 class HostsUnavailable(RuntimeError):
@@ -120,8 +122,19 @@ class TwoHosts:
             other = self.other(side)
             shown = _ip('-n', self.namespace[other], '-j', 'link', 'show', self.link[other])
             mac = json.loads(shown.stdout)[0]['address']
-            _ip('-n', ns, 'neigh', 'replace', self.address[other], 'lladdr', mac,
-                'dev', self.link[side], 'nud', 'permanent')
+            _ip(
+                '-n',
+                ns,
+                'neigh',
+                'replace',
+                self.address[other],
+                'lladdr',
+                mac,
+                'dev',
+                self.link[side],
+                'nud',
+                'permanent',
+            )
 
     def remove(self) -> None:
         """Every process started here, then the namespaces (the veth pair goes with them)."""
@@ -168,6 +181,26 @@ class TwoHosts:
             )
         self.processes.append(p)
         return p
+
+    def experiment_command(self, side: str, out, *options: str, peer: bool = True) -> List[str]:
+        """fjedr-experiment's half for `side` (this checkout's code), in domain DOMAIN, its JSON
+        line printed; `peer`: the other host by --peer, else multicast on the subnet."""
+        argv = [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--side',
+            side,
+            '--domain-id',
+            DOMAIN,
+            '--json',
+            '--out',
+            str(out),
+            *options,
+        ]
+        if peer:
+            argv += ['--peer', self.address[self.other(side)]]
+        return argv
 
     # -- faults ------------------------------------------------------------------------------
     def set_link(self, up: bool, side: str = 'rig') -> None:

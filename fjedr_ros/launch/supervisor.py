@@ -155,14 +155,11 @@ class Supervisor:
                 self.run_pub.publish(self.string(data=json.dumps(announcement)))
                 next_say = time.monotonic() + 1.0
             self.rclpy.spin_once(self.node, timeout_sec=0.1)
-            missing = self._missing(run)
-            unstarted = self.start_pub is not None and self.start_pub.get_subscription_count() < 1
-            if missing or unstarted:
-                continue
-            if self.side == 'all':
-                return
+            # the other side's run first, whatever this side sees of the graph yet: a side that
+            # refuses leaves, and its half of the graph with it
             other = self.other_run
-            if other is not None and other.get('run') == index:
+            same_run = other is not None and other.get('run') == index
+            if other is not None and same_run:
                 difference = identity_difference(run.identity, other)
                 if difference is not None:
                     self._make_sure_the_other_side_heard(announcement)
@@ -171,6 +168,11 @@ class Supervisor:
                         f'{difference}; start both sides with the same options and parameter '
                         'files'
                     )
+            missing = self._missing(run)
+            unstarted = self.start_pub is not None and self.start_pub.get_subscription_count() < 1
+            if missing or unstarted:
+                continue
+            if self.side == 'all' or same_run:
                 return
         if not missing and self.side != 'all':
             other_side = 'control' if self.side == 'rig' else 'rig'

@@ -111,7 +111,8 @@ class ActuatorNode(Node):
                 self.pub_clock]
 
     def unmatched_readers(self):
-        """Topics where the graph lists more readers than this node's writer has matched yet.
+        """Topics where the graph lists more readers than this node's writer has matched yet (or,
+        for its command readers, more writers), as (topic, matched, in the graph).
         Discovery is not symmetric: another machine's reader is in this node's graph some time
         before this writer sends to it (seen across two hosts: a metrics node that never got a
         sample of a 3 s lock-step run), and a volatile reader gets nothing sent before."""

@@ -19,9 +19,8 @@ a state that came more than arrival_limit late (a network gap) is stepped on and
 and the gap is logged and reported (core/arrival.py).
 """
 
-import time
-
 import sys
+import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue

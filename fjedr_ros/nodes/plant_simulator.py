@@ -27,7 +27,7 @@ from ..core.builders import build_plant, build_sensor
 from ..core.threads import one_blas_thread
 from ..topics import ROBOT_DESCRIPTION
 from . import common
-from .actuator_node import VOLTAGE_COMMANDS, ActuatorNode
+from .actuator_node import ActuatorNode
 
 FIRST_ANSWER_WAIT = 5.0  # s real time waits for the controller's answer to the first sample
 
@@ -93,8 +93,7 @@ class PlantSimulator(ActuatorNode):
             self._start_clock()
 
     def _controller_in_graph(self):
-        topics = [common.voltage_command_topic(j) for j in self.names] + [VOLTAGE_COMMANDS]
-        return any(self.count_publishers(t) for t in topics)
+        return any(self.count_publishers(t) for t in self.command_subs)
 
     def _start_clock(self):
         if self.timer is None:

@@ -1,9 +1,9 @@
 """What the package reads from its messages without rclpy: rclpy's messages and rosbags' decoded
 ones have the same fields, so the launcher, the report and the nodes share these."""
 
-from typing import Any, Dict, List, Tuple
+from typing import Any, Dict, List
 
-from .core.metrics import INDEX_NAMES
+from .core.metrics import INDEX_NAMES, RunHealth
 
 
 def ns_from_time(stamp: Any) -> int:
@@ -16,6 +16,14 @@ def indexes_from_msg(msg: Any) -> Dict[str, List[float]]:
     return {k: [float(x) for x in getattr(msg, k)] for k in INDEX_NAMES}
 
 
-def stale_from_msg(msg: Any) -> Tuple[int, float]:
-    """An fjedr_msgs/Indexes' stale-command episodes over its run so far: (count, seconds)."""
-    return int(msg.stale_command_episodes), float(msg.stale_command_seconds)
+def health_from_msg(msg: Any) -> RunHealth:
+    """An fjedr_msgs/Indexes' account of what, beside the controller, acted on its run so far."""
+    return RunHealth(
+        samples=int(msg.samples),
+        stale_episodes=int(msg.stale_command_episodes),
+        stale_seconds=float(msg.stale_command_seconds),
+        stranger_episodes=int(msg.stranger_episodes),
+        stranger_seconds=float(msg.stranger_seconds),
+        commands_beyond_limit=int(msg.commands_beyond_limit),
+        late_samples=int(msg.late_samples),
+    )

@@ -16,7 +16,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 
 from .bags import typestore
 from .messages import indexes_from_msg, ns_from_time
-from .core.metrics import IndexAccumulator, StaleCommandEpisodes
+from .core.metrics import IndexAccumulator, RunHealth, RunHealthAccumulator
 from .topics import ACTUATOR, GROUND_TRUTH, INDEXES, JOINT_STATES, REFERENCE
 from .tables import write_table1
 
@@ -46,7 +46,7 @@ class RecordedRun:
     window: tuple
     disturbance_time: Optional[float]  # None: no disturbance in the run
     metrics: dict  # the metrics node's last Indexes message, as indexes
-    stale: Tuple[int, float]  # stale-command episodes over the run, from the actuator's samples
+    health: RunHealth  # what beside the controller acted on the run, from the actuator's samples
 
     def indexes(self) -> Indexes:
         """As the metrics node computes them: each sample stands for the time since the previous one
@@ -141,20 +141,28 @@ def read_run(bag: Union[str, Path]) -> 'RecordedRun':
         disturbance_time=float(t[np.argmax(disturbed)]) if disturbed.any() else None,
         metrics=metrics,
         # every sample the actuator published: a stale episode has no controller state to pair
-        stale=_stale_episodes(
-            np.array(sorted(act)) * 1e-9,
-            np.array([bool(act[s].command_stale) for s in sorted(act)]),
-        ),
+        health=run_health([act[s] for s in sorted(act)]),
     )
 
 
-def _stale_episodes(t: np.ndarray, held: np.ndarray) -> Tuple[int, float]:
-    """The episodes in which the plant held 0 V for a stale command, counted as the metrics node
-    counts them (each sample standing for the time since the previous one)."""
-    episodes = StaleCommandEpisodes()
-    for interval, h in zip(np.diff(t, prepend=t[0]), held):
-        episodes.update(bool(h), float(interval))
-    return episodes.episodes, episodes.seconds
+def run_health(actuator_states: Sequence[Any]) -> RunHealth:
+    """What beside the controller acted on a run, from its actuator's reports in stamp order,
+    counted as the metrics node counts it (each sample standing for the time since the previous
+    one). A bag recorded before a field existed counts none of it."""
+    health = RunHealthAccumulator()
+    previous = None
+    for msg in actuator_states:
+        stamp = ns_from_time(msg.header.stamp)
+        interval = 0.0 if previous is None else (stamp - previous) * 1e-9
+        previous = stamp
+        health.update(
+            interval,
+            bool(msg.command_stale),
+            bool(getattr(msg, 'held_for_strangers', False)),
+            int(getattr(msg, 'commands_beyond_limit', 0)),
+            int(getattr(msg, 'late_samples', 0)),
+        )
+    return health.health()
 
 
 def report(
@@ -187,7 +195,7 @@ def report(
         results.setdefault(r.scenario, {})[r.controller] = r.indexes()
         signals.setdefault(r.scenario, {})[r.controller] = r.signals()
     out = Path(out_dir)
-    degraded = {(r.scenario, r.controller): r.stale for r in runs}
+    degraded = {(r.scenario, r.controller): r.health for r in runs}
     write_table1(out, results, runs[0].names, reference, degraded)
     from .figures import paper_figures
 

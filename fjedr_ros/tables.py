@@ -9,6 +9,8 @@ column: 100 (reference - controller) / reference, the paper's "improvement conce
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple, Union
 
+from .core.metrics import RunHealth
+
 Results = Dict[str, Dict[str, Dict[str, List[float]]]]  # {scenario: {controller: indexes}}
 
 # Table 1 (15 <= t <= 30 s, with the 60 V step disturbance at t = 15 s)
@@ -86,20 +88,39 @@ def table1_rows(results: Results, joint: int = 0, reference: str = 'dafc') -> Li
     return rows
 
 
-# {(scenario, controller): (episodes, seconds)} of the runs during which the plant held 0 V for a
-# stale command (core/metrics.StaleCommandEpisodes)
-Degraded = Dict[Tuple[str, str], Tuple[int, float]]
+# {(scenario, controller): what, beside the controller, acted on the run} (core/metrics.RunHealth)
+Degraded = Dict[Tuple[str, str], RunHealth]
+
+
+def degraded_lines(degraded: Optional[Degraded]) -> List[str]:
+    """One line per reason per degraded run, for a command to print (and exit 3 on)."""
+    return [
+        f'{controller_label(kind)}, {scenario}: {reason}'
+        for (scenario, kind), health in sorted((degraded or {}).items())
+        for reason in health.reasons()
+    ]
+
+
+DEGRADED_EXIT = 3  # the exit status of a command whose runs were not all the controllers' alone
+
+
+def degraded_status(command: str, degraded: Optional[Degraded], allow: bool = False) -> int:
+    """Say each reason a run was degraded on standard error, one line each; the exit status:
+    DEGRADED_EXIT if any (0 with `allow`: --allow-degraded), else 0."""
+    import sys
+
+    lines = degraded_lines(degraded)
+    for line in lines:
+        print(f'{command}: degraded: {line}', file=sys.stderr)
+    return DEGRADED_EXIT if lines and not allow else 0
 
 
 def degraded_note(degraded: Optional[Degraded]) -> str:
     """What Table 1 says under it of the runs that were not the controllers' alone ('' if none)."""
-    marked = {key: value for key, value in (degraded or {}).items() if value[0]}
-    if not marked:
+    lines = degraded_lines(degraded)
+    if not lines:
         return ''
-    return 'Not the controller alone (the plant held 0 V for a stale command): ' + '; '.join(
-        f'{controller_label(kind)}, {scenario}: {episodes} episode(s), {seconds:.3g} s in all'
-        for (scenario, kind), (episodes, seconds) in sorted(marked.items())
-    ) + '. These indexes are marked *.'
+    return 'Not the controller alone: ' + '; '.join(lines) + '. These indexes are marked *.'
 
 
 def format_table1_markdown(
@@ -110,9 +131,9 @@ def format_table1_markdown(
 ) -> str:
     """Table 1: a column per controller, an improvement column per controller against
     `reference`, the paper's values; for an arm, one table per joint under its joint's name.
-    `degraded`: runs during which the plant held 0 V for a stale command: their cells are
-    marked * and a note under the table says how many episodes and how long."""
-    marked = {key for key, value in (degraded or {}).items() if value[0]}
+    `degraded`: what acted on each run beside its controller (RunHealth): a degraded run's cells
+    are marked * and a note under the table gives the reasons."""
+    marked = {key for key, value in (degraded or {}).items() if value.degraded}
 
     def cell(x, fmt, suffix=''):
         return '—' if x is None else format(x, fmt) + suffix

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from fjedr_ros.core.arrival import ArrivalWatch
-from fjedr_ros.core.command_gate import CommandGate, Rejection, check_command
+from fjedr_ros.core.command_gate import BeyondLimit, CommandGate, Rejection, check_command
 from fjedr_ros.core.pairing import StampPairer
 from fjedr_ros.core.stamps import AHEAD_TOLERANCE_NS, StampGate, Verdict
 from fjedr_ros.core.streaming import StreamingHistogram
@@ -23,12 +23,12 @@ MS = 1_000_000
         ('volts', Rejection.NON_FINITE),
         (None, Rejection.NON_FINITE),
         (100.0, None),
-        (100.5, Rejection.OUT_OF_RANGE),
-        (-1e308, Rejection.OUT_OF_RANGE),
+        (100.5, None),  # beyond a limit: applied, saturated (the gate counts it)
+        (-1e308, None),
     ],
 )
 def test_a_command_is_rejected_for_its_own_reason(value, reason):
-    rejected = check_command(value, 100.0)
+    rejected = check_command(value)
     assert (rejected.reason if rejected else None) == reason
 
 
@@ -50,10 +50,32 @@ def test_an_arm_command_must_name_each_joint_once():
 def test_rejections_are_counted_by_reason_and_never_change_the_commands():
     gate = CommandGate(['a'], 12.0, 0.05)
     gate.accept(gate.check_joint_command(0, 5.0), 0)
-    for value in (float('nan'), 13.0, 14.0):
+    for value in (float('nan'), 'volts', None):
         gate.reject(gate.check_joint_command(0, value))
-    assert dict(gate.rejections) == {'non_finite': 1, 'out_of_range': 2}
+    assert dict(gate.rejections) == {'non_finite': 3}
     np.testing.assert_array_equal(gate.current(10 * MS)[0], [5.0])
+
+
+def test_a_finite_command_beyond_the_limit_is_applied_and_counted():
+    """Saturated by the amplifier as any command (eq. 3), not refused: refusing one held 0 V while
+    the error grew (docs/hiccups.md). Counted, with its size, so that the run is marked."""
+    gate = CommandGate(['a', 'b'], 1000.0, 0.05)
+    for values, now in (({0: 5.0, 1: -2.0}, 0), ({0: 1500.0, 1: 999.0}, 10 * MS), ({1: -8046.0}, 20 * MS)):
+        checked = gate.check_arm_command(['a', 'b'], [values.get(0, 1500.0), values.get(1, -8046.0)])
+        assert isinstance(checked, dict)
+        gate.accept(checked, now)
+    np.testing.assert_array_equal(gate.current(25 * MS)[0], [1500.0, -8046.0])
+    assert gate.beyond_limit_count == 3 and gate.largest_beyond_limit == 8046.0
+    assert not gate.rejections
+
+
+def test_with_cut_a_command_beyond_the_limit_gives_that_joint_0_V():
+    gate = CommandGate(['a', 'b'], 1000.0, 0.05, BeyondLimit.CUT)
+    gate.accept({0: 1500.0, 1: 7.0}, 0)
+    np.testing.assert_array_equal(gate.current(MS)[0], [0.0, 7.0])
+    gate.accept({0: -999.0}, 2 * MS)
+    np.testing.assert_array_equal(gate.current(3 * MS)[0], [-999.0, 7.0])
+    assert gate.beyond_limit_count == 1
 
 
 def test_a_stale_command_times_out_to_zero_volts_once_and_resumes():

@@ -146,3 +146,57 @@ def test_controllers_are_decentralized():
             assert ua[0] == ub[0]
             if k:   # (the DAFC's first command is 0 V for any input: its weights start at 0)
                 assert ua[1] != ub[1]
+
+
+def _pid(n=2):
+    from fjedr_ros.core.controllers.baselines import PIDController
+
+    return PIDController(n, kp=[100.0] * n, ki=[50.0] * n, kd=[10.0] * n, u_limit=[12.0] * n,
+                         tracking_time=[0.1] * n)
+
+
+def _integrator_states(controller):
+    """Every state a step carries over an interval: weights, the DAFC's error integral, the PID's."""
+    return [np.array(getattr(controller, name), copy=True)
+            for name in ('weights', 'error_integral', 'integral') if hasattr(controller, name)]
+
+
+@pytest.mark.parametrize('make', [_fat, _dafc, _pid], ids=['fat', 'dafc', 'pid'])
+def test_after_hold_the_next_step_carries_no_state_over_the_held_interval(make):
+    """hold(): the command was not applied, so the next step does not adapt over that interval;
+    the one after adapts again, from the rate of the step before it (nothing is lost)."""
+    held, free = make(), make()
+    samples = [_sample(2) for _ in range(4)]
+    for c in (held, free):
+        c.step(0.0, 0.0, *samples[0])
+    held.hold()
+    held.step(0.01, 0.01, *samples[1])
+    free.step(0.01, 0.01, *samples[1])
+    before = _integrator_states(free)
+    assert any(np.any(a != b) for a, b in zip(_integrator_states(make()), before))  # free moved
+    for a, b in zip(_integrator_states(held), _integrator_states(make())):
+        np.testing.assert_array_equal(a, b)  # held: still the initial states
+    # from here both integrate alike: the held one is behind by the held interval only
+    a0 = _integrator_states(held)
+    held.step(0.02, 0.01, *samples[2])
+    assert any(np.any(a != b) for a, b in zip(_integrator_states(held), a0))
+
+
+def test_hold_watch_says_an_interval_was_held_for_each_of_its_reasons():
+    from fjedr_ros.core.holds import HoldWatch
+
+    ms = 1_000_000
+    watch = HoldWatch(0.05)
+    assert not watch.interval_held(10 * ms)
+    assert watch.interval_held(51 * ms)  # longer than the plant's command timeout
+    watch.command_sent(False)
+    assert watch.interval_held(10 * ms)  # its command was not sent
+    watch.command_sent(True)
+    watch.actuator_report(100 * ms, True)
+    assert watch.interval_held(10 * ms)  # the actuator says it holds 0 V
+    watch.actuator_report(90 * ms, False)  # an older report, out of order: ignored
+    assert watch.interval_held(10 * ms)
+    watch.actuator_report(110 * ms, False)
+    assert not watch.interval_held(10 * ms)
+    assert watch.held_intervals == 4
+    assert not HoldWatch(0.0).interval_held(10**12)  # no timeout: judged by the rest alone

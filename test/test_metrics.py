@@ -1,6 +1,8 @@
 import numpy as np
 import pytest
 
+from fjedr_ros.core.metrics import RunHealth
+
 from fjedr_ros.core.metrics import IndexAccumulator, compute_indexes
 
 
@@ -112,16 +114,45 @@ def test_stale_command_episodes_are_counted_once_each_with_their_time():
 
 
 def test_table1_marks_a_degraded_run_and_says_how_long():
+    from fjedr_ros.core.metrics import INDEX_NAMES, RunHealth
     from fjedr_ros.tables import format_table1_markdown
-
-    from fjedr_ros.core.metrics import INDEX_NAMES
 
     indexes = {k: [0.1] for k in INDEX_NAMES}
     results = {'nominal': {'dafc': indexes, 'fat': indexes}}
-    clean = format_table1_markdown(results, ['joint1'], 'dafc', {('nominal', 'fat'): (0, 0.0)})
+    clean = format_table1_markdown(results, ['joint1'], 'dafc', {('nominal', 'fat'): RunHealth(3001)})
     assert '*' not in clean and 'stale' not in clean
-    marked = format_table1_markdown(results, ['joint1'], 'dafc', {('nominal', 'fat'): (2, 0.104)})
+    held = RunHealth(3001, stale_episodes=2, stale_seconds=0.104)
+    marked = format_table1_markdown(results, ['joint1'], 'dafc', {('nominal', 'fat'): held})
     row = next(line for line in marked.splitlines() if 'max' in line)
     # FAT's value, the second column, not DAFC's
     assert row.count(' *') == 1 and row.index('0.1000 *') > row.index('0.1000 |')
-    assert 'FAT (proposed), nominal: 2 episode(s), 0.104 s in all' in marked
+    assert 'FAT (proposed), nominal: the plant held 0 V for a stale command: 2 episode(s), 0.104 s in all' in marked
+
+
+@pytest.mark.parametrize(
+    'health, reason',
+    [
+        (RunHealth(3001), None),
+        (RunHealth(3001, stale_episodes=1, stale_seconds=0.3), 'stale command: 1 episode(s), 0.3 s'),
+        (RunHealth(3001, stranger_episodes=2, stranger_seconds=7.1), 'not among command_sources published commands: 2 episode(s), 7.1 s'),
+        (RunHealth(3001, commands_beyond_limit=1021), '1021 command(s) beyond the command limit'),
+        (RunHealth(3001, late_samples=60), None),  # 2.0 %: at the threshold, not over it
+        (RunHealth(3001, late_samples=61), '61 of 3001 samples had their commands late'),
+    ],
+)
+def test_a_run_is_degraded_for_each_of_its_reasons_and_only_those(health, reason):
+    reasons = health.reasons()
+    assert health.degraded == (reason is not None)
+    assert (reasons == []) if reason is None else (len(reasons) == 1 and reason in reasons[0])
+
+
+def test_run_health_counts_each_hold_by_its_cause_and_takes_the_actuators_totals():
+    from fjedr_ros.core.metrics import RunHealthAccumulator
+
+    acc = RunHealthAccumulator()
+    began = [acc.update(0.01, stale, strangers, beyond, late)
+             for stale, strangers, beyond, late in [
+                 (False, False, 0, 0), (True, False, 0, 0), (True, False, 0, 1),
+                 (False, True, 2, 1), (False, True, 5, 1), (False, False, 5, 3)]]
+    assert began == [False, True, False, True, False, False]
+    assert acc.health() == RunHealth(6, 1, pytest.approx(0.02), 1, pytest.approx(0.02), 5, 3)

@@ -215,3 +215,25 @@ def test_the_full_steps_phi_functions_by_doubling_equal_the_direct_ones():
     np.testing.assert_allclose(step.f1, H * (phi1 - 3 * phi2 + 4 * phi3), rtol=0, atol=1e-13 * H)
     np.testing.assert_allclose(step.f2, H * 2 * (phi2 - 2 * phi3), rtol=0, atol=1e-13 * H)
     np.testing.assert_allclose(step.f3, H * (4 * phi3 - phi2), rtol=0, atol=1e-13 * H)
+
+
+@pytest.mark.parametrize('entry', ['command', 'armature'])
+def test_a_hold_at_zero_volts_cuts_the_command_path_with_its_disturbance(entry):
+    """advance_at_zero_volts: the amplifier at 0 V over the period. A disturbance that enters at
+    the command is cut with it (a safety hold must not drive the motor at -12 V under the
+    paper's step); one at the armature still acts, as advance(u = phi_command = 0) has it."""
+    from fjedr_ros.core.config import ExperimentConfig
+
+    config = ExperimentConfig.from_files([SINGLE_LINK])
+    disturbed = plant_from(config, **{'disturbance.kind': 'step', 'disturbance.entry': entry,
+                                      'disturbance.time': [0.005]})
+    calm = plant_from(config)
+    x0, _ = calm.rest_state([1.0])
+    held = disturbed.advance_at_zero_volts(0.0, x0, 0.01)
+    # split where the disturbed plant splits the period (its step's start), as it integrates
+    at_zero = calm.advance(0.005, calm.advance(0.0, x0, [0.0], 0.005), [0.0], 0.005)
+    if entry == 'command':
+        np.testing.assert_allclose(held, at_zero, rtol=0, atol=1e-15)
+    else:
+        np.testing.assert_allclose(held, disturbed.advance(0.0, x0, [0.0], 0.01), rtol=0, atol=1e-15)
+        assert np.max(np.abs(held - at_zero)) > 1e-6

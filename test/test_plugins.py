@@ -407,18 +407,26 @@ def test_a_run_whose_plant_held_zero_volts_for_stale_commands_says_so(with_plugi
         'realtime', '--duration', '5', '--json', '--out', str(tmp_path / 'run'),
         '--params', str(SINGLE_LINK), '--params', str(params), timeout=600,
     )
-    assert p.returncode == 0, p.stderr + p.stdout
+    assert p.returncode == 3, p.stderr + p.stdout  # a degraded run says so in its exit status
     run = json.loads(p.stdout.strip().splitlines()[-1])['runs'][0]
     episodes, seconds = run['stale_command_episodes'], run['stale_command_seconds']
     # at least the fault's: from 3 s + command_timeout (0.05 s) to 5 s, within a few samples (the
     # plant's clock in real time judges staleness; a loaded machine may add short episodes)
     assert episodes >= 1 and 1.95 - 0.05 <= seconds <= 2.0 + 0.2, run
-    assert f'Faulty (test), nominal: {episodes} episode(s), {seconds:.3g} s in all' in p.stdout
+    said = (f'Faulty (test), nominal: the plant held 0 V for a stale command: {episodes} '
+            f'episode(s), {seconds:.3g} s in all')
+    assert said in p.stdout  # under Table 1
+    assert f'fjedr-experiment: degraded: {said}' in p.stderr.splitlines()  # a line per reason
     r = _command(
         'fjedr-report', str(tmp_path / 'run' / 'bags' / 'nominal_faulty'), '--out',
         str(tmp_path / 'report'), '--json',
     )
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == 3, r.stderr
+    allowed = _command(
+        'fjedr-report', str(tmp_path / 'run' / 'bags' / 'nominal_faulty'), '--out',
+        str(tmp_path / 'report'), '--allow-degraded',
+    )
+    assert allowed.returncode == 0 and 'degraded: Faulty (test)' in allowed.stderr
     from_bag = json.loads(r.stdout.strip().splitlines()[-1])['runs'][0]
     assert from_bag['stale_command_episodes'] == episodes
     assert from_bag['stale_command_seconds'] == pytest.approx(seconds, abs=0.021)  # 2 samples

@@ -43,6 +43,8 @@ def _sub(ros, msg_type, topic):
 
 
 def test_bad_commands_are_never_applied_and_are_counted(ros, tmp_path):
+    """Non-finite and malformed commands are refused; a finite one beyond command_limit is
+    applied saturated, as the amplifier would (eq. 3), and counted."""
     actuator, sub_act = _sub(ros, ActuatorState, common.ACTUATOR)
     applied, sub_applied = _sub(ros, Float64, common.applied_voltage_topic('joint1'))
     diagnostics, sub_diag = _sub(ros, DiagnosticArray, '/diagnostics')
@@ -56,7 +58,7 @@ def test_bad_commands_are_never_applied_and_are_counted(ros, tmp_path):
         wait_counts(ros, {JOINT_TOPIC: (1, 1), VOLTAGE_COMMANDS: (1, 1)}, processes=procs)
         wait_matched(ros, [sub_act, sub_applied, sub_states, single, multi], processes=procs)
         spin_until(ros, lambda: states, processes=procs)
-        for bad in (math.nan, math.inf, -math.inf, 1e9):
+        for bad in (math.nan, math.inf, -math.inf):
             single.publish(Float64(data=bad))
         for names, effort in (
             (['joint1', 'joint2'], [1.0, 1.0]),
@@ -74,20 +76,23 @@ def test_bad_commands_are_never_applied_and_are_counted(ros, tmp_path):
         spin_until(ros, lambda: actuator, processes=procs)
         single.publish(Float64(data=-20.0))  # valid: sample 1, saturated
         spin_until(ros, lambda: len(actuator) >= 2, processes=procs)
+        single.publish(Float64(data=1e9))  # finite, beyond command_limit: saturated, counted
+        spin_until(ros, lambda: len(actuator) >= 3, processes=procs)
         seen = len(diagnostics)
         spin_until(ros, lambda: len(diagnostics) > seen, timeout=5, processes=procs)  # 1 Hz
         log = procs[0].log_path.read_text()
-    assert [list(m.applied) for m in actuator[:2]] == [[5.0], [-U_MAX]]
+    assert [list(m.applied) for m in actuator[:3]] == [[5.0], [-U_MAX], [U_MAX]]
+    assert [m.commands_beyond_limit for m in actuator[:3]] == [0, 0, 1]
     assert all(abs(m.data) <= U_MAX for m in applied)
     values = {kv.key: kv.value for kv in diagnostics[-1].status[0].values}
     assert values['rejected_non_finite'] == '4'  # nan, inf, -inf on Float64; nan effort
-    assert values['rejected_out_of_range'] == '1'  # 1e9 V
+    assert values['commands_beyond_limit'] == '1'  # 1e9 V: applied as 12 V, and said
     assert values['rejected_malformed'] == '3'  # two joints, unknown name, effort length
     assert diagnostics[-1].status[0].level in (1, b'\x01')  # WARN
     assert f'rejected a command on {JOINT_TOPIC}: data is not finite' in log
-    # rate-limited per reason, not per field: the out-of-range one right after the NaNs is told too
     assert (
-        f'rejected a command on {JOINT_TOPIC}: data is 1e+09 V, beyond the command limit of 1000 V'
+        'a command of 1e+09 V is beyond the command limit of 1000 V: saturated at u_max as any '
+        'command; the run is marked (1 so far)'
     ) in log
     assert (
         f"rejected a command on {VOLTAGE_COMMANDS}: name names unknown joint(s) ['joint2']" in log

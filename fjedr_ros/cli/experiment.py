@@ -43,7 +43,7 @@ from ..study import (
     SCENARIOS,
     DisturbanceOptions,
 )
-from ..tables import format_table1_markdown
+from ..tables import DEGRADED_EXIT, degraded_status, format_table1_markdown
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -129,6 +129,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         '--json', action='store_true', help='also print every index and run as one JSON line'
     )
+    p.add_argument(
+        '--allow-degraded',
+        action='store_true',
+        help=f'exit 0 even when a run was degraded (default: exit {DEGRADED_EXIT}, a line per '
+        'reason)',
+    )
     return p
 
 
@@ -188,7 +194,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                 }
             )
         )
-    return 0
+    return degraded_status('fjedr-experiment', outcome.degraded, args.allow_degraded)
 
 
 if __name__ == '__main__':

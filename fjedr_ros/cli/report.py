@@ -25,7 +25,7 @@ from ..core.sweep_store import ResultFolder
 from ..report import ReportError, report
 from ..study import add_controller_arguments, reference_kind
 from ..sweep_report import DEFAULT_THRESHOLD, distributions, robustness_map
-from ..tables import format_table1_markdown
+from ..tables import DEGRADED_EXIT, degraded_status, format_table1_markdown
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -50,6 +50,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument(
         '--json', action='store_true', help='also print every run and its indexes as one JSON line'
     )
+    parser.add_argument(
+        '--allow-degraded',
+        action='store_true',
+        help=f'exit 0 even when a run was degraded (default: exit {DEGRADED_EXIT})',
+    )
     add_controller_arguments(parser, None, reference=True)
     args = parser.parse_args(argv)
     if args.sweep:
@@ -65,7 +70,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     except (ReportError, ParameterError, FileNotFoundError) as exc:
         print(f'fjedr-report: error: {exc}', file=sys.stderr)
         return 2
-    degraded = {(r.scenario, r.controller): r.stale for r in runs}
+    degraded = {(r.scenario, r.controller): r.health for r in runs}
     table = format_table1_markdown(results, runs[0].names, reference, degraded)
     if table.count('\n') > 1:
         print(table)
@@ -82,15 +87,16 @@ def main(argv: Optional[List[str]] = None) -> int:
                             'scenario': r.scenario,
                             'indexes': results[r.scenario][r.controller],
                             'metrics_node': r.metrics,
-                            'stale_command_episodes': r.stale[0],
-                            'stale_command_seconds': r.stale[1],
+                            'stale_command_episodes': r.health.stale_episodes,
+                            'stale_command_seconds': r.health.stale_seconds,
+                            'degraded': r.health.reasons(),
                         }
                         for r in runs
                     ],
                 }
             )
         )
-    return 0
+    return degraded_status('fjedr-report', degraded, args.allow_degraded)
 
 
 def sweep_pictures(args: argparse.Namespace) -> int:

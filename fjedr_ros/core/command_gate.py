@@ -2,9 +2,13 @@
 be applied, and when the last valid ones are too old to apply (then: zero volts).
 
 As ros2_control's limiters are: pure, unit tested, and only called by the nodes (plant_simulator,
-hardware_bridge). A command is rejected, never clipped, when it is not a finite number, is beyond
-`command_limit` in magnitude (a value no controller means; saturating it would hide a fault), or
-(a whole-arm command) does not name each joint once with one value each.
+hardware_bridge). A command is rejected when it is not a finite number or (a whole-arm command)
+does not name each joint once with one value each. Every finite command is applied, saturated by
+the amplifier as eq. (3) says (core/actuator.py, the one limiter): a command beyond
+`command_limit` in magnitude is counted and reported, and marks the run, but it is not turned
+into 0 V. Refusing it did harm: a controller whose error grew during a hold asked for more than
+the limit, got 0 V, and the error grew further (docs/hiccups.md). A rig that must cut its drive
+on such a command opts in with `command_limit_action: cut` (then that joint gets 0 V).
 """
 
 import math
@@ -21,8 +25,14 @@ class Rejection(Enum):
     """Why a command was not applied (the diagnostics' rejected_<value> counts)."""
 
     NON_FINITE = 'non_finite'
-    OUT_OF_RANGE = 'out_of_range'
     MALFORMED = 'malformed'
+
+
+class BeyondLimit(Enum):
+    """What a finite command beyond `command_limit` becomes (`command_limit_action`)."""
+
+    SATURATE = 'saturate'  # applied as any command: the amplifier saturates it (eq. 3)
+    CUT = 'cut'  # that joint gets 0 V: the drive is cut while the controller asks for it
 
 
 @dataclass(frozen=True)
@@ -32,20 +42,14 @@ class Rejected:
     problem: str  # what is wrong, for the log
 
 
-def check_command(value: object, limit: float, field: str = 'data') -> Optional[Rejected]:
-    """None if `value` may reach the actuator, else why not."""
+def check_command(value: object, field: str = 'data') -> Optional[Rejected]:
+    """None if `value` may reach the actuator (any finite number of volts), else why not."""
     try:
         number = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
         return Rejected(Rejection.NON_FINITE, field, f'is not a number ({value!r})')
     if not math.isfinite(number):
         return Rejected(Rejection.NON_FINITE, field, f'is not finite ({number})')
-    if abs(number) > limit:
-        return Rejected(
-            Rejection.OUT_OF_RANGE,
-            field,
-            f'is {number:g} V, beyond the command limit of {limit:g} V',
-        )
     return None
 
 
@@ -55,10 +59,19 @@ class CommandGate:
     Times are the caller's clock in integer nanoseconds. A timeout of 0 never times out.
     """
 
-    def __init__(self, joint_names: Sequence[str], command_limit: float, timeout: float) -> None:
+    def __init__(
+        self,
+        joint_names: Sequence[str],
+        command_limit: float,
+        timeout: float,
+        beyond_limit: BeyondLimit = BeyondLimit.SATURATE,
+    ) -> None:
         self.names: List[str] = list(joint_names)
         self.n = len(self.names)
         self.command_limit = float(command_limit)
+        self.beyond_limit = beyond_limit
+        self.beyond_limit_count = 0  # commands (per joint value) beyond command_limit so far
+        self.largest_beyond_limit = 0.0  # V, the largest magnitude among them
         self.timeout = float(timeout)
         self.commands: NDArray[np.float64] = np.zeros(self.n)
         self.last_valid_ns: Optional[int] = None
@@ -67,7 +80,7 @@ class CommandGate:
 
     def check_joint_command(self, index: int, value: object) -> Union[Rejected, Dict[int, float]]:
         """A command on joint `index`'s own topic: {index: value}, or why it is rejected."""
-        rejected = check_command(value, self.command_limit)
+        rejected = check_command(value)
         return rejected if rejected else {index: float(value)}  # type: ignore[arg-type]
 
     def check_arm_command(
@@ -90,7 +103,7 @@ class CommandGate:
                 Rejection.MALFORMED, 'effort', f'has {len(effort)} values for {len(names)} names'
             )
         for k, value in enumerate(effort):
-            rejected = check_command(value, self.command_limit, f'effort[{k}]')
+            rejected = check_command(value, f'effort[{k}]')
             if rejected:
                 return rejected
         return {self.names.index(name): float(value) for name, value in zip(names, effort)}  # type: ignore[arg-type]
@@ -101,8 +114,14 @@ class CommandGate:
         return sum(self.rejections.values())
 
     def accept(self, values: Mapping[int, float], now_ns: int) -> bool:
-        """Take valid commands; True if they end a timeout (valid commands are back)."""
+        """Take valid commands; True if they end a timeout (valid commands are back). One beyond
+        command_limit is counted (and, with BeyondLimit.CUT, taken as 0 V)."""
         for i, value in values.items():
+            if abs(value) > self.command_limit:
+                self.beyond_limit_count += 1
+                self.largest_beyond_limit = max(self.largest_beyond_limit, abs(value))
+                if self.beyond_limit is BeyondLimit.CUT:
+                    value = 0.0
             self.commands[i] = value
         self.last_valid_ns = now_ns
         ended = self.timed_out

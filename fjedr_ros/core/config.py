@@ -253,11 +253,21 @@ PLANT_PARAMS = (
     Param(
         'command_limit',
         'double',
-        'Commands beyond this magnitude are rejected, not saturated; while running it may only '
-        'be lowered',
+        'A command beyond this magnitude is a fault of the controller: counted, reported and '
+        'marking the run, and saturated as any other (command_limit_action); while running it '
+        'may only be lowered',
         units='V',
         validation=Validation(gt=0.0, le=COMMAND_CEILING),
         tighten_only=True,
+    ),
+    Param(
+        'command_limit_action',
+        'string',
+        'What a finite command beyond command_limit becomes: saturate (applied as the amplifier '
+        'saturates any command, eq. 3) or cut (0 V on that joint while the controller asks for '
+        'it; docs/hiccups.md says what that costs)',
+        validation=Validation(one_of=('saturate', 'cut')),
+        default='saturate',
     ),
     Param(
         'command_sources',
@@ -346,6 +356,7 @@ BRIDGE_PARAMS = (
         validation=Validation(gt=0.0, le=60.0),
     ),
     _BY_NAME['command_limit'],
+    _BY_NAME['command_limit_action'],
     _BY_NAME['command_sources'],
     _BY_NAME['sensor.velocity_cutoff'],
     _BY_NAME['disturbance.kind'],
@@ -677,6 +688,19 @@ ARRIVAL_LIMIT = Param(
 )
 
 
+ADAPTATION_DURING_HOLD = Param(
+    'adaptation_during_hold',
+    'string',
+    'While the actuator holds 0 V instead of the commands (a stale command, strangers, a command '
+    'not sent): freeze (no adaptation or integration over those intervals: an addition to the '
+    "paper's laws, docs/hiccups.md), continue (the paper's laws as written), or auto (freeze in "
+    'real time, which arrival_limit > 0 marks; continue in lock-step, so that its results are '
+    "the batch simulator's)",
+    validation=Validation(one_of=('auto', 'freeze', 'continue')),
+    default='auto',
+)
+
+
 def controller_node(kind: str) -> str:
     """The node (and parameter section) of a registered controller; ParameterError if unknown."""
     return controller_plugin(kind).node
@@ -691,7 +715,8 @@ def node_spec(node: str) -> NodeSpec:
         raise ParameterError(node, 'is not a node of fjedr_ros nor of a registered controller')
     return NodeSpec(
         plugin.node,
-        (JOINT_NAMES, STEP_DEADLINE, ARRIVAL_LIMIT, LOOP_RELIABILITY) + plugin.params,
+        (JOINT_NAMES, STEP_DEADLINE, ARRIVAL_LIMIT, ADAPTATION_DURING_HOLD, LOOP_RELIABILITY)
+        + plugin.params,
         checks=plugin.checks,
     )
 

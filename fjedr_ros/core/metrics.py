@@ -14,6 +14,7 @@ the intervals. A sample that stands for no time (the first of a run: none came b
 for the interval of the sample after it, so that a stream fed sample by sample equals the batch.
 """
 
+from dataclasses import dataclass
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
@@ -26,13 +27,14 @@ _TIME_TOL = 1e-9
 
 
 class StaleCommandEpisodes:
-    """The episodes in which the plant held 0 V because its command had gone stale (no valid
-    command for command_timeout after one had come): a run with any is not the controller's
-    alone, and its results must say so. Each sample says whether it was held; an episode is a
-    run of held samples; its time is theirs, each standing for the time since the previous
-    sample (as the indexes count them)."""
+    """The episodes in which the plant held 0 V for one cause (its command had gone stale: no
+    valid command for command_timeout after one had come; or strangers on a command topic): a
+    run with any is not the controller's alone, and its results must say so. Each sample says
+    whether it was held; an episode is a run of held samples; its time is theirs, each standing
+    for the time since the previous sample (as the indexes count them)."""
 
-    def __init__(self) -> None:
+    def __init__(self, cause: str = 'a stale command') -> None:
+        self.cause = cause
         self.episodes = 0
         self.samples = 0
         self.seconds = 0.0
@@ -50,8 +52,96 @@ class StaleCommandEpisodes:
         if not self.episodes:
             return ''
         return (
-            f'the plant held 0 V for a stale command in {self.episodes} episode(s), '
+            f'the plant held 0 V for {self.cause} in {self.episodes} episode(s), '
             f'{self.seconds:.3g} s in all: these indexes are not the controller\'s alone'
+        )
+
+
+# A real-time run in which more than this share of the samples had their commands come after
+# their tick (the actuator held the previous command) did not keep real time: its results are not
+# the controller's at its sample period. 2 %: an idle machine here lates none to a few in 3000
+# (docs/realtime_loop.md), a loaded one tens; a hiccup of 0.3 s alone is 1 %.
+LATE_SAMPLE_SHARE = 0.02
+
+
+@dataclass(frozen=True)
+class RunHealth:
+    """What, beside the controller, acted on a run: the reasons its results are marked. Counted
+    over the whole run (not only the index window) from the actuator's own reports."""
+
+    samples: int = 0
+    stale_episodes: int = 0
+    stale_seconds: float = 0.0
+    stranger_episodes: int = 0
+    stranger_seconds: float = 0.0
+    commands_beyond_limit: int = 0
+    late_samples: int = 0
+
+    def reasons(self) -> List[str]:
+        """One line per reason the run is degraded; [] for a clean run."""
+        out = []
+        if self.stale_episodes:
+            out.append(
+                f'the plant held 0 V for a stale command: {self.stale_episodes} episode(s), '
+                f'{self.stale_seconds:.3g} s in all'
+            )
+        if self.stranger_episodes:
+            out.append(
+                f'the plant held 0 V while nodes not among command_sources published commands: '
+                f'{self.stranger_episodes} episode(s), {self.stranger_seconds:.3g} s in all'
+            )
+        if self.commands_beyond_limit:
+            out.append(f'{self.commands_beyond_limit} command(s) beyond the command limit')
+        if self.late_samples > LATE_SAMPLE_SHARE * self.samples:
+            out.append(
+                f'{self.late_samples} of {self.samples} samples had their commands late '
+                f'(more than {LATE_SAMPLE_SHARE:.0%}): the loop did not keep real time'
+            )
+        return out
+
+    @property
+    def degraded(self) -> bool:
+        return bool(self.reasons())
+
+
+class RunHealthAccumulator:
+    """RunHealth sample by sample, from each sample's actuator report: the metrics node feeds it
+    live, the report from a bag, so that both count alike."""
+
+    def __init__(self) -> None:
+        self.stale = StaleCommandEpisodes('a stale command')
+        self.strangers = StaleCommandEpisodes('strangers on a command topic')
+        self.samples = 0
+        self.beyond_limit = 0
+        self.late = 0
+
+    def update(
+        self,
+        interval: float,
+        stale: bool,
+        strangers: bool = False,
+        beyond_limit: int = 0,
+        late: int = 0,
+    ) -> bool:
+        """One sample; `beyond_limit` and `late` are the actuator's counts over the run so far.
+        True if a hold episode began at this sample."""
+        episodes = self.stale.episodes + self.strangers.episodes
+        self.samples += 1
+        self.stale.update(stale, interval)
+        self.strangers.update(strangers, interval)
+        self.beyond_limit = max(self.beyond_limit, int(beyond_limit))
+        self.late = max(self.late, int(late))
+        return self.stale.episodes + self.strangers.episodes > episodes
+
+    def health(self) -> RunHealth:
+        return RunHealth(
+            samples=self.samples,
+            stale_episodes=self.stale.episodes,
+            stale_seconds=self.stale.seconds,
+            stranger_episodes=self.strangers.episodes,
+            stranger_seconds=self.strangers.seconds,
+            commands_beyond_limit=self.beyond_limit,
+            late_samples=self.late,
         )
 
 

@@ -264,6 +264,23 @@ class FJEDRPlant:
                 x = self.advance_piece(start, x, u, end - start)
         return self._finite(x, t + h)
 
+    def advance_at_zero_volts(self, t: float, x: Vector, h: float) -> FloatArray:
+        """The state after h seconds with the amplifier at 0 V: a safety hold (a stale command,
+        strangers on the command topic) cuts the command path, a disturbance entering at the
+        command with it; one entering at the armature still acts."""
+        x = np.asarray(x, dtype=float)
+        cuts = self.breakpoints(t, t + h) if self._starts else []
+        edges = [t] + cuts + [t + h]
+        phi = self.armature_disturbance
+        for start, end in zip(edges[:-1], edges[1:]):
+            if phi.piecewise_constant:
+                net: NetVoltage = -phi.constant_on_segment(start)
+            else:
+                on = phi.on_segment(start)
+                net = lambda tau, on=on: -on(tau)  # noqa: E731
+            x = self._integrate(start, x, net, end - start)
+        return self._finite(x, t + h)
+
     def actuate_and_advance(
         self, t: float, x: Vector, u: Vector, h: float
     ) -> Tuple[FloatArray, FloatArray]:

@@ -9,7 +9,8 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Set
 
 from ..core.config import RECORDER_NODE
 from ..core.errors import ParameterError
-from ..messages import indexes_from_msg, stale_from_msg
+from ..core.metrics import RunHealth
+from ..messages import health_from_msg, indexes_from_msg
 from ..study import Indexes, default_params
 from ..tables import Degraded
 from .plan import ExperimentOptions, RunPlan, plan_experiment
@@ -32,7 +33,7 @@ class ExperimentOutcome:
     bags: List[Path]
     runs: List[Dict[str, Any]]  # per run: wall and CPU seconds, stale-command episodes
     joint_names: List[str]
-    degraded: Degraded  # {(scenario, controller): (episodes, seconds)} held at 0 V for stale
+    degraded: Degraded  # {(scenario, controller): what beside the controller acted on it}
 
 
 def choose_domain(
@@ -151,7 +152,7 @@ def run_experiments(
                 previous_other_side = supervisor.other_side_endpoints(run)
                 msg = supervisor.follow(run, progress)
                 results.setdefault(run.scenario, {})[run.controller] = indexes_from_msg(msg)
-                degraded[(run.scenario, run.controller)] = stale_from_msg(msg)
+                degraded[(run.scenario, run.controller)] = health_from_msg(msg)
             finally:
                 # the recorder last, so that it has every message the others sent; on two
                 # machines also after the rig's nodes left: they wait, stopping, for their readers'
@@ -171,10 +172,12 @@ def run_experiments(
             'controller': run.controller,
             'wall_seconds': run.wall_seconds,
             'cpu_seconds': run.cpu_seconds,
-            'stale_command_episodes': degraded.get((run.scenario, run.controller), (0, 0.0))[0],
-            'stale_command_seconds': degraded.get((run.scenario, run.controller), (0, 0.0))[1],
+            'stale_command_episodes': degraded.get(key, RunHealth()).stale_episodes,
+            'stale_command_seconds': degraded.get(key, RunHealth()).stale_seconds,
+            'degraded': degraded.get(key, RunHealth()).reasons(),
         }
         for run in plans
+        for key in [(run.scenario, run.controller)]
     ]
     return ExperimentOutcome(
         results,

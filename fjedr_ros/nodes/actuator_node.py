@@ -6,10 +6,13 @@ joint and motor states (sensor_msgs/JointState), the applied voltage per joint (
 the actuator's view (fjedr_msgs/ActuatorState), /clock with each sample's time, and health on
 /diagnostics (1 Hz).
 
-A command that is not a finite number, is beyond command_limit, or (on the JointState topic) names
-the joints wrongly is rejected whole: it is never applied, it is counted, and a throttled warning
-names the topic and the field. |v| <= u_max always (the core's one limiter). After command_timeout
-without a valid command the voltage goes to zero; on shutdown the node applies zero volts.
+A command that is not a finite number or (on the JointState topic) names the joints wrongly is
+rejected whole: it is never applied, it is counted, and a throttled warning names the topic and the
+field. Every finite command is applied through the core's one limiter, |v| <= u_max, as the
+amplifier does (eq. 3); one beyond command_limit is counted, said on /diagnostics and in
+ActuatorState, and marks the run (command_limit_action: cut turns it into 0 V instead). After
+command_timeout without a valid command the voltage goes to zero; on shutdown the node applies
+zero volts.
 """
 import time
 
@@ -21,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64
 
-from ..core.command_gate import CommandGate
+from ..core.command_gate import BeyondLimit, CommandGate
 from ..core.command_sources import CommandSources
 from ..core.streaming import StreamingHistogram
 from ..core.errors import ParameterError
@@ -56,10 +59,12 @@ class ActuatorNode(Node):
         self.h_ns = round(self.h * 1e9)
         self.duration = p['duration']
         # the command checks and the stale-command timeout live in the core (core/command_gate.py)
-        self.gate = CommandGate(self.names, p['command_limit'], p['command_timeout'])
+        self.gate = CommandGate(self.names, p['command_limit'], p['command_timeout'],
+                                BeyondLimit(p['command_limit_action']))
         # who may drive (core/command_sources.py): judged per command from the graph
         self.sources = CommandSources(p.get('command_sources', ()))
         self.get_logger().info(self.sources.describe())
+        self.holding = False          # the actuator holds 0 V now (command_or_zero says)
         self.foreign = {}             # command topic -> the strangers publishing on it now
         self.foreign_commands = 0     # commands not applied because strangers were on their topic
         self.k = 0
@@ -242,8 +247,16 @@ class ActuatorNode(Node):
             self.reject(topic, checked)
 
     def accept(self, values):
+        beyond = self.gate.beyond_limit_count
         if self.gate.accept(values, self.get_clock().now().nanoseconds):
             self.get_logger().info('valid commands are back: applying them again')
+        if self.gate.beyond_limit_count > beyond:
+            action = ('cut to 0 V' if self.gate.beyond_limit is BeyondLimit.CUT
+                      else 'saturated at u_max as any command')
+            self.warn('beyond_limit',
+                      f'a command of {max(abs(v) for v in values.values()):g} V is beyond the '
+                      f'command limit of {self.gate.command_limit:g} V: {action}; the run is '
+                      f'marked ({self.gate.beyond_limit_count} so far)')
         self._count_received(values)
 
     def _count_received(self, joints):
@@ -265,8 +278,11 @@ class ActuatorNode(Node):
         return self.gate.timed_out
 
     def command_or_zero(self, timeout_applies=True):
-        """The commands to apply now: the latest valid ones, or zero volts once they are stale."""
+        """The commands to apply now: the latest valid ones, or zero volts once they are stale.
+        `self.holding` says whether the actuator is to hold 0 V (the command path cut: stale,
+        none yet, or strangers), whatever a disturbance at the command would add."""
         u, began = self.gate.current(self.get_clock().now().nanoseconds, timeout_applies)
+        self.holding = bool(self.foreign) or (timeout_applies and self.gate.timed_out)
         if began:
             self.get_logger().warn(f'no valid command for {self.gate.timeout:g} s: holding 0 V')
             if self.held_for_stale():
@@ -291,6 +307,9 @@ class ActuatorNode(Node):
         msg.applied = [float(x) for x in v]
         msg.disturbance = [float(x) for x in np.broadcast_to(phi, (self.n,))]
         msg.saturated = [bool(abs(x) >= u_max - 1e-9) for x in v]
+        msg.held_for_strangers = bool(self.foreign)
+        msg.commands_beyond_limit = self.gate.beyond_limit_count
+        msg.late_samples = self.late_steps
         for pub, x in zip(self.pub_applied, v):
             pub.publish(Float64(data=float(x)))
         self.pub_actuator.publish(msg)
@@ -302,6 +321,10 @@ class ActuatorNode(Node):
             problems.append(f'no valid command for {self.gate.timeout:g} s: holding 0 V')
         if self.rejections:
             problems.append(f'{sum(self.rejections.values())} command(s) rejected')
+        if self.gate.beyond_limit_count:
+            problems.append(f'{self.gate.beyond_limit_count} command(s) beyond the command limit '
+                            f'of {self.gate.command_limit:g} V (the largest '
+                            f'{self.gate.largest_beyond_limit:g} V)')
         problems += self.publishers_watch.problems()
         self.recheck_strangers()
         problems += [f'{", ".join(names)} on {topic}: not among command_sources; holding 0 V'
@@ -310,7 +333,7 @@ class ActuatorNode(Node):
                   'samples_without_command': self.no_command_steps,
                   'stale_command_episodes': self.stale_episodes,
                   'timed_out': self.timed_out, 'rejected_non_finite': self.rejections['non_finite'],
-                  'rejected_out_of_range': self.rejections['out_of_range'],
+                  'commands_beyond_limit': self.gate.beyond_limit_count,
                   'rejected_malformed': self.rejections['malformed'],
                   'commands_from_strangers_not_applied': self.foreign_commands,
                   'command_sources': ', '.join(self.sources.allowed) or '(any node)'}

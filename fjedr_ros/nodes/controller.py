@@ -16,7 +16,9 @@ A step that raises, returns a command that is not n finite numbers, or takes lon
 step_deadline sends no command for that sample (the plant's command timeout then brings 0 V):
 the node logs it and reports it on /diagnostics, naming the controller and the error. In real time
 a state that came more than arrival_limit late (a network gap) is stepped on and not answered,
-and the gap is logged and reported (core/arrival.py).
+and the gap is logged and reported (core/arrival.py). With adaptation_during_hold freezing (real
+time, by default) it also reads /fjedr/actuator, and does not adapt over an interval in which the
+actuator held 0 V instead of its command (core/holds.py).
 """
 
 import sys
@@ -24,7 +26,7 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from fjedr_msgs.msg import ControllerState, Reference
+from fjedr_msgs.msg import ActuatorState, ControllerState, Reference
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -33,9 +35,11 @@ from std_msgs.msg import Float64
 
 from ..core.arrival import ArrivalWatch
 from ..core.builders import build_controller
+from ..core.controllers.base import hold_adaptation
 from ..core.controllers.guard import guarded_step
 from ..core.controllers.plugin import controller_plugin
 from ..core.errors import ParameterError
+from ..core.holds import HoldWatch
 from ..core.pairing import StampPairer
 from ..core.sensing import Measurement
 from ..core.stamps import StampGate, Verdict
@@ -66,6 +70,12 @@ class ControllerNode(Node):
         self.controller = build_controller(kind, p, trajectory=None)
         self.deadline = p['step_deadline']
         self.arrivals = ArrivalWatch(p['arrival_limit'])
+        # auto: freeze in real time, which arrival_limit > 0 marks (the launcher sets it there;
+        # both timings run on the plant's /clock, so use_sim_time does not tell them apart)
+        self.freezes = p['adaptation_during_hold'] == 'freeze' or (
+            p['adaptation_during_hold'] == 'auto' and p['arrival_limit'] > 0)
+        self.holds = HoldWatch(p['arrival_limit'])
+        self.cannot_hold = False  # a plug-in without hold() adapts on; said once
         self.late_stamps = set()  # states that came late: stepped on, their commands not sent
         self.last_gap = None
         self.faults = {}  # what went wrong -> how many samples, since the start
@@ -90,6 +100,10 @@ class ControllerNode(Node):
         state_qos = common.loop_qos(p['loop_reliability'])
         self.create_subscription(JointState, common.JOINT_STATES, self.on_state, state_qos)
         self.create_subscription(Reference, common.REFERENCE, self.on_reference, qos)
+        if self.freezes:
+            self.create_subscription(ActuatorState, common.ACTUATOR, self.on_actuator, state_qos)
+        self.get_logger().info(
+            'adaptation during a hold: ' + ('frozen' if self.freezes else 'continued (as the paper)'))
         self.publishers_watch = common.PublisherWatch(
             self, {common.CLOCK: 'the plant', common.JOINT_STATES: 'the plant'}
         )
@@ -160,6 +174,11 @@ class ControllerNode(Node):
         self.last_stamp = None
         self.pairer = StampPairer(exact=self.pairer.exact)
 
+    def on_actuator(self, msg):
+        if list(msg.name) == self.names:
+            self.holds.actuator_report(common.ns_from_time(msg.header.stamp),
+                                       msg.command_stale or msg.held_for_strangers)
+
     def on_reference(self, msg):
         fields = (msg.position, msg.velocity, msg.acceleration)
         if list(msg.name) != self.names or any(
@@ -179,8 +198,11 @@ class ControllerNode(Node):
 
     def compute(self, stamp, state, ref):
         t = stamp * 1e-9
-        dt = 0.0 if self.last_stamp is None else (stamp - self.last_stamp) * 1e-9
+        dt_ns = 0 if self.last_stamp is None else stamp - self.last_stamp
+        dt = dt_ns * 1e-9
         self.last_stamp = stamp
+        if self.freezes and dt_ns and self.holds.interval_held(dt_ns):
+            self.hold()
         reference = CoreReference(
             np.array(ref.position), np.array(ref.velocity), np.array(ref.acceleration)
         )
@@ -191,6 +213,7 @@ class ControllerNode(Node):
         )
         self.last_command = u
         if fault is not None:
+            self.holds.command_sent(False)
             return self.fault(t, fault)
         if self.late_stamps and stamp >= min(self.late_stamps):
             late = stamp in self.late_stamps
@@ -206,6 +229,7 @@ class ControllerNode(Node):
             )
         else:
             self.publish_commands(u)
+        self.holds.command_sent(not late)
         s = self.controller.state
         msg = ControllerState()
         msg.header.stamp = state.header.stamp
@@ -217,6 +241,13 @@ class ControllerNode(Node):
         msg.estimate = [float(x) for x in s.estimate]
         msg.weight_norm = [float(x) for x in s.weight_norm]
         self.pub_state.publish(msg)
+
+    def hold(self):
+        """The interval just passed was held at 0 V: the controller does not adapt over it."""
+        if not hold_adaptation(self.controller) and not self.cannot_hold:
+            self.cannot_hold = True
+            self.get_logger().warn(
+                f'{self.kind} has no hold(): it adapts on while the actuator holds 0 V')
 
     def fault(self, t, fault):
         """No command for this sample: the plant's timeout brings 0 V. Logged (once a second per
@@ -252,6 +283,7 @@ class ControllerNode(Node):
             KeyValue(key='late samples not answered', value=str(self.arrivals.late_samples)),
             KeyValue(key='gaps between samples', value=str(self.arrivals.gaps)),
             KeyValue(key='longest gap (s)', value=f'{self.arrivals.longest_gap_s:.3f}'),
+            KeyValue(key='held intervals not adapted over', value=str(self.holds.held_intervals)),
         ]
         status.values += [
             KeyValue(key=f'fault: {k}', value=str(v)) for k, v in sorted(self.faults.items())

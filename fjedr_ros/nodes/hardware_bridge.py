@@ -179,9 +179,8 @@ class HardwareBridge(ActuatorNode):
         self.awaiting = False
         t = self.k * self.h
         u = np.zeros(self.n) if self.fresh_needed else self.command_or_zero()
-        v = self.actuator(t, u)
-        if self.link is None:
-            v = np.zeros(self.n)
+        held = self.fresh_needed or self.holding or self.link is None
+        v = np.zeros(self.n) if held else self.actuator(t, u)
         full_scale = self.link.info.duty_full_scale if self.link else 1
         duty = self.calibration.duty(v, full_scale)
         applied = self.calibration.volts(duty, full_scale)

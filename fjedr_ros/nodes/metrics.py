@@ -14,7 +14,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ..core.config import METRICS_NODE
-from ..core.metrics import INDEX_NAMES, IndexAccumulator, StaleCommandEpisodes
+from ..core.metrics import INDEX_NAMES, IndexAccumulator, RunHealthAccumulator
 from ..core.stamps import StampGate, Verdict
 from . import common
 
@@ -28,7 +28,7 @@ class Metrics(Node):
         self.window = (p['window_start'], p['window_end'])
         # u_max is the plant's: a sample counts as saturated when the actuator says so
         self.acc = IndexAccumulator(self.n, None, 0.0, self.window)
-        self.stale = StaleCommandEpisodes()  # over the whole run: the results must say so
+        self.health = RunHealthAccumulator()  # over the whole run: the results must say so
         self.exact_pairing = bool(self.get_parameter('use_sim_time').value)
         self.states, self.actuators, self.references = {}, {}, {}
         self.latest_reference = None
@@ -80,7 +80,7 @@ class Metrics(Node):
             f'indexes start over'
         )
         self.acc = IndexAccumulator(self.n, None, 0.0, self.window)
-        self.stale = StaleCommandEpisodes()
+        self.health = RunHealthAccumulator()
         for store in (self.states, self.actuators, self.references):
             store.clear()
         for gate in self.gates.values():
@@ -127,24 +127,25 @@ class Metrics(Node):
                 np.array(ref.position) - np.array(state.position),
                 np.array(act.applied),
                 np.array(act.saturated, dtype=bool),
-                bool(act.command_stale),
+                act,
             )
 
     PUBLISH_EVERY = 10  # samples between Indexes messages (and the one that completes the window)
 
-    def add(self, stamp, e, v, saturated, stale=False):
+    def add(self, stamp, e, v, saturated, act):
         t = stamp * 1e-9
         # eq. (62)'s h, per sample: the time since the previous one (2 h after a missed sample;
         # the very first sample, with no interval known, stands for none)
         interval = 0.0 if self.last_stamp is None else (stamp - self.last_stamp) * 1e-9
         self.last_stamp = stamp
         self.acc.update(t, e, v, saturated, interval)
-        episodes = self.stale.episodes
-        self.stale.update(stale, interval)
-        if self.stale.episodes > episodes:
+        stale, strangers = bool(act.command_stale), bool(act.held_for_strangers)
+        if self.health.update(interval, stale, strangers, act.commands_beyond_limit,
+                              act.late_samples):
+            episodes = self.health.stale if stale else self.health.strangers
             self.get_logger().warn(
-                f'the plant holds 0 V for a stale command at t = {t:g} s (episode '
-                f'{self.stale.episodes}): the indexes of this run are no longer the '
+                f'the plant holds 0 V for {episodes.cause} at t = {t:g} s (episode '
+                f'{episodes.episodes}): the indexes of this run are no longer the '
                 'controller\'s alone',
                 throttle_duration_sec=1.0,
             )
@@ -163,8 +164,14 @@ class Metrics(Node):
         msg.window_start, msg.window_end = (float(w) for w in self.window)
         msg.sample_count = int(self.acc.count)
         msg.complete = complete
-        msg.stale_command_episodes = int(self.stale.episodes)
-        msg.stale_command_seconds = float(self.stale.seconds)
+        health = self.health.health()
+        msg.stale_command_episodes = health.stale_episodes
+        msg.stale_command_seconds = health.stale_seconds
+        msg.samples = health.samples
+        msg.stranger_episodes = health.stranger_episodes
+        msg.stranger_seconds = health.stranger_seconds
+        msg.commands_beyond_limit = health.commands_beyond_limit
+        msg.late_samples = health.late_samples
         if self.acc.count:
             for key, values in self.acc.result().items():
                 setattr(msg, key, [float(x) for x in values])
@@ -176,7 +183,7 @@ class Metrics(Node):
             )
             self.get_logger().info(
                 f'indexes over {self.window[0]:g} <= t <= {self.window[1]:g} s: {rows}'
-                + (f'; {self.stale.text()}' if self.stale.episodes else '')
+                + ''.join(f'; {reason}' for reason in health.reasons())
             )
 
 

@@ -60,6 +60,7 @@ class PlantSimulator(ActuatorNode):
                                                          common.DESCRIPTION_QOS)
             self.pub_description.publish(String(data=self.plant.robot.urdf))
         self.timer = None
+        self.held = False            # the actuator holds 0 V over this period (no command drives)
         self.pending = None          # the messages of the sample awaiting its commands
         self.actuation = None        # what the actuator did at the previous sample, not yet published
         self.deferred = False        # the pending sample's messages after its joint state are not out yet
@@ -186,7 +187,8 @@ class PlantSimulator(ActuatorNode):
         u = self.command_or_zero(timeout_applies=not self.lockstep)
         phi = self.plant.command_disturbance(t) + self.plant.armature_disturbance(t)
         self.u = u
-        self.v = self.plant.actuate(t, u)
+        self.held = self.holding
+        self.v = np.zeros(self.n) if self.held else self.plant.actuate(t, u)
         self.awaiting = False
         # published with the next sample, after its joint state (see _publish_pending)
         self.actuation = (u, self.v, phi, self.plant.u_max, self.stamp(), self.held_for_stale())
@@ -204,7 +206,9 @@ class PlantSimulator(ActuatorNode):
             if not self.lockstep:
                 self.get_logger().info(f'timing: {self.timing_summary()}')
             return
-        self.x = self.plant.advance(self.k * self.h, self.x, self.u, self.h)
+        t = self.k * self.h
+        self.x = (self.plant.advance_at_zero_volts(t, self.x, self.h) if self.held
+                  else self.plant.advance(t, self.x, self.u, self.h))
         self.k += 1
         self.publish_sample()
 

@@ -15,3 +15,10 @@ float64[] saturation_fraction
 # stale command. A run with any is not the controller's alone; its results say so.
 uint32 stale_command_episodes
 float64 stale_command_seconds   # s, their time in all
+# Over the whole run too: the other reasons its results are not the controller's alone
+# (core/metrics.RunHealth), from the actuator's reports
+uint32 samples                  # samples of the run so far
+uint32 stranger_episodes        # episodes in which it held 0 V for nodes not among command_sources
+float64 stranger_seconds        # s
+uint32 commands_beyond_limit    # finite commands beyond command_limit
+uint32 late_samples             # real time: samples whose commands came after their tick

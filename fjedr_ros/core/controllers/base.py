@@ -5,6 +5,12 @@ A controller's `step(t, dt, reference, measurement) -> u` takes dt, the time sin
 step (0 at the first). It first advances its adaptive states over that dt with the derivative it
 computed at the previous sample (forward Euler, consistent with the sample period h), then
 computes the command from the new sample and the derivative for the next interval.
+
+`hold()` is an addition to the paper's laws (docs/hiccups.md): told that the command of the step
+before was not applied (the actuator held 0 V: a stale command, strangers on its topic, a
+command never sent), the next step does not carry the adaptive and integrator states over that
+interval. They would otherwise learn from an error that no command of theirs made, and wind up:
+after a 1 s pause of its process the FAT asked for thousands of volts.
 """
 
 from dataclasses import dataclass
@@ -51,9 +57,22 @@ class Controller(Protocol):
 
     def reset(self) -> None: ...
 
+    # optional: hold() -- the previous command was not applied (see hold_adaptation)
+
     def step(
         self, t: float, dt: float, reference: Reference, measurement: Measurement
     ) -> FloatArray: ...
+
+
+def hold_adaptation(controller: Controller) -> bool:
+    """Tell a controller that its previous command was not applied, so that its next step does
+    not adapt over that interval; False if it has no `hold()` (a plug-in that does not offer it
+    adapts on)."""
+    hold = getattr(controller, 'hold', None)
+    if not callable(hold):
+        return False
+    hold()
+    return True
 
 
 class AdaptiveController:
@@ -100,15 +119,28 @@ class AdaptiveController:
         self.weights = np.repeat(self._initial_weight[:, None], self._weights_shape, axis=1)
         self._weight_rate = np.zeros_like(self.weights)
         self.state: Optional[ControllerState] = None
+        self._held = False
         self._reset_extra()
 
     def _reset_extra(self):
         """Reset the controller's own integrator states."""
 
+    def hold(self) -> None:
+        """The previous command was not applied: the next step carries no state over its
+        interval."""
+        self._held = True
+
     def _advance(self, dt):
-        """Carry the adaptive states over the interval that has just passed."""
+        """Carry the adaptive states over the interval that has just passed, unless it was held."""
+        if self._held:
+            self._held = False
+            return
         if dt > 0:
-            self.weights = self.weights + dt * self._weight_rate
+            self._carry(dt)
+
+    def _carry(self, dt):
+        """The adaptive states over an interval of dt > 0 (subclasses add their integrators)."""
+        self.weights = self.weights + dt * self._weight_rate
 
     def _error_gradient(self, x1, x2):
         """H^T P x (B^T P X), the scalar per joint that drives the update laws (29), (43)."""

@@ -41,7 +41,19 @@ class FixedGainController:
 
     def reset(self) -> None:
         self.state: Optional[ControllerState] = None
+        self._held = False
         self._reset_extra()
+
+    def hold(self) -> None:
+        """The previous command was not applied: the next step carries no integrator over its
+        interval (base.hold_adaptation)."""
+        self._held = True
+
+    def _carry_over(self, dt: float) -> bool:
+        """Whether the integrators are carried over the interval just passed (False once after a
+        hold)."""
+        held, self._held = self._held, False
+        return dt > 0 and not held
 
     def _reset_extra(self) -> None:
         """Reset the controller's own integrator states."""
@@ -82,7 +94,7 @@ class PIDController(FixedGainController):
     def step(
         self, t: float, dt: float, reference: Reference, measurement: Measurement
     ) -> FloatArray:
-        if dt > 0:  # forward Euler over the interval just passed, as the adaptive laws
+        if self._carry_over(dt):  # forward Euler over the interval just passed, as the adaptive laws
             self.integral = self.integral + dt * self._integral_rate
         e = reference.q - measurement.q
         edot = reference.qd - measurement.qdot

@@ -80,10 +80,9 @@ class DAFCController(AdaptiveController):
         self.error_integral = np.zeros(self.n)
         self._last_error = np.zeros(self.n)
 
-    def _advance(self, dt):
-        super()._advance(dt)
-        if dt > 0:
-            self.error_integral = self.error_integral + dt * self._last_error
+    def _carry(self, dt):
+        super()._carry(dt)
+        self.error_integral = self.error_integral + dt * self._last_error
 
     def basis(self, z1: Vector, z2: Vector) -> FloatArray:
         """Psi per joint: normalized rule strengths, shape (n, rules). With product inference the

@@ -245,8 +245,7 @@ def main():
         for k, u in enumerate(result.u[:-1]):
             x = replay.advance(k * H, x, u, H)
         remade = replay.refreshes / (len(result.u) - 1)
-        # the 30 Hz chain's commands pass command_limit: the plant rejects them (never applied)
-        # and the lock-step graph stops, as it must
+        # the 30 Hz chain's graph carries the same messages as the 60 Hz chain's: not timed again
         graph = None if '30 Hz' in label else graph_cost(path, args.seconds, folder, f'run{row}')
         worst = max(
             result.indexes(config.nodes[PLANT_NODE]['u_max'], H, (15.0, 30.0))['max_abs_e']
@@ -272,8 +271,10 @@ def main():
         'inside the 100 Hz loop\'s band, where the FAT does not track its distal joints (a large '
         'max |e|, commands far beyond u_max, chattering against the limits) and its closed loop '
         "amplifies any difference; the open-loop column is then the integrator's own accuracy. "
-        'Its commands pass the plant node\'s command_limit (1000 V): the node rejects them, never '
-        'applying one, and the lock-step graph stops, so it has no graph figures.',
+        'Its commands pass the plant node\'s command_limit (1000 V): the node applies them '
+        'saturated, as the amplifier and the batch simulator do, and counts them (the run is '
+        'marked); its graph carries the same messages as the 60 Hz chain\'s, so it is not timed '
+        'again.',
         '',
         'The reference integrates the plant with LSODA (rtol 1e-10, atol 1e-12) from sample to '
         "sample, each period with its voltage held, in the same closed loop: the FAT sees the "

@@ -47,6 +47,7 @@ class RecordedRun:
     disturbance_time: Optional[float]  # None: no disturbance in the run
     metrics: dict  # the metrics node's last Indexes message, as indexes
     health: RunHealth  # what beside the controller acted on the run, from the actuator's samples
+    held_at: np.ndarray  # s, the actuator's samples at which it held 0 V (stale or strangers)
 
     def indexes(self) -> Indexes:
         """As the metrics node computes them: each sample stands for the time since the previous one
@@ -142,6 +143,10 @@ def read_run(bag: Union[str, Path]) -> 'RecordedRun':
         metrics=metrics,
         # every sample the actuator published: a stale episode has no controller state to pair
         health=run_health([act[s] for s in sorted(act)]),
+        held_at=np.array(
+            [s * 1e-9 for s in sorted(act) if act[s].command_stale
+             or getattr(act[s], 'held_for_strangers', False)]
+        ),
     )
 
 

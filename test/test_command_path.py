@@ -293,6 +293,21 @@ def test_a_plant_clock_falling_behind_the_wall_clock_does_not_make_samples_late(
     assert max(a.late_ns for a in arrivals) <= 2 * MS
 
 
+def test_a_plant_clock_that_loses_periods_at_once_makes_one_sample_late_not_two_seconds():
+    """The plant's process descheduled 0.2 s at t = 3 s: its timer skips the periods it missed, so
+    its clock is 0.2 s behind from then on, and its samples come at the usual pace. The first of
+    them is late (its command is not sent) and the pause a gap; the next ones are the new usual
+    delay, answered (before, all of the window's 2 s were late: a 1.9 s hold at 0 V)."""
+    h = 10 * MS
+    samples = [(k * h, k * h + 2 * MS) for k in range(300)]
+    samples += [(k * h, k * h + 202 * MS) for k in range(300, 800)]
+    watch = ArrivalWatch(0.05)
+    arrivals = _feed(watch, samples)
+    assert [k for k, a in enumerate(arrivals) if a.late] == [300]
+    assert [k for k, a in enumerate(arrivals) if a.gap] == [300] and watch.rebased == 1
+    # a burst after a link cut is no new pace: each of its samples stays late (the test above)
+
+
 def test_the_first_sample_offered_while_the_plant_waits_makes_nothing_late():
     """A real-time plant publishes sample 0 every 0.5 s until it is answered and starts its
     clock only then (1.2 s later here): the samples after it are on time, no gap is said."""

@@ -179,17 +179,27 @@ def test_controller_answers_each_state_with_the_command_its_core_computes(ros, t
 # 3e-12 V on the single link, 1.4e-9 V on the arm's saturated FAT loop and 9.4e-7 V on the
 # UR5e's (its q within 1e-9 rad all the same: its wrists' small inertias make it the most
 # sensitive loop).
-@pytest.mark.parametrize(
-    'params, kind, volts_tol',
-    [
-        (SINGLE_LINK, 'dafc', 1e-9),
-        (SINGLE_LINK, 'fat', 1e-9),
-        (TWO_LINK, 'fat', 1e-8),
-        (UR5E, 'fat', 1e-5),
-    ],
-    ids=['single_link-dafc', 'single_link-fat', 'two_link-fat', 'ur5e-fat'],
+# A high-gain FAT started 1.26 rad from its reference: its first commands pass 1200 V, beyond the
+# plant's command_limit (1000 V). The graph applies them saturated, as the batch simulator does.
+BEYOND_THE_LIMIT = (
+    'fat_controller:\n  ros__parameters:\n    gamma_p: [1000.0]\n    gamma_d: [60.0]\n'
+    'plant_simulator:\n  ros__parameters:\n    initial:\n      positions: [0.0]\n'
 )
-def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, volts_tol):
+
+
+@pytest.mark.parametrize(
+    'params, kind, volts_tol, extra',
+    [
+        (SINGLE_LINK, 'dafc', 1e-9, ''),
+        (SINGLE_LINK, 'fat', 1e-9, ''),
+        (SINGLE_LINK, 'fat', 1e-9, BEYOND_THE_LIMIT),
+        (TWO_LINK, 'fat', 1e-8, ''),
+        (UR5E, 'fat', 1e-5, ''),
+    ],
+    ids=['single_link-dafc', 'single_link-fat', 'single_link-fat-beyond-1000V', 'two_link-fat',
+         'ur5e-fat'],
+)
+def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, volts_tol, extra):
     """The 30 s disturbed experiment through the five nodes: every sample of every joint equal to
     1e-9 rad. The arms are the case where the plant must wait for every joint's command; the UR5e
     is a robot from its URDF (Pinocchio in the plant node, package:// resolved there)."""
@@ -198,9 +208,13 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, 
         'plant_simulator:\n  ros__parameters:\n    disturbance:\n      kind: step\n'
         '    autostart: false\n'
     )
-    files = [params, override]
+    if extra:
+        (tmp_path / 'extra.yaml').write_text(extra)
+    files = [params, override] + ([tmp_path / 'extra.yaml'] if extra else [])
     config = ExperimentConfig.from_files(files)
     batch, batch_indexes, _ = run_experiment(config, kind, 30.0)
+    beyond = int(np.sum(np.abs(batch.u) > 1000.0))
+    assert (beyond >= 10) == bool(extra)  # the case is what it says
     n = batch.q.shape[1]
     # transient local, as the recorder: every sample from the plant's first, whenever this reader
     # matched. A volatile one can match after the first sample went out (the graph still listing
@@ -254,6 +268,7 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, 
     assert np.max(np.abs(q - batch.q)) <= 1e-9
     assert np.max(np.abs(v - batch.v)) <= volts_tol
     final = indexes[-1]
+    assert final.commands_beyond_limit == beyond and not final.stale_command_episodes
     for key, values in batch_indexes.items():
         np.testing.assert_allclose(getattr(final, key), values, rtol=1e-9, atol=1e-12, err_msg=key)
     assert all(

@@ -13,6 +13,12 @@ samples: stamps are the plant's clock and receive times this node's, on another 
 so only the changes of their difference mean anything, and the smallest is the link at its best.
 Over a recent window, not the whole run: a real-time plant's clock falls behind the wall clock by
 each period it was late (0.1 % is common), which over minutes would make every sample "late".
+A plant that loses many periods at once (its process descheduled 0.2 s on a loaded machine: its
+timer skips the periods it missed) moves its clock behind in one step: the samples after it come
+at the usual pace but all "late" against the window, and for the window's 2 s the controller
+would answer none (seen: a 1.9 s hold at 0 V). So a late sample that comes at the usual pace
+(not in a burst: at least half a period after the one before), as late as the one before it, is
+taken as the new usual delay: one sample is late, not two seconds of them.
 Times are integer nanoseconds.
 """
 
@@ -56,6 +62,8 @@ class ArrivalWatch:
         # (index, delay) with increasing delays: the front is the window's smallest
         self.smallest: Deque[Tuple[int, int]] = deque()
         self.previous: Optional[tuple] = None  # (stamp, received) of the previous sample
+        self._previous_late: Optional[int] = None  # the previous sample's delay, if it was late
+        self.rebased = 0  # times the usual delay moved at once (the plant's clock fell behind)
         self.late_samples = 0
         self.gaps = 0
         self.longest_gap_s = 0.0
@@ -86,7 +94,15 @@ class ArrivalWatch:
                 gap = Gap(before_stamp, stamp_ns, pause * 1e-9)
                 self.gaps += 1
                 self.longest_gap_s = max(self.longest_gap_s, gap.seconds)
+            at_pace = 2 * pause >= stamp_ns - before_stamp > 0
+            if (late_ns > self.limit_ns and at_pace and self._previous_late is not None
+                    and abs(delay - self._previous_late) <= self.limit_ns // 2):
+                self.smallest.clear()
+                self.smallest.append((self.count - 1, delay))
+                self.rebased += 1
+                late_ns = 0
         self.previous = (stamp_ns, received_ns)
         late = late_ns > self.limit_ns
+        self._previous_late = delay if late else None
         self.late_samples += late
         return Arrival(late_ns, late, gap)

@@ -9,7 +9,7 @@ ifndef RESULTS
 RESULTS := results/$(shell date +%Y%m%d-%H%M%S)
 endif
 
-.PHONY: experiment study test docs clean venv system-packages
+.PHONY: experiment study test check docs clean venv system-packages
 
 venv: $(VENV)/.installed
 
@@ -45,8 +45,14 @@ study: $(VENV)/.installed
 system-packages:
 	@tools/system_packages.sh
 
+# The whole suite (CI's); -rs: every skip says why
 test: $(VENV)/.installed system-packages
-	$(PY) -m pytest test
+	$(PY) -m pytest -rs $(PYTEST_ARGS) test
+
+# The fast tier, for development: everything not marked slow (the core, the pins, one run of each
+# graph path), in a few minutes
+check: $(VENV)/.installed
+	$(PY) -m pytest -rs -m "not slow" $(PYTEST_ARGS) test
 
 docs: $(VENV)/.installed
 	$(PY) docs/make_docs.py

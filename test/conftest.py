@@ -14,6 +14,35 @@ TWO_LINK = PARAMS / 'two_link.yaml'
 UR5E = PARAMS / 'ur5e.yaml'
 
 
+def _installed_differs():
+    """The first file of fjedr_ros (code, parameter files) whose installed copy, which the
+    console scripts and `ros2 run` use, is not this working tree's; None if all are the same."""
+    import sysconfig
+
+    installed = Path(sysconfig.get_paths()['purelib']) / 'fjedr_ros'
+    share = Path(sysconfig.get_paths()['data']) / 'share' / 'fjedr_ros'
+    pairs = [(f, installed / f.relative_to(REPO / 'fjedr_ros'))
+             for f in sorted((REPO / 'fjedr_ros').rglob('*.py'))]
+    pairs += [(f, share / 'params' / f.name) for f in sorted(PARAMS.glob('*.yaml'))]
+    for here, there in pairs:
+        if not there.is_file() or there.read_bytes() != here.read_bytes():
+            return here.relative_to(REPO)
+    return None
+
+
+def pytest_sessionstart(session):
+    """The console-script and node tests run the installed copy: a changed working tree would
+    pass them until reinstalled, so the suite refuses to run on a stale install."""
+    stale = _installed_differs()
+    if stale is not None:
+        pytest.exit(
+            f'the installed fjedr_ros is not this working tree ({stale} differs): run `make venv` '
+            '(make test and make check do it first) so that the commands and nodes under test '
+            'run this code',
+            returncode=4,
+        )
+
+
 @pytest.fixture
 def single_link_config():
     return ExperimentConfig.from_files([SINGLE_LINK])

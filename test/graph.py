@@ -201,3 +201,15 @@ def run_node(module, args, env=None, timeout=60):
         timeout=timeout,
         env=env,
     )
+
+
+def real_time_status(code, text):
+    """A real-time fjedr-experiment's exit status is 0, or 3 exactly when one of its runs says it
+    was degraded (a hold, commands late in more than 2 % of the samples, ...; its --json line):
+    returns whether it was. A loaded machine may degrade a real-time run; it must then say so."""
+    import json
+
+    line = [row for row in text.splitlines() if row.startswith('{')][-1]
+    degraded = [r['degraded'] for r in json.loads(line)['runs'] if r['degraded']]
+    assert code == (3 if degraded else 0), (code, degraded, text[-3000:])
+    return bool(degraded)

@@ -12,7 +12,15 @@ import pytest
 
 import graph  # noqa: F401  (this run's ROS domain)
 from emulator import RIG_FILES, Emulator
-from graph import ParameterClient, nodes, ros_args, run_node, spin_until, wait_matched
+from graph import (
+    ParameterClient,
+    nodes,
+    real_time_status,
+    ros_args,
+    run_node,
+    spin_until,
+    wait_matched,
+)
 
 import rclpy  # noqa: E402,F401  (pinned: a broken wheel fails the suite, never skips it)
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
@@ -399,7 +407,7 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
         launcher.send_signal(signal.SIGINT)  # it stops its nodes, which must not outlive the test
         launcher.communicate(timeout=60)
         raise
-    assert launcher.returncode == 0, stderr[-3000:]
+    real_time_status(launcher.returncode, stdout + stderr)
     got = json.loads(stdout.strip().splitlines()[-1])['results']['disturbance']
     # The comparison is of the loop, not of faults, and of a loop in real time. The bridge's own
     # timer says whether the machine kept real time (its periods that came more than half a period

@@ -60,8 +60,10 @@ def test_a_finite_command_beyond_the_limit_is_applied_and_counted():
     """Saturated by the amplifier as any command (eq. 3), not refused: refusing one held 0 V while
     the error grew (docs/hiccups.md). Counted, with its size, so that the run is marked."""
     gate = CommandGate(['a', 'b'], 1000.0, 0.05)
-    for values, now in (({0: 5.0, 1: -2.0}, 0), ({0: 1500.0, 1: 999.0}, 10 * MS), ({1: -8046.0}, 20 * MS)):
-        checked = gate.check_arm_command(['a', 'b'], [values.get(0, 1500.0), values.get(1, -8046.0)])
+    steps = (({0: 5.0, 1: -2.0}, 0), ({0: 1500.0, 1: 999.0}, 10 * MS), ({1: -8046.0}, 20 * MS))
+    for values, now in steps:
+        effort = [values.get(0, 1500.0), values.get(1, -8046.0)]
+        checked = gate.check_arm_command(['a', 'b'], effort)
         assert isinstance(checked, dict)
         gate.accept(checked, now)
     np.testing.assert_array_equal(gate.current(25 * MS)[0], [1500.0, -8046.0])

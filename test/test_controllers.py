@@ -110,9 +110,10 @@ def test_dafc_without_adaptation_keeps_its_fixed_fuzzy_law():
     np.testing.assert_array_equal(dafc.weights, np.array([[1.5] * 9, [-2.0] * 9]))
 
 
-@pytest.mark.parametrize('inputs', ['errors', 'states'])
-def test_dafc_update_is_forward_euler_of_eq_29(inputs):
-    dafc = _dafc(n=1, inputs=inputs, leakage=[0.2])
+@pytest.mark.parametrize('inputs, k1', [('errors', 1.0), ('states', 1.0), ('errors', 2.5)])
+def test_dafc_update_is_forward_euler_of_eq_29(inputs, k1):
+    """k1 = 1 in every shipped file: 2.5 too, so that a law that drops it is caught."""
+    dafc = _dafc(n=1, inputs=inputs, leakage=[0.2], k1=k1)
     dafc.weights[:] = RNG.uniform(-1, 1, (1, 9))
     dafc.error_integral[:] = 0.4
     dafc._last_error[:] = 0.0
@@ -120,7 +121,7 @@ def test_dafc_update_is_forward_euler_of_eq_29(inputs):
     ref, meas = _sample(1)
     u = dafc.step(0.5, 0.0, ref, meas)
     e, ed = ref.q[0] - meas.q[0], ref.qd[0] - meas.qdot[0]
-    x1, x2 = e + 0.4, ed + e
+    x1, x2 = e + k1 * 0.4, ed + k1 * e
     z = (x1, x2) if inputs == 'errors' else (meas.q[0], meas.qdot[0])
     psi = dafc.basis(np.array([z[0]]), np.array([z[1]]))[0]
     np.testing.assert_allclose(u, [y0[0] @ psi], rtol=1e-13)
@@ -156,7 +157,8 @@ def _pid(n=2):
 
 
 def _integrator_states(controller):
-    """Every state a step carries over an interval: weights, the DAFC's error integral, the PID's."""
+    """Every state a step carries over an interval: weights, the DAFC's error integral, the
+    PID's integral."""
     return [np.array(getattr(controller, name), copy=True)
             for name in ('weights', 'error_integral', 'integral') if hasattr(controller, name)]
 
@@ -187,16 +189,28 @@ def test_hold_watch_says_an_interval_was_held_for_each_of_its_reasons():
 
     ms = 1_000_000
     watch = HoldWatch(0.05)
-    assert not watch.interval_held(10 * ms)
-    assert watch.interval_held(51 * ms)  # longer than the plant's command timeout
+    assert not watch.interval_held(10 * ms, 10 * ms)
+    assert watch.interval_held(61 * ms, 51 * ms)  # longer than the plant's command timeout
     watch.command_sent(False)
-    assert watch.interval_held(10 * ms)  # its command was not sent
+    assert watch.interval_held(71 * ms, 10 * ms)  # its command was not sent
     watch.command_sent(True)
     watch.actuator_report(100 * ms, True)
-    assert watch.interval_held(10 * ms)  # the actuator says it holds 0 V
+    assert watch.interval_held(81 * ms, 10 * ms)  # the actuator says it holds 0 V
     watch.actuator_report(90 * ms, False)  # an older report, out of order: ignored
-    assert watch.interval_held(10 * ms)
+    assert watch.interval_held(91 * ms, 10 * ms)
     watch.actuator_report(110 * ms, False)
-    assert not watch.interval_held(10 * ms)
+    assert not watch.interval_held(101 * ms, 10 * ms)
     assert watch.held_intervals == 4
-    assert not HoldWatch(0.0).interval_held(10**12)  # no timeout: judged by the rest alone
+    assert not HoldWatch(0.0).interval_held(10**12, 10**12)  # no timeout: judged by the rest
+
+
+def test_hold_watch_keeps_the_adaptation_frozen_for_the_recovery_after_a_hold():
+    from fjedr_ros.core.holds import HoldWatch
+
+    ms = 1_000_000
+    watch = HoldWatch(0.05, recovery_s=0.5)
+    watch.command_sent(False)
+    assert watch.interval_held(1000 * ms, 10 * ms)  # held: recovery until 1.5 s
+    watch.command_sent(True)
+    frozen = [watch.interval_held(k * 10 * ms, 10 * ms) for k in range(101, 160)]
+    assert frozen == [k * 10 <= 1500 for k in range(101, 160)]

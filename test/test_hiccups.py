@@ -1,7 +1,8 @@
 """The real-time loop survives a hiccup: the controller's process stopped (SIGSTOP) for 0.3 s at
 t = 10 s of the paper's disturbed 30 s FAT run, then let go on (SIGCONT). The plant holds 0 V for
 the stale command, the FAT does not adapt over the hold, and 10 s later the run tracks as one
-without the pause would; the run says it was degraded (docs/hiccups.md measures 0.1, 0.3 and 1 s)."""
+without the pause would; the run says it was degraded (docs/hiccups.md measures 0.1, 0.3 and
+1 s)."""
 
 import numpy as np
 import pytest
@@ -10,12 +11,44 @@ import graph  # noqa: F401  (this test run's own ROS domain)
 from conftest import SINGLE_LINK
 from hiccup import max_abs_error, paused_run
 from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig
+from fjedr_ros.core.hiccup import paused_loop
 from fjedr_ros.core.simulation import run_experiment
 
 PAUSE = 0.3  # s
 AT = 10.0  # s of the plant's clock
 COMMAND_TIMEOUT = 0.05  # s, params/single_link.yaml's
 H = 0.01
+
+
+def _max_error_after(t, e, start=20.0):
+    return float(np.max(np.abs(e[t >= start - 1e-9])))
+
+
+@pytest.mark.parametrize('scenario', ['none', 'step'])
+def test_in_the_core_model_every_hiccup_at_10_s_recovers_within_2x(scenario):
+    """The controller stopped for 0.1, 0.3 and 1 s at t = 10 s (core/hiccup.py, the model of a
+    SIGSTOP): with the adaptation frozen over the hold and the 0.5 s after it, max |e| over the
+    last 10 s is within 2x of the run without the stop (measured: 1.0-1.5x)."""
+    overrides = {PLANT_NODE: {'disturbance.kind': scenario}}
+    config = ExperimentConfig.from_files([SINGLE_LINK], overrides)
+    t, e = paused_loop(config, 'fat', AT, 0.0, freeze=True)
+    clean = _max_error_after(t, e)
+    for seconds in (0.1, 0.3, 1.0):
+        t, e = paused_loop(config, 'fat', AT, seconds, freeze=True, recovery=0.5)
+        assert _max_error_after(t, e) <= 2.0 * clean, (seconds, _max_error_after(t, e), clean)
+
+
+def test_in_the_core_model_learning_from_the_recovery_transient_costs_the_nominal_run():
+    """Why hold_recovery: after a 1 s stop, a FAT frozen only over the hold learns from the
+    recovery transient and its error 10 s later is 2.6x the run without the stop; frozen 0.5 s
+    longer, 1.5x."""
+    config = ExperimentConfig.from_files([SINGLE_LINK])
+    t, e = paused_loop(config, 'fat', AT, 0.0, freeze=True)
+    clean = _max_error_after(t, e)
+    t, e = paused_loop(config, 'fat', AT, 1.0, freeze=True, recovery=0.0)
+    assert _max_error_after(t, e) > 2.2 * clean
+    t, e = paused_loop(config, 'fat', AT, 1.0, freeze=True, recovery=0.5)
+    assert _max_error_after(t, e) < 1.7 * clean
 
 
 @pytest.mark.slow
@@ -40,13 +73,15 @@ def test_a_paused_controller_recovers_and_the_run_says_it_was_held(tmp_path):
     episode = held[: breaks[0] + 1] if len(breaks) else held
     seconds = episode[-1] - episode[0] + H
     assert r.paused_at <= episode[0] <= r.paused_at + 1.0
-    assert r.paused_for - COMMAND_TIMEOUT - 3 * H <= seconds <= r.paused_for + 0.25, (seconds, r.paused_for)
+    shortest, longest = r.paused_for - COMMAND_TIMEOUT - 3 * H, r.paused_for + 0.25
+    assert shortest <= seconds <= longest, (seconds, r.paused_for)
     assert run.health.stale_episodes >= 1 and run.health.commands_beyond_limit == 0
     plant_log = (tmp_path / 'run' / 'logs' / 'disturbance_fat' / 'plant_simulator.log').read_text()
     assert ', 0 commands rejected)' in plant_log  # nothing refused
-    controller_log = (tmp_path / 'run' / 'logs' / 'disturbance_fat' / 'fat_controller.log').read_text()
+    logs = tmp_path / 'run' / 'logs' / 'disturbance_fat'
+    controller_log = (logs / 'fat_controller.log').read_text()
     assert 'adaptation during a hold: frozen' in controller_log
     # recovered: 10 s after the pause, within 2x of the run without it (measured: 1.0x)
     after = max_abs_error(run, 20.0, 30.0)
-    assert after <= 2.0 * reference, (after, reference, run.health, r.paused_at, r.paused_for, max_abs_error(run, 25.0, 30.0))
+    assert after <= 2.0 * reference, (after, reference, run.health, r.paused_at, r.paused_for)
     assert np.all(np.abs(run.v) <= 12.0 + 1e-9)

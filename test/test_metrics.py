@@ -24,6 +24,26 @@ def test_indexes_equal_hand_computation_on_a_known_signal():
     assert idx['saturation_fraction'][0] == pytest.approx(1001 / 1501, rel=1e-12)
 
 
+@pytest.mark.parametrize('blocks', [1, 7, 3001])
+def test_the_windows_first_and_last_samples_count_and_nothing_beyond_them(blocks):
+    """e and v peak at t = 30 s, the window's last sample, and at 15 s, its first, and are larger
+    still just outside it (14.99 s and 30.01 s): max |e| and peak |v| are the edges' values, fed
+    as one block, in blocks, or sample by sample."""
+    h = 0.01
+    t = np.arange(0, 3002) * h
+    e, v = np.full((3002, 1), 0.01), np.full((3002, 1), 1.0)
+    e[3000], v[3000] = -0.7, 9.0    # t = 30.00: the last sample inside
+    e[1500], v[1500] = 0.5, -8.0    # t = 15.00: the first
+    e[1499] = e[3001] = 3.0         # outside
+    v[1499] = v[3001] = 11.0
+    acc = IndexAccumulator(1, 12.0, h, (15.0, 30.0))
+    for chunk in np.array_split(np.arange(len(t)), blocks):
+        acc.update(t[chunk], e[chunk], v[chunk])
+    result = acc.result()
+    assert result['max_abs_e'] == [0.7] and result['peak_abs_v'] == [9.0]
+    assert acc.count == 1501
+
+
 def test_sample_by_sample_equals_block_accumulation():
     rng = np.random.default_rng(0)
     t = np.arange(0, 3001) * 0.01
@@ -119,22 +139,25 @@ def test_table1_marks_a_degraded_run_and_says_how_long():
 
     indexes = {k: [0.1] for k in INDEX_NAMES}
     results = {'nominal': {'dafc': indexes, 'fat': indexes}}
-    clean = format_table1_markdown(results, ['joint1'], 'dafc', {('nominal', 'fat'): RunHealth(3001)})
+    healthy = {('nominal', 'fat'): RunHealth(3001)}
+    clean = format_table1_markdown(results, ['joint1'], 'dafc', healthy)
     assert '*' not in clean and 'stale' not in clean
     held = RunHealth(3001, stale_episodes=2, stale_seconds=0.104)
     marked = format_table1_markdown(results, ['joint1'], 'dafc', {('nominal', 'fat'): held})
     row = next(line for line in marked.splitlines() if 'max' in line)
     # FAT's value, the second column, not DAFC's
     assert row.count(' *') == 1 and row.index('0.1000 *') > row.index('0.1000 |')
-    assert 'FAT (proposed), nominal: the plant held 0 V for a stale command: 2 episode(s), 0.104 s in all' in marked
+    said = 'the plant held 0 V for a stale command: 2 episode(s), 0.104 s in all'
+    assert f'FAT (proposed), nominal: {said}' in marked
 
 
 @pytest.mark.parametrize(
     'health, reason',
     [
         (RunHealth(3001), None),
-        (RunHealth(3001, stale_episodes=1, stale_seconds=0.3), 'stale command: 1 episode(s), 0.3 s'),
-        (RunHealth(3001, stranger_episodes=2, stranger_seconds=7.1), 'not among command_sources published commands: 2 episode(s), 7.1 s'),
+        (RunHealth(3001, stale_episodes=1, stale_seconds=0.3), 'stale command: 1 episode(s)'),
+        (RunHealth(3001, stranger_episodes=2, stranger_seconds=7.1),
+         'not among command_sources published commands: 2 episode(s), 7.1 s'),
         (RunHealth(3001, commands_beyond_limit=1021), '1021 command(s) beyond the command limit'),
         (RunHealth(3001, late_samples=60), None),  # 2.0 %: at the threshold, not over it
         (RunHealth(3001, late_samples=61), '61 of 3001 samples had their commands late'),

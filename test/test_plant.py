@@ -235,5 +235,6 @@ def test_a_hold_at_zero_volts_cuts_the_command_path_with_its_disturbance(entry):
     if entry == 'command':
         np.testing.assert_allclose(held, at_zero, rtol=0, atol=1e-15)
     else:
-        np.testing.assert_allclose(held, disturbed.advance(0.0, x0, [0.0], 0.01), rtol=0, atol=1e-15)
+        at_armature = disturbed.advance(0.0, x0, [0.0], 0.01)
+        np.testing.assert_allclose(held, at_armature, rtol=0, atol=1e-15)
         assert np.max(np.abs(held - at_zero)) > 1e-6

@@ -23,7 +23,10 @@ from std_msgs.msg import Float64  # noqa: E402
 from fjedr_ros.bags import typestore  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
 
-N = 500
+# per topic: a recorder that lost one message in a thousand would lose about 9 of these 9000
+# (the chance that it loses none: e^-9)
+N = 3000
+ACK_EVERY = 500  # messages: the publishers wait for the recorder's acknowledgements between
 
 
 def _record(ros, tmp_path, storage, stop_signal, expect_clean=True):
@@ -59,6 +62,9 @@ def _record(ros, tmp_path, storage, stop_signal, expect_clean=True):
             pubs['/rt/reference'].publish(ref)
             pubs['/rt/value'].publish(Float64(data=k + 0.25))
             sent.append((js, ref, k + 0.25))
+            if (k + 1) % ACK_EVERY == 0:  # within the writers' history: nothing overwritten
+                for pub in pubs.values():
+                    assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
         for pub in pubs.values():  # reliable: wait until the recorder has acknowledged everything
             assert pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
         if stop_signal == signal.SIGKILL:

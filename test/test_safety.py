@@ -159,6 +159,10 @@ def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
     kz = last + 1
     assert v[k2 - 1] != v[last]
     assert kz - k2 <= round(timeout / h) + 3, v[k2 - 1 : kz + 1]
+    # and from below: the command is held for the timeout (20 periods) before 0 V; the command came
+    # up to a period before k2, and a loaded machine's late ticks put fewer samples into 0.2 s (a
+    # margin of 4: a timeout that were half as long, or none, is caught)
+    assert kz - k2 >= round(timeout / h) - 5, v[k2 - 1 : kz + 1]
     assert all(x == 0.0 for x in v[kz:resumed])
     assert v[resumed - 1] == 0.0 and all(x in second for x in v[resumed:] if x != 0.0)
     assert v[-1] == 0.0

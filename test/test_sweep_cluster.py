@@ -120,6 +120,15 @@ def test_a_runs_draws_come_from_the_master_seed_and_its_index_alone():
         )
     other, _, _ = draws(_plan(runs=1000, seed=12), 0, 1000)
     assert len(set(seeds.tolist()) & set(other.tolist())) == 0
+    # the documented formula, recomputed here: run i's generator is seeded from
+    # SeedSequence(master, spawn_key=(i,)); it draws the noise seed, then one uniform per variation
+    for i in (0, 1, 401, 999):
+        seed = int(np.random.SeedSequence(11, spawn_key=(i,)).generate_state(1, np.uint64)[0])
+        rng = np.random.default_rng(seed % 2**63)
+        assert seeds[i] == seed % 2**63 and noise[i] == rng.integers(0, 2**63)
+        unit = rng.random(len(plan.variations))
+        for j, v in enumerate(plan.variations):
+            assert values[v.column][i] == v.low + (v.high - v.low) * unit[j]
 
 
 def test_each_run_of_a_chunk_is_the_single_run_with_its_rows_parameters_and_noise_seed(reference):

@@ -14,6 +14,7 @@ import pytest
 
 from conftest import REPO, SINGLE_LINK
 from two_hosts import HostsUnavailable, TwoHosts, nft_unavailable, wait_all, wait_for_text
+from graph import real_time_status
 
 from fjedr_ros.bags import topic_messages
 from fjedr_ros.core.config import ExperimentConfig
@@ -167,9 +168,10 @@ def test_the_real_time_experiment_on_two_hosts_is_within_1_percent_of_one_host(h
         cwd=REPO,
         timeout=300,
     )
-    assert one.returncode == 0, one.stderr[-3000:]
+    real_time_status(one.returncode, one.stdout + one.stderr)
     codes, texts = _run_both(hosts, tmp_path, options)
-    assert codes == {'rig': 0, 'control': 0}, {s: t[-3000:] for s, (t, _) in texts.items()}
+    assert codes['rig'] == 0, texts['rig'][0][-3000:]
+    real_time_status(codes['control'], texts['control'][0])
     summaries = {
         'one host': _plant_summary(tmp_path / 'one_host', 'disturbance_fat'),
         'two hosts': _plant_summary(texts['rig'][1], 'disturbance_fat'),
@@ -317,21 +319,19 @@ def _which_sample_answered(commands, answers):
 
 
 def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp_path):
-    """Real time, the FAT on one host and the plant on the other; 8 s after the plant starts
-    the link goes down for 0.5 s. The rig holds 0 V within command_timeout and a period or two
-    of the last command that came (and says so on /diagnostics at once), the control side reports
-    the gap, nothing from the held-back samples is ever applied, the loop resumes, the run is
-    marked as degraded, and both sides end normally."""
-    import time
-
+    """Real time, the FAT on one host and the plant on the other; when the plant's clock passes
+    8 s the link goes down for 0.5 s (cut on the rig's host, which hears the plant's /clock
+    there). Measured from the cut: the rig holds 0 V within command_timeout and a period or two
+    of the last command that came (and says so on /diagnostics at once) and drives again soon
+    after the link is back; the control side reports the gap, nothing from the held-back samples
+    is ever applied, the run is marked as degraded and the control side exits 3 for it."""
     started = _start_real_time_pair(hosts, tmp_path, 14)
-    time.sleep(8.0)
-    hosts.set_link(False)
-    time.sleep(0.5)
-    hosts.set_link(True)
-    codes = wait_all(list(started.values()), 200)
+    cutter = hosts.cut_at(8.0, 0.5, tmp_path / 'cut.txt')
+    codes = wait_all([*started.values(), cutter], 200)
     texts = {s: (tmp_path / f'{s}.txt').read_text() for s in started}
-    assert codes == [0, 0], {s: t[-3000:] for s, t in texts.items()}
+    cut = _last_json((tmp_path / 'cut.txt').read_text())
+    assert codes[-1] == 0 and 'down' in cut, cut
+    assert codes[:2] == [0, 3], {s: t[-3000:] for s, t in texts.items()}  # rig, control
     bag = tmp_path / 'control' / 'bags' / 'nominal_fat'
     actuator = topic_messages(bag, '/fjedr/actuator')
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in actuator]
@@ -344,8 +344,16 @@ def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp
     begins = np.flatnonzero(np.diff(stale.astype(int)) == 1) + 1
     ends = [b + np.argmin(stale[b:]) for b in begins]  # the first sample driving again
     assert len(begins) >= 1 and all(e > b for b, e in zip(begins, ends)), np.flatnonzero(stale)
-    begin, end = max(zip(begins, ends), key=lambda be: be[1] - be[0])
+    # the cut's episode: the one that holds the instant the link went down
+    begin, end = next(
+        (b, e) for b, e in zip(begins, ends) if b * H >= cut['down'] - H and b * H <= cut['up']
+    )
     assert np.all(applied[stale] == 0.0)
+    # measured from the cut: 0 V within the command timeout and two periods (the last command
+    # may have come up to a period before it), driving again within a few periods of the link's
+    # return (the first fresh state answered; the static neighbours need no ARP round)
+    assert cut['down'] <= begin * H <= cut['down'] + COMMAND_TIMEOUT + 3 * H, (begin, cut)
+    assert cut['up'] <= end * H <= cut['up'] + 0.1, (end, cut)
     # the last sample applying a fresh command before the cut: from it the command was held,
     # then 0 V once no command had come for command_timeout (checked at each period, the command
     # itself up to a period on its way)
@@ -358,9 +366,9 @@ def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp
         tmp_path / 'control' / 'logs' / 'nominal_fat' / 'fat_controller.log'
     ).read_text()
     gaps = [float(g) for g in re.findall(r'no joint state for ([\d.]+) s', controller_log)]
-    cut = [g for g in gaps if g >= 0.4]
-    assert len(cut) == 1, controller_log[-2000:]
-    assert (end - begin) * H <= cut[0] + 2 * H, (end - begin, cut)
+    pauses = [g for g in gaps if g >= 0.4]
+    assert len(pauses) == 1, controller_log[-2000:]
+    assert (end - begin) * H <= pauses[0] + 2 * H, (end - begin, pauses)
     # nothing applied was the answer to an old sample: the burst of held-back samples was not
     # answered (each value the controller computed names its sample)
     states = topic_messages(bag, '/fat_controller/state')
@@ -401,7 +409,8 @@ def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
     started = _start_real_time_pair(hosts, tmp_path, 10)
     codes = wait_all(list(started.values()), 200)
     texts = {s: (tmp_path / f'{s}.txt').read_text() for s in started}
-    assert codes == [0, 0], {s: t[-3000:] for s, t in texts.items()}
+    assert codes[0] == 0, texts['rig'][-3000:]
+    real_time_status(codes[1], texts['control'])  # under loss, commands may come late
     dropped = hosts.dropped()
     assert dropped['rig'] > 0 and dropped['control'] > 0, dropped
     bag = tmp_path / 'control' / 'bags' / 'nominal_fat'

@@ -13,6 +13,7 @@ import shutil
 import signal
 import subprocess
 import sys
+from pathlib import Path
 import time
 from contextlib import contextmanager
 from typing import Dict, Iterator, List, Optional, Sequence
@@ -208,6 +209,31 @@ class TwoHosts:
         _ip('-n', self.namespace[side], 'link', 'set', self.link[side], 'up' if up else 'down')
         if up:
             self._static_neighbours()
+
+    def describe(self) -> str:
+        """These hosts as JSON, for a helper in a namespace to act on them (link_cut.py)."""
+        return json.dumps(
+            {'namespace': self.namespace, 'link': self.link, 'address': self.address}
+        )
+
+    @classmethod
+    def described(cls, text: str) -> 'TwoHosts':
+        hosts = cls.__new__(cls)
+        d = json.loads(text)
+        hosts.namespace, hosts.link, hosts.address = d['namespace'], d['link'], d['address']
+        hosts.processes = []
+        return hosts
+
+    def cut_at(self, plant_time: float, seconds: float, log_path) -> subprocess.Popen:
+        """The link down for `seconds` once the rig's plant's clock passes `plant_time` (a helper
+        on the rig's host hears its /clock there: test/link_cut.py); it prints the plant times at
+        which the link went down and up again as a JSON line."""
+        argv = [sys.executable, str(Path(__file__).with_name('link_cut.py')), self.describe(),
+                f'{plant_time:g}', f'{seconds:g}']
+        return self.start('rig', argv, {'ROS_DOMAIN_ID': DOMAIN,
+                                        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+                                        'PYTHONPATH': str(Path(__file__).resolve().parent.parent)},
+                          log_path)
 
     def drop_randomly(self, percent: float) -> None:
         """Each packet coming in on either side's link is dropped with probability `percent` %."""

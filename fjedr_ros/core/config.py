@@ -701,6 +701,18 @@ ADAPTATION_DURING_HOLD = Param(
 )
 
 
+HOLD_RECOVERY = Param(
+    'hold_recovery',
+    'double',
+    'With adaptation frozen during holds: how long after a hold the adaptation stays frozen, the '
+    "error then being the hold's own transient, which the feedback settles (the FAT's PD part "
+    'in about 0.4 s), not the plant\'s uncertainty (0: none)',
+    units='s',
+    validation=Validation(ge=0.0, le=10.0),
+    default=0.5,
+)
+
+
 def controller_node(kind: str) -> str:
     """The node (and parameter section) of a registered controller; ParameterError if unknown."""
     return controller_plugin(kind).node
@@ -715,7 +727,8 @@ def node_spec(node: str) -> NodeSpec:
         raise ParameterError(node, 'is not a node of fjedr_ros nor of a registered controller')
     return NodeSpec(
         plugin.node,
-        (JOINT_NAMES, STEP_DEADLINE, ARRIVAL_LIMIT, ADAPTATION_DURING_HOLD, LOOP_RELIABILITY)
+        (JOINT_NAMES, STEP_DEADLINE, ARRIVAL_LIMIT, ADAPTATION_DURING_HOLD, HOLD_RECOVERY,
+         LOOP_RELIABILITY)
         + plugin.params,
         checks=plugin.checks,
     )

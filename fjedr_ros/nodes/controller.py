@@ -74,7 +74,7 @@ class ControllerNode(Node):
         # both timings run on the plant's /clock, so use_sim_time does not tell them apart)
         self.freezes = p['adaptation_during_hold'] == 'freeze' or (
             p['adaptation_during_hold'] == 'auto' and p['arrival_limit'] > 0)
-        self.holds = HoldWatch(p['arrival_limit'])
+        self.holds = HoldWatch(p['arrival_limit'], p['hold_recovery'])
         self.cannot_hold = False  # a plug-in without hold() adapts on; said once
         self.late_stamps = set()  # states that came late: stepped on, their commands not sent
         self.last_gap = None
@@ -103,7 +103,8 @@ class ControllerNode(Node):
         if self.freezes:
             self.create_subscription(ActuatorState, common.ACTUATOR, self.on_actuator, state_qos)
         self.get_logger().info(
-            'adaptation during a hold: ' + ('frozen' if self.freezes else 'continued (as the paper)'))
+            'adaptation during a hold: '
+            + ('frozen' if self.freezes else 'continued (as the paper)'))
         self.publishers_watch = common.PublisherWatch(
             self, {common.CLOCK: 'the plant', common.JOINT_STATES: 'the plant'}
         )
@@ -175,9 +176,13 @@ class ControllerNode(Node):
         self.pairer = StampPairer(exact=self.pairer.exact)
 
     def on_actuator(self, msg):
-        if list(msg.name) == self.names:
-            self.holds.actuator_report(common.ns_from_time(msg.header.stamp),
-                                       msg.command_stale or msg.held_for_strangers)
+        stamp = common.ns_from_time(msg.header.stamp)
+        if list(msg.name) != self.names:
+            return self._reject(common.ACTUATOR, f'names {list(msg.name)} are not {self.names}')
+        if self.state_stamps.ahead(stamp, self.get_clock().now().nanoseconds):
+            # a forged future report would be "the latest" for ever, and freeze the adaptation
+            return self._reject(common.ACTUATOR, self._ahead(stamp))
+        self.holds.actuator_report(stamp, msg.command_stale or msg.held_for_strangers)
 
     def on_reference(self, msg):
         fields = (msg.position, msg.velocity, msg.acceleration)
@@ -201,7 +206,7 @@ class ControllerNode(Node):
         dt_ns = 0 if self.last_stamp is None else stamp - self.last_stamp
         dt = dt_ns * 1e-9
         self.last_stamp = stamp
-        if self.freezes and dt_ns and self.holds.interval_held(dt_ns):
+        if self.freezes and dt_ns and self.holds.interval_held(stamp, dt_ns):
             self.hold()
         reference = CoreReference(
             np.array(ref.position), np.array(ref.velocity), np.array(ref.acceleration)

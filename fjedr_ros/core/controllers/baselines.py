@@ -94,7 +94,8 @@ class PIDController(FixedGainController):
     def step(
         self, t: float, dt: float, reference: Reference, measurement: Measurement
     ) -> FloatArray:
-        if self._carry_over(dt):  # forward Euler over the interval just passed, as the adaptive laws
+        # forward Euler over the interval just passed, as the adaptive laws
+        if self._carry_over(dt):
             self.integral = self.integral + dt * self._integral_rate
         e = reference.q - measurement.q
         edot = reference.qd - measurement.qdot

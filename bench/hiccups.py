@@ -132,9 +132,9 @@ def main():
         '(0.5 s) after it. The old code also fed 0 V through the limiter during a hold, -12 V '
         'under the '
         'command-entry step; a hold now applies 0 V. The runaway seen on main (commands of '
-        '1,782-8,046 V refused, 0 V held again, the link 46.7 rad off, exit status 0) needed the '
-        'refusal: with every finite command saturated it cannot happen, and the largest command '
-        'above stays far below the limit.',
+        '1,782-8,046 V refused, 0 V held again, the link 46.7 rad off, exit status 0) fed on '
+        'the refusal, each refused command another 0 V; with every finite command saturated that '
+        'loop is gone, and the largest command above stays far below the limit.',
         '',
         'Why the 0.5 s after a hold: the error then is the hold\'s own transient, which the '
         'FAT\'s PD part settles in about 0.4 s. Learned from, it kicks the Fourier estimate '

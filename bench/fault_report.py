@@ -104,20 +104,25 @@ def bad_commands(node, log_dir):
     try:
         wait_subscribed(node, single)
         wait_subscribed(node, multi)
+        refused = 'rejected, never applied; plant kept running'
+        saturated = ('finite: applied saturated at u_max as the amplifier does, counted as '
+                     'beyond command_limit (the run is marked); plant kept running')
         faults = [
-            ('NaN command', lambda: single.publish(Float64(data=math.nan))),
-            ('+inf command', lambda: single.publish(Float64(data=math.inf))),
-            ('1e9 V command', lambda: single.publish(Float64(data=1e9))),
+            ('NaN command', lambda: single.publish(Float64(data=math.nan)), refused),
+            ('+inf command', lambda: single.publish(Float64(data=math.inf)), refused),
+            ('1e9 V command', lambda: single.publish(Float64(data=1e9)), saturated),
             (
                 'unknown joint name',
                 lambda: multi.publish(JointState(name=['elbow'], effort=[1e3])),
+                refused,
             ),
             (
                 'wrong joint count',
                 lambda: multi.publish(JointState(name=['joint1', 'joint2'], effort=[9e2, 9e2])),
+                refused,
             ),
         ]
-        for name, inject in faults:
+        for name, inject, outcome in faults:
             spin_for(node, 0.3, lambda: single.publish(Float64(data=4.0)))
             applied.clear()
             spin_for(node, 0.5, inject)  # the bad command alone, every loop
@@ -128,7 +133,7 @@ def bad_commands(node, log_dir):
                     'largest |v| (V)': max(v, default=0.0),
                     'time to 0 V (s)': _time_to_zero(applied),
                     'lost': '—',
-                    'outcome': 'rejected, never applied; plant kept running',
+                    'outcome': outcome,
                 }
             )
     finally:

@@ -28,7 +28,8 @@ def read(path):
         for tag in ('failure', 'error', 'skipped'):
             if case.find(tag) is not None:
                 outcome = tag
-        module = case.get('classname', '').split('.')[0] or '?'
+        parts = case.get('classname', '').split('.')
+        module = next((p for p in parts if p.startswith('test_')), parts[-1] or '?')
         files[f'{module}.py'].append((case.get('name'), float(case.get('time', 0.0)), outcome))
     return files, float(suite.get('time', 0.0))
 

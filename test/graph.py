@@ -205,7 +205,7 @@ def run_node(module, args, env=None, timeout=60):
 
 def real_time_status(code, text):
     """A real-time fjedr-experiment's exit status is 0, or 3 exactly when one of its runs says it
-    was degraded (a hold, commands late in more than 2 % of the samples, ...; its --json line):
+    was degraded (a hold, commands late in more than 5 % of the samples, ...; its --json line):
     returns whether it was. A loaded machine may degrade a real-time run; it must then say so."""
     import json
 

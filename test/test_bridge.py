@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 import graph  # noqa: F401  (this run's ROS domain)
@@ -28,6 +29,7 @@ from fjedr_msgs.msg import ActuatorState  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
+from fjedr_ros.bags import topic_messages  # noqa: E402
 from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig  # noqa: E402
 from fjedr_ros.core.simulation import run_experiment  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
@@ -438,6 +440,8 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
         else:
             assert int(finished.group(1)) <= 30, log[-2000:]
     _check_the_report(out)  # the bags agree with the metrics node, however the machine kept time
+    for controller in ('fat', 'dafc'):
+        _check_the_measured_angle_is_the_true_one(out, controller)
     if starved:
         pytest.skip(
             'this machine did not keep the rig\'s real time ('
@@ -463,6 +467,31 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
             )
 
 
+RAD_PER_COUNT = 0.0014487  # params/rig_emulator.yaml's joint potentiometer
+
+
+def _check_the_measured_angle_is_the_true_one(out, controller):
+    """The bridge's joint angle of each sample against the emulator's true one at that reply
+    (rig_emulator_truth.jsonl): they differ by the ADC's rounding and noise (0.5 count), never by
+    a calibration that is off. Indexes computed on the measured angle alone passed with the joint
+    zero 30 counts off; the true angle catches it, and the mean difference catches even 1 count."""
+    run_dir = out / 'logs' / f'disturbance_{controller}'
+    truth = {}
+    for line in (run_dir / 'rig_emulator_truth.jsonl').read_text().splitlines():
+        event = json.loads(line)
+        truth.setdefault(event['seq'], event['q'][0])  # the first reply of each sample
+    bag = out / 'bags' / f'disturbance_{controller}'
+    measured = {
+        (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) // 10**7: m.position[0]
+        for m in topic_messages(bag, '/fjedr/joint_states')
+    }
+    both = sorted(set(truth) & set(measured))
+    assert len(both) >= 2900, (len(both), len(truth), len(measured))
+    difference = np.array([measured[k] - truth[k] for k in both]) / RAD_PER_COUNT  # counts
+    assert np.max(np.abs(difference)) <= 4.0, np.max(np.abs(difference))
+    assert abs(np.mean(difference)) <= 0.3, np.mean(difference)
+
+
 def _check_the_report(out):
     """fjedr-report on a run's bags: Table 1 and figures, and indexes equal to its metrics
     node's."""
@@ -480,7 +509,7 @@ def _check_the_report(out):
         text=True,
         timeout=120,
     )
-    assert r.returncode == 0, r.stderr
+    real_time_status(r.returncode, r.stdout + r.stderr)  # 3 exactly when a run was degraded
     runs = json.loads(r.stdout.strip().splitlines()[-1])['runs']
     for run in runs:  # the report, from the bags, agrees with the metrics node of the run
         for index in ('max_abs_e', 'rms_e', 'iae'):

@@ -159,8 +159,8 @@ def test_table1_marks_a_degraded_run_and_says_how_long():
         (RunHealth(3001, stranger_episodes=2, stranger_seconds=7.1),
          'not among command_sources published commands: 2 episode(s), 7.1 s'),
         (RunHealth(3001, commands_beyond_limit=1021), '1021 command(s) beyond the command limit'),
-        (RunHealth(3001, late_samples=60), None),  # 2.0 %: at the threshold, not over it
-        (RunHealth(3001, late_samples=61), '61 of 3001 samples had their commands late'),
+        (RunHealth(3001, late_samples=150), None),  # 5.0 %: at the threshold, not over it
+        (RunHealth(3001, late_samples=151), '151 of 3001 samples had their commands late'),
     ],
 )
 def test_a_run_is_degraded_for_each_of_its_reasons_and_only_those(health, reason):

@@ -170,7 +170,8 @@ def test_the_example_plugin_runs_through_fjedr_sim(with_plugins):
     p = _command('fjedr-sim', '--controller', 'smc', '--disturbance', '60', *args)
     assert p.returncode == 0, p.stderr
     run = json.loads(p.stdout.strip().splitlines()[-1])
-    assert run['controller'] == 'smc' and run['max_abs_e'][0] < 1.0
+    # measured 0.363 rad (a deterministic run): about 1.4x of it
+    assert run['controller'] == 'smc' and run['max_abs_e'][0] < 0.5
     p = _command('fjedr-sim', '--compare', '--controller', 'fat,smc', '--reference', 'fat', *args)
     assert p.returncode == 0, p.stderr
     assert 'SMC (example plug-in) vs FAT (proposed)' in p.stdout

@@ -521,7 +521,12 @@ def test_a_forged_future_stamp_neither_drives_nor_disables_the_controller_or_the
     assert controller_log.count('rejected a message on /fjedr/reference') >= 1
     assert 'is ahead of this node\'s clock' in metrics_log
     final = indexes[-1]
-    assert final.complete and final.sample_count >= 190 and final.max_abs_e[0] < 0.5
+    assert final.complete and final.sample_count >= 190
+    # the loop held: within 3x of the batch simulator's run of the same files
+    from fjedr_ros.core.simulation import run_experiment
+
+    _, batch, _ = run_experiment(ExperimentConfig.from_files(files), 'fat', 3.0)
+    assert final.max_abs_e[0] <= 3 * batch['max_abs_e'][0], (final.max_abs_e, batch['max_abs_e'])
 
 
 def test_a_second_clock_state_source_or_controller_is_reported_by_the_nodes_that_use_it(

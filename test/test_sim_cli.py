@@ -73,7 +73,7 @@ def test_disturbance_options_reach_the_plant():
     armature = json.loads(run(*common, '--disturbance-entry', 'armature').stdout.splitlines()[-1])
     command = json.loads(run(*common, '--disturbance-entry', 'command').stdout.splitlines()[-1])
     assert armature['max_abs_e'][0] > 3.0
-    assert command['max_abs_e'][0] < 1.0
+    assert command['max_abs_e'][0] < 0.1  # measured 0.0571 rad, a deterministic run
 
 
 def test_compare_prints_table_1_beside_the_paper(tmp_path):

@@ -170,8 +170,8 @@ def test_the_real_time_experiment_on_two_hosts_is_within_1_percent_of_one_host(h
     )
     real_time_status(one.returncode, one.stdout + one.stderr)
     codes, texts = _run_both(hosts, tmp_path, options)
-    assert codes['rig'] == 0, texts['rig'][0][-3000:]
-    real_time_status(codes['control'], texts['control'][0])
+    for side, code in codes.items():
+        real_time_status(code, texts[side][0])
     summaries = {
         'one host': _plant_summary(tmp_path / 'one_host', 'disturbance_fat'),
         'two hosts': _plant_summary(texts['rig'][1], 'disturbance_fat'),
@@ -331,7 +331,9 @@ def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp
     texts = {s: (tmp_path / f'{s}.txt').read_text() for s in started}
     cut = _last_json((tmp_path / 'cut.txt').read_text())
     assert codes[-1] == 0 and 'down' in cut, cut
-    assert codes[:2] == [0, 3], {s: t[-3000:] for s, t in texts.items()}  # rig, control
+    # both sides hear the run's indexes, so both say it was degraded
+    assert codes[:2] == [3, 3], {s: t[-3000:] for s, t in texts.items()}  # rig, control
+    assert all(real_time_status(code, texts[s]) for code, s in zip(codes, started))
     bag = tmp_path / 'control' / 'bags' / 'nominal_fat'
     actuator = topic_messages(bag, '/fjedr/actuator')
     stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in actuator]
@@ -409,8 +411,8 @@ def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
     started = _start_real_time_pair(hosts, tmp_path, 10)
     codes = wait_all(list(started.values()), 200)
     texts = {s: (tmp_path / f'{s}.txt').read_text() for s in started}
-    assert codes[0] == 0, texts['rig'][-3000:]
-    real_time_status(codes[1], texts['control'])  # under loss, commands may come late
+    for code, side in zip(codes, started):  # under loss, commands may come late: then both say so
+        real_time_status(code, texts[side])
     dropped = hosts.dropped()
     assert dropped['rig'] > 0 and dropped['control'] > 0, dropped
     bag = tmp_path / 'control' / 'bags' / 'nominal_fat'
@@ -420,7 +422,9 @@ def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
     truth = topic_messages(bag, '/fjedr/ground_truth/joint_states')
     assert len({(m.header.stamp.sec, m.header.stamp.nanosec) for m in truth}) == 1001
     result = _last_json(texts['control'])
-    assert result['results']['nominal']['fat']['max_abs_e'][0] < 0.5  # the loop held
+    # the loop held: within 3x of the batch simulator's max |e| (about 7e-4 rad)
+    _, batch, _ = run_experiment(ExperimentConfig.from_files([SINGLE_LINK]), 'fat', 10.0)
+    assert result['results']['nominal']['fat']['max_abs_e'][0] <= 3 * batch['max_abs_e'][0]
     applied = np.array([m.applied[0] for m in actuator])
     command = np.array([m.command[0] for m in actuator])  # before the limit
     stale = np.array([m.command_stale for m in actuator])

@@ -143,18 +143,27 @@ def test_the_ur5e_drives_are_the_rules():
     assert np.all(np.abs(offsets) + np.abs(np.array(amplitudes)).sum(axis=1) < limits)
 
 
+# The largest max |e| over the six joints (15-30 s) each run may reach: about twice what it does
+# (measured: FAT 0.00141 and DAFC 0.169 rad undisturbed, 0.310 and 2.09 rad under the step)
+UR5E_BOUNDS = {('none', 'fat'): 0.003, ('none', 'dafc'): 0.35, ('step', 'fat'): 0.5,
+               ('step', 'dafc'): 4.0}
+
+
 def test_the_ur5e_runs_with_both_controllers_and_the_fat_tracks_every_joint():
     """The six-joint arm with the paper's gains on every joint: both controllers run the 30 s
-    experiment with and without the 60 V step; undisturbed, the FAT keeps every joint within
-    0.05 rad over 15-30 s (as the single link's FAT, 3.7e-3 rad, it is the tighter of the two)."""
+    experiment with and without the 60 V step, each within about twice its measured max |e|,
+    and under the step the FAT beats the DAFC on every joint, as on the single link."""
     undisturbed = ExperimentConfig.from_files([UR5E])
     disturbed = undisturbed.with_overrides({PLANT_NODE: {'disturbance.kind': 'step'}})
-    for config in (undisturbed, disturbed):
+    worst = {}
+    for scenario, config in (('none', undisturbed), ('step', disturbed)):
         for controller in ('fat', 'dafc'):
             result, indexes, _ = run_experiment(config, controller, 30.0)
             assert result.q.shape == (3001, 6) and np.isfinite(result.q).all()
-            if config is undisturbed and controller == 'fat':
-                assert max(indexes['max_abs_e']) <= 0.05, indexes['max_abs_e']
+            worst[(scenario, controller)] = np.array(indexes['max_abs_e'])
+            assert max(indexes['max_abs_e']) <= UR5E_BOUNDS[(scenario, controller)], (
+                scenario, controller, indexes['max_abs_e'])
+    assert np.all(worst[('step', 'fat')] < worst[('step', 'dafc')])
 
 
 BAD_URDFS = {

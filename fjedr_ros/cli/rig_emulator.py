@@ -45,6 +45,12 @@ def main(argv: Optional[List[str]] = None) -> int:
     )
     parser.add_argument('--log', metavar='FILE', help='write every duty change here (JSON lines)')
     parser.add_argument(
+        '--truth',
+        metavar='FILE',
+        help="write the plant's true joint angles at each sample reply here (JSON lines: seq, t, "
+        'q): what the potentiometers read, before the ADC and the calibration',
+    )
+    parser.add_argument(
         '--inject',
         action='append',
         type=parse_fault,
@@ -60,6 +66,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     )
     args = parser.parse_args(argv)
     log_file = open(args.log, 'w', encoding='utf-8') if args.log else None
+    truth_file = open(args.truth, 'w', encoding='utf-8') if args.truth else None
+
+    def truth(event: dict) -> None:
+        assert truth_file is not None
+        truth_file.write(json.dumps(event) + '\n')  # buffered: 100 lines a second
 
     def log(event: dict) -> None:
         assert log_file is not None  # only given to the board when there is a file
@@ -72,6 +83,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f'fjedr-rig-emulator: error: {exc}', file=sys.stderr)
         return 2
     board.faults = dict(args.inject)
+    board.truth = truth if truth_file else None
     stop, unplug = [], []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.append(1))
@@ -79,8 +91,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         serve(board, args.port, args.unplug_seconds, stop, unplug)
     finally:
-        if log_file:
-            log_file.close()
+        for f in (log_file, truth_file):
+            if f:
+                f.close()
     print(
         f'fjedr-rig-emulator: stopped; {board.replies} samples, '
         f'{board.reader.stats.as_dict()}, {board.counts}'

@@ -58,10 +58,11 @@ class StaleCommandEpisodes:
 
 
 # A real-time run in which more than this share of the samples had their commands come after
-# their tick (the actuator held the previous command) did not keep real time: its results are not
-# the controller's at its sample period. 2 %: an idle machine here lates none to a few in 3000
-# (docs/realtime_loop.md), a loaded one tens; a hiccup of 0.3 s alone is 1 %.
-LATE_SAMPLE_SHARE = 0.02
+# their tick (the actuator held the previous command one period more) did not keep real time: its
+# results are not the controller's at its sample period. 5 %, one sample in twenty: an idle
+# machine here is late at a few samples in 3000, a link losing 1 % of its packets each way at
+# 2.7 % (indexes unchanged to 0.1 %), one losing 10 % at 26 % (docs/network_faults.md).
+LATE_SAMPLE_SHARE = 0.05
 
 
 @dataclass(frozen=True)

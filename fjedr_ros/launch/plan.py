@@ -235,6 +235,8 @@ class RunPlan:
             str(self.rig_port),
             '--log',
             str(self.run_dir / 'rig_emulator_duty.jsonl'),
+            '--truth',
+            str(self.run_dir / 'rig_emulator_truth.jsonl'),
         ]
         for f in self.param_files:
             cmd += ['--params', f]

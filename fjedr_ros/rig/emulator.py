@@ -76,6 +76,7 @@ class EmulatedBoard:
         self._skipped = 0
         self.rng = np.random.default_rng(seed)
         self.log = log                     # callable(event dict) or None
+        self.truth = None                  # callable(event dict) or None: the true q per reply
         self.replies = 0
         self.faults = {}                   # reply number -> fault kind
         self.counts = {'duty_refused_sequence': 0, 'duty_refused_range': 0, 'malformed': 0}
@@ -173,6 +174,9 @@ class EmulatedBoard:
 
     def _sample_reply(self, seq):
         motor, joint = self.counts_now()
+        if self.truth:
+            q = self.plant.split(self.x)[0]
+            self.truth({'seq': int(seq), 't': round(self.t, 6), 'q': [float(x) for x in q]})
         self.replies += 1
         fault = self.faults.pop(self.replies, None)
         flags = self.flags | (proto.FLAG_AMPLIFIER if fault == 'amplifier' else 0)

@@ -45,14 +45,20 @@ study: $(VENV)/.installed
 system-packages:
 	@tools/system_packages.sh
 
-# The whole suite (CI's); -rs: every skip says why
+# The whole suite (CI's), in two parts: what does not run on the wall clock on both cores (each
+# test process has its own ROS domain, test/graph.py), then the real-time tests alone, so that the
+# machine they judge is the one they run on. -rs: every skip says why. JUNIT=PREFIX writes each
+# part's report (bench/test_times.py reads them).
 test: $(VENV)/.installed system-packages
-	$(PY) -m pytest -rs $(PYTEST_ARGS) test
+	@status=0; \
+	$(PY) -m pytest -rs -n 2 --dist loadfile -m "not realtime" $(if $(JUNIT),--junitxml=$(JUNIT).parallel.xml) $(PYTEST_ARGS) test || status=$$?; \
+	$(PY) -m pytest -rs -m realtime $(if $(JUNIT),--junitxml=$(JUNIT).realtime.xml) $(PYTEST_ARGS) test || status=$$?; \
+	exit $$status
 
 # The fast tier, for development: everything not marked slow (the core, the pins, one run of each
-# graph path), in a few minutes
+# graph path), on both cores, in about 2 minutes
 check: $(VENV)/.installed
-	$(PY) -m pytest -rs -m "not slow" $(PYTEST_ARGS) test
+	$(PY) -m pytest -rs -n 2 --dist loadfile -m "not slow" $(if $(JUNIT),--junitxml=$(JUNIT).check.xml) $(PYTEST_ARGS) test
 
 docs: $(VENV)/.installed
 	$(PY) docs/make_docs.py

@@ -1,12 +1,15 @@
 """How long each test file takes, from a run of the suite (pytest's JUnit XML report).
 
-    make test PYTEST_ARGS=--junitxml=/tmp/suite.xml      # the whole suite, as CI runs it
-    make check PYTEST_ARGS=--junitxml=/tmp/check.xml     # the fast tier
-    python bench/test_times.py /tmp/suite.xml [--check /tmp/check.xml] [--write docs/test_times.md]
+    make test JUNIT=/tmp/t     # the whole suite, as CI runs it: /tmp/t.parallel.xml and
+                               # /tmp/t.realtime.xml
+    make check JUNIT=/tmp/t    # the fast tier: /tmp/t.check.xml
+    python bench/test_times.py /tmp/t.parallel.xml /tmp/t.realtime.xml --check /tmp/t.check.xml \
+        --write docs/test_times.md
 
 Per file: its tests, the time they took (pytest's own per-test times: set-up, call and tear-down),
 and how many of them are in the fast tier (not marked slow); then the totals and the wall time
-of each run, side by side.
+of each run, side by side. The whole suite runs in two parts (Makefile): the tests that do not run
+on the wall clock on both cores, then the real-time ones alone; a part's wall time is its own.
 """
 
 import argparse
@@ -18,11 +21,18 @@ from collections import defaultdict
 from benchlib import publish
 
 
-def read(path):
-    """{file: [(test, seconds, outcome)]}, and the run's wall time (s)."""
+def read(*paths):
+    """{file: [(test, seconds, outcome)]} and the wall time (s) of the runs, added up."""
+    files = defaultdict(list)
+    wall = 0.0
+    for path in paths:
+        wall += _read(path, files)
+    return files, wall
+
+
+def _read(path, files):
     root = ET.parse(path).getroot()
     suite = root if root.tag == 'testsuite' else root.find('testsuite')
-    files = defaultdict(list)
     for case in suite.iter('testcase'):
         outcome = 'passed'
         for tag in ('failure', 'error', 'skipped'):
@@ -31,16 +41,16 @@ def read(path):
         parts = case.get('classname', '').split('.')
         module = next((p for p in parts if p.startswith('test_')), parts[-1] or '?')
         files[f'{module}.py'].append((case.get('name'), float(case.get('time', 0.0)), outcome))
-    return files, float(suite.get('time', 0.0))
+    return float(suite.get('time', 0.0))
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('suite', help="the whole suite's JUnit XML (make test)")
+    parser.add_argument('suite', nargs='+', help="the whole suite's JUnit XML files (make test)")
     parser.add_argument('--check', help="the fast tier's JUnit XML (make check)")
     parser.add_argument('--write', metavar='FILE', help='also write the page (docs/test_times.md)')
     args = parser.parse_args()
-    files, wall = read(args.suite)
+    files, wall = read(*args.suite)
     fast, fast_wall = read(args.check) if args.check else ({}, None)
     lines = [
         f'Machine: {platform.machine()}, {os.cpu_count()} cores. The whole suite (`make test`) '

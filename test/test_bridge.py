@@ -34,6 +34,9 @@ from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig  # noqa: E402
 from fjedr_ros.core.simulation import run_experiment  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
 
+# every test here runs a real-time graph: `make test` runs them alone on the machine
+pytestmark = pytest.mark.realtime
+
 BRIDGE = 'hardware_bridge'
 FULL_SCALE = 10000  # rig_emulator.yaml
 AMPLIFIER_VOLTS = 12.0
@@ -372,6 +375,7 @@ def test_the_bridge_refuses_to_start_on_a_bad_calibration(tmp_path):
     )
 
 
+@pytest.mark.slow
 def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path):
     """fjedr-experiment --rig emulator, both controllers with the disturbance, then fjedr-report.
 
@@ -519,6 +523,7 @@ def _check_the_report(out):
     assert (out / 'table1.md').is_file() and len(list(out.glob('*.png'))) >= 4
 
 
+@pytest.mark.slow
 def test_a_rig_run_whose_board_is_absent_fails_naming_the_port(tmp_path):
     """fjedr-experiment --rig serial with no board on the port: exit 1 within seconds, with the
     bridge's own words, not a silent wait."""

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from conftest import REPO
 
 VENV_BIN = Path(sys.executable).parent
@@ -24,6 +26,7 @@ def _workspace(tmp_path):
     return src.parent.parent
 
 
+@pytest.mark.slow
 def test_colcon_builds_the_workspace_and_its_nodes_run_from_install(tmp_path):
     ws = _workspace(tmp_path)
     env = {

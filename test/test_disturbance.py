@@ -136,18 +136,25 @@ def _check(case, duration=30.0, low_rank=True, params=SINGLE_LINK, controller='f
     return gap, result
 
 
-@pytest.mark.parametrize('case', sorted(CASES))
+# the paper's case in the fast tier, the others in the whole suite
+@pytest.mark.parametrize(
+    'case',
+    [pytest.param(c, marks=() if c == 'step at a sample, command' else pytest.mark.slow)
+     for c in sorted(CASES)],
+)
 def test_the_single_link_is_exact_across_the_disturbance_start(case):
     gap, result = _check(case)
     assert np.max(np.abs(result.e[1500:])) > 1e-3  # the disturbance did act
     assert gap <= BOUND, f'{case}: max |q - q_ref| = {gap:.2e} rad'
 
 
+@pytest.mark.slow
 def test_the_general_integrator_path_is_exact_across_a_step_between_samples():
     gap, _ = _check('step between samples, armature', low_rank=False)
     assert gap <= BOUND
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('case', ['step between samples, armature', 'sine, command'])
 def test_the_two_link_arms_closed_loop_is_exact_across_the_disturbance_start(case):
     """The arm over the 30 s experiment, both kinds and both entries between them. The DAFC, and 8
@@ -169,6 +176,7 @@ ARM_CASES = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('kind, entry, start', ARM_CASES)
 def test_the_two_link_arm_is_exact_across_the_disturbance_start(kind, entry, start):
     """Every case on the arm's general integrator path at one step per period, open loop for 3 s

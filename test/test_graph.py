@@ -190,14 +190,13 @@ BEYOND_THE_LIMIT = (
 @pytest.mark.parametrize(
     'params, kind, volts_tol, extra',
     [
-        (SINGLE_LINK, 'dafc', 1e-9, ''),
-        (SINGLE_LINK, 'fat', 1e-9, ''),
-        (SINGLE_LINK, 'fat', 1e-9, BEYOND_THE_LIMIT),
-        (TWO_LINK, 'fat', 1e-8, ''),
-        (UR5E, 'fat', 1e-5, ''),
+        pytest.param(SINGLE_LINK, 'dafc', 1e-9, '', id='single_link-dafc', marks=pytest.mark.slow),
+        pytest.param(SINGLE_LINK, 'fat', 1e-9, '', id='single_link-fat'),  # the fast tier's
+        pytest.param(SINGLE_LINK, 'fat', 1e-9, BEYOND_THE_LIMIT, id='single_link-fat-beyond-1000V',
+                     marks=pytest.mark.slow),
+        pytest.param(TWO_LINK, 'fat', 1e-8, '', id='two_link-fat', marks=pytest.mark.slow),
+        pytest.param(UR5E, 'fat', 1e-5, '', id='ur5e-fat', marks=pytest.mark.slow),
     ],
-    ids=['single_link-dafc', 'single_link-fat', 'single_link-fat-beyond-1000V', 'two_link-fat',
-         'ur5e-fat'],
 )
 def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, volts_tol, extra):
     """The 30 s disturbed experiment through the five nodes: every sample of every joint equal to
@@ -326,6 +325,8 @@ def _without_command(answer):
     return sum(1 for a in answer if a is None)
 
 
+@pytest.mark.slow
+@pytest.mark.realtime
 def test_a_late_command_in_real_time_is_counted_and_the_previous_one_held(ros, tmp_path):
     """The test as the controller: each sample k gets its own command 2 V + k mV, and every 20th is
     withheld until the next sample has come (late, by construction): the previous command is held
@@ -378,6 +379,7 @@ def test_a_late_command_in_real_time_is_counted_and_the_previous_one_held(ros, t
     assert int(late.group(2)) == _without_command(answer) >= 5
 
 
+@pytest.mark.realtime
 def test_a_real_time_run_is_the_lockstep_run_with_its_late_commands_held(ros, tmp_path):
     """FAT, 3 s with the step at 1 s, in real time: equal (1e-9 rad) to the core's closed loop in
     which each sample applies the answer the plant had at its tick (its own, or an earlier one when
@@ -471,6 +473,7 @@ def test_a_real_time_run_is_the_lockstep_run_with_its_late_commands_held(ros, tm
         assert np.max(np.abs(graph_q - lockstep.q[:, 0])) <= 1e-9
 
 
+@pytest.mark.slow
 def test_FJEDR_EXECUTOR_single_runs_the_graph_on_the_single_threaded_executor(
     ros, tmp_path, monkeypatch
 ):
@@ -540,6 +543,8 @@ def test_node_refuses_an_invalid_parameter_and_names_it(tmp_path):
     assert "'plant_simulator.u_max' must be > 0" in p.stderr and str(bad) in p.stderr
 
 
+@pytest.mark.slow
+@pytest.mark.realtime
 def test_launcher_names_a_node_that_dies_and_stops_the_rest(tmp_path):
     out = tmp_path / 'run'
     env = dict(os.environ)

@@ -51,6 +51,7 @@ def test_in_the_core_model_learning_from_the_recovery_transient_costs_the_nomina
     assert _max_error_after(t, e) < 1.7 * clean
 
 
+@pytest.mark.realtime
 @pytest.mark.slow
 def test_a_paused_controller_recovers_and_the_run_says_it_was_held(tmp_path):
     config = ExperimentConfig.from_files([SINGLE_LINK], {PLANT_NODE: {'disturbance.kind': 'step'}})

@@ -21,6 +21,7 @@ STUBBORN = (
 )
 
 
+@pytest.mark.slow
 def test_a_child_that_ignores_sigint_and_sigterm_is_killed_and_reaped(tmp_path, monkeypatch):
     """SIGINT, then SIGTERM, then SIGKILL: a node that ignores the first two is still stopped."""
     monkeypatch.setattr(processes, 'GRACE_SIGINT', 0.5)

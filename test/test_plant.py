@@ -167,6 +167,7 @@ def test_the_low_rank_integrator_is_the_general_one_for_a_constant_inertia(singl
     np.testing.assert_allclose(x_fast, x_general, rtol=1e-10, atol=1e-10)
 
 
+@pytest.mark.slow
 def test_an_arms_integrator_is_made_again_only_when_its_inertia_has_moved(two_link_config):
     """The two-link arm over 3 s of sine voltages: with integration_refresh 0.01 (the UR5e's) the
     coefficients are made in fewer than a third of the periods (its light elbow on a stiff spring

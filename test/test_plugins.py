@@ -181,6 +181,7 @@ def test_the_example_plugin_runs_through_fjedr_sim(with_plugins):
     }
 
 
+@pytest.mark.slow
 def test_the_example_plugin_runs_through_fjedr_sweep_and_fjedr_tune(with_plugins, tmp_path):
     """The sweep widens the plug-in's per-joint parameters like any controller's, and the tuner
     searches its declared tunables: its runs equal fjedr-sim's."""
@@ -241,6 +242,7 @@ def test_the_example_plugin_runs_through_fjedr_sweep_and_fjedr_tune(with_plugins
     assert 'smc_controller' in (tmp_path / 'tune' / 'tuned.yaml').read_text()
 
 
+@pytest.mark.slow
 def test_the_example_plugin_runs_over_the_lockstep_graph_and_in_the_report(with_plugins, tmp_path):
     """The launcher starts the generic node for the plug-in; its indexes equal fjedr-sim's, and
     fjedr-report finds its bags and gives it a column."""
@@ -392,6 +394,8 @@ def test_the_guard_names_each_fault_and_passes_a_good_step(controller, kind):
     assert fault is None and u.tolist() == [3.0]
 
 
+@pytest.mark.slow
+@pytest.mark.realtime
 def test_a_run_whose_plant_held_zero_volts_for_stale_commands_says_so(with_plugins, tmp_path):
     """In real time, the faulty plug-in raises at every step from 3 s on: no command comes, the
     plant holds 0 V after command_timeout until the run ends at 5 s. The metrics node counts the

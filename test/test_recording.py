@@ -97,6 +97,7 @@ def _read(bag):
     return out
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     'storage, stop_signal',
     [('mcap', signal.SIGINT), ('sqlite3', signal.SIGINT), ('mcap', signal.SIGTERM)],
@@ -127,6 +128,7 @@ def test_a_bag_read_back_equals_what_was_published(ros, tmp_path, storage, stop_
         assert value.data == s_value
 
 
+@pytest.mark.slow
 def test_a_bag_killed_with_sigkill_is_recovered_from_its_journal(ros, tmp_path):
     from fjedr_ros.journal import JOURNAL
 
@@ -154,6 +156,7 @@ def test_a_bag_killed_with_sigkill_is_recovered_from_its_journal(ros, tmp_path):
     )
 
 
+@pytest.mark.slow
 def test_a_cleanly_closed_bag_keeps_no_journal(ros, tmp_path):
     from fjedr_ros.journal import JOURNAL
 
@@ -224,6 +227,7 @@ def test_the_recorder_refuses_to_overwrite_a_bag(tmp_path):
     assert "'recorder.output'" in p.stderr and 'does not overwrite' in p.stderr
 
 
+@pytest.mark.slow
 def test_report_from_bags_equals_the_metrics_node_and_the_batch_simulator(tmp_path):
     out = tmp_path / 'exp'
     launch = subprocess.run(
@@ -297,6 +301,7 @@ def test_report_from_bags_equals_the_metrics_node_and_the_batch_simulator(tmp_pa
     assert len(list((tmp_path / 'report').glob('fig*.png'))) == 4  # the disturbed run's Figs. 8-11
 
 
+@pytest.mark.slow
 def test_figures_are_drawn_from_the_bag_data(tmp_path):
     """The curves of Figs. 8 and 10 are the bag's q and v, sample for sample."""
     from fjedr_ros.report import read_run, report
@@ -358,6 +363,7 @@ while True:
 """
 
 
+@pytest.mark.slow
 def test_a_stranger_on_one_of_the_projects_topics_takes_nothing_from_the_bag(ros, tmp_path):
     """Reproduces #15: a std_msgs/String publisher on /fjedr/joint1/applied_voltage before the
     plant started was once recorded as that topic, and none of the plant's voltages were. A
@@ -441,6 +447,7 @@ def small_disk(tmp_path):
         subprocess.run(['umount', '-l', str(mount)], check=False)
 
 
+@pytest.mark.slow
 def test_a_full_disk_stops_the_recorder_with_a_readable_bag_and_an_error(
     ros, tmp_path, small_disk
 ):

@@ -192,6 +192,7 @@ def test_link_faults_are_refused_counted_and_never_change_the_duty(emulator):
     assert duties == {(2500,)}                                      # never another voltage
 
 
+@pytest.mark.slow
 def test_calibration_finds_a_differently_mounted_board(tmp_path):
     """Zeros and directions come from the board, not from the defaults."""
     mounted = tmp_path / 'mounted.yaml'

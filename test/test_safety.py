@@ -6,6 +6,7 @@ import signal
 import time
 
 import numpy as np
+import pytest
 
 import graph  # noqa: F401  (this run's ROS domain)
 from conftest import SINGLE_LINK
@@ -100,6 +101,8 @@ def test_bad_commands_are_never_applied_and_are_counted(ros, tmp_path):
     assert f'rejected a command on {VOLTAGE_COMMANDS}: effort[0] is not finite' in log
 
 
+@pytest.mark.slow
+@pytest.mark.realtime
 def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
     # transient local, as the recorder: every sample from the plant's first, whenever it matched
     applied = []
@@ -187,6 +190,7 @@ def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
     assert held == [i >= nonzero_from and x == 0.0 for i, x in enumerate(v)]
 
 
+@pytest.mark.realtime
 def test_only_the_named_command_source_drives_the_actuator(ros, tmp_path):
     """command_sources names this test's probe node. Its commands drive; while a stranger (a
     plain node with a Float64 publisher, as a stray `ros2 topic pub`) is on the command topic,
@@ -247,6 +251,8 @@ def test_only_the_named_command_source_drives_the_actuator(ros, tmp_path):
     assert len(held) >= 20 and set(held) == {0.0}
 
 
+@pytest.mark.slow
+@pytest.mark.realtime
 def test_a_second_controller_in_the_same_domain_never_drives_the_plant(ros, tmp_path):
     """The FAT drives a real-time plant whose command_sources name it; a second controller (the
     PD, its own process, as someone starting another experiment in the domain) joins with its
@@ -293,6 +299,8 @@ def test_a_second_controller_in_the_same_domain_never_drives_the_plant(ros, tmp_
     assert '/pd_controller publish on /fjedr/joint1/voltage_command' in log
 
 
+@pytest.mark.slow
+@pytest.mark.realtime
 def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):
     applied, sub_applied = _sub(ros, ActuatorState, common.ACTUATOR)
     args = ros_args(
@@ -325,6 +333,7 @@ def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):
     assert held <= 7, volts[zero_from - 10 : zero_from + 2]
 
 
+@pytest.mark.slow
 def test_controller_rejects_bad_states_and_references_without_corrupting_its_weights(
     ros, tmp_path
 ):
@@ -429,6 +438,8 @@ def _forged_pair(ros):
     return state, ref, act
 
 
+@pytest.mark.slow
+@pytest.mark.realtime
 def test_a_forged_future_stamp_neither_drives_nor_disables_the_controller_or_the_metrics(
     ros, tmp_path
 ):
@@ -529,6 +540,7 @@ def test_a_forged_future_stamp_neither_drives_nor_disables_the_controller_or_the
     assert final.max_abs_e[0] <= 3 * batch['max_abs_e'][0], (final.max_abs_e, batch['max_abs_e'])
 
 
+@pytest.mark.slow
 def test_a_second_clock_state_source_or_controller_is_reported_by_the_nodes_that_use_it(
     ros, tmp_path
 ):
@@ -594,6 +606,7 @@ def test_a_second_clock_state_source_or_controller_is_reported_by_the_nodes_that
     )
 
 
+@pytest.mark.slow
 def test_the_controller_follows_a_restarted_plant(ros, tmp_path):
     """#15: after a genuine clock reset (a new plant: sim time from 0 again) the nodes
     resynchronise. Two lock-step runs of 1 s, one after the other, with the same trajectory and

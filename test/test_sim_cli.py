@@ -203,6 +203,7 @@ def test_ctrl_c_during_a_sweep_says_so_and_writes_nothing(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('damage', ['truncated', 'corrupted'])
 def test_a_damaged_bag_is_reported_naming_it(tmp_path, damage):
     """#15: fjedr-report on a truncated or corrupted MCAP once ended in AnyReaderError or

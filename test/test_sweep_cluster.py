@@ -410,6 +410,7 @@ def test_a_plan_refuses_what_it_cannot_sweep():
         SweepPlan(_config(), (), (), 4)
 
 
+@pytest.mark.slow
 def test_the_example_study_runs_on_two_workers_and_draws_its_pictures(tmp_path):
     """examples/robustness_study.sh as a user runs it (the installed commands): 2 x 2000 runs on
     a local two-worker cluster, then fjedr-report --sweep. The pictures' numbers are checked
@@ -471,6 +472,7 @@ def test_the_example_study_runs_on_two_workers_and_draws_its_pictures(tmp_path):
     assert (dafc[near_paper] > 1.5).all() and (fat[near_paper] < 0.4).all()
 
 
+@pytest.mark.slow
 def test_fjedr_tune_on_two_workers_finds_what_it_finds_here(tmp_path):
     """A generation split over a local cluster is the same batch of runs: the same costs, so the
     same search and the same tuned gains."""

@@ -47,6 +47,7 @@ def test_a_population_in_one_batch_equals_its_members_run_one_by_one(base, kind)
             assert batch[index][i] == pytest.approx(single[index][0], rel=1e-9), (i, index)
 
 
+@pytest.mark.slow
 def test_every_controller_gets_the_same_budget_and_a_seed_reproduces_its_result(base):
     budget = Budget(population=8, generations=2, seed=5)
     first = {k: tune(base, k, budget) for k in ('fat', 'pd')}
@@ -102,6 +103,7 @@ def documented_run(tmp_path_factory):
     return out, json.loads(p.stdout.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_fjedr_tune_reproduces_its_documented_result(documented_run):
     out, summary = documented_run
     documented = {r['kind']: r for r in DOCUMENTED['results']}
@@ -123,6 +125,7 @@ def test_fjedr_tune_reproduces_its_documented_result(documented_run):
         assert (out / name).is_file(), name
 
 
+@pytest.mark.slow
 def test_the_tuned_parameter_file_is_accepted_and_gives_the_held_out_indexes(documented_run):
     """tuned.yaml after the robot's file: fjedr-sim on the paper's 60 V step gives the held-out
     row of the tuned FAT."""

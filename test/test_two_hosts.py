@@ -22,6 +22,10 @@ from fjedr_ros.report import read_run
 from fjedr_ros.study import DisturbanceOptions, run_experiment, scenario_overrides
 
 
+# every test here runs a real-time graph: `make test` runs them alone on the machine
+pytestmark = [pytest.mark.slow, pytest.mark.realtime]
+
+
 @pytest.fixture
 def hosts():
     """Two hosts for one test; afterwards, passed or failed, nothing of them is left."""

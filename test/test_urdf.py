@@ -149,6 +149,7 @@ UR5E_BOUNDS = {('none', 'fat'): 0.003, ('none', 'dafc'): 0.35, ('step', 'fat'): 
                ('step', 'dafc'): 4.0}
 
 
+@pytest.mark.slow
 def test_the_ur5e_runs_with_both_controllers_and_the_fat_tracks_every_joint():
     """The six-joint arm with the paper's gains on every joint: both controllers run the 30 s
     experiment with and without the 60 V step, each within about twice its measured max |e|,
@@ -270,6 +271,7 @@ def test_gravity_comes_from_the_parameter():
     np.testing.assert_allclose(build_robot(p).gravity([0.5]), 2.962 * 1.62 / 9.81 * np.sin(0.5))
 
 
+@pytest.mark.slow
 def test_fjedr_experiment_runs_the_ur5e_over_the_graph_and_the_report_shows_every_joint(tmp_path):
     """Both controllers, both scenarios, through the nodes and the recorder; fjedr-report's Table 1
     has a table per joint, its CSV a row per joint, every figure a panel per joint (the lines of

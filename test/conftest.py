@@ -1,4 +1,5 @@
 """Shared fixtures: the shipped rig, built from params/ exactly as the simulator builds it."""
+import os
 from pathlib import Path
 
 import numpy as np
@@ -33,6 +34,8 @@ def _installed_differs():
 def pytest_sessionstart(session):
     """The console-script and node tests run the installed copy: a changed working tree would
     pass them until reinstalled, so the suite refuses to run on a stale install."""
+    if os.environ.get('FJEDR_ALLOW_STALE_INSTALL') == '1':
+        return  # for tests of the core in this process alone (a fault put in by hand, say)
     stale = _installed_differs()
     if stale is not None:
         pytest.exit(

@@ -179,3 +179,69 @@ def _state(pid):
         return open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()[0]
     except OSError:
         return 'gone'
+
+
+def _processes_of(folder):
+    """The live processes whose command line names `folder` (a run's nodes name its files)."""
+    import os
+
+    found = []
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            words = open(f'/proc/{entry}/cmdline', 'rb').read().split(b'\0')
+        except OSError:
+            continue
+        alive = _state(int(entry)) not in ('Z', 'gone')
+        if alive and any(str(folder).encode() in w for w in words):
+            found.append((int(entry), b' '.join(words)[:120].decode(errors='replace')))
+    return found
+
+
+@pytest.mark.slow
+@pytest.mark.realtime
+@pytest.mark.parametrize('sig', ['SIGTERM', 'SIGHUP', 'SIGKILL'])
+def test_a_launcher_stopped_by_any_signal_leaves_no_process_of_its_run(tmp_path, sig):
+    """A `timeout`, a `kill`, an ssh connection that drops: SIGTERM and SIGHUP to fjedr-experiment
+    alone (not its group) stop every node as Ctrl-C does (exit 128 + the signal), and after
+    SIGKILL, which it cannot catch, its nodes and the device emulator stop by themselves
+    (core/lifetime.py): no process of the run is left, none drives."""
+    import os
+    import signal
+    import subprocess
+
+    out = tmp_path / 'run'
+    launcher = subprocess.Popen(
+        [sys.executable, '-m', 'fjedr_ros.cli.experiment', '--controller', 'fat', '--scenario',
+         'nominal', '--timing', 'realtime', '--rig', 'emulator', '--duration', '60', '--out',
+         str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )
+    try:
+        log = out / 'logs' / 'nominal_fat' / 'hardware_bridge.log'
+        deadline = time.monotonic() + 90
+        while not (log.exists() and 'starting' in log.read_text()):
+            assert time.monotonic() < deadline and launcher.poll() is None, launcher.stderr
+            time.sleep(0.1)
+        assert len(_processes_of(out)) >= 6  # the five nodes and the emulator
+        os.kill(launcher.pid, getattr(signal, sig))
+        _, stderr = launcher.communicate(timeout=60)
+        number = getattr(signal, sig)
+        assert launcher.returncode == (-number if sig == 'SIGKILL' else 128 + number), stderr
+        if sig != 'SIGKILL':
+            assert f'interrupted ({sig}); every node stopped' in stderr
+        deadline = time.monotonic() + 30  # the nodes' own stop: 0 V, the board's STOP, the bag
+        while _processes_of(out) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert not _processes_of(out), _processes_of(out)
+        assert 'stopping: 0 V applied' in log.read_text()  # the bridge's own way out
+    finally:
+        if launcher.poll() is None:
+            os.killpg(launcher.pid, signal.SIGKILL)
+            launcher.wait()
+        for pid, _ in _processes_of(out):  # whatever a failure left
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass

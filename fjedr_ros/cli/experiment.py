@@ -26,6 +26,7 @@ ran every run to its end, 1 when a node died, the graph did not connect or the o
 
 import argparse
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -35,7 +36,7 @@ from ..core.config import STORAGE_FORMATS
 from ..core.errors import ParameterError
 from ..launch.experiment import run_experiments
 from ..launch.plan import RIGS, SIDES, TIMINGS, ExperimentOptions
-from ..launch.processes import LaunchError
+from ..launch.processes import LaunchError, stop_on_signals
 from ..study import (
     add_controller_arguments,
     controller_kinds,
@@ -142,6 +143,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     out = Path(args.out) if args.out else Path('results') / time.strftime('%Y%m%d-%H%M%S')
+    stop_on_signals()
     try:
         options = ExperimentOptions(
             controllers=controller_kinds(args.controller),
@@ -169,9 +171,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     except LaunchError as exc:
         print(f'\nfjedr-experiment: error: {exc}', file=sys.stderr)
         return 1
-    except KeyboardInterrupt:
-        print('\nfjedr-experiment: interrupted; every node stopped', file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, or Stopped by SIGTERM or SIGHUP
+        signum = getattr(exc, 'signum', signal.SIGINT)
+        print(f'\nfjedr-experiment: interrupted ({signal.Signals(signum).name}); every node '
+              'stopped', file=sys.stderr)
+        return 128 + signum
     results = outcome.results
     if results:
         print(f'Table 1 over the ROS graph ({outcome.timing}), indexes over the metrics window:')

@@ -16,6 +16,7 @@ import sys
 from typing import List, Optional, Tuple
 
 from ..core.errors import ParameterError
+from ..core.lifetime import stop_with_the_parent
 from ..rig.emulator import FAULTS, build_board, serve
 
 
@@ -65,6 +66,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         help='how long SIGUSR1 unplugs the board (default 1 s)',
     )
     args = parser.parse_args(argv)
+    stop_with_the_parent()  # a launcher killed outright leaves no board driving (core/lifetime.py)
     log_file = open(args.log, 'w', encoding='utf-8') if args.log else None
     truth_file = open(args.truth, 'w', encoding='utf-8') if args.truth else None
 

@@ -8,6 +8,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, Iterable, List, Mapping, Optional, Sequence
 
+from ..core.lifetime import PARENT_PID
+
 GRACE_SIGINT = 5.0
 GRACE_SIGTERM = 3.0
 GRACE_SIGKILL = 5.0
@@ -15,6 +17,29 @@ GRACE_SIGKILL = 5.0
 
 class LaunchError(RuntimeError):
     """The graph could not be run: a node died, or the graph did not connect."""
+
+
+class Stopped(KeyboardInterrupt):
+    """The launcher was told to stop (SIGINT, SIGTERM, SIGHUP): raised where it is, so that every
+    `finally` on the way out stops the run's processes, as for a Ctrl-C."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def stop_on_signals() -> None:
+    """SIGTERM and SIGHUP (a `timeout`, a `kill`, an ssh connection that drops) stop the launcher
+    as SIGINT does: its nodes are stopped, not left driving. A second signal while it stops them is
+    ignored, so that the stop itself runs to its end."""
+
+    def stop(signum: int, frame: object) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+            signal.signal(sig, signal.SIG_IGN)
+        raise Stopped(signum)
+
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, stop)
 
 
 @dataclass
@@ -42,7 +67,8 @@ def start_process(
             stdout=log,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
-            env=dict(env),
+            # the child stops by itself if this process dies without stopping it (core/lifetime.py)
+            env={**env, PARENT_PID: str(os.getpid())},
             start_new_session=True,
         )
     return NodeProcess(name, proc, log_path)

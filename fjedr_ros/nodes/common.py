@@ -5,7 +5,6 @@ import os
 import signal
 import sys
 import time
-from pathlib import Path
 
 import rclpy
 import rclpy.duration
@@ -21,6 +20,7 @@ from sensor_msgs.msg import JointState
 
 from ..core.config import node_specs, validate_node
 from ..core.errors import ParameterError
+from ..core.lifetime import stop_with_the_parent
 from ..core.parameters import check_value, load_parameter_files, loosening
 from ..core.stamps import fits_time
 from ..messages import ns_from_time  # noqa: F401  (the nodes' name for it)
@@ -247,32 +247,6 @@ def make_executor(kind='events'):
     return rclpy.executors.SingleThreadedExecutor()
 
 
-def started_by_ros2_run(ppid=None):
-    """True if this process's parent is a `ros2 run` wrapper (its command line: ros2 run ...)."""
-    try:
-        argv = Path(f'/proc/{ppid or os.getppid()}/cmdline').read_bytes().split(b'\0')
-    except OSError:
-        return False
-    words = [os.path.basename(a.decode(errors='replace')) for a in argv if a]
-    return 'run' in words and any(w == 'ros2' for w in words[:2])
-
-
-def stop_with_the_ros2_run_wrapper():
-    """`ros2 run` waits for its child and forwards no signal: a SIGTERM to the wrapper alone ends
-    the wrapper and left the node running (an orphan still driving its topics). Ask the kernel for
-    a SIGTERM when the parent goes (PR_SET_PDEATHSIG), which stops the node as any SIGTERM does.
-    A SIGINT to the wrapper alone still reaches nobody: ros2run swallows it (signal the process
-    group, as a terminal's Ctrl-C does, or the node)."""
-    if not sys.platform.startswith('linux') or not started_by_ros2_run():
-        return
-    import ctypes
-    pr_set_pdeathsig = 1
-    libc = ctypes.CDLL(None, use_errno=True)
-    libc.prctl(pr_set_pdeathsig, signal.SIGTERM, 0, 0, 0)
-    if not started_by_ros2_run():   # the wrapper went before the request took: stop now
-        os.kill(os.getpid(), signal.SIGTERM)
-
-
 def run_node(make_node, name, args=None):
     """One node in its process (each node executable's main())."""
     return run_nodes([(name, make_node)], args)
@@ -341,7 +315,7 @@ def run_nodes(makers, args=None):
     stop = []
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda signum, frame: stop.append(signum))
-    stop_with_the_ros2_run_wrapper()
+    stop_with_the_parent()  # a child of fjedr-experiment or ros2 run dies with it (lifetime.py)
     nodes = []
     status = 0
     executor = None

@@ -199,8 +199,8 @@ def _processes_of(folder):
     return found
 
 
+# slow, but not judged by the wall clock: it runs beside other tests (not `realtime`)
 @pytest.mark.slow
-@pytest.mark.realtime
 @pytest.mark.parametrize('sig', ['SIGTERM', 'SIGHUP', 'SIGKILL'])
 def test_a_launcher_stopped_by_any_signal_leaves_no_process_of_its_run(tmp_path, sig):
     """A `timeout`, a `kill`, an ssh connection that drops: SIGTERM and SIGHUP to fjedr-experiment

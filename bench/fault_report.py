@@ -592,8 +592,10 @@ def main():
     intro = (
         f'u_max = 12 V; real-time plant, h = 10 ms. {time.strftime("%Y-%m-%d")}. '
         'For the bad-command rows, 4 V commands stop and only bad ones come: '
-        'a bad command is no valid command, so the plant reaches '
-        '0 V after command_timeout. Largest |v|: over everything the actuator applied.'
+        'a refused command is no valid command, so the plant reaches '
+        '0 V after command_timeout; a finite one beyond command_limit (1e9 V) is a command, '
+        'applied saturated as the amplifier does (so no 0 V), counted and marking the run. '
+        'Largest |v|: over everything the actuator applied.'
     )
     publish([intro, ''] + lines, args.write, 'Fault report', 'fault_report.py')
     print(json.dumps(rows))

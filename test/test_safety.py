@@ -497,6 +497,16 @@ def test_a_forged_future_stamp_neither_drives_nor_disables_the_controller_or_the
             ],
             processes=procs,
         )
+        # every reader of the forged topics matched before the forgery is sent: one that matched
+        # between the publish and the wait for its acknowledgement once failed the wait (the
+        # metrics node reads the actuator and the truth, the controller the state, both the
+        # reference; this probe the actuator too)
+        readers = {forge_act: 2, forge_truth: 1, forge_state: 1, forge_ref: 2}
+        spin_until(
+            ros,
+            lambda: all(p.get_subscription_count() >= n for p, n in readers.items()),
+            processes=procs,
+        )
         forge(wait=True)  # before the first real sample
         time.sleep(0.3)
         rclpy.spin_once(ros, timeout_sec=0.1)

@@ -14,7 +14,14 @@ from ..messages import health_from_msg, indexes_from_msg
 from ..study import Indexes, default_params
 from ..tables import Degraded
 from .plan import ExperimentOptions, RunPlan, plan_experiment
-from .processes import GRACE_SIGINT, LaunchError, check_alive, start_process, stop_processes
+from .processes import (
+    GRACE_SIGINT,
+    LaunchError,
+    check_alive,
+    raise_if_stopped,
+    start_process,
+    stop_processes,
+)
 from .supervisor import MATCH_TIMEOUT, Progress, Supervisor
 
 # On two machines a message lost on the link is sent again at the writer's next heartbeat (3 s
@@ -96,6 +103,7 @@ def _start_emulator(run: RunPlan, env: Mapping[str, str]) -> None:
                 f'{process.log_tail()}'
             )
         time.sleep(0.05)
+        raise_if_stopped()
 
 
 def start_nodes(run: RunPlan, env: Mapping[str, str]) -> None:

@@ -20,26 +20,39 @@ class LaunchError(RuntimeError):
 
 
 class Stopped(KeyboardInterrupt):
-    """The launcher was told to stop (SIGINT, SIGTERM, SIGHUP): raised where it is, so that every
-    `finally` on the way out stops the run's processes, as for a Ctrl-C."""
+    """The launcher was told to stop (SIGINT, SIGTERM, SIGHUP): raised at its next wait, so that
+    every `finally` on the way out stops the run's processes, as for a Ctrl-C."""
 
     def __init__(self, signum: int) -> None:
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
 
 
-def stop_on_signals() -> None:
-    """SIGTERM and SIGHUP (a `timeout`, a `kill`, an ssh connection that drops) stop the launcher
-    as SIGINT does: its nodes are stopped, not left driving. A second signal while it stops them is
-    ignored, so that the stop itself runs to its end."""
+_stop_requested: List[int] = []
 
-    def stop(signum: int, frame: object) -> None:
+
+def stop_on_signals() -> None:
+    """SIGINT, SIGTERM and SIGHUP (a Ctrl-C, a `timeout`, a `kill`, an ssh connection that drops)
+    stop the launcher alike: its nodes are stopped, not left driving. The handler only takes note:
+    raised from it, the exception can land inside rclpy's C++ (pybind11 turned one into a
+    RuntimeError and the launcher died with its nodes running); the launcher's waits raise it
+    (`raise_if_stopped`). A second signal while it stops them is ignored, so that the stop runs
+    to its end."""
+
+    def take_note(signum: int, frame: object) -> None:
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
             signal.signal(sig, signal.SIG_IGN)
-        raise Stopped(signum)
+        _stop_requested.append(signum)
 
     for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
-        signal.signal(sig, stop)
+        signal.signal(sig, take_note)
+
+
+def raise_if_stopped() -> None:
+    """Stopped, once, if a signal asked for it (stop_on_signals); the waits of the stop that
+    follows do not raise it again."""
+    if _stop_requested:
+        raise Stopped(_stop_requested.pop())
 
 
 @dataclass

@@ -11,7 +11,7 @@ from ..core.config import BRIDGE_NODE
 from ..messages import ns_from_time
 from ..topics import LAUNCHER_RUN
 from .plan import PUBLISHER, Endpoint, RunPlan, identity_difference, side_of
-from .processes import LaunchError, check_alive, cpu_snapshot
+from .processes import LaunchError, check_alive, cpu_snapshot, raise_if_stopped
 
 MATCH_TIMEOUT = 60.0
 END_QUIET = 3.0  # s without new indexes after a real-time run's end: it is over
@@ -91,6 +91,12 @@ class Supervisor:
         self.bridge_error: Optional[str] = None
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
 
+    def _spin(self, timeout: float) -> None:
+        """One turn of the launcher's node; a signal's stop is raised here, in Python
+        (processes.stop_on_signals says why)."""
+        self.rclpy.spin_once(self.node, timeout_sec=timeout)
+        raise_if_stopped()
+
     def _on_indexes(self, msg: Any) -> None:
         self.latest = msg
 
@@ -154,7 +160,7 @@ class Supervisor:
                 # again each second: a transient-local message can miss a reader matched late
                 self.run_pub.publish(self.string(data=json.dumps(announcement)))
                 next_say = time.monotonic() + 1.0
-            self.rclpy.spin_once(self.node, timeout_sec=0.1)
+            self._spin(0.1)
             # the other side's run first, whatever this side sees of the graph yet: a side that
             # refuses leaves, and its half of the graph with it
             other = self.other_run
@@ -201,7 +207,7 @@ class Supervisor:
         deadline = time.monotonic() + 5.0
         self.run_pub.publish(self.string(data=json.dumps(announcement)))
         while time.monotonic() < deadline:
-            self.rclpy.spin_once(self.node, timeout_sec=0.05)
+            self._spin(0.05)
             if self.run_pub.get_subscription_count() >= 2:  # this node's reader and the other's
                 left = max(0.0, deadline - time.monotonic())
                 self.run_pub.wait_for_all_acked(Duration(seconds=left))
@@ -232,7 +238,7 @@ class Supervisor:
             return
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            self.rclpy.spin_once(self.node, timeout_sec=0.1)
+            self._spin(0.1)
             if not endpoints & self.other_side_endpoints(run):
                 return
         if not required:
@@ -274,7 +280,7 @@ class Supervisor:
                         f'{run.label}: at t = {t:g} s the other machine\'s half left the graph '
                         f'for more than {PEER_LOST_TIMEOUT:g} s: {self._describe(missing)}'
                     )
-            self.rclpy.spin_once(self.node, timeout_sec=0.05)
+            self._spin(0.05)
             if self.latest is not last_seen:
                 last_seen, last_change = self.latest, now
             if self.plant_clock_ns != last_clock:

@@ -32,10 +32,15 @@ $(VENV)/.installed: $(VENV)/.interfaces $(SOURCES)
 	touch $@
 
 # The paper's experiment over the ROS graph, recorded; then Table 1 and Figures 4-11 from the bags
+# A degraded run (exit 3, its reasons printed) still gets its report; make then exits 3 too.
 experiment: $(VENV)/.installed
-	$(VENV)/bin/fjedr-experiment --rig $(RIG) --out $(RESULTS)
-	$(VENV)/bin/fjedr-report $(RESULTS)/bags/* --out $(RESULTS)
-	@echo "make experiment: bags, Table 1 and Figures 4-11 in $(RESULTS)/"
+	@status=0; \
+	$(VENV)/bin/fjedr-experiment --rig $(RIG) --out $(RESULTS) || status=$$?; \
+	if [ $$status -eq 0 ] || [ $$status -eq 3 ]; then \
+	  $(VENV)/bin/fjedr-report $(RESULTS)/bags/* --out $(RESULTS) --allow-degraded || status=$$?; \
+	  echo "make experiment: bags, Table 1 and Figures 4-11 in $(RESULTS)/"; \
+	fi; \
+	exit $$status
 
 # The example robustness study (docs/scaling_out.md): 2 x 2000 runs on a local Dask cluster, and its pictures
 study: $(VENV)/.installed

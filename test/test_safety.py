@@ -472,6 +472,14 @@ def test_a_forged_future_stamp_neither_drives_nor_disables_the_controller_or_the
         ('metrics', ros_args(*files, sim_time=True)),
     ]
     state, ref, act = _forged_pair(ros)
+    # no reader left from an earlier test: a controller SIGKILLed just before (the test above)
+    # stays matched until its lease runs out, and never acknowledges the forgery
+    wait_counts(
+        ros,
+        {common.JOINT_STATES: (1, 0), common.GROUND_TRUTH: (1, 0), common.REFERENCE: (1, 0),
+         common.ACTUATOR: (1, 1)},
+        timeout=60,
+    )
 
     def forge(wait=False):
         forge_ref.publish(ref)

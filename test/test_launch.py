@@ -9,7 +9,14 @@ import graph  # noqa: F401  (this run's ROS domain)
 from conftest import SINGLE_LINK
 from fjedr_ros.core.errors import ParameterError
 from fjedr_ros.launch import processes
-from fjedr_ros.launch.plan import ExperimentOptions, plan_experiment
+from fjedr_ros.launch.plan import (
+    PUBLISHER,
+    Endpoint,
+    ExperimentOptions,
+    not_connected,
+    plan_experiment,
+    side_of,
+)
 from fjedr_ros.study import DisturbanceOptions
 
 STUBBORN = (
@@ -82,6 +89,26 @@ def test_a_plan_validates_once_and_names_what_is_wrong(tmp_path):
             tmp_path / 'r',
             [],
         )
+
+
+def test_a_graph_that_did_not_connect_says_which_machine_to_look_at(tmp_path):
+    """On two machines a missing node of this side is a local fault, named with its log; only a
+    missing node of the other side asks about the other machine and the network."""
+    options = ExperimentOptions(
+        controllers=('fat',), scenarios=('nominal',), params=(SINGLE_LINK,)
+    )
+    (run,) = plan_experiment(options, tmp_path, [SINGLE_LINK])
+    plant = Endpoint('/fjedr/joint_states', PUBLISHER, 'plant_simulator')
+    controller = Endpoint('/fjedr/voltage', PUBLISHER, 'fat_controller')
+    assert side_of(plant.node) == 'rig' and side_of(controller.node) == 'control'
+    on_control = not_connected('control', run, [plant], 60.0)
+    assert "plant_simulator's publisher on /fjedr/joint_states" in on_control
+    assert "is the other machine's fjedr-experiment running" in on_control
+    on_rig = not_connected('rig', run, [plant, controller], 60.0)
+    assert "this rig side's own nodes are missing" in on_rig
+    assert str(run.run_dir / 'plant_simulator.log') in on_rig
+    assert 'fat_controller.log' not in on_rig and 'other machine' not in on_rig
+    assert 'side' not in not_connected('all', run, [plant], 60.0)
 
 
 # `ros2 run` as Jazzy's ros2run runs an executable: a child it waits for, through every
@@ -213,10 +240,27 @@ def test_a_launcher_stopped_by_any_signal_leaves_no_process_of_its_run(tmp_path,
 
     out = tmp_path / 'run'
     launcher = subprocess.Popen(
-        [sys.executable, '-m', 'fjedr_ros.cli.experiment', '--controller', 'fat', '--scenario',
-         'nominal', '--timing', 'realtime', '--rig', 'emulator', '--duration', '60', '--out',
-         str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--controller',
+            'fat',
+            '--scenario',
+            'nominal',
+            '--timing',
+            'realtime',
+            '--rig',
+            'emulator',
+            '--duration',
+            '60',
+            '--out',
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
     )
     try:
         log = out / 'logs' / 'nominal_fat' / 'hardware_bridge.log'

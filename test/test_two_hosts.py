@@ -62,6 +62,21 @@ def _run_both(
     return dict(zip(started, codes)), texts
 
 
+def _tails(texts, lines=4):
+    """Each side's last few lines, short: a failing assertion's message shows both sides' errors
+    whole even where a CI log keeps only a part of it."""
+    said = []
+    for side, (text, _) in texts.items():
+        last = text.strip().splitlines()[-lines:]
+        said.append(f'[{side}] ' + ' | '.join(last))
+        # a node log the error points to is gone with the test's folder: its end goes along
+        for log in re.findall(r'(/\S+\.log)', ' '.join(last)):
+            if os.path.exists(log):
+                tail = open(log, errors='replace').read().strip().splitlines()[-lines:]
+                said.append(f'[{side} {os.path.basename(log)}] ' + ' | '.join(tail))
+    return '\n'.join(said)
+
+
 def _last_json(text):
     return json.loads([line for line in text.splitlines() if line.startswith('{')][-1])
 
@@ -82,7 +97,7 @@ def test_the_lockstep_experiment_on_two_hosts_equals_the_batch_simulator(hosts, 
     on the other: every sample of the recorded ground truth equal to the batch simulator's to
     1e-9 rad, both sides' indexes equal to its indexes, and the data went over the link."""
     codes, texts = _run_both(hosts, tmp_path, ['--controller', 'fat', '--scenario', 'disturbance'])
-    assert codes == {'rig': 0, 'control': 0}, {s: t[-3000:] for s, (t, _) in texts.items()}
+    assert codes == {'rig': 0, 'control': 0}, _tails(texts)
     config = ExperimentConfig.from_files(
         [SINGLE_LINK], {'plant_simulator': {'disturbance.kind': 'step'}}
     )
@@ -122,7 +137,7 @@ def test_several_runs_on_two_hosts_found_by_multicast_on_the_subnet(hosts, tmp_p
         ],
         peer=False,
     )
-    assert codes == {'rig': 0, 'control': 0}, {s: t[-3000:] for s, (t, _) in texts.items()}
+    assert codes == {'rig': 0, 'control': 0}, _tails(texts)
     rig, control = (_last_json(texts[s][0])['results'] for s in ('rig', 'control'))
     assert rig == control
     base = ExperimentConfig.from_files([SINGLE_LINK])
@@ -230,7 +245,7 @@ def test_two_sides_of_different_experiments_refuse_to_run(hosts, tmp_path):
         rig_options=('--duration', '20'),
         timeout=200,
     )
-    assert codes == {'rig': 1, 'control': 1}, {s: t[-3000:] for s, (t, _) in texts.items()}
+    assert codes == {'rig': 1, 'control': 1}, _tails(texts)
     for side, (text, out) in texts.items():
         assert 'runs another experiment' in text, text[-2000:]
         assert (
@@ -336,7 +351,7 @@ def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp
     cut = _last_json((tmp_path / 'cut.txt').read_text())
     assert codes[-1] == 0 and 'down' in cut, cut
     # both sides hear the run's indexes, so both say it was degraded
-    assert codes[:2] == [3, 3], {s: t[-3000:] for s, t in texts.items()}  # rig, control
+    assert codes[:2] == [3, 3], _tails({s: (t, None) for s, t in texts.items()})  # rig, control
     assert all(real_time_status(code, texts[s]) for code, s in zip(codes, started))
     bag = tmp_path / 'control' / 'bags' / 'nominal_fat'
     actuator = topic_messages(bag, '/fjedr/actuator')

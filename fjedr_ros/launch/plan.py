@@ -9,8 +9,16 @@ from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
 import yaml
 
-from ..core.config import (BRIDGE_NODE, EMULATOR_SECTION, METRICS_NODE, controller_node,
-                           PLANT_NODE, RECORDER_NODE, TRAJECTORY_NODE, ExperimentConfig)
+from ..core.config import (
+    BRIDGE_NODE,
+    EMULATOR_SECTION,
+    METRICS_NODE,
+    controller_node,
+    PLANT_NODE,
+    RECORDER_NODE,
+    TRAJECTORY_NODE,
+    ExperimentConfig,
+)
 from ..core.builders import build_trajectory
 from ..core.controllers.plugin import controller_plugin
 from ..core.errors import ParameterError
@@ -24,8 +32,18 @@ from ..study import (
     params_dir,
     scenario_overrides,
 )
-from ..topics import (ACTUATOR, CLOCK, GROUND_TRUTH, INDEXES, JOINT_STATES, MOTOR_STATES,
-                      REFERENCE, START, applied_voltage_topic, voltage_command_topic)
+from ..topics import (
+    ACTUATOR,
+    CLOCK,
+    GROUND_TRUTH,
+    INDEXES,
+    JOINT_STATES,
+    MOTOR_STATES,
+    REFERENCE,
+    START,
+    applied_voltage_topic,
+    voltage_command_topic,
+)
 from .processes import NodeProcess
 
 RIGS = ('simulator', 'emulator', 'serial')
@@ -248,6 +266,29 @@ def side_of(node: str) -> str:
     return 'rig' if node in RIG_SIDE_NODES else 'control'
 
 
+def describe_endpoints(endpoints: List[Endpoint]) -> str:
+    """The first six, and how many more."""
+    shown = ', '.join(str(e) for e in endpoints[:6])
+    return shown + (f' and {len(endpoints) - 6} more' if len(endpoints) > 6 else '')
+
+
+def not_connected(side: str, run: RunPlan, missing: List[Endpoint], timeout: float) -> str:
+    """Why a run's graph did not connect, and where to look: on two machines a node of this side
+    missing from the graph is a local fault (its log says why); only the other side's missing is a
+    question of the other machine or the network."""
+    text = f'the graph did not connect within {timeout:g} s: {describe_endpoints(missing)}'
+    if side == 'all':
+        return text
+    own = sorted({e.node for e in missing if side_of(e.node) == side})
+    if own:
+        logs = ', '.join(str(run.run_dir / f'{node}.log') for node in own)
+        return text + f" (this {side} side's own nodes are missing from the graph: see {logs})"
+    return text + (
+        f" (this is the {side} side: is the other machine's fjedr-experiment running, in the "
+        'same domain, and can the two reach each other? docs/two_machines.md)'
+    )
+
+
 def run_identity(
     scenario: str, controller: str, timing: str, duration: float, config: ExperimentConfig
 ) -> Dict[str, Any]:
@@ -385,7 +426,7 @@ def plan_run(
         )
         overrides[BRIDGE_NODE]['command_sources'] = sources
     files = [str(p) for p in base_paths] + [str(_override_file(run_dir, overrides))]
-    config = base.with_overrides(overrides, files[-1])   # errors name the override file
+    config = base.with_overrides(overrides, files[-1])  # errors name the override file
     p = config.nodes[PLANT_NODE]
     bag = Path(work_dir) / 'bags' / f'{scenario}_{controller}' if options.record else None
     if bag is not None and bag.exists() and options.side != 'rig':

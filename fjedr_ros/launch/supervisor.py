@@ -10,7 +10,15 @@ from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Set, 
 from ..core.config import BRIDGE_NODE
 from ..messages import ns_from_time
 from ..topics import LAUNCHER_RUN
-from .plan import PUBLISHER, Endpoint, RunPlan, identity_difference, side_of
+from .plan import (
+    PUBLISHER,
+    Endpoint,
+    RunPlan,
+    describe_endpoints,
+    identity_difference,
+    not_connected,
+    side_of,
+)
 from .processes import LaunchError, check_alive, cpu_snapshot, raise_if_stopped
 
 MATCH_TIMEOUT = 60.0
@@ -137,11 +145,6 @@ class Supervisor:
                 missing.append(e)
         return missing
 
-    @staticmethod
-    def _describe(missing: List[Endpoint]) -> str:
-        shown = ', '.join(str(e) for e in missing[:6])
-        return shown + (f' and {len(missing) - 6} more' if len(missing) > 6 else '')
-
     def wait_for_graph(self, run: RunPlan, index: int = 0, timeout: float = MATCH_TIMEOUT) -> None:
         """Until every topic of the run has its publishers and subscribers, on whichever machine;
         on two machines also until the other side says it is at the same run, computing the same.
@@ -188,16 +191,7 @@ class Supervisor:
                 f'{run.label}: the graph is connected but the {other_side} side did not say it '
                 f'is at run {index + 1} within {timeout:g} s{where}'
             )
-        raise LaunchError(
-            f'the graph did not connect within {timeout:g} s: {self._describe(missing)}'
-            + (
-                f' (this is the {self.side} side: is the other machine\'s fjedr-experiment '
-                'running, in the same domain, and can the two reach each other? '
-                'docs/two_machines.md)'
-                if self.side != 'all'
-                else ''
-            )
-        )
+        raise LaunchError(not_connected(self.side, run, missing, timeout))
 
     def _make_sure_the_other_side_heard(self, announcement: Dict[str, Any]) -> None:
         """Before refusing: the other side gets this side's run too (so that it refuses for the
@@ -278,7 +272,7 @@ class Supervisor:
                     t = ns_from_time(self.latest.header.stamp) * 1e-9 if self.latest else 0.0
                     raise LaunchError(
                         f'{run.label}: at t = {t:g} s the other machine\'s half left the graph '
-                        f'for more than {PEER_LOST_TIMEOUT:g} s: {self._describe(missing)}'
+                        f'for more than {PEER_LOST_TIMEOUT:g} s: {describe_endpoints(missing)}'
                     )
             self._spin(0.05)
             if self.latest is not last_seen:

@@ -16,7 +16,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 
 from .bags import typestore
 from .messages import indexes_from_msg, ns_from_time
-from .core.metrics import IndexAccumulator, RunHealth, RunHealthAccumulator
+from .core.metrics import RunHealth, RunHealthAccumulator, indexes_of_samples
 from .topics import ACTUATOR, GROUND_TRUTH, INDEXES, JOINT_STATES, REFERENCE
 from .tables import write_table1
 
@@ -52,9 +52,9 @@ class RecordedRun:
     def indexes(self) -> Indexes:
         """As the metrics node computes them: each sample stands for the time since the previous one
         (the first for none), so samples a rig missed are accounted for the same way."""
-        acc = IndexAccumulator(len(self.names), None, self.sample_period, self.window)
-        acc.update(self.t, self.e, self.v, self.saturated, np.diff(self.t, prepend=self.t[0]))
-        return acc.result()
+        return indexes_of_samples(
+            self.t, self.e, self.v, self.saturated, None, self.sample_period, self.window
+        )
 
     def signals(self) -> Dict[str, np.ndarray]:
         return {

@@ -30,9 +30,8 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 from fjedr_ros.bags import topic_messages  # noqa: E402
-from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig  # noqa: E402
-from fjedr_ros.core.simulation import run_experiment  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
+from fjedr_ros.rig.replay import read_timeline, replay  # noqa: E402
 
 # every test here runs a real-time graph: `make test` runs them alone on the machine
 pytestmark = pytest.mark.realtime
@@ -376,17 +375,20 @@ def test_the_bridge_refuses_to_start_on_a_bad_calibration(tmp_path):
 
 
 @pytest.mark.slow
-def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path):
+def test_the_papers_experiment_through_the_bridge_equals_its_replay(tmp_path):
     """fjedr-experiment --rig emulator, both controllers with the disturbance, then fjedr-report.
 
-    Tolerance 5 % of each index (the DAFC's RMS e: 10 %, below). Two things differ from the
-    lock-step simulator: the error is measured through a 12-bit ADC (1.45 mrad a count, 0.5 count
-    of noise) on indexes of 0.1-2.4 rad, which alone moves them by 0.2 % (a batch run with that
-    ADC); and each command reaches the plant
-    about 1 ms after its sample instead of at it (2-5 ms before the graph's latency work), a delay
-    the saturated DAFC feels most (0.4 % measured; 1.5 % at the older latency). 5 % leaves room for
-    the scheduling of two cores and still fails on a real fault: a calibration off by tens of
-    counts, samples lost every period, a wrong sign."""
+    The reference is the run replayed (fjedr_ros/rig/replay.py): a fresh emulated board driven
+    through its protocol at the instants the run's board logged, the controller computed anew in
+    the core from the bridge's joint state, and, per sample, the command the run's bridge chose
+    (its own, an earlier one when late, 0 V when held), with the controller node's freeze over
+    holds. Whatever the machine's timing did (late ticks, missed samples, holds), the replay has
+    it, so the comparison is made in every run and exactly: the true link angle at every sample
+    within 1e-9 rad, the indexes within 1e-9. It fails on a controller node that computes other
+    than the core, a bridge limiter, disturbance or duty off, a sample lost or applied to the
+    wrong sample; a calibration that is off is caught against the emulator's true angle below.
+    How far the rig is from the lock-step simulator (the latency's share) is measured by
+    bench/rig_vs_simulator.py, not asserted: it depends on how the machine kept time."""
     out = tmp_path / 'run'
     launcher = subprocess.Popen(
         [
@@ -415,56 +417,28 @@ def test_the_papers_experiment_through_the_bridge_matches_the_simulator(tmp_path
         raise
     real_time_status(launcher.returncode, stdout + stderr)
     got = json.loads(stdout.strip().splitlines()[-1])['results']['disturbance']
-    # The comparison is of the loop, not of faults, and of a loop in real time. The bridge's own
-    # timer says whether the machine kept real time (its periods that came more than half a period
-    # late); with both cores busy beside the suite it did not (30 late periods once, 42 samples
-    # missed and the FAT's max |e| beyond 5 %): the simulator is then no reference for the rig,
-    # and the comparison is skipped, saying why. On a machine that kept time, a healthy link
-    # misses at most 30 samples and never loses the board.
-    # A command that comes after the next period began is applied a period late (the bridge counts
-    # these 'late'): the same starvation, seen from the controller's side. Once in CI the DAFC's
-    # RMS was 11 % off with the bridge's timer on time; these counts, printed on failure, tell.
-    starved = []
     summaries = {}
     for controller in ('fat', 'dafc'):
         log = (out / 'logs' / f'disturbance_{controller}' / 'hardware_bridge.log').read_text()
-        finished = re.search(r'finished at t = 30 s \(3001 samples, (\d+) missed, (\d+) late', log)
-        late_periods = re.search(r'missed periods (\d+)', log)
-        assert finished and late_periods, log[-2000:]
+        assert 'finished at t = 30 s (3001 samples' in log, log[-2000:]
         assert 'lost the board' not in log, log[-2000:]
         summaries[controller] = '\n'.join(
             line for line in log.splitlines() if 'finished at' in line or 'timing:' in line
         )
-        late_commands = int(finished.group(2))
-        if int(late_periods.group(1)) > 10 or late_commands > 10:
-            starved.append(
-                f'{controller}: {late_periods.group(1)} late periods, {late_commands} late '
-                f'commands, {finished.group(1)} missed samples'
-            )
-        else:
-            assert int(finished.group(1)) <= 30, log[-2000:]
     _check_the_report(out)  # the bags agree with the metrics node, however the machine kept time
     for controller in ('fat', 'dafc'):
         _check_the_measured_angle_is_the_true_one(out, controller)
-    if starved:
-        pytest.skip(
-            'this machine did not keep the rig\'s real time ('
-            + '; '.join(starved)
-            + '): the simulator '
-            'is no reference for that run, so the rig-against-simulator comparison is not made'
+        run_dir = out / 'logs' / f'disturbance_{controller}'
+        timeline = read_timeline(run_dir, out / 'bags' / f'disturbance_{controller}')
+        replayed, indexes = replay(
+            timeline, [*RIG_FILES, run_dir / 'launcher_overrides.yaml'], controller
         )
-    config = ExperimentConfig.from_files(RIG_FILES[:1], {PLANT_NODE: {'disturbance.kind': 'step'}})
-    # The DAFC's RMS e alone gets 10 %: under the 60 V step (eq. (3)'s sign) it bangs between the
-    # limits for seconds (32 % of the samples saturated), where a command held one period longer
-    # moves its RMS by several per cent: measured here +0.6 % and -0.5 to +0.9 % on an idle
-    # machine, +1.6 % loaded, and once +5.7 % in a CI-like run. Its max |e| (within 0.3 %) and
-    # both FAT indexes keep 5 %.
-    tolerance = {('dafc', 'rms_e'): 0.10}
-    for controller in ('fat', 'dafc'):
-        _, expected, _ = run_experiment(config, controller, 30.0)
-        for index in ('max_abs_e', 'rms_e'):
-            rel = tolerance.get((controller, index), 0.05)
-            assert got[controller][index][0] == pytest.approx(expected[index][0], rel=rel), (
+        truth = _true_angles(run_dir)
+        assert len(replayed.k) >= 2900, (len(replayed.k), summaries[controller])
+        drift = np.max(np.abs(replayed.q_true[:, 0] - [truth[k] for k in replayed.k]))
+        assert drift <= 1e-9, (controller, drift, summaries[controller])
+        for index in ('max_abs_e', 'rms_e', 'iae'):
+            assert got[controller][index][0] == pytest.approx(indexes[index][0], rel=1e-9), (
                 controller,
                 index,
                 summaries[controller],
@@ -480,10 +454,7 @@ def _check_the_measured_angle_is_the_true_one(out, controller):
     a calibration that is off. Indexes computed on the measured angle alone passed with the joint
     zero 30 counts off; the true angle catches it, and the mean difference catches even 1 count."""
     run_dir = out / 'logs' / f'disturbance_{controller}'
-    truth = {}
-    for line in (run_dir / 'rig_emulator_truth.jsonl').read_text().splitlines():
-        event = json.loads(line)
-        truth.setdefault(event['seq'], event['q'][0])  # the first reply of each sample
+    truth = _true_angles(run_dir)
     bag = out / 'bags' / f'disturbance_{controller}'
     measured = {
         (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) // 10**7: m.position[0]
@@ -494,6 +465,15 @@ def _check_the_measured_angle_is_the_true_one(out, controller):
     difference = np.array([measured[k] - truth[k] for k in both]) / RAD_PER_COUNT  # counts
     assert np.max(np.abs(difference)) <= 4.0, np.max(np.abs(difference))
     assert abs(np.mean(difference)) <= 0.3, np.mean(difference)
+
+
+def _true_angles(run_dir):
+    """The emulator's true link angle at each sample's reply (the first, if it replied twice)."""
+    truth = {}
+    for line in (run_dir / 'rig_emulator_truth.jsonl').read_text().splitlines():
+        event = json.loads(line)
+        truth.setdefault(event['seq'], event['q'][0])
+    return truth
 
 
 def _check_the_report(out):

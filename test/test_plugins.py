@@ -387,7 +387,9 @@ def test_the_guard_names_each_fault_and_passes_a_good_step(controller, kind):
     ref = CoreReference(np.zeros(1), np.zeros(1), np.zeros(1))
     meas = Measurement(np.zeros(1), np.zeros(1), None, None)
     u, fault = guarded_step(controller, 1, 0.1, 0.0, 0.0, ref, meas, clock=lambda: next(ticks))
-    assert u is None and fault.kind == kind
+    assert fault.kind == kind
+    # a late step's command is kept (the controller's record of it), never any other fault's
+    assert (u is not None) == (kind == 'late')
     good = _Step(np.array([3.0]), takes=0.05)
     ticks = iter([0.0, good.takes])
     u, fault = guarded_step(good, 1, 0.1, 0.0, 0.0, ref, meas, clock=lambda: next(ticks))

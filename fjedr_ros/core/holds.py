@@ -21,7 +21,7 @@ the hold, 1.5x with 0.5 s of recovery (docs/hiccups.md).
 Times are integer nanoseconds.
 """
 
-from typing import Optional
+from typing import Any, Mapping, Optional
 
 
 class HoldWatch:
@@ -63,3 +63,10 @@ class HoldWatch:
             held = True
         self.held_intervals += held
         return held
+
+
+def freezes_adaptation(p: Mapping[str, Any]) -> bool:
+    """Whether a controller with these parameters freezes its adaptation over held intervals:
+    adaptation_during_hold 'freeze', or 'auto' in real time (arrival_limit > 0)."""
+    mode = p['adaptation_during_hold']
+    return mode == 'freeze' or (mode == 'auto' and p['arrival_limit'] > 0)

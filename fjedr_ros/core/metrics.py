@@ -266,3 +266,21 @@ def compute_indexes(
     acc = IndexAccumulator(e.shape[1] if e.ndim == 2 else 1, u_max, sample_period, window)
     acc.update(t, e, v)
     return acc.result()
+
+
+def indexes_of_samples(
+    t: Vector,
+    e: Vector,
+    v: Vector,
+    saturated: Optional[Vector],
+    u_max: Optional[float],
+    sample_period: float,
+    window: Tuple[float, float],
+) -> Dict[str, List[float]]:
+    """The indexes as the metrics node computes them from the samples it got: each sample stands
+    for the time since the previous one (the first for none), so samples a rig missed are
+    accounted for. saturated None: |v| >= u_max."""
+    t = np.asarray(t, dtype=float)
+    acc = IndexAccumulator(np.asarray(e).shape[1], u_max, sample_period, window)
+    acc.update(t, e, v, saturated, np.diff(t, prepend=t[0]))
+    return acc.result()

@@ -39,7 +39,7 @@ from ..core.controllers.base import hold_adaptation
 from ..core.controllers.guard import guarded_step
 from ..core.controllers.plugin import controller_plugin
 from ..core.errors import ParameterError
-from ..core.holds import HoldWatch
+from ..core.holds import HoldWatch, freezes_adaptation
 from ..core.pairing import StampPairer
 from ..core.sensing import Measurement
 from ..core.stamps import StampGate, Verdict
@@ -70,10 +70,9 @@ class ControllerNode(Node):
         self.controller = build_controller(kind, p, trajectory=None)
         self.deadline = p['step_deadline']
         self.arrivals = ArrivalWatch(p['arrival_limit'])
-        # auto: freeze in real time, which arrival_limit > 0 marks (the launcher sets it there;
+        # auto freezes in real time, which arrival_limit > 0 marks (the launcher sets it there;
         # both timings run on the plant's /clock, so use_sim_time does not tell them apart)
-        self.freezes = p['adaptation_during_hold'] == 'freeze' or (
-            p['adaptation_during_hold'] == 'auto' and p['arrival_limit'] > 0)
+        self.freezes = freezes_adaptation(p)
         self.holds = HoldWatch(p['arrival_limit'], p['hold_recovery'])
         self.cannot_hold = False  # a plug-in without hold() adapts on; said once
         self.late_stamps = set()  # states that came late: stepped on, their commands not sent
@@ -216,9 +215,11 @@ class ControllerNode(Node):
         u, fault = guarded_step(
             self.controller, self.n, self.deadline, t, dt, reference, measurement
         )
-        self.last_command = u
+        self.last_command = u if fault is None else None
         if fault is not None:
             self.holds.command_sent(False)
+            if u is not None:  # computed past its deadline: recorded, never sent
+                self.publish_state(state.header.stamp, u, sent=False)
             return self.fault(t, fault)
         if self.late_stamps and stamp >= min(self.late_stamps):
             late = stamp in self.late_stamps
@@ -235,9 +236,12 @@ class ControllerNode(Node):
         else:
             self.publish_commands(u)
         self.holds.command_sent(not late)
+        self.publish_state(state.header.stamp, u, sent=not late)
+
+    def publish_state(self, stamp, u, sent):
         s = self.controller.state
         msg = ControllerState()
-        msg.header.stamp = state.header.stamp
+        msg.header.stamp = stamp
         msg.controller = self.kind
         msg.name = list(self.names)
         msg.error = [float(x) for x in s.e]
@@ -245,6 +249,7 @@ class ControllerNode(Node):
         msg.command = [float(x) for x in u]
         msg.estimate = [float(x) for x in s.estimate]
         msg.weight_norm = [float(x) for x in s.weight_norm]
+        msg.command_sent = sent
         self.pub_state.publish(msg)
 
     def hold(self):

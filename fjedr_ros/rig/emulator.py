@@ -14,7 +14,8 @@ a partial frame, a bad checksum, an old sequence number, or the reply sent twice
 report a board fault (`amplifier`: the amplifier's fault flag; `wrong_duty`: an echoed duty one
 count off the one applied, as a board whose PWM register was overwritten would); SIGUSR1 unplugs
 the board for --unplug-seconds (the port vanishes, then returns); --log writes every duty change
-(JSON lines: device time, duty, volts, cause), every duty frame included.
+(JSON lines: device time, duty, volts, cause, and the seq of a DUTY frame), every duty frame
+included.
 """
 import os
 import select
@@ -112,15 +113,20 @@ class EmulatedBoard:
         return (adc(r * theta_m, m.motor_rad_per_count, m.motor_zero, m.motor_direction),
                 adc(q, m.joint_rad_per_count, m.joint_zero, m.joint_direction))
 
-    def _set_duty(self, duty, cause):
+    def _set_duty(self, duty, cause, seq=None):
         self.duty = np.asarray(duty, dtype=int)
-        self.note(cause)
+        self.note(cause, seq)
 
-    def note(self, cause):
-        """Log the duty in effect now, and why (a change, or an event such as an unplugging)."""
+    def note(self, cause, seq=None):
+        """Log the duty in effect now, and why (a change, or an event such as an unplugging); a
+        DUTY frame's with the sample it answers (`seq`), so that a run can be replayed
+        (replay.py)."""
         if self.log:
-            self.log({'t': round(self.t, 6), 'duty': [int(d) for d in self.duty],
-                      'volts': [float(v) for v in self.volts()], 'cause': cause})
+            event = {'t': round(self.t, 6), 'duty': [int(d) for d in self.duty],
+                     'volts': [float(v) for v in self.volts()], 'cause': cause}
+            if seq is not None:
+                event['seq'] = int(seq)
+            self.log(event)
 
     # -- protocol --------------------------------------------------------------------------
     def receive(self, data, now):
@@ -164,7 +170,7 @@ class EmulatedBoard:
             self.last_duty_seq = frame.seq
             self.last_duty_time = self.t
             self.armed = True
-            self._set_duty(np.array(duty, dtype=int), 'command')
+            self._set_duty(np.array(duty, dtype=int), 'command', frame.seq)
             return b''
         if frame.kind == proto.STOP:
             self._set_duty(np.zeros(self.n, dtype=int), 'stop')

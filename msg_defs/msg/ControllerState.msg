@@ -7,3 +7,4 @@ float64[] error_rate     # de/dt, rad/s
 float64[] command        # u, V (before the actuator's limiter)
 float64[] estimate       # FAT: the uncertainty estimate; DAFC: the fuzzy output y^T Psi; V
 float64[] weight_norm    # norm of the adaptive weights
+bool command_sent         # the command was sent (false: its joint state came more than arrival_limit late)

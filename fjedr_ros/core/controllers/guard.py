@@ -32,8 +32,9 @@ def guarded_step(
     measurement: Measurement,
     clock: Callable[[], float] = time.perf_counter,
 ) -> Tuple[Optional[FloatArray], Optional[StepFault]]:
-    """(u, None), or (None, the fault). deadline: the longest the step may take on `clock`
-    (0: none)."""
+    """(u, None), or (None, the fault); a step past its deadline gives (u, the fault): its
+    command, computed and not to be sent, is still the controller's record of the step.
+    deadline: the longest the step may take on `clock` (0: none)."""
     started = clock()
     try:
         u = np.asarray(controller.step(t, dt, reference, measurement), dtype=float)
@@ -48,12 +49,12 @@ def guarded_step(
         return None, StepFault(
             'non_finite', f'the step returned a non-finite command {[float(x) for x in u]}'
         )
+    if controller.state is None:
+        return None, StepFault('no_state', 'the step left no state')
     if deadline > 0.0 and took > deadline:
-        return None, StepFault(
+        return u, StepFault(
             'late',
             f'the step took {took * 1e3:.1f} ms, longer than step_deadline '
             f'({deadline * 1e3:g} ms): its command is late',
         )
-    if controller.state is None:
-        return None, StepFault('no_state', 'the step left no state')
     return u, None

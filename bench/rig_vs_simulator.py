@@ -32,7 +32,7 @@ def main():
     args = parser.parse_args()
     from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig
     from fjedr_ros.core.simulation import run_experiment
-    from fjedr_ros.rig.replay import read_timeline, replay
+    from fjedr_ros.rig.replay import replay
     out = Path(tempfile.mkdtemp(prefix='fjedr-rig-'))
     p = subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--rig', 'emulator', '--scenario', 'disturbance',
                         '--out', str(out)], capture_output=True, text=True, cwd=REPO)
@@ -59,7 +59,7 @@ def main():
         run_dir = out / 'logs' / f'disturbance_{controller}'
         files = [REPO / 'params' / f for f in ('single_link.yaml', 'rig.yaml',
                                                'rig_emulator.yaml')]
-        _, replayed = replay(read_timeline(run_dir, out / 'bags' / f'disturbance_{controller}'),
+        _, replayed = replay(run_dir, out / 'bags' / f'disturbance_{controller}',
                              [*files, run_dir / 'launcher_overrides.yaml'], controller)
         for index in ('max_abs_e', 'rms_e'):
             a, b = sim[index][0], rig[controller][index][0]

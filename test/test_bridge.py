@@ -31,7 +31,7 @@ from std_msgs.msg import Float64  # noqa: E402
 
 from fjedr_ros.bags import topic_messages  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
-from fjedr_ros.rig.replay import read_timeline, replay  # noqa: E402
+from fjedr_ros.rig.replay import replay  # noqa: E402
 
 # every test here runs a real-time graph: `make test` runs them alone on the machine
 pytestmark = pytest.mark.realtime
@@ -429,9 +429,11 @@ def test_the_papers_experiment_through_the_bridge_equals_its_replay(tmp_path):
     for controller in ('fat', 'dafc'):
         _check_the_measured_angle_is_the_true_one(out, controller)
         run_dir = out / 'logs' / f'disturbance_{controller}'
-        timeline = read_timeline(run_dir, out / 'bags' / f'disturbance_{controller}')
         replayed, indexes = replay(
-            timeline, [*RIG_FILES, run_dir / 'launcher_overrides.yaml'], controller
+            run_dir,
+            out / 'bags' / f'disturbance_{controller}',
+            [*RIG_FILES, run_dir / 'launcher_overrides.yaml'],
+            controller,
         )
         truth = _true_angles(run_dir)
         assert len(replayed.k) >= 2900, (len(replayed.k), summaries[controller])

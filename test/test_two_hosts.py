@@ -18,6 +18,7 @@ from graph import real_time_status
 
 from fjedr_ros.bags import topic_messages
 from fjedr_ros.core.config import ExperimentConfig
+from fjedr_ros.replay import replay_simulation
 from fjedr_ros.report import read_run
 from fjedr_ros.study import DisturbanceOptions, run_experiment, scenario_overrides
 
@@ -166,46 +167,25 @@ def _plant_summary(out, run):
     }
 
 
-def test_the_real_time_experiment_on_two_hosts_is_within_1_percent_of_one_host(hosts, tmp_path):
-    """The FAT under the 60 V step in real time, once on one host and once across the link: the
-    indexes agree to 1 %. A machine that did not keep real time (more than 10 late commands or
-    late periods in a run, counted by the plant) makes that run no reference: skipped, saying
-    so."""
+def test_the_real_time_experiment_on_two_hosts_equals_its_replay(hosts, tmp_path):
+    """The FAT under the 60 V step in real time, the plant on one host and the controller on the
+    other: the recorded ground truth equals the run's replay (fjedr_ros/replay.py: every value
+    computed anew, only which sample's command the plant applied, and its holds, taken from the
+    bag) at every sample to 1e-9 rad, however the machine kept time: the loop over the link is
+    the loop, late samples and all. What the link's timing and faults do to the indexes is
+    measured (bench/network_faults.py, docs/network_faults.md), not asserted."""
     options = ['--controller', 'fat', '--scenario', 'disturbance', '--timing', 'realtime']
-    one = subprocess.run(
-        [
-            sys.executable,
-            '-m',
-            'fjedr_ros.cli.experiment',
-            '--json',
-            '--out',
-            str(tmp_path / 'one_host'),
-            *options,
-        ],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=300,
-    )
-    real_time_status(one.returncode, one.stdout + one.stderr)
     codes, texts = _run_both(hosts, tmp_path, options)
     for side, code in codes.items():
         real_time_status(code, texts[side][0])
-    summaries = {
-        'one host': _plant_summary(tmp_path / 'one_host', 'disturbance_fat'),
-        'two hosts': _plant_summary(texts['rig'][1], 'disturbance_fat'),
-    }
-    starved = [
-        f'{where}: {s["late"]} late commands, {s["missed_periods"]} late periods'
-        for where, s in summaries.items()
-        if s['late'] > 10 or s['missed_periods'] > 10
-    ]
-    if starved:
-        pytest.skip('this machine did not keep real time (' + '; '.join(starved) + ')')
-    here = _last_json(one.stdout)['results']['disturbance']['fat']
-    there = _last_json(texts['control'][0])['results']['disturbance']['fat']
-    for index in ('max_abs_e', 'rms_e'):
-        assert there[index][0] == pytest.approx(here[index][0], rel=0.01), (index, summaries)
+    summary = _plant_summary(texts['rig'][1], 'disturbance_fat')
+    bag = texts['control'][1] / 'bags' / 'disturbance_fat'
+    override = texts['rig'][1] / 'logs' / 'disturbance_fat' / 'launcher_overrides.yaml'
+    k, q = replay_simulation(bag, [SINGLE_LINK, override], 'fat', 3001)
+    recorded = read_run(bag)
+    assert len(recorded.t) == 3001, summary
+    np.testing.assert_allclose(recorded.t, k * 0.01, rtol=0, atol=1e-12)
+    assert np.max(np.abs(recorded.q - q)) <= 1e-9, (np.max(np.abs(recorded.q - q)), summary)
 
 
 def test_a_side_alone_says_the_other_is_missing_and_exits_1(hosts, tmp_path):

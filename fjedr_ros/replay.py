@@ -1,0 +1,185 @@
+"""A real-time run replayed: the reference a real-time run is judged against, on any machine.
+
+A real-time run differs from the lock-step simulator by when things happened: a command that
+came after the next tick is replaced there by the latest one the actuator had, a stale command by
+0 V, a state the controller got late is stepped on but its command not sent, and the controller
+then freezes its adaptation. On a busy machine these change the indexes by per cent, so the
+lock-step simulator is no reference for such a run. The replay takes from the run's bag only
+*which* sample's command the actuator applied for each sample (its ActuatorState's command found,
+bit for bit, among the controller's ControllerState commands), whether it held 0 V, which states
+the controller stepped on and which of their commands it sent; every value (the plant's state,
+the measurement, the controller's command, the voltage) it computes anew in the core. A run
+equals its replay to rounding; a controller node that computes other than the core, a limiter,
+a disturbance, a sign or a sample applied to the wrong sample does not.
+
+`replay_simulation` replays a run of plant_simulator (the zero-order hold from tick to tick);
+rig/replay.py a run through the emulated board (its own instants, its ADC).
+"""
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence, Set, Tuple
+
+import numpy as np
+
+from .core.builders import build_controller, build_plant, build_sensor, build_trajectory
+from .core.config import PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
+from .core.controllers.base import hold_adaptation
+from .core.errors import ParameterError
+from .core.holds import HoldWatch, freezes_adaptation
+from .core.sensing import Measurement
+from .core.trajectory import Reference
+
+SEARCH_BACK = 50  # samples: how far before a sample its applied command is looked for
+
+
+@dataclass
+class CommandChoices:
+    """What the run decided per sample k, read from its bag."""
+
+    received: Set[int]  # samples whose joint state the plant (or bridge) published
+    stepped: Set[int]  # samples the controller stepped on
+    # of those, the ones whose command it did not send (its state came late, or its step took
+    # longer than step_deadline): the ControllerState says so
+    unsent: Set[int] = field(default_factory=set)
+    # k -> the sample whose command the actuator applied for k: k itself on time, an earlier one
+    # when k's came late; None when none had come yet
+    source: Dict[int, Optional[int]] = field(default_factory=dict)
+    held: Set[int] = field(default_factory=set)  # the actuator held 0 V (stale, strangers)
+
+
+def _controller_topic(bag: Path) -> str:
+    from rosbags.highlevel import AnyReader
+
+    from .bags import typestore
+
+    with AnyReader([Path(bag)], default_typestore=typestore()) as reader:
+        topics = {c.topic for c in reader.connections if c.topic.endswith('_controller/state')}
+    if len(topics) != 1:
+        raise ParameterError(
+            str(bag),
+            f'has {len(topics)} controller state topics, not one: the replay needs the command '
+            'of each sample',
+        )
+    return topics.pop()
+
+
+def read_choices(bag: Path, h: float, joint_states: str) -> CommandChoices:
+    """The choices of the run recorded in `bag` (sample period h; `joint_states`: the topic the
+    controller steps on).
+
+    Raises:
+        ParameterError: the bag lacks a topic, or an applied command is no controller's.
+    """
+    from .bags import topic_messages
+    from .messages import ns_from_time
+    from .topics import ACTUATOR
+
+    h_ns = round(h * 1e9)
+
+    def k_of(msg) -> int:
+        return round(ns_from_time(msg.header.stamp) / h_ns)
+
+    states = topic_messages(bag, joint_states)
+    if not states:
+        raise ParameterError(str(bag), f'has no {joint_states}: nothing to replay')
+    controller_states = topic_messages(bag, _controller_topic(bag))
+    computed = {k_of(m): tuple(m.command) for m in controller_states}
+    choices = CommandChoices(
+        received={k_of(m) for m in states},
+        stepped=set(computed),
+        unsent={k_of(m) for m in controller_states if not m.command_sent},
+    )
+    for m in topic_messages(bag, ACTUATOR):
+        k = k_of(m)
+        if m.command_stale or m.held_for_strangers:
+            choices.held.add(k)
+            continue
+        applied = tuple(m.command)
+        window = range(k, k - SEARCH_BACK, -1)
+        choices.source[k] = next((j for j in window if computed.get(j) == applied), None)
+        if choices.source[k] is None and any(c != 0.0 for c in applied):
+            raise ParameterError(
+                str(bag),
+                f'sample {k} applied a command that no controller state of the {SEARCH_BACK} '
+                'samples before computed: not a run of this controller, or not recorded whole',
+            )
+    return choices
+
+
+class ControllerReplay:
+    """The controller node of a run, replayed: the same steps (dt from its own last step), the
+    same freeze over held intervals (the actuator's report comes a sample behind), and the
+    command the actuator applied for each sample."""
+
+    def __init__(
+        self, config: ExperimentConfig, kind: str, choices: CommandChoices, h: float
+    ) -> None:
+        p = config.controller_params(kind)
+        self.controller = build_controller(kind, p, trajectory=None)  # as the node builds it
+        self.controller.reset()
+        self.trajectory = build_trajectory(config.nodes[TRAJECTORY_NODE])
+        self.freezes = freezes_adaptation(p)
+        self.holds = HoldWatch(p['arrival_limit'], p['hold_recovery'])
+        self.choices, self.h, self.h_ns = choices, h, round(h * 1e9)
+        self.commands: Dict[int, np.ndarray] = {}
+        self.last_step: Optional[int] = None
+
+    def reference(self, k: int) -> Reference:
+        q_d, qd_d, qdd_d = (a[0] for a in self.trajectory.sample(np.array([k * self.h])))
+        return Reference(q_d, qd_d, qdd_d)
+
+    def step(self, k: int, q: np.ndarray, qdot: np.ndarray) -> None:
+        """The controller's step on sample k's joint state, if it stepped on it in the run."""
+        if k not in self.choices.stepped:
+            return
+        dt = self.h * (k - self.last_step) if self.last_step is not None else 0.0
+        self.last_step = k
+        if self.freezes and dt:
+            self.holds.actuator_report((k - 1) * self.h_ns, (k - 1) in self.choices.held)
+            if self.holds.interval_held(k * self.h_ns, round(dt * 1e9)):
+                hold_adaptation(self.controller)
+        zeros = np.zeros(len(q))
+        self.commands[k] = self.controller.step(
+            k * self.h, dt, self.reference(k), Measurement(q, qdot, zeros, zeros)
+        )
+        self.holds.command_sent(k not in self.choices.unsent)
+
+    def applied(self, k: int, n: int) -> Optional[np.ndarray]:
+        """The command the actuator applied for sample k, as this replay computed it; None when
+        it held 0 V."""
+        if k in self.choices.held:
+            return None
+        j = self.choices.source.get(k)
+        return self.commands[j] if j is not None else np.zeros(n)
+
+
+def replay_simulation(
+    bag: Path, param_files: Sequence[Path], kind: str, samples: int
+) -> Tuple[np.ndarray, np.ndarray]:
+    """A real-time run of plant_simulator replayed over `samples` samples from `param_files` (the
+    run's own, the launcher's override file last): (k, the true q at each k), to compare with the
+    run's /fjedr/ground_truth/joint_states.
+
+    As the node: each sample's measurement from the plant's sensor (one draw a sample), the
+    voltage taken at the tick and held to the next one, exactly 0 V while held."""
+    from .topics import JOINT_STATES
+
+    config = ExperimentConfig.from_files([str(p) for p in param_files])
+    p = config.nodes[PLANT_NODE]
+    h = float(p['sample_period'])
+    plant, sensor = build_plant(p), build_sensor(p)
+    x, _ = plant.rest_state(
+        np.asarray(p['initial.positions'], dtype=float), p['initial.hold_current']
+    )
+    sensor.reset()
+    replayed = ControllerReplay(config, kind, read_choices(bag, h, JOINT_STATES), h)
+    q_true: List[np.ndarray] = []
+    for k in range(samples):
+        m = sensor.measure(x, h if k else 0.0)
+        q_true.append(plant.split(x)[0].copy())
+        replayed.step(k, np.asarray(m.q), np.asarray(m.qdot))
+        u = replayed.applied(k, plant.n)
+        t = k * h
+        x = plant.advance_at_zero_volts(t, x, h) if u is None else plant.advance(t, x, u, h)
+    return np.arange(samples), np.array(q_true)

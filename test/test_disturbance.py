@@ -55,13 +55,14 @@ def phi_of(kind, amplitude, start, frequency):
     return on_piece
 
 
-def reference_run(plant, x0, commands, entry, phi_piece, start, u_max):
-    """The closed loop's commands u_k replayed: v(t) = sat(u_k - phi(t)) at the command entry, or
-    v = sat(u_k) with phi in eq. (3) at the armature entry; pieces split at `start`."""
+def reference_run(plant, x0, commands, entry, phi_piece, start, u_max, t0=0.0):
+    """The closed loop's commands u_k replayed from x0 at t0: v(t) = sat(u_k - phi(t)) at the
+    command entry, or v = sat(u_k) with phi in eq. (3) at the armature entry; pieces split at
+    `start`."""
     x, out = np.asarray(x0, dtype=float), [np.asarray(x0, dtype=float)]
     zero = lambda t: np.zeros(plant.n)  # noqa: E731
     for k, u in enumerate(commands):
-        a, b = k * H, (k + 1) * H
+        a, b = t0 + k * H, t0 + (k + 1) * H
         edges = [a, start, b] if a + 1e-9 < start < b - 1e-9 else [a, b]
         for lo, hi in zip(edges[:-1], edges[1:]):
             phi = phi_piece(lo, hi)
@@ -94,9 +95,19 @@ CASES = {
 }
 
 
-def _check(case, duration=30.0, low_rank=True, params=SINGLE_LINK, controller='fat', substeps=1):
+def _check(
+    case,
+    duration=30.0,
+    low_rank=True,
+    params=SINGLE_LINK,
+    controller='fat',
+    substeps=1,
+    around_start=None,
+):
     """A closed-loop run with the case's disturbance on every joint, and the reference; the
-    largest |q - q_ref| over the joints and samples."""
+    largest |q - q_ref| over the joints and samples. around_start (s): the reference only from a
+    second before the disturbance starts, for that long, from the run's state there (between
+    samples the closed loop is the plant driven by the run's held commands)."""
     kind, entry, amplitude, start, frequency = CASES[case]
     n = ExperimentConfig.from_files([params]).n
     overrides = {
@@ -123,16 +134,21 @@ def _check(case, duration=30.0, low_rank=True, params=SINGLE_LINK, controller='f
         np.asarray(p['initial.positions']),
         p['initial.hold_current'],
     )
+    first, last = 0, len(result.t) - 1
+    if around_start is not None:
+        first = int(np.floor((start - 1.0) / H))
+        last = min(last, first + int(round(around_start / H)))
     reference = reference_run(
         plant,
-        result.states[0],
-        result.u[:-1],
+        result.states[first],
+        result.u[first:last],
         entry,
         phi_of(kind, [amplitude] * n, start, frequency),
         start,
         plant.u_max,
+        t0=first * H,
     )
-    gap = np.max(np.abs(result.states[:, :n] - reference[:, :n]))
+    gap = np.max(np.abs(result.states[first : last + 1, :n] - reference[:, :n]))
     return gap, result
 
 
@@ -157,12 +173,18 @@ def test_the_general_integrator_path_is_exact_across_a_step_between_samples():
 @pytest.mark.slow
 @pytest.mark.parametrize('case', ['step between samples, armature', 'sine, command'])
 def test_the_two_link_arms_closed_loop_is_exact_across_the_disturbance_start(case):
-    """The arm over the 30 s experiment, both kinds and both entries between them. The DAFC, and 8
-    integrator steps per period: the shipped arm's closed loop saturates, and at one step per
-    period the arm's integrator path is not within 1e-6 rad of LSODA there even without a
-    disturbance (docs/design.md, "The disturbance")."""
-    gap, result = _check(case, params=TWO_LINK, controller='dafc', substeps=8)
-    assert np.max(np.abs(result.v)) == 12.0          # the run saturates, as the experiment does
+    """The arm's experiment, both kinds and both entries between them, run to 4 s past the
+    disturbance's start and compared with LSODA from a second before it (the reference over the
+    whole 30 s took a minute a case; before the start the arm's integrator is held to LSODA by
+    its own accuracy test). The DAFC, and 8 integrator steps per period: the shipped arm's closed loop saturates
+    there, and at one step per period the arm's integrator path is not within 1e-6 rad of LSODA
+    there even without a disturbance (docs/design.md, "The disturbance")."""
+    start = CASES[case][3]
+    gap, result = _check(
+        case, start + 4.0, params=TWO_LINK, controller='dafc', substeps=8, around_start=5.0
+    )
+    compared = (result.t >= start - 1.0) & (result.t <= start + 4.0)
+    assert np.max(np.abs(result.v[compared])) == 12.0  # it saturates where it is compared
     assert gap <= BOUND, f'{case}: max |q - q_ref| = {gap:.2e} rad'
 
 

@@ -29,7 +29,7 @@ N = 3000
 ACK_EVERY = 500  # messages: the publishers wait for the recorder's acknowledgements between
 
 
-def _record(ros, tmp_path, storage, stop_signal, expect_clean=True):
+def _record(ros, tmp_path, storage, stop_signal, expect_clean=True, count=N):
     bag = tmp_path / f'bag_{storage}'
     pubs = {
         '/rt/joints': ros.create_publisher(JointState, '/rt/joints', common.DATA_QOS),
@@ -48,7 +48,7 @@ def _record(ros, tmp_path, storage, stop_signal, expect_clean=True):
             lambda: all(p.get_subscription_count() == 1 for p in pubs.values()),
             processes=procs,
         )
-        for k in range(N):
+        for k in range(count):
             stamp = common.time_from_ns(k * 10_000_000)
             js = common.joint_state(stamp, ['a', 'b'], [k * 0.1, -k * 0.2], [1.0 / (k + 1), 2.0])
             ref = Reference(
@@ -74,7 +74,7 @@ def _record(ros, tmp_path, storage, stop_signal, expect_clean=True):
 
             spin_until(
                 ros,
-                lambda: len(read_journal(bag / JOURNAL).messages) >= len(pubs) * N,
+                lambda: len(read_journal(bag / JOURNAL).messages) >= len(pubs) * count,
                 timeout=30,
                 processes=procs,
             )
@@ -160,8 +160,9 @@ def test_a_bag_killed_with_sigkill_is_recovered_from_its_journal(ros, tmp_path):
 def test_a_cleanly_closed_bag_keeps_no_journal(ros, tmp_path):
     from fjedr_ros.journal import JOURNAL
 
-    bag, _, _ = _record(ros, tmp_path, 'mcap', signal.SIGINT)
+    bag, sent, _ = _record(ros, tmp_path, 'mcap', signal.SIGINT, count=50)  # the round trip of N is the tests' above
     assert not (bag / JOURNAL).exists()
+    assert len(_read(bag)['/rt/value']) == len(sent)  # and the bag itself is whole
 
 
 def test_the_recorder_takes_what_a_node_published_before_their_match(ros, tmp_path):

@@ -176,9 +176,9 @@ def test_the_two_link_arms_closed_loop_is_exact_across_the_disturbance_start(cas
     """The arm's experiment, both kinds and both entries between them, run to 4 s past the
     disturbance's start and compared with LSODA from a second before it (the reference over the
     whole 30 s took a minute a case; before the start the arm's integrator is held to LSODA by
-    its own accuracy test). The DAFC, and 8 integrator steps per period: the shipped arm's closed loop saturates
-    there, and at one step per period the arm's integrator path is not within 1e-6 rad of LSODA
-    there even without a disturbance (docs/design.md, "The disturbance")."""
+    its own accuracy test). The DAFC, and 8 integrator steps per period: the shipped arm's closed
+    loop saturates there, and at one step per period the arm's integrator path is not within
+    1e-6 rad of LSODA there even without a disturbance (docs/design.md, "The disturbance")."""
     start = CASES[case][3]
     gap, result = _check(
         case, start + 4.0, params=TWO_LINK, controller='dafc', substeps=8, around_start=5.0

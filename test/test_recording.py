@@ -160,7 +160,8 @@ def test_a_bag_killed_with_sigkill_is_recovered_from_its_journal(ros, tmp_path):
 def test_a_cleanly_closed_bag_keeps_no_journal(ros, tmp_path):
     from fjedr_ros.journal import JOURNAL
 
-    bag, sent, _ = _record(ros, tmp_path, 'mcap', signal.SIGINT, count=50)  # the round trip of N is the tests' above
+    # a few messages: the round trip of N is the tests' above
+    bag, sent, _ = _record(ros, tmp_path, 'mcap', signal.SIGINT, count=50)
     assert not (bag / JOURNAL).exists()
     assert len(_read(bag)['/rt/value']) == len(sent)  # and the bag itself is whole
 

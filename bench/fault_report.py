@@ -28,7 +28,7 @@ from rosbags.highlevel import AnyReader  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from fjedr_ros.bags import typestore  # noqa: E402
+from fjedr_ros.recording.bags import typestore  # noqa: E402
 from fjedr_ros.launch.processes import NodeProcess, stop_processes  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
 from fjedr_ros.nodes.actuator_node import VOLTAGE_COMMANDS  # noqa: E402
@@ -266,7 +266,7 @@ def recorder(node, log_dir, stop_signal, label):
         node.destroy_publisher(pub)
     outcome = 'bag closed with its metadata'
     if stop_signal == signal.SIGKILL:
-        from fjedr_ros.journal import recover
+        from fjedr_ros.recording.journal import recover
 
         recover(bag)
         outcome = 'no metadata; fjedr-bag-recover rebuilt the bag from its journal'

@@ -101,7 +101,7 @@ def run_case(folder, subnet, duration, loss, cut):
     indexes = control['results']['disturbance']['fat']
     run = control['runs'][0]
     minutes = duration / 60.0
-    from fjedr_ros.bags import topic_messages
+    from fjedr_ros.recording.bags import topic_messages
 
     actuator = topic_messages(folder / 'control' / 'bags' / 'disturbance_fat', '/fjedr/actuator')
     recorded = len({(m.header.stamp.sec, m.header.stamp.nanosec) for m in actuator})

@@ -81,7 +81,7 @@ def peak_rss_mb(runs, chunk_runs, duration):
 def timed_fill(plan, workers):
     """(seconds to compute the plan's chunks, seconds to start the cluster) here or on a local
     cluster of `workers` processes."""
-    from fjedr_ros.cluster import dask_client
+    from fjedr_ros.studies.cluster import dask_client
     from fjedr_ros.core.sweep_store import ResultFolder, fill
 
     with tempfile.TemporaryDirectory() as tmp:

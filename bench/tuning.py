@@ -20,7 +20,7 @@ sys.path.insert(0, str(REPO))
 
 from fjedr_ros.core.config import ExperimentConfig  # noqa: E402
 from fjedr_ros.core.tuning import HELD_OUT, TUNING_SCENARIO, Budget, held_out, tune  # noqa: E402
-from fjedr_ros.tune_report import held_out_markdown, tuning_markdown, write_outputs  # noqa: E402
+from fjedr_ros.reports.tuning import held_out_markdown, tuning_markdown, write_outputs  # noqa: E402
 
 KINDS = ('dafc', 'fat', 'pd', 'pid')
 

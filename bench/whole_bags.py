@@ -32,7 +32,7 @@ def _spin():
 
 
 def one_run(timeout):
-    from fjedr_ros.report import read_run
+    from fjedr_ros.reports.experiment import read_run
     out = Path(tempfile.mkdtemp(prefix='fjedr-bench-bags-'))
     env = {**os.environ, 'FJEDR_DELIVERY_TIMEOUT': timeout}
     subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--controller', 'dafc', '--scenario', 'disturbance',

@@ -21,8 +21,8 @@ from fjedr_ros.core.config import (PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
                                    controller_node)
 from fjedr_ros.core.builders import build_plant, build_trajectory
 from fjedr_ros.core.simulation import run_experiment  # noqa: E402
-from fjedr_ros.figures import paper_figures  # noqa: E402
-from fjedr_ros.tables import format_table1_markdown  # noqa: E402
+from fjedr_ros.reports.figures import paper_figures  # noqa: E402
+from fjedr_ros.reports.tables import format_table1_markdown  # noqa: E402
 
 DOCS = Path(__file__).resolve().parent
 PARAMS = DOCS.parent / 'params' / 'single_link.yaml'
@@ -189,7 +189,7 @@ def tuned_alike_section():
 def pinned_table_section():
     """docs/table1.json: every index of `fjedr-sim --compare` (both scenarios and controllers), at
     full precision, which test_sim_cli pins the command to: a change of the results shows here."""
-    from fjedr_ros.study import DisturbanceOptions, compare
+    from fjedr_ros.studies.paper import DisturbanceOptions, compare
     table = compare([PARAMS], 30.0, DisturbanceOptions())
     doc = {'command': 'fjedr-sim --compare', 'window': list(table.window),
            'results': table.results}
@@ -337,7 +337,7 @@ def weight_drift_section():
 
 
 def bounds_section():
-    from fjedr_ros.bounds_report import figures as bound_figures, markdown, runs
+    from fjedr_ros.reports.bounds import figures as bound_figures, markdown, runs
     lines = ['## The stability bounds against the runs (fjedr-bounds)', '']
     for label, sigma in (("the shipped parameters (FAT σ_φ = 0)", None), ('FAT with σ_φ = 0.01', 0.01)):
         rows = list(runs([PARAMS], ('dafc', 'fat'), ('nominal', 'disturbance'), sigma, 30.0))

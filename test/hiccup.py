@@ -32,7 +32,7 @@ class PausedRun:
 
     def run(self):
         """The bag as fjedr-report reads it (t, e, u, v, the run's health)."""
-        from fjedr_ros.report import read_run
+        from fjedr_ros.reports.experiment import read_run
 
         return read_run(self.bag)
 

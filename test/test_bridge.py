@@ -29,7 +29,7 @@ from fjedr_msgs.msg import ActuatorState  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from fjedr_ros.bags import topic_messages  # noqa: E402
+from fjedr_ros.recording.bags import topic_messages  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
 from fjedr_ros.rig.replay import replay  # noqa: E402
 

@@ -14,7 +14,7 @@ from graph import ros_args
 import rclpy  # noqa: E402,F401  (pinned: a broken wheel fails the suite)
 from rosbags.highlevel import AnyReader  # noqa: E402
 
-from fjedr_ros.bags import typestore  # noqa: E402
+from fjedr_ros.recording.bags import typestore  # noqa: E402
 from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig  # noqa: E402
 from fjedr_ros.core.simulation import run_experiment  # noqa: E402
 

@@ -597,7 +597,7 @@ def test_launcher_names_a_node_that_dies_and_stops_the_rest(tmp_path):
     assert 'node fat_controller exited with status -9' in stderr
     # the recorder was stopped cleanly: the bag has its metadata and what came before the death
     from rosbags.highlevel import AnyReader
-    from fjedr_ros.bags import typestore
+    from fjedr_ros.recording.bags import typestore
 
     with AnyReader([out / 'bags' / 'nominal_fat'], default_typestore=typestore()) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}

@@ -1,11 +1,11 @@
-"""The recorder's write-ahead journal (fjedr_ros/journal.py), without ROS."""
+"""The recorder's write-ahead journal (fjedr_ros/recording/journal.py), without ROS."""
 
 import os
 import signal
 import subprocess
 import sys
 
-from fjedr_ros.journal import JOURNAL, Journal, read_journal, recover
+from fjedr_ros.recording.journal import JOURNAL, Journal, read_journal, recover
 
 
 def test_records_read_back_across_the_files_growth(tmp_path, monkeypatch):
@@ -43,7 +43,8 @@ def test_a_record_whose_marker_is_not_written_is_the_end(tmp_path):
 def test_a_writer_killed_with_sigkill_loses_no_record(tmp_path):
     """The map is shared: what was copied in is in the page cache, with no write() or flush."""
     code = (
-        'import os, signal, sys; from fjedr_ros.journal import Journal; j = Journal(sys.argv[1]); '
+        'import os, signal, sys; from fjedr_ros.recording.journal import Journal; '
+        'j = Journal(sys.argv[1]); '
         'j.connection("/a", "std_msgs/msg/Float64"); '
         '[j.message("/a", k, k.to_bytes(4, "little")) for k in range(5000)]; '
         'os.kill(os.getpid(), signal.SIGKILL)'

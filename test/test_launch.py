@@ -17,7 +17,7 @@ from fjedr_ros.launch.plan import (
     plan_experiment,
     side_of,
 )
-from fjedr_ros.study import DisturbanceOptions
+from fjedr_ros.studies.paper import DisturbanceOptions
 
 STUBBORN = (
     'import signal, sys, time\n'

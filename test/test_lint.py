@@ -22,18 +22,18 @@ TYPED = [
     'fjedr_ros/core',
     'fjedr_ros/cli',
     'fjedr_ros/launch',
-    'fjedr_ros/study.py',
-    'fjedr_ros/report.py',
-    'fjedr_ros/bounds_report.py',
-    'fjedr_ros/journal.py',
-    'fjedr_ros/tables.py',
-    'fjedr_ros/tune_report.py',
-    'fjedr_ros/sweep_report.py',
-    'fjedr_ros/cluster.py',
-    'fjedr_ros/figures.py',
-    'fjedr_ros/bags.py',
-    'fjedr_ros/topics.py',
-    'fjedr_ros/messages.py',
+    'fjedr_ros/studies/paper.py',
+    'fjedr_ros/reports/experiment.py',
+    'fjedr_ros/reports/bounds.py',
+    'fjedr_ros/recording/journal.py',
+    'fjedr_ros/reports/tables.py',
+    'fjedr_ros/reports/tuning.py',
+    'fjedr_ros/reports/sweep.py',
+    'fjedr_ros/studies/cluster.py',
+    'fjedr_ros/reports/figures.py',
+    'fjedr_ros/recording/bags.py',
+    'fjedr_ros/recording/topics.py',
+    'fjedr_ros/recording/messages.py',
 ]
 
 
@@ -91,12 +91,16 @@ def _imports(path):
             yield from (f'{base}.{a.name}' for a in node.names)
 
 
+SHARED_CLI = {'__init__', 'options'}
+
+
 def test_no_command_imports_another_and_no_node_imports_a_command():
     offenders = []
     for folder in ('cli', 'nodes', 'core', 'launch', 'rig'):
         for path in (REPO / 'fjedr_ros' / folder).glob('*.py'):
             for name in _imports(path):
-                if name.startswith('fjedr_ros.cli.') and name.split('.')[2] != '__init__':
+                # cli/options.py is the parser pieces commands share, no command
+                if name.startswith('fjedr_ros.cli.') and name.split('.')[2] not in SHARED_CLI:
                     offenders.append(f'{path.relative_to(REPO)} imports {name}')
     assert not offenders, '\n'.join(offenders)
 

@@ -135,7 +135,7 @@ def test_stale_command_episodes_are_counted_once_each_with_their_time():
 
 def test_table1_marks_a_degraded_run_and_says_how_long():
     from fjedr_ros.core.metrics import INDEX_NAMES, RunHealth
-    from fjedr_ros.tables import format_table1_markdown
+    from fjedr_ros.reports.tables import format_table1_markdown
 
     indexes = {k: [0.1] for k in INDEX_NAMES}
     results = {'nominal': {'dafc': indexes, 'fat': indexes}}

@@ -20,7 +20,7 @@ from rosbags.highlevel import AnyReader  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
-from fjedr_ros.bags import typestore  # noqa: E402
+from fjedr_ros.recording.bags import typestore  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
 
 # per topic: a recorder that lost one message in a thousand would lose about 9 of these 9000
@@ -70,7 +70,7 @@ def _record(ros, tmp_path, storage, stop_signal, expect_clean=True, count=N):
         if stop_signal == signal.SIGKILL:
             # acked means DDS has it; SIGKILL loses what no callback took yet: kill once the
             # journal holds every message (what the recorder did, not how long we waited)
-            from fjedr_ros.journal import JOURNAL, read_journal
+            from fjedr_ros.recording.journal import JOURNAL, read_journal
 
             spin_until(
                 ros,
@@ -130,7 +130,7 @@ def test_a_bag_read_back_equals_what_was_published(ros, tmp_path, storage, stop_
 
 @pytest.mark.slow
 def test_a_bag_killed_with_sigkill_is_recovered_from_its_journal(ros, tmp_path):
-    from fjedr_ros.journal import JOURNAL
+    from fjedr_ros.recording.journal import JOURNAL
 
     bag, sent, _ = _record(ros, tmp_path, 'mcap', signal.SIGKILL, expect_clean=False)
     assert (
@@ -158,7 +158,7 @@ def test_a_bag_killed_with_sigkill_is_recovered_from_its_journal(ros, tmp_path):
 
 @pytest.mark.slow
 def test_a_cleanly_closed_bag_keeps_no_journal(ros, tmp_path):
-    from fjedr_ros.journal import JOURNAL
+    from fjedr_ros.recording.journal import JOURNAL
 
     # a few messages: the round trip of N is the tests' above
     bag, sent, _ = _record(ros, tmp_path, 'mcap', signal.SIGINT, count=50)
@@ -306,7 +306,7 @@ def test_report_from_bags_equals_the_metrics_node_and_the_batch_simulator(tmp_pa
 @pytest.mark.slow
 def test_figures_are_drawn_from_the_bag_data(tmp_path):
     """The curves of Figs. 8 and 10 are the bag's q and v, sample for sample."""
-    from fjedr_ros.report import read_run, report
+    from fjedr_ros.reports.experiment import read_run, report
 
     out = tmp_path / 'exp'
     launch = subprocess.run(

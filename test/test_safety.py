@@ -30,7 +30,7 @@ from fjedr_ros.core.config import ExperimentConfig  # noqa: E402
 from fjedr_ros.core.builders import build_controller  # noqa: E402
 from fjedr_ros.core.sensing import Measurement  # noqa: E402
 from fjedr_ros.core.trajectory import Reference as CoreReference  # noqa: E402
-from fjedr_ros.messages import ns_from_time  # noqa: E402
+from fjedr_ros.recording.messages import ns_from_time  # noqa: E402
 from fjedr_ros.nodes import common  # noqa: E402
 from fjedr_ros.nodes.actuator_node import VOLTAGE_COMMANDS  # noqa: E402
 

@@ -16,11 +16,11 @@ from conftest import REPO, SINGLE_LINK
 from two_hosts import HostsUnavailable, TwoHosts, nft_unavailable, wait_all, wait_for_text
 from graph import real_time_status
 
-from fjedr_ros.bags import topic_messages
+from fjedr_ros.recording.bags import topic_messages
 from fjedr_ros.core.config import ExperimentConfig
-from fjedr_ros.replay import replay_simulation
-from fjedr_ros.report import read_run
-from fjedr_ros.study import DisturbanceOptions, run_experiment, scenario_overrides
+from fjedr_ros.studies.replay import replay_simulation
+from fjedr_ros.reports.experiment import read_run
+from fjedr_ros.studies.paper import DisturbanceOptions, run_experiment, scenario_overrides
 
 
 # every test here runs a real-time graph: `make test` runs them alone on the machine
@@ -169,9 +169,9 @@ def _plant_summary(out, run):
 
 def test_the_real_time_experiment_on_two_hosts_equals_its_replay(hosts, tmp_path):
     """The FAT under the 60 V step in real time, the plant on one host and the controller on the
-    other: the recorded ground truth equals the run's replay (fjedr_ros/replay.py: every value
-    computed anew, only which sample's command the plant applied, and its holds, taken from the
-    bag) at every sample to 1e-9 rad, however the machine kept time: the loop over the link is
+    other: the recorded ground truth equals the run's replay (fjedr_ros/studies/replay.py: every
+    value computed anew, only which sample's command the plant applied, and its holds, taken from
+    the bag) at every sample to 1e-9 rad, however the machine kept time: the loop over the link is
     the loop, late samples and all. What the link's timing and faults do to the indexes is
     measured (bench/network_faults.py, docs/network_faults.md), not asserted."""
     options = ['--controller', 'fat', '--scenario', 'disturbance', '--timing', 'realtime']

@@ -309,7 +309,7 @@ def test_fjedr_experiment_runs_the_ur5e_over_the_graph_and_the_report_shows_ever
         'nominal_dafc',
         'nominal_fat',
     ]
-    from fjedr_ros.report import report
+    from fjedr_ros.reports.experiment import report
 
     runs, results, figures = report(bags, tmp_path / 'report')
     assert all(r.names == joints and r.q.shape[1] == 6 for r in runs)

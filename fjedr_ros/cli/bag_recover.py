@@ -7,7 +7,7 @@ import argparse
 import sys
 from typing import List, Optional
 
-from ..journal import recover
+from ..recording.journal import recover
 
 
 def main(argv: Optional[List[str]] = None) -> int:

@@ -14,10 +14,10 @@ import sys
 from pathlib import Path
 from typing import List, Optional
 
-from ..bounds_report import figures, markdown, runs
+from ..reports.bounds import figures, markdown, runs
 from ..core.errors import ParameterError
 from ..core.controllers.plugin import PAPER_KINDS
-from ..study import SCENARIOS, default_params
+from ..studies.paper import SCENARIOS, default_params
 
 
 def main(argv: Optional[List[str]] = None) -> int:

@@ -37,14 +37,9 @@ from ..core.errors import ParameterError
 from ..launch.experiment import run_experiments
 from ..launch.plan import RIGS, SIDES, TIMINGS, ExperimentOptions
 from ..launch.processes import LaunchError, stop_on_signals
-from ..study import (
-    add_controller_arguments,
-    controller_kinds,
-    reference_kind,
-    SCENARIOS,
-    DisturbanceOptions,
-)
-from ..tables import DEGRADED_EXIT, degraded_status, format_table1_markdown
+from ..studies.paper import SCENARIOS, DisturbanceOptions
+from .options import add_controller_arguments, controller_kinds, reference_kind
+from ..reports.tables import DEGRADED_EXIT, degraded_status, format_table1_markdown
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -173,8 +168,10 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 1
     except KeyboardInterrupt as exc:  # Ctrl-C, or Stopped by SIGTERM or SIGHUP
         signum = getattr(exc, 'signum', signal.SIGINT)
-        print(f'\nfjedr-experiment: interrupted ({signal.Signals(signum).name}); every node '
-              'stopped', file=sys.stderr)
+        print(
+            f'\nfjedr-experiment: interrupted ({signal.Signals(signum).name}); every node stopped',
+            file=sys.stderr,
+        )
         return 128 + signum
     results = outcome.results
     if results:

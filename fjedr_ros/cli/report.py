@@ -4,14 +4,14 @@
     fjedr-report --sweep study/ [--out DIR] [--map X,Y] [--threshold RAD]
 
 Each bag is one run (one controller, one scenario), as fjedr-experiment records them; the
-library (fjedr_ros.report) says how a bag is read. Table 1 has a column per controller found in
-the bags; a controller's kind comes from its bag, so a plug-in's runs are reported whether or not
-the plug-in is installed where the report is made.
+library (fjedr_ros.reports.experiment) says how a bag is read. Table 1 has a column per
+controller found in the bags; a controller's kind comes from its bag, so a plug-in's runs are
+reported whether or not the plug-in is installed where the report is made.
 
 With --sweep, the pictures of a sweep's result folder (fjedr-sweep --out) instead: the
 distribution of each index per controller (distribution.png, .csv) and a robustness map over two
 varied parameters (robustness_map.png, .csv: per cell the worst and the median max|e| and the
-share of runs below --threshold); the library is fjedr_ros.sweep_report.
+share of runs below --threshold); the library is fjedr_ros.reports.sweep.
 """
 
 import argparse
@@ -22,10 +22,10 @@ from typing import List, Optional
 
 from ..core.errors import ParameterError
 from ..core.sweep_store import ResultFolder
-from ..report import ReportError, report
-from ..study import add_controller_arguments, reference_kind
-from ..sweep_report import DEFAULT_THRESHOLD, distributions, robustness_map
-from ..tables import DEGRADED_EXIT, degraded_status, format_table1_markdown
+from ..reports.experiment import ReportError, report
+from .options import add_controller_arguments, reference_kind
+from ..reports.sweep import DEFAULT_THRESHOLD, distributions, robustness_map
+from ..reports.tables import DEGRADED_EXIT, degraded_status, format_table1_markdown
 
 
 def main(argv: Optional[List[str]] = None) -> int:

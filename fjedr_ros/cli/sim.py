@@ -18,16 +18,9 @@ import numpy as np
 
 from ..core.config import PLANT_NODE
 from ..core.errors import ParameterError, SimulationError
-from ..study import (
-    add_controller_arguments,
-    controller_kinds,
-    reference_kind,
-    DisturbanceOptions,
-    compare,
-    default_params,
-    single,
-)
-from ..tables import format_table1_markdown
+from ..studies.paper import DisturbanceOptions, compare, default_params, single
+from .options import add_controller_arguments, controller_kinds, reference_kind
+from ..reports.tables import format_table1_markdown
 
 
 def build_parser() -> argparse.ArgumentParser:

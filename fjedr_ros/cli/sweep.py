@@ -29,19 +29,14 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from ..cluster import add_cluster_arguments, dask_client
+from ..studies.cluster import add_cluster_arguments, dask_client
 from ..core.config import PLANT_NODE, ExperimentConfig
 from ..core.errors import ParameterError, SimulationError
 from ..core.sweep_plan import SweepPlan, Variation
 from ..core.sweep_store import ResultFolder, fill
-from ..study import (
-    DisturbanceOptions,
-    add_controller_arguments,
-    controller_kinds,
-    default_params,
-    disturbance_overrides,
-)
-from ..sweep_report import histograms, summary, write_long_csv
+from ..studies.paper import DisturbanceOptions, default_params, disturbance_overrides
+from .options import add_controller_arguments, controller_kinds
+from ..reports.sweep import histograms, summary, write_long_csv
 
 DEFAULT_CHUNK_RUNS = 1000
 

@@ -21,11 +21,12 @@ import time
 from pathlib import Path
 from typing import List, Optional
 
-from ..cluster import add_cluster_arguments, dask_client
+from ..studies.cluster import add_cluster_arguments, dask_client
 from ..core.errors import ParameterError, SimulationError
 from ..core.tuning import Budget, held_out, tune
-from ..study import add_controller_arguments, controller_kinds, default_params, load_config
-from ..tune_report import held_out_markdown, tuning_markdown, write_outputs
+from ..studies.paper import default_params, load_config
+from .options import add_controller_arguments, controller_kinds
+from ..reports.tuning import held_out_markdown, tuning_markdown, write_outputs
 
 DEFAULT_CONTROLLERS = ('dafc', 'fat', 'pd', 'pid')
 

@@ -10,9 +10,9 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Set
 from ..core.config import RECORDER_NODE
 from ..core.errors import ParameterError
 from ..core.metrics import RunHealth
-from ..messages import health_from_msg, indexes_from_msg
-from ..study import Indexes, default_params
-from ..tables import Degraded
+from ..recording.messages import health_from_msg, indexes_from_msg
+from ..studies.paper import Indexes, default_params
+from ..reports.tables import Degraded
 from .plan import ExperimentOptions, RunPlan, plan_experiment
 from .processes import (
     GRACE_SIGINT,

@@ -25,14 +25,14 @@ from ..core.errors import ParameterError
 from ..core.parameters import load_parameter_files
 from ..core.simulation import effective_window
 from ..rig import require_command_entry
-from ..study import (
+from ..studies.paper import (
     SCENARIOS,
     DisturbanceOptions,
     PathLike,
     params_dir,
     scenario_overrides,
 )
-from ..topics import (
+from ..recording.topics import (
     ACTUATOR,
     CLOCK,
     GROUND_TRUTH,

@@ -8,8 +8,8 @@ from contextlib import contextmanager
 from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Set, Tuple
 
 from ..core.config import BRIDGE_NODE
-from ..messages import ns_from_time
-from ..topics import LAUNCHER_RUN
+from ..recording.messages import ns_from_time
+from ..recording.topics import LAUNCHER_RUN
 from .plan import (
     PUBLISHER,
     Endpoint,

@@ -30,7 +30,7 @@ from ..core.streaming import StreamingHistogram
 from ..core.errors import ParameterError
 from . import common
 
-from ..topics import VOLTAGE_COMMANDS  # noqa: E402,F401  (all joints in one JointState; effort: V)
+from ..recording.topics import VOLTAGE_COMMANDS  # noqa: E402,F401  (all joints in one JointState; effort: V)
 START_MATCH_WAIT = 5.0  # s a start waits for this node's writers to match the graph's readers
 _GATE_FIELDS = {'command_timeout': 'timeout', 'command_limit': 'command_limit'}
 

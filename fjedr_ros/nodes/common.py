@@ -23,8 +23,8 @@ from ..core.errors import ParameterError
 from ..core.lifetime import stop_with_the_parent
 from ..core.parameters import check_value, load_parameter_files, loosening
 from ..core.stamps import fits_time
-from ..messages import ns_from_time  # noqa: F401  (the nodes' name for it)
-from ..topics import (ACTUATOR, CLOCK, GROUND_TRUTH, INDEXES, JOINT_STATES, MOTOR_STATES,  # noqa: F401
+from ..recording.messages import ns_from_time  # noqa: F401  (the nodes' name for it)
+from ..recording.topics import (ACTUATOR, CLOCK, GROUND_TRUTH, INDEXES, JOINT_STATES, MOTOR_STATES,  # noqa: F401
                       REFERENCE, START, applied_voltage_topic, voltage_command_topic)
 
 # Reliable and deep: in lock-step every message is a step, and the metrics node and the recorder,

@@ -25,7 +25,7 @@ from std_msgs.msg import String
 from ..core.config import PLANT_NODE
 from ..core.builders import build_plant, build_sensor
 from ..core.threads import one_blas_thread
-from ..topics import ROBOT_DESCRIPTION
+from ..recording.topics import ROBOT_DESCRIPTION
 from . import common
 from .actuator_node import ActuatorNode
 

@@ -6,8 +6,8 @@ publisher offers it (as the fjedr_ros nodes do), and writes the CDR bytes as the
 message definitions (fjedr_msgs included) so that `ros2 bag info/play` and rosbags' AnyReader read
 the bag. It refuses an existing output folder. On SIGINT or SIGTERM it takes what DDS still holds,
 closes the bag (metadata.yaml) and says how many messages it recorded per topic. Every message also
-goes to a write-ahead journal in the bag folder (fjedr_ros/journal.py), removed on a clean close:
-after a SIGKILL, `fjedr-bag-recover BAG` rebuilds the bag from it.
+goes to a write-ahead journal in the bag folder (fjedr_ros/recording/journal.py), removed on a
+clean close: after a SIGKILL, `fjedr-bag-recover BAG` rebuilds the bag from it.
 """
 
 import importlib
@@ -21,9 +21,9 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 
-from ..bags import bag_qos, typestore
-from ..topics import own_type
-from ..journal import JOURNAL, Journal, JournalFull
+from ..recording.bags import bag_qos, typestore
+from ..recording.topics import own_type
+from ..recording.journal import JOURNAL, Journal, JournalFull
 from ..core.config import RECORDER_NODE
 from ..core.errors import ParameterError
 from . import common

@@ -25,7 +25,7 @@ from ..core.errors import ParameterError
 from ..core.metrics import indexes_of_samples
 from ..core.sensing import VelocityFilter
 from ..core.simulation import effective_window
-from ..replay import CommandChoices, ControllerReplay, read_choices
+from ..studies.replay import CommandChoices, ControllerReplay, read_choices
 from . import protocol as proto
 from .calibration import Calibration
 from .emulator import build_board
@@ -53,7 +53,7 @@ def read_timeline(run_dir: Path, bag: Path, h: float) -> RigTimeline:
         ParameterError: a log is missing (the run was not through fjedr-rig-emulator), the duty
             log has no seq (an emulator older than the replay), or the bag lacks a topic.
     """
-    from ..topics import JOINT_STATES
+    from ..recording.topics import JOINT_STATES
 
     def lines(name: str) -> List[dict]:
         path = Path(run_dir) / name

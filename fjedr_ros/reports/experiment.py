@@ -14,10 +14,10 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 import numpy as np
 from rosbags.highlevel import AnyReader, AnyReaderError
 
-from .bags import typestore
-from .messages import indexes_from_msg, ns_from_time
-from .core.metrics import RunHealth, RunHealthAccumulator, indexes_of_samples
-from .topics import ACTUATOR, GROUND_TRUTH, INDEXES, JOINT_STATES, REFERENCE
+from ..recording.bags import typestore
+from ..recording.messages import indexes_from_msg, ns_from_time
+from ..core.metrics import RunHealth, RunHealthAccumulator, indexes_of_samples
+from ..recording.topics import ACTUATOR, GROUND_TRUTH, INDEXES, JOINT_STATES, REFERENCE
 from .tables import write_table1
 
 Indexes = Dict[str, List[float]]
@@ -144,8 +144,11 @@ def read_run(bag: Union[str, Path]) -> 'RecordedRun':
         # every sample the actuator published: a stale episode has no controller state to pair
         health=run_health([act[s] for s in sorted(act)]),
         held_at=np.array(
-            [s * 1e-9 for s in sorted(act) if act[s].command_stale
-             or getattr(act[s], 'held_for_strangers', False)]
+            [
+                s * 1e-9
+                for s in sorted(act)
+                if act[s].command_stale or getattr(act[s], 'held_for_strangers', False)
+            ]
         ),
     )
 
@@ -185,7 +188,7 @@ def report(
     results: Dict[str, Dict[str, Indexes]] = {}
     signals: Dict[str, Dict[str, Dict[str, np.ndarray]]] = {}
     order = {'nominal': 0, 'disturbance': 1}
-    from .core.controllers.plugin import known_kinds
+    from ..core.controllers.plugin import known_kinds
 
     kinds = known_kinds()
     # the paper's order, whatever the bags' names; controllers as registered, unknown ones last

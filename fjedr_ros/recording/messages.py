@@ -3,7 +3,7 @@ ones have the same fields, so the launcher, the report and the nodes share these
 
 from typing import Any, Dict, List
 
-from .core.metrics import INDEX_NAMES, RunHealth
+from ..core.metrics import INDEX_NAMES, RunHealth
 
 
 def ns_from_time(stamp: Any) -> int:

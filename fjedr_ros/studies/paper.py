@@ -10,16 +10,11 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from .core.config import PLANT_NODE, ExperimentConfig
-from .core.controllers.plugin import PAPER_KINDS, controller_plugin, parse_kinds
-from .core.simulation import SimulationResult, run_experiment
-from .tables import write_table1
+from ..core.config import PLANT_NODE, ExperimentConfig
+from ..core.simulation import SimulationResult, run_experiment
+from ..reports.tables import write_table1
 
 SCENARIOS = ('nominal', 'disturbance')
-CONTROLLER_HELP = (
-    'a registered controller (dafc, fat, pd, pid, or a plug-in\'s); repeat it or separate names '
-    'with commas for several; "all": every registered one; "both": dafc and fat'
-)
 PAPER_STEP_VOLTS = 60.0  # the paper's disturbance, when the parameter files configure none
 PathLike = Union[str, Path]
 Indexes = Dict[str, List[float]]
@@ -36,8 +31,8 @@ class DisturbanceOptions:
 
 def params_dir() -> Path:
     """The shipped params/: beside the package in a checkout, in share/fjedr_ros when installed."""
-    here = Path(__file__).resolve().parent
-    for candidate in (here.parent / 'params', Path(sys.prefix) / 'share' / 'fjedr_ros' / 'params'):
+    checkout = Path(__file__).resolve().parents[2]  # fjedr_ros/studies/ -> the checkout
+    for candidate in (checkout / 'params', Path(sys.prefix) / 'share' / 'fjedr_ros' / 'params'):
         if (candidate / 'single_link.yaml').is_file():
             return candidate
     raise FileNotFoundError('cannot find the fjedr_ros params/ folder; pass --params FILE')
@@ -73,43 +68,6 @@ def scenario_overrides(
     over = disturbance_overrides(base.n, options)
     over.setdefault('disturbance.kind', plant['disturbance.kind'])
     return over
-
-
-def add_controller_arguments(parser: Any, default: Optional[str], reference: bool = False) -> None:
-    """--controller (repeatable, comma-separated; `default` says what none means, None: no such
-    option) and, for the commands that print Table 1, --reference; controller_kinds() and
-    reference_kind() check what they got."""
-    if default is not None:
-        parser.add_argument(
-            '--controller',
-            action='append',
-            metavar='NAME',
-            help=f'{CONTROLLER_HELP} (default: {default})',
-        )
-    if reference:
-        parser.add_argument(
-            '--reference',
-            default='dafc',
-            metavar='NAME',
-            help='the controller the improvement columns are measured against (default: dafc, '
-            'as the paper)',
-        )
-
-
-def controller_kinds(
-    words: Optional[Sequence[str]], default: Optional[Tuple[str, ...]] = None
-) -> Optional[Tuple[str, ...]]:
-    """The --controller words as checked kinds ('both': the paper's two); `default` when none
-    was given. Raises ParameterError naming --controller and the registered kinds."""
-    if not words:
-        return default
-    return parse_kinds([','.join(PAPER_KINDS) if w == 'both' else w for w in words])
-
-
-def reference_kind(name: str) -> str:
-    """The --reference controller, checked (it need not be among the runs: then no improvement
-    column)."""
-    return controller_plugin(name, '--reference').kind
 
 
 def load_config(
@@ -192,7 +150,7 @@ def compare(
                 )
     written: List[Any] = []
     if figures:
-        from .figures import paper_figures
+        from ..reports.figures import paper_figures
 
         out = Path(figures)
         plant = config.nodes[PLANT_NODE]

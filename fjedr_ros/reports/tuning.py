@@ -7,7 +7,7 @@ from typing import Dict, List, Sequence, Union
 
 import yaml
 
-from .core.tuning import Budget, TuningResult, tuned_parameter_file
+from ..core.tuning import Budget, TuningResult, tuned_parameter_file
 from .tables import controller_label
 
 PathLike = Union[str, Path]

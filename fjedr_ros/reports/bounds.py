@@ -8,9 +8,9 @@ in the bound and how tight it is (bound / observed). Where a premise fails it sa
 from pathlib import Path
 from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple, Union
 
-from .core.bounds import BoundCheck, analyse_run
-from .core.config import PLANT_NODE, ExperimentConfig, controller_node
-from .core.simulation import run_experiment
+from ..core.bounds import BoundCheck, analyse_run
+from ..core.config import PLANT_NODE, ExperimentConfig, controller_node
+from ..core.simulation import run_experiment
 
 
 def runs(

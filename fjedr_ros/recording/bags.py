@@ -20,12 +20,12 @@ def msg_folders() -> List[Path]:
     """Where fjedr_msgs' .msg files are: the install's share/fjedr_msgs/msg, or msg_defs/ in a checkout."""
     import sys
 
-    here = Path(__file__).resolve().parent
+    checkout = Path(__file__).resolve().parents[2]  # fjedr_ros/recording/ -> the checkout
     return [
         p
         for p in (
             Path(sys.prefix) / 'share' / 'fjedr_msgs' / 'msg',
-            here.parent / 'msg_defs' / 'msg',
+            checkout / 'msg_defs' / 'msg',
         )
         if p.is_dir()
     ]

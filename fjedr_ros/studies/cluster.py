@@ -6,7 +6,7 @@ import logging
 from contextlib import contextmanager
 from typing import Any, Iterator, Optional
 
-from .core.errors import ParameterError
+from ..core.errors import ParameterError
 
 DEFAULT_CONNECT_TIMEOUT = 10.0  # s
 

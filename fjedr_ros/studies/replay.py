@@ -22,13 +22,13 @@ from typing import Dict, List, Optional, Sequence, Set, Tuple
 
 import numpy as np
 
-from .core.builders import build_controller, build_plant, build_sensor, build_trajectory
-from .core.config import PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
-from .core.controllers.base import hold_adaptation
-from .core.errors import ParameterError
-from .core.holds import HoldWatch, freezes_adaptation
-from .core.sensing import Measurement
-from .core.trajectory import Reference
+from ..core.builders import build_controller, build_plant, build_sensor, build_trajectory
+from ..core.config import PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
+from ..core.controllers.base import hold_adaptation
+from ..core.errors import ParameterError
+from ..core.holds import HoldWatch, freezes_adaptation
+from ..core.sensing import Measurement
+from ..core.trajectory import Reference
 
 SEARCH_BACK = 50  # samples: how far before a sample its applied command is looked for
 
@@ -51,7 +51,7 @@ class CommandChoices:
 def _controller_topic(bag: Path) -> str:
     from rosbags.highlevel import AnyReader
 
-    from .bags import typestore
+    from ..recording.bags import typestore
 
     with AnyReader([Path(bag)], default_typestore=typestore()) as reader:
         topics = {c.topic for c in reader.connections if c.topic.endswith('_controller/state')}
@@ -71,9 +71,9 @@ def read_choices(bag: Path, h: float, joint_states: str) -> CommandChoices:
     Raises:
         ParameterError: the bag lacks a topic, or an applied command is no controller's.
     """
-    from .bags import topic_messages
-    from .messages import ns_from_time
-    from .topics import ACTUATOR
+    from ..recording.bags import topic_messages
+    from ..recording.messages import ns_from_time
+    from ..recording.topics import ACTUATOR
 
     h_ns = round(h * 1e9)
 
@@ -163,7 +163,7 @@ def replay_simulation(
 
     As the node: each sample's measurement from the plant's sensor (one draw a sample), the
     voltage taken at the tick and held to the next one, exactly 0 V while held."""
-    from .topics import JOINT_STATES
+    from ..recording.topics import JOINT_STATES
 
     config = ExperimentConfig.from_files([str(p) for p in param_files])
     p = config.nodes[PLANT_NODE]

@@ -19,7 +19,7 @@ from .tables import controller_label  # noqa: E402
 def controller_colour(kind: str, position: int) -> str:
     """A controller's colour: its plug-in's, else the next of a palette the shipped ones do not
     use (a line per controller, each its own colour)."""
-    from .core.controllers.plugin import registry
+    from ..core.controllers.plugin import registry
 
     plugin = registry().plugins.get(kind)
     if plugin is not None and plugin.colour:

@@ -15,9 +15,9 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
-from .core.errors import ParameterError
-from .core.metrics import INDEX_NAMES
-from .core.sweep_store import ResultFolder
+from ..core.errors import ParameterError
+from ..core.metrics import INDEX_NAMES
+from ..core.sweep_store import ResultFolder
 from .tables import controller_label
 
 INDEX_LABELS = {

@@ -9,7 +9,7 @@ column: 100 (reference - controller) / reference, the paper's "improvement conce
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence, Tuple, Union
 
-from .core.metrics import RunHealth
+from ..core.metrics import RunHealth
 
 Results = Dict[str, Dict[str, Dict[str, List[float]]]]  # {scenario: {controller: indexes}}
 
@@ -24,7 +24,7 @@ INDEX_LABELS = {'max_abs_e': r'max \|e\| (rad)', 'rms_e': 'RMS e (rad)'}
 
 def controller_label(kind: str) -> str:
     """How tables and figures name a controller: its plug-in's label, else its kind."""
-    from .core.controllers.plugin import registry
+    from ..core.controllers.plugin import registry
 
     plugin = registry().plugins.get(kind)
     return plugin.label if plugin is not None else kind
@@ -185,7 +185,7 @@ def format_table1_markdown(
 
 
 def _is_baseline(kind: str) -> bool:
-    from .core.controllers.plugin import registry
+    from ..core.controllers.plugin import registry
 
     plugin = registry().plugins.get(kind)
     return plugin is not None and plugin.baseline

@@ -22,18 +22,10 @@ TYPED = [
     'fjedr_ros/core',
     'fjedr_ros/cli',
     'fjedr_ros/launch',
-    'fjedr_ros/studies/paper.py',
-    'fjedr_ros/reports/experiment.py',
-    'fjedr_ros/reports/bounds.py',
-    'fjedr_ros/recording/journal.py',
-    'fjedr_ros/reports/tables.py',
-    'fjedr_ros/reports/tuning.py',
-    'fjedr_ros/reports/sweep.py',
-    'fjedr_ros/studies/cluster.py',
-    'fjedr_ros/reports/figures.py',
-    'fjedr_ros/recording/bags.py',
-    'fjedr_ros/recording/topics.py',
-    'fjedr_ros/recording/messages.py',
+    'fjedr_ros/studies',
+    'fjedr_ros/reports',
+    'fjedr_ros/recording',
+    'fjedr_ros/rig',
 ]
 
 

@@ -32,7 +32,7 @@ import time
 from pathlib import Path
 from typing import List, Optional
 
-from ..core.config import STORAGE_FORMATS
+from ..core.declarations.recorder import STORAGE_FORMATS
 from ..core.errors import ParameterError
 from ..launch.experiment import run_experiments
 from ..launch.plan import RIGS, SIDES, TIMINGS, ExperimentOptions

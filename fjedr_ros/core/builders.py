@@ -5,7 +5,8 @@ from typing import Optional, Sequence, Union
 
 import numpy as np
 
-from .config import JOINT_REFERENCE_PARAMS, TRAJECTORY_NODE, Values
+from .config import TRAJECTORY_NODE, Values
+from .declarations.trajectory import JOINT_REFERENCE_PARAMS
 from .controllers.base import Controller
 from .controllers.plugin import controller_plugin
 from .disturbance import NO_DISTURBANCE, Disturbance

@@ -4,12 +4,28 @@ Node names are the ROS node names; the batch simulator reads the same sections o
 The core objects are built from the validated values in builders.py.
 """
 
+__all__ = [
+    'BRIDGE_NODE',
+    'EMULATOR_SECTION',
+    'METRICS_NODE',
+    'NODE_SPECS',
+    'PLANT_NODE',
+    'RECORDER_NODE',
+    'TRAJECTORY_NODE',
+    'ExperimentConfig',
+    'NodeSpec',
+    'Values',
+    'controller_node',
+    'node_spec',
+    'node_specs',
+    'validate_node',
+]
+
 import copy
 from dataclasses import dataclass, replace
 from typing import Any, Callable, Dict, Optional, Sequence, Tuple
 
 from .command_sources import full_node_name
-from .disturbance import KINDS as DISTURBANCE_KINDS
 from .controllers.plugin import (
     PluginLoadError,
     controller_plugin,
@@ -17,512 +33,16 @@ from .controllers.plugin import (
     plugin_of_node,
     registry,
 )
+from .declarations.controller_node import CONTROLLER_NODE_PARAMS
+from .declarations.metrics import METRICS_NODE, METRICS_PARAMS
+from .declarations.plant import PLANT_NODE, PLANT_PARAMS
+from .declarations.recorder import RECORDER_NODE, RECORDER_PARAMS
+from .declarations.rig import BRIDGE_NODE, BRIDGE_PARAMS, EMULATOR_PARAMS, EMULATOR_SECTION
+from .declarations.trajectory import JOINT_REFERENCE_PARAMS, TRAJECTORY_NODE, TRAJECTORY_PARAMS
 from .errors import ModelError, ParameterError
-from .parameters import Param, ParameterSet, Validation, load_parameter_files, validate_section
-from .sensing import VELOCITY_MODES
-from .shared_params import (  # noqa: F401  (config's names for them, as before)
-    ADAPT,
-    ANGLE_CEILING,
-    COMMAND_CEILING,
-    COUNT_CEILING,
-    GAIN_CEILING,
-    JOINT_NAME,
-    JOINT_NAMES,
-    LYAPUNOV_Q,
-    RATE_CEILING,
-    SAMPLE_PERIOD,
-    VOLTAGE_CEILING,
-    ANGLE as _ANGLE,
-    nonnegative_per_joint as _nonnegative,
-    positive_per_joint as _positive,
-)
+from .parameters import Param, ParameterSet, load_parameter_files, validate_section
+from .shared_params import JOINT_NAME, JOINT_NAMES
 from .urdf_robot import UrdfRobot, read_urdf, resolve_urdf_path
-
-PLANT_NODE = 'plant_simulator'
-TRAJECTORY_NODE = 'trajectory_generator'
-METRICS_NODE = 'metrics'
-DISTURBANCE_ENTRIES = ('armature', 'command')
-ROBOT_MODELS = ('single_link', 'planar_arm', 'urdf')
-TIMINGS = ('lockstep', 'realtime')
-
-_SINGLE = ('robot.model', 'single_link')
-_ARM = ('robot.model', 'planar_arm')
-_URDF = ('robot.model', 'urdf')
-
-PLANT_PARAMS = (
-    JOINT_NAMES,
-    SAMPLE_PERIOD,
-    Param(
-        'robot.model', 'string', 'Link dynamics model', validation=Validation(one_of=ROBOT_MODELS)
-    ),
-    Param(
-        'robot.link_inertia',
-        'double[]',
-        'Link inertia about the joint axis',
-        units='kg*m^2',
-        validation=Validation(gt=0.0, le=1.0e4, length='1'),
-        only_for=_SINGLE,
-    ),
-    Param(
-        'robot.link_mgl',
-        'double[]',
-        'Gravity torque amplitude m*g*l (g = mgl*sin q)',
-        units='N*m',
-        validation=Validation(ge=-1.0e5, le=1.0e5, length='1'),
-        only_for=_SINGLE,
-    ),
-    Param(
-        'robot.lengths',
-        'double[]',
-        'Link lengths',
-        units='m',
-        validation=Validation(gt=0.0, le=100.0, length='n'),
-        only_for=_ARM,
-    ),
-    Param(
-        'robot.masses',
-        'double[]',
-        'Link masses',
-        units='kg',
-        validation=Validation(gt=0.0, le=1.0e4, length='n'),
-        only_for=_ARM,
-    ),
-    Param(
-        'robot.com',
-        'double[]',
-        'Distance of each centre of mass from its joint',
-        units='m',
-        validation=Validation(ge=0.0, le=100.0, length='n'),
-        only_for=_ARM,
-    ),
-    Param(
-        'robot.com_inertias',
-        'double[]',
-        'Link inertias about their centres of mass',
-        units='kg*m^2',
-        validation=Validation(ge=0.0, le=1.0e4, length='n'),
-        only_for=_ARM,
-    ),
-    Param(
-        'robot.urdf',
-        'string',
-        'The URDF: an absolute path, one relative to the parameter file, or '
-        'package://<package>/<path>; joint_names picks its actuated joints',
-        only_for=_URDF,
-    ),
-    Param(
-        'robot.gravity',
-        'double[]',
-        "Gravity in the URDF's world (root link) frame",
-        units='m/s^2',
-        validation=Validation(ge=-1.0e3, le=1.0e3, length='3'),
-        only_for=_URDF,
-        default=[0.0, 0.0, -9.81],
-    ),
-    _nonnegative('link_friction', 'Link viscous friction', 'N*m*s/rad', le=1.0e4),
-    _positive('motor.stiffness', 'Joint coupling stiffness K', 'N*m/rad', le=1.0e7),
-    _positive('motor.gear_ratio', 'Gear ratio r (joint angle = r * motor angle)', '', le=10.0),
-    _positive('motor.rotor_inertia', 'Rotor inertia J', 'kg*m^2', le=10.0),
-    _nonnegative('motor.rotor_damping', 'Rotor viscous damping B', 'N*m*s/rad', le=100.0),
-    _positive('motor.torque_constant', 'Torque constant Km', 'N*m/A', le=100.0),
-    _positive('motor.back_emf_constant', 'Back-emf constant Kb', 'V*s/rad', le=100.0),
-    _positive('motor.resistance', 'Armature resistance R', 'ohm', le=1.0e4),
-    _positive('motor.inductance', 'Armature inductance L', 'H', le=10.0),
-    Param(
-        'u_max',
-        'double',
-        'Actuator voltage limit',
-        units='V',
-        validation=Validation(gt=0.0, le=VOLTAGE_CEILING),
-    ),
-    Param(
-        'integration_substeps',
-        'integer',
-        'Integrator steps per sample period',
-        validation=Validation(ge=1, le=1000),
-    ),
-    Param(
-        'integration_refresh',
-        'double',
-        "An arm's integrator is made again once D(q) has moved so far that the spring stiffness "
-        'left to its explicit stages, (change of D / D) * max(K / D_ii) * (h / substeps)^2, '
-        'passes this (smaller: more accurate, slower)',
-        validation=Validation(gt=0.0, le=1.0),
-        default=0.001,
-    ),
-    Param(
-        'initial.positions',
-        'double[]',
-        'Initial joint positions (at rest, coupling holding gravity)',
-        units='rad',
-        validation=Validation(ge=-ANGLE_CEILING, le=ANGLE_CEILING, length='n'),
-    ),
-    Param(
-        'initial.hold_current',
-        'bool',
-        'Start with the gravity-holding armature current (else 0 A)',
-    ),
-    Param(
-        'disturbance.kind',
-        'string',
-        'External disturbance phi(t)',
-        validation=Validation(one_of=DISTURBANCE_KINDS),
-    ),
-    Param(
-        'disturbance.entry',
-        'string',
-        'Where phi enters, with eq. (3)\'s sign at both: the armature '
-        'circuit (v - phi drives it, eq. 3), or the command before the limiter (v = sat(u - phi))',
-        validation=Validation(one_of=DISTURBANCE_ENTRIES),
-    ),
-    Param(
-        'disturbance.amplitude',
-        'double[]',
-        'Disturbance amplitude',
-        units='V',
-        validation=Validation(ge=-COMMAND_CEILING, le=COMMAND_CEILING, length='n'),
-    ),
-    Param(
-        'disturbance.time',
-        'double[]',
-        'Disturbance start time',
-        units='s',
-        validation=Validation(ge=0.0, length='n'),
-    ),
-    Param(
-        'disturbance.frequency',
-        'double',
-        'Frequency of a sine disturbance',
-        units='Hz',
-        validation=Validation(ge=0.0, le=1.0e4),
-    ),
-    Param(
-        'sensor.position_resolution',
-        'double',
-        'ADC position resolution (0: ideal)',
-        units='rad',
-        validation=Validation(ge=0.0, le=1.0),
-    ),
-    Param(
-        'sensor.position_noise',
-        'double',
-        'Standard deviation of position noise (0: none)',
-        units='rad',
-        validation=Validation(ge=0.0, le=1.0),
-    ),
-    Param(
-        'sensor.velocity',
-        'string',
-        'Velocity source',
-        validation=Validation(one_of=VELOCITY_MODES),
-    ),
-    Param(
-        'sensor.velocity_cutoff',
-        'double',
-        'Cut-off of the velocity low-pass filter',
-        units='Hz',
-        validation=Validation(gt=0.0, le=1.0e5),
-    ),
-    Param('sensor.seed', 'integer', 'Seed of the position noise', validation=Validation(ge=0)),
-    # used by the plant simulator node only (the batch simulator ignores them)
-    Param(
-        'timing',
-        'string',
-        'lockstep: a step waits for its commands and /clock is published; '
-        'realtime: wall-clock steps every sample_period',
-        validation=Validation(one_of=TIMINGS),
-    ),
-    Param(
-        'duration',
-        'double',
-        'Simulated time after which the node stops stepping (0: never)',
-        units='s',
-        validation=Validation(ge=0.0),
-    ),
-    Param('autostart', 'bool', 'Start at once (false: wait for a message on /fjedr/start)'),
-    Param(
-        'command_timeout',
-        'double',
-        'Real-time mode: zero volts when no valid command came for this long (0: never, not on '
-        'a rig); while running it may only be shortened',
-        units='s',
-        validation=Validation(ge=0.0, le=60.0),
-        tighten_only=True,
-        zero_means_never=True,
-    ),
-    Param(
-        'command_limit',
-        'double',
-        'A command beyond this magnitude is a fault of the controller: counted, reported and '
-        'marking the run, and saturated as any other (command_limit_action); while running it '
-        'may only be lowered',
-        units='V',
-        validation=Validation(gt=0.0, le=COMMAND_CEILING),
-        tighten_only=True,
-    ),
-    Param(
-        'command_limit_action',
-        'string',
-        'What a finite command beyond command_limit becomes: saturate (applied as the amplifier '
-        'saturates any command, eq. 3) or cut (0 V on that joint while the controller asks for '
-        'it; docs/hiccups.md says what that costs)',
-        validation=Validation(one_of=('saturate', 'cut')),
-        default='saturate',
-    ),
-    Param(
-        'command_sources',
-        'string[]',
-        'The nodes whose commands drive the actuator (/fat_controller): while any other node '
-        'publishes on a command topic the actuator holds 0 V; not given: any node drives',
-        optional=True,
-    ),
-)
-
-# the controller's joint states and the trajectory generator's /clock: the loop's samples
-LOOP_RELIABILITY = Param(
-    'loop_reliability',
-    'string',
-    "How the node reads the control loop's samples (the controller its joint states, the "
-    'trajectory generator /clock): reliable (lock-step: each is a step) or best_effort (real '
-    'time: a lost sample is not waited for, where reliable delivery holds the later ones back '
-    'until it is sent again; the launcher sets it in real time)',
-    validation=Validation(one_of=('reliable', 'best_effort')),
-    default='reliable',
-)
-
-TRAJECTORY_PARAMS = (
-    JOINT_NAMES,
-    LOOP_RELIABILITY,
-    Param(
-        'publish_period',
-        'double',
-        'Real-time mode: period of the reference (with use_sim_time the reference follows /clock)',
-        units='s',
-        validation=Validation(gt=0.0, le=1.0),
-    ),
-)
-# per joint, under '<joint name>.'
-JOINT_REFERENCE_PARAMS = (
-    Param('offset', 'double', 'Constant part of q_d', units='rad', validation=_ANGLE),
-    Param(
-        'sine_amplitudes',
-        'double[]',
-        'Amplitudes of the sines of q_d',
-        units='rad',
-        validation=_ANGLE,
-    ),
-    Param(
-        'sine_periods',
-        'double[]',
-        'Periods of the sines of q_d',
-        units='s',
-        validation=Validation(gt=0.0),
-    ),
-    Param('sine_phases', 'double[]', 'Phases of the sines of q_d', units='rad'),
-    Param('step_size', 'double', 'Size of a step in q_d', units='rad', validation=_ANGLE),
-    Param(
-        'step_time', 'double', 'Time of the step in q_d', units='s', validation=Validation(ge=0.0)
-    ),
-)
-
-# -- the physical rig (fjedr_ros.rig): the bridge node, and the emulator that stands in for a board
-BRIDGE_NODE = 'hardware_bridge'
-EMULATOR_SECTION = (
-    'rig_emulator'  # not a ROS node: fjedr-rig-emulator reads it from the same files
-)
-_BY_NAME = {p.name: p for p in PLANT_PARAMS}
-
-
-def _direction(name: str, description: str) -> Param:
-    return Param(
-        name,
-        'double[]',
-        f'{description} (+1.0 or -1.0)',
-        validation=Validation(sign=True, length='n'),
-    )
-
-
-BRIDGE_PARAMS = (
-    JOINT_NAMES,
-    SAMPLE_PERIOD,
-    _BY_NAME['u_max'],
-    _BY_NAME['duration'],
-    _BY_NAME['autostart'],
-    # a rig always times out: a silent controller must never leave the motor driven
-    replace(
-        _BY_NAME['command_timeout'],
-        description='Zero volts when no valid command came for this long (never 0 on a rig); '
-        'while running it may only be shortened',
-        validation=Validation(gt=0.0, le=60.0),
-    ),
-    _BY_NAME['command_limit'],
-    _BY_NAME['command_limit_action'],
-    _BY_NAME['command_sources'],
-    _BY_NAME['sensor.velocity_cutoff'],
-    _BY_NAME['disturbance.kind'],
-    _BY_NAME['disturbance.amplitude'],
-    _BY_NAME['disturbance.time'],
-    _BY_NAME['disturbance.frequency'],
-    Param('port', 'string', 'Serial device of the motor-controller board (e.g. /dev/ttyUSB0)'),
-    Param(
-        'baud',
-        'integer',
-        'Serial baud rate',
-        units='bit/s',
-        validation=Validation(ge=1200, le=4000000),
-    ),
-    Param(
-        'reply_timeout',
-        'double',
-        'Longest wait for a sample reply; a later one counts as missed',
-        units='s',
-        validation=Validation(gt=0.0, le=1.0),
-    ),
-    Param(
-        'device_watchdog',
-        'double',
-        'The board zeroes the duty when no valid duty frame came for this long',
-        units='s',
-        validation=Validation(ge=0.001, le=65.0),
-    ),
-    Param(
-        'reconnect_period',
-        'double',
-        'Time between attempts to reopen a lost port',
-        units='s',
-        validation=Validation(gt=0.0, le=60.0),
-    ),
-    Param(
-        'calibration.joint_gain',
-        'double[]',
-        'Joint potentiometer gain',
-        units='rad/count',
-        validation=Validation(gt=0.0, le=1.0, length='n'),
-    ),
-    Param(
-        'calibration.joint_zero',
-        'double[]',
-        'Joint potentiometer counts at q = 0',
-        units='count',
-        validation=Validation(ge=-COUNT_CEILING, le=COUNT_CEILING, length='n'),
-    ),
-    _direction('calibration.joint_direction', 'Sign of q per count'),
-    Param(
-        'calibration.motor_gain',
-        'double[]',
-        'Motor potentiometer gain in rotor angle (pot gain / r)',
-        units='rad/count',
-        validation=Validation(gt=0.0, le=1.0, length='n'),
-    ),
-    Param(
-        'calibration.motor_zero',
-        'double[]',
-        'Motor potentiometer counts at theta_m = 0',
-        units='count',
-        validation=Validation(ge=-COUNT_CEILING, le=COUNT_CEILING, length='n'),
-    ),
-    _direction('calibration.motor_direction', 'Sign of theta_m per count'),
-    Param(
-        'calibration.amplifier_volts',
-        'double',
-        'Armature voltage at full PWM duty',
-        units='V',
-        validation=Validation(gt=0.0, le=VOLTAGE_CEILING),
-    ),
-    _direction('calibration.voltage_direction', 'Sign of duty that drives q positive'),
-)
-
-EMULATOR_PARAMS = (
-    JOINT_NAMES,
-    Param(
-        'adc_bits', 'integer', 'ADC resolution', units='bit', validation=Validation(ge=8, le=16)
-    ),
-    Param(
-        'adc_noise',
-        'double',
-        'Standard deviation of the ADC noise',
-        units='count',
-        validation=Validation(ge=0.0, le=1.0e3),
-    ),
-    Param(
-        'joint_pot.rad_per_count',
-        'double[]',
-        'Joint potentiometer: link radians per count',
-        units='rad/count',
-        validation=Validation(gt=0.0, le=1.0, length='n'),
-    ),
-    Param(
-        'joint_pot.zero_count',
-        'double[]',
-        'Joint potentiometer counts at q = 0',
-        units='count',
-        validation=Validation(ge=0.0, le=COUNT_CEILING, length='n'),
-    ),
-    _direction('joint_pot.direction', 'Sign of counts per radian of q'),
-    Param(
-        'motor_pot.rad_per_count',
-        'double[]',
-        'Motor potentiometer (gearbox output): radians per count',
-        units='rad/count',
-        validation=Validation(gt=0.0, le=1.0, length='n'),
-    ),
-    Param(
-        'motor_pot.zero_count',
-        'double[]',
-        'Motor potentiometer counts at theta_m = 0',
-        units='count',
-        validation=Validation(ge=0.0, le=COUNT_CEILING, length='n'),
-    ),
-    _direction('motor_pot.direction', 'Sign of counts per radian of r theta_m'),
-    Param(
-        'amplifier_volts',
-        'double',
-        'Armature voltage at full PWM duty',
-        units='V',
-        validation=Validation(gt=0.0, le=VOLTAGE_CEILING),
-    ),
-    _direction('voltage_direction', 'Sign of duty that drives q positive'),
-    Param(
-        'duty_full_scale', 'integer', 'Duty value of 100 %', validation=Validation(ge=1, le=32767)
-    ),
-    Param(
-        'step',
-        'double',
-        'Integration step of the emulated plant (events are resolved to it)',
-        units='s',
-        validation=Validation(gt=0.0, le=0.01),
-    ),
-    Param('seed', 'integer', 'Seed of the ADC noise', validation=Validation(ge=0)),
-)
-
-RECORDER_NODE = 'recorder'
-STORAGE_FORMATS = ('mcap', 'sqlite3')
-RECORDER_PARAMS = (
-    JOINT_NAMES,
-    Param('output', 'string', 'Folder of the rosbag2 bag to write (must not exist)'),
-    Param('storage', 'string', 'Bag storage', validation=Validation(one_of=STORAGE_FORMATS)),
-    Param('topics', 'string[]', 'Topics to record: names or shell patterns (/fjedr/*)'),
-)
-
-METRICS_PARAMS = (
-    JOINT_NAMES,
-    Param(
-        'joint_state_topic',
-        'string',
-        'Joint states the error is measured on (the simulator\'s ground '
-        'truth, or /fjedr/joint_states on a rig)',
-    ),
-    Param(
-        'window_start',
-        'double',
-        'Start of the index window',
-        units='s',
-        validation=Validation(ge=0.0),
-    ),
-    Param(
-        'window_end', 'double', 'End of the index window', units='s', validation=Validation(ge=0.0)
-    ),
-)
 
 
 def joint_count(node: str, values: Dict[str, Any], sources: Dict[str, str]) -> int:
@@ -661,58 +181,6 @@ NODE_SPECS = {
 }
 
 
-# every controller node's own, beside its plug-in's parameters
-STEP_DEADLINE = Param(
-    'step_deadline',
-    'double',
-    'The longest a controller step may take (wall clock) before its command is withheld: a late '
-    "command is never sent, and the plant's command timeout brings 0 V (0: no deadline, as in "
-    'lock-step, where the plant waits; the launcher sets the sample period in real time)',
-    units='s',
-    validation=Validation(ge=0.0, le=10.0),
-    default=0.0,
-)
-
-
-ARRIVAL_LIMIT = Param(
-    'arrival_limit',
-    'double',
-    'Real time: a joint state that reaches the node this much later than the quickest one did is '
-    'stepped on but its command is not sent (it would reach the plant after the plant gave up '
-    'waiting, and act on a state that is gone), and a pause this long between joint states is '
-    "reported as a gap (0: none, as in lock-step; the launcher sets the plant's command_timeout "
-    'in real time)',
-    units='s',
-    validation=Validation(ge=0.0, le=10.0),
-    default=0.0,
-)
-
-
-ADAPTATION_DURING_HOLD = Param(
-    'adaptation_during_hold',
-    'string',
-    'While the actuator holds 0 V instead of the commands (a stale command, strangers, a command '
-    'not sent): freeze (no adaptation or integration over those intervals: an addition to the '
-    "paper's laws, docs/hiccups.md), continue (the paper's laws as written), or auto (freeze in "
-    'real time, which arrival_limit > 0 marks; continue in lock-step, so that its results are '
-    "the batch simulator's)",
-    validation=Validation(one_of=('auto', 'freeze', 'continue')),
-    default='auto',
-)
-
-
-HOLD_RECOVERY = Param(
-    'hold_recovery',
-    'double',
-    'With adaptation frozen during holds: how long after a hold the adaptation stays frozen, the '
-    "error then being the hold's own transient, which the feedback settles (the FAT's PD part "
-    'in about 0.4 s), not the plant\'s uncertainty (0: none)',
-    units='s',
-    validation=Validation(ge=0.0, le=10.0),
-    default=0.5,
-)
-
-
 def controller_node(kind: str) -> str:
     """The node (and parameter section) of a registered controller; ParameterError if unknown."""
     return controller_plugin(kind).node
@@ -727,9 +195,7 @@ def node_spec(node: str) -> NodeSpec:
         raise ParameterError(node, 'is not a node of fjedr_ros nor of a registered controller')
     return NodeSpec(
         plugin.node,
-        (JOINT_NAMES, STEP_DEADLINE, ARRIVAL_LIMIT, ADAPTATION_DURING_HOLD, HOLD_RECOVERY,
-         LOOP_RELIABILITY)
-        + plugin.params,
+        CONTROLLER_NODE_PARAMS + plugin.params,
         checks=plugin.checks,
     )
 
@@ -799,8 +265,11 @@ class ExperimentConfig:
             source = next(iter(params.sources[name].values()), None)
             kind = name[: -len('_controller')] if name.endswith('_controller') else None
             if kind in registry().broken:
-                raise PluginLoadError(name, f"is the section of controller '{kind}', which "
-                                      f'{registry().broken[kind]}', source)
+                raise PluginLoadError(
+                    name,
+                    f"is the section of controller '{kind}', which {registry().broken[kind]}",
+                    source,
+                )
             raise ParameterError(
                 name,
                 'is not a node of fjedr_ros nor of a registered controller (unknown section; '

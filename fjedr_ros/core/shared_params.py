@@ -68,3 +68,16 @@ def volts_per_joint(name: str, description: str) -> Param:
         units='V',
         validation=Validation(ge=-COMMAND_CEILING, le=COMMAND_CEILING, length='n'),
     )
+
+
+# the controller's joint states and the trajectory generator's /clock: the loop's samples
+LOOP_RELIABILITY = Param(
+    'loop_reliability',
+    'string',
+    "How the node reads the control loop's samples (the controller its joint states, the "
+    'trajectory generator /clock): reliable (lock-step: each is a step) or best_effort (real '
+    'time: a lost sample is not waited for, where reliable delivery holds the later ones back '
+    'until it is sent again; the launcher sets it in real time)',
+    validation=Validation(one_of=('reliable', 'best_effort')),
+    default='reliable',
+)

@@ -18,7 +18,8 @@ from fjedr_msgs.msg import Reference
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 
-from ..core.config import SAMPLE_PERIOD, TRAJECTORY_NODE
+from ..core.config import TRAJECTORY_NODE
+from ..core.shared_params import SAMPLE_PERIOD
 from ..core.builders import build_trajectory
 from ..core.stamps import fits_time
 from . import common

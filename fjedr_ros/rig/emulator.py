@@ -26,7 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.config import EMULATOR_SECTION, PLANT_NODE, load_parameter_files, validate_node
+from ..core.config import EMULATOR_SECTION, PLANT_NODE, validate_node
+from ..core.parameters import load_parameter_files
 from ..core.builders import build_plant
 from ..core.errors import ParameterError
 from . import protocol as proto

@@ -11,6 +11,7 @@ after garbage, a bad checksum or a partial frame; what it skipped is counted, ne
 import binascii
 import struct
 from dataclasses import dataclass, field
+from typing import List
 
 SYNC = b'\xa5\x5a'
 HEADER = struct.Struct('<BHB')          # type, seq, length
@@ -107,7 +108,7 @@ class FrameReader:
 
     def feed(self, data):
         self.buffer += data
-        frames = []
+        frames: List[Frame] = []
         while True:
             start = self.buffer.find(SYNC)
             if start < 0:

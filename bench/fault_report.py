@@ -30,11 +30,20 @@ from std_msgs.msg import Float64  # noqa: E402
 
 from fjedr_ros.recording.bags import typestore  # noqa: E402
 from fjedr_ros.launch.processes import NodeProcess, stop_processes  # noqa: E402
-from fjedr_ros.nodes import common  # noqa: E402
+from fjedr_ros.nodes.convert import joint_state, time_from_ns  # noqa: E402
+from fjedr_ros.nodes.qos import DATA_QOS  # noqa: E402
+from fjedr_ros.recording.messages import ns_from_time  # noqa: E402
+from fjedr_ros.recording.topics import (  # noqa: E402
+    ACTUATOR,
+    JOINT_STATES,
+    REFERENCE,
+    applied_voltage_topic,
+    voltage_command_topic,
+)
 from fjedr_ros.nodes.actuator_node import VOLTAGE_COMMANDS  # noqa: E402
 from benchlib import publish  # noqa: E402
 
-TOPIC = common.voltage_command_topic('joint1')
+TOPIC = voltage_command_topic('joint1')
 
 
 def start(module, *args, log_dir):
@@ -96,9 +105,9 @@ def realtime_plant(log_dir):
 def bad_commands(node, log_dir):
     """Bad commands at 100 Hz between good ones (4 V), in real time: what is applied."""
     applied = []
-    sub = node.create_subscription(ActuatorState, common.ACTUATOR, applied.append, common.DATA_QOS)
-    single = node.create_publisher(Float64, TOPIC, common.DATA_QOS)
-    multi = node.create_publisher(JointState, VOLTAGE_COMMANDS, common.DATA_QOS)
+    sub = node.create_subscription(ActuatorState, ACTUATOR, applied.append, DATA_QOS)
+    single = node.create_publisher(Float64, TOPIC, DATA_QOS)
+    multi = node.create_publisher(JointState, VOLTAGE_COMMANDS, DATA_QOS)
     plant = realtime_plant(log_dir)
     rows = []
     try:
@@ -196,7 +205,7 @@ def killed_controller(log_dir):
     time.sleep(1.5)
     os.kill(victim, signal.SIGKILL)
     _, stderr = launcher.communicate(timeout=120)
-    applied_topic = common.applied_voltage_topic('joint1')
+    applied_topic = applied_voltage_topic('joint1')
     with AnyReader([out / 'bags' / 'nominal_fat'], default_typestore=typestore()) as reader:
         conns = [
             c for c in reader.connections if c.topic in (applied_topic, '/fat_controller/state')
@@ -224,8 +233,8 @@ def killed_controller(log_dir):
 
 def stale(node, log_dir):
     applied = []
-    sub = node.create_subscription(ActuatorState, common.ACTUATOR, applied.append, common.DATA_QOS)
-    pub = node.create_publisher(Float64, TOPIC, common.DATA_QOS)
+    sub = node.create_subscription(ActuatorState, ACTUATOR, applied.append, DATA_QOS)
+    pub = node.create_publisher(Float64, TOPIC, DATA_QOS)
     plant = realtime_plant(log_dir)
     try:
         wait_subscribed(node, pub)
@@ -250,7 +259,7 @@ def stale(node, log_dir):
 
 def recorder(node, log_dir, stop_signal, label):
     bag = log_dir / f'bag_{label}'
-    pub = node.create_publisher(Float64, '/fault/x', common.DATA_QOS)
+    pub = node.create_publisher(Float64, '/fault/x', DATA_QOS)
     rec = start_recorder(bag, '/fault/*', 'a', log_dir)
     sent = 2000
     try:
@@ -300,10 +309,10 @@ while True:
 
 def stranger_on_a_recorded_topic(node, log_dir):
     """A std_msgs/String publisher on the applied-voltage topic before the plant starts."""
-    applied_topic = common.applied_voltage_topic('joint1')
+    applied_topic = applied_voltage_topic('joint1')
     heard = []
-    sub = node.create_subscription(Float64, applied_topic, heard.append, common.DATA_QOS)
-    pub = node.create_publisher(Float64, TOPIC, common.DATA_QOS)
+    sub = node.create_subscription(Float64, applied_topic, heard.append, DATA_QOS)
+    pub = node.create_publisher(Float64, TOPIC, DATA_QOS)
     stranger = subprocess.Popen(
         [sys.executable, '-c', STRANGER, applied_topic], start_new_session=True
     )
@@ -356,13 +365,13 @@ def forged_future_sample(node, log_dir):
 
     applied, answers = [], []
     subs = [
-        node.create_subscription(ActuatorState, common.ACTUATOR, applied.append, common.DATA_QOS),
+        node.create_subscription(ActuatorState, ACTUATOR, applied.append, DATA_QOS),
         node.create_subscription(
-            ControllerState, '/fat_controller/state', answers.append, common.DATA_QOS
+            ControllerState, '/fat_controller/state', answers.append, DATA_QOS
         ),
     ]
-    forge_state = node.create_publisher(JointState, common.JOINT_STATES, common.DATA_QOS)
-    forge_ref = node.create_publisher(Reference, common.REFERENCE, common.DATA_QOS)
+    forge_state = node.create_publisher(JointState, JOINT_STATES, DATA_QOS)
+    forge_ref = node.create_publisher(Reference, REFERENCE, DATA_QOS)
     procs = [
         realtime_plant(log_dir),
         start(
@@ -382,12 +391,12 @@ def forged_future_sample(node, log_dir):
             log_dir=log_dir,
         ),
     ]
-    forged = common.time_from_ns(2_000_000_000 * 10**9)
+    forged = time_from_ns(2_000_000_000 * 10**9)
     try:
         wait_subscribed(node, forge_state)
         wait_subscribed(node, forge_ref)
         spin_for(node, 2.0)
-        state = common.joint_state(forged, ['joint1'], [1.0], [0.0])
+        state = joint_state(forged, ['joint1'], [1.0], [0.0])
         ref = Reference(name=['joint1'], position=[1.3], velocity=[0.0], acceleration=[0.0])
         ref.header.stamp = forged
         forge_ref.publish(ref)
@@ -401,8 +410,8 @@ def forged_future_sample(node, log_dir):
             node.destroy_subscription(sub)
         node.destroy_publisher(forge_state)
         node.destroy_publisher(forge_ref)
-    samples = {common.ns_from_time(m.header.stamp) for m in applied}
-    answered = {common.ns_from_time(m.header.stamp) for m in answers}
+    samples = {ns_from_time(m.header.stamp) for m in applied}
+    answered = {ns_from_time(m.header.stamp) for m in answers}
     reported = 'is ahead of this node' in procs[2].log_path.read_text()
     return [
         {
@@ -423,8 +432,8 @@ def disable_the_timeout_at_run_time(node, log_dir):
     from rclpy.parameter import Parameter
 
     applied = []
-    sub = node.create_subscription(ActuatorState, common.ACTUATOR, applied.append, common.DATA_QOS)
-    pub = node.create_publisher(Float64, TOPIC, common.DATA_QOS)
+    sub = node.create_subscription(ActuatorState, ACTUATOR, applied.append, DATA_QOS)
+    pub = node.create_publisher(Float64, TOPIC, DATA_QOS)
     plant = realtime_plant(log_dir)
     client = node.create_client(SetParameters, '/plant_simulator/set_parameters')
     try:
@@ -452,12 +461,12 @@ def disable_the_timeout_at_run_time(node, log_dir):
             for m in applied
             if six
             and m.applied[0] == 0.0
-            and common.ns_from_time(m.header.stamp) > common.ns_from_time(six[-1].header.stamp)
+            and ns_from_time(m.header.stamp) > ns_from_time(six[-1].header.stamp)
         ),
         None,
     )
     held = (
-        (common.ns_from_time(zero.header.stamp) - common.ns_from_time(six[0].header.stamp)) * 1e-9
+        (ns_from_time(zero.header.stamp) - ns_from_time(six[0].header.stamp)) * 1e-9
         if zero
         else None
     )
@@ -526,7 +535,7 @@ def full_disk(node, log_dir):
             }
         ]
     bag = mount / 'bag'
-    pub = node.create_publisher(Float64, '/fault/x', common.DATA_QOS)
+    pub = node.create_publisher(Float64, '/fault/x', DATA_QOS)
     rec = start_recorder(bag, '/fault/*', 'a', log_dir)
     sent = 0
     try:

@@ -30,7 +30,8 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 from fjedr_ros.recording.bags import topic_messages  # noqa: E402
-from fjedr_ros.nodes import common  # noqa: E402
+from fjedr_ros.nodes.qos import DATA_QOS  # noqa: E402
+from fjedr_ros.recording.topics import ACTUATOR, JOINT_STATES, START, voltage_command_topic  # noqa: E402
 from fjedr_ros.rig.replay import replay  # noqa: E402
 
 # every test here runs a real-time graph: `make test` runs them alone on the machine
@@ -49,12 +50,12 @@ class Answerer:
         self.on, self.volts = True, volts
         self.states, self.actuator, self.diagnostics = [], [], []
         self.pub = ros.create_publisher(
-            Float64, common.voltage_command_topic('joint1'), common.DATA_QOS
+            Float64, voltage_command_topic('joint1'), DATA_QOS
         )
         self.subs = [
-            ros.create_subscription(JointState, common.JOINT_STATES, self._state, common.DATA_QOS),
+            ros.create_subscription(JointState, JOINT_STATES, self._state, DATA_QOS),
             ros.create_subscription(
-                ActuatorState, common.ACTUATOR, self.actuator.append, common.DATA_QOS
+                ActuatorState, ACTUATOR, self.actuator.append, DATA_QOS
             ),
             ros.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 10),
         ]
@@ -74,7 +75,7 @@ class Answerer:
         samples are then answered, however slow discovery is on a loaded machine."""
         from std_msgs.msg import Empty
 
-        start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
+        start = ros.create_publisher(Empty, START, DATA_QOS)
         wait_matched(ros, [self.pub, *self.subs[:2], start], processes=procs)
         spin_until(ros, lambda: start.publish(Empty()) or self.actuator, processes=procs)
 

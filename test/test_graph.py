@@ -26,23 +26,36 @@ from fjedr_ros.core.builders import build_controller  # noqa: E402
 from fjedr_ros.core.sensing import Measurement  # noqa: E402
 from fjedr_ros.core.simulation import run_experiment  # noqa: E402
 from fjedr_ros.core.trajectory import Reference as CoreReference  # noqa: E402
-from fjedr_ros.nodes import common  # noqa: E402
+from fjedr_ros.nodes.convert import joint_state, time_from_ns  # noqa: E402
+from fjedr_ros.nodes.qos import DATA_QOS, DURABLE_QOS  # noqa: E402
+from fjedr_ros.recording.messages import ns_from_time  # noqa: E402
+from fjedr_ros.recording.topics import (  # noqa: E402
+    ACTUATOR,
+    CLOCK,
+    GROUND_TRUTH,
+    INDEXES,
+    JOINT_STATES,
+    REFERENCE,
+    START,
+    applied_voltage_topic,
+    voltage_command_topic,
+)
 
 
-def _collector(node, msg_type, topic, qos=common.DATA_QOS):
+def _collector(node, msg_type, topic, qos=DATA_QOS):
     received = []
     sub = node.create_subscription(msg_type, topic, received.append, qos)
     return received, sub
 
 
 def test_plant_turns_a_20_V_command_into_12_V_applied(ros, tmp_path):
-    applied, sub_applied = _collector(ros, Float64, common.applied_voltage_topic('joint1'))
-    actuator, sub_act = _collector(ros, ActuatorState, common.ACTUATOR)
-    states, sub_states = _collector(ros, JointState, common.JOINT_STATES)
+    applied, sub_applied = _collector(ros, Float64, applied_voltage_topic('joint1'))
+    actuator, sub_act = _collector(ros, ActuatorState, ACTUATOR)
+    states, sub_states = _collector(ros, JointState, JOINT_STATES)
     command = ros.create_publisher(
-        Float64, common.voltage_command_topic('joint1'), common.DATA_QOS
+        Float64, voltage_command_topic('joint1'), DATA_QOS
     )
-    topic = common.voltage_command_topic('joint1')
+    topic = voltage_command_topic('joint1')
     wait_counts(ros, {topic: (1, 0)})
     with nodes(
         tmp_path, ('plant_simulator', ros_args(SINGLE_LINK, node='plant_simulator', duration=0.05))
@@ -60,8 +73,8 @@ def test_plant_turns_a_20_V_command_into_12_V_applied(ros, tmp_path):
 
 
 def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
-    refs, sub = _collector(ros, Reference, common.REFERENCE)
-    clock = ros.create_publisher(Clock, common.CLOCK, common.DATA_QOS)
+    refs, sub = _collector(ros, Reference, REFERENCE)
+    clock = ros.create_publisher(Clock, CLOCK, DATA_QOS)
     times_ns = [
         0,
         10_000_000,
@@ -73,13 +86,13 @@ def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
         2**31 * 10**9 - 10_000_000,
         2**31 * 10**9 - 5_000_000,
     ]
-    wait_counts(ros, {common.REFERENCE: (0, 1), common.CLOCK: (1, 0)})
+    wait_counts(ros, {REFERENCE: (0, 1), CLOCK: (1, 0)})
     with nodes(tmp_path, ('trajectory_generator', ros_args(SINGLE_LINK, sim_time=True))) as procs:
         # its own /clock subscription and its time source's
-        wait_counts(ros, {common.REFERENCE: (1, 1), common.CLOCK: (1, 2)}, processes=procs)
+        wait_counts(ros, {REFERENCE: (1, 1), CLOCK: (1, 2)}, processes=procs)
         wait_matched(ros, [sub, clock], processes=procs)
         for ns in times_ns + [times_ns[-1]]:
-            clock.publish(Clock(clock=common.time_from_ns(ns)))
+            clock.publish(Clock(clock=time_from_ns(ns)))
         # each clock's own stamp, and one interval ahead as well where the interval can be a
         # sample period (at most 1 s: not after the jumps to 1.23456, 15 and 29.99 s, nor after
         # the last one, whose look-ahead would not fit builtin_interfaces/Time: once it wrapped
@@ -103,13 +116,13 @@ def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
         spin_until(ros, lambda: len(refs) >= len(expected), processes=procs)
         time.sleep(0.2)
         rclpy.spin_once(ros, timeout_sec=0.05)
-    assert [common.ns_from_time(m.header.stamp) for m in refs] == expected  # in order
+    assert [ns_from_time(m.header.stamp) for m in refs] == expected  # in order
     assert 'does not fit builtin_interfaces/Time' in procs[0].log_path.read_text()
     w = 2 * math.pi / 5
     for msg in refs[
         :-3
     ]:  # (at 2**31 s, sin(w t) has lost its digits: only the stamps count there)
-        t = common.ns_from_time(msg.header.stamp) * 1e-9
+        t = ns_from_time(msg.header.stamp) * 1e-9
         assert msg.position[0] == pytest.approx(1.26 - 0.63 * math.sin(w * t), abs=1e-12)
         assert msg.velocity[0] == pytest.approx(-0.63 * w * math.cos(w * t), abs=1e-12)
         assert msg.acceleration[0] == pytest.approx(0.63 * w * w * math.sin(w * t), abs=1e-12)
@@ -119,32 +132,32 @@ def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
 def test_controller_answers_each_state_with_the_command_its_core_computes(ros, tmp_path, kind):
     config = ExperimentConfig.from_files([SINGLE_LINK])
     core = build_controller(kind, config.controller_params(kind), trajectory=None)
-    commands, sub_cmd = _collector(ros, Float64, common.voltage_command_topic('joint1'))
+    commands, sub_cmd = _collector(ros, Float64, voltage_command_topic('joint1'))
     internal, sub_state = _collector(ros, ControllerState, f'/{controller_node(kind)}/state')
-    pub_state = ros.create_publisher(JointState, common.JOINT_STATES, common.DATA_QOS)
-    pub_ref = ros.create_publisher(Reference, common.REFERENCE, common.DATA_QOS)
+    pub_state = ros.create_publisher(JointState, JOINT_STATES, DATA_QOS)
+    pub_ref = ros.create_publisher(Reference, REFERENCE, DATA_QOS)
     rng = np.random.default_rng(5)
     h_ns, steps = 10_000_000, 60
     expected = []
-    topic = common.voltage_command_topic('joint1')
-    graph_before = {topic: (0, 1), common.JOINT_STATES: (1, 0), common.REFERENCE: (1, 0)}
+    topic = voltage_command_topic('joint1')
+    graph_before = {topic: (0, 1), JOINT_STATES: (1, 0), REFERENCE: (1, 0)}
     wait_counts(ros, graph_before)
     with nodes(tmp_path, (f'{kind}_controller', ros_args(SINGLE_LINK, sim_time=True))) as procs:
         wait_counts(
             ros,
-            {topic: (1, 1), common.JOINT_STATES: (1, 1), common.REFERENCE: (1, 1)},
+            {topic: (1, 1), JOINT_STATES: (1, 1), REFERENCE: (1, 1)},
             processes=procs,
         )
         wait_matched(ros, [sub_cmd, sub_state, pub_state, pub_ref], processes=procs)
         for k in range(steps):
-            stamp = common.time_from_ns(k * h_ns)
+            stamp = time_from_ns(k * h_ns)
             q, qd = 1.2 + 0.1 * rng.normal(), 0.3 * rng.normal()
             ref = Reference(
                 name=['joint1'], position=[1.26 + 0.01 * k], velocity=[-0.5], acceleration=[0.2]
             )
             ref.header.stamp = stamp
             pub_ref.publish(ref)
-            state = common.joint_state(stamp, ['joint1'], [q], [qd])
+            state = joint_state(stamp, ['joint1'], [q], [qd])
             u = core.step(
                 k * h_ns * 1e-9,
                 h_ns * 1e-9 if k else 0.0,
@@ -160,13 +173,13 @@ def test_controller_answers_each_state_with_the_command_its_core_computes(ros, t
         last = (steps - 1) * h_ns
         spin_until(
             ros,
-            lambda: internal and common.ns_from_time(internal[-1].header.stamp) == last,
+            lambda: internal and ns_from_time(internal[-1].header.stamp) == last,
             processes=procs,
         )
     np.testing.assert_allclose([c.data for c in commands], expected, rtol=1e-12, atol=1e-12)
     # The state topic's first messages may precede its writer's discovery of our reader (volatile
     # QoS: those are never sent); from there on it is every step, in order, with the command sent.
-    got = [common.ns_from_time(m.header.stamp) // h_ns for m in internal]
+    got = [ns_from_time(m.header.stamp) // h_ns for m in internal]
     assert got == list(range(steps - len(got), steps)) and len(got) >= steps // 2, got
     assert [m.controller for m in internal] == [kind] * len(got)
     np.testing.assert_allclose(
@@ -219,13 +232,13 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, 
     # matched. A volatile one can match after the first sample went out (the graph still listing
     # the previous test's plant lets the wait below pass early): twice in CI it heard 3000
     # ground-truth states of 3001 and every actuator state (those go out a sample later)
-    truth, sub_truth = _collector(ros, JointState, common.GROUND_TRUTH, common.DURABLE_QOS)
-    actuator, sub_act = _collector(ros, ActuatorState, common.ACTUATOR, common.DURABLE_QOS)
+    truth, sub_truth = _collector(ros, JointState, GROUND_TRUTH, DURABLE_QOS)
+    actuator, sub_act = _collector(ros, ActuatorState, ACTUATOR, DURABLE_QOS)
     from fjedr_msgs.msg import Indexes
     from std_msgs.msg import Empty
 
-    indexes, sub_idx = _collector(ros, Indexes, common.INDEXES)
-    start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
+    indexes, sub_idx = _collector(ros, Indexes, INDEXES)
+    start = ros.create_publisher(Empty, START, DATA_QOS)
     specs = [
         ('plant_simulator', ros_args(*files)),
         ('trajectory_generator', ros_args(*files, sim_time=True)),
@@ -233,9 +246,9 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, 
         ('metrics', ros_args(*files, sim_time=True)),
     ]
     samples = len(batch.t)
-    wait_counts(ros, {common.START: (1, 0), common.GROUND_TRUTH: (0, 1)})
+    wait_counts(ros, {START: (1, 0), GROUND_TRUTH: (0, 1)})
     with nodes(tmp_path, *specs) as procs:
-        wait_counts(ros, {common.START: (1, 1), common.GROUND_TRUTH: (1, 2)}, processes=procs)
+        wait_counts(ros, {START: (1, 1), GROUND_TRUTH: (1, 2)}, processes=procs)
         wait_matched(ros, [sub_truth, sub_act, sub_idx, start], processes=procs)
         spin_until(ros, lambda: start.publish(Empty()) or truth, processes=procs)  # it starts once
         spin_until(
@@ -257,13 +270,13 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, 
     # re-announced samples are duplicates: keep the first of each stamp
     by_stamp = {}
     for m in truth:
-        by_stamp.setdefault(common.ns_from_time(m.header.stamp), m)
+        by_stamp.setdefault(ns_from_time(m.header.stamp), m)
     stamps = sorted(by_stamp)
     assert stamps == [k * 10_000_000 for k in range(samples)]
     q = np.array([by_stamp[s].position for s in stamps])
     v = np.array([m.applied for m in actuator[:samples]])
     assert q.shape == v.shape == (samples, n)
-    assert [common.ns_from_time(m.header.stamp) for m in actuator[:samples]] == stamps  # in order
+    assert [ns_from_time(m.header.stamp) for m in actuator[:samples]] == stamps  # in order
     assert np.max(np.abs(q - batch.q)) <= 1e-9
     assert np.max(np.abs(v - batch.v)) <= volts_tol
     final = indexes[-1]
@@ -296,7 +309,7 @@ def _by_stamp(messages, h_ns):
     once)."""
     out = {}
     for m in messages:
-        out.setdefault(common.ns_from_time(m.header.stamp) // h_ns, m)
+        out.setdefault(ns_from_time(m.header.stamp) // h_ns, m)
     return out
 
 
@@ -334,9 +347,9 @@ def test_a_late_command_in_real_time_is_counted_and_the_previous_one_held(ros, t
     get no answer: samples without a command, counted apart from the late ones."""
     files = _real_time_plant(tmp_path, SINGLE_LINK, 2.0)
     h_ns = 10_000_000
-    actuator, sub_act = _collector(ros, ActuatorState, common.ACTUATOR)
+    actuator, sub_act = _collector(ros, ActuatorState, ACTUATOR)
     command = ros.create_publisher(
-        Float64, common.voltage_command_topic('joint1'), common.DATA_QOS
+        Float64, voltage_command_topic('joint1'), DATA_QOS
     )
     withheld = []
 
@@ -344,7 +357,7 @@ def test_a_late_command_in_real_time_is_counted_and_the_previous_one_held(ros, t
         return 2.0 + 1e-3 * k
 
     def on_state(msg):
-        k = common.ns_from_time(msg.header.stamp) // h_ns
+        k = ns_from_time(msg.header.stamp) // h_ns
         if k < 5:
             return  # the first five samples get no answer at all: no command, not late
         if withheld and withheld[-1] == k - 1:
@@ -354,10 +367,10 @@ def test_a_late_command_in_real_time_is_counted_and_the_previous_one_held(ros, t
         else:
             command.publish(Float64(data=own(k)))
 
-    states = ros.create_subscription(JointState, common.JOINT_STATES, on_state, common.DATA_QOS)
+    states = ros.create_subscription(JointState, JOINT_STATES, on_state, DATA_QOS)
     from std_msgs.msg import Empty
 
-    start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
+    start = ros.create_publisher(Empty, START, DATA_QOS)
     with nodes(tmp_path, ('plant_simulator', ros_args(*files))) as procs:
         wait_matched(ros, [sub_act, command, states, start], processes=procs)
         spin_until(ros, lambda: start.publish(Empty()) or actuator, processes=procs)
@@ -391,14 +404,14 @@ def test_a_real_time_run_is_the_lockstep_run_with_its_late_commands_held(ros, tm
     config = ExperimentConfig.from_files(files)
     h_ns, steps = 10_000_000, 300
     # transient-local, as the recorder: a writer that matches this reader late still delivers
-    truth, sub_truth = _collector(ros, JointState, common.GROUND_TRUTH, common.DURABLE_QOS)
-    actuator, sub_act = _collector(ros, ActuatorState, common.ACTUATOR, common.DURABLE_QOS)
+    truth, sub_truth = _collector(ros, JointState, GROUND_TRUTH, DURABLE_QOS)
+    actuator, sub_act = _collector(ros, ActuatorState, ACTUATOR, DURABLE_QOS)
     internal, sub_state = _collector(
-        ros, ControllerState, '/fat_controller/state', common.DURABLE_QOS
+        ros, ControllerState, '/fat_controller/state', DURABLE_QOS
     )
     from std_msgs.msg import Empty
 
-    start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
+    start = ros.create_publisher(Empty, START, DATA_QOS)
     specs = [
         ('plant_simulator', ros_args(*files)),
         ('trajectory_generator', ros_args(*files, sim_time=True)),
@@ -406,7 +419,7 @@ def test_a_real_time_run_is_the_lockstep_run_with_its_late_commands_held(ros, tm
     ]
     with nodes(tmp_path, *specs) as procs:
         wait_matched(ros, [sub_truth, sub_act, sub_state, start], processes=procs)
-        wait_counts(ros, {common.JOINT_STATES: (1, 1), common.REFERENCE: (1, 1)}, processes=procs)
+        wait_counts(ros, {JOINT_STATES: (1, 1), REFERENCE: (1, 1)}, processes=procs)
         spin_until(ros, lambda: start.publish(Empty()) or truth, processes=procs)
         log = procs[0].log_path
         spin_until(
@@ -485,10 +498,10 @@ def test_FJEDR_EXECUTOR_single_runs_the_graph_on_the_single_threaded_executor(
     )
     files = [SINGLE_LINK, override]
     batch, _, _ = run_experiment(ExperimentConfig.from_files(files), 'fat', 2.0)
-    truth, sub_truth = _collector(ros, JointState, common.GROUND_TRUTH)
+    truth, sub_truth = _collector(ros, JointState, GROUND_TRUTH)
     from std_msgs.msg import Empty
 
-    start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
+    start = ros.create_publisher(Empty, START, DATA_QOS)
     specs = [
         ('plant_simulator', ros_args(*files)),
         ('trajectory_generator', ros_args(*files, sim_time=True)),
@@ -496,7 +509,7 @@ def test_FJEDR_EXECUTOR_single_runs_the_graph_on_the_single_threaded_executor(
     ]
     with nodes(tmp_path, *specs) as procs:
         wait_matched(ros, [sub_truth, start], processes=procs)
-        wait_counts(ros, {common.JOINT_STATES: (1, 1), common.REFERENCE: (1, 1)}, processes=procs)
+        wait_counts(ros, {JOINT_STATES: (1, 1), REFERENCE: (1, 1)}, processes=procs)
         spin_until(ros, lambda: start.publish(Empty()) or truth, processes=procs)
         spin_until(ros, lambda: 200 in _by_stamp(truth, 10_000_000), timeout=60, processes=procs)
     q = _by_stamp(truth, 10_000_000)

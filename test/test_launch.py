@@ -104,10 +104,12 @@ def test_a_graph_that_did_not_connect_says_which_machine_to_look_at(tmp_path):
     on_control = not_connected('control', run, [plant], 60.0)
     assert "plant_simulator's publisher on /fjedr/joint_states" in on_control
     assert "is the other machine's fjedr-experiment running" in on_control
-    on_rig = not_connected('rig', run, [plant, controller], 60.0)
+    on_rig = not_connected('rig', run, [plant], 60.0)
     assert "this rig side's own nodes are missing" in on_rig
-    assert str(run.run_dir / 'plant_simulator.log') in on_rig
-    assert 'fat_controller.log' not in on_rig and 'other machine' not in on_rig
+    assert str(run.run_dir / 'plant_simulator.log') in on_rig and 'other machine' not in on_rig
+    both = not_connected('rig', run, [plant, controller], 60.0)  # both asked about, each once
+    assert "is the other machine's fjedr-experiment running" in both
+    assert 'plant_simulator.log' in both and 'fat_controller.log' not in both
     assert 'side' not in not_connected('all', run, [plant], 60.0)
 
 

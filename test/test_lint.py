@@ -26,6 +26,13 @@ TYPED = [
     'fjedr_ros/reports',
     'fjedr_ros/recording',
     'fjedr_ros/rig',
+    # the nodes' shared modules; the nodes themselves are not typed yet
+    'fjedr_ros/nodes/qos.py',
+    'fjedr_ros/nodes/parameter_bridge.py',
+    'fjedr_ros/nodes/watch.py',
+    'fjedr_ros/nodes/convert.py',
+    'fjedr_ros/nodes/process.py',
+    'fjedr_ros/nodes/rclpy_private.py',
 ]
 
 

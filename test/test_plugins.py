@@ -28,13 +28,15 @@ from fjedr_ros.core.errors import ParameterError
 from fjedr_ros.core.sensing import Measurement
 from fjedr_ros.core.simulation import run_experiment
 from fjedr_ros.core.trajectory import Reference as CoreReference
-from fjedr_ros.nodes import common
+from fjedr_ros.nodes.convert import joint_state, time_from_ns
+from fjedr_ros.nodes.qos import DATA_QOS
+from fjedr_ros.recording.topics import JOINT_STATES, REFERENCE, voltage_command_topic
 
 EXAMPLE = REPO / 'examples' / 'fjedr_smc'
 SMC_PARAMS = EXAMPLE / 'params' / 'smc.yaml'
 FAULTY = REPO / 'test' / 'plugins' / 'fjedr_faulty'
 BIN = Path(sys.executable).parent
-JOINT_TOPIC = common.voltage_command_topic('joint1')
+JOINT_TOPIC = voltage_command_topic('joint1')
 
 
 def _install(source: Path, target: Path) -> Path:
@@ -286,7 +288,7 @@ def test_a_plugin_that_does_not_load_is_named(with_plugins):
     assert "'broken' does not load (entry point 'broken = fjedr_faulty:NOT_THERE'" in p.stderr
 
 
-def _sub(ros, msg_type, topic, qos=common.DATA_QOS):
+def _sub(ros, msg_type, topic, qos=DATA_QOS):
     received = []
     return received, ros.create_subscription(msg_type, topic, received.append, qos)
 
@@ -308,15 +310,15 @@ def test_a_faulting_plugin_sends_no_command_and_reports_it(
     fault; the samples before are answered as the PD would."""
     commands, sub_cmd = _sub(ros, Float64, JOINT_TOPIC)
     diagnostics, sub_diag = _sub(ros, DiagnosticArray, '/diagnostics', 10)
-    pub_state = ros.create_publisher(JointState, common.JOINT_STATES, common.DATA_QOS)
-    pub_ref = ros.create_publisher(Reference, common.REFERENCE, common.DATA_QOS)
+    pub_state = ros.create_publisher(JointState, JOINT_STATES, DATA_QOS)
+    pub_ref = ros.create_publisher(Reference, REFERENCE, DATA_QOS)
     h = 100_000_000  # 0.1 s between samples: the good steps are far within the deadline
 
     def publish(k):
         r = Reference(name=['joint1'], position=[1.3], velocity=[0.0], acceleration=[0.0])
-        r.header.stamp = common.time_from_ns(k * h)
+        r.header.stamp = time_from_ns(k * h)
         pub_ref.publish(r)
-        pub_state.publish(common.joint_state(common.time_from_ns(k * h), ['joint1'], [1.2], [0.0]))
+        pub_state.publish(joint_state(time_from_ns(k * h), ['joint1'], [1.2], [0.0]))
 
     extra = {
         'fault': fault,
@@ -328,7 +330,7 @@ def test_a_faulting_plugin_sends_no_command_and_reports_it(
     }
     args = ros_args(SINGLE_LINK, node='faulty_controller', sim_time=True, **extra)
     with nodes(tmp_path, ('controller', args)) as procs:
-        wait_counts(ros, {JOINT_TOPIC: (1, 1), common.JOINT_STATES: (1, 1)}, processes=procs)
+        wait_counts(ros, {JOINT_TOPIC: (1, 1), JOINT_STATES: (1, 1)}, processes=procs)
         wait_matched(ros, [sub_cmd, pub_state, pub_ref], processes=procs)
         for k in range(5):  # t = 0 to 0.4 s: answered
             until_answered(ros, lambda: publish(k), lambda: len(commands) == k + 1, procs)

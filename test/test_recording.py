@@ -21,7 +21,9 @@ from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 from fjedr_ros.recording.bags import typestore  # noqa: E402
-from fjedr_ros.nodes import common  # noqa: E402
+from fjedr_ros.nodes.convert import joint_state, time_from_ns  # noqa: E402
+from fjedr_ros.nodes.qos import DATA_QOS, DURABLE_QOS  # noqa: E402
+from fjedr_ros.recording.topics import applied_voltage_topic  # noqa: E402
 
 # per topic: a recorder that lost one message in a thousand would lose about 9 of these 9000
 # (the chance that it loses none: e^-9)
@@ -32,9 +34,9 @@ ACK_EVERY = 500  # messages: the publishers wait for the recorder's acknowledgem
 def _record(ros, tmp_path, storage, stop_signal, expect_clean=True, count=N):
     bag = tmp_path / f'bag_{storage}'
     pubs = {
-        '/rt/joints': ros.create_publisher(JointState, '/rt/joints', common.DATA_QOS),
-        '/rt/reference': ros.create_publisher(Reference, '/rt/reference', common.DATA_QOS),
-        '/rt/value': ros.create_publisher(Float64, '/rt/value', common.DATA_QOS),
+        '/rt/joints': ros.create_publisher(JointState, '/rt/joints', DATA_QOS),
+        '/rt/reference': ros.create_publisher(Reference, '/rt/reference', DATA_QOS),
+        '/rt/value': ros.create_publisher(Float64, '/rt/value', DATA_QOS),
     }
     args = ros_args(
         node='recorder', output=str(bag), storage=storage, topics="['/rt/*']", joint_names='[a, b]'
@@ -49,8 +51,8 @@ def _record(ros, tmp_path, storage, stop_signal, expect_clean=True, count=N):
             processes=procs,
         )
         for k in range(count):
-            stamp = common.time_from_ns(k * 10_000_000)
-            js = common.joint_state(stamp, ['a', 'b'], [k * 0.1, -k * 0.2], [1.0 / (k + 1), 2.0])
+            stamp = time_from_ns(k * 10_000_000)
+            js = joint_state(stamp, ['a', 'b'], [k * 0.1, -k * 0.2], [1.0 / (k + 1), 2.0])
             ref = Reference(
                 name=['a', 'b'],
                 position=[k * 1e-3, 0.5],
@@ -170,8 +172,8 @@ def test_the_recorder_takes_what_a_node_published_before_their_match(ros, tmp_pa
     """The nodes' publishers offer transient-local, which the recorder asks for: what they published
     before its reader matched is recorded too. A volatile publisher is still matched, from then on."""
     bag = tmp_path / 'bag'
-    durable = ros.create_publisher(Float64, '/rt/durable', common.DURABLE_QOS)
-    volatile = ros.create_publisher(Float64, '/rt/volatile', common.DATA_QOS)
+    durable = ros.create_publisher(Float64, '/rt/durable', DURABLE_QOS)
+    volatile = ros.create_publisher(Float64, '/rt/volatile', DATA_QOS)
     wait_counts(ros, {'/rt/durable': (1, 0), '/rt/volatile': (1, 0)})
     for k in range(5):  # nobody listens yet
         durable.publish(Float64(data=float(k)))
@@ -372,7 +374,7 @@ def test_a_stranger_on_one_of_the_projects_topics_takes_nothing_from_the_bag(ros
     stranger's type on a topic the project does not know is recorded, and a conflict there is
     reported too. (One DDS participant cannot hold two types on a topic: the stranger is a
     process of its own.)"""
-    applied = common.applied_voltage_topic('joint1')
+    applied = applied_voltage_topic('joint1')
     bag = tmp_path / 'bag'
     args = ros_args(
         node='recorder',
@@ -393,13 +395,13 @@ def test_a_stranger_on_one_of_the_projects_topics_takes_nothing_from_the_bag(ros
         )
         with nodes(tmp_path, ('recorder', args)) as procs:
             spin_until(ros, lambda: ros.count_subscribers('/fjedr/notes') == 1, processes=procs)
-            plant = ros.create_publisher(Float64, applied, common.DURABLE_QOS)
+            plant = ros.create_publisher(Float64, applied, DURABLE_QOS)
             spin_until(ros, lambda: plant.get_subscription_count() == 1, processes=procs)
             for k in range(50):
                 plant.publish(Float64(data=k * 0.1))
             assert plant.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
             other = ros.create_publisher(
-                Float64, '/fjedr/notes', common.DATA_QOS
+                Float64, '/fjedr/notes', DATA_QOS
             )  # a conflict there
             spin_until(
                 ros,
@@ -459,7 +461,7 @@ def test_a_full_disk_stops_the_recorder_with_a_readable_bag_and_an_error(
     args = ros_args(
         node='recorder', output=str(bag), storage='mcap', topics="['/rt/*']", joint_names='[a]'
     )
-    pub = ros.create_publisher(Float64, '/rt/value', common.DATA_QOS)
+    pub = ros.create_publisher(Float64, '/rt/value', DATA_QOS)
     from diagnostic_msgs.msg import DiagnosticArray
 
     diagnostics = []

@@ -31,27 +31,39 @@ from fjedr_ros.core.builders import build_controller  # noqa: E402
 from fjedr_ros.core.sensing import Measurement  # noqa: E402
 from fjedr_ros.core.trajectory import Reference as CoreReference  # noqa: E402
 from fjedr_ros.recording.messages import ns_from_time  # noqa: E402
-from fjedr_ros.nodes import common  # noqa: E402
+from fjedr_ros.nodes.convert import joint_state, time_from_ns  # noqa: E402
+from fjedr_ros.nodes.qos import DATA_QOS, DURABLE_QOS  # noqa: E402
+from fjedr_ros.recording.topics import (
+    ACTUATOR,
+    CLOCK,
+    GROUND_TRUTH,
+    INDEXES,
+    JOINT_STATES,
+    REFERENCE,
+    START,
+    applied_voltage_topic,
+    voltage_command_topic,
+)  # noqa: E402
 from fjedr_ros.nodes.actuator_node import VOLTAGE_COMMANDS  # noqa: E402
 
 U_MAX = 12.0
-JOINT_TOPIC = common.voltage_command_topic('joint1')
+JOINT_TOPIC = voltage_command_topic('joint1')
 
 
 def _sub(ros, msg_type, topic):
     got = []
-    return got, ros.create_subscription(msg_type, topic, got.append, common.DATA_QOS)
+    return got, ros.create_subscription(msg_type, topic, got.append, DATA_QOS)
 
 
 def test_bad_commands_are_never_applied_and_are_counted(ros, tmp_path):
     """Non-finite and malformed commands are refused; a finite one beyond command_limit is
     applied saturated, as the amplifier would (eq. 3), and counted."""
-    actuator, sub_act = _sub(ros, ActuatorState, common.ACTUATOR)
-    applied, sub_applied = _sub(ros, Float64, common.applied_voltage_topic('joint1'))
+    actuator, sub_act = _sub(ros, ActuatorState, ACTUATOR)
+    applied, sub_applied = _sub(ros, Float64, applied_voltage_topic('joint1'))
     diagnostics, sub_diag = _sub(ros, DiagnosticArray, '/diagnostics')
-    states, sub_states = _sub(ros, JointState, common.JOINT_STATES)
-    single = ros.create_publisher(Float64, JOINT_TOPIC, common.DATA_QOS)
-    multi = ros.create_publisher(JointState, VOLTAGE_COMMANDS, common.DATA_QOS)
+    states, sub_states = _sub(ros, JointState, JOINT_STATES)
+    single = ros.create_publisher(Float64, JOINT_TOPIC, DATA_QOS)
+    multi = ros.create_publisher(JointState, VOLTAGE_COMMANDS, DATA_QOS)
     wait_counts(ros, {JOINT_TOPIC: (1, 0), VOLTAGE_COMMANDS: (1, 0)})
     with nodes(
         tmp_path, ('plant_simulator', ros_args(SINGLE_LINK, node='plant_simulator', duration=0.02))
@@ -106,10 +118,8 @@ def test_bad_commands_are_never_applied_and_are_counted(ros, tmp_path):
 def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
     # transient local, as the recorder: every sample from the plant's first, whenever it matched
     applied = []
-    sub_applied = ros.create_subscription(
-        ActuatorState, common.ACTUATOR, applied.append, common.DURABLE_QOS
-    )
-    command = ros.create_publisher(Float64, JOINT_TOPIC, common.DATA_QOS)
+    sub_applied = ros.create_subscription(ActuatorState, ACTUATOR, applied.append, DURABLE_QOS)
+    command = ros.create_publisher(Float64, JOINT_TOPIC, DATA_QOS)
     wait_counts(ros, {JOINT_TOPIC: (1, 0)})
     timeout, h = 0.2, 0.01
     args = ros_args(
@@ -198,13 +208,17 @@ def test_only_the_named_command_source_drives_the_actuator(ros, tmp_path):
     (ERROR); when the stranger leaves, the probe's commands drive again. The stranger's 7.77 V is
     never applied."""
     applied = []
-    sub_applied = ros.create_subscription(
-        ActuatorState, common.ACTUATOR, applied.append, common.DURABLE_QOS
-    )
+    sub_applied = ros.create_subscription(ActuatorState, ACTUATOR, applied.append, DURABLE_QOS)
     diagnostics, sub_diag = _sub(ros, DiagnosticArray, '/diagnostics')
-    command = ros.create_publisher(Float64, JOINT_TOPIC, common.DATA_QOS)
-    args = ros_args(SINGLE_LINK, node='plant_simulator', timing='realtime', duration=0.0,
-                    command_timeout=0.2, command_sources='[/fjedr_test_probe]')
+    command = ros.create_publisher(Float64, JOINT_TOPIC, DATA_QOS)
+    args = ros_args(
+        SINGLE_LINK,
+        node='plant_simulator',
+        timing='realtime',
+        duration=0.0,
+        command_timeout=0.2,
+        command_sources='[/fjedr_test_probe]',
+    )
     stranger = rclpy.create_node('stray_publisher')
 
     def volts():
@@ -223,15 +237,19 @@ def test_only_the_named_command_source_drives_the_actuator(ros, tmp_path):
         return sent
 
     def stranger_reported():
-        return any(s.level == DiagnosticStatus.ERROR and '/stray_publisher' in s.message
-                   for a in diagnostics for s in a.status if s.name.startswith('plant_simulator'))
+        return any(
+            s.level == DiagnosticStatus.ERROR and '/stray_publisher' in s.message
+            for a in diagnostics
+            for s in a.status
+            if s.name.startswith('plant_simulator')
+        )
 
     try:
         with nodes(tmp_path, ('plant_simulator', args)) as procs:
             wait_counts(ros, {JOINT_TOPIC: (1, 1)}, processes=procs)
             wait_matched(ros, [sub_applied, command, sub_diag], processes=procs)
             first = send(4.0, lambda sent: set(volts()) & set(sent) and len(sent) > 30)
-            stray = stranger.create_publisher(Float64, JOINT_TOPIC, common.DATA_QOS)
+            stray = stranger.create_publisher(Float64, JOINT_TOPIC, DATA_QOS)
             second = send(3.0, lambda sent: stranger_reported(), also=stray)
             second += send(3.0 + 1e-3 * len(second), lambda sent: len(sent) > 50, also=stray)
             stranger.destroy_publisher(stray)
@@ -260,11 +278,17 @@ def test_a_second_controller_in_the_same_domain_never_drives_the_plant(ros, tmp_
     /pd_controller; none of its commands is ever applied; when it stops, the FAT drives again."""
     from fjedr_msgs.msg import ControllerState
 
-    applied, sub_applied = _sub(ros, ActuatorState, common.ACTUATOR)
+    applied, sub_applied = _sub(ros, ActuatorState, ACTUATOR)
     diagnostics, sub_diag = _sub(ros, DiagnosticArray, '/diagnostics')
     pd_said, sub_pd = _sub(ros, ControllerState, '/pd_controller/state')
-    plant = ros_args(SINGLE_LINK, node='plant_simulator', timing='realtime', duration=0.0,
-                     command_timeout=0.05, command_sources='[/fat_controller]')
+    plant = ros_args(
+        SINGLE_LINK,
+        node='plant_simulator',
+        timing='realtime',
+        duration=0.0,
+        command_timeout=0.05,
+        command_sources='[/fat_controller]',
+    )
     specs = [
         ('plant_simulator', plant),
         ('trajectory_generator', ros_args(SINGLE_LINK, sim_time=True)),
@@ -275,8 +299,12 @@ def test_a_second_controller_in_the_same_domain_never_drives_the_plant(ros, tmp_
         return len(applied) > 50 and all(m.applied[0] != 0.0 for m in applied[-10:])
 
     def second_reported():
-        return any(s.level == DiagnosticStatus.ERROR and '/pd_controller' in s.message
-                   for a in diagnostics for s in a.status if s.name.startswith('plant_simulator'))
+        return any(
+            s.level == DiagnosticStatus.ERROR and '/pd_controller' in s.message
+            for a in diagnostics
+            for s in a.status
+            if s.name.startswith('plant_simulator')
+        )
 
     with nodes(tmp_path, *specs) as procs:
         wait_matched(ros, [sub_applied, sub_diag], processes=procs)
@@ -285,8 +313,7 @@ def test_a_second_controller_in_the_same_domain_never_drives_the_plant(ros, tmp_
         second = ros_args(SINGLE_LINK, sim_time=True) + ['-p', 'kind:=pd']
         (tmp_path / 'second').mkdir()
         with nodes(tmp_path / 'second', ('controller', second)) as pd:
-            spin_until(ros, lambda: second_reported() and len(pd_said) > 100,
-                       processes=procs + pd)
+            spin_until(ros, lambda: second_reported() and len(pd_said) > 100, processes=procs + pd)
             during = len(applied)
         spin_until(ros, lambda: len(applied) > during + 50 and driving(), processes=procs)
         log = procs[0].log_path.read_text()
@@ -302,7 +329,7 @@ def test_a_second_controller_in_the_same_domain_never_drives_the_plant(ros, tmp_
 @pytest.mark.slow
 @pytest.mark.realtime
 def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):
-    applied, sub_applied = _sub(ros, ActuatorState, common.ACTUATOR)
+    applied, sub_applied = _sub(ros, ActuatorState, ACTUATOR)
     args = ros_args(
         SINGLE_LINK, node='plant_simulator', timing='realtime', duration=0.0, command_timeout=0.05
     )
@@ -318,7 +345,18 @@ def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):
         )
         os.kill(procs[2].process.pid, signal.SIGKILL)
         killed_at = len(applied)
-        spin_until(ros, lambda: len(applied) > killed_at + 30, processes=procs[:2])
+
+        def zeros_at_the_end():
+            volts = [m.applied[0] for m in applied]
+            return next((i for i, v in enumerate(reversed(volts)) if v != 0.0), 0)
+
+        # until the plant has applied 20 samples of 0 V (what this process hears may lag the plant
+        # by many samples on a loaded machine: once only 5 were heard 30 after the kill)
+        spin_until(
+            ros,
+            lambda: len(applied) > killed_at + 30 and zeros_at_the_end() >= 20,
+            processes=procs[:2],
+        )
     # Judged on the samples, not on when this process heard of them (it may lag the plant):
     # after the controller's last command the plant holds it at most 50 ms (5 samples, plus the
     # tick in flight)
@@ -341,22 +379,22 @@ def test_controller_rejects_bad_states_and_references_without_corrupting_its_wei
     config = ExperimentConfig.from_files([SINGLE_LINK])
     core = build_controller(kind, config.controller_params(kind), trajectory=None)
     commands, sub_cmd = _sub(ros, Float64, JOINT_TOPIC)
-    pub_state = ros.create_publisher(JointState, common.JOINT_STATES, common.DATA_QOS)
-    pub_ref = ros.create_publisher(Reference, common.REFERENCE, common.DATA_QOS)
-    wait_counts(ros, {JOINT_TOPIC: (0, 1), common.JOINT_STATES: (1, 0)})
+    pub_state = ros.create_publisher(JointState, JOINT_STATES, DATA_QOS)
+    pub_ref = ros.create_publisher(Reference, REFERENCE, DATA_QOS)
+    wait_counts(ros, {JOINT_TOPIC: (0, 1), JOINT_STATES: (1, 0)})
     h = 10_000_000
 
     def ref(k, position=1.3):
         r = Reference(name=['joint1'], position=[position], velocity=[0.1], acceleration=[0.0])
-        r.header.stamp = common.time_from_ns(k * h)
+        r.header.stamp = time_from_ns(k * h)
         return r
 
     def state(k, names=('joint1',), position=(1.2,), velocity=(0.05,)):
-        return common.joint_state(common.time_from_ns(k * h), names, position, velocity)
+        return joint_state(time_from_ns(k * h), names, position, velocity)
 
     expected = []
     with nodes(tmp_path, (f'{kind}_controller', ros_args(SINGLE_LINK, sim_time=True))) as procs:
-        wait_counts(ros, {JOINT_TOPIC: (1, 1), common.JOINT_STATES: (1, 1)}, processes=procs)
+        wait_counts(ros, {JOINT_TOPIC: (1, 1), JOINT_STATES: (1, 1)}, processes=procs)
         wait_matched(ros, [sub_cmd, pub_state, pub_ref], processes=procs)
 
         def good(k):
@@ -423,9 +461,9 @@ FORGED = 2_000_000_000 * 10**9  # sec = 2,000,000,000: the stamp of the forged p
 
 def _forged_pair(ros):
     """A JointState and a Reference of joint1, plausible values, stamped far in the future."""
-    state = common.joint_state(common.time_from_ns(FORGED), ['joint1'], [1.0], [0.0])
+    state = joint_state(time_from_ns(FORGED), ['joint1'], [1.0], [0.0])
     ref = Reference(name=['joint1'], position=[1.3], velocity=[0.0], acceleration=[0.0])
-    ref.header.stamp = common.time_from_ns(FORGED)
+    ref.header.stamp = time_from_ns(FORGED)
     act = ActuatorState(
         name=['joint1'],
         u_max=12.0,
@@ -434,7 +472,7 @@ def _forged_pair(ros):
         disturbance=[0.0],
         saturated=[False],
     )
-    act.header.stamp = common.time_from_ns(FORGED)
+    act.header.stamp = time_from_ns(FORGED)
     return state, ref, act
 
 
@@ -458,13 +496,13 @@ def test_a_forged_future_stamp_neither_drives_nor_disables_the_controller_or_the
 
     commands, sub_cmd = _sub(ros, Float64, JOINT_TOPIC)
     internal, sub_internal = _sub(ros, ControllerState, '/fat_controller/state')
-    actuator, sub_act = _sub(ros, ActuatorState, common.ACTUATOR)
-    indexes, sub_idx = _sub(ros, Indexes, common.INDEXES)
-    forge_state = ros.create_publisher(JointState, common.JOINT_STATES, common.DATA_QOS)
-    forge_truth = ros.create_publisher(JointState, common.GROUND_TRUTH, common.DATA_QOS)
-    forge_ref = ros.create_publisher(Reference, common.REFERENCE, common.DATA_QOS)
-    forge_act = ros.create_publisher(ActuatorState, common.ACTUATOR, common.DATA_QOS)
-    start = ros.create_publisher(Empty, common.START, common.DATA_QOS)
+    actuator, sub_act = _sub(ros, ActuatorState, ACTUATOR)
+    indexes, sub_idx = _sub(ros, Indexes, INDEXES)
+    forge_state = ros.create_publisher(JointState, JOINT_STATES, DATA_QOS)
+    forge_truth = ros.create_publisher(JointState, GROUND_TRUTH, DATA_QOS)
+    forge_ref = ros.create_publisher(Reference, REFERENCE, DATA_QOS)
+    forge_act = ros.create_publisher(ActuatorState, ACTUATOR, DATA_QOS)
+    start = ros.create_publisher(Empty, START, DATA_QOS)
     specs = [
         ('plant_simulator', ros_args(*files)),
         ('trajectory_generator', ros_args(*files, sim_time=True)),
@@ -476,8 +514,7 @@ def test_a_forged_future_stamp_neither_drives_nor_disables_the_controller_or_the
     # stays matched until its lease runs out, and never acknowledges the forgery
     wait_counts(
         ros,
-        {common.JOINT_STATES: (1, 0), common.GROUND_TRUTH: (1, 0), common.REFERENCE: (1, 0),
-         common.ACTUATOR: (1, 1)},
+        {JOINT_STATES: (1, 0), GROUND_TRUTH: (1, 0), REFERENCE: (1, 0), ACTUATOR: (1, 1)},
         timeout=60,
     )
 
@@ -577,11 +614,11 @@ def test_a_second_clock_state_source_or_controller_is_reported_by_the_nodes_that
     with nodes(tmp_path, *specs) as procs:
         wait_counts(ros, {JOINT_TOPIC: (1, 1)}, processes=procs)
         # the plant's own /clock only (a stopped test's plant may linger in discovery a while)
-        spin_until(ros, lambda: ros.count_publishers(common.CLOCK) == 1, processes=procs)
+        spin_until(ros, lambda: ros.count_publishers(CLOCK) == 1, processes=procs)
         strangers = [
-            ros.create_publisher(Clock, common.CLOCK, common.DATA_QOS),
-            ros.create_publisher(JointState, common.JOINT_STATES, common.DATA_QOS),
-            ros.create_publisher(Float64, JOINT_TOPIC, common.DATA_QOS),
+            ros.create_publisher(Clock, CLOCK, DATA_QOS),
+            ros.create_publisher(JointState, JOINT_STATES, DATA_QOS),
+            ros.create_publisher(Float64, JOINT_TOPIC, DATA_QOS),
         ]
 
         def said(proc, text):

@@ -280,13 +280,22 @@ def _reference_via_cli_options(chunk_runs):
     return plan
 
 
-def _wait_for_chunks(folder, count, process, limit=300):
+def _signal_after_chunks(folder, count, process, signum, limit=300):
+    """Send `signum` once `count` chunks are written, while the sweep is held (SIGSTOP) between
+    the look and the signal: however late this process gets the CPU, the sweep has not run on
+    (once, loaded, it finished all 20 chunks before a signal sent on seeing 3)."""
     stop = time.monotonic() + limit
     while time.monotonic() < stop:
-        if len(list(folder.glob('chunk-*.parquet'))) >= count:
-            return
-        assert process.poll() is None, process.communicate()
-        time.sleep(0.05)
+        process.send_signal(signal.SIGSTOP)
+        try:
+            if len(list(folder.glob('chunk-*.parquet'))) >= count:
+                process.send_signal(signum)
+                return
+            assert process.poll() is None, process.communicate()
+        finally:
+            if process.poll() is None:
+                process.send_signal(signal.SIGCONT)
+        time.sleep(0.02)
     pytest.fail(f'{count} chunks not written in {limit} s')
 
 
@@ -302,8 +311,7 @@ def test_a_sweep_stopped_midway_resumes_and_computes_only_what_is_missing(how, t
         stderr=subprocess.PIPE,
         text=True,
     )
-    _wait_for_chunks(out, 3, first)
-    first.send_signal(getattr(signal, how))
+    _signal_after_chunks(out, 3, first, getattr(signal, how))
     _, stderr = first.communicate(timeout=120)
     if how == 'SIGINT':
         assert first.returncode == 130, stderr

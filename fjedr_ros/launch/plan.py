@@ -280,13 +280,17 @@ def not_connected(side: str, run: RunPlan, missing: List[Endpoint], timeout: flo
     if side == 'all':
         return text
     own = sorted({e.node for e in missing if side_of(e.node) == side})
+    said = []
+    if len(own) < len({e.node for e in missing}):
+        said.append(
+            f"this is the {side} side: is the other machine's fjedr-experiment running, in the "
+            'same domain, and can the two reach each other? docs/two_machines.md'
+        )
     if own:
         logs = ', '.join(str(run.run_dir / f'{node}.log') for node in own)
-        return text + f" (this {side} side's own nodes are missing from the graph: see {logs})"
-    return text + (
-        f" (this is the {side} side: is the other machine's fjedr-experiment running, in the "
-        'same domain, and can the two reach each other? docs/two_machines.md)'
-    )
+        too = ' too' if said else ''
+        said.append(f"this {side} side's own nodes are missing from the graph{too}: see {logs}")
+    return text + f' ({"; ".join(said)})'
 
 
 def run_identity(
@@ -412,7 +416,7 @@ def plan_run(
         ctrl['step_deadline'] = float(base.nodes[clock]['sample_period'])
         # a state later than the plant waits for a command is not answered (core/arrival.py)
         ctrl['arrival_limit'] = float(base.nodes[clock]['command_timeout'])
-        ctrl['loop_reliability'] = 'best_effort'  # nodes/common.py REALTIME_LOOP_QOS says why
+        ctrl['loop_reliability'] = 'best_effort'  # nodes/qos.py REALTIME_LOOP_QOS says why
         overrides[TRAJECTORY_NODE] = {'loop_reliability': 'best_effort'}
     if ctrl:
         overrides[plugin.node] = ctrl

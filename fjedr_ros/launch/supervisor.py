@@ -9,7 +9,7 @@ from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Set, 
 
 from ..core.config import BRIDGE_NODE
 from ..recording.messages import ns_from_time
-from ..recording.topics import LAUNCHER_RUN
+from ..recording.topics import CLOCK, INDEXES, LAUNCHER_RUN, START
 from .plan import (
     PUBLISHER,
     Endpoint,
@@ -61,9 +61,9 @@ class Supervisor:
 
         from fjedr_msgs.msg import Indexes
 
-        from ..nodes import common
+        from ..nodes.qos import DATA_QOS, DESCRIPTION_QOS, REALTIME_LOOP_QOS
 
-        self.rclpy, self.common, self.side = rclpy, common, side
+        self.rclpy, self.side = rclpy, side
         # rcl reads the discovery settings once, in init: set for that call only, as the nodes
         # get them
         with scoped_environment(**discovery):
@@ -77,24 +77,24 @@ class Supervisor:
         self.start_pub = (
             None
             if side == 'rig'
-            else self.node.create_publisher(Empty, common.START, common.DATA_QOS)
+            else self.node.create_publisher(Empty, START, DATA_QOS)
         )
         self.empty, self.string = Empty, String
         # each side says which run it is at and what that run computes; the other compares
-        self.run_pub = self.node.create_publisher(String, LAUNCHER_RUN, common.DESCRIPTION_QOS)
+        self.run_pub = self.node.create_publisher(String, LAUNCHER_RUN, DESCRIPTION_QOS)
         self.other_run: Optional[Dict[str, Any]] = None
         # real time: the plant's progress beside the indexes' (follow), its /clock, best effort
         self.plant_clock_ns = 0
         if realtime:
             from rosgraph_msgs.msg import Clock
 
-            loop_qos = common.REALTIME_LOOP_QOS
-            self.node.create_subscription(Clock, common.CLOCK, self._on_clock, loop_qos)
+            loop_qos = REALTIME_LOOP_QOS
+            self.node.create_subscription(Clock, CLOCK, self._on_clock, loop_qos)
         self.node.create_subscription(
-            String, LAUNCHER_RUN, self._on_other_run, common.DESCRIPTION_QOS
+            String, LAUNCHER_RUN, self._on_other_run, DESCRIPTION_QOS
         )
         self.latest: Any = None
-        self.node.create_subscription(Indexes, common.INDEXES, self._on_indexes, common.DATA_QOS)
+        self.node.create_subscription(Indexes, INDEXES, self._on_indexes, DATA_QOS)
         self.diagnostic_error = DiagnosticStatus.ERROR  # bytes in rclpy, as the message field
         self.bridge_error: Optional[str] = None
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)

@@ -28,7 +28,11 @@ from ..core.command_gate import BeyondLimit, CommandGate
 from ..core.command_sources import CommandSources
 from ..core.streaming import StreamingHistogram
 from ..core.errors import ParameterError
-from . import common
+from .convert import time_from_ns
+from .parameter_bridge import load_parameters, params_files
+from .qos import DATA_QOS, DURABLE_QOS, REALTIME_LOOP_QOS
+from .watch import PublisherWatch, WarnEvery
+from ..recording.topics import ACTUATOR, CLOCK, JOINT_STATES, MOTOR_STATES, START, applied_voltage_topic, voltage_command_topic
 
 from ..recording.topics import VOLTAGE_COMMANDS  # noqa: E402,F401  (all joints in one JointState; effort: V)
 START_MATCH_WAIT = 5.0  # s a start waits for this node's writers to match the graph's readers
@@ -44,14 +48,14 @@ class ActuatorNode(Node):
     def __init__(self, node_name):
         super().__init__(node_name)
         self.node_name = node_name
-        p = common.load_parameters(self, node_name, ('command_timeout', 'command_limit'),
+        p = load_parameters(self, node_name, ('command_timeout', 'command_limit'),
                                    lambda name, value: setattr(self.gate, _GATE_FIELDS[name], value))
         if self.get_parameter('use_sim_time').value:
             # it would wait, silently and for ever, for the /clock it is the one to publish
             raise ParameterError(f'{node_name}.use_sim_time',
                                  'is true, but this node is the graph\'s clock '
                                  '(it publishes /clock): leave use_sim_time false for it',
-                                 common.params_files())
+                                 params_files())
         self.p = p
         self.names = p['joint_names']
         self.n = len(self.names)
@@ -72,7 +76,7 @@ class ActuatorNode(Node):
         self.awaiting = False
         self.started = False
         self.finished = False
-        self.warn = common.WarnEvery(self.get_logger())
+        self.warn = WarnEvery(self.get_logger())
         self.late_steps = 0           # ticks whose commands came too late (the previous was held)
         self.stale_episodes = 0       # times valid commands stopped and 0 V was held
         self.no_command_steps = 0     # ticks with no valid command at all (none yet, or stale)
@@ -82,32 +86,32 @@ class ActuatorNode(Node):
         self.missed_periods = 0
         self._published_at = self._last_tick = None
 
-        offered = common.DURABLE_QOS
-        qos = common.DATA_QOS if p.get('timing') == 'lockstep' else common.REALTIME_LOOP_QOS
-        self.pub_joints = self.create_publisher(JointState, common.JOINT_STATES, offered)
-        self.pub_motors = self.create_publisher(JointState, common.MOTOR_STATES, offered)
-        self.pub_actuator = self.create_publisher(ActuatorState, common.ACTUATOR, offered)
-        self.pub_applied = [self.create_publisher(Float64, common.applied_voltage_topic(j), offered)
+        offered = DURABLE_QOS
+        qos = DATA_QOS if p.get('timing') == 'lockstep' else REALTIME_LOOP_QOS
+        self.pub_joints = self.create_publisher(JointState, JOINT_STATES, offered)
+        self.pub_motors = self.create_publisher(JointState, MOTOR_STATES, offered)
+        self.pub_actuator = self.create_publisher(ActuatorState, ACTUATOR, offered)
+        self.pub_applied = [self.create_publisher(Float64, applied_voltage_topic(j), offered)
                             for j in self.names]
-        self.pub_clock = self.create_publisher(Clock, common.CLOCK, offered)
+        self.pub_clock = self.create_publisher(Clock, CLOCK, offered)
         self.command_subs = {
-            common.voltage_command_topic(joint): self.create_subscription(
-                Float64, common.voltage_command_topic(joint),
+            voltage_command_topic(joint): self.create_subscription(
+                Float64, voltage_command_topic(joint),
                 lambda msg, i=i: self.on_joint_command(i, msg), qos)
             for i, joint in enumerate(self.names)}
         self.command_subs[VOLTAGE_COMMANDS] = self.create_subscription(
             JointState, VOLTAGE_COMMANDS, self.on_joint_state_command, qos)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # this node is the clock; each command topic has one controller
-        self.publishers_watch = common.PublisherWatch(
-            self, {common.CLOCK: 'this node', **{common.voltage_command_topic(j): 'the controller'
+        self.publishers_watch = PublisherWatch(
+            self, {CLOCK: 'this node', **{voltage_command_topic(j): 'the controller'
                                                 for j in self.names}})
         self.create_timer(1.0, self.publish_diagnostics)
         self._start_asked_ns = None
         self._start_check = None
         if not p['autostart']:
-            self.create_subscription(Empty, common.START, lambda _m: self.start_when_matched(),
-                                     common.DATA_QOS)
+            self.create_subscription(Empty, START, lambda _m: self.start_when_matched(),
+                                     DATA_QOS)
 
     # -- start ----------------------------------------------------------------------------------
     def data_publishers(self):
@@ -166,7 +170,7 @@ class ActuatorNode(Node):
         self.start_sampling()
 
     def stamp(self):
-        return common.time_from_ns(self.k * self.h_ns)
+        return time_from_ns(self.k * self.h_ns)
 
     def begin_sample(self):
         """A sample's messages are about to go out: its commands are awaited from now."""
@@ -198,7 +202,7 @@ class ActuatorNode(Node):
                                            f'never applied ({total} rejected so far)')
 
     def on_joint_command(self, i, msg):
-        topic = common.voltage_command_topic(self.names[i])
+        topic = voltage_command_topic(self.names[i])
         if not self._from_strangers(topic, [i]):
             self._offer(topic, self.gate.check_joint_command(i, msg.data))
 

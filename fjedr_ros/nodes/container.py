@@ -21,7 +21,7 @@ from rclpy.utilities import remove_ros_args
 
 from ..core.config import BRIDGE_NODE, METRICS_NODE, PLANT_NODE, RECORDER_NODE, TRAJECTORY_NODE
 from ..core.controllers.plugin import registry
-from . import common
+from .process import run_nodes
 
 USAGE = 'usage: container NODE [NODE ...] [--ros-args ...]'
 
@@ -58,7 +58,7 @@ def main(args=None):
     if problem:
         print(f'container: {problem}\n{USAGE}', file=sys.stderr)
         return 2
-    return common.run_nodes([(name, known[name]) for name in names], argv)
+    return run_nodes([(name, known[name]) for name in names], argv)
 
 
 if __name__ == '__main__':

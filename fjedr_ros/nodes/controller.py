@@ -44,7 +44,13 @@ from ..core.pairing import StampPairer
 from ..core.sensing import Measurement
 from ..core.stamps import StampGate, Verdict
 from ..core.trajectory import Reference as CoreReference
-from . import common
+from .convert import finite_vector
+from .parameter_bridge import load_parameters
+from .process import run_node
+from .qos import DATA_QOS, DURABLE_QOS, loop_qos
+from .watch import PublisherWatch, WarnEvery
+from ..recording.messages import ns_from_time
+from ..recording.topics import ACTUATOR, CLOCK, JOINT_STATES, REFERENCE, voltage_command_topic
 
 KIND = 'kind'  # the generic node's own parameter: which registered controller it runs
 
@@ -55,7 +61,7 @@ class ControllerNode(Node):
         self.kind = kind
         super().__init__(plugin.node)
         # the plug-in's dynamic gains may change while it runs (its adaptive weights are kept)
-        p = common.load_parameters(
+        p = load_parameters(
             self, plugin.node, plugin.dynamic, self.on_parameter, own=(KIND,)
         )
         self.declare_parameter(
@@ -89,23 +95,23 @@ class ControllerNode(Node):
         self.last_stamp = None
         self.last_command = None
         self.rejected = 0
-        self.warn = common.WarnEvery(self.get_logger())
-        qos = common.DATA_QOS
+        self.warn = WarnEvery(self.get_logger())
+        qos = DATA_QOS
         self.pub_commands = [
-            self.create_publisher(Float64, common.voltage_command_topic(j), common.DURABLE_QOS)
+            self.create_publisher(Float64, voltage_command_topic(j), DURABLE_QOS)
             for j in self.names
         ]
-        self.pub_state = self.create_publisher(ControllerState, '~/state', common.DURABLE_QOS)
-        state_qos = common.loop_qos(p['loop_reliability'])
-        self.create_subscription(JointState, common.JOINT_STATES, self.on_state, state_qos)
-        self.create_subscription(Reference, common.REFERENCE, self.on_reference, qos)
+        self.pub_state = self.create_publisher(ControllerState, '~/state', DURABLE_QOS)
+        state_qos = loop_qos(p['loop_reliability'])
+        self.create_subscription(JointState, JOINT_STATES, self.on_state, state_qos)
+        self.create_subscription(Reference, REFERENCE, self.on_reference, qos)
         if self.freezes:
-            self.create_subscription(ActuatorState, common.ACTUATOR, self.on_actuator, state_qos)
+            self.create_subscription(ActuatorState, ACTUATOR, self.on_actuator, state_qos)
         self.get_logger().info(
             'adaptation during a hold: '
             + ('frozen' if self.freezes else 'continued (as the paper)'))
-        self.publishers_watch = common.PublisherWatch(
-            self, {common.CLOCK: 'the plant', common.JOINT_STATES: 'the plant'}
+        self.publishers_watch = PublisherWatch(
+            self, {CLOCK: 'the plant', JOINT_STATES: 'the plant'}
         )
 
     def on_parameter(self, name, value):
@@ -122,21 +128,21 @@ class ControllerNode(Node):
     def on_state(self, msg):
         if list(msg.name) != self.names:
             return self._reject(
-                common.JOINT_STATES, f'names {list(msg.name)} are not {self.names}'
+                JOINT_STATES, f'names {list(msg.name)} are not {self.names}'
             )
         if (
-            common.finite_vector(msg.position, self.n) is None
-            or common.finite_vector(msg.velocity, self.n) is None
+            finite_vector(msg.position, self.n) is None
+            or finite_vector(msg.velocity, self.n) is None
         ):
             return self._reject(
-                common.JOINT_STATES, f'position and velocity must be {self.n} finite numbers'
+                JOINT_STATES, f'position and velocity must be {self.n} finite numbers'
             )
-        stamp = common.ns_from_time(msg.header.stamp)
+        stamp = ns_from_time(msg.header.stamp)
         verdict = self.state_stamps.check(stamp, self.get_clock().now().nanoseconds)
         if verdict is Verdict.AHEAD:
-            return self._reject(common.JOINT_STATES, self._ahead(stamp))
+            return self._reject(JOINT_STATES, self._ahead(stamp))
         if verdict is Verdict.BEHIND:
-            return self._reject(common.JOINT_STATES, 'its stamp is earlier than the previous one')
+            return self._reject(JOINT_STATES, 'its stamp is earlier than the previous one')
         if verdict is Verdict.RESYNC:
             self.resync(stamp)
         elif stamp == self.last_stamp:
@@ -175,24 +181,24 @@ class ControllerNode(Node):
         self.pairer = StampPairer(exact=self.pairer.exact)
 
     def on_actuator(self, msg):
-        stamp = common.ns_from_time(msg.header.stamp)
+        stamp = ns_from_time(msg.header.stamp)
         if list(msg.name) != self.names:
-            return self._reject(common.ACTUATOR, f'names {list(msg.name)} are not {self.names}')
+            return self._reject(ACTUATOR, f'names {list(msg.name)} are not {self.names}')
         if self.state_stamps.ahead(stamp, self.get_clock().now().nanoseconds):
             # a forged future report would be "the latest" for ever, and freeze the adaptation
-            return self._reject(common.ACTUATOR, self._ahead(stamp))
+            return self._reject(ACTUATOR, self._ahead(stamp))
         self.holds.actuator_report(stamp, msg.command_stale or msg.held_for_strangers)
 
     def on_reference(self, msg):
         fields = (msg.position, msg.velocity, msg.acceleration)
         if list(msg.name) != self.names or any(
-            common.finite_vector(f, self.n) is None for f in fields
+            finite_vector(f, self.n) is None for f in fields
         ):
-            return self._reject(common.REFERENCE, f'it must name {self.names} with finite values')
-        stamp = common.ns_from_time(msg.header.stamp)
+            return self._reject(REFERENCE, f'it must name {self.names} with finite values')
+        stamp = ns_from_time(msg.header.stamp)
         if self.state_stamps.ahead(stamp, self.get_clock().now().nanoseconds):
-            return self._reject(common.REFERENCE, self._ahead(stamp))
-        self.pairer.add_reference(common.ns_from_time(msg.header.stamp), msg)
+            return self._reject(REFERENCE, self._ahead(stamp))
+        self.pairer.add_reference(ns_from_time(msg.header.stamp), msg)
         if self.pairer.exact:
             self.try_steps()
 
@@ -330,14 +336,14 @@ def main(args=None):
     except ParameterError as exc:
         print(f'controller: refusing to start: {exc}', file=sys.stderr, flush=True)
         return 2
-    return common.run_node(lambda: ControllerNode(kind), node, args)
+    return run_node(lambda: ControllerNode(kind), node, args)
 
 
 def main_for(kind):
     """The main() of the dafc_controller and fat_controller executables, kept as they were."""
 
     def main_of_kind(args=None):
-        return common.run_node(lambda: ControllerNode(kind), controller_plugin(kind).node, args)
+        return run_node(lambda: ControllerNode(kind), controller_plugin(kind).node, args)
 
     return main_of_kind
 

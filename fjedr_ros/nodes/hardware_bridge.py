@@ -27,7 +27,8 @@ from ..core.builders import build_disturbance
 from ..core.sensing import VelocityFilter
 from ..rig.calibration import Calibration
 from ..rig.link import DeviceError, DeviceLink
-from . import common
+from .convert import joint_state
+from .process import run_node
 from .actuator_node import ActuatorNode
 
 
@@ -153,8 +154,8 @@ class HardwareBridge(ActuatorNode):
         stamp = self.stamp()
         self.begin_sample()
         # the controller's input first; the clock and the motor state once its command is sent
-        self.pub_joints.publish(common.joint_state(stamp, self.names, q, velocities[:self.n]))
-        self.deferred = (clock, common.joint_state(stamp, self.names, theta_m, velocities[self.n:]))
+        self.pub_joints.publish(joint_state(stamp, self.names, q, velocities[:self.n]))
+        self.deferred = (clock, joint_state(stamp, self.names, theta_m, velocities[self.n:]))
 
     def publish_deferred(self):
         if self.deferred is not None:
@@ -241,7 +242,7 @@ class HardwareBridge(ActuatorNode):
 
 
 def main(args=None):
-    return common.run_node(HardwareBridge, BRIDGE_NODE, args)
+    return run_node(HardwareBridge, BRIDGE_NODE, args)
 
 
 if __name__ == '__main__':

@@ -16,13 +16,19 @@ from sensor_msgs.msg import JointState
 from ..core.config import METRICS_NODE
 from ..core.metrics import INDEX_NAMES, IndexAccumulator, RunHealthAccumulator
 from ..core.stamps import StampGate, Verdict
-from . import common
+from .convert import time_from_ns
+from .parameter_bridge import load_parameters
+from .process import run_node
+from .qos import DATA_QOS, DURABLE_QOS
+from .watch import PublisherWatch
+from ..recording.messages import ns_from_time
+from ..recording.topics import ACTUATOR, CLOCK, INDEXES, REFERENCE
 
 
 class Metrics(Node):
     def __init__(self):
         super().__init__(METRICS_NODE)
-        p = common.load_parameters(self, METRICS_NODE)
+        p = load_parameters(self, METRICS_NODE)
         self.names = p['joint_names']
         self.n = len(self.names)
         self.window = (p['window_start'], p['window_end'])
@@ -42,23 +48,23 @@ class Metrics(Node):
         self.done = False
         self.lost = 0
         self.samples = 0
-        qos = common.DATA_QOS
-        self.pub = self.create_publisher(Indexes, common.INDEXES, common.DURABLE_QOS)
+        qos = DATA_QOS
+        self.pub = self.create_publisher(Indexes, INDEXES, DURABLE_QOS)
         self.create_subscription(
             JointState, p['joint_state_topic'], lambda m: self.on(self.states, m), qos
         )
         self.create_subscription(
-            ActuatorState, common.ACTUATOR, lambda m: self.on(self.actuators, m), qos
+            ActuatorState, ACTUATOR, lambda m: self.on(self.actuators, m), qos
         )
-        self.create_subscription(Reference, common.REFERENCE, self.on_reference, qos)
-        self.publishers_watch = common.PublisherWatch(
-            self, {common.CLOCK: 'the plant', p['joint_state_topic']: 'the plant',
-                   common.ACTUATOR: 'the plant'})
+        self.create_subscription(Reference, REFERENCE, self.on_reference, qos)
+        self.publishers_watch = PublisherWatch(
+            self, {CLOCK: 'the plant', p['joint_state_topic']: 'the plant',
+                   ACTUATOR: 'the plant'})
 
     def on_reference(self, msg):
-        stamp = common.ns_from_time(msg.header.stamp)
+        stamp = ns_from_time(msg.header.stamp)
         if self.gates[id(self.references)].ahead(stamp, self.get_clock().now().nanoseconds):
-            return self.reject(common.REFERENCE, stamp)
+            return self.reject(REFERENCE, stamp)
         self.latest_reference = msg
         if self.exact_pairing:
             self.on(self.references, msg)
@@ -94,7 +100,7 @@ class Metrics(Node):
                 f'ignored a message naming {list(msg.name)}', throttle_duration_sec=1.0
             )
             return
-        stamp = common.ns_from_time(msg.header.stamp)
+        stamp = ns_from_time(msg.header.stamp)
         verdict = self.gates[id(store)].check(stamp, self.get_clock().now().nanoseconds)
         if verdict is Verdict.AHEAD:
             return self.reject(msg.__class__.__name__, stamp)
@@ -159,7 +165,7 @@ class Metrics(Node):
     def publish(self, t):
         complete = bool(self.acc.complete(t))
         msg = Indexes()
-        msg.header.stamp = common.time_from_ns(self.last_stamp)
+        msg.header.stamp = time_from_ns(self.last_stamp)
         msg.name = list(self.names)
         msg.window_start, msg.window_end = (float(w) for w in self.window)
         msg.sample_count = int(self.acc.count)
@@ -188,7 +194,7 @@ class Metrics(Node):
 
 
 def main(args=None):
-    return common.run_node(Metrics, METRICS_NODE, args)
+    return run_node(Metrics, METRICS_NODE, args)
 
 
 if __name__ == '__main__':

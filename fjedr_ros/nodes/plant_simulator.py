@@ -26,7 +26,10 @@ from ..core.config import PLANT_NODE
 from ..core.builders import build_plant, build_sensor
 from ..core.threads import one_blas_thread
 from ..recording.topics import ROBOT_DESCRIPTION
-from . import common
+from .convert import joint_state
+from .process import run_node
+from .qos import DESCRIPTION_QOS, DURABLE_QOS
+from ..recording.topics import GROUND_TRUTH
 from .actuator_node import ActuatorNode
 
 FIRST_ANSWER_WAIT = 5.0  # s real time waits for the controller's answer to the first sample
@@ -54,10 +57,10 @@ class PlantSimulator(ActuatorNode):
         self.lockstep = p['timing'] == 'lockstep'
         self.x, _ = self.plant.rest_state(np.asarray(p['initial.positions'], dtype=float),
                                           hold_current=p['initial.hold_current'])
-        self.pub_truth = self.create_publisher(JointState, common.GROUND_TRUTH, common.DURABLE_QOS)
+        self.pub_truth = self.create_publisher(JointState, GROUND_TRUTH, DURABLE_QOS)
         if p['robot.model'] == 'urdf':  # for RViz or Foxglove to draw the arm from joint states
             self.pub_description = self.create_publisher(String, ROBOT_DESCRIPTION,
-                                                         common.DESCRIPTION_QOS)
+                                                         DESCRIPTION_QOS)
             self.pub_description.publish(String(data=self.plant.robot.urdf))
         self.timer = None
         self.held = False            # the actuator holds 0 V over this period (no command drives)
@@ -121,10 +124,10 @@ class PlantSimulator(ActuatorNode):
         m = self.sensor.measure(self.x, self.h if self.k else 0.0)
         q, qd, th, thd, ia = self.plant.split(self.x)
         self.pending = PendingSample(clock=Clock(clock=stamp),
-                                     truth=common.joint_state(stamp, self.names, q, qd),
-                                     motors=common.joint_state(stamp, self.names, m.theta_m,
+                                     truth=joint_state(stamp, self.names, q, qd),
+                                     motors=joint_state(stamp, self.names, m.theta_m,
                                                                m.theta_m_dot, ia),
-                                     joints=common.joint_state(stamp, self.names, m.q, m.qdot))
+                                     joints=joint_state(stamp, self.names, m.q, m.qdot))
         self.progress += 1
         self.begin_sample()
         self._publish_pending()
@@ -214,7 +217,7 @@ class PlantSimulator(ActuatorNode):
 
 
 def main(args=None):
-    return common.run_node(PlantSimulator, PLANT_NODE, args)
+    return run_node(PlantSimulator, PLANT_NODE, args)
 
 
 if __name__ == '__main__':

@@ -26,7 +26,9 @@ from ..recording.topics import own_type
 from ..recording.journal import JOURNAL, Journal, JournalFull
 from ..core.config import RECORDER_NODE
 from ..core.errors import ParameterError
-from . import common
+from .parameter_bridge import load_parameters, params_files
+from .process import run_node
+from .qos import DATA_QOS, DURABLE_QOS
 
 STORAGE = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 DRAIN_LIMIT = 2.0  # s: the longest a stopping recorder takes what DDS still holds
@@ -42,20 +44,20 @@ def recording_qos(offered):
     all of them offer it (so that what they sent before the match is recorded too), else volatile,
     which matches any publisher (a transient-local reader would not match a volatile writer)."""
     durable = all(d == DurabilityPolicy.TRANSIENT_LOCAL for d in offered)
-    return common.DURABLE_QOS if durable else common.DATA_QOS
+    return DURABLE_QOS if durable else DATA_QOS
 
 
 class Recorder(Node):
     def __init__(self):
         super().__init__(RECORDER_NODE)
-        p = common.load_parameters(self, RECORDER_NODE)
+        p = load_parameters(self, RECORDER_NODE)
         self.output = Path(p['output'])
         if self.output.exists():
             raise ParameterError(
                 f'{RECORDER_NODE}.output',
                 f'is {self.output}, which exists: the recorder does '
                 'not overwrite a bag; remove it or choose another folder',
-                common.params_files(),
+                params_files(),
             )
         self.patterns = p['topics']
         self.store = typestore()
@@ -68,9 +70,9 @@ class Recorder(Node):
                 f'{RECORDER_NODE}.output',
                 f'is {self.output}: cannot write a bag there '
                 f'({exc.strerror or exc}); choose another folder',
-                common.params_files(),
+                params_files(),
             ) from None
-        # set when the recorder stops itself (common.run_nodes exits with it)
+        # set when the recorder stops itself (run_nodes exits with it)
         self.exit_status = None
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.topics = {}  # name -> [connection, count]
@@ -233,7 +235,7 @@ class Recorder(Node):
 
 
 def main(args=None):
-    return common.run_node(Recorder, RECORDER_NODE, args)
+    return run_node(Recorder, RECORDER_NODE, args)
 
 
 if __name__ == '__main__':

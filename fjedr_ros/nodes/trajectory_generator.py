@@ -22,7 +22,13 @@ from ..core.config import TRAJECTORY_NODE
 from ..core.shared_params import SAMPLE_PERIOD
 from ..core.builders import build_trajectory
 from ..core.stamps import fits_time
-from . import common
+from .convert import time_from_ns
+from .parameter_bridge import load_parameters
+from .process import run_node
+from .qos import DURABLE_QOS, loop_qos
+from .watch import PublisherWatch
+from ..recording.messages import ns_from_time
+from ..recording.topics import CLOCK, REFERENCE
 
 
 LONGEST_PERIOD_NS = round(SAMPLE_PERIOD.high * 1e9)  # the schema's longest sample period
@@ -31,23 +37,23 @@ LONGEST_PERIOD_NS = round(SAMPLE_PERIOD.high * 1e9)  # the schema's longest samp
 class TrajectoryGenerator(Node):
     def __init__(self):
         super().__init__(TRAJECTORY_NODE)
-        p = common.load_parameters(self, TRAJECTORY_NODE)
+        p = load_parameters(self, TRAJECTORY_NODE)
         self.names = p['joint_names']
         self.trajectory = build_trajectory(p)
-        self.pub = self.create_publisher(Reference, common.REFERENCE, common.DURABLE_QOS)
+        self.pub = self.create_publisher(Reference, REFERENCE, DURABLE_QOS)
         self.sent = deque(maxlen=8)  # the stamps (ns) published lately
         self.last_clock = None
         if self.get_parameter('use_sim_time').value:
-            self.create_subscription(Clock, common.CLOCK, self.on_clock,
-                                     common.loop_qos(p['loop_reliability']))
-            self.publishers_watch = common.PublisherWatch(self, {common.CLOCK: 'the plant'})
+            self.create_subscription(Clock, CLOCK, self.on_clock,
+                                     loop_qos(p['loop_reliability']))
+            self.publishers_watch = PublisherWatch(self, {CLOCK: 'the plant'})
         else:
             self.create_timer(
                 p['publish_period'], lambda: self.publish(self.get_clock().now().to_msg())
             )
 
     def on_clock(self, msg):
-        now = common.ns_from_time(msg.clock)
+        now = ns_from_time(msg.clock)
         # the same clock again is a lock-step plant re-announcing an unanswered sample: perhaps
         # its reference went out before a controller had subscribed, so it goes out again
         if now not in self.sent or now == self.last_clock:
@@ -65,12 +71,12 @@ class TrajectoryGenerator(Node):
                     throttle_duration_sec=5.0,
                 )
             elif ahead not in self.sent:
-                self.publish(common.time_from_ns(ahead))
+                self.publish(time_from_ns(ahead))
         self.last_clock = now
 
     def publish(self, stamp):
-        self.sent.append(common.ns_from_time(stamp))
-        r = self.trajectory(common.ns_from_time(stamp) * 1e-9)
+        self.sent.append(ns_from_time(stamp))
+        r = self.trajectory(ns_from_time(stamp) * 1e-9)
         msg = Reference()
         msg.header.stamp = stamp
         msg.name = list(self.names)
@@ -81,7 +87,7 @@ class TrajectoryGenerator(Node):
 
 
 def main(args=None):
-    return common.run_node(TrajectoryGenerator, TRAJECTORY_NODE, args)
+    return run_node(TrajectoryGenerator, TRAJECTORY_NODE, args)
 
 
 if __name__ == '__main__':

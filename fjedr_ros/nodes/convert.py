@@ -1,0 +1,35 @@
+"""Messages from and to the core's values: stamps, joint states, finite vectors."""
+
+import math
+
+from sensor_msgs.msg import JointState
+
+from ..core.stamps import fits_time
+
+
+def time_from_ns(ns):
+    """builtin_interfaces/Time of a stamp in ns; ValueError if it does not fit (int32 seconds:
+    once a look-ahead past 2**31 s wrapped to a negative stamp)."""
+    from builtin_interfaces.msg import Time
+
+    if not fits_time(ns):
+        raise ValueError(f'{ns * 1e-9:.9g} s does not fit builtin_interfaces/Time (0 to 2**31 s)')
+    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def joint_state(stamp, names, position, velocity, effort=()):
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.name = list(names)
+    msg.position = [float(x) for x in position]
+    msg.velocity = [float(x) for x in velocity]
+    msg.effort = [float(x) for x in effort]
+    return msg
+
+
+def finite_vector(values, n):
+    """The values as floats if there are n of them and all are finite, else None."""
+    if len(values) != n:
+        return None
+    out = [float(x) for x in values]
+    return out if all(math.isfinite(x) for x in out) else None

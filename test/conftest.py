@@ -101,3 +101,30 @@ def core_replay(plant, x0, voltages, h):
         x = plant.advance(k * h, x, v, h)
         out.append(x)
     return np.array(out)
+
+
+# Each test file's layer (docs/architecture.md): `pytest -m core` and the like run one of them.
+# A new file must be listed (test_lint.py checks).
+LAYER_OF_FILE = {
+    'core': (
+        'test_actuator', 'test_bounds', 'test_command_path', 'test_controllers',
+        'test_disturbance', 'test_journal', 'test_lint', 'test_metrics', 'test_parameters',
+        'test_plant', 'test_robot', 'test_sensing', 'test_trajectory', 'test_tuning',
+        'test_sim_cli', 'test_urdf',
+    ),
+    'graph': (
+        'test_colcon', 'test_container', 'test_graph', 'test_hiccups', 'test_install_layout',
+        'test_launch', 'test_plugins', 'test_rclpy_private', 'test_recording', 'test_safety',
+        'test_two_hosts',
+    ),
+    'rig': ('test_bridge', 'test_rig'),
+    'cluster': ('test_sweep', 'test_sweep_cluster'),
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    layer = {name: marker for marker, names in LAYER_OF_FILE.items() for name in names}
+    for item in items:
+        marker = layer.get(item.path.stem)
+        if marker is not None:
+            item.add_marker(getattr(pytest.mark, marker))

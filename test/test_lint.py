@@ -107,3 +107,44 @@ def test_no_command_imports_another_and_no_node_imports_a_command():
 def test_the_core_never_imports_rclpy():
     for path in (REPO / 'fjedr_ros' / 'core').rglob('*.py'):
         assert not any(n == 'rclpy' or n.startswith('rclpy.') for n in _imports(path)), path
+
+
+# the layers, lowest first: a module imports its own layer and those below it, never one above
+LAYERS = ('core', 'recording', 'reports', 'studies', 'rig', 'nodes', 'launch', 'cli')
+ROS_LAYERS = ('nodes', 'launch')  # the only ones that import rclpy
+
+
+def _layer_of(module):
+    parts = module.split('.')
+    return parts[1] if len(parts) > 1 and parts[0] == 'fjedr_ros' and parts[1] in LAYERS else None
+
+
+def test_each_layer_imports_only_the_layers_below_it():
+    offenders = []
+    for path in (REPO / 'fjedr_ros').rglob('*.py'):
+        own = path.relative_to(REPO / 'fjedr_ros').parts[0]
+        if own not in LAYERS:
+            continue
+        for name in _imports(path):
+            other = _layer_of(name)
+            if other is not None and LAYERS.index(other) > LAYERS.index(own):
+                offenders.append(f'{path.relative_to(REPO)} ({own}) imports {name} ({other})')
+            if (name == 'rclpy' or name.startswith('rclpy.')) and own not in ROS_LAYERS:
+                offenders.append(f'{path.relative_to(REPO)} ({own}) imports {name}')
+    assert not offenders, '\n'.join(offenders)
+
+
+def test_the_package_top_holds_only_its_layers():
+    top = sorted(p.name for p in (REPO / 'fjedr_ros').iterdir() if p.suffix == '.py')
+    folders = sorted(
+        p.name for p in (REPO / 'fjedr_ros').iterdir() if p.is_dir() and p.name != '__pycache__'
+    )
+    assert top == ['__init__.py'] and folders == sorted(LAYERS)
+
+
+def test_every_test_file_has_its_layer():
+    from conftest import LAYER_OF_FILE
+
+    listed = [name for names in LAYER_OF_FILE.values() for name in names]
+    files = sorted(p.stem for p in (REPO / 'test').glob('test_*.py'))
+    assert sorted(listed) == files, set(files) ^ set(listed)

@@ -78,6 +78,14 @@ class CommandGate:
         self.timed_out = False
         self.rejections: Counter = Counter()  # Rejection value -> count
 
+    def set_timeout(self, seconds: float) -> None:
+        """A new stale-command timeout (a run-time change, already checked against its spec)."""
+        self.timeout = float(seconds)
+
+    def set_command_limit(self, volts: float) -> None:
+        """A new command limit (a run-time change, already checked against its spec)."""
+        self.command_limit = float(volts)
+
     def check_joint_command(self, index: int, value: object) -> Union[Rejected, Dict[int, float]]:
         """A command on joint `index`'s own topic: {index: value}, or why it is rejected."""
         rejected = check_command(value)

@@ -36,7 +36,6 @@ from ..recording.topics import ACTUATOR, CLOCK, JOINT_STATES, MOTOR_STATES, STAR
 
 from ..recording.topics import VOLTAGE_COMMANDS  # noqa: E402,F401  (all joints in one JointState; effort: V)
 START_MATCH_WAIT = 5.0  # s a start waits for this node's writers to match the graph's readers
-_GATE_FIELDS = {'command_timeout': 'timeout', 'command_limit': 'command_limit'}
 
 
 class ActuatorNode(Node):
@@ -48,8 +47,7 @@ class ActuatorNode(Node):
     def __init__(self, node_name):
         super().__init__(node_name)
         self.node_name = node_name
-        p = load_parameters(self, node_name, ('command_timeout', 'command_limit'),
-                                   lambda name, value: setattr(self.gate, _GATE_FIELDS[name], value))
+        p = load_parameters(self, node_name, tuple(self._run_time_handlers()), self.on_parameter)
         if self.get_parameter('use_sim_time').value:
             # it would wait, silently and for ever, for the /clock it is the one to publish
             raise ParameterError(f'{node_name}.use_sim_time',
@@ -114,6 +112,18 @@ class ActuatorNode(Node):
                                      DATA_QOS)
 
     # -- start ----------------------------------------------------------------------------------
+    def _run_time_handlers(self):
+        """The parameters that may change while the node runs, each with its handler (a change
+        is checked against its declaration first: parameter_bridge.load_parameters)."""
+        return {
+            'command_timeout': lambda seconds: self.gate.set_timeout(seconds),
+            'command_limit': lambda volts: self.gate.set_command_limit(volts),
+        }
+
+    def on_parameter(self, name, value):
+        self._run_time_handlers()[name](value)
+        self.get_logger().info(f'{name} is now {value}')
+
     def data_publishers(self):
         """The publishers of the samples: a reader of these must get them from the first."""
         return [self.pub_joints, self.pub_motors, self.pub_actuator, *self.pub_applied,

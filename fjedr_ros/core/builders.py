@@ -15,6 +15,7 @@ from .plant import MOTOR_FIELDS, FJEDRPlant, MotorParameters
 from .robot import PlanarArm, RigidBody, SingleLink
 from .sensing import Sensor
 from .trajectory import JointReference, Trajectory
+from .types import FloatArray
 from .urdf_robot import UrdfRobot, read_urdf
 
 
@@ -61,6 +62,13 @@ def build_plant(p: Values) -> FJEDRPlant:
         substeps=p['integration_substeps'],
         stiffness_left=p['integration_refresh'],
     )
+
+
+def initial_state(plant: FJEDRPlant, p: Values) -> FloatArray:
+    """The plant's state at rest at initial.positions (the motor current holding it there when
+    initial.hold_current): where every run of these parameters starts."""
+    x, _ = plant.rest_state(_arr(p, 'initial.positions'), hold_current=p['initial.hold_current'])
+    return x
 
 
 def build_sensor(

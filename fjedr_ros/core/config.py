@@ -23,11 +23,14 @@ __all__ = [
 
 import copy
 from dataclasses import dataclass, replace
-from typing import Any, Callable, Dict, Optional, Sequence, Tuple
+from typing import Any, Dict, Optional, Sequence, Tuple
 
 from .command_sources import full_node_name
 from .controllers.plugin import (
+    Check,
     PluginLoadError,
+    Sources,
+    Values,
     controller_plugin,
     known_kinds,
     plugin_of_node,
@@ -45,11 +48,13 @@ from .shared_params import JOINT_NAME, JOINT_NAMES
 from .urdf_robot import UrdfRobot, read_urdf, resolve_urdf_path
 
 
-def joint_count(node: str, values: Dict[str, Any], sources: Dict[str, str]) -> int:
+def joint_count(node: str, values: Values, sources: Sources) -> int:
     names = values.get('joint_names')
     if names is None:
         raise ParameterError(
-            f'{node}.joint_names', 'is missing', ', '.join(sorted(set(sources.values())))
+            f'{node}.joint_names',
+            'is missing',
+            ', '.join(sorted({s for s in sources.values() if s})),
         )
     names = validate_section(node, (JOINT_NAMES,), {'joint_names': names}, sources, 0)[
         'joint_names'
@@ -75,9 +80,6 @@ def joint_count(node: str, values: Dict[str, Any], sources: Dict[str, str]) -> i
 
 
 # -- the nodes: each one's parameters and its cross-field checks -------------------------------
-Values = Dict[str, Any]
-Sources = Dict[str, str]
-Check = Callable[[str, int, Values, Sources], None]
 
 
 @dataclass(frozen=True)

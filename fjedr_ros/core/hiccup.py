@@ -13,7 +13,7 @@ from typing import Tuple
 
 import numpy as np
 
-from .builders import build_controller, build_plant, build_sensor, build_trajectory
+from .builders import build_controller, build_plant, build_sensor, build_trajectory, initial_state
 from .config import PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
 from .controllers.base import hold_adaptation
 from .trajectory import Reference
@@ -37,9 +37,7 @@ def paused_loop(
     steps = int(round(duration / h))
     t = np.arange(steps + 1) * h
     q_d, qd_d, qdd_d = trajectory.sample(t)
-    x, _ = plant.rest_state(
-        np.asarray(p['initial.positions'], dtype=float), p['initial.hold_current']
-    )
+    x = initial_state(plant, p)
     sensor.reset()
     controller.reset()
     first, last = int(round(start / h)), int(round((start + seconds) / h))

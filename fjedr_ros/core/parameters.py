@@ -10,7 +10,7 @@ an integer (1500 rather than 1500.0) is refused with a message saying how to wri
 import math
 import re
 from dataclasses import KW_ONLY, dataclass, field
-from typing import Any, Dict, Iterable, Iterator, Optional, Sequence, Tuple
+from typing import Any, Dict, Iterable, Iterator, Mapping, Optional, Sequence, Tuple
 
 import yaml
 
@@ -276,7 +276,11 @@ def load_parameter_files(
 
 
 def validate_section(
-    node: str, specs: Sequence[Param], values: Dict[str, Any], sources: Dict[str, str], n: int
+    node: str,
+    specs: Sequence[Param],
+    values: Dict[str, Any],
+    sources: Mapping[str, Optional[str]],
+    n: int,
 ) -> Dict[str, Any]:
     """Check a node's values against its specs: every key known, every needed key present.
 
@@ -303,6 +307,6 @@ def validate_section(
         if applies and spec.name not in checked and spec.default is not None:
             checked[spec.name] = spec.default
         elif applies and spec.name not in checked and not spec.optional:
-            file_list = sorted(set(sources.values())) or ['(no file)']
+            file_list = sorted({s for s in sources.values() if s}) or ['(no file)']
             raise ParameterError(f'{node}.{spec.name}', 'is missing', ', '.join(file_list))
     return checked

@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from ..core.config import PLANT_NODE
-from ..core.builders import build_plant, build_sensor
+from ..core.builders import build_plant, build_sensor, initial_state
 from ..core.threads import one_blas_thread
 from ..recording.topics import ROBOT_DESCRIPTION
 from .convert import joint_state
@@ -55,8 +55,7 @@ class PlantSimulator(ActuatorNode):
         self._blas_limit = one_blas_thread()  # held while the node runs (threads.py says why)
         self.sensor = build_sensor(p)
         self.lockstep = p['timing'] == 'lockstep'
-        self.x, _ = self.plant.rest_state(np.asarray(p['initial.positions'], dtype=float),
-                                          hold_current=p['initial.hold_current'])
+        self.x = initial_state(self.plant, p)
         self.pub_truth = self.create_publisher(JointState, GROUND_TRUTH, DURABLE_QOS)
         if p['robot.model'] == 'urdf':  # for RViz or Foxglove to draw the arm from joint states
             self.pub_description = self.create_publisher(String, ROBOT_DESCRIPTION,

@@ -28,7 +28,7 @@ import numpy as np
 
 from ..core.config import EMULATOR_SECTION, PLANT_NODE, validate_node
 from ..core.parameters import load_parameter_files
-from ..core.builders import build_plant
+from ..core.builders import build_plant, initial_state
 from ..core.errors import ParameterError
 from . import protocol as proto
 from . import require_command_entry
@@ -273,7 +273,7 @@ def build_board(paths, seed=None, log=None):
     require_command_entry(p, f'{PLANT_NODE}.disturbance.entry')
     p['disturbance.kind'] = 'none'      # a command-entry disturbance is the bridge's to add
     plant = build_plant(p)
-    x0, _ = plant.rest_state(np.asarray(p['initial.positions'], dtype=float), hold_current=p['initial.hold_current'])
+    x0 = initial_state(plant, p)
     e = sections[EMULATOR_SECTION]
     return EmulatedBoard(plant, x0, BoardModel.from_parameters(e), e['step'],
                          e['seed'] if seed is None else seed, log)

@@ -22,7 +22,13 @@ from typing import Dict, List, Optional, Sequence, Set, Tuple
 
 import numpy as np
 
-from ..core.builders import build_controller, build_plant, build_sensor, build_trajectory
+from ..core.builders import (
+    build_controller,
+    build_plant,
+    build_sensor,
+    build_trajectory,
+    initial_state,
+)
 from ..core.config import PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
 from ..core.controllers.base import hold_adaptation
 from ..core.errors import ParameterError
@@ -169,9 +175,7 @@ def replay_simulation(
     p = config.nodes[PLANT_NODE]
     h = float(p['sample_period'])
     plant, sensor = build_plant(p), build_sensor(p)
-    x, _ = plant.rest_state(
-        np.asarray(p['initial.positions'], dtype=float), p['initial.hold_current']
-    )
+    x = initial_state(plant, p)
     sensor.reset()
     replayed = ControllerReplay(config, kind, read_choices(bag, h, JOINT_STATES), h)
     q_true: List[np.ndarray] = []

@@ -29,9 +29,10 @@ KIND = re.compile(r'[a-z][a-z0-9_]*')  # a kind is part of a ROS node name
 # the paper's two first, then the baselines, then every other plug-in by name
 PAPER_KINDS = ('dafc', 'fat')
 
-Values = Dict[str, Any]
-# (node, n, values, sources) -> None, raising ParameterError: as NodeSpec's checks
-Check = Callable[[str, int, Values, Mapping[str, Optional[str]]], None]
+Values = Dict[str, Any]  # a node's parameters, {name: value}
+Sources = Mapping[str, Optional[str]]  # {name: the file that gave it}
+# (node, n, values, sources) -> None, raising ParameterError: a node's cross-field check
+Check = Callable[[str, int, Values, Sources], None]
 
 
 @dataclass(frozen=True)

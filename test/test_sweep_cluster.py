@@ -307,6 +307,8 @@ def test_a_sweep_stopped_midway_resumes_and_computes_only_what_is_missing(how, t
     first = subprocess.Popen(
         _sweep_command(out, '--chunk-runs', '2', '--no-progress'),
         cwd=REPO,
+        # as a shell's `cmd &` starts it: SIGINT ignored, which the sweep must undo to be stopped
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -20,6 +20,7 @@ finish; fjedr-report --sweep DIR draws its pictures. --csv writes a row per run 
 
 import argparse
 import json
+import signal
 import sys
 import tempfile
 import time
@@ -107,6 +108,10 @@ def _progress_bar(total: int, initial: int, disabled: bool):
 
 def main(argv: Optional[List[str]] = None) -> int:
     args = parse_arguments(argv)
+    # SIGINT stops a sweep resumably (below) even where it was started with SIGINT ignored, as a
+    # non-interactive shell starts a command with `&` and Python then leaves it ignored: there a
+    # `kill -INT` went unheard and the sweep ran to its end
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     folder: Optional[ResultFolder] = None
     with ExitStack() as stack:
         try:

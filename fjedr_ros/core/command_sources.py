@@ -7,7 +7,7 @@ no command from that topic is applied (the actuator holds 0 V), so that a strang
 never applied whoever sent a given message; when the stranger leaves, the named nodes drive
 again. A publisher whose node the graph does not know yet (rmw names it _NODE_NAME_UNKNOWN_
 until the node's discovery information arrives) is a stranger too. No names: any node drives,
-as before the parameter existed, and the node says so at start.
+and the node says so at start.
 """
 
 import re

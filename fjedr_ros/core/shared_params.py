@@ -24,7 +24,7 @@ ADAPT = Param('adapt', 'bool', 'Adapt the weights (false: the fixed law with the
 
 
 # Ceilings. Every physical parameter and gain has an upper bound: a value beyond it is not of a
-# robot this package models (or overflows the arithmetic: 1e308 was once accepted), and a file that
+# robot this package models (or overflows the arithmetic, as 1e308 does), and a file that
 # holds one is refused before anything runs. The voltages' ceiling is the extra-low-voltage limit
 # for ripple-free DC (120 V, IEC 61140 / IEC 60449 band I): a drive above it needs protections
 # this package knows nothing of. docs/parameters.md lists every bound (make docs).

@@ -35,7 +35,8 @@ from typing import List, Optional
 from ..core.declarations.recorder import STORAGE_FORMATS
 from ..core.errors import ParameterError
 from ..launch.experiment import run_experiments
-from ..launch.plan import RIGS, SIDES, TIMINGS, ExperimentOptions
+from ..launch.plan import RIGS, TIMINGS, ExperimentOptions
+from ..launch.two_machines import SIDES
 from ..launch.processes import LaunchError, stop_on_signals
 from ..studies.paper import SCENARIOS, DisturbanceOptions
 from .options import add_controller_arguments, controller_kinds, reference_kind

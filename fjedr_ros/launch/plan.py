@@ -1,17 +1,14 @@
 """The runs of an experiment, planned before any node starts: each run's parameter files (the
 user's, then the launcher's overrides, validated once) and the node processes it needs."""
 
-import json
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
 
-import yaml
 
 from ..core.config import (
     BRIDGE_NODE,
-    EMULATOR_SECTION,
     METRICS_NODE,
     controller_node,
     PLANT_NODE,
@@ -22,14 +19,11 @@ from ..core.config import (
 from ..core.builders import build_trajectory
 from ..core.controllers.plugin import controller_plugin
 from ..core.errors import ParameterError
-from ..core.parameters import load_parameter_files
 from ..core.simulation import effective_window
-from ..rig import require_command_entry
 from ..studies.paper import (
     SCENARIOS,
     DisturbanceOptions,
     PathLike,
-    params_dir,
     scenario_overrides,
 )
 from ..recording.topics import (
@@ -45,14 +39,14 @@ from ..recording.topics import (
     voltage_command_topic,
 )
 from .processes import NodeProcess
+from .rig_files import bridge_overrides, override_file, rig_param_files
+from .two_machines import SIDES, run_identity, side_of
 
 RIGS = ('simulator', 'emulator', 'serial')
 TIMINGS = ('lockstep', 'realtime')
 # Which half of the graph this launcher runs: every node here (all), or on two machines the rig's
 # PC (the plant simulator or the hardware bridge, and the device emulator) and the control
 # machine (trajectory, controller, metrics, recorder). docs/two_machines.md
-SIDES = ('all', 'rig', 'control')
-RIG_SIDE_NODES = (PLANT_NODE, BRIDGE_NODE)
 
 
 @dataclass(frozen=True)
@@ -261,117 +255,6 @@ class RunPlan:
         return cmd
 
 
-def side_of(node: str) -> str:
-    """The machine a node runs on in a two-machine run: 'rig' or 'control'."""
-    return 'rig' if node in RIG_SIDE_NODES else 'control'
-
-
-def describe_endpoints(endpoints: List[Endpoint]) -> str:
-    """The first six, and how many more."""
-    shown = ', '.join(str(e) for e in endpoints[:6])
-    return shown + (f' and {len(endpoints) - 6} more' if len(endpoints) > 6 else '')
-
-
-def not_connected(side: str, run: RunPlan, missing: List[Endpoint], timeout: float) -> str:
-    """Why a run's graph did not connect, and where to look: on two machines a node of this side
-    missing from the graph is a local fault (its log says why); only the other side's missing is a
-    question of the other machine or the network."""
-    text = f'the graph did not connect within {timeout:g} s: {describe_endpoints(missing)}'
-    if side == 'all':
-        return text
-    own = sorted({e.node for e in missing if side_of(e.node) == side})
-    said = []
-    if len(own) < len({e.node for e in missing}):
-        said.append(
-            f"this is the {side} side: is the other machine's fjedr-experiment running, in the "
-            'same domain, and can the two reach each other? docs/two_machines.md'
-        )
-    if own:
-        logs = ', '.join(str(run.run_dir / f'{node}.log') for node in own)
-        too = ' too' if said else ''
-        said.append(f"this {side} side's own nodes are missing from the graph{too}: see {logs}")
-    return text + f' ({"; ".join(said)})'
-
-
-def run_identity(
-    scenario: str, controller: str, timing: str, duration: float, config: ExperimentConfig
-) -> Dict[str, Any]:
-    """What a run computes, as JSON-able values: the same on both machines when their parameter
-    files say the same (the emulator's port, a path of this machine, left out)."""
-    values = json.loads(json.dumps(config.nodes, sort_keys=True, default=str))
-    values.get(BRIDGE_NODE, {}).pop('port', None)
-    return {
-        'scenario': scenario,
-        'controller': controller,
-        'timing': timing,
-        'duration': duration,
-        'parameters': values,
-    }
-
-
-def identity_difference(here: Dict[str, Any], there: Dict[str, Any]) -> Optional[str]:
-    """The first thing two sides' runs differ in, said as a user fixes it; None if the same."""
-    for key in ('scenario', 'controller', 'timing', 'duration'):
-        if here.get(key) != there.get(key):
-            return f'{key} is {there.get(key)!r} there, {here.get(key)!r} here'
-    mine, theirs = here.get('parameters', {}), there.get('parameters', {})
-    for node in sorted(set(mine) | set(theirs)):
-        a, b = mine.get(node, {}), theirs.get(node, {})
-        for name in sorted(set(a) | set(b)):
-            if a.get(name) != b.get(name):
-                return (
-                    f'parameter {node}.{name} is {b.get(name, "not set")!r} there, '
-                    f'{a.get(name, "not set")!r} here'
-                )
-    return None
-
-
-def rig_param_files(rig: str, paths: Sequence[PathLike]) -> List[str]:
-    """The user's parameter files, with the shipped rig files added where a rig run needs sections
-    they lack (hardware_bridge; rig_emulator for the emulator)."""
-    files = [str(p) for p in paths]
-    sections = set(load_parameter_files(files).values)
-    if rig != 'simulator' and BRIDGE_NODE not in sections:
-        files.append(str(params_dir() / 'rig.yaml'))
-    if rig == 'emulator' and EMULATOR_SECTION not in sections:
-        files.append(str(params_dir() / 'rig_emulator.yaml'))
-    return files
-
-
-def bridge_overrides(
-    plant: Dict[str, Any], duration: float, port: Optional[str]
-) -> Dict[str, Any]:
-    """The bridge runs the experiment the plant simulator would: its duration and disturbance."""
-    require_command_entry(plant, '--disturbance-entry')
-    out = {
-        k: plant[k]
-        for k in (
-            'disturbance.kind',
-            'disturbance.amplitude',
-            'disturbance.time',
-            'disturbance.frequency',
-        )
-    }
-    out.update({'duration': duration, 'autostart': False})
-    if port is not None:
-        out['port'] = port
-    return out
-
-
-class _PlainDumper(yaml.SafeDumper):
-    """YAML without anchors and aliases: rcl's parameter-file parser refuses them."""
-
-    def ignore_aliases(self, data: Any) -> bool:
-        return True
-
-
-def _override_file(directory: Path, overrides: Dict[str, Dict[str, Any]]) -> Path:
-    path = directory / 'launcher_overrides.yaml'
-    doc = {node: {'ros__parameters': values} for node, values in overrides.items() if values}
-    path.write_text(yaml.dump(doc, Dumper=_PlainDumper, default_flow_style=None), encoding='utf-8')
-    return path
-
-
 def plan_run(
     options: ExperimentOptions,
     scenario: str,
@@ -429,7 +312,7 @@ def plan_run(
             {**base.nodes[PLANT_NODE], **plant}, float(options.duration), port
         )
         overrides[BRIDGE_NODE]['command_sources'] = sources
-    files = [str(p) for p in base_paths] + [str(_override_file(run_dir, overrides))]
+    files = [str(p) for p in base_paths] + [str(override_file(run_dir, overrides))]
     config = base.with_overrides(overrides, files[-1])  # errors name the override file
     p = config.nodes[PLANT_NODE]
     bag = Path(work_dir) / 'bags' / f'{scenario}_{controller}' if options.record else None

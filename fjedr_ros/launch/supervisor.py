@@ -10,15 +10,8 @@ from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Set, 
 from ..core.config import BRIDGE_NODE
 from ..recording.messages import ns_from_time
 from ..recording.topics import CLOCK, INDEXES, LAUNCHER_RUN, START
-from .plan import (
-    PUBLISHER,
-    Endpoint,
-    RunPlan,
-    describe_endpoints,
-    identity_difference,
-    not_connected,
-    side_of,
-)
+from .plan import PUBLISHER, Endpoint, RunPlan
+from .two_machines import describe_endpoints, identity_difference, not_connected, side_of
 from .processes import LaunchError, check_alive, cpu_snapshot, raise_if_stopped
 
 MATCH_TIMEOUT = 60.0
@@ -75,9 +68,7 @@ class Supervisor:
         )
         # on two machines only the control side starts the plant, once both halves are up
         self.start_pub = (
-            None
-            if side == 'rig'
-            else self.node.create_publisher(Empty, START, DATA_QOS)
+            None if side == 'rig' else self.node.create_publisher(Empty, START, DATA_QOS)
         )
         self.empty, self.string = Empty, String
         # each side says which run it is at and what that run computes; the other compares
@@ -90,9 +81,7 @@ class Supervisor:
 
             loop_qos = REALTIME_LOOP_QOS
             self.node.create_subscription(Clock, CLOCK, self._on_clock, loop_qos)
-        self.node.create_subscription(
-            String, LAUNCHER_RUN, self._on_other_run, DESCRIPTION_QOS
-        )
+        self.node.create_subscription(String, LAUNCHER_RUN, self._on_other_run, DESCRIPTION_QOS)
         self.latest: Any = None
         self.node.create_subscription(Indexes, INDEXES, self._on_indexes, DATA_QOS)
         self.diagnostic_error = DiagnosticStatus.ERROR  # bytes in rclpy, as the message field

@@ -30,9 +30,15 @@ def test_a_child_that_ignores_sigint_and_sigterm_is_killed_and_reaped(tmp_path, 
     stubborn = processes.start_process(
         'stubborn', [sys.executable, '-c', STUBBORN], tmp_path / 'log', {}
     )
+    # as a node (run_nodes): its own SIGINT handler, whatever this process inherited (a shell's
+    # `cmd &` starts it with SIGINT ignored, and a plain interpreter would keep it so)
+    polite_code = (
+        'import signal, time; signal.signal(signal.SIGINT, signal.default_int_handler); '
+        'print("ready", flush=True); time.sleep(120)'
+    )
     polite = processes.start_process(
         'polite',
-        [sys.executable, '-c', 'import time; print("ready", flush=True); time.sleep(120)'],
+        [sys.executable, '-c', polite_code],
         tmp_path / 'log2',
         {},
     )

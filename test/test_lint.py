@@ -148,3 +148,17 @@ def test_every_test_file_has_its_layer():
     listed = [name for names in LAYER_OF_FILE.values() for name in names]
     files = sorted(p.stem for p in (REPO / 'test').glob('test_*.py'))
     assert sorted(listed) == files, set(files) ^ set(listed)
+
+
+def test_every_core_module_says_what_it_exports():
+    """__all__ in each module of the core: its public names, so that what a layer above may use
+    is written down (and a star import takes no imported name with it)."""
+    missing = []
+    for path in sorted((REPO / 'fjedr_ros' / 'core').rglob('*.py')):
+        if path.name == '__init__.py':
+            continue
+        tree = ast.parse(path.read_text(encoding='utf-8'))
+        targets = [t for n in tree.body if isinstance(n, ast.Assign) for t in n.targets]
+        if not any(getattr(t, 'id', None) == '__all__' for t in targets):
+            missing.append(str(path.relative_to(REPO)))
+    assert not missing, missing

@@ -6,6 +6,12 @@ import numpy as np
 from .disturbance import Disturbance
 from .types import FloatArray, Vector
 
+__all__ = [
+    'saturate',
+    'dead_zone',
+    'Actuator',
+]
+
 
 def saturate(u: Vector, u_max: float) -> FloatArray:
     """sat(u) = clip(u, -u_max, u_max), eq. (10). A non-finite input is not a voltage: 0 V."""

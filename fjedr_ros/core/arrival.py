@@ -26,6 +26,13 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Deque, Optional, Tuple
 
+__all__ = [
+    'WINDOW',
+    'Gap',
+    'Arrival',
+    'ArrivalWatch',
+]
+
 WINDOW = 200  # samples (2 s at 100 Hz) over which the usual delay is the smallest one
 
 
@@ -95,8 +102,12 @@ class ArrivalWatch:
                 self.gaps += 1
                 self.longest_gap_s = max(self.longest_gap_s, gap.seconds)
             at_pace = 2 * pause >= stamp_ns - before_stamp > 0
-            if (late_ns > self.limit_ns and at_pace and self._previous_late is not None
-                    and abs(delay - self._previous_late) <= self.limit_ns // 2):
+            if (
+                late_ns > self.limit_ns
+                and at_pace
+                and self._previous_late is not None
+                and abs(delay - self._previous_late) <= self.limit_ns // 2
+            ):
                 self.smallest.clear()
                 self.smallest.append((self.count - 1, delay))
                 self.rebased += 1

@@ -24,6 +24,15 @@ import numpy as np
 
 from .types import FloatArray
 
+__all__ = [
+    'extremes',
+    'BoundCheck',
+    'least_squares',
+    'fat_bounds',
+    'dafc_bounds',
+    'analyse_run',
+]
+
 if TYPE_CHECKING:
     from .config import ExperimentConfig
     from .simulation import SimulationResult

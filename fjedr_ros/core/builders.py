@@ -18,6 +18,16 @@ from .trajectory import JointReference, Trajectory
 from .types import FloatArray
 from .urdf_robot import UrdfRobot, read_urdf
 
+__all__ = [
+    'build_robot',
+    'build_disturbance',
+    'build_plant',
+    'initial_state',
+    'build_sensor',
+    'build_trajectory',
+    'build_controller',
+]
+
 
 def _arr(values, name):
     return np.asarray(values[name], dtype=float)

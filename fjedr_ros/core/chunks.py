@@ -9,6 +9,13 @@ the results: the caller writes or folds each as it comes.
 
 from typing import Any, Callable, Iterable, Iterator, Optional, Tuple, TypeVar
 
+__all__ = [
+    'Item',
+    'Shared',
+    'Result',
+    'completed',
+]
+
 Item = TypeVar('Item')
 Shared = TypeVar('Shared')
 Result = TypeVar('Result')

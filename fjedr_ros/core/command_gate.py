@@ -20,6 +20,14 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple, Union
 import numpy as np
 from numpy.typing import NDArray
 
+__all__ = [
+    'Rejection',
+    'BeyondLimit',
+    'Rejected',
+    'check_command',
+    'CommandGate',
+]
+
 
 class Rejection(Enum):
     """Why a command was not applied (the diagnostics' rejected_<value> counts)."""

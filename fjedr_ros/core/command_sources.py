@@ -15,6 +15,11 @@ from typing import Iterable, Sequence, Tuple
 
 from .errors import ParameterError
 
+__all__ = [
+    'full_node_name',
+    'CommandSources',
+]
+
 _NODE_NAME = re.compile(r'^(/[A-Za-z_][A-Za-z0-9_]*)+$')
 
 

@@ -16,6 +16,15 @@ from typing import Callable, List
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+__all__ = [
+    'KINDS',
+    'TIME_TOL',
+    'FloatArray',
+    'Disturbance',
+    'starts_inside',
+    'NO_DISTURBANCE',
+]
+
 KINDS = ('none', 'step', 'sine')
 # k*h is not exactly a sample instant in floating point: a start within this of an interval's
 # end is at that end (a step "at 15 s" belongs to the period starting at 1500*0.01).

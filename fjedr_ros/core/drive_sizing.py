@@ -21,6 +21,17 @@ from .robot import RigidBody
 from .trajectory import Trajectory
 from .types import FloatArray
 
+__all__ = [
+    'GAIN_SPREAD',
+    'HOLDING_SHARE',
+    'ROTOR_SHARE',
+    'COUPLING_SHARE',
+    'DriveFamily',
+    'size_drives',
+    'reference_samples',
+    'drives_for',
+]
+
 GAIN_SPREAD = 5.0  # M >= 5 (max D_ii - min D_ii): b stays within 1/(1 +- 0.1)
 HOLDING_SHARE = 0.5  # the largest gravity torque takes at most half of u_max at the joint
 ROTOR_SHARE = 2.0  # M >= 2 max D_ii: the rotor at least as heavy as the link it drives

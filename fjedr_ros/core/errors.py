@@ -2,6 +2,12 @@
 
 from typing import Optional
 
+__all__ = [
+    'ParameterError',
+    'SimulationError',
+    'ModelError',
+]
+
 
 class ParameterError(ValueError):
     """A parameter is missing, unknown, of the wrong type or shape, or out of range.

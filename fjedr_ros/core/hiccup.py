@@ -18,6 +18,10 @@ from .config import PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
 from .controllers.base import hold_adaptation
 from .trajectory import Reference
 
+__all__ = [
+    'paused_loop',
+]
+
 
 def paused_loop(
     config: ExperimentConfig,

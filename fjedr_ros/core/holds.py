@@ -23,6 +23,11 @@ Times are integer nanoseconds.
 
 from typing import Any, Mapping, Optional
 
+__all__ = [
+    'HoldWatch',
+    'freezes_adaptation',
+]
+
 
 class HoldWatch:
     """One controller's view of whether its commands are applied. A timeout of 0 judges by the

@@ -13,6 +13,15 @@ import numpy as np
 from .types import FloatArray
 from scipy.linalg import expm
 
+__all__ = [
+    'phi_functions',
+    'EIGENVECTOR_CONDITION_LIMIT',
+    'eigen_coefficients',
+    'ETDRK4',
+    'LowRankETDRK4',
+    'zero_order_hold_reference',
+]
+
 
 def phi_functions(a: FloatArray, h: float, order: int = 3) -> List[FloatArray]:
     """[exp(hA), phi_1(hA), ..., phi_order(hA)] from one exponential of a block matrix.

@@ -16,6 +16,12 @@ import sys
 from pathlib import Path
 from typing import Optional
 
+__all__ = [
+    'PARENT_PID',
+    'started_by_ros2_run',
+    'stop_with_the_parent',
+]
+
 PARENT_PID = 'FJEDR_PARENT_PID'  # set by the launcher for every process it starts
 _PR_SET_PDEATHSIG = 1
 

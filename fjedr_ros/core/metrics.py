@@ -22,6 +22,17 @@ from numpy.typing import NDArray
 
 from .types import FloatArray, Vector
 
+__all__ = [
+    'INDEX_NAMES',
+    'StaleCommandEpisodes',
+    'LATE_SAMPLE_SHARE',
+    'RunHealth',
+    'RunHealthAccumulator',
+    'IndexAccumulator',
+    'compute_indexes',
+    'indexes_of_samples',
+]
+
 INDEX_NAMES = ('max_abs_e', 'rms_e', 'iae', 'peak_abs_v', 'rms_v', 'saturation_fraction')
 _TIME_TOL = 1e-9
 

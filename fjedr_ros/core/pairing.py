@@ -6,6 +6,12 @@ What the controller node did in its callbacks, here so that it is tested without
 
 from typing import Dict, Generic, List, Optional, Tuple, TypeVar
 
+__all__ = [
+    'State',
+    'Ref',
+    'StampPairer',
+]
+
 State = TypeVar('State')
 Ref = TypeVar('Ref')
 

@@ -16,6 +16,17 @@ import yaml
 
 from .errors import ParameterError
 
+__all__ = [
+    'WILDCARD',
+    'Validation',
+    'Param',
+    'loosening',
+    'check_value',
+    'ParameterSet',
+    'load_parameter_files',
+    'validate_section',
+]
+
 WILDCARD = '/**'
 
 

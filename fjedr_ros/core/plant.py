@@ -23,6 +23,12 @@ from .integration import ETDRK4, LowRankETDRK4
 from .robot import RigidBody
 from .types import FloatArray, NetVoltage, Vector
 
+__all__ = [
+    'MotorParameters',
+    'MOTOR_FIELDS',
+    'FJEDRPlant',
+]
+
 
 @dataclass(frozen=True)
 class MotorParameters:
@@ -44,7 +50,6 @@ MOTOR_FIELDS = tuple(f.name for f in fields(MotorParameters))
 
 class FJEDRPlant:
     """Link, motor and armature dynamics with a saturating voltage actuator."""
-
 
     def __init__(
         self,

@@ -9,6 +9,14 @@ from typing import Protocol
 import numpy as np
 from .types import FloatArray, Vector
 
+__all__ = [
+    'GRAVITY',
+    'RigidBody',
+    'accelerations_from_terms',
+    'SingleLink',
+    'PlanarArm',
+]
+
 GRAVITY = 9.81  # m/s^2
 
 

@@ -13,6 +13,13 @@ from typing import Optional, Sequence, Union
 import numpy as np
 from .types import FloatArray, Vector
 
+__all__ = [
+    'VELOCITY_MODES',
+    'Measurement',
+    'VelocityFilter',
+    'Sensor',
+]
+
 VELOCITY_MODES = ('filtered', 'exact')
 
 

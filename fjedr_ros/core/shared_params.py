@@ -5,6 +5,25 @@ import re
 
 from .parameters import Param, Validation
 
+__all__ = [
+    'JOINT_NAMES',
+    'JOINT_NAME',
+    'SAMPLE_PERIOD',
+    'LYAPUNOV_Q',
+    'ADAPT',
+    'VOLTAGE_CEILING',
+    'COMMAND_CEILING',
+    'GAIN_CEILING',
+    'RATE_CEILING',
+    'ANGLE_CEILING',
+    'COUNT_CEILING',
+    'ANGLE',
+    'positive_per_joint',
+    'nonnegative_per_joint',
+    'volts_per_joint',
+    'LOOP_RELIABILITY',
+]
+
 JOINT_NAMES = Param('joint_names', 'string[]', 'Joint names, in order; their number sets n')
 JOINT_NAME = re.compile(r'[A-Za-z][A-Za-z0-9_]*')
 SAMPLE_PERIOD = Param(

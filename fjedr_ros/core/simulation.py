@@ -25,6 +25,16 @@ from .sensing import Sensor
 from .trajectory import Reference, Trajectory
 from .types import Vector
 
+__all__ = [
+    'Indexes',
+    'SimulationResult',
+    'MEMORY_SHARE',
+    'check_memory',
+    'simulate',
+    'effective_window',
+    'run_experiment',
+]
+
 Indexes = Dict[str, List[float]]
 
 

@@ -17,6 +17,15 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import List, Optional
 
+__all__ = [
+    'AHEAD_TOLERANCE_NS',
+    'RESYNC_AFTER',
+    'TIME_MAX_NS',
+    'fits_time',
+    'Verdict',
+    'StampGate',
+]
+
 # How far ahead of a node's clock a stamp may be: the trajectory's look-ahead is one sample
 # period (at most 1 s, SAMPLE_PERIOD's ceiling), and a /clock message may still be in flight
 # behind its sample (the plant publishes it after the joint state): twice the longest period.

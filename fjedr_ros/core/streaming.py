@@ -11,6 +11,10 @@ from typing import Optional
 import numpy as np
 from numpy.typing import NDArray
 
+__all__ = [
+    'StreamingHistogram',
+]
+
 
 class StreamingHistogram:
     """Non-negative values (ns here) in geometric bins from `low` to `high`; below `low` one

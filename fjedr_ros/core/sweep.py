@@ -34,6 +34,16 @@ from .simulation import SimulationResult, check_memory, effective_window, simula
 from .trajectory import Trajectory
 from .types import FloatArray, NetVoltage, Vector
 
+__all__ = [
+    'IndependentLinks',
+    'SweepPlant',
+    'variable_parameters',
+    'widen',
+    'check_sweepable',
+    'run_sweep',
+    'run_batch',
+]
+
 
 class IndependentLinks:
     """R single links that do not interact: D = diag(inertias), C = 0, g_i = mgl_i sin(q_i)."""

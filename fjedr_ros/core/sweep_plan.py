@@ -23,6 +23,15 @@ from .simulation import check_memory, effective_window
 from .sweep import check_sweepable, run_batch, widen
 from .types import FloatArray
 
+__all__ = [
+    'Columns',
+    'Variation',
+    'SweepPlan',
+    'SEED_LIMIT',
+    'draws',
+    'run_chunk',
+]
+
 Columns = Dict[str, np.ndarray]
 
 

@@ -19,6 +19,13 @@ from .errors import ParameterError
 from .chunks import completed
 from .sweep_plan import Columns, SweepPlan, run_chunk
 
+__all__ = [
+    'FORMAT',
+    'MANIFEST',
+    'ResultFolder',
+    'fill',
+]
+
 FORMAT = 1
 MANIFEST = 'manifest.json'
 

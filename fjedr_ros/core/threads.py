@@ -7,6 +7,10 @@ threadpoolctl sets the limit for the libraries numpy and scipy have loaded.
 
 from threadpoolctl import threadpool_limits  # type: ignore[import-untyped]
 
+__all__ = [
+    'one_blas_thread',
+]
+
 
 def one_blas_thread() -> threadpool_limits:
     """The limit, at once; as a context manager it is undone when its block ends."""

@@ -13,6 +13,13 @@ from typing import Tuple
 import numpy as np
 from .types import FloatArray, Vector
 
+__all__ = [
+    'JointReference',
+    'paper_reference',
+    'Reference',
+    'Trajectory',
+]
+
 _TIME_TOL = 1e-9
 
 

@@ -25,6 +25,21 @@ from .metrics import INDEX_NAMES
 from .sweep import run_batch
 from .types import FloatArray
 
+__all__ = [
+    'Scenario',
+    'TUNING_SCENARIO',
+    'PLANT_SPREAD',
+    'HELD_OUT',
+    'Budget',
+    'TuningResult',
+    'tunables',
+    'evaluate',
+    'plant_draws',
+    'tune',
+    'held_out',
+    'tuned_parameter_file',
+]
+
 
 @dataclass(frozen=True)
 class Scenario:

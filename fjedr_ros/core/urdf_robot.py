@@ -18,6 +18,16 @@ import numpy as np
 from .errors import ModelError
 from .types import FloatArray, Vector
 
+__all__ = [
+    'ACTUATED_TYPES',
+    'DEFAULT_GRAVITY',
+    'PACKAGE_SCHEME',
+    'resolve_urdf_path',
+    'read_urdf',
+    'prepare_urdf',
+    'UrdfRobot',
+]
+
 ACTUATED_TYPES = ('revolute', 'continuous')
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)  # m/s^2, in the URDF's world (root link) frame
 

@@ -23,6 +23,14 @@ from ..sensing import Measurement
 from ..trajectory import Reference
 from ..types import FloatArray, Vector
 
+__all__ = [
+    'lyapunov_solution',
+    'ControllerState',
+    'Controller',
+    'hold_adaptation',
+    'AdaptiveController',
+]
+
 
 def lyapunov_solution(kp: float, kd: float, q_diag: Vector) -> FloatArray:
     """P with A^T P + P A = -Q for A = [[0, 1], [-kp, -kd]], Q = diag(q_diag), eqs. (27), (46)."""

@@ -21,6 +21,18 @@ from ..types import FloatArray, Vector
 from .base import ControllerState
 from .plugin import ControllerPlugin, Tunable, Values, per_joint
 
+__all__ = [
+    'FixedGainController',
+    'PDController',
+    'PIDController',
+    'PD_PARAMS',
+    'PID_PARAMS',
+    'build_pd',
+    'build_pid',
+    'PD_PLUGIN',
+    'PID_PLUGIN',
+]
+
 
 class FixedGainController:
     """What a controller without adaptive weights shares: per-joint gains that may change while

@@ -31,6 +31,14 @@ from ..types import FloatArray, Vector
 from .base import AdaptiveController
 from .plugin import ControllerPlugin, Tunable, Values, per_joint
 
+__all__ = [
+    'FUZZY_INPUTS',
+    'DAFCController',
+    'DAFC_PARAMS',
+    'build',
+    'PLUGIN',
+]
+
 FUZZY_INPUTS = ('errors', 'states')
 
 

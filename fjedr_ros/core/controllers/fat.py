@@ -26,6 +26,16 @@ from ..types import FloatArray, Vector
 from .base import AdaptiveController
 from .plugin import ControllerPlugin, Tunable, Values, per_joint
 
+__all__ = [
+    'FATController',
+    'FAT_PARAMS',
+    'NODE',
+    'fourier_periods',
+    'build',
+    'periods_for_the_node',
+    'PLUGIN',
+]
+
 
 class FATController(AdaptiveController):
     _lyapunov_gain_names = ('gamma_p', 'gamma_d')

@@ -13,6 +13,12 @@ from ..trajectory import Reference
 from ..types import FloatArray
 from .base import Controller
 
+__all__ = [
+    'FAULT_KINDS',
+    'StepFault',
+    'guarded_step',
+]
+
 FAULT_KINDS = ('raised', 'shape', 'non_finite', 'late', 'no_state')
 
 

@@ -24,6 +24,25 @@ from ..errors import ParameterError
 from ..parameters import Param
 from .base import Controller
 
+__all__ = [
+    'ENTRY_POINT_GROUP',
+    'KIND',
+    'PAPER_KINDS',
+    'Values',
+    'Sources',
+    'Check',
+    'Tunable',
+    'ControllerPlugin',
+    'per_joint',
+    'PluginLoadError',
+    'Registry',
+    'registry',
+    'known_kinds',
+    'controller_plugin',
+    'plugin_of_node',
+    'parse_kinds',
+]
+
 ENTRY_POINT_GROUP = 'fjedr_ros.controllers'
 KIND = re.compile(r'[a-z][a-z0-9_]*')  # a kind is part of a ROS node name
 # the paper's two first, then the baselines, then every other plug-in by name

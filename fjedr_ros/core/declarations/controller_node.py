@@ -6,6 +6,14 @@ from ..shared_params import (
     LOOP_RELIABILITY,
 )
 
+__all__ = [
+    'STEP_DEADLINE',
+    'ARRIVAL_LIMIT',
+    'ADAPTATION_DURING_HOLD',
+    'HOLD_RECOVERY',
+    'CONTROLLER_NODE_PARAMS',
+]
+
 # every controller node's own, beside its plug-in's parameters
 STEP_DEADLINE = Param(
     'step_deadline',

@@ -5,6 +5,11 @@ from ..shared_params import (
     JOINT_NAMES,
 )
 
+__all__ = [
+    'METRICS_NODE',
+    'METRICS_PARAMS',
+]
+
 METRICS_NODE = 'metrics'
 
 METRICS_PARAMS = (

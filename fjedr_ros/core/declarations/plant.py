@@ -14,6 +14,14 @@ from ..shared_params import (
 )
 from ..sensing import VELOCITY_MODES
 
+__all__ = [
+    'PLANT_NODE',
+    'DISTURBANCE_ENTRIES',
+    'ROBOT_MODELS',
+    'TIMINGS',
+    'PLANT_PARAMS',
+]
+
 PLANT_NODE = 'plant_simulator'
 DISTURBANCE_ENTRIES = ('armature', 'command')
 ROBOT_MODELS = ('single_link', 'planar_arm', 'urdf')

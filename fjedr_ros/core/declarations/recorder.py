@@ -5,6 +5,12 @@ from ..shared_params import (
     JOINT_NAMES,
 )
 
+__all__ = [
+    'RECORDER_NODE',
+    'STORAGE_FORMATS',
+    'RECORDER_PARAMS',
+]
+
 RECORDER_NODE = 'recorder'
 STORAGE_FORMATS = ('mcap', 'sqlite3')
 RECORDER_PARAMS = (

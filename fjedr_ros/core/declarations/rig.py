@@ -12,6 +12,13 @@ from ..shared_params import (
 )
 from .plant import PLANT_PARAMS
 
+__all__ = [
+    'BRIDGE_NODE',
+    'EMULATOR_SECTION',
+    'BRIDGE_PARAMS',
+    'EMULATOR_PARAMS',
+]
+
 # -- the physical rig (fjedr_ros.rig): the bridge node, and the emulator that stands in for a board
 BRIDGE_NODE = 'hardware_bridge'
 EMULATOR_SECTION = (

@@ -7,6 +7,12 @@ from ..shared_params import (
     ANGLE as _ANGLE,
 )
 
+__all__ = [
+    'TRAJECTORY_NODE',
+    'TRAJECTORY_PARAMS',
+    'JOINT_REFERENCE_PARAMS',
+]
+
 TRAJECTORY_NODE = 'trajectory_generator'
 
 TRAJECTORY_PARAMS = (

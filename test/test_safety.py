@@ -362,7 +362,7 @@ def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):
     # tick in flight)
     # and then applies 0 V to the end.
     volts = [m.applied[0] for m in applied]
-    zero_from = len(volts) - next(i for i, v in enumerate(reversed(volts)) if v != 0.0)
+    zero_from = len(volts) - zeros_at_the_end()
     assert (
         zero_from >= killed_at and len(volts) - zero_from >= 20
     )  # the last heard before the kill was not 0 V

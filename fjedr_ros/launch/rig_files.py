@@ -2,16 +2,14 @@
 plant's experiment, and the launcher's override file (plan.py writes one per run)."""
 
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Union
+from typing import Any, Dict, List, Optional, Sequence
 
 import yaml
 
 from ..core.config import BRIDGE_NODE, EMULATOR_SECTION
 from ..core.parameters import load_parameter_files
 from ..rig import require_command_entry
-from ..studies.paper import params_dir
-
-PathLike = Union[str, Path]
+from ..studies.paper import PathLike, params_dir
 
 
 def rig_param_files(rig: str, paths: Sequence[PathLike]) -> List[str]:

@@ -14,7 +14,7 @@ emulator's true angle catches it (test_bridge.py).
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Set, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -137,26 +137,24 @@ def replay(
     events = sorted(
         [(t, k, 0) for k, t in timeline.replies] + [(t, k, 1) for k, t in timeline.duty_at.items()]
     )
-    answered: Set[int] = set()
     last_k: Optional[int] = None  # the bridge's last sample
-    rows: Dict[int, Tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-    q_true_at: Dict[int, np.ndarray] = {}
+    rows: Dict[int, Dict[str, np.ndarray]] = {}  # k -> q measured, q true, e, v
     for t, k, kind in events:
         if kind == 0:
             frames = reader.feed(
                 board.receive(proto.encode(proto.SAMPLE_REQUEST, k & 0xFFFF), at(t))
             )
-            if k in answered or k not in received:
+            if k in rows or k not in received:
                 continue  # a repeated reply, or one the bridge did not take: noise drawn, no state
-            answered.add(k)
-            q_true_at[k] = board.plant.split(board.x)[0].copy()  # at the reply, as the truth log
+            q_true = board.plant.split(board.x)[0].copy()  # at the reply, as the truth log
             s = proto.parse_sample(next(f for f in frames if f.kind == proto.SAMPLE), n)
             theta_m, q = calibration.positions(s.motor_counts, s.joint_counts)
             # the bridge's joint state: its velocity filter runs over every sample it took
             dt = h * (k - last_k) if last_k is not None else 0.0
             last_k = k
             qdot = velocity.update(np.concatenate([q, theta_m]), dt, np.zeros(2 * n))[:n]
-            rows[k] = (q, controller.reference(k).q - q, np.zeros(n))
+            e = controller.reference(k).q - q
+            rows[k] = {'q': q, 'q_true': q_true, 'e': e, 'v': np.zeros(n)}
             controller.step(k, q, qdot)
         else:
             u = controller.applied(k, n)
@@ -164,16 +162,15 @@ def replay(
             duty = calibration.duty(v, full_scale)
             board.receive(proto.duty(k & 0xFFFF, duty), at(t))
             if k in rows:
-                q, e, _ = rows[k]
-                rows[k] = (q, e, calibration.volts(duty, full_scale))
+                rows[k]['v'] = calibration.volts(duty, full_scale)
     ks = np.array(sorted(rows))
     result = Replayed(
         k=ks,
         t=ks * h,
-        q_measured=np.array([rows[k][0] for k in ks]),
-        q_true=np.array([q_true_at[k] for k in ks]),
-        v=np.array([rows[k][2] for k in ks]),
-        e=np.array([rows[k][1] for k in ks]),
+        q_measured=np.array([rows[k]['q'] for k in ks]),
+        q_true=np.array([rows[k]['q_true'] for k in ks]),
+        v=np.array([rows[k]['v'] for k in ks]),
+        e=np.array([rows[k]['e'] for k in ks]),
     )
     m = config.nodes[METRICS_NODE]
     duration = float(ks[-1] * h)

@@ -228,6 +228,75 @@ def test_command_sources_name_who_may_drive_and_everyone_else_is_a_stranger():
             CommandSources([bad])
 
 
+def _judge(quarantine=200):
+    from fjedr_ros.core.command_sources import CommandSources, Matched, TopicJudge, Writer
+
+    fat, stray = Writer('/fat_controller', (1,)), Writer('/stray', (2,))
+    judge = TopicJudge(CommandSources(['/fat_controller']), quarantine)
+    judge.pin([fat], Matched(total=1, current=1))
+    return judge, fat, stray, Matched
+
+
+def test_a_stranger_stops_every_command_received_while_it_is_there_and_for_the_quarantine():
+    judge, fat, stray, Matched = _judge(quarantine=200)
+    judge.observe(1000, [fat], Matched(1, 1))
+    assert judge.admits(999) and not judge.holding(1000)
+    judge.observe(2000, [fat, stray], Matched(2, 2))
+    assert judge.cause == '/stray' and judge.holding(2000)
+    assert not judge.admits(1999) and not judge.admits(2001)  # received before or after: refused
+    judge.observe(3000, [fat], Matched(2, 1))  # it left: the quarantine runs from this look
+    assert not judge.admits(2500)  # queued while it was there, taken after: refused
+    assert not judge.admits(3200) and judge.holding(3200)
+    assert judge.admits(3201) and not judge.holding(3201)
+
+
+def test_a_second_node_under_the_allowed_name_is_a_stranger_and_the_pinned_one_drives_after():
+    from fjedr_ros.core.command_sources import Writer
+
+    judge, fat, _, Matched = _judge()
+    impostor = Writer('/fat_controller', (9,))
+    judge.observe(1000, [fat, impostor], Matched(2, 2))
+    assert judge.cause == 'two nodes named /fat_controller' and not judge.admits(1000)
+    judge.observe(2000, [impostor], Matched(2, 1))  # the pinned one left, the impostor did not
+    assert judge.holding(10**6) and not judge.admits(10**6)
+    judge.observe(3000, [], Matched(2, 0))
+    assert judge.admits(3201)
+
+
+def test_a_stranger_that_came_and_went_between_two_looks_is_caught_by_the_matched_count():
+    """Hit and run: it matched, published and left before the graph was read; its commands are
+    still queued. The reader's cumulative count rose: everything received until the quarantine
+    after this look is refused."""
+    judge, fat, _, Matched = _judge(quarantine=200)
+    judge.observe(5000, [fat], Matched(total=2, current=1))
+    assert 'did not name' in judge.cause
+    assert not judge.admits(4000) and not judge.admits(5200) and judge.admits(5201)
+    judge.observe(6000, [fat], Matched(total=2, current=1))  # nothing new: nothing held
+    assert judge.admits(6000)
+
+
+def test_a_writer_matched_before_the_graph_lists_it_is_a_stranger():
+    judge, fat, _, Matched = _judge()
+    judge.observe(1000, [fat], Matched(total=2, current=2))
+    judge.observe(1100, [fat], Matched(total=2, current=2))
+    assert not judge.admits(1100) and judge.holding(10**9)
+
+
+def test_an_allowed_node_that_comes_after_the_start_is_pinned_when_alone_and_not_after():
+    from fjedr_ros.core.command_sources import CommandSources, Matched, TopicJudge, Writer
+
+    judge = TopicJudge(CommandSources(['/fat_controller']), 200)
+    judge.pin([], Matched(0, 0))
+    fat = Writer('/fat_controller', (1,))
+    judge.observe(1000, [fat], Matched(1, 1))
+    assert judge.admits(1000) and judge.pinned == {'/fat_controller': (1,)}
+    twins = TopicJudge(CommandSources(['/fat_controller']), 200)
+    twins.pin([fat, Writer('/fat_controller', (2,))], Matched(2, 2))
+    twins.observe(1000, [fat, Writer('/fat_controller', (2,))], Matched(2, 2))
+    assert twins.pinned == {} and twins.cause == 'two nodes named /fat_controller'
+    assert not twins.admits(1000)
+
+
 def test_a_bad_command_source_stops_the_files_naming_the_field():
     from conftest import SINGLE_LINK
     from fjedr_ros.core.config import ExperimentConfig

@@ -24,17 +24,24 @@ STUBBORN = (
 
 @pytest.mark.slow
 def test_a_child_that_ignores_sigint_and_sigterm_is_killed_and_reaped(tmp_path, monkeypatch):
-    """SIGINT, then SIGTERM, then SIGKILL: a node that ignores the first two is still stopped."""
-    monkeypatch.setattr(processes, 'GRACE_SIGINT', 0.5)
+    """SIGINT, then SIGTERM, then SIGKILL: a node that ignores the first two is still stopped; one
+    that stops on SIGINT gets nothing more."""
     monkeypatch.setattr(processes, 'GRACE_SIGTERM', 0.5)
     stubborn = processes.start_process(
         'stubborn', [sys.executable, '-c', STUBBORN], tmp_path / 'log', {}
     )
     # as a node (run_nodes): its own SIGINT handler, whatever this process inherited (a shell's
-    # `cmd &` starts it with SIGINT ignored, and a plain interpreter would keep it so)
+    # `cmd &` starts it with SIGINT ignored, and a plain interpreter would keep it so); it exits at
+    # once with status 7 (once on a loaded machine an interpreter's way out after KeyboardInterrupt
+    # took longer than the 5 s grace, and SIGTERM ended it)
     polite_code = (
-        'import signal, time; signal.signal(signal.SIGINT, signal.default_int_handler); '
-        'print("ready", flush=True); time.sleep(120)'
+        'import os, signal, time\n'
+        'def stop(*_):\n'
+        '    print("SIGINT", flush=True)\n'
+        '    os._exit(7)\n'
+        'signal.signal(signal.SIGINT, stop)\n'
+        'print("ready", flush=True)\n'
+        'time.sleep(120)\n'
     )
     polite = processes.start_process(
         'polite',
@@ -46,12 +53,13 @@ def test_a_child_that_ignores_sigint_and_sigterm_is_killed_and_reaped(tmp_path, 
     # both are running their own code (a SIGINT while the interpreter still starts up ends it
     # with status 1, not by KeyboardInterrupt: seen once on a loaded machine)
     for log in (tmp_path / 'log', tmp_path / 'log2'):
-        while 'ready' not in log.read_text() and time.monotonic() < deadline:
+        while 'ready' not in log.read_text():
+            assert time.monotonic() < deadline, f'{log.name}: not started in 30 s'
             time.sleep(0.02)
     processes.stop_processes([stubborn, polite])
     # both reaped (a return code is only known once the child is waited for)
     assert stubborn.process.returncode == -9  # it took SIGKILL
-    assert polite.process.returncode == -2  # SIGINT was enough (KeyboardInterrupt)
+    assert polite.process.returncode == 7, (tmp_path / 'log2').read_text()  # SIGINT was enough
 
 
 def test_a_plan_validates_once_and_names_what_is_wrong(tmp_path):

@@ -3,6 +3,8 @@
 import math
 import os
 import signal
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -200,13 +202,28 @@ def test_a_stale_command_times_out_to_zero_volts_and_resumes(ros, tmp_path):
     assert held == [i >= nonzero_from and x == 0.0 for i, x in enumerate(v)]
 
 
+# a node under another's name, publishing a constant voltage every 10 ms until it is killed
+NAMESAKE = """
+import sys, rclpy
+from std_msgs.msg import Float64
+from fjedr_ros.nodes.qos import DATA_QOS
+rclpy.init()
+node = rclpy.create_node('fjedr_test_probe')
+pub = node.create_publisher(Float64, sys.argv[1], DATA_QOS)
+node.create_timer(0.01, lambda: pub.publish(Float64(data=float(sys.argv[2]))))
+rclpy.spin(node)
+"""
+
+
 @pytest.mark.realtime
 def test_only_the_named_command_source_drives_the_actuator(ros, tmp_path):
     """command_sources names this test's probe node. Its commands drive; while a stranger (a
     plain node with a Float64 publisher, as a stray `ros2 topic pub`) is on the command topic,
     nothing from the topic is applied, the plant holds 0 V and names the stranger on /diagnostics
     (ERROR); when the stranger leaves, the probe's commands drive again. The stranger's 7.77 V is
-    never applied."""
+    never applied. Nor is a namesake's 5.55 V (a second node named /fjedr_test_probe: a name is
+    not an identity), nor the 6.66 V of a stranger that waits until it is matched, publishes 20
+    commands and leaves at once, five times over (it is gone before the plant's callbacks run)."""
     applied = []
     sub_applied = ros.create_subscription(ActuatorState, ACTUATOR, applied.append, DURABLE_QOS)
     diagnostics, sub_diag = _sub(ros, DiagnosticArray, '/diagnostics')
@@ -224,7 +241,7 @@ def test_only_the_named_command_source_drives_the_actuator(ros, tmp_path):
     def volts():
         return [m.applied[0] for m in sorted(applied, key=lambda m: ns_from_time(m.header.stamp))]
 
-    def send(base, until, also=None, timeout=30.0):
+    def send(base, until, also=None, timeout=30.0, stranger_volts=7.77):
         sent = []
         deadline = time.monotonic() + timeout
         while not until(sent):
@@ -232,17 +249,30 @@ def test_only_the_named_command_source_drives_the_actuator(ros, tmp_path):
             sent.append(base + 1e-3 * len(sent))
             command.publish(Float64(data=sent[-1]))
             if also is not None:
-                also.publish(Float64(data=7.77))
+                also.publish(Float64(data=stranger_volts))
             rclpy.spin_once(ros, timeout_sec=0.01)
         return sent
 
-    def stranger_reported():
+    def stranger_reported(text='/stray_publisher'):
         return any(
-            s.level == DiagnosticStatus.ERROR and '/stray_publisher' in s.message
+            s.level == DiagnosticStatus.ERROR and text in s.message
             for a in diagnostics
             for s in a.status
             if s.name.startswith('plant_simulator')
         )
+
+    def hit_and_run(volts_sent):
+        """Matched, 20 commands, gone. (That the plant's callbacks may run when the graph no
+        longer shows it is test_command_path's and test_rclpy_private's: the matched count.)"""
+        node = rclpy.create_node('hit_and_run')
+        pub = node.create_publisher(Float64, JOINT_TOPIC, DATA_QOS)
+        deadline = time.monotonic() + 30.0
+        while pub.get_subscription_count() < 1:
+            assert time.monotonic() < deadline, 'the hit-and-run writer never matched the plant'
+            rclpy.spin_once(ros, timeout_sec=0.01)
+        for _ in range(20):
+            pub.publish(Float64(data=volts_sent))
+        node.destroy_node()
 
     try:
         with nodes(tmp_path, ('plant_simulator', args)) as procs:
@@ -254,12 +284,25 @@ def test_only_the_named_command_source_drives_the_actuator(ros, tmp_path):
             second += send(3.0 + 1e-3 * len(second), lambda sent: len(sent) > 50, also=stray)
             stranger.destroy_publisher(stray)
             third = send(2.0, lambda sent: set(volts()) & set(sent) and len(sent) > 10)
+            # another process, as a hostile user's would be, under the probe's own name
+            namesake = subprocess.Popen([sys.executable, '-c', NAMESAKE, JOINT_TOPIC, '5.55'])
+            try:
+                fourth = send(1.0, lambda sent: stranger_reported('two nodes named'))
+            finally:
+                namesake.kill()
+                namesake.wait()
+            fifth = send(1.5, lambda sent: set(volts()) & set(sent) and len(sent) > 10)
+            after = []
+            for burst in range(5):
+                hit_and_run(6.66)
+                after += send(0.5 + 0.1 * burst, lambda sent: set(volts()) & set(sent))
             log = procs[0].log_path.read_text()
     finally:
         stranger.destroy_node()
     v = volts()
-    assert 7.77 not in v
-    assert set(v) <= {0.0, *first, *second, *third}
+    assert not {7.77, 5.55, 6.66} & set(v)
+    assert set(v) <= {0.0, *first, *second, *third, *fourth, *fifth, *after}
+    assert 'two nodes named /fjedr_test_probe publish on' in log
     assert 'only /fjedr_test_probe drive the actuator' in log
     assert '/stray_publisher publish on /fjedr/joint1/voltage_command' in log
     assert 'no stranger on /fjedr/joint1/voltage_command any more' in log

@@ -14,6 +14,7 @@ ActuatorState, and marks the run (command_limit_action: cut turns it into 0 V in
 command_timeout without a valid command the voltage goes to zero; on shutdown the node applies
 zero volts.
 """
+import functools
 import time
 
 import numpy as np
@@ -25,12 +26,13 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64
 
 from ..core.command_gate import BeyondLimit, CommandGate
-from ..core.command_sources import CommandSources
+from ..core.command_sources import CommandSources, Matched, TopicJudge, Writer
 from ..core.streaming import StreamingHistogram
 from ..core.errors import ParameterError
 from .convert import time_from_ns
 from .parameter_bridge import load_parameters, params_files
 from .qos import DATA_QOS, DURABLE_QOS, REALTIME_LOOP_QOS
+from .rclpy_private import MatchedWriters, with_message_info
 from .watch import PublisherWatch, WarnEvery
 from ..recording.topics import ACTUATOR, CLOCK, JOINT_STATES, MOTOR_STATES, START, applied_voltage_topic, voltage_command_topic
 
@@ -63,12 +65,12 @@ class ActuatorNode(Node):
         # the command checks and the stale-command timeout live in the core (core/command_gate.py)
         self.gate = CommandGate(self.names, p['command_limit'], p['command_timeout'],
                                 BeyondLimit(p['command_limit_action']))
-        # who may drive (core/command_sources.py): judged per command from the graph
+        # who may drive (core/command_sources.py): each command judged at its arrival
         self.sources = CommandSources(p.get('command_sources', ()))
         self.get_logger().info(self.sources.describe())
         self.holding = False          # the actuator holds 0 V now (command_or_zero says)
-        self.foreign = {}             # command topic -> the strangers publishing on it now
-        self.foreign_commands = 0     # commands not applied because strangers were on their topic
+        self.foreign = {}             # command topic -> why its commands are not applied now
+        self.foreign_commands = 0     # commands not applied for strangers on their topic
         self.k = 0
         self.received = [False] * self.n
         self.awaiting = False
@@ -92,13 +94,17 @@ class ActuatorNode(Node):
         self.pub_applied = [self.create_publisher(Float64, applied_voltage_topic(j), offered)
                             for j in self.names]
         self.pub_clock = self.create_publisher(Clock, CLOCK, offered)
+        # the callbacks take (message, MessageInfo): a command is judged by when it was received
         self.command_subs = {
             voltage_command_topic(joint): self.create_subscription(
                 Float64, voltage_command_topic(joint),
-                lambda msg, i=i: self.on_joint_command(i, msg), qos)
+                with_message_info(functools.partial(self.on_joint_command, i)), qos)
             for i, joint in enumerate(self.names)}
         self.command_subs[VOLTAGE_COMMANDS] = self.create_subscription(
-            JointState, VOLTAGE_COMMANDS, self.on_joint_state_command, qos)
+            JointState, VOLTAGE_COMMANDS, with_message_info(self.on_joint_state_command), qos)
+        self.judges = {topic: TopicJudge(self.sources, p['command_timeout'] * 1e9)
+                       for topic in self.command_subs}
+        self.matched = {topic: MatchedWriters(sub) for topic, sub in self.command_subs.items()}
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # this node is the clock; each command topic has one controller
         self.publishers_watch = PublisherWatch(
@@ -116,9 +122,14 @@ class ActuatorNode(Node):
         """The parameters that may change while the node runs, each with its handler (a change
         is checked against its declaration first: parameter_bridge.load_parameters)."""
         return {
-            'command_timeout': lambda seconds: self.gate.set_timeout(seconds),
+            'command_timeout': self._set_command_timeout,
             'command_limit': lambda volts: self.gate.set_command_limit(volts),
         }
+
+    def _set_command_timeout(self, seconds):
+        self.gate.set_timeout(seconds)
+        for judge in self.judges.values():
+            judge.quarantine_ns = int(seconds * 1e9)  # a stranger's quarantine: command_timeout
 
     def on_parameter(self, name, value):
         self._run_time_handlers()[name](value)
@@ -149,8 +160,14 @@ class ActuatorNode(Node):
         return unmatched
 
     def _publisher_names(self, topic):
-        return {f'{i.node_namespace.rstrip("/")}/{i.node_name}'
-                for i in self.get_publishers_info_by_topic(topic)}
+        return {w.node for w in self._writers(topic)}
+
+    def _writers(self, topic):
+        return [Writer(f'{i.node_namespace.rstrip("/")}/{i.node_name}', tuple(i.endpoint_gid))
+                for i in self.get_publishers_info_by_topic(topic)]
+
+    def _matched(self, topic):
+        return Matched(*self.matched[topic].read())
 
     def start_when_matched(self):
         """/fjedr/start: start once every reader the graph lists is matched by this node's writers
@@ -176,6 +193,11 @@ class ActuatorNode(Node):
         if self.started:
             return
         self.started = True
+        if self.sources.enforced:
+            # the writers under the allowed names now are the ones that drive (by GID)
+            for topic, judge in self.judges.items():
+                judge.pin(self._writers(topic), self._matched(topic))
+            self.get_logger().info(f'command writers pinned: {self._pinned()}')
         self.get_logger().info('starting')
         self.start_sampling()
 
@@ -211,48 +233,60 @@ class ActuatorNode(Node):
         self.warn((topic, rejected.field, rejected.reason), f'rejected a command on {topic}: {rejected.field} {rejected.problem}; '
                                            f'never applied ({total} rejected so far)')
 
-    def on_joint_command(self, i, msg):
+    def on_joint_command(self, i, msg, info):
         topic = voltage_command_topic(self.names[i])
-        if not self._from_strangers(topic, [i]):
+        if not self._from_strangers(topic, [i], info):
             self._offer(topic, self.gate.check_joint_command(i, msg.data))
 
-    def on_joint_state_command(self, msg):
-        if not self._from_strangers(VOLTAGE_COMMANDS, range(self.n)):
+    def on_joint_state_command(self, msg, info):
+        if not self._from_strangers(VOLTAGE_COMMANDS, range(self.n), info):
             self._offer(VOLTAGE_COMMANDS, self.gate.check_arm_command(msg.name, msg.effort))
 
-    def _strangers(self, topic):
-        if not self.sources.enforced:
-            return ()
-        return self.sources.strangers(self._publisher_names(topic))
+    def _pinned(self):
+        pins = {name: gid for judge in self.judges.values() for name, gid in judge.pinned.items()}
+        return ', '.join(f'{name} ({bytes(gid[:12]).hex()})' for name, gid in sorted(pins.items())) \
+            or 'none yet'
 
-    def _from_strangers(self, topic, joints):
-        """True if strangers publish on the topic: then this command is not applied (no message
-        can be told apart from theirs), the actuator holds 0 V, and in lock-step the sample still
-        counts as answered, so that the run goes on at 0 V rather than stall."""
-        strangers = self._strangers(topic)
-        if not strangers:
-            if self.foreign.pop(topic, None):
-                self._strangers_left(topic)
+    def _judge(self, topic):
+        """Look at the topic's writers now; its judge then says what a command received when may
+        do (the system clock: MessageInfo's received_timestamp is on it)."""
+        judge = self.judges[topic]
+        judge.observe(time.time_ns(), self._writers(topic), self._matched(topic))
+        return judge
+
+    def _from_strangers(self, topic, joints, info):
+        """True if this command is not applied: a stranger was on its topic when it was received,
+        or its quarantine had not ended (core/command_sources.TopicJudge). Then the actuator holds
+        0 V, and in lock-step the sample still counts as answered, so that the run goes on at
+        0 V rather than stall."""
+        if not self.sources.enforced:
             return False
-        if self.foreign.get(topic) != strangers:
-            self.get_logger().error(
-                f'{", ".join(strangers)} publish on {topic}, where only '
-                f'{", ".join(self.sources.allowed)} may: no command from it is applied while they '
-                'do; holding 0 V')
-        self.foreign[topic] = strangers
+        judge = self._judge(topic)
+        self._follow(topic, judge)
+        if judge.admits(info['received_timestamp']):
+            return False
         self.foreign_commands += 1
         self._count_received(joints)
         return True
 
-    def recheck_strangers(self):
-        """A topic whose strangers left, and where no command came since, drives again."""
-        for topic in list(self.foreign):
-            if not self._strangers(topic):
-                del self.foreign[topic]
-                self._strangers_left(topic)
+    def _follow(self, topic, judge):
+        """Say when a topic's commands stop being applied, and when they drive again."""
+        holding = judge.holding(time.time_ns())
+        if holding and self.foreign.get(topic) != judge.cause:
+            self.get_logger().error(
+                f'{judge.cause} publish on {topic}, where only {", ".join(self.sources.allowed)} '
+                f'(pinned: {self._pinned()}) may: no command received on it is applied while '
+                f'they do, nor for {judge.quarantine_ns * 1e-9:g} s after; holding 0 V')
+            self.foreign[topic] = judge.cause
+        elif not holding and topic in self.foreign:
+            del self.foreign[topic]
+            self.get_logger().info(f'no stranger on {topic} any more: its commands drive again')
 
-    def _strangers_left(self, topic):
-        self.get_logger().info(f'no stranger on {topic} any more: its commands drive again')
+    def recheck_strangers(self):
+        """Strangers seen between commands, and topics whose quarantine has ended."""
+        if self.sources.enforced:
+            for topic in self.judges:
+                self._follow(topic, self._judge(topic))
 
     def _offer(self, topic, checked):
         if isinstance(checked, dict):
@@ -341,8 +375,8 @@ class ActuatorNode(Node):
                             f'{self.gate.largest_beyond_limit:g} V)')
         problems += self.publishers_watch.problems()
         self.recheck_strangers()
-        problems += [f'{", ".join(names)} on {topic}: not among command_sources; holding 0 V'
-                     for topic, names in self.foreign.items()]
+        problems += [f'{cause} on {topic}: not among command_sources; holding 0 V'
+                     for topic, cause in self.foreign.items()]
         values = {'sample': self.k, 'time': f'{self.k * self.h:.3f}', 'late_samples': self.late_steps,
                   'samples_without_command': self.no_command_steps,
                   'stale_command_episodes': self.stale_episodes,

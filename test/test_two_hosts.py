@@ -182,10 +182,15 @@ def test_the_real_time_experiment_on_two_hosts_equals_its_replay(hosts, tmp_path
     bag = texts['control'][1] / 'bags' / 'disturbance_fat'
     override = texts['rig'][1] / 'logs' / 'disturbance_fat' / 'launcher_overrides.yaml'
     k, q = replay_simulation(bag, [SINGLE_LINK, override], 'fat', 3001)
-    recorded = read_run(bag)
-    assert len(recorded.t) == 3001, summary
-    np.testing.assert_allclose(recorded.t, k * 0.01, rtol=0, atol=1e-12)
-    assert np.max(np.abs(recorded.q - q)) <= 1e-9, (np.max(np.abs(recorded.q - q)), summary)
+    # every sample's ground truth (the recorder's readers are reliable), not only the samples a
+    # report pairs with a controller state: on a loaded machine the controller's best-effort
+    # reader misses some joint states, and those samples are in the replay too
+    truth = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m.position[0]
+             for m in topic_messages(bag, '/fjedr/ground_truth/joint_states')}
+    assert sorted(truth) == [int(i) * 10**7 for i in k], summary
+    recorded = np.array([truth[int(i) * 10**7] for i in k])
+    difference = np.max(np.abs(recorded - q[:, 0]))
+    assert difference <= 1e-9, (difference, summary)
 
 
 def test_a_side_alone_says_the_other_is_missing_and_exits_1(hosts, tmp_path):

@@ -29,7 +29,10 @@ def _fat_on_a_linear_plant(sigma, seconds=40.0, h=1e-3):
     """q'' = u - p(t) with p exactly five Fourier terms of the controller's own period."""
     w = 2 * np.pi / 5
     p_true = lambda t: 4.0 + 2.0 * np.sin(w * t) - 1.5 * np.cos(2 * w * t)   # noqa: E731
-    fat = FATController(1, [150.0], [24.45], [5.0], lyapunov_q=(1e6, 1.0), sigma=[sigma])
+    fat = FATController(
+        1, gamma_p=[150.0], gamma_d=[24.45], fourier_period=[5.0], lyapunov_q=(1e6, 1.0),
+        sigma=[sigma]
+    )
     ref = Reference(np.zeros(1), np.zeros(1), np.zeros(1))
     q, qd = 0.3, 0.0
     rows = []

@@ -214,3 +214,30 @@ def test_hold_watch_keeps_the_adaptation_frozen_for_the_recovery_after_a_hold():
     watch.command_sent(True)
     frozen = [watch.interval_held(k * 10 * ms, 10 * ms) for k in range(101, 160)]
     assert frozen == [k * 10 <= 1500 for k in range(101, 160)]
+
+
+@pytest.mark.parametrize('kind', ['fat', 'dafc', 'pd', 'pid'])
+def test_a_controller_changes_exactly_its_run_time_gains_and_refuses_any_other_name(kind):
+    """The gains a node may change while it runs are the plug-in's `dynamic`: each changes the
+    controller (a Lyapunov gain solves P again); any other name is refused, naming it, rather
+    than set as a stray attribute."""
+    from conftest import SINGLE_LINK
+    from fjedr_ros.core.builders import build_controller
+    from fjedr_ros.core.config import ExperimentConfig
+    from fjedr_ros.core.controllers.plugin import controller_plugin
+
+    config = ExperimentConfig.from_files([SINGLE_LINK])
+    controller = build_controller(kind, config.controller_params(kind), trajectory=None)
+    dynamic = controller_plugin(kind).dynamic
+    assert dynamic
+    for name in dynamic:
+        before = np.array(getattr(controller, name), dtype=float)
+        controller.set_gain(name, before * 2.0 + 1.0)
+        assert np.array_equal(getattr(controller, name), before * 2.0 + 1.0), name
+    if kind == 'fat':
+        kp, kd = controller.gamma_p[0], controller.gamma_d[0]
+        solved = lyapunov_solution(kp, kd, controller.lyapunov_q)
+        assert np.allclose(controller.lyapunov_p[0], solved, rtol=1e-12)
+    for name in ('n', 'weights', 'k_1', 'state'):
+        with pytest.raises(ValueError, match=repr(name)):
+            controller.set_gain(name, 1.0)

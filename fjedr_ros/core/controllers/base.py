@@ -115,12 +115,23 @@ class AdaptiveController:
         self._p22 = p[:, 1, 1]
 
     def set_gain(self, name: str, value: Vector) -> None:
-        """Change a gain while running; the adaptive weights are kept."""
+        """Change one of `run_time_gains` while running; the adaptive weights are kept (a gain
+        of A, eq. (21), solves the Lyapunov equation again).
+
+        Raises:
+            ValueError: `name` is not one of `run_time_gains`.
+        """
+        if name not in self.run_time_gains:
+            raise ValueError(
+                f'{type(self).__name__} changes only {", ".join(self.run_time_gains)} while it '
+                f'runs, not {name!r}'
+            )
         value = np.broadcast_to(np.asarray(value, dtype=float), (self.n,)).copy()
         setattr(self, name, value)
         if name in self._lyapunov_gain_names:
             self._set_lyapunov(*(getattr(self, g) for g in self._lyapunov_gain_names))
 
+    run_time_gains: Tuple[str, ...] = ()  # the gains `set_gain` may change (a plug-in's dynamic)
     _lyapunov_gain_names: Tuple[str, ...] = ()
 
     def reset(self) -> None:

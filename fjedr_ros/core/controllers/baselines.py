@@ -48,7 +48,15 @@ class FixedGainController:
         self.reset()
 
     def set_gain(self, name: str, value: Vector) -> None:
-        """Change a gain while running."""
+        """Change one of `gain_names` while running.
+
+        Raises:
+            ValueError: `name` is not one of `gain_names`.
+        """
+        if name not in self.gain_names:
+            raise ValueError(
+                f'{type(self).__name__} has the gains {", ".join(self.gain_names)}, not {name!r}'
+            )
         setattr(self, name, np.broadcast_to(np.asarray(value, dtype=float), (self.n,)).copy())
 
     def reset(self) -> None:

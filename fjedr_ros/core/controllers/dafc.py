@@ -43,9 +43,12 @@ FUZZY_INPUTS = ('errors', 'states')
 
 
 class DAFCController(AdaptiveController):
+    run_time_gains = ('alpha', 'leakage')
+
     def __init__(
         self,
         n: int,
+        *,
         k1: Vector,
         kp: Vector,
         kd: Vector,
@@ -174,18 +177,14 @@ DAFC_PARAMS = (
 def build(p: Values, trajectory: Optional[Any] = None) -> DAFCController:
     return DAFCController(
         len(p['joint_names']),
-        per_joint(p, 'k1'),
-        per_joint(p, 'kp'),
-        per_joint(p, 'kd'),
-        per_joint(p, 'alpha'),
-        per_joint(p, 'centres_1'),
-        per_joint(p, 'centres_2'),
-        p['membership_width'],
-        p['fuzzy_inputs'],
-        p['lyapunov_q'],
-        per_joint(p, 'leakage'),
-        p['adapt'],
-        per_joint(p, 'initial_weight'),
+        **{name: per_joint(p, name) for name in ('k1', 'kp', 'kd', 'alpha', 'leakage')},
+        centres_1=per_joint(p, 'centres_1'),
+        centres_2=per_joint(p, 'centres_2'),
+        width=p['membership_width'],
+        inputs=p['fuzzy_inputs'],
+        lyapunov_q=p['lyapunov_q'],
+        adapt=p['adapt'],
+        initial_weight=per_joint(p, 'initial_weight'),
     )
 
 
@@ -195,7 +194,7 @@ PLUGIN = ControllerPlugin(
     DAFC_PARAMS,
     build,
     description='Decentralized direct adaptive fuzzy controller, eqs. (14)-(29)',
-    dynamic=('alpha', 'leakage'),
+    dynamic=DAFCController.run_time_gains,
     colour='tab:red',
     tunable=(
         Tunable('kp', 10.0, 1000.0),

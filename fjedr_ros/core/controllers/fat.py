@@ -39,10 +39,12 @@ __all__ = [
 
 class FATController(AdaptiveController):
     _lyapunov_gain_names = ('gamma_p', 'gamma_d')
+    run_time_gains = ('gamma_p', 'gamma_d', 'adaptation_gain', 'sigma')
 
     def __init__(
         self,
         n: int,
+        *,
         gamma_p: Vector,
         gamma_d: Vector,
         fourier_period: Vector,
@@ -151,15 +153,12 @@ def fourier_periods(p: Values, trajectory: Optional[Trajectory]) -> FloatArray:
 def build(p: Values, trajectory: Optional[Trajectory] = None) -> FATController:
     return FATController(
         len(p['joint_names']),
-        per_joint(p, 'gamma_p'),
-        per_joint(p, 'gamma_d'),
-        fourier_periods(p, trajectory),
-        p['harmonics'],
-        per_joint(p, 'adaptation_gain'),
-        per_joint(p, 'sigma'),
-        p['lyapunov_q'],
-        p['adapt'],
-        per_joint(p, 'initial_weight'),
+        **{name: per_joint(p, name) for name in FATController.run_time_gains},
+        fourier_period=fourier_periods(p, trajectory),
+        harmonics=p['harmonics'],
+        lyapunov_q=p['lyapunov_q'],
+        adapt=p['adapt'],
+        initial_weight=per_joint(p, 'initial_weight'),
     )
 
 
@@ -175,7 +174,7 @@ PLUGIN = ControllerPlugin(
     FAT_PARAMS,
     build,
     description='Regressor-free adaptive controller, a Fourier-series estimate: eqs. (34)-(46)',
-    dynamic=('gamma_p', 'gamma_d', 'adaptation_gain', 'sigma'),
+    dynamic=FATController.run_time_gains,
     node_overrides=periods_for_the_node,
     colour='tab:blue',
     tunable=(

@@ -196,29 +196,11 @@ def robustness_map(
     """Over two varied parameters (default: the first two), cells x cells cells; per controller
     and cell the worst and the median max|e| and the share of runs with max|e| < threshold (a
     failed run counts as not below). Cells without a run are left blank."""
-    if axes_names is None:
-        if len(folder.varied) < 2:
-            raise ParameterError(
-                '--map',
-                'a robustness map needs two varied parameters; this sweep varied '
-                f'{len(folder.varied)}',
-            )
-        axes_names = (folder.varied[0], folder.varied[1])
-    if not (np.isfinite(threshold) and threshold > 0):
-        raise ParameterError(
-            '--threshold', f'must be a positive number of radians, not {threshold:g}'
-        )
+    axes_names = _map_axes(folder, axes_names, threshold)
     (xl, xh), (yl, yh) = (_bounds(folder, n) for n in axes_names)
     x, y = (folder.column(n) for n in axes_names)
-
-    def cell_of(values, low, high):
-        if high == low:
-            return np.zeros(values.size, dtype=int)
-        return np.clip(((values - low) / (high - low) * cells).astype(int), 0, cells - 1)
-
-    ix, iy = cell_of(x, xl, xh), cell_of(y, yl, yh)
-    flat = iy * cells + ix
-    xe, ye = np.linspace(xl, xh, cells + 1), np.linspace(yl, yh, cells + 1)
+    flat = _cell_of(y, yl, yh, cells) * cells + _cell_of(x, xl, xh, cells)
+    edges = (np.linspace(xl, xh, cells + 1), np.linspace(yl, yh, cells + 1))
     plt = _pyplot()
     kinds = folder.controllers
     fig, axes = plt.subplots(
@@ -227,58 +209,100 @@ def robustness_map(
     rows = []
     for row_axes, kind in zip(axes, kinds):
         e = folder.column(_column(folder, kind, 'max_abs_e'))
-        worst = np.full(cells * cells, np.nan)
-        median = np.full(cells * cells, np.nan)
-        share = np.full(cells * cells, np.nan)
-        count = np.bincount(flat, minlength=cells * cells)
-        order = np.argsort(flat, kind='stable')
-        starts = np.flatnonzero(np.diff(flat[order])) + 1
-        for members in np.split(order, starts) if order.size else []:
-            cell = flat[members[0]]
-            values = e[members]
-            ok = np.isfinite(values)
-            worst[cell] = values[ok].max() if ok.all() else np.inf  # a failed run: the worst
-            median[cell] = np.median(np.where(ok, values, np.inf))
-            share[cell] = np.mean(ok & (values < threshold))
-        for cell in range(cells * cells):
-            if count[cell]:
-                rows.append(
-                    {
-                        'controller': kind,
-                        f'{axes_names[0]}_low': float(xe[cell % cells]),
-                        f'{axes_names[0]}_high': float(xe[cell % cells + 1]),
-                        f'{axes_names[1]}_low': float(ye[cell // cells]),
-                        f'{axes_names[1]}_high': float(ye[cell // cells + 1]),
-                        'runs': int(count[cell]),
-                        'worst_max_abs_e': float(worst[cell]),
-                        'median_max_abs_e': float(median[cell]),
-                        f'share_below_{threshold:g}': float(share[cell]),
-                    }
-                )
-        finite_worst = worst[np.isfinite(worst)]
-        top = float(finite_worst.max()) if finite_worst.size else 1.0
-        bottom = float(finite_worst.min()) if finite_worst.size else 0.0
-        for ax, values, label, cmap, limits in (
-            (row_axes[0], worst, WORST_LABEL, 'viridis', (bottom, top)),
-            (
-                row_axes[1],
-                share,
-                f'share of runs with max |e| < {threshold:g} rad',
-                'RdYlGn',
-                (0.0, 1.0),
-            ),
-        ):
-            colours = plt.get_cmap(cmap).with_extremes(over='red', bad='white')
-            shown = np.ma.masked_invalid(np.where(np.isinf(values), 2 * top + 1, values))
-            mesh = ax.pcolormesh(
-                xe, ye, shown.reshape(cells, cells), cmap=colours, vmin=limits[0], vmax=limits[1]
-            )
-            fig.colorbar(mesh, ax=ax, label=label)
-            ax.set_xlabel(axes_names[0], fontsize=8)
-            ax.set_ylabel(axes_names[1], fontsize=8)
-            ax.set_title(controller_label(kind), fontsize=9)
+        stats = cell_statistics(flat, e, cells * cells, threshold)
+        rows += _map_rows(kind, axes_names, edges, stats, threshold)
+        _draw_map(plt, fig, row_axes, kind, axes_names, edges, stats, threshold)
     fig.suptitle(f'{_title(folder)}; {_window_text(folder)}', fontsize=9)
     fig.savefig(figure, dpi=110)
     plt.close(fig)
     _write_rows(table, rows)
     return rows
+
+
+def _map_axes(
+    folder: ResultFolder, axes_names: Optional[Tuple[str, str]], threshold: float
+) -> Tuple[str, str]:
+    """The map's two parameters (default: the first two varied); ParameterError naming the
+    option otherwise, or for a threshold that is not a positive number."""
+    if not (np.isfinite(threshold) and threshold > 0):
+        raise ParameterError(
+            '--threshold', f'must be a positive number of radians, not {threshold:g}'
+        )
+    if axes_names is not None:
+        return axes_names
+    if len(folder.varied) < 2:
+        raise ParameterError(
+            '--map',
+            'a robustness map needs two varied parameters; this sweep varied '
+            f'{len(folder.varied)}',
+        )
+    return (folder.varied[0], folder.varied[1])
+
+
+def _cell_of(values: np.ndarray, low: float, high: float, cells: int) -> np.ndarray:
+    if high == low:
+        return np.zeros(values.size, dtype=int)
+    return np.clip(((values - low) / (high - low) * cells).astype(int), 0, cells - 1)
+
+
+def cell_statistics(
+    flat: np.ndarray, e: np.ndarray, size: int, threshold: float
+) -> Dict[str, np.ndarray]:
+    """Per cell (flat index into `size` cells) of runs with max|e| `e`: the run count, the worst
+    and the median max|e| (a failed run, NaN, is the worst: inf) and the share below
+    `threshold`; NaN where a cell has no run."""
+    worst, median, share = (np.full(size, np.nan) for _ in range(3))
+    order = np.argsort(flat, kind='stable')
+    starts = np.flatnonzero(np.diff(flat[order])) + 1
+    for members in np.split(order, starts) if order.size else []:
+        cell = flat[members[0]]
+        values = e[members]
+        ok = np.isfinite(values)
+        worst[cell] = values[ok].max() if ok.all() else np.inf
+        median[cell] = np.median(np.where(ok, values, np.inf))
+        share[cell] = np.mean(ok & (values < threshold))
+    count = np.bincount(flat, minlength=size)
+    return {'count': count, 'worst': worst, 'median': median, 'share': share}
+
+
+def _map_rows(kind, axes_names, edges, stats, threshold):
+    """The table's rows of one controller: one per cell with a run."""
+    (xe, ye), cells = edges, edges[0].size - 1
+    return [
+        {
+            'controller': kind,
+            f'{axes_names[0]}_low': float(xe[cell % cells]),
+            f'{axes_names[0]}_high': float(xe[cell % cells + 1]),
+            f'{axes_names[1]}_low': float(ye[cell // cells]),
+            f'{axes_names[1]}_high': float(ye[cell // cells + 1]),
+            'runs': int(stats['count'][cell]),
+            'worst_max_abs_e': float(stats['worst'][cell]),
+            'median_max_abs_e': float(stats['median'][cell]),
+            f'share_below_{threshold:g}': float(stats['share'][cell]),
+        }
+        for cell in np.flatnonzero(stats['count'])
+    ]
+
+
+def _draw_map(plt, fig, row_axes, kind, axes_names, edges, stats, threshold):
+    """One controller's row of the figure: the worst max|e| and the share below the threshold
+    (a cell with a failed run in red, an empty one white)."""
+    (xe, ye), cells = edges, edges[0].size - 1
+    worst = stats['worst']
+    finite_worst = worst[np.isfinite(worst)]
+    top = float(finite_worst.max()) if finite_worst.size else 1.0
+    bottom = float(finite_worst.min()) if finite_worst.size else 0.0
+    share_label = f'share of runs with max |e| < {threshold:g} rad'
+    for ax, values, label, cmap, limits in (
+        (row_axes[0], worst, WORST_LABEL, 'viridis', (bottom, top)),
+        (row_axes[1], stats['share'], share_label, 'RdYlGn', (0.0, 1.0)),
+    ):
+        colours = plt.get_cmap(cmap).with_extremes(over='red', bad='white')
+        shown = np.ma.masked_invalid(np.where(np.isinf(values), 2 * top + 1, values))
+        mesh = ax.pcolormesh(
+            xe, ye, shown.reshape(cells, cells), cmap=colours, vmin=limits[0], vmax=limits[1]
+        )
+        fig.colorbar(mesh, ax=ax, label=label)
+        ax.set_xlabel(axes_names[0], fontsize=8)
+        ax.set_ylabel(axes_names[1], fontsize=8)
+        ax.set_title(controller_label(kind), fontsize=9)

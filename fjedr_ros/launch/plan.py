@@ -264,54 +264,15 @@ def plan_run(
     work_dir: Path,
 ) -> RunPlan:
     """One run's parameter files: the user's, then the launcher's overrides, validated once (here,
-    so that a bad parameter stops the launcher before any node starts).
+    so that a bad parameter stops the launcher before any node starts); its log folder made.
 
     Raises:
         ParameterError: a parameter, an option, or an existing bag folder.
     """
-    plant: Dict[str, Any] = {
-        'timing': options.effective_timing,
-        'duration': float(options.duration),
-        'autostart': False,
-    }
-    plant.update(scenario_overrides(base, scenario, options.disturbance))
-    m = base.nodes[METRICS_NODE]
-    start, end = effective_window((m['window_start'], m['window_end']), float(options.duration))
-    overrides: Dict[str, Dict[str, Any]] = {
-        PLANT_NODE: plant,
-        METRICS_NODE: {'window_start': start, 'window_end': end},
-    }
-    plugin = controller_plugin(controller)
-    # only this run's controller drives the actuator (core/command_sources.py)
-    sources = [f'/{plugin.node}']
-    plant['command_sources'] = sources
-    ctrl: Dict[str, Any] = {}
-    if plugin.node_overrides is not None:
-        # what only the trajectory gives (the FAT's period 0): the node cannot see it, we can
-        ctrl.update(
-            plugin.node_overrides(
-                base.controller_params(controller), build_trajectory(base.nodes[TRAJECTORY_NODE])
-            )
-        )
-    if options.effective_timing == 'realtime':
-        # a command computed later than one sample is never sent (nodes/controller.py)
-        clock = BRIDGE_NODE if options.rig != 'simulator' else PLANT_NODE
-        ctrl['step_deadline'] = float(base.nodes[clock]['sample_period'])
-        # a state later than the plant waits for a command is not answered (core/arrival.py)
-        ctrl['arrival_limit'] = float(base.nodes[clock]['command_timeout'])
-        ctrl['loop_reliability'] = 'best_effort'  # nodes/qos.py REALTIME_LOOP_QOS says why
-        overrides[TRAJECTORY_NODE] = {'loop_reliability': 'best_effort'}
-    if ctrl:
-        overrides[plugin.node] = ctrl
     run_dir = Path(work_dir) / 'logs' / f'{scenario}_{controller}'
     run_dir.mkdir(parents=True, exist_ok=True)
-    port = None
-    if options.rig != 'simulator':
-        port = str((run_dir / 'rig.pty').resolve()) if options.rig == 'emulator' else None
-        overrides[BRIDGE_NODE] = bridge_overrides(
-            {**base.nodes[PLANT_NODE], **plant}, float(options.duration), port
-        )
-        overrides[BRIDGE_NODE]['command_sources'] = sources
+    port = str((run_dir / 'rig.pty').resolve()) if options.rig == 'emulator' else None
+    overrides = run_overrides(options, scenario, controller, base, port)
     files = [str(p) for p in base_paths] + [str(override_file(run_dir, overrides))]
     config = base.with_overrides(overrides, files[-1])  # errors name the override file
     p = config.nodes[PLANT_NODE]
@@ -346,6 +307,67 @@ def plan_run(
             scenario, controller, options.effective_timing, float(options.duration), config
         ),
     )
+
+
+def run_overrides(
+    options: ExperimentOptions,
+    scenario: str,
+    controller: str,
+    base: ExperimentConfig,
+    rig_port: Optional[str],
+) -> Dict[str, Dict[str, Any]]:
+    """What the launcher sets over the user's files for one run, per node: the plant's timing,
+    duration, scenario and command sources, the metrics' window, the controller's and the
+    trajectory's real-time settings, the bridge's (on a rig)."""
+    plant: Dict[str, Any] = {
+        'timing': options.effective_timing,
+        'duration': float(options.duration),
+        'autostart': False,
+    }
+    plant.update(scenario_overrides(base, scenario, options.disturbance))
+    m = base.nodes[METRICS_NODE]
+    start, end = effective_window((m['window_start'], m['window_end']), float(options.duration))
+    overrides: Dict[str, Dict[str, Any]] = {
+        PLANT_NODE: plant,
+        METRICS_NODE: {'window_start': start, 'window_end': end},
+    }
+    plugin = controller_plugin(controller)
+    # only this run's controller drives the actuator (core/command_sources.py)
+    sources = [f'/{plugin.node}']
+    plant['command_sources'] = sources
+    ctrl = _controller_overrides(options, controller, base)
+    if options.effective_timing == 'realtime':
+        overrides[TRAJECTORY_NODE] = {'loop_reliability': 'best_effort'}
+    if ctrl:
+        overrides[plugin.node] = ctrl
+    if options.rig != 'simulator':
+        overrides[BRIDGE_NODE] = bridge_overrides(
+            {**base.nodes[PLANT_NODE], **plant}, float(options.duration), rig_port
+        )
+        overrides[BRIDGE_NODE]['command_sources'] = sources
+    return overrides
+
+
+def _controller_overrides(
+    options: ExperimentOptions, controller: str, base: ExperimentConfig
+) -> Dict[str, Any]:
+    plugin = controller_plugin(controller)
+    ctrl: Dict[str, Any] = {}
+    if plugin.node_overrides is not None:
+        # what only the trajectory gives (the FAT's period 0): the node cannot see it, we can
+        ctrl.update(
+            plugin.node_overrides(
+                base.controller_params(controller), build_trajectory(base.nodes[TRAJECTORY_NODE])
+            )
+        )
+    if options.effective_timing == 'realtime':
+        # a command computed later than one sample is never sent (nodes/controller.py)
+        clock = BRIDGE_NODE if options.rig != 'simulator' else PLANT_NODE
+        ctrl['step_deadline'] = float(base.nodes[clock]['sample_period'])
+        # a state later than the plant waits for a command is not answered (core/arrival.py)
+        ctrl['arrival_limit'] = float(base.nodes[clock]['command_timeout'])
+        ctrl['loop_reliability'] = 'best_effort'  # nodes/qos.py REALTIME_LOOP_QOS says why
+    return ctrl
 
 
 def plan_experiment(

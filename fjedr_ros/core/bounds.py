@@ -22,6 +22,8 @@ from typing import TYPE_CHECKING, Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
+from .builders import build_controller, build_plant, build_trajectory
+from .config import PLANT_NODE, TRAJECTORY_NODE
 from .types import FloatArray
 
 __all__ = [
@@ -202,83 +204,82 @@ def analyse_run(
         raise ValueError(
             'analyse_run needs the states and weights of every sample (keep_states=True)'
         )
-    from .config import PLANT_NODE, TRAJECTORY_NODE
-    from .builders import build_controller, build_plant, build_trajectory
-
     plant_p = config.nodes[PLANT_NODE]
     plant = build_plant(plant_p)
     # Any: the DAFC's or the FAT's own gains are read below
     controller: Any = build_controller(
         kind, config.controller_params(kind), build_trajectory(config.nodes[TRAJECTORY_NODE])
     )
-    n, h = plant.n, plant_p['sample_period']
+    n = plant.n
     if t0 is None:
         t0 = plant_p['disturbance.time'][0] if plant_p['disturbance.kind'] != 'none' else 0.0
-    keep = result.t >= t0 - 1e-9
-    t = result.t[keep]
-    qdd = np.array(
-        [plant.rhs(tk, xk, vk)[n : 2 * n] for tk, xk, vk in zip(result.t, result.states, result.v)]
+    run = _Run(
+        result=result,
+        keep=result.t >= t0 - 1e-9,
+        qdd=np.array(
+            [plant.rhs(tk, x, v)[n : 2 * n] for tk, x, v in zip(result.t, result.states, result.v)]
+        ),
+        q_lyap=np.diag(np.asarray(config.controller_params(kind)['lyapunov_q'], dtype=float)),
+        h=plant_p['sample_period'],
     )
-    q_lyap = np.diag(np.asarray(config.controller_params(kind)['lyapunov_q'], dtype=float))
-    checks = []
-    for j in range(n):
-        p = controller.lyapunov_p[j]
-        e, edot = result.controller_e[:, j], result.controller_edot[:, j]
-        if kind == 'fat':
-            z = np.array([controller.basis(tk)[j] for tk in result.t])
-            y = z.shape[1]
-            checks.append(
-                fat_bounds(
-                    t,
-                    np.stack([e, edot], axis=1)[keep],
-                    (result.u[:, j] - qdd[:, j])[keep],
-                    z[keep],
-                    p,
-                    q_lyap,
-                    controller.adaptation_gain[j] * np.eye(y),
-                    controller.sigma[j],
-                    result.weights[keep][0, j],
-                    joint=j,
-                )
-            )
-            continue
-        m = plant.motors
-        k_v = (
-            m.gear_ratio[j] * m.torque_constant[j] / (m.rotor_inertia[j] * m.resistance[j])
-        )  # eq. (8)
-        k1, kp, kd = (
-            controller.k1[j],
-            controller.lyapunov_gains[0][j],
-            controller.lyapunov_gains[1][j],
-        )
-        integral = np.concatenate([[0.0], np.cumsum(e[:-1]) * h])  # as the controller integrates
-        x1, x2 = e + k1 * integral, edot + k1 * e
-        x2_dot = np.gradient(x2, result.t)
-        ideal = (x2_dot + kd * x2 + kp * x1) / k_v + result.v[:, j]  # eq. (15)
-        if controller.inputs == 'errors':
-            psi = np.array(
-                [controller.basis(np.full(n, a), np.full(n, b))[j] for a, b in zip(x1, x2)]
-            )
-        else:
-            q, qd = result.states[:, j], result.states[:, n + j]
-            psi = np.array(
-                [controller.basis(np.full(n, a), np.full(n, b))[j] for a, b in zip(q, qd)]
-            )
-        limiter_input = result.u[:, j] - np.array(
-            [plant.command_disturbance(tk)[j] for tk in result.t]
-        )
-        checks.append(
-            dafc_bounds(
-                t,
-                np.stack([x1, x2], axis=1)[keep],
-                ideal[keep],
-                psi[keep],
-                p,
-                q_lyap,
-                k_v,
-                limiter_input[keep],
-                plant.u_max,
-                joint=j,
-            )
-        )
-    return checks
+    check = _fat_joint if kind == 'fat' else _dafc_joint
+    return [check(run, plant, controller, j) for j in range(n)]
+
+
+@dataclass
+class _Run:
+    """What every joint's check reads of one simulated run."""
+
+    result: 'SimulationResult'
+    keep: np.ndarray  # the samples at and after t0
+    qdd: np.ndarray  # the link accelerations the plant computed at each sample
+    q_lyap: np.ndarray
+    h: float
+
+
+def _fat_joint(run: _Run, plant: Any, controller: Any, j: int) -> BoundCheck:
+    r, keep = run.result, run.keep
+    e, edot = r.controller_e[:, j], r.controller_edot[:, j]
+    z = np.array([controller.basis(tk)[j] for tk in r.t])
+    return fat_bounds(
+        r.t[keep],
+        np.stack([e, edot], axis=1)[keep],
+        (r.u[:, j] - run.qdd[:, j])[keep],
+        z[keep],
+        controller.lyapunov_p[j],
+        run.q_lyap,
+        controller.adaptation_gain[j] * np.eye(z.shape[1]),
+        controller.sigma[j],
+        r.weights[keep][0, j],
+        joint=j,
+    )
+
+
+def _dafc_joint(run: _Run, plant: Any, controller: Any, j: int) -> BoundCheck:
+    r, keep, n = run.result, run.keep, plant.n
+    e, edot = r.controller_e[:, j], r.controller_edot[:, j]
+    m = plant.motors
+    k_v = m.gear_ratio[j] * m.torque_constant[j] / (m.rotor_inertia[j] * m.resistance[j])  # (8)
+    k1, kp, kd = controller.k1[j], controller.lyapunov_gains[0][j], controller.lyapunov_gains[1][j]
+    integral = np.concatenate([[0.0], np.cumsum(e[:-1]) * run.h])  # as the controller integrates
+    x1, x2 = e + k1 * integral, edot + k1 * e
+    x2_dot = np.gradient(x2, r.t)
+    ideal = (x2_dot + kd * x2 + kp * x1) / k_v + r.v[:, j]  # eq. (15)
+    if controller.inputs == 'errors':
+        inputs = zip(x1, x2)
+    else:
+        inputs = zip(r.states[:, j], r.states[:, n + j])
+    psi = np.array([controller.basis(np.full(n, a), np.full(n, b))[j] for a, b in inputs])
+    limiter_input = r.u[:, j] - np.array([plant.command_disturbance(tk)[j] for tk in r.t])
+    return dafc_bounds(
+        r.t[keep],
+        np.stack([x1, x2], axis=1)[keep],
+        ideal[keep],
+        psi[keep],
+        controller.lyapunov_p[j],
+        run.q_lyap,
+        k_v,
+        limiter_input[keep],
+        plant.u_max,
+        joint=j,
+    )

@@ -30,7 +30,7 @@ import signal
 import sys
 import time
 from pathlib import Path
-from typing import List, Optional
+from typing import Any, List, Optional
 
 from ..core.declarations.recorder import STORAGE_FORMATS
 from ..core.errors import ParameterError
@@ -46,6 +46,13 @@ from ..reports.tables import DEGRADED_EXIT, degraded_status, format_table1_markd
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='fjedr-experiment', description=__doc__.split('\n\n')[0])
     add_controller_arguments(p, 'every one the parameter files give a section', reference=True)
+    _add_run_options(p.add_argument_group('the run'))
+    _add_output_options(p.add_argument_group('what it leaves'))
+    _add_machine_options(p.add_argument_group('the graph: its domain, one machine or two'))
+    return p
+
+
+def _add_run_options(p: Any) -> None:
     p.add_argument(
         '--params',
         action='append',
@@ -81,20 +88,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--disturbance-time', type=float, metavar='S')
     p.add_argument('--disturbance-entry', choices=('armature', 'command'))
     p.add_argument(
+        '--container',
+        action='store_true',
+        help='run every node in one process, as a ROS 2 component container does: the fastest '
+        'lock-step graph; a fault in one node then stops them all (docs/lockstep_graph.md)',
+    )
+
+
+def _add_output_options(p: Any) -> None:
+    p.add_argument(
         '--out',
         metavar='DIR',
         help='folder for the bags and node logs (default: results/<date-time>)',
     )
     p.add_argument('--no-record', action='store_true', help='do not record bags')
     p.add_argument(
-        '--container',
-        action='store_true',
-        help='run every node in one process, as a ROS 2 component container does: the fastest '
-        'lock-step graph; a fault in one node then stops them all (docs/lockstep_graph.md)',
-    )
-    p.add_argument(
         '--storage', choices=STORAGE_FORMATS, default='mcap', help='bag storage (default: mcap)'
     )
+    p.add_argument(
+        '--json', action='store_true', help='also print every index and run as one JSON line'
+    )
+    p.add_argument(
+        '--allow-degraded',
+        action='store_true',
+        help=f'exit 0 even when a run was degraded (default: exit {DEGRADED_EXIT}, a line per '
+        'reason)',
+    )
+
+
+def _add_machine_options(p: Any) -> None:
     p.add_argument(
         '--domain-id',
         type=int,
@@ -123,16 +145,6 @@ def build_parser() -> argparse.ArgumentParser:
         help='how long to wait for the whole graph, on two machines for the other side '
         '(default: 60 s)',
     )
-    p.add_argument(
-        '--json', action='store_true', help='also print every index and run as one JSON line'
-    )
-    p.add_argument(
-        '--allow-degraded',
-        action='store_true',
-        help=f'exit 0 even when a run was degraded (default: exit {DEGRADED_EXIT}, a line per '
-        'reason)',
-    )
-    return p
 
 
 def main(argv: Optional[List[str]] = None) -> int:

@@ -77,26 +77,7 @@ def _by_stamp(messages: List[Any]) -> Dict[int, Any]:
 
 def read_run(bag: Union[str, Path]) -> 'RecordedRun':
     bag = Path(bag)
-    if not (bag / 'metadata.yaml').is_file():
-        raise ReportError(f'{bag} is not a rosbag2 bag (no metadata.yaml)')
-    wanted = {ACTUATOR, GROUND_TRUTH, JOINT_STATES, REFERENCE, INDEXES}
-    messages: Dict[str, List[Any]] = {}
-    try:
-        with AnyReader([bag], default_typestore=typestore()) as reader:
-            connections = [
-                c
-                for c in reader.connections
-                if c.topic in wanted or c.topic.endswith('_controller/state')
-            ]
-            for conn, _, raw in reader.messages(connections=connections):
-                key = 'controller' if conn.topic.endswith('_controller/state') else conn.topic
-                messages.setdefault(key, []).append(reader.deserialize(raw, conn.msgtype))
-    except (AnyReaderError, OverflowError, struct.error, ValueError, KeyError, OSError) as exc:
-        # a truncated or corrupted file: rosbags raises what it meets in the bytes
-        raise ReportError(
-            f'{bag} cannot be read ({type(exc).__name__}: {exc}): the bag is truncated or '
-            'corrupted; if its recorder was killed, fjedr-bag-recover rebuilds it from its journal'
-        ) from None
+    messages = _read_messages(bag)
     # the simulator's ground truth; a rig has none, and its error is the measured one
     position_topic = GROUND_TRUTH if GROUND_TRUTH in messages else JOINT_STATES
     missing = [t for t in (position_topic, ACTUATOR, REFERENCE, 'controller') if t not in messages]
@@ -151,6 +132,32 @@ def read_run(bag: Union[str, Path]) -> 'RecordedRun':
             ]
         ),
     )
+
+
+def _read_messages(bag: Path) -> Dict[str, List[Any]]:
+    """The messages a report reads, by topic (every controller's state as 'controller');
+    ReportError for a folder that is not a bag or a bag that cannot be read."""
+    if not (bag / 'metadata.yaml').is_file():
+        raise ReportError(f'{bag} is not a rosbag2 bag (no metadata.yaml)')
+    wanted = {ACTUATOR, GROUND_TRUTH, JOINT_STATES, REFERENCE, INDEXES}
+    messages: Dict[str, List[Any]] = {}
+    try:
+        with AnyReader([bag], default_typestore=typestore()) as reader:
+            connections = [
+                c
+                for c in reader.connections
+                if c.topic in wanted or c.topic.endswith('_controller/state')
+            ]
+            for conn, _, raw in reader.messages(connections=connections):
+                key = 'controller' if conn.topic.endswith('_controller/state') else conn.topic
+                messages.setdefault(key, []).append(reader.deserialize(raw, conn.msgtype))
+    except (AnyReaderError, OverflowError, struct.error, ValueError, KeyError, OSError) as exc:
+        # a truncated or corrupted file: rosbags raises what it meets in the bytes
+        raise ReportError(
+            f'{bag} cannot be read ({type(exc).__name__}: {exc}): the bag is truncated or '
+            'corrupted; if its recorder was killed, fjedr-bag-recover rebuilds it from its journal'
+        ) from None
+    return messages
 
 
 def run_health(actuator_states: Sequence[Any]) -> RunHealth:

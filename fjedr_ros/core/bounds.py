@@ -221,6 +221,8 @@ def analyse_run(
         ),
         q_lyap=np.diag(np.asarray(config.controller_params(kind)['lyapunov_q'], dtype=float)),
         h=plant_p['sample_period'],
+        states=result.states,
+        weights=result.weights,
     )
     check = _fat_joint if kind == 'fat' else _dafc_joint
     return [check(run, plant, controller, j) for j in range(n)]
@@ -235,6 +237,8 @@ class _Run:
     qdd: np.ndarray  # the link accelerations the plant computed at each sample
     q_lyap: np.ndarray
     h: float
+    states: np.ndarray  # the result's, known to be there
+    weights: np.ndarray
 
 
 def _fat_joint(run: _Run, plant: Any, controller: Any, j: int) -> BoundCheck:
@@ -250,7 +254,7 @@ def _fat_joint(run: _Run, plant: Any, controller: Any, j: int) -> BoundCheck:
         run.q_lyap,
         controller.adaptation_gain[j] * np.eye(z.shape[1]),
         controller.sigma[j],
-        r.weights[keep][0, j],
+        run.weights[keep][0, j],
         joint=j,
     )
 
@@ -268,7 +272,7 @@ def _dafc_joint(run: _Run, plant: Any, controller: Any, j: int) -> BoundCheck:
     if controller.inputs == 'errors':
         inputs = zip(x1, x2)
     else:
-        inputs = zip(r.states[:, j], r.states[:, n + j])
+        inputs = zip(run.states[:, j], run.states[:, n + j])
     psi = np.array([controller.basis(np.full(n, a), np.full(n, b))[j] for a, b in inputs])
     limiter_input = r.u[:, j] - np.array([plant.command_disturbance(tk)[j] for tk in r.t])
     return dafc_bounds(

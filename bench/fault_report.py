@@ -566,6 +566,86 @@ def full_disk(node, log_dir):
     ]
 
 
+NAMESAKE = """
+import sys, rclpy
+from std_msgs.msg import Float64
+from fjedr_ros.nodes.qos import DATA_QOS
+rclpy.init()
+node = rclpy.create_node('fault_injector')
+pub = node.create_publisher(Float64, sys.argv[1], DATA_QOS)
+node.create_timer(0.01, lambda: pub.publish(Float64(data=5.55)))
+print('publishing', flush=True)
+rclpy.spin(node)
+"""
+
+
+def strangers_on_the_command_topic(node, log_dir):
+    """command_sources names this node; it sends 4 V. A second process under its own name sends
+    5.55 V for 2 s; then five strangers each wait to be matched, send 20 commands of 6.66 V and
+    leave at once."""
+    applied = []
+    sub = node.create_subscription(ActuatorState, ACTUATOR, applied.append, DATA_QOS)
+    pub = node.create_publisher(Float64, TOPIC, DATA_QOS)
+    plant = start(
+        'plant_simulator', '--params-file', str(PARAMS),
+        '-p', 'plant_simulator:timing:=realtime', '-p', 'plant_simulator:duration:=0.0',
+        '-p', 'plant_simulator:command_timeout:=0.2',
+        '-p', 'plant_simulator:command_sources:=[/fault_injector]', log_dir=log_dir)
+    send = lambda: pub.publish(Float64(data=4.0))  # noqa: E731
+    try:
+        wait_subscribed(node, pub)
+        spin_for(node, 1.0, send)
+        namesake = subprocess.Popen(
+            [sys.executable, '-c', NAMESAKE, TOPIC], stdout=subprocess.PIPE, text=True
+        )
+        namesake.stdout.readline()  # its publisher is there: 2 s from then
+        spin_for(node, 2.0, send)
+        # SIGINT: it leaves the graph (a SIGKILLed one stays in it until its DDS lease ends,
+        # and the plant holds 0 V until then)
+        namesake.send_signal(signal.SIGINT)
+        namesake.wait()
+        end = time.monotonic() + 30
+        while not (applied and applied[-1].applied[0] == 4.0) and time.monotonic() < end:
+            spin_for(node, 0.1, send)
+        during_namesake = [m.applied[0] for m in applied]
+        applied.clear()
+        for _ in range(5):
+            stranger = rclpy.create_node('hit_and_run')
+            burst = stranger.create_publisher(Float64, TOPIC, DATA_QOS)
+            end = time.monotonic() + 20
+            while burst.get_subscription_count() < 1 and time.monotonic() < end:
+                spin_for(node, 0.01, send)
+            for _ in range(20):
+                burst.publish(Float64(data=6.66))
+            stranger.destroy_node()
+            spin_for(node, 0.5, send)
+        during_bursts = [m.applied[0] for m in applied]
+    finally:
+        stop_processes([plant])
+        node.destroy_subscription(sub)
+        node.destroy_publisher(pub)
+    log = (log_dir / 'plant_simulator.log').read_text()
+
+    def row(fault, volts, foreign, *said):
+        logged = [f'"{text}" x{log.count(text)}' for text in said if text in log]
+        return {
+            'fault': fault,
+            'largest |v| (V)': max(abs(v) for v in volts),
+            'time to 0 V (s)': '—',
+            'lost': '—',
+            'outcome': (f'{foreign} V applied in {sum(v == foreign for v in volts)} of '
+                        f'{len(volts)} samples; 0 V in {sum(v == 0.0 for v in volts)}; '
+                        f'the plant logged {", ".join(logged) or "no hold"}'),
+        }
+
+    return [
+        row('a second process named as the command source (5.55 V, 2 s)', during_namesake, 5.55,
+            'two nodes named /fault_injector'),
+        row('five hit-and-run strangers (matched, 20 commands of 6.66 V, gone)', during_bursts,
+            6.66, '/hit_and_run publish on', 'a writer the graph did not name'),
+    ]
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--write', metavar='FILE')
@@ -588,6 +668,7 @@ def main():
         rows += disable_the_timeout_at_run_time(node, log_dir)
         rows += volts_beyond_the_ceiling(log_dir)
         rows += full_disk(node, log_dir)
+        rows += strangers_on_the_command_topic(node, log_dir)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()

@@ -114,8 +114,10 @@ def until_answered(node, publish, answered, processes=(), resend_every=1.0, time
                 raise
 
 
-def wait_matched(node, entities, timeout=30.0, processes=()):
-    """Wait until every publisher has a subscriber and every subscription a publisher."""
+def wait_matched(node, entities, timeout=30.0, processes=(), at_least=1):
+    """Wait until every publisher has `at_least` subscribers and every subscription as many
+    publishers (matched: the graph listing them is not enough, a volatile writer sends nothing
+    to a reader it has not matched yet)."""
 
     def ok():
         return all(
@@ -124,7 +126,7 @@ def wait_matched(node, entities, timeout=30.0, processes=()):
                 if hasattr(e, 'get_subscription_count')
                 else e.get_publisher_count()
             )
-            >= 1
+            >= at_least
             for e in entities
         )
 

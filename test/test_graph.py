@@ -90,7 +90,10 @@ def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
     with nodes(tmp_path, ('trajectory_generator', ros_args(SINGLE_LINK, sim_time=True))) as procs:
         # its own /clock subscription and its time source's
         wait_counts(ros, {REFERENCE: (1, 1), CLOCK: (1, 2)}, processes=procs)
-        wait_matched(ros, [sub, clock], processes=procs)
+        wait_matched(ros, [sub], processes=procs)
+        # both of the node's /clock readers matched, not only one: a clock sent before its own
+        # reader matched is lost (seen under load: a reference missing, the test timed out)
+        wait_matched(ros, [clock], processes=procs, at_least=2)
         for ns in times_ns + [times_ns[-1]]:
             clock.publish(Clock(clock=time_from_ns(ns)))
         # each clock's own stamp, and one interval ahead as well where the interval can be a

@@ -1,11 +1,13 @@
 """Safety under bad input and faults, at topic level with real node processes."""
 
+import json
 import math
 import os
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -303,6 +305,9 @@ def test_only_the_named_command_source_drives_the_actuator(ros, tmp_path):
     assert not {7.77, 5.55, 6.66} & set(v)
     assert set(v) <= {0.0, *first, *second, *third, *fourth, *fifth, *after}
     assert 'two nodes named /fjedr_test_probe publish on' in log
+    # each hold has one cause: a stranger's is not also called a stale command's
+    held = [m for m in applied if m.held_for_strangers]
+    assert held and not any(m.command_stale for m in held)
     assert 'only /fjedr_test_probe drive the actuator' in log
     assert '/stray_publisher publish on /fjedr/joint1/voltage_command' in log
     assert 'no stranger on /fjedr/joint1/voltage_command any more' in log
@@ -731,3 +736,32 @@ def test_the_controller_follows_a_restarted_plant(ros, tmp_path):
             assert '(101 samples' in (run_dir / 'plant_simulator.log').read_text()
         log = procs[1].log_path.read_text()
     assert 'resynchronised' in log
+
+
+def test_a_lockstep_run_held_by_a_stranger_that_never_delivers_says_so_and_exits_3(ros, tmp_path):
+    """A best-effort publisher on the command topic cannot match the lock-step plant's reliable
+    reader, so it never delivers; it is still a stranger on the topic: the plant holds 0 V for
+    the whole run, which goes on (lock-step does not stall), its Table 1 is marked with the cause
+    (not "a stale command") and fjedr-experiment exits 3."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from conftest import REPO
+    from fjedr_ros.recording.bags import topic_messages
+
+    stranger = ros.create_publisher(
+        Float64, JOINT_TOPIC, QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+    )
+    p = subprocess.run(
+        [str(Path(sys.executable).parent / 'fjedr-experiment'), '--controller', 'fat', '--scenario', 'nominal',
+         '--duration', '2', '--json', '--out', str(tmp_path / 'run')],
+        capture_output=True, text=True, cwd=REPO, timeout=300,
+    )
+    ros.destroy_publisher(stranger)
+    assert p.returncode == 3, p.stdout + p.stderr
+    run = json.loads(p.stdout.strip().splitlines()[-1])['runs'][0]
+    said = [r for r in run['degraded'] if 'nodes not among command_sources' in r]
+    assert said and not any('stale command' in r for r in run['degraded']), run['degraded']
+    assert f'fjedr-experiment: degraded: FAT (proposed), nominal: {said[0]}' in p.stderr
+    applied = [m.applied[0] for m in topic_messages(tmp_path / 'run' / 'bags' / 'nominal_fat',
+                                                      ACTUATOR)]
+    assert len(applied) == 201 and set(applied) == {0.0}

@@ -342,8 +342,9 @@ class ActuatorNode(Node):
     # -- outputs --------------------------------------------------------------------------------
     def held_for_stale(self):
         """The actuator holds 0 V now because valid commands stopped coming (not because none has
-        come yet: the start, before the controller's first command, is not an episode)."""
-        return self.gate.timed_out and self.gate.last_valid_ns is not None
+        come yet: the start, before the controller's first command, is not an episode; nor while
+        strangers hold it: that hold has its own cause, held_for_strangers)."""
+        return self.gate.timed_out and self.gate.last_valid_ns is not None and not self.foreign
 
     def publish_actuator(self, u, v, phi, u_max, stamp=None, stale=None):
         msg = ActuatorState()

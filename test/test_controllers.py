@@ -137,10 +137,11 @@ def test_controllers_are_decentralized():
     for make in (_fat, _dafc):
         a, b = make(), make()
         ref, meas = _sample(2)
-        ref2 = Reference(ref.q.copy(), ref.qd.copy(), ref.qdd.copy())
-        meas2 = Measurement(meas.q.copy(), meas.qdot.copy(), meas.theta_m, meas.theta_m_dot)
-        ref2.q[1] += 0.5
-        meas2.qdot[1] -= 0.3
+        q_d, qdot = ref.q.copy(), meas.qdot.copy()
+        q_d[1] += 0.5
+        qdot[1] -= 0.3
+        ref2 = Reference(q_d, ref.qd, ref.qdd)
+        meas2 = Measurement(meas.q, qdot, meas.theta_m, meas.theta_m_dot)
         for k in range(20):
             ua = a.step(k * 0.01, 0.01 if k else 0.0, ref, meas)
             ub = b.step(k * 0.01, 0.01 if k else 0.0, ref2, meas2)

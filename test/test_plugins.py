@@ -440,3 +440,34 @@ def test_a_run_whose_plant_held_zero_volts_for_stale_commands_says_so(with_plugi
     assert from_bag['stale_command_episodes'] == episodes
     assert from_bag['stale_command_seconds'] == pytest.approx(seconds, abs=0.021)  # 2 samples
     assert 'for a stale command' in (tmp_path / 'report' / 'table1.md').read_text()
+
+
+@pytest.mark.parametrize(
+    'fault, said',
+    [
+        (
+            'write_reference',
+            'raised ValueError at t = 1.000 s: assignment destination is read-only (a controller '
+            'may not write into its reference or measurement',
+        ),
+        ('raise', 'raised RuntimeError at t = 1.000 s: injected fault'),
+        ('non_finite', 'returned the non-finite command [nan] at t = 1.000 s'),
+        ('shape', 'returned a command of shape (2,) at t = 1.000 s, not (1,)'),
+    ],
+)
+def test_fjedr_sim_stops_at_a_plug_ins_fault_and_names_it(with_plugins, tmp_path, fault, said):
+    """A plug-in that rewrites its reference (so that its error would read 0), raises, or returns
+    a non-finite or wrongly shaped command: fjedr-sim stops at that sample, exit 1, naming the
+    controller, the time and the fault, without a traceback (it once reported max|e| = 0 for the
+    first and applied 0 V silently for the third)."""
+    params = tmp_path / 'faulty.yaml'
+    params.write_text(
+        'faulty_controller:\n  ros__parameters:\n    gamma_p: [150.0]\n    gamma_d: [24.45]\n'
+        f'    fault: {fault}\n    fault_from: 1.0\n',
+        encoding='utf-8',
+    )
+    p = _command('fjedr-sim', '--controller', 'faulty', '--duration', '2', '--params',
+                 str(SINGLE_LINK), '--params', str(params))
+    assert p.returncode == 1, p.stdout + p.stderr
+    assert f'fjedr-sim: error: the controller FaultyController {said}' in p.stderr, p.stderr
+    assert 'Traceback' not in p.stderr and p.stdout == ''

@@ -752,8 +752,8 @@ def test_a_lockstep_run_held_by_a_stranger_that_never_delivers_says_so_and_exits
         Float64, JOINT_TOPIC, QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
     )
     p = subprocess.run(
-        [str(Path(sys.executable).parent / 'fjedr-experiment'), '--controller', 'fat', '--scenario', 'nominal',
-         '--duration', '2', '--json', '--out', str(tmp_path / 'run')],
+        [str(Path(sys.executable).parent / 'fjedr-experiment'), '--controller', 'fat',
+         '--scenario', 'nominal', '--duration', '2', '--json', '--out', str(tmp_path / 'run')],
         capture_output=True, text=True, cwd=REPO, timeout=300,
     )
     ros.destroy_publisher(stranger)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Optional, Sequence, Union
 
 import numpy as np
-from .types import FloatArray, Vector
+from .types import FloatArray, Vector, read_only
 
 __all__ = [
     'VELOCITY_MODES',
@@ -25,12 +25,17 @@ VELOCITY_MODES = ('filtered', 'exact')
 
 @dataclass
 class Measurement:
-    """Sampled joint and motor positions and velocities, one entry per joint."""
+    """Sampled joint and motor positions and velocities, one entry per joint; read-only (a
+    controller that writes into them raises, rather than changing the run's record)."""
 
     q: np.ndarray
     qdot: np.ndarray
     theta_m: np.ndarray
     theta_m_dot: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.q, self.qdot = read_only(self.q), read_only(self.qdot)
+        self.theta_m, self.theta_m_dot = read_only(self.theta_m), read_only(self.theta_m_dot)
 
 
 class VelocityFilter:

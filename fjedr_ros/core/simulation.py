@@ -6,6 +6,7 @@ applies sat(u_k - phi(t)) throughout the period). The ROS graph runs the same
 sequence over topics in lock-step mode.
 """
 
+import math
 import os
 from dataclasses import dataclass
 
@@ -19,7 +20,7 @@ from .threads import one_blas_thread
 from .builders import build_controller, build_plant, build_sensor, build_trajectory
 from .metrics import compute_indexes
 from .controllers.base import Controller
-from .errors import ParameterError
+from .errors import ParameterError, SimulationError
 from .plant import FJEDRPlant
 from .sensing import Sensor
 from .trajectory import Reference, Trajectory
@@ -29,6 +30,7 @@ __all__ = [
     'Indexes',
     'SimulationResult',
     'MEMORY_SHARE',
+    'checked_step',
     'check_memory',
     'simulate',
     'effective_window',
@@ -81,6 +83,37 @@ def check_memory(n: int, duration: float, h: float, per_joint_sample: int) -> No
         )
 
 
+def checked_step(controller, n, t, dt, reference, measurement):
+    """A controller's command, or SimulationError naming the controller, the time and what went
+    wrong: it raised (also by writing into its read-only inputs), or returned other than n finite
+    volts. A command that is not finite is never turned into 0 V here: the run stops."""
+    name = type(controller).__name__
+    try:
+        u = np.asarray(controller.step(t, dt, reference, measurement), dtype=float)
+    except Exception as exc:  # whatever a plug-in raises: named, not a traceback
+        hint = (
+            ' (a controller may not write into its reference or measurement: they are the '
+            "run's record)"
+            if isinstance(exc, ValueError) and 'read-only' in str(exc)
+            else ''
+        )
+        raise SimulationError(
+            f'the controller {name} raised {type(exc).__name__} at t = {t:.3f} s: {exc}{hint}'
+        ) from None
+    if u.shape != (n,):
+        raise SimulationError(
+            f'the controller {name} returned a command of shape {u.shape} at t = {t:.3f} s, '
+            f'not ({n},)'
+        )
+    # one sum is finite only if every term is (or a finite sum overflowed: then look closer)
+    if not math.isfinite(float(np.add.reduce(u))) and not np.all(np.isfinite(u)):
+        raise SimulationError(
+            f'the controller {name} returned the non-finite command '
+            f'{[float(x) for x in u]} at t = {t:.3f} s'
+        )
+    return u
+
+
 def _run_loop(
     plant, controller, sensor, steps, t, h, x, reference, rec, states, weights, keep_states
 ):
@@ -92,7 +125,7 @@ def _run_loop(
         tk = float(t[k])  # a Python float: cheaper than a numpy scalar in every use below
         dt = h if k else 0.0
         meas = sensor.measure(x, dt)
-        u = controller.step(tk, dt, Reference(q_d[k], qd_d[k], qdd_d[k]), meas)
+        u = checked_step(controller, n, tk, dt, Reference(q_d[k], qd_d[k], qdd_d[k]), meas)
         if k < steps:  # the applied voltage and the next state at once (one limiter call)
             v, x_next = plant.actuate_and_advance(tk, x, u, h)
         else:

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from typing import Tuple
 
 import numpy as np
-from .types import FloatArray, Vector
+from .types import FloatArray, Vector, read_only
 
 __all__ = [
     'JointReference',
@@ -55,11 +55,15 @@ def paper_reference() -> 'JointReference':
 
 @dataclass
 class Reference:
-    """q_d, q_d_dot, q_d_ddot at one instant, one entry per joint."""
+    """q_d, q_d_dot, q_d_ddot at one instant, one entry per joint; read-only (a controller
+    that writes into them raises, rather than rewriting the reference it is judged by)."""
 
     q: np.ndarray
     qd: np.ndarray
     qdd: np.ndarray
+
+    def __post_init__(self) -> None:
+        self.q, self.qd, self.qdd = read_only(self.q), read_only(self.qd), read_only(self.qdd)
 
 
 @dataclass

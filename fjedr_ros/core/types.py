@@ -10,4 +10,12 @@ Vector = Union[FloatArray, ArrayLike]  # what a signature accepts: anything np.a
 # the net armature voltage over a piece of a period: constant, or a function of time
 NetVoltage = Union[FloatArray, Callable[[float], FloatArray]]
 
-__all__ = ['ArrayLike', 'FloatArray', 'NetVoltage', 'Vector']
+__all__ = ['ArrayLike', 'FloatArray', 'NetVoltage', 'Vector', 'read_only']
+
+
+def read_only(values: Vector) -> FloatArray:
+    """A view of `values` that cannot be written through (the caller's array stays writeable):
+    what a controller is handed, so that a law cannot rewrite what it is judged by."""
+    view = np.asarray(values, dtype=float).view()
+    view.flags.writeable = False
+    return view

@@ -1,5 +1,6 @@
 """A PD controller that, from `fault_from` seconds on, faults as `fault` says: raises, returns a
-non-finite or wrongly shaped command, or sleeps past any deadline. For test_plugins.py."""
+non-finite or wrongly shaped command, sleeps past any deadline, or writes the measured angle into
+its reference (so that the error it is judged by would read 0). For test_plugins.py."""
 
 import time
 
@@ -9,7 +10,7 @@ from fjedr_ros.core.controllers.baselines import PDController, PD_PARAMS
 from fjedr_ros.core.controllers.plugin import ControllerPlugin
 from fjedr_ros.core.parameters import Param, Validation
 
-FAULTS = ('none', 'raise', 'non_finite', 'shape', 'slow')
+FAULTS = ('none', 'raise', 'non_finite', 'shape', 'slow', 'write_reference')
 
 
 class FaultyController(PDController):
@@ -27,6 +28,9 @@ class FaultyController(PDController):
             return u * np.nan
         if self.fault == 'shape':
             return np.concatenate([u, u])
+        if self.fault == 'write_reference':
+            reference.q[:] = measurement.q
+            return u
         time.sleep(0.3)  # 'slow'
         return u
 

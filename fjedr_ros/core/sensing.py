@@ -34,8 +34,10 @@ class Measurement:
     theta_m_dot: np.ndarray
 
     def __post_init__(self) -> None:
-        self.q, self.qdot = read_only(self.q), read_only(self.qdot)
-        self.theta_m, self.theta_m_dot = read_only(self.theta_m), read_only(self.theta_m_dot)
+        self.q = read_only(self.q)
+        self.qdot = read_only(self.qdot)
+        self.theta_m = read_only(self.theta_m)
+        self.theta_m_dot = read_only(self.theta_m_dot)
 
 
 class VelocityFilter:

@@ -16,6 +16,9 @@ __all__ = ['ArrayLike', 'FloatArray', 'NetVoltage', 'Vector', 'read_only']
 def read_only(values: Vector) -> FloatArray:
     """A view of `values` that cannot be written through (the caller's array stays writeable):
     what a controller is handed, so that a law cannot rewrite what it is judged by."""
-    view = np.asarray(values, dtype=float).view()
-    view.flags.writeable = False
+    if type(values) is np.ndarray and values.dtype == np.float64:
+        view = values.view()  # the common case, in every sample's step: no conversion
+    else:
+        view = np.array(values, dtype=float)
+    view.setflags(write=False)  # (cheaper than through .flags, in every step)
     return view

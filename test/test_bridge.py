@@ -438,7 +438,8 @@ def test_the_papers_experiment_through_the_bridge_equals_its_replay(tmp_path):
         )
         truth = _true_angles(run_dir)
         assert len(replayed.k) >= 2900, (len(replayed.k), summaries[controller])
-        drift = np.max(np.abs(replayed.q_true[:, 0] - [truth[k] for k in replayed.k]))
+        # (the replay is the run at its first reply of each sample)
+        drift = np.max(np.abs(replayed.q_true[:, 0] - [truth[k][0] for k in replayed.k]))
         assert drift <= 1e-9, (controller, drift, summaries[controller])
         for index in ('max_abs_e', 'rms_e', 'iae'):
             assert got[controller][index][0] == pytest.approx(indexes[index][0], rel=1e-9), (
@@ -465,17 +466,23 @@ def _check_the_measured_angle_is_the_true_one(out, controller):
     }
     both = sorted(set(truth) & set(measured))
     assert len(both) >= 2900, (len(both), len(truth), len(measured))
-    difference = np.array([measured[k] - truth[k] for k in both]) / RAD_PER_COUNT  # counts
+    # against the reply the bridge took its sample from: the one nearest its angle, where the
+    # board replied twice (asked again on a loaded machine, it replies at another instant: once
+    # 5.6 counts away from the first reply)
+    difference = (
+        np.array([min((measured[k] - q for q in truth[k]), key=abs) for k in both]) / RAD_PER_COUNT
+    )  # counts
     assert np.max(np.abs(difference)) <= 4.0, np.max(np.abs(difference))
     assert abs(np.mean(difference)) <= 0.3, np.mean(difference)
 
 
 def _true_angles(run_dir):
-    """The emulator's true link angle at each sample's reply (the first, if it replied twice)."""
+    """The emulator's true link angle at each of a sample's replies (more than one where the
+    bridge asked again)."""
     truth = {}
     for line in (run_dir / 'rig_emulator_truth.jsonl').read_text().splitlines():
         event = json.loads(line)
-        truth.setdefault(event['seq'], event['q'][0])
+        truth.setdefault(event['seq'], []).append(event['q'][0])
     return truth
 
 

@@ -762,6 +762,11 @@ def test_a_lockstep_run_held_by_a_stranger_that_never_delivers_says_so_and_exits
     said = [r for r in run['degraded'] if 'nodes not among command_sources' in r]
     assert said and not any('stale command' in r for r in run['degraded']), run['degraded']
     assert f'fjedr-experiment: degraded: FAT (proposed), nominal: {said[0]}' in p.stderr
-    applied = [m.applied[0] for m in topic_messages(tmp_path / 'run' / 'bags' / 'nominal_fat',
-                                                      ACTUATOR)]
-    assert len(applied) == 201 and set(applied) == {0.0}
+    states = topic_messages(tmp_path / 'run' / 'bags' / 'nominal_fat', ACTUATOR)
+    held = [m.applied[0] for m in states if m.held_for_strangers]
+    # every sample from the plant's first sight of the stranger on held at 0 V: nearly all 201 (the
+    # plant may start before its discovery has reached the stranger: once a fast-tier run failed
+    # a check that every sample was held)
+    first = next(i for i, m in enumerate(states) if m.held_for_strangers)
+    assert len(states) == 201 and len(held) == len(states) - first >= 190, (first, len(held))
+    assert set(held) == {0.0}

@@ -1,5 +1,5 @@
-"""A hiccup of the controller's process in a real-time run: SIGSTOP, then SIGCONT, at a known
-instant of the plant's clock. One place for it, for test_hiccups.py and bench/hiccups.py.
+"""A hiccup of a node's process in a real-time run (the controller's, or the plant's own):
+SIGSTOP, then SIGCONT, at a known instant of the plant's clock. One place for it, for test_hiccups.py and bench/hiccups.py.
 
 The pause is made when this process hears /clock pass `at`; what the system did is then judged
 from the run's bag (the plant's own samples and stamps), not from when this process heard it.
@@ -27,7 +27,7 @@ class PausedRun:
     stdout: str
     stderr: str
     bag: Path
-    paused_at: Optional[float]  # the plant time this process heard when it stopped the controller
+    paused_at: Optional[float]  # the plant time this process heard when it stopped the node
     paused_for: float  # s of wall clock between SIGSTOP and SIGCONT
 
     def run(self):
@@ -40,8 +40,14 @@ class PausedRun:
         return json.loads(self.stdout.strip().splitlines()[-1])
 
 
-def _controller_pid(run_dir: Path) -> Optional[int]:
-    """The controller node's process of the run whose logs are in run_dir (its command line names
+NODE_MODULES = {
+    'controller': 'fjedr_ros.nodes.controller',
+    'plant': 'fjedr_ros.nodes.plant_simulator',
+}
+
+
+def _node_pid(run_dir: Path, module: str) -> Optional[int]:
+    """The process of node `module` of the run whose logs are in run_dir (its command line names
     the run's parameter file there)."""
     for entry in os.listdir('/proc'):
         if not entry.isdigit():
@@ -51,7 +57,7 @@ def _controller_pid(run_dir: Path) -> Optional[int]:
         except OSError:
             continue
         text = [w.decode(errors='replace') for w in words]
-        if 'fjedr_ros.nodes.controller' in text and any(str(run_dir) in w for w in text):
+        if module in text and any(str(run_dir) in w for w in text):
             return int(entry)
     return None
 
@@ -66,9 +72,10 @@ def paused_run(
     params: Sequence[Path] = (),
     options: Sequence[str] = (),
     env: Optional[dict] = None,
+    stop: str = 'controller',
 ) -> PausedRun:
-    """fjedr-experiment in real time, its controller stopped for `pause` s (0: not at all) once
-    the plant's clock passes `at`."""
+    """fjedr-experiment in real time, its node `stop` ('controller' or 'plant') stopped for `pause` s
+    (0: not at all) once the plant's clock passes `at`."""
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
@@ -100,7 +107,7 @@ def paused_run(
     try:
         while pause > 0 and proc.poll() is None and latest[0] < at:
             rclpy.spin_once(node, timeout_sec=0.01)
-        pid = _controller_pid(run_dir) if pause > 0 else None
+        pid = _node_pid(run_dir, NODE_MODULES[stop]) if pause > 0 else None
         if pid is not None and proc.poll() is None:
             paused_at = latest[0]
             stopped = time.monotonic()

@@ -18,7 +18,7 @@ from graph import real_time_status
 
 from fjedr_ros.recording.bags import topic_messages
 from fjedr_ros.core.config import ExperimentConfig
-from fjedr_ros.studies.replay import replay_simulation
+from fjedr_ros.studies.replay import difference_from_replay
 from fjedr_ros.reports.experiment import read_run
 from fjedr_ros.studies.paper import DisturbanceOptions, run_experiment, scenario_overrides
 
@@ -181,15 +181,7 @@ def test_the_real_time_experiment_on_two_hosts_equals_its_replay(hosts, tmp_path
     summary = _plant_summary(texts['rig'][1], 'disturbance_fat')
     bag = texts['control'][1] / 'bags' / 'disturbance_fat'
     override = texts['rig'][1] / 'logs' / 'disturbance_fat' / 'launcher_overrides.yaml'
-    k, q = replay_simulation(bag, [SINGLE_LINK, override], 'fat', 3001)
-    # every sample's ground truth (the recorder's readers are reliable), not only the samples a
-    # report pairs with a controller state: on a loaded machine the controller's best-effort
-    # reader misses some joint states, and those samples are in the replay too
-    truth = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m.position[0]
-             for m in topic_messages(bag, '/fjedr/ground_truth/joint_states')}
-    assert sorted(truth) == [int(i) * 10**7 for i in k], summary
-    recorded = np.array([truth[int(i) * 10**7] for i in k])
-    difference = np.max(np.abs(recorded - q[:, 0]))
+    difference = difference_from_replay(bag, [SINGLE_LINK, override], 'fat', 3001)
     assert difference <= 1e-9, (difference, summary)
 
 

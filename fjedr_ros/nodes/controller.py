@@ -93,6 +93,7 @@ class ControllerNode(Node):
         self.pairer = StampPairer(exact=bool(self.get_parameter('use_sim_time').value))
         self.state_stamps = StampGate()  # a forged or stray stamp never becomes the latest
         self.last_stamp = None
+        self.adaptation_held = False  # the latest step did not adapt (ControllerState says so)
         self.last_command = None
         self.rejected = 0
         self.warn = WarnEvery(self.get_logger())
@@ -211,7 +212,10 @@ class ControllerNode(Node):
         dt_ns = 0 if self.last_stamp is None else stamp - self.last_stamp
         dt = dt_ns * 1e-9
         self.last_stamp = stamp
-        if self.freezes and dt_ns and self.holds.interval_held(stamp, dt_ns):
+        self.adaptation_held = bool(
+            self.freezes and dt_ns and self.holds.interval_held(stamp, dt_ns)
+        )
+        if self.adaptation_held:
             self.hold()
         reference = CoreReference(
             np.array(ref.position), np.array(ref.velocity), np.array(ref.acceleration)
@@ -256,6 +260,7 @@ class ControllerNode(Node):
         msg.estimate = [float(x) for x in s.estimate]
         msg.weight_norm = [float(x) for x in s.weight_norm]
         msg.command_sent = sent
+        msg.adaptation_held = self.adaptation_held
         self.pub_state.publish(msg)
 
     def hold(self):

@@ -7,7 +7,9 @@ then freezes its adaptation. On a busy machine these change the indexes by per c
 lock-step simulator is no reference for such a run. The replay takes from the run's bag only
 *which* sample's command the actuator applied for each sample (its ActuatorState's command found,
 bit for bit, among the controller's ControllerState commands), whether it held 0 V, which states
-the controller stepped on and which of their commands it sent; every value (the plant's state,
+the controller stepped on, which of their commands it sent and before which steps it did not
+adapt (ControllerState.adaptation_held: the node judges that from the actuator reports it had
+heard of by then, which is the machine's timing, not the core's); every value (the plant's state,
 the measurement, the controller's command, the voltage) it computes anew in the core. A run
 equals its replay to rounding; a controller node that computes other than the core, a limiter,
 a disturbance, a sign or a sample applied to the wrong sample does not.
@@ -32,7 +34,6 @@ from ..core.builders import (
 from ..core.config import PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
 from ..core.controllers.base import hold_adaptation
 from ..core.errors import ParameterError
-from ..core.holds import HoldWatch, freezes_adaptation
 from ..core.sensing import Measurement
 from ..core.trajectory import Reference
 
@@ -44,10 +45,9 @@ class CommandChoices:
     """What the run decided per sample k, read from its bag."""
 
     received: Set[int]  # samples whose joint state the plant (or bridge) published
-    stepped: Set[int]  # samples the controller stepped on
-    # of those, the ones whose command it did not send (its state came late, or its step took
-    # longer than step_deadline): the ControllerState says so
-    unsent: Set[int] = field(default_factory=set)
+    stepped: Set[int]  # samples the controller stepped on, whether it sent the command or not
+    # of those, the ones before whose step the controller did not adapt (core/holds.py)
+    adaptation_held: Set[int] = field(default_factory=set)
     # k -> the sample whose command the actuator applied for k: k itself on time, an earlier one
     # when k's came late; None when none had come yet
     source: Dict[int, Optional[int]] = field(default_factory=dict)
@@ -90,11 +90,12 @@ def read_choices(bag: Path, h: float, joint_states: str) -> CommandChoices:
     if not states:
         raise ParameterError(str(bag), f'has no {joint_states}: nothing to replay')
     controller_states = topic_messages(bag, _controller_topic(bag))
-    computed = {k_of(m): tuple(m.command) for m in controller_states}
+    # an applied command is looked for among the sent ones (one not sent never reached it)
+    sent = {k_of(m): tuple(m.command) for m in controller_states if m.command_sent}
     choices = CommandChoices(
         received={k_of(m) for m in states},
-        stepped=set(computed),
-        unsent={k_of(m) for m in controller_states if not m.command_sent},
+        stepped={k_of(m) for m in controller_states},
+        adaptation_held={k_of(m) for m in controller_states if m.adaptation_held},
     )
     for m in topic_messages(bag, ACTUATOR):
         k = k_of(m)
@@ -103,20 +104,19 @@ def read_choices(bag: Path, h: float, joint_states: str) -> CommandChoices:
             continue
         applied = tuple(m.command)
         window = range(k, k - SEARCH_BACK, -1)
-        choices.source[k] = next((j for j in window if computed.get(j) == applied), None)
+        choices.source[k] = next((j for j in window if sent.get(j) == applied), None)
         if choices.source[k] is None and any(c != 0.0 for c in applied):
             raise ParameterError(
                 str(bag),
-                f'sample {k} applied a command that no controller state of the {SEARCH_BACK} '
-                'samples before computed: not a run of this controller, or not recorded whole',
+                f'sample {k} applied a command that no controller sent in the {SEARCH_BACK} '
+                'samples before: not a run of this controller, or not recorded whole',
             )
     return choices
 
 
 class ControllerReplay:
     """The controller node of a run, replayed: the same steps (dt from its own last step), the
-    same freeze over held intervals (the actuator's report comes a sample behind), and the
-    command the actuator applied for each sample."""
+    same freezes of its adaptation, and the command the actuator applied for each sample."""
 
     def __init__(
         self, config: ExperimentConfig, kind: str, choices: CommandChoices, h: float
@@ -125,9 +125,7 @@ class ControllerReplay:
         self.controller = build_controller(kind, p, trajectory=None)  # as the node builds it
         self.controller.reset()
         self.trajectory = build_trajectory(config.nodes[TRAJECTORY_NODE])
-        self.freezes = freezes_adaptation(p)
-        self.holds = HoldWatch(p['arrival_limit'], p['hold_recovery'])
-        self.choices, self.h, self.h_ns = choices, h, round(h * 1e9)
+        self.choices, self.h = choices, h
         self.commands: Dict[int, np.ndarray] = {}
         self.last_step: Optional[int] = None
 
@@ -141,15 +139,12 @@ class ControllerReplay:
             return
         dt = self.h * (k - self.last_step) if self.last_step is not None else 0.0
         self.last_step = k
-        if self.freezes and dt:
-            self.holds.actuator_report((k - 1) * self.h_ns, (k - 1) in self.choices.held)
-            if self.holds.interval_held(k * self.h_ns, round(dt * 1e9)):
-                hold_adaptation(self.controller)
+        if k in self.choices.adaptation_held:
+            hold_adaptation(self.controller)
         zeros = np.zeros(len(q))
         self.commands[k] = self.controller.step(
             k * self.h, dt, self.reference(k), Measurement(q, qdot, zeros, zeros)
         )
-        self.holds.command_sent(k not in self.choices.unsent)
 
     def applied(self, k: int, n: int) -> Optional[np.ndarray]:
         """The command the actuator applied for sample k, as this replay computed it; None when
@@ -187,3 +182,36 @@ def replay_simulation(
         t = k * h
         x = plant.advance_at_zero_volts(t, x, h) if u is None else plant.advance(t, x, u, h)
     return np.arange(samples), np.array(q_true)
+
+
+def difference_from_replay(
+    bag: Path, param_files: Sequence[Path], kind: str, samples: int
+) -> float:
+    """max |q - q_replayed| (rad) over every joint and every one of `samples` samples of a
+    real-time run of plant_simulator: its recorded ground truth (the recorder's readers are
+    reliable, so every sample the plant published, also those the controller's best-effort reader
+    missed) against `replay_simulation`.
+
+    Raises:
+        ParameterError: the bag's ground truth is not exactly the samples 0 .. samples-1.
+    """
+    from ..recording.bags import topic_messages
+    from ..recording.messages import ns_from_time
+    from ..recording.topics import GROUND_TRUTH
+
+    k, q = replay_simulation(bag, param_files, kind, samples)
+    h = float(ExperimentConfig.from_files([str(p) for p in param_files])
+              .nodes[PLANT_NODE]['sample_period'])
+    h_ns = round(h * 1e9)
+    truth = {ns_from_time(m.header.stamp): m.position for m in topic_messages(bag, GROUND_TRUTH)}
+    expected = [int(i) * h_ns for i in k]
+    if sorted(truth) != expected:
+        missing = sorted(set(expected) - set(truth))[:5]
+        extra = sorted(set(truth) - set(expected))[:5]
+        raise ParameterError(
+            str(bag),
+            f'its {GROUND_TRUTH} holds {len(truth)} samples, not the {samples} replayed '
+            f'(missing stamps {missing}, others {extra}, ns): not the whole run',
+        )
+    recorded = np.array([truth[s] for s in expected])
+    return float(np.max(np.abs(recorded - q)))

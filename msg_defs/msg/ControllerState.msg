@@ -8,3 +8,4 @@ float64[] command        # u, V (before the actuator's limiter)
 float64[] estimate       # FAT: the uncertainty estimate; DAFC: the fuzzy output y^T Psi; V
 float64[] weight_norm    # norm of the adaptive weights
 bool command_sent         # the command was sent (false: its joint state came more than arrival_limit late)
+bool adaptation_held      # the step did not adapt over the interval before it: that interval was held at 0 V, or within hold_recovery of one (core/holds.py)

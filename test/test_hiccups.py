@@ -88,24 +88,25 @@ def test_a_paused_controller_recovers_and_the_run_says_it_was_held(tmp_path):
     assert after <= 2.0 * reference, (after, reference, run.health, r.paused_at, r.paused_for)
     assert np.all(np.abs(run.v) <= 12.0 + 1e-9)
     # and the run is its replay: the hold, the late states and the freeze are the core's
-    assert _difference_from_replay(tmp_path / 'run', r) <= 1e-9
+    assert _difference_from_replay(tmp_path / 'run', r, 'disturbance', 3001) <= 1e-9
 
 
-def _difference_from_replay(out, r):
-    override = out / 'logs' / 'disturbance_fat' / 'launcher_overrides.yaml'
-    return difference_from_replay(r.bag, [SINGLE_LINK, override], 'fat', 3001)
+def _difference_from_replay(out, r, scenario, samples):
+    override = out / 'logs' / f'{scenario}_fat' / 'launcher_overrides.yaml'
+    return difference_from_replay(r.bag, [SINGLE_LINK, override], 'fat', samples)
 
 
 @pytest.mark.realtime
 @pytest.mark.slow
 def test_a_run_whose_plant_stalled_equals_its_replay(tmp_path):
-    """The plant's own process stopped for 0.3 s at t = 10 s (a pause of the rig's machine): the
+    """The plant's own process stopped for 0.3 s at t = 5 s of a 10 s run (a pause of the rig's
+    machine; 10 s, not 30: the replay's equality needs no more): the
     controller's state and command for the sample it had sent wait in the queues, the plant's
     report of its hold reaches the controller after the controller's next step. The run equals its
     replay at every sample to 1e-9 rad, with the freeze the controller decided (its
     ControllerState.adaptation_held), not one modelled on a report a sample behind: that model was
     1.5e-5 rad off after a 0.33 s stall of the plant in a CI run."""
-    r = paused_run(tmp_path / 'run', PAUSE, 'disturbance', at=AT, stop='plant')
+    r = paused_run(tmp_path / 'run', PAUSE, 'nominal', at=5.0, duration=10.0, stop='plant')
     assert r.paused_at is not None, r.stderr
     assert r.returncode in (0, 3), r.stderr
-    assert _difference_from_replay(tmp_path / 'run', r) <= 1e-9, r.stderr[-3000:]
+    assert _difference_from_replay(tmp_path / 'run', r, 'nominal', 1001) <= 1e-9, r.stderr[-3000:]

@@ -34,6 +34,7 @@ setup(
             'fjedr-rig-emulator = fjedr_ros.cli.rig_emulator:main',
             'fjedr-calibrate = fjedr_ros.cli.calibrate:main',
             'fjedr-tune = fjedr_ros.cli.tune:main',
+            'fjedr-firewall = fjedr_ros.cli.firewall:main',
         ],
         # controllers are plug-ins (fjedr_ros/core/controllers/plugin.py); ours register as any
         'fjedr_ros.controllers': [

@@ -1,5 +1,6 @@
 """A hiccup of a node's process in a real-time run (the controller's, or the plant's own):
-SIGSTOP, then SIGCONT, at a known instant of the plant's clock. One place for it, for test_hiccups.py and bench/hiccups.py.
+SIGSTOP, then SIGCONT, at a known instant of the plant's clock. One place for it, for
+test_hiccups.py and bench/hiccups.py.
 
 The pause is made when this process hears /clock pass `at`; what the system did is then judged
 from the run's bag (the plant's own samples and stamps), not from when this process heard it.
@@ -74,8 +75,8 @@ def paused_run(
     env: Optional[dict] = None,
     stop: str = 'controller',
 ) -> PausedRun:
-    """fjedr-experiment in real time, its node `stop` ('controller' or 'plant') stopped for `pause` s
-    (0: not at all) once the plant's clock passes `at`."""
+    """fjedr-experiment in real time, its node `stop` ('controller' or 'plant') stopped for
+    `pause` s (0: not at all) once the plant's clock passes `at`."""
     import rclpy
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock

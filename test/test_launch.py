@@ -299,3 +299,33 @@ def test_a_launcher_stopped_by_any_signal_leaves_no_process_of_its_run(tmp_path,
                 os.kill(pid, signal.SIGKILL)
             except ProcessLookupError:
                 pass
+
+
+def test_the_closed_networks_rules_cover_the_domains_rtps_ports_and_name_a_bad_peer():
+    """The RTPS specification's ports with Fast DDS's defaults: domain d owns 7400 + 250 d to
+    7400 + 250 d + 249; the table admits loopback and the named peers there and drops the rest.
+    A peer that does not resolve, no peer, or a domain beyond 232 is named. Where nft runs (root),
+    it checks the rule set's syntax without loading it."""
+    import shutil
+    import subprocess
+
+    from fjedr_ros.launch.closed_network import ClosedNetwork, resolve_peers, rtps_ports
+    from fjedr_ros.launch.processes import LaunchError
+
+    assert rtps_ports(0) == (7400, 7649) and rtps_ports(7) == (9150, 9399)
+    assert rtps_ports(232) == (65400, 65535)
+    with pytest.raises(LaunchError, match='--domain-id must be 0..232, not 233'):
+        rtps_ports(233)
+    with pytest.raises(LaunchError, match='--peer no-such-host.invalid: cannot resolve'):
+        resolve_peers(['no-such-host.invalid'])
+    with pytest.raises(LaunchError, match='--peer: a closed network needs the other machine'):
+        resolve_peers([])
+    assert resolve_peers(['10.9.0.2', '10.9.0.2']) == (['10.9.0.2'], [])
+    rules = ClosedNetwork(7, ('10.9.0.2',), ('fd00::2',)).ruleset()
+    assert 'elements = { 10.9.0.2 }' in rules and 'elements = { fd00::2 }' in rules
+    assert 'udp dport != 9150-9399 accept' in rules and rules.rstrip().endswith('}')
+    if shutil.which('nft') and subprocess.run(['nft', '-c', '-f', '-'], input='',
+                                              capture_output=True).returncode == 0:
+        checked = subprocess.run(['nft', '-c', '-f', '-'], input=rules, capture_output=True,
+                                 text=True)
+        assert checked.returncode == 0, checked.stderr

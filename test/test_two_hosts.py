@@ -13,11 +13,15 @@ import numpy as np
 import pytest
 
 from conftest import REPO, SINGLE_LINK
-from two_hosts import HostsUnavailable, TwoHosts, nft_unavailable, wait_all, wait_for_text
+from two_hosts import (
+    DOMAIN, HostsUnavailable, TwoHosts, nft_unavailable, wait_all, wait_for_text,
+)
 from graph import real_time_status
+from outsider import OUTSIDER_VOLTS
 
 from fjedr_ros.recording.bags import topic_messages
 from fjedr_ros.core.config import ExperimentConfig
+from fjedr_ros.launch.experiment import discovery_environment
 from fjedr_ros.studies.replay import difference_from_replay
 from fjedr_ros.reports.experiment import read_run
 from fjedr_ros.studies.paper import DisturbanceOptions, run_experiment, scenario_overrides
@@ -434,3 +438,65 @@ def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
     )
     lag = [k - a // 10**7 for k, a in enumerate(answered) if a is not None]
     assert min(lag) >= 0 and max(lag) <= round(COMMAND_TIMEOUT / H), (min(lag), max(lag))
+
+
+RIG_PROBE = (
+    'import rclpy, time\n'
+    'rclpy.init()\n'
+    "node = rclpy.create_node('fjedr_rig_probe')\n"
+    'end = time.monotonic() + 60\n'
+    'while time.monotonic() < end:\n'
+    '    rclpy.spin_once(node, timeout_sec=0.1)\n'
+)
+
+
+def _firewall(hosts, side, *args):
+    argv = [sys.executable, '-m', 'fjedr_ros.cli.firewall', *args]
+    return subprocess.run(hosts.command(side, argv, {'PYTHONPATH': str(REPO)}),
+                          capture_output=True, text=True, timeout=60)
+
+
+def test_a_third_machine_that_knows_the_rigs_address_joins_the_graph_only_while_it_is_open(
+    hosts, tmp_path
+):
+    """A third host wired to the rig, knowing only the rig's address (its ROS_STATIC_PEERS), runs
+    a node named /fat_controller publishing 7.77 V. Open, it sees a rig-side node of the domain
+    within seconds (so the test can fail). Closed (fjedr-firewall --apply on both sides, each
+    naming the other, as docs/two_machines.md says): a lock-step run of both sides exits 0, the
+    outsider sees none of the run's nodes and matches no reader, no 7.77 V is applied, and the
+    rig's firewall counted the outsider's packets as it dropped them."""
+    if nft_unavailable():
+        pytest.skip(f'the firewall cannot be made here: {nft_unavailable()}')
+    hosts.add_outsider()
+    outsider_log = tmp_path / 'outsider.txt'
+    outsider_env = {
+        'ROS_DOMAIN_ID': DOMAIN,
+        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+        'ROS_STATIC_PEERS': hosts.outsider_address['rig'],
+    }
+    hosts.start('outsider', [sys.executable, str(REPO / 'test' / 'outsider.py'),
+                             'fat_controller', '300'], outsider_env, outsider_log)
+    rig_env = {'ROS_DOMAIN_ID': DOMAIN,
+               **discovery_environment('rig', [hosts.address['control']])}
+    probe = hosts.start('rig', [sys.executable, '-c', RIG_PROBE], rig_env, tmp_path / 'probe.txt')
+    assert wait_for_text(outsider_log, 'seen /fjedr_rig_probe', 60), outsider_log.read_text()
+    probe.kill()
+    probe.wait()
+
+    for side in ('rig', 'control'):
+        done = _firewall(hosts, side, '--domain-id', DOMAIN,
+                         '--peer', hosts.address[hosts.other(side)], '--apply')
+        assert done.returncode == 0, done.stderr
+    before = len(outsider_log.read_text())
+    options = ['--controller', 'fat', '--scenario', 'nominal', '--duration', '5']
+    codes, texts = _run_both(hosts, tmp_path, options)
+    assert codes == {'rig': 0, 'control': 0}, _tails(texts)
+    after = outsider_log.read_text()[before:]
+    assert 'seen /' not in after and 'matched' not in after, after
+    bag = texts['control'][1] / 'bags' / 'nominal_fat'
+    commands = [m.command[0] for m in topic_messages(bag, '/fjedr/actuator')]
+    assert len(commands) == 501 and OUTSIDER_VOLTS not in commands
+    shown = _firewall(hosts, 'rig', '--status')
+    assert shown.returncode == 0, shown.stderr
+    dropped = int(re.search(r'(\d+) foreign RTPS packets dropped', shown.stdout).group(1))
+    assert dropped > 0, shown.stdout

@@ -82,6 +82,11 @@ class TwoHosts:
         base = f'10.{200 + subnet % 50}.{os.getpid() % 250}'
         self.address = {'rig': f'{base}.1', 'control': f'{base}.2'}
         self.processes: List[subprocess.Popen] = []
+        # a third machine, made by add_outsider: wired to the rig alone, on its own subnet
+        self.outsider: Optional[str] = None
+        self.outsider_link = {'rig': f'{short}i', 'outsider': f'{short}o'}
+        near = f'10.{150 + subnet % 50}.{os.getpid() % 250}'
+        self.outsider_address = {'rig': f'{near}.1', 'outsider': f'{near}.2'}
 
     def other(self, side: str) -> str:
         return 'control' if side == 'rig' else 'rig'
@@ -113,6 +118,25 @@ class TwoHosts:
             self._static_neighbours()
         except subprocess.CalledProcessError as exc:
             self.remove()
+            raise HostsUnavailable(f'{" ".join(exc.cmd)}: {exc.stderr.strip()}') from exc
+
+    def add_outsider(self) -> None:
+        """A third host, one veth pair to the rig (the rig's second interface): a machine on the
+        lab network that is neither side."""
+        self.outsider = self.namespace['rig'][:-2] + '_o'
+        try:
+            _ip('netns', 'add', self.outsider)
+            rig_end, far_end = self.outsider_link['rig'], self.outsider_link['outsider']
+            _ip('link', 'add', rig_end, 'type', 'veth', 'peer', 'name', far_end)
+            for ns, dev, address in (
+                (self.namespace['rig'], rig_end, self.outsider_address['rig']),
+                (self.outsider, far_end, self.outsider_address['outsider']),
+            ):
+                _ip('link', 'set', dev, 'netns', ns)
+                _ip('-n', ns, 'addr', 'add', f'{address}/24', 'dev', dev)
+                _ip('-n', ns, 'link', 'set', dev, 'up')
+            _ip('-n', self.outsider, 'link', 'set', 'lo', 'up')
+        except subprocess.CalledProcessError as exc:
             raise HostsUnavailable(f'{" ".join(exc.cmd)}: {exc.stderr.strip()}') from exc
 
     def _static_neighbours(self) -> None:
@@ -150,23 +174,29 @@ class TwoHosts:
                 p.wait(timeout=10)
             except subprocess.TimeoutExpired:
                 pass
-        for ns in self.namespace.values():
+        for ns in self._namespaces():
             _kill_inside(ns)
             _ip('netns', 'del', ns, check=False)
 
+    def _namespaces(self) -> List[str]:
+        return [*self.namespace.values(), *([self.outsider] if self.outsider else [])]
+
     def exists(self) -> Dict[str, bool]:
-        """What of this pair is still on the machine (for the clean-up check)."""
+        """What of these hosts is still on the machine (for the clean-up check)."""
         listed = set(_ip('netns', 'list', check=False).stdout.split())
         links = _ip('-o', 'link', 'show', check=False).stdout
+        devices = [*self.link.values(), *(self.outsider_link.values() if self.outsider else [])]
         return {
-            **{ns: ns in listed for ns in self.namespace.values()},
-            **{dev: f' {dev}@' in links or f' {dev}:' in links for dev in self.link.values()},
+            **{ns: ns in listed for ns in self._namespaces()},
+            **{dev: f' {dev}@' in links or f' {dev}:' in links for dev in devices},
         }
 
     def command(self, side: str, argv: Sequence[str], env: Dict[str, str]) -> List[str]:
-        """`argv` run on `side`, with `env` (and UDP only) in its environment."""
+        """`argv` run on `side` ('rig', 'control' or 'outsider'), with `env` (and UDP only) in
+        its environment."""
         settings = [f'{k}={v}' for k, v in {**env, **UDP_ONLY}.items()]
-        return ['ip', 'netns', 'exec', self.namespace[side], 'env', *settings, *argv]
+        namespace = self.outsider if side == 'outsider' else self.namespace[side]
+        return ['ip', 'netns', 'exec', str(namespace), 'env', *settings, *argv]
 
     def start(
         self, side: str, argv: Sequence[str], env: Dict[str, str], log_path

@@ -152,6 +152,12 @@ def _check(
     return gap, result
 
 
+# LSODA from a second before the start, for 6 s: the start and the transient it drives, and 2 to
+# 4 periods of a sine (the reference over the whole 30 s took 20-30 s a case; before the start the
+# integrator is held to LSODA over the 30 s by test_plant's accuracy tests)
+AROUND_START = 6.0
+
+
 # the paper's case in the fast tier, the others in the whole suite
 @pytest.mark.parametrize(
     'case',
@@ -159,14 +165,14 @@ def _check(
      for c in sorted(CASES)],
 )
 def test_the_single_link_is_exact_across_the_disturbance_start(case):
-    gap, result = _check(case)
+    gap, result = _check(case, around_start=AROUND_START)
     assert np.max(np.abs(result.e[1500:])) > 1e-3  # the disturbance did act
     assert gap <= BOUND, f'{case}: max |q - q_ref| = {gap:.2e} rad'
 
 
 @pytest.mark.slow
 def test_the_general_integrator_path_is_exact_across_a_step_between_samples():
-    gap, _ = _check('step between samples, armature', low_rank=False)
+    gap, _ = _check('step between samples, armature', low_rank=False, around_start=AROUND_START)
     assert gap <= BOUND
 
 

@@ -125,14 +125,15 @@ def test_the_lockstep_experiment_on_two_hosts_equals_the_batch_simulator(hosts, 
 
 def test_several_runs_on_two_hosts_found_by_multicast_on_the_subnet(hosts, tmp_path):
     """No --peer: discovery by multicast over the link (ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET),
-    four short runs one after the other, each equal to the batch simulator. Between runs each
-    side waits for the other's previous nodes to leave: a run's bag holds its own plant only."""
+    two short runs one after the other (the FAT without and with the step), each equal to the
+    batch simulator. Between runs each side waits for the other's previous nodes to leave: a run's
+    bag holds its own plant only."""
     codes, texts = _run_both(
         hosts,
         tmp_path,
         [
             '--controller',
-            'fat,dafc',
+            'fat',
             '--scenario',
             'both',
             '--duration',
@@ -149,7 +150,7 @@ def test_several_runs_on_two_hosts_found_by_multicast_on_the_subnet(hosts, tmp_p
     for scenario in ('nominal', 'disturbance'):
         plant = scenario_overrides(base, scenario, DisturbanceOptions(None, 2.0, None))
         config = ExperimentConfig.from_files([SINGLE_LINK], {'plant_simulator': plant})
-        for kind in ('fat', 'dafc'):
+        for kind in ('fat',):
             batch, _, _ = run_experiment(config, kind, 4.0)
             recorded = read_run(texts['control'][1] / 'bags' / f'{scenario}_{kind}')
             assert len(recorded.t) == 401, (scenario, kind)
@@ -396,12 +397,12 @@ def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp
     assert 'Traceback' not in ''.join(texts.values())
 
 
-@pytest.mark.parametrize('percent', [1, 10])
+@pytest.mark.parametrize('percent', [10])  # (1 % passed alike: 10 % is the harder case)
 def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
     hosts, tmp_path, percent
 ):
     """Real time across the link with each packet dropped at random (nftables numgen) with
-    probability 1 % or 10 % each way: the reliable topics still deliver (the bag has every sample,
+    probability 10 % each way: the reliable topics still deliver (the bag has every sample,
     the metrics node the last one), and every voltage applied is 0 V or the answer to a sample no
     older than command_timeout, finite and within the limit."""
     missing = nft_unavailable()

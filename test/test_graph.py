@@ -260,7 +260,9 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, 
                 len(actuator) >= samples
                 and indexes
                 and indexes[-1].complete
-                and len(truth) >= samples
+                # distinct stamps: a re-announced sample comes twice (once in CI the count was met
+                # while the last sample was still on its way)
+                and len({ns_from_time(m.header.stamp) for m in truth}) >= samples
             ),
             timeout=240,
             processes=procs,

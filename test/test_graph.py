@@ -687,3 +687,33 @@ def test_a_node_given_bad_files_or_arguments_says_why_and_exits_2(tmp_path, case
     p = run_node('plant_simulator', [*ros_args(SINGLE_LINK), *extra])
     assert p.returncode == 2, p.stderr[-2000:]
     assert expected in p.stderr and 'Traceback' not in p.stderr, p.stderr[-2000:]
+
+
+def test_a_start_waits_for_the_readers_the_launcher_names_and_says_which_were_missing(
+    ros, tmp_path
+):
+    """start_readers (what fjedr-experiment gives the plant: the run's readers per topic) counts
+    beside the plant's own graph: told of three ground-truth readers where the graph has this
+    probe's one, the plant starts only after START_MATCH_WAIT (5 s), by its own log, and names the
+    topic; told of one, it starts at once. (Across two machines the plant's graph lacked the
+    other machine's metrics reader at the start, and a 4 s lock-step run went by unheard.)"""
+    from std_msgs.msg import Empty
+
+    _, sub_truth = _collector(ros, JointState, GROUND_TRUTH, DURABLE_QOS)
+    start = ros.create_publisher(Empty, START, DATA_QOS)
+    said = {}
+    for readers in (3, 1):
+        args = ros_args(SINGLE_LINK, node='plant_simulator', autostart='false', duration=1.0,
+                        start_readers=f'[{GROUND_TRUTH}={readers}]')
+        folder = tmp_path / str(readers)
+        folder.mkdir()
+        with nodes(folder, ('plant_simulator', args)) as procs:
+            wait_matched(ros, [sub_truth, start], processes=procs)
+            log = procs[0].log_path
+            spin_until(ros, lambda: start.publish(Empty()) or 'starting' in log.read_text(),
+                       timeout=60, processes=procs)
+            said[readers] = log.read_text()
+    waited = re.search(r'starting after ([\d.]+) s with readers not yet matched \(topic, '
+                       r'matched, in the graph\): \[\(\'(\S+)\', 1, 3\)\]', said[3])
+    assert waited and float(waited.group(1)) >= 5.0 and waited.group(2) == GROUND_TRUTH, said[3]
+    assert 'not yet matched' not in said[1] and 'starting' in said[1]

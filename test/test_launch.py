@@ -2,6 +2,7 @@
 
 import sys
 import time
+from pathlib import Path
 
 import pytest
 
@@ -329,3 +330,24 @@ def test_the_closed_networks_rules_cover_the_domains_rtps_ports_and_name_a_bad_p
         checked = subprocess.run(['nft', '-c', '-f', '-'], input=rules, capture_output=True,
                                  text=True)
         assert checked.returncode == 0, checked.stderr
+
+
+def test_the_plan_tells_the_plant_how_many_readers_each_topic_of_the_run_has(tmp_path):
+    """launcher_overrides.yaml gives the plant start_readers from the run's graph: the ground
+    truth has the metrics node and the recorder, /clock those two, the trajectory generator and
+    the controller; a bad item is named with its parameter."""
+    import yaml
+
+    from fjedr_ros.core.errors import ParameterError as CoreParameterError
+    from fjedr_ros.core.start_readers import parse_start_readers
+
+    options = ExperimentOptions(controllers=('fat',), scenarios=('nominal',), duration=1.0)
+    (run,) = plan_experiment(options, tmp_path, [SINGLE_LINK])
+    written = yaml.safe_load(Path(run.param_files[-1]).read_text())
+    readers = parse_start_readers(written['plant_simulator']['ros__parameters']['start_readers'])
+    assert readers['/fjedr/ground_truth/joint_states'] == 2 and readers['/clock'] == 4
+    assert readers['/fjedr/joint_states'] == 2  # the controller and the recorder
+    with pytest.raises(CoreParameterError, match="plant_simulator.start_readers.*not '/clock'"):
+        parse_start_readers(['/clock'], 'plant_simulator.start_readers')
+    with pytest.raises(CoreParameterError, match="not 'clock=2'"):
+        parse_start_readers(['clock=2'])

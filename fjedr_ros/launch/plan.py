@@ -4,7 +4,7 @@ user's, then the launcher's overrides, validated once) and the node processes it
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Tuple
+from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Set, Tuple
 
 
 from ..core.config import (
@@ -287,7 +287,7 @@ def plan_run(
         if options.rig != 'simulator'
         else p['sample_period']
     )
-    return RunPlan(
+    run = RunPlan(
         scenario=scenario,
         controller=controller,
         param_files=files,
@@ -307,6 +307,25 @@ def plan_run(
             scenario, controller, options.effective_timing, float(options.duration), config
         ),
     )
+    # the readers the plant's (or bridge's) first sample waits for: the run's, which its own
+    # graph may not list yet on two machines (core/start_readers.py)
+    actuator = PLANT_NODE if options.rig == 'simulator' else BRIDGE_NODE
+    overrides[actuator]['start_readers'] = start_readers(run.endpoints())
+    run.param_files[-1] = str(override_file(run_dir, overrides))
+    config = base.with_overrides(overrides, run.param_files[-1])
+    run.identity = run_identity(
+        scenario, controller, options.effective_timing, float(options.duration), config
+    )
+    return run
+
+
+def start_readers(endpoints: Sequence[Endpoint]) -> List[str]:
+    """TOPIC=COUNT for every topic the run's nodes subscribe to: how many of them do."""
+    readers: Dict[str, Set[str]] = {}
+    for e in endpoints:
+        if e.kind == SUBSCRIPTION:
+            readers.setdefault(e.topic, set()).add(e.node)
+    return [f'{topic}={len(nodes)}' for topic, nodes in sorted(readers.items())]
 
 
 def run_overrides(

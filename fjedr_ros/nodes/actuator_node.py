@@ -27,6 +27,7 @@ from std_msgs.msg import Empty, Float64
 
 from ..core.command_gate import BeyondLimit, CommandGate
 from ..core.command_sources import CommandSources, Matched, TopicJudge, Writer
+from ..core.start_readers import parse_start_readers
 from ..core.streaming import StreamingHistogram
 from ..core.errors import ParameterError
 from .convert import time_from_ns
@@ -67,6 +68,8 @@ class ActuatorNode(Node):
                                 BeyondLimit(p['command_limit_action']))
         # who may drive (core/command_sources.py): each command judged at its arrival
         self.sources = CommandSources(p.get('command_sources', ()))
+        self.start_readers = parse_start_readers(p.get('start_readers', ()),
+                                                 f'{node_name}.start_readers')
         self.get_logger().info(self.sources.describe())
         self.holding = False          # the actuator holds 0 V now (command_or_zero says)
         self.foreign = {}             # command topic -> why its commands are not applied now
@@ -141,13 +144,16 @@ class ActuatorNode(Node):
                 self.pub_clock]
 
     def unmatched_readers(self):
-        """Topics where the graph lists more readers than this node's writer has matched yet (or,
-        for its command readers, more writers), as (topic, matched, in the graph).
+        """Topics where the graph lists more readers than this node's writer has matched yet (or
+        the launcher's start_readers says there are more; or, for its command readers, more
+        writers), as (topic, matched, in the graph).
         Discovery is not symmetric: another machine's reader is in this node's graph some time
         before this writer sends to it (seen across two hosts: a metrics node that never got a
         sample of a 3 s lock-step run), and a volatile reader gets nothing sent before."""
         counts = [(pub.topic_name, pub.get_subscription_count(),
-                   self.count_subscribers(pub.topic_name)) for pub in self.data_publishers()]
+                   max(self.count_subscribers(pub.topic_name),
+                       self.start_readers.get(pub.topic_name, 0)))
+                  for pub in self.data_publishers()]
         # and the command readers: every writer the graph lists matched, and one of the
         # command_sources among them (the launcher starts the plant when its graph is complete,
         # but that is the launcher's view of the graph, not this node's)

@@ -258,4 +258,12 @@ PLANT_PARAMS = (
         'publishes on a command topic the actuator holds 0 V; not given: any node drives',
         optional=True,
     ),
+    Param(
+        'start_readers',
+        'string[]',
+        'Readers the first sample waits for (TOPIC=COUNT), beyond those this node\'s graph '
+        'lists: fjedr-experiment gives the run\'s, since on two machines this node can start '
+        'before it has heard of the other machine\'s readers (core/start_readers.py)',
+        optional=True,
+    ),
 )

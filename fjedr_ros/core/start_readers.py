@@ -1,11 +1,15 @@
 """The readers a plant (or bridge) waits for before its first sample, beyond its own graph.
 
 A start waits until this node's writers have matched every reader its graph lists
-(nodes/actuator_node.py), but on two machines this node's graph can lack the other machine's
-reader when the run starts: the launcher there saw the whole graph, this participant had not yet
-heard of the metrics node, started, and that volatile reader matched only after a 4 s lock-step
-run had ended (no index, the launcher stalled for 60 s, in a fresh-clone run). So the launcher,
-which knows the run's graph, says how many readers each topic has (`start_readers`).
+(nodes/actuator_node.py), but this node's graph can lack a reader the launcher already saw (on
+two machines most of all), and then the first samples go to nobody. So the launcher, which knows
+the run's graph, says how many readers each topic has (`start_readers`).
+
+Not enough on its own: a writer can match a reader before that reader has matched the writer,
+and a volatile reader gets nothing sent before its own match. Seen in fresh-clone runs: a short
+lock-step run (3-4 s, on one host and on two) ended before the metrics node's readers matched,
+no index came and the launcher stalled for 60 s, although the plant's writers had matched every
+reader counted here (the tests issue, #28).
 """
 
 from typing import Dict, Sequence

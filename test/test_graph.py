@@ -689,6 +689,7 @@ def test_a_node_given_bad_files_or_arguments_says_why_and_exits_2(tmp_path, case
     assert expected in p.stderr and 'Traceback' not in p.stderr, p.stderr[-2000:]
 
 
+@pytest.mark.slow  # it waits START_MATCH_WAIT (5 s) on purpose
 def test_a_start_waits_for_the_readers_the_launcher_names_and_says_which_were_missing(
     ros, tmp_path
 ):

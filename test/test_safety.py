@@ -740,9 +740,9 @@ def test_the_controller_follows_a_restarted_plant(ros, tmp_path):
 
 def test_a_lockstep_run_held_by_a_stranger_that_never_delivers_says_so_and_exits_3(ros, tmp_path):
     """A best-effort publisher on the command topic cannot match the lock-step plant's reliable
-    reader, so it never delivers; it is still a stranger on the topic: the plant holds 0 V for
-    the whole run, which goes on (lock-step does not stall), its Table 1 is marked with the cause
-    (not "a stale command") and fjedr-experiment exits 3."""
+    reader, so it never delivers; it is still a stranger on the topic: from the plant's sight of
+    it the plant holds 0 V to the run's end, which goes on (lock-step does not stall), its
+    Table 1 is marked with the cause (not "a stale command") and fjedr-experiment exits 3."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from conftest import REPO
@@ -764,9 +764,10 @@ def test_a_lockstep_run_held_by_a_stranger_that_never_delivers_says_so_and_exits
     assert f'fjedr-experiment: degraded: FAT (proposed), nominal: {said[0]}' in p.stderr
     states = topic_messages(tmp_path / 'run' / 'bags' / 'nominal_fat', ACTUATOR)
     held = [m.applied[0] for m in states if m.held_for_strangers]
-    # every sample from the plant's first sight of the stranger on held at 0 V: nearly all 201 (the
-    # plant may start before its discovery has reached the stranger: once a fast-tier run failed
-    # a check that every sample was held)
+    # every sample from the plant's first sight of the stranger on is held at 0 V. When that sight
+    # comes is discovery's timing, not the plant's: the stranger is there before the run, yet a CI
+    # run's plant saw it only 0.89 s after its start (an earlier fast-tier run's after a few
+    # samples), so the count before it is not asserted; that it came, and for good, is.
     first = next(i for i, m in enumerate(states) if m.held_for_strangers)
-    assert len(states) == 201 and len(held) == len(states) - first >= 190, (first, len(held))
+    assert len(states) == 201 and len(held) == len(states) - first >= 1, (first, len(held))
     assert set(held) == {0.0}

@@ -718,3 +718,40 @@ def test_a_start_waits_for_the_readers_the_launcher_names_and_says_which_were_mi
                        r'matched, in the graph\): \[\(\'(\S+)\', 1, 3\)\]', said[3])
     assert waited and float(waited.group(1)) >= 5.0 and waited.group(2) == GROUND_TRUTH, said[3]
     assert 'not yet matched' not in said[1] and 'starting' in said[1]
+
+
+@pytest.mark.slow  # one case waits START_MATCH_WAIT (5 s) on purpose
+def test_a_start_waits_until_the_metrics_node_says_its_readers_have_matched(ros, tmp_path):
+    """start_after (fjedr-experiment names the controller and the metrics node): the plant starts
+    once those nodes have said on /fjedr/ready that their own readers matched, the side of a match
+    the plant cannot see. With the metrics node but no trajectory generator, the metrics' reader
+    of the reference matches nothing, it never says so, and the plant starts after
+    START_MATCH_WAIT naming it; with the generator too, the metrics node says so and the plant,
+    by its log, hears it before it starts and waits for nothing else."""
+    from std_msgs.msg import Empty
+
+    start = ros.create_publisher(Empty, START, DATA_QOS)
+    said = {}
+    for case in ('no reference', 'whole'):
+        plant = ros_args(SINGLE_LINK, node='plant_simulator', autostart='false', duration=1.0,
+                         start_after='[metrics]')
+        specs = [('plant_simulator', plant), ('metrics', ros_args(SINGLE_LINK, sim_time=True))]
+        if case == 'whole':
+            specs.append(('trajectory_generator', ros_args(SINGLE_LINK, sim_time=True)))
+        folder = tmp_path / case.replace(' ', '_')
+        folder.mkdir()
+        with nodes(folder, *specs) as procs:
+            wait_matched(ros, [start], processes=procs)
+            log = procs[0].log_path
+            spin_until(ros, lambda: start.publish(Empty()) or 'starting' in log.read_text(),
+                       timeout=60, processes=procs)
+            said[case] = (log.read_text(), procs[1].log_path.read_text())
+    plant_log, metrics_log = said['no reference']
+    waited = re.search(r'starting after ([\d.]+) s with readers not yet matched .*'
+                       r"\('/fjedr/ready', 'not yet from', 'metrics'\)", plant_log)
+    assert waited and float(waited.group(1)) >= 5.0, plant_log
+    assert 'ready:' not in metrics_log and 'metrics is ready' not in plant_log
+    plant_log, metrics_log = said['whole']
+    assert 'ready: every reader' in metrics_log, metrics_log
+    assert 'not yet matched' not in plant_log, plant_log
+    assert 0 <= plant_log.index('metrics is ready') < plant_log.index('starting'), plant_log

@@ -335,7 +335,8 @@ def test_the_closed_networks_rules_cover_the_domains_rtps_ports_and_name_a_bad_p
 def test_the_plan_tells_the_plant_how_many_readers_each_topic_of_the_run_has(tmp_path):
     """launcher_overrides.yaml gives the plant start_readers from the run's graph: the ground
     truth has the metrics node and the recorder, /clock those two, the trajectory generator and
-    the controller; a bad item is named with its parameter."""
+    the controller; a bad item is named with its parameter. And start_after: the controller and
+    the metrics node, which say when their readers have matched."""
     import yaml
 
     from fjedr_ros.core.errors import ParameterError as CoreParameterError
@@ -347,6 +348,9 @@ def test_the_plan_tells_the_plant_how_many_readers_each_topic_of_the_run_has(tmp
     readers = parse_start_readers(written['plant_simulator']['ros__parameters']['start_readers'])
     assert readers['/fjedr/ground_truth/joint_states'] == 2 and readers['/clock'] == 4
     assert readers['/fjedr/joint_states'] == 2  # the controller and the recorder
+    # and the nodes whose readers' side of the match it waits for: those that say so
+    assert written['plant_simulator']['ros__parameters']['start_after'] == [
+        'fat_controller', 'metrics']
     with pytest.raises(CoreParameterError, match="plant_simulator.start_readers.*not '/clock'"):
         parse_start_readers(['/clock'], 'plant_simulator.start_readers')
     with pytest.raises(CoreParameterError, match="not 'clock=2'"):

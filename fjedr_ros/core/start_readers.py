@@ -9,7 +9,8 @@ Not enough on its own: a writer can match a reader before that reader has matche
 and a volatile reader gets nothing sent before its own match. Seen in fresh-clone runs: a short
 lock-step run (3-4 s, on one host and on two) ended before the metrics node's readers matched,
 no index came and the launcher stalled for 60 s, although the plant's writers had matched every
-reader counted here (the tests issue, #28).
+reader counted here (the tests issue, #28). The readers' side is the readers' nodes' to see: they
+say so on /fjedr/ready, and the plant waits for those in `start_after` (nodes/readiness.py).
 """
 
 from typing import Dict, Sequence

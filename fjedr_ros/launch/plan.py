@@ -33,6 +33,7 @@ from ..recording.topics import (
     INDEXES,
     JOINT_STATES,
     MOTOR_STATES,
+    READY,
     REFERENCE,
     START,
     applied_voltage_topic,
@@ -174,12 +175,12 @@ class RunPlan:
         plant_out = [JOINT_STATES, MOTOR_STATES, ACTUATOR, CLOCK, *applied, *truth]
         wanted = [
             (plant, PUBLISHER, plant_out),
-            (plant, SUBSCRIPTION, [START, *commands]),
+            (plant, SUBSCRIPTION, [START, READY, *commands]),
             (TRAJECTORY_NODE, PUBLISHER, [REFERENCE]),
             (TRAJECTORY_NODE, SUBSCRIPTION, [CLOCK]),
-            (ctrl, PUBLISHER, [*commands, f'/{ctrl}/state']),
+            (ctrl, PUBLISHER, [*commands, f'/{ctrl}/state', READY]),
             (ctrl, SUBSCRIPTION, [JOINT_STATES, REFERENCE, CLOCK]),
-            (METRICS_NODE, PUBLISHER, [INDEXES]),
+            (METRICS_NODE, PUBLISHER, [INDEXES, READY]),
             (METRICS_NODE, SUBSCRIPTION, [self.truth_topic, ACTUATOR, REFERENCE, CLOCK]),
         ]
         if self.bag is not None:
@@ -311,12 +312,19 @@ def plan_run(
     # graph may not list yet on two machines (core/start_readers.py)
     actuator = PLANT_NODE if options.rig == 'simulator' else BRIDGE_NODE
     overrides[actuator]['start_readers'] = start_readers(run.endpoints())
+    # and for the readers' side of those matches, which only the readers' nodes see
+    overrides[actuator]['start_after'] = ready_nodes(run.endpoints())
     run.param_files[-1] = str(override_file(run_dir, overrides))
     config = base.with_overrides(overrides, run.param_files[-1])
     run.identity = run_identity(
         scenario, controller, options.effective_timing, float(options.duration), config
     )
     return run
+
+
+def ready_nodes(endpoints: Sequence[Endpoint]) -> List[str]:
+    """The nodes that say on READY when their readers have matched (nodes/readiness.py)."""
+    return sorted({e.node for e in endpoints if e.kind == PUBLISHER and e.topic == READY})
 
 
 def start_readers(endpoints: Sequence[Endpoint]) -> List[str]:

@@ -23,7 +23,7 @@ from fjedr_msgs.msg import ActuatorState
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Empty, Float64
+from std_msgs.msg import Empty, Float64, String
 
 from ..core.command_gate import BeyondLimit, CommandGate
 from ..core.command_sources import CommandSources, Matched, TopicJudge, Writer
@@ -32,10 +32,10 @@ from ..core.streaming import StreamingHistogram
 from ..core.errors import ParameterError
 from .convert import time_from_ns
 from .parameter_bridge import load_parameters, params_files
-from .qos import DATA_QOS, DURABLE_QOS, REALTIME_LOOP_QOS
+from .qos import DATA_QOS, DURABLE_QOS, READY_QOS, REALTIME_LOOP_QOS
 from .rclpy_private import MatchedWriters, with_message_info
 from .watch import PublisherWatch, WarnEvery
-from ..recording.topics import ACTUATOR, CLOCK, JOINT_STATES, MOTOR_STATES, START, applied_voltage_topic, voltage_command_topic
+from ..recording.topics import ACTUATOR, CLOCK, JOINT_STATES, MOTOR_STATES, READY, START, applied_voltage_topic, voltage_command_topic
 
 from ..recording.topics import VOLTAGE_COMMANDS  # noqa: E402,F401  (all joints in one JointState; effort: V)
 START_MATCH_WAIT = 5.0  # s a start waits for this node's writers to match the graph's readers
@@ -70,6 +70,9 @@ class ActuatorNode(Node):
         self.sources = CommandSources(p.get('command_sources', ()))
         self.start_readers = parse_start_readers(p.get('start_readers', ()),
                                                  f'{node_name}.start_readers')
+        # the nodes whose readers must have matched, by their own word (nodes/readiness.py)
+        self.start_after = set(p.get('start_after', ()))
+        self.ready_nodes = set()
         self.get_logger().info(self.sources.describe())
         self.holding = False          # the actuator holds 0 V now (command_or_zero says)
         self.foreign = {}             # command topic -> why its commands are not applied now
@@ -108,6 +111,8 @@ class ActuatorNode(Node):
         self.judges = {topic: TopicJudge(self.sources, p['command_timeout'] * 1e9)
                        for topic in self.command_subs}
         self.matched = {topic: MatchedWriters(sub) for topic, sub in self.command_subs.items()}
+        if self.start_after:
+            self.create_subscription(String, READY, self.on_ready, READY_QOS)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # this node is the clock; each command topic has one controller
         self.publishers_watch = PublisherWatch(
@@ -146,7 +151,7 @@ class ActuatorNode(Node):
     def unmatched_readers(self):
         """Topics where the graph lists more readers than this node's writer has matched yet (or
         the launcher's start_readers says there are more; or, for its command readers, more
-        writers), as (topic, matched, in the graph).
+        writers), as (topic, matched, in the graph); and the start_after nodes not yet ready.
         Discovery is not symmetric: another machine's reader is in this node's graph some time
         before this writer sends to it (seen across two hosts: a metrics node that never got a
         sample of a 3 s lock-step run), and a volatile reader gets nothing sent before."""
@@ -160,10 +165,19 @@ class ActuatorNode(Node):
         counts += [(topic, sub.get_publisher_count(), self.count_publishers(topic))
                    for topic, sub in self.command_subs.items()]
         unmatched = [c for c in counts if c[1] < c[2]]
+        # and the readers' side of their matches, which only their nodes see
+        waiting = sorted(self.start_after - self.ready_nodes)
+        if waiting:
+            unmatched.append((READY, 'not yet from', ', '.join(waiting)))
         if self.sources.enforced and not any(
                 set(self.sources.allowed) & self._publisher_names(t) for t in self.command_subs):
             unmatched.append(('command topics', 'none of', ', '.join(self.sources.allowed)))
         return unmatched
+
+    def on_ready(self, msg):
+        if msg.data in self.start_after and msg.data not in self.ready_nodes:
+            self.ready_nodes.add(msg.data)
+            self.get_logger().info(f'{msg.data} is ready: its readers have matched')
 
     def _publisher_names(self, topic):
         return {w.node for w in self._writers(topic)}

@@ -48,6 +48,7 @@ from .convert import finite_vector
 from .parameter_bridge import load_parameters
 from .process import run_node
 from .qos import DATA_QOS, DURABLE_QOS, loop_qos
+from .readiness import ReadyWhenMatched
 from .watch import PublisherWatch, WarnEvery
 from ..recording.messages import ns_from_time
 from ..recording.topics import ACTUATOR, CLOCK, JOINT_STATES, REFERENCE, voltage_command_topic
@@ -104,10 +105,15 @@ class ControllerNode(Node):
         ]
         self.pub_state = self.create_publisher(ControllerState, '~/state', DURABLE_QOS)
         state_qos = loop_qos(p['loop_reliability'])
-        self.create_subscription(JointState, JOINT_STATES, self.on_state, state_qos)
-        self.create_subscription(Reference, REFERENCE, self.on_reference, qos)
+        readers = [
+            self.create_subscription(JointState, JOINT_STATES, self.on_state, state_qos),
+            self.create_subscription(Reference, REFERENCE, self.on_reference, qos),
+        ]
         if self.freezes:
-            self.create_subscription(ActuatorState, ACTUATOR, self.on_actuator, state_qos)
+            readers.append(
+                self.create_subscription(ActuatorState, ACTUATOR, self.on_actuator, state_qos)
+            )
+        self.ready = ReadyWhenMatched(self, readers)
         self.get_logger().info(
             'adaptation during a hold: '
             + ('frozen' if self.freezes else 'continued (as the paper)'))

@@ -20,6 +20,7 @@ from .convert import time_from_ns
 from .parameter_bridge import load_parameters
 from .process import run_node
 from .qos import DATA_QOS, DURABLE_QOS
+from .readiness import ReadyWhenMatched
 from .watch import PublisherWatch
 from ..recording.messages import ns_from_time
 from ..recording.topics import ACTUATOR, CLOCK, INDEXES, REFERENCE
@@ -50,13 +51,16 @@ class Metrics(Node):
         self.samples = 0
         qos = DATA_QOS
         self.pub = self.create_publisher(Indexes, INDEXES, DURABLE_QOS)
-        self.create_subscription(
-            JointState, p['joint_state_topic'], lambda m: self.on(self.states, m), qos
-        )
-        self.create_subscription(
-            ActuatorState, ACTUATOR, lambda m: self.on(self.actuators, m), qos
-        )
-        self.create_subscription(Reference, REFERENCE, self.on_reference, qos)
+        readers = [
+            self.create_subscription(
+                JointState, p['joint_state_topic'], lambda m: self.on(self.states, m), qos
+            ),
+            self.create_subscription(
+                ActuatorState, ACTUATOR, lambda m: self.on(self.actuators, m), qos
+            ),
+            self.create_subscription(Reference, REFERENCE, self.on_reference, qos),
+        ]
+        self.ready = ReadyWhenMatched(self, readers)
         self.publishers_watch = PublisherWatch(
             self, {CLOCK: 'the plant', p['joint_state_topic']: 'the plant',
                    ACTUATOR: 'the plant'})

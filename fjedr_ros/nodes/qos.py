@@ -29,6 +29,11 @@ def loop_qos(reliability):
     return DATA_QOS if reliability == 'reliable' else REALTIME_LOOP_QOS
 
 
+# /fjedr/ready: each node's one announcement, to a plant that comes later or hears it late
+READY_QOS = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
+
 # /robot_description as robot_state_publisher offers it: the latest one, to whoever comes later
 DESCRIPTION_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL

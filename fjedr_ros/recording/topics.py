@@ -10,6 +10,9 @@ ACTUATOR = '/fjedr/actuator'  # fjedr_msgs/ActuatorState
 REFERENCE = '/fjedr/reference'  # fjedr_msgs/Reference
 INDEXES = '/fjedr/indexes'  # fjedr_msgs/Indexes
 START = '/fjedr/start'  # std_msgs/Empty: start a plant with autostart false
+# std_msgs/String: a node's name, once each of its readers of the plant's samples has matched a
+# writer (nodes/readiness.py); a plant told to (start_after) waits for it before its first sample
+READY = '/fjedr/ready'
 CLOCK = '/clock'
 VOLTAGE_COMMANDS = '/fjedr/voltage_commands'  # sensor_msgs/JointState: every joint's command, V
 DIAGNOSTICS = '/diagnostics'
@@ -37,6 +40,7 @@ _OWN_TYPES = {
     REFERENCE: 'fjedr_msgs/msg/Reference',
     INDEXES: 'fjedr_msgs/msg/Indexes',
     START: 'std_msgs/msg/Empty',
+    READY: 'std_msgs/msg/String',
     CLOCK: 'rosgraph_msgs/msg/Clock',
     VOLTAGE_COMMANDS: 'sensor_msgs/msg/JointState',
     DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',

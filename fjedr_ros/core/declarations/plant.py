@@ -266,4 +266,13 @@ PLANT_PARAMS = (
         'before it has heard of the other machine\'s readers (core/start_readers.py)',
         optional=True,
     ),
+    Param(
+        'start_after',
+        'string[]',
+        'Nodes whose readers of this node\'s samples must have matched their writers, by their '
+        'word on /fjedr/ready, before the first sample: a reader that matches late drops what '
+        'came before (nodes/readiness.py); fjedr-experiment names the run\'s controller and '
+        'metrics node',
+        optional=True,
+    ),
 )

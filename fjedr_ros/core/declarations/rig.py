@@ -53,6 +53,7 @@ BRIDGE_PARAMS = (
     _BY_NAME['command_limit_action'],
     _BY_NAME['command_sources'],
     _BY_NAME['start_readers'],
+    _BY_NAME['start_after'],
     _BY_NAME['sensor.velocity_cutoff'],
     _BY_NAME['disturbance.kind'],
     _BY_NAME['disturbance.amplitude'],

@@ -38,6 +38,7 @@ from .watch import PublisherWatch, WarnEvery
 from ..recording.topics import ACTUATOR, CLOCK, JOINT_STATES, MOTOR_STATES, READY, START, applied_voltage_topic, voltage_command_topic
 
 from ..recording.topics import VOLTAGE_COMMANDS  # noqa: E402,F401  (all joints in one JointState; effort: V)
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # how rmw names the node of an endpoint it has not placed yet
 START_MATCH_WAIT = 5.0  # s a start waits for this node's writers to match the graph's readers
 
 
@@ -165,6 +166,17 @@ class ActuatorNode(Node):
         counts += [(topic, sub.get_publisher_count(), self.count_publishers(topic))
                    for topic, sub in self.command_subs.items()]
         unmatched = [c for c in counts if c[1] < c[2]]
+        # and every command writer named: the writers are pinned by name at the start, and one
+        # whose node the graph does not name yet (rmw's _NODE_NAME_UNKNOWN_, or matched but not
+        # listed) would be a stranger at once (seen: a UR5e run's controller held 0 V for 0.06 s,
+        # its seven command topics' names not all heard when the plant started)
+        if self.sources.enforced:
+            for topic in self.command_subs:
+                writers = self._writers(topic)
+                unnamed = sum(UNKNOWN_NODE in w.node for w in writers)
+                unlisted = max(0, self._matched(topic).current - len(writers))
+                if unnamed or unlisted:
+                    unmatched.append((topic, 'writers not yet named', unnamed + unlisted))
         # and the readers' side of their matches, which only their nodes see
         waiting = sorted(self.start_after - self.ready_nodes)
         if waiting:

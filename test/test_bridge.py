@@ -377,7 +377,7 @@ def test_the_bridge_refuses_to_start_on_a_bad_calibration(tmp_path):
 
 @pytest.mark.slow
 def test_the_papers_experiment_through_the_bridge_equals_its_replay(tmp_path):
-    """fjedr-experiment --rig emulator, both controllers with the disturbance, then fjedr-report.
+    """fjedr-experiment --rig emulator, the FAT with the disturbance, then fjedr-report.
 
     The reference is the run replayed (fjedr_ros/rig/replay.py): a fresh emulated board driven
     through its protocol at the instants the run's board logged, the controller computed anew in
@@ -400,7 +400,7 @@ def test_the_papers_experiment_through_the_bridge_equals_its_replay(tmp_path):
             '--rig',
             'emulator',
             '--controller',
-            'both',
+            'fat',
             '--scenario',
             'disturbance',
             '--out',
@@ -419,7 +419,9 @@ def test_the_papers_experiment_through_the_bridge_equals_its_replay(tmp_path):
     real_time_status(launcher.returncode, stdout + stderr)
     got = json.loads(stdout.strip().splitlines()[-1])['results']['disturbance']
     summaries = {}
-    for controller in ('fat', 'dafc'):
+    # the FAT's run: the DAFC's is the same controller node and bridge with another core (the
+    # graph's lock-step test checks the DAFC node against the core), and it was 40 s of this tier
+    for controller in ('fat',):
         log = (out / 'logs' / f'disturbance_{controller}' / 'hardware_bridge.log').read_text()
         assert 'finished at t = 30 s (3001 samples' in log, log[-2000:]
         assert 'lost the board' not in log, log[-2000:]
@@ -427,7 +429,7 @@ def test_the_papers_experiment_through_the_bridge_equals_its_replay(tmp_path):
             line for line in log.splitlines() if 'finished at' in line or 'timing:' in line
         )
     _check_the_report(out)  # the bags agree with the metrics node, however the machine kept time
-    for controller in ('fat', 'dafc'):
+    for controller in ('fat',):
         _check_the_measured_angle_is_the_true_one(out, controller)
         run_dir = out / 'logs' / f'disturbance_{controller}'
         replayed, indexes = replay(
@@ -472,7 +474,11 @@ def _check_the_measured_angle_is_the_true_one(out, controller):
     difference = (
         np.array([min((measured[k] - q for q in truth[k]), key=abs) for k in both]) / RAD_PER_COUNT
     )  # counts
-    assert np.max(np.abs(difference)) <= 4.0, np.max(np.abs(difference))
+    # beyond 4 counts: say which samples, their replies and their neighbours' presence, so that a
+    # failure tells a stale angle (a neighbour missing) from an off calibration (everywhere)
+    far = [(k, round(float(d), 2), len(truth[k]), k - 1 in measured, k + 1 in measured)
+           for k, d in zip(both, difference) if abs(d) > 4.0]
+    assert not far, (np.max(np.abs(difference)), '(sample, counts, replies, k-1, k+1)', far[:20])
     assert abs(np.mean(difference)) <= 0.3, np.mean(difference)
 
 

@@ -29,6 +29,7 @@ def test_integrator_matches_lsoda_over_the_30_s_experiment():
         assert gap <= bound, f'{name}: {gap:.2e} > {bound:g}'
 
 
+@pytest.mark.slow  # the fast tier compares the single link's 30 s with LSODA
 def test_two_link_integrator_matches_lsoda(two_link_config):
     config = two_link_config
     plant = plant_from(config)

@@ -296,10 +296,14 @@ def _sub(ros, msg_type, topic, qos=DATA_QOS):
 @pytest.mark.parametrize(
     'fault, says',
     [
-        ('raise', 'the step raised RuntimeError: injected fault'),
+        # the fast tier: the non-finite one; each other fault in the whole suite
+        pytest.param('raise', 'the step raised RuntimeError: injected fault',
+                     marks=pytest.mark.slow),
         ('non_finite', 'the step returned a non-finite command [nan]'),
-        ('shape', 'the step returned a command of shape (2,), not (1,)'),
-        ('slow', 'longer than step_deadline (100 ms): its command is late'),
+        pytest.param('shape', 'the step returned a command of shape (2,), not (1,)',
+                     marks=pytest.mark.slow),
+        pytest.param('slow', 'longer than step_deadline (100 ms): its command is late',
+                     marks=pytest.mark.slow),
     ],
 )
 def test_a_faulting_plugin_sends_no_command_and_reports_it(

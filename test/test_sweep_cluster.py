@@ -84,6 +84,7 @@ def cluster():
         yield c
 
 
+@pytest.mark.slow  # the fast tier's sweeps: the existing cluster's and the resumed one
 def test_a_sweeps_runs_do_not_depend_on_the_chunking_nor_on_the_workers(
     reference, cluster, tmp_path
 ):
@@ -157,6 +158,7 @@ def test_each_run_of_a_chunk_is_the_single_run_with_its_rows_parameters_and_nois
                 ), (run, kind, name)
 
 
+@pytest.mark.slow  # a fault path of the sweep: the whole suite's
 def test_a_run_whose_plant_fails_is_marked_and_costs_only_itself(monkeypatch, reference):
     """The shipped plant does not diverge within the parameter ranges (a 1e306 V step is clipped),
     so the failure is made: a batch holding a run with R > 2.2 ohm raises as a non-finite plant
@@ -186,6 +188,7 @@ def test_a_run_whose_plant_fails_is_marked_and_costs_only_itself(monkeypatch, re
             )
 
 
+@pytest.mark.slow  # a fault path of the sweep: the whole suite's
 def test_a_killed_worker_loses_no_run_and_repeats_none(reference, tmp_path):
     """One worker process of two is killed after the first chunk arrives: Dask runs its chunks
     again (on the other, or on the worker its nanny restarts), and the folder has every run
@@ -299,7 +302,8 @@ def _signal_after_chunks(folder, count, process, signum, limit=300):
     pytest.fail(f'{count} chunks not written in {limit} s')
 
 
-@pytest.mark.parametrize('how', ['SIGKILL', 'SIGINT'])
+# the fast tier: SIGINT's; SIGKILL's in the whole suite
+@pytest.mark.parametrize('how', [pytest.param('SIGKILL', marks=pytest.mark.slow), 'SIGINT'])
 def test_a_sweep_stopped_midway_resumes_and_computes_only_what_is_missing(how, tmp_path):
     """A killed client (SIGKILL) or Ctrl-C (SIGINT) leaves whole chunks only; --resume with the
     same command computes the others, and the folder equals an uninterrupted sweep's."""

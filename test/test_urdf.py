@@ -108,7 +108,8 @@ def test_a_joint_left_out_of_joint_names_is_locked_at_zero():
         (TWO_LINK, 'package://fjedr_ros/urdf/two_link.urdf'),
     ],
 )
-@pytest.mark.parametrize('controller', ['fat', 'dafc'])
+# the fast tier: the FAT's; the DAFC's in the whole suite
+@pytest.mark.parametrize('controller', ['fat', pytest.param('dafc', marks=pytest.mark.slow)])
 def test_the_closed_loop_on_the_urdf_model_is_the_analytic_ones(params, urdf, controller):
     """The 30 s experiment with the 60 V step on the URDF robot equals the analytic one to 1e-8 rad
     at every sample (a path relative to the parameter file, and a package:// one)."""

@@ -297,6 +297,28 @@ def test_an_allowed_node_that_comes_after_the_start_is_pinned_when_alone_and_not
     assert not twins.admits(1000)
 
 
+def test_its_own_writer_seen_before_its_name_is_no_stranger_once_the_start_pins_it():
+    """Before the start the graph may list the controller's writer with rmw's unknown name: a
+    stranger then, but once the start pins that GID under the allowed name the run starts with
+    nothing held. A stranger of another name seen before the start still holds."""
+    from fjedr_ros.core.command_sources import CommandSources, Matched, TopicJudge, Writer
+
+    unnamed = Writer('_NODE_NAMESPACE_UNKNOWN_/_NODE_NAME_UNKNOWN_', (1,))
+    fat = Writer('/fat_controller', (1,))
+    judge = TopicJudge(CommandSources(['/fat_controller']), 200)
+    judge.observe(1000, [unnamed], Matched(1, 1))
+    assert judge.holding(1000)
+    judge.observe(1100, [fat], Matched(1, 1))  # named: the quarantine would run to 1300
+    assert judge.holding(1200)
+    judge.pin([fat], Matched(1, 1))
+    assert judge.admits(1200) and not judge.holding(1200) and judge.cause == ''
+    other = TopicJudge(CommandSources(['/fat_controller']), 200)
+    other.observe(1000, [unnamed, Writer('/stray', (2,))], Matched(2, 2))
+    other.observe(1100, [fat], Matched(2, 1))
+    other.pin([fat], Matched(2, 1))
+    assert other.holding(1200) and not other.admits(1200)
+
+
 def test_a_bad_command_source_stops_the_files_naming_the_field():
     from conftest import SINGLE_LINK
     from fjedr_ros.core.config import ExperimentConfig

@@ -22,6 +22,7 @@ __all__ = [
     'CommandSources',
     'Matched',
     'TopicJudge',
+    'UNKNOWN_NODE',
     'Writer',
 ]
 
@@ -63,6 +64,9 @@ class CommandSources:
             'the run starts, by its GID): while any other writer is on a command topic, and for '
             'command_timeout after it left, no command received on that topic is applied (0 V)'
         )
+
+
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # how rmw names the node of an endpoint it has not placed yet
 
 
 @dataclass(frozen=True)
@@ -107,21 +111,40 @@ class TopicJudge:
         self.clear_after: Optional[int] = None  # received times up to this are refused; None: none
         self._stranger_here = False
         self._accounted = 0              # the matched total the judge has explained
+        self._unnamed_seen: set = set()  # GIDs listed before the graph named their node
+        self._other_seen = False         # any other stranger before the start
 
     def pin(self, writers: Sequence[Writer], matched: Matched) -> None:
-        """The run starts: the writer alone under each allowed name is the one that drives."""
+        """The run starts: the writer alone under each allowed name is the one that drives.
+
+        Before the start the judge may have taken a writer for a stranger because the graph
+        listed it before it named its node; if each such writer is now pinned, and no other
+        stranger was seen, it was this run's own, and the run starts with nothing held (a UR5e
+        run's plant held 0 V for the quarantine after its start for that)."""
         self._pin_alone(writers)
         self._accounted = matched.total
+        own = set(self.pinned.values())
+        now_strangers = [w for w in writers if self.pinned.get(w.node) != w.gid]
+        pinned_here = sum(self.pinned.get(w.node) == w.gid for w in writers)
+        if (self._unnamed_seen and self._unnamed_seen <= own and not self._other_seen
+                and not now_strangers and matched.current <= pinned_here):
+            self._stranger_here, self.clear_after, self.cause = False, None, ''
 
     def observe(self, now_ns: int, writers: Sequence[Writer], matched: Matched) -> None:
         """Look at the topic's writers now (the graph's list and the reader's matched counts)."""
         newly_pinned = self._pin_alone(writers)
-        joined_unseen = matched.total - self._accounted > newly_pinned
+        rise = matched.total - self._accounted
+        joined_unseen = rise > newly_pinned
         self._accounted = matched.total
         strangers = [w for w in writers if self.pinned.get(w.node) != w.gid]
         pinned_here = sum(self.pinned.get(w.node) == w.gid for w in writers)
         unlisted = matched.current > pinned_here + len(strangers)
         here = bool(strangers) or unlisted
+        unnamed = [w for w in strangers if UNKNOWN_NODE in w.node]
+        self._unnamed_seen.update(w.gid for w in unnamed)
+        # anything but a listed unnamed writer (whose GID the start may then pin) stays a stranger
+        self._other_seen |= (len(unnamed) < len(strangers) or unlisted
+                             or rise > newly_pinned + len(unnamed))
         if here or joined_unseen:
             self.cause = self._describe(writers, strangers)
         if here:

@@ -26,7 +26,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64, String
 
 from ..core.command_gate import BeyondLimit, CommandGate
-from ..core.command_sources import CommandSources, Matched, TopicJudge, Writer
+from ..core.command_sources import UNKNOWN_NODE, CommandSources, Matched, TopicJudge, Writer
 from ..core.start_readers import parse_start_readers
 from ..core.streaming import StreamingHistogram
 from ..core.errors import ParameterError
@@ -38,7 +38,6 @@ from .watch import PublisherWatch, WarnEvery
 from ..recording.topics import ACTUATOR, CLOCK, JOINT_STATES, MOTOR_STATES, READY, START, applied_voltage_topic, voltage_command_topic
 
 from ..recording.topics import VOLTAGE_COMMANDS  # noqa: E402,F401  (all joints in one JointState; effort: V)
-UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # how rmw names the node of an endpoint it has not placed yet
 START_MATCH_WAIT = 5.0  # s a start waits for this node's writers to match the graph's readers
 
 

@@ -61,9 +61,10 @@ test: $(VENV)/.installed system-packages
 	exit $$status
 
 # The fast tier, for development: everything not marked slow (the core, the pins, one run of each
-# graph path), on both cores, in about 2 minutes
+# graph path), on both cores test by test (no file's tests are long enough to want one worker, and a
+# file per worker left one idle for half a minute), under 3 minutes
 check: $(VENV)/.installed
-	$(PY) -m pytest -rs -n 2 --dist loadfile -m "not slow" $(if $(JUNIT),--junitxml=$(JUNIT).check.xml) $(PYTEST_ARGS) test
+	$(PY) -m pytest -rs -n 2 --dist load -m "not slow" $(if $(JUNIT),--junitxml=$(JUNIT).check.xml) $(PYTEST_ARGS) test
 
 docs: $(VENV)/.installed
 	$(PY) docs/make_docs.py

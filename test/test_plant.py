@@ -9,6 +9,8 @@ from fjedr_ros.core.simulation import run_experiment
 H = 0.01
 
 
+# the fast tier has the single link against LSODA around the step (test_disturbance)
+@pytest.mark.slow
 def test_integrator_matches_lsoda_over_the_30_s_experiment():
     """The core's exponential integrator against LSODA at tight tolerances, on the voltages of a
     closed-loop FAT run with the 60 V disturbance (saturated steps included): within 1e-6 rad."""

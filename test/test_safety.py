@@ -217,6 +217,8 @@ rclpy.spin(node)
 """
 
 
+# the fast tier judges strangers in the core (test_command_path); this, through a plant, is slow
+@pytest.mark.slow
 @pytest.mark.realtime
 def test_only_the_named_command_source_drives_the_actuator(ros, tmp_path):
     """command_sources names this test's probe node. Its commands drive; while a stranger (a
@@ -738,6 +740,7 @@ def test_the_controller_follows_a_restarted_plant(ros, tmp_path):
     assert 'resynchronised' in log
 
 
+@pytest.mark.slow
 def test_a_lockstep_run_held_by_a_stranger_that_never_delivers_says_so_and_exits_3(ros, tmp_path):
     """A best-effort publisher on the command topic cannot match the lock-step plant's reliable
     reader, so it never delivers; it is still a stranger on the topic: from the plant's sight of

@@ -113,7 +113,7 @@ class ControllerNode(Node):
             readers.append(
                 self.create_subscription(ActuatorState, ACTUATOR, self.on_actuator, state_qos)
             )
-        self.ready = ReadyWhenMatched(self, readers)
+        self.ready = ReadyWhenMatched(self, readers, self.pub_commands)
         self.get_logger().info(
             'adaptation during a hold: '
             + ('frozen' if self.freezes else 'continued (as the paper)'))

@@ -1,4 +1,5 @@
-"""A node that reads the plant's samples says on /fjedr/ready when its readers have matched.
+"""A node that reads the plant's samples says on /fjedr/ready when its readers have matched (and a
+controller, its command writers).
 
 The plant starts once its writers have matched every reader (nodes/actuator_node.py), but that is
 the writer's side of each match. The reader's side can come later: DDS discovery is not
@@ -22,12 +23,16 @@ CHECK_PERIOD = 0.01  # s between looks at the readers' matches
 
 class ReadyWhenMatched:
     """Publishes the node's name on /fjedr/ready once every one of `subscriptions` has matched at
-    least one writer; checked on the steady clock (a node on sim time has no /clock before the
-    plant starts, and the plant waits for this)."""
+    least one writer and every one of `publishers` at least one reader (a controller's commands:
+    the plant sees its reader's side of that match, not the writer's, and a lock-step run's first
+    command once went to nobody and the plant waited a second to ask again); checked on the
+    steady clock (a node on sim time has no /clock before the plant starts, and the plant waits
+    for this)."""
 
-    def __init__(self, node, subscriptions):
+    def __init__(self, node, subscriptions, publishers=()):
         self.node = node
         self.subscriptions = list(subscriptions)
+        self.publishers = list(publishers)
         self.ready = False
         self.pub = node.create_publisher(String, READY, READY_QOS)
         self.timer = node.create_timer(
@@ -35,8 +40,11 @@ class ReadyWhenMatched:
         )
 
     def unmatched(self):
-        """The topics of the readers that have matched no writer yet."""
-        return [s.topic_name for s in self.subscriptions if s.get_publisher_count() == 0]
+        """The topics of the readers that have matched no writer yet, and of the writers that
+        have matched no reader."""
+        return [s.topic_name for s in self.subscriptions if s.get_publisher_count() == 0] + [
+            p.topic_name for p in self.publishers if p.get_subscription_count() == 0
+        ]
 
     def check(self):
         if self.ready or self.unmatched():
@@ -47,4 +55,6 @@ class ReadyWhenMatched:
         self.node.get_logger().info(
             'ready: every reader of the plant\'s samples has matched a writer '
             f'({", ".join(s.topic_name for s in self.subscriptions)})'
+            + (f' and every writer of its commands a reader '
+               f'({", ".join(p.topic_name for p in self.publishers)})' if self.publishers else '')
         )

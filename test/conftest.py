@@ -14,6 +14,12 @@ SINGLE_LINK = PARAMS / 'single_link.yaml'
 TWO_LINK = PARAMS / 'two_link.yaml'
 UR5E = PARAMS / 'ur5e.yaml'
 
+# the tests' nodes and probes run with the shipped Fast DDS profile, as fjedr-experiment's do
+# (unless the environment names one): the same discovery and stopping as a user's runs
+from fjedr_ros.launch.experiment import dds_environment  # noqa: E402
+
+os.environ.update(dds_environment(os.environ))
+
 
 def _installed_differs():
     """The first file of fjedr_ros (code, parameter files) whose installed copy, which the
@@ -24,7 +30,8 @@ def _installed_differs():
     share = Path(sysconfig.get_paths()['data']) / 'share' / 'fjedr_ros'
     pairs = [(f, installed / f.relative_to(REPO / 'fjedr_ros'))
              for f in sorted((REPO / 'fjedr_ros').rglob('*.py'))]
-    pairs += [(f, share / 'params' / f.name) for f in sorted(PARAMS.glob('*.yaml'))]
+    pairs += [(f, share / 'params' / f.name)
+              for f in sorted([*PARAMS.glob('*.yaml'), *PARAMS.glob('*.xml')])]
     for here, there in pairs:
         if not there.is_file() or there.read_bytes() != here.read_bytes():
             return here.relative_to(REPO)

@@ -1,5 +1,7 @@
 """The launcher's library without ROS: planning a run, stopping processes that will not stop."""
 
+import os
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -355,3 +357,38 @@ def test_the_plan_tells_the_plant_how_many_readers_each_topic_of_the_run_has(tmp
         parse_start_readers(['/clock'], 'plant_simulator.start_readers')
     with pytest.raises(CoreParameterError, match="not 'clock=2'"):
         parse_start_readers(['clock=2'])
+
+
+def test_the_nodes_get_the_shipped_dds_profile_unless_the_user_names_one_and_fast_dds_reads_it():
+    """fjedr-experiment gives its nodes params/fastdds_profile.xml: a participant announced every
+    0.5 s and a reliable writer's heartbeat every 0.1 s (the two timings it sets); a profile the
+    environment names is kept, under either variable. Fast DDS reads ours without a word: a
+    profile it cannot parse is reported on standard error, and the defaults taken instead."""
+    import xml.etree.ElementTree as ET
+
+    from fjedr_ros.launch.experiment import dds_environment
+    from fjedr_ros.studies.paper import dds_profile
+
+    env = dds_environment({})
+    assert env == {'FASTRTPS_DEFAULT_PROFILES_FILE': str(dds_profile())}
+    for name in ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE'):
+        assert dds_environment({name: '/lab/own.xml'}) == {}
+    ns = {'p': 'http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles'}
+    root = ET.parse(dds_profile()).getroot()
+    lease = root.find('.//p:participant//p:leaseAnnouncement', ns)
+    heartbeat = root.find('.//p:data_writer//p:heartbeatPeriod', ns)
+    assert [lease.find('p:sec', ns).text, lease.find('p:nanosec', ns).text] == ['0', '500000000']
+    assert [heartbeat.find('p:sec', ns).text, heartbeat.find('p:nanosec', ns).text] == [
+        '0', '100000000']
+    probe = ('import rclpy; rclpy.init(); n = rclpy.create_node("profile_probe"); '
+             'n.create_publisher(__import__("std_msgs.msg").msg.Empty, "/p", 10); '
+             'n.destroy_node(); rclpy.shutdown(); print("ok")')
+    broken = Path(__file__).parent / 'no_such_profile.xml'
+    for profile, clean in ((dds_profile(), True), (broken, False)):
+        p = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
+                           timeout=60,
+                           env={**os.environ, 'FASTRTPS_DEFAULT_PROFILES_FILE': str(profile)})
+        said = p.stdout + p.stderr
+        assert p.stdout.strip().endswith('ok'), said
+        # the check can fail: Fast DDS does speak of a profile it cannot read (on stdout)
+        assert ('XMLPARSER' not in said) == clean, said

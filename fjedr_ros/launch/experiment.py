@@ -11,7 +11,7 @@ from ..core.config import RECORDER_NODE
 from ..core.errors import ParameterError
 from ..core.metrics import RunHealth
 from ..recording.messages import health_from_msg, indexes_from_msg
-from ..studies.paper import Indexes, default_params
+from ..studies.paper import Indexes, dds_profile, default_params
 from ..reports.tables import Degraded
 from .plan import ExperimentOptions, RunPlan, plan_experiment
 from .processes import (
@@ -72,6 +72,18 @@ def discovery_environment(side: str, peers: Sequence[str]) -> Dict[str, str]:
     if side == 'all' or peers:
         return {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST', 'ROS_STATIC_PEERS': ';'.join(peers)}
     return {'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET', 'ROS_STATIC_PEERS': ''}
+
+
+# the environment variables Fast DDS reads a profile from (2.x, and its later name)
+PROFILE_VARIABLES = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
+def dds_environment(environ: Mapping[str, str]) -> Dict[str, str]:
+    """The shipped Fast DDS profile for the nodes, unless `environ` names a profile already (the
+    user's own is kept whole: it may set more than the two timings ours does)."""
+    if any(environ.get(name) for name in PROFILE_VARIABLES):
+        return {}
+    return {PROFILE_VARIABLES[0]: str(dds_profile())}
 
 
 def show_progress(run: RunPlan, t: float, wall: float) -> None:
@@ -136,7 +148,7 @@ def run_experiments(
     plans = plan_experiment(options, Path(out_dir), default_params())
     domain = choose_domain(options.domain_id, os.environ, options.side)
     discovery = discovery_environment(options.side, options.peers)
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), **discovery}
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), **discovery, **dds_environment(os.environ)}
     grace = GRACE_SIGINT
     if options.side != 'all':
         env.setdefault('FJEDR_DELIVERY_TIMEOUT', f'{TWO_MACHINE_DELIVERY:g}')
@@ -145,7 +157,10 @@ def run_experiments(
         if run.bag is not None and run.records_here:
             run.bag.parent.mkdir(parents=True, exist_ok=True)
     supervisor = Supervisor(
-        domain, discovery, options.side, realtime=options.effective_timing == 'realtime'
+        domain,
+        {**discovery, **dds_environment(os.environ)},
+        options.side,
+        realtime=options.effective_timing == 'realtime',
     )
     results: Dict[str, Dict[str, Indexes]] = {}
     degraded: Degraded = {}

@@ -42,6 +42,11 @@ def default_params() -> List[Path]:
     return [params_dir() / 'single_link.yaml']
 
 
+def dds_profile() -> Path:
+    """The shipped Fast DDS profile (params/fastdds_profile.xml says what it changes, and why)."""
+    return params_dir() / 'fastdds_profile.xml'
+
+
 def disturbance_overrides(n: int, options: DisturbanceOptions) -> Dict[str, Any]:
     """Plant parameter overrides from the command-line disturbance options."""
     out: Dict[str, Any] = {}

@@ -21,7 +21,8 @@ from pathlib import Path
 from benchlib import publish  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
-EMPTY = '<?xml version="1.0" encoding="UTF-8" ?>\n<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"/>\n'
+EMPTY = ('<?xml version="1.0" encoding="UTF-8" ?>\n'
+         '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"/>\n')
 STAMP = re.compile(r'\[(\d+\.\d+)\] \[plant_simulator\]: (starting|finished)')
 
 
@@ -30,17 +31,18 @@ def one_run(profile):
     out = Path(tempfile.mkdtemp(prefix='fjedr-bench-'))
     env = {**os.environ, 'FASTRTPS_DEFAULT_PROFILES_FILE': str(profile)}
     began = time.time()
-    subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--controller', 'fat', '--scenario', 'nominal',
-                    '--duration', '1', '--out', str(out)], capture_output=True, text=True, cwd=REPO, env=env,
-                   check=True)
+    subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--controller', 'fat',
+                    '--scenario', 'nominal', '--duration', '1', '--out', str(out)],
+                   capture_output=True, text=True, cwd=REPO, env=env, check=True)
     ended = time.time()
-    stamps = dict((what, float(t)) for t, what in
-                  STAMP.findall((out / 'logs' / 'nominal_fat' / 'plant_simulator.log').read_text()))
+    log = (out / 'logs' / 'nominal_fat' / 'plant_simulator.log').read_text()
+    stamps = {what: float(t) for t, what in STAMP.findall(log)}
     return ended - began, stamps['starting'] - began, ended - stamps['finished']
 
 
 def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--runs', type=int, default=5, help='runs with each profile (default 5)')
     parser.add_argument('--write', help='also write the table to this file (docs/dds_profile.md)')
     args = parser.parse_args(argv)
@@ -52,11 +54,13 @@ def main(argv=None):
         times['defaults'].append(one_run(empty))
         times['shipped'].append(one_run(shipped))
     med = {k: [statistics.median(col) for col in zip(*v)] for k, v in times.items()}
-    lines = [f'{args.runs} runs of each, alternating, on {platform.node()} ({os.cpu_count()} CPUs), '
-             f'{time.strftime("%Y-%m-%d")}; a 1 s lock-step run of the FAT, recorded.', '',
+    lines = [f'{args.runs} runs of each, alternating, on {platform.node()} '
+             f'({os.cpu_count()} CPUs), {time.strftime("%Y-%m-%d")}; a 1 s lock-step run of '
+             'the FAT, recorded.', '',
              '| median, s | Fast DDS defaults | shipped profile | ratio |', '|---|---:|---:|---:|']
-    for i, what in enumerate(('whole run (the launcher\'s wall time)', 'start (launcher began -> plant starting)',
-                              'stop (plant finished -> launcher done)')):
+    rows = ('whole run (the launcher\'s wall time)', 'start (launcher began -> plant starting)',
+            'stop (plant finished -> launcher done)')
+    for i, what in enumerate(rows):
         d, s = med['defaults'][i], med['shipped'][i]
         lines.append(f'| {what} | {d:.2f} | {s:.2f} | {s / d:.2f} |')
     lines += ['', 'Every run: ' + '; '.join(f'{k} ' + ', '.join(f'{w:.2f}' for w, _, _ in v) + ' s'

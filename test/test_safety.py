@@ -674,15 +674,21 @@ def test_a_second_clock_state_source_or_controller_is_reported_by_the_nodes_that
         def said(proc, text):
             return text in proc.log_path.read_text()
 
+        # the plant's lines with the publishers named: the graph may list this probe's writers
+        # before it names their node (rmw's _NODE_NAME_UNKNOWN_; each change is logged again)
+        named_command = (f'{JOINT_TOPIC} has 2 publishers (/fat_controller, /fjedr_test_probe), '
+                         'where the graph has one (the controller)')
+        named_clock = ('/clock has 2 publishers (/fjedr_test_probe, /plant_simulator), '
+                       'where the graph has one (this node)')
         spin_until(
             ros,
             lambda: (
-                said(procs[0], f'{JOINT_TOPIC} has 2 publishers')
-                and said(procs[0], '/clock has 2 publishers')
+                said(procs[0], named_command)
+                and said(procs[0], named_clock)
                 and said(procs[1], '/clock has 2 publishers')
                 and said(procs[2], '/fjedr/joint_states has 2 publishers')
             ),
-            timeout=15,
+            timeout=60,
             processes=procs,
         )
         spin_until(
@@ -696,19 +702,9 @@ def test_a_second_clock_state_source_or_controller_is_reported_by_the_nodes_that
         spin_until(
             ros,
             lambda: said(procs[0], f'{JOINT_TOPIC} has one publisher again'),
-            timeout=15,
+            timeout=60,
             processes=procs,
         )
-        plant_log = procs[0].log_path.read_text()
-    assert (
-        f'{JOINT_TOPIC} has 2 publishers (/fat_controller, /fjedr_test_probe), '
-        'where the graph has one '
-        '(the controller)' in plant_log
-    )
-    assert (
-        '/clock has 2 publishers (/fjedr_test_probe, /plant_simulator), '
-        'where the graph has one (this node)' in plant_log
-    )
 
 
 @pytest.mark.slow

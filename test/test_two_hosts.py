@@ -319,6 +319,27 @@ def _which_sample_answered(commands, answers):
     return [index.get(u) if u != 0.0 else None for u in commands]
 
 
+def _lags(command, answered):
+    """Per sample applying a command: how many samples after the one it answered. On failure,
+    `_lag_report` splits the worst into the way there (the first sample the command was in effect
+    at, minus the one it answers) and the plant's hold of it (the sample minus that first one):
+    the gate's timeout bounds the hold from the command's arrival, not the way there."""
+    return [k - a // 10**7 for k, a in enumerate(answered) if a is not None]
+
+
+def _lag_report(command, answered, limit):
+    report = []
+    for k, a in enumerate(answered):
+        if a is None or k - a // 10**7 <= limit:
+            continue
+        first = k
+        while first > 0 and command[first - 1] == command[k]:
+            first -= 1
+        report.append({'sample': k, 'answers': a // 10**7, 'way_there': first - a // 10**7,
+                       'held': k - first})
+    return report[:10]
+
+
 def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp_path):
     """Real time, the FAT on one host and the plant on the other; when the plant's clock passes
     8 s the link goes down for 0.5 s (cut on the rig's host, which hears the plant's /clock
@@ -377,8 +398,9 @@ def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp
     states = topic_messages(bag, '/fat_controller/state')
     answers = [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.command[0]) for m in states]
     answered = _which_sample_answered(command, answers)
-    lag = [k - a // 10**7 for k, a in enumerate(answered) if a is not None]
-    assert max(lag) <= round(COMMAND_TIMEOUT / H), max(lag)
+    lag = _lags(command, answered)
+    limit = round(COMMAND_TIMEOUT / H)
+    assert max(lag) <= limit, (max(lag), _lag_report(command, answered, limit))
     assert np.count_nonzero(applied[end:]) > 0.9 * (len(applied) - end)  # driving again
     # /diagnostics, recorded: the plant's report of the hold, the controller's of the gap
     diagnostics = [s for m in topic_messages(bag, '/diagnostics') for s in m.status]
@@ -437,8 +459,10 @@ def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
     assert all(a is not None or u == 0.0 for a, u in zip(answered, command)), (
         'a command nobody sent'
     )
-    lag = [k - a // 10**7 for k, a in enumerate(answered) if a is not None]
-    assert min(lag) >= 0 and max(lag) <= round(COMMAND_TIMEOUT / H), (min(lag), max(lag))
+    lag = _lags(command, answered)
+    limit = round(COMMAND_TIMEOUT / H)
+    assert min(lag) >= 0 and max(lag) <= limit, (
+        min(lag), max(lag), _lag_report(command, answered, limit))
 
 
 RIG_PROBE = (

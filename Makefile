@@ -3,13 +3,14 @@ PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 SOURCES := $(shell find fjedr_ros params urdf scripts -type f -not -name '*.pyc') setup.py setup.cfg package.xml
-# make experiment RIG=emulator: the same experiment through hardware_bridge and the device emulator
+# make experiment RIG=emulator: the same experiment through hardware_bridge and the device emulator;
+# RIG=firmware: through hardware_bridge and the reference firmware on simavr (docs/firmware.md)
 RIG ?= simulator
 ifndef RESULTS
 RESULTS := results/$(shell date +%Y%m%d-%H%M%S)
 endif
 
-.PHONY: experiment study test check docs clean venv system-packages
+.PHONY: experiment study test check docs clean venv system-packages firmware
 
 venv: $(VENV)/.installed
 
@@ -33,7 +34,7 @@ $(VENV)/.installed: $(VENV)/.interfaces $(SOURCES)
 
 # The paper's experiment over the ROS graph, recorded; then Table 1 and Figures 4-11 from the bags
 # A degraded run (exit 3, its reasons printed) still gets its report; make then exits 3 too.
-experiment: $(VENV)/.installed
+experiment: $(VENV)/.installed $(if $(filter firmware,$(RIG)),firmware)
 	@status=0; \
 	$(VENV)/bin/fjedr-experiment --rig $(RIG) --out $(RESULTS) || status=$$?; \
 	if [ $$status -eq 0 ] || [ $$status -eq 3 ]; then \
@@ -46,9 +47,13 @@ experiment: $(VENV)/.installed
 study: $(VENV)/.installed
 	PATH=$(abspath $(VENV))/bin:$$PATH examples/robustness_study.sh $(RESULTS)/robustness_study
 
-# Debian's iproute2 and nftables for the two-host tests, where root can install them
+# Debian's packages some tests need (tools/system_packages.sh says which), where root can install them
 system-packages:
 	@tools/system_packages.sh
+
+# The reference firmware (firmware/build/fjedr_board.elf and .hex) and its simavr harness
+firmware: system-packages
+	$(MAKE) -C firmware
 
 # The whole suite (CI's), in two parts: what does not run on the wall clock on both cores (each
 # test process has its own ROS domain, test/graph.py), then the real-time tests alone, so that the

@@ -32,6 +32,7 @@ setup(
             'fjedr-bag-recover = fjedr_ros.cli.bag_recover:main',
             'fjedr-sweep = fjedr_ros.cli.sweep:main',
             'fjedr-rig-emulator = fjedr_ros.cli.rig_emulator:main',
+            'fjedr-rig-firmware = fjedr_ros.cli.rig_firmware:main',
             'fjedr-calibrate = fjedr_ros.cli.calibrate:main',
             'fjedr-tune = fjedr_ros.cli.tune:main',
             'fjedr-firewall = fjedr_ros.cli.firewall:main',

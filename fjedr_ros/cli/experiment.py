@@ -70,7 +70,14 @@ def _add_run_options(p: Any) -> None:
         choices=RIGS,
         default='simulator',
         help='simulator: plant_simulator; emulator: hardware_bridge to fjedr-rig-emulator; '
+        'firmware: hardware_bridge to the reference firmware on simavr (docs/firmware.md); '
         'serial: hardware_bridge to the board on hardware_bridge.port (docs/hardware.md)',
+    )
+    p.add_argument(
+        '--firmware',
+        default='firmware/build',
+        metavar='DIR',
+        help='--rig firmware: the folder `make firmware` builds (default firmware/build)',
     )
     p.add_argument('--duration', type=float, default=30.0, metavar='S')
     p.add_argument(
@@ -159,6 +166,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             params=tuple(args.params or ()),
             timing=args.timing,
             rig=args.rig,
+            firmware=args.firmware,
             duration=args.duration,
             disturbance=DisturbanceOptions(
                 args.disturbance, args.disturbance_time, args.disturbance_entry

@@ -7,6 +7,7 @@ The core objects are built from the validated values in builders.py.
 __all__ = [
     'BRIDGE_NODE',
     'EMULATOR_SECTION',
+    'FIRMWARE_SECTION',
     'METRICS_NODE',
     'NODE_SPECS',
     'PLANT_NODE',
@@ -40,7 +41,14 @@ from .declarations.controller_node import CONTROLLER_NODE_PARAMS
 from .declarations.metrics import METRICS_NODE, METRICS_PARAMS
 from .declarations.plant import PLANT_NODE, PLANT_PARAMS
 from .declarations.recorder import RECORDER_NODE, RECORDER_PARAMS
-from .declarations.rig import BRIDGE_NODE, BRIDGE_PARAMS, EMULATOR_PARAMS, EMULATOR_SECTION
+from .declarations.rig import (
+    BRIDGE_NODE,
+    BRIDGE_PARAMS,
+    EMULATOR_PARAMS,
+    EMULATOR_SECTION,
+    FIRMWARE_PARAMS,
+    FIRMWARE_SECTION,
+)
 from .declarations.trajectory import JOINT_REFERENCE_PARAMS, TRAJECTORY_NODE, TRAJECTORY_PARAMS
 from .errors import ModelError, ParameterError
 from .parameters import Param, ParameterSet, load_parameter_files, validate_section
@@ -179,6 +187,7 @@ NODE_SPECS = {
             checks=(_amplifier_gives_u_max, _command_sources_are_node_names),
         ),
         NodeSpec(EMULATOR_SECTION, EMULATOR_PARAMS),
+        NodeSpec(FIRMWARE_SECTION, FIRMWARE_PARAMS),
     )
 }
 
@@ -257,7 +266,7 @@ class ExperimentConfig:
             nodes[node] = validate_node(node, values, sources)
         # present only where a rig is used, and the sections of the controllers the files tune
         controllers = [p.node for p in registry().plugins.values()]
-        for node in (BRIDGE_NODE, EMULATOR_SECTION, *controllers):
+        for node in (BRIDGE_NODE, EMULATOR_SECTION, FIRMWARE_SECTION, *controllers):
             values, sources = params.section(node)
             if node in params.values:
                 nodes[node] = validate_node(node, values, sources)

@@ -13,7 +13,7 @@ from ..core.metrics import RunHealth
 from ..recording.messages import health_from_msg, indexes_from_msg
 from ..studies.paper import Indexes, dds_profile, default_params
 from ..reports.tables import Degraded
-from .plan import ExperimentOptions, RunPlan, plan_experiment
+from .plan import STAND_IN_BOARDS, ExperimentOptions, RunPlan, plan_experiment
 from .processes import (
     GRACE_SIGINT,
     LaunchError,
@@ -99,19 +99,19 @@ def show_progress(run: RunPlan, t: float, wall: float) -> None:
 
 
 def _start_emulator(run: RunPlan, env: Mapping[str, str]) -> None:
-    """The device emulator for a run, a fresh board with the plant at rest; waits for its port."""
+    """The board of a run (the device emulator or the firmware on simavr), fresh, with the plant
+    at rest; waits for its port."""
     import time
 
-    process = start_process(
-        'rig_emulator', run.emulator_command(), run.run_dir / 'rig_emulator.log', env
-    )
+    name = STAND_IN_BOARDS[run.rig]
+    process = start_process(name, run.emulator_command(), run.run_dir / f'{name}.log', env)
     run.processes.append(process)
     deadline = time.monotonic() + MATCH_TIMEOUT
     while not os.path.islink(str(run.rig_port)):
         check_alive(run.processes, run.label)
         if time.monotonic() > deadline:
             raise LaunchError(
-                f'the device emulator did not open {run.rig_port}; its log ({process.log_path}):\n'
+                f'the {name} did not open {run.rig_port}; its log ({process.log_path}):\n'
                 f'{process.log_tail()}'
             )
         time.sleep(0.05)

@@ -39,11 +39,15 @@ from ..recording.topics import (
     applied_voltage_topic,
     voltage_command_topic,
 )
+from ..rig import firmware_rig
 from .processes import NodeProcess
 from .rig_files import bridge_overrides, override_file, rig_param_files
 from .two_machines import SIDES, run_identity, side_of
 
-RIGS = ('simulator', 'emulator', 'serial')
+RIGS = ('simulator', 'emulator', 'firmware', 'serial')
+# the rigs whose board this launcher runs too, on a pseudo-terminal: fjedr-rig-emulator, or the
+# reference firmware on simavr (fjedr-rig-firmware)
+STAND_IN_BOARDS = {'emulator': 'rig_emulator', 'firmware': 'rig_firmware'}
 TIMINGS = ('lockstep', 'realtime')
 # Which half of the graph this launcher runs: every node here (all), or on two machines the rig's
 # PC (the plant simulator or the hardware bridge, and the device emulator) and the control
@@ -58,7 +62,10 @@ class ExperimentOptions:
     scenarios: Tuple[str, ...] = SCENARIOS
     params: Tuple[PathLike, ...] = ()  # empty: the shipped params/single_link.yaml
     timing: Optional[str] = None  # None: lockstep with the simulator, realtime on a rig
-    rig: str = 'simulator'  # simulator: plant_simulator; emulator, serial: hardware_bridge
+    rig: str = (
+        'simulator'  # simulator: plant_simulator; emulator, firmware, serial: hardware_bridge
+    )
+    firmware: PathLike = 'firmware/build'  # --rig firmware: the ELF and the simavr harness
     duration: float = 30.0
     disturbance: DisturbanceOptions = DisturbanceOptions()
     record: bool = True
@@ -138,6 +145,7 @@ class RunPlan:
     storage: str = 'mcap'
     rig: str = 'simulator'
     rig_port: Optional[str] = None  # the emulator's pseudo-terminal link
+    firmware_dir: Optional[Path] = None  # --rig firmware: its build folder
     truth_topic: str = ''  # what the metrics node measures the error on
     container: bool = False
     side: str = 'all'
@@ -157,7 +165,8 @@ class RunPlan:
 
     @property
     def runs_emulator(self) -> bool:
-        return self.rig == 'emulator' and self.side in ('all', 'rig')
+        """This side runs the board as well (the emulator, or the firmware on simavr)."""
+        return self.rig in STAND_IN_BOARDS and self.side in ('all', 'rig')
 
     @property
     def records_here(self) -> bool:
@@ -240,6 +249,18 @@ class RunPlan:
         return cmd
 
     def emulator_command(self) -> List[str]:
+        if self.rig == 'firmware':
+            cmd = [
+                sys.executable,
+                '-m',
+                'fjedr_ros.cli.rig_firmware',
+                '--port',
+                str(self.rig_port),
+            ]
+            cmd += ['--firmware', str(self.firmware_dir)]
+            for f in self.param_files:
+                cmd += ['--params', f]
+            return cmd
         cmd = [
             sys.executable,
             '-m',
@@ -254,6 +275,15 @@ class RunPlan:
         for f in self.param_files:
             cmd += ['--params', f]
         return cmd
+
+
+def firmware_build(folder: PathLike) -> Path:
+    """The firmware's build folder, absolute; ParameterError (naming --firmware) without its ELF
+    and harness."""
+    missing = firmware_rig.missing_build(folder)
+    if missing:
+        raise ParameterError('--firmware', missing)
+    return Path(folder).resolve()
 
 
 def plan_run(
@@ -272,7 +302,7 @@ def plan_run(
     """
     run_dir = Path(work_dir) / 'logs' / f'{scenario}_{controller}'
     run_dir.mkdir(parents=True, exist_ok=True)
-    port = str((run_dir / 'rig.pty').resolve()) if options.rig == 'emulator' else None
+    port = str((run_dir / 'rig.pty').resolve()) if options.rig in STAND_IN_BOARDS else None
     overrides = run_overrides(options, scenario, controller, base, port)
     files = [str(p) for p in base_paths] + [str(override_file(run_dir, overrides))]
     config = base.with_overrides(overrides, files[-1])  # errors name the override file
@@ -301,6 +331,7 @@ def plan_run(
         storage=options.storage,
         rig=options.rig,
         rig_port=port,
+        firmware_dir=firmware_build(options.firmware) if options.rig == 'firmware' else None,
         truth_topic=config.nodes[METRICS_NODE]['joint_state_topic'],
         container=options.container,
         side=options.side,

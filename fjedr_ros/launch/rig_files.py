@@ -6,7 +6,7 @@ from typing import Any, Dict, List, Optional, Sequence
 
 import yaml
 
-from ..core.config import BRIDGE_NODE, EMULATOR_SECTION
+from ..core.config import BRIDGE_NODE, EMULATOR_SECTION, FIRMWARE_SECTION
 from ..core.parameters import load_parameter_files
 from ..rig import require_command_entry
 from ..studies.paper import PathLike, params_dir
@@ -14,13 +14,16 @@ from ..studies.paper import PathLike, params_dir
 
 def rig_param_files(rig: str, paths: Sequence[PathLike]) -> List[str]:
     """The user's parameter files, with the shipped rig files added where a rig run needs sections
-    they lack (hardware_bridge; rig_emulator for the emulator)."""
+    they lack (hardware_bridge; rig_emulator for the emulator, rig_firmware for the firmware on
+    simavr)."""
     files = [str(p) for p in paths]
     sections = set(load_parameter_files(files).values)
     if rig != 'simulator' and BRIDGE_NODE not in sections:
         files.append(str(params_dir() / 'rig.yaml'))
     if rig == 'emulator' and EMULATOR_SECTION not in sections:
         files.append(str(params_dir() / 'rig_emulator.yaml'))
+    if rig == 'firmware' and FIRMWARE_SECTION not in sections:
+        files.append(str(params_dir() / 'rig_firmware.yaml'))
     return files
 
 

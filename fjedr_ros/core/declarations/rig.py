@@ -17,12 +17,17 @@ __all__ = [
     'EMULATOR_SECTION',
     'BRIDGE_PARAMS',
     'EMULATOR_PARAMS',
+    'FIRMWARE_SECTION',
+    'FIRMWARE_PARAMS',
 ]
 
 # -- the physical rig (fjedr_ros.rig): the bridge node, and the emulator that stands in for a board
 BRIDGE_NODE = 'hardware_bridge'
 EMULATOR_SECTION = (
     'rig_emulator'  # not a ROS node: fjedr-rig-emulator reads it from the same files
+)
+FIRMWARE_SECTION = (
+    'rig_firmware'  # not a ROS node: fjedr-rig-firmware reads it (the board's analog side)
 )
 _BY_NAME = {p.name: p for p in PLANT_PARAMS}
 
@@ -189,4 +194,63 @@ EMULATOR_PARAMS = (
         validation=Validation(gt=0.0, le=0.01),
     ),
     Param('seed', 'integer', 'Seed of the ADC noise', validation=Validation(ge=0)),
+)
+
+
+def _pot(which: str, angle: str) -> tuple:
+    return (
+        Param(
+            f'{which}_pot.volts_per_rad',
+            'double[]',
+            f'{which.capitalize()} potentiometer wiper: volts per radian of {angle}',
+            units='V/rad',
+            validation=Validation(gt=0.0, le=100.0, length='n'),
+        ),
+        Param(
+            f'{which}_pot.zero_volts',
+            'double[]',
+            f'{which.capitalize()} potentiometer wiper at {angle} = 0',
+            units='V',
+            validation=Validation(ge=0.0, le=5.0, length='n'),
+        ),
+        _direction(f'{which}_pot.direction', f'Sign of wiper volts per radian of {angle}'),
+    )
+
+
+# the firmware on simavr (fjedr_ros.rig.firmware_rig): what the chip's pins are wired to. The
+# board's own figures (ADC bits, duty full scale, the watchdog) are the firmware's, not parameters.
+FIRMWARE_PARAMS = (
+    JOINT_NAMES,
+    Param(
+        'reference_volts',
+        'double',
+        "The ADC's reference (AVcc), the potentiometers' supply",
+        units='V',
+        validation=Validation(gt=0.0, le=5.0),
+    ),
+    *_pot('joint', 'q'),
+    *_pot('motor', 'r theta_m'),
+    Param(
+        'analog_noise',
+        'double',
+        'Standard deviation of the noise on each ADC conversion (wiper and converter)',
+        units='V',
+        validation=Validation(ge=0.0, le=0.5),
+    ),
+    Param(
+        'amplifier_volts',
+        'double',
+        "The H-bridge's supply: armature voltage at full duty",
+        units='V',
+        validation=Validation(gt=0.0, le=VOLTAGE_CEILING),
+    ),
+    _direction('voltage_direction', 'Sign of the armature voltage the forward PWM pin drives'),
+    Param(
+        'step',
+        'double',
+        "Step of the chip's time at which the plant and the pins are exchanged",
+        units='s',
+        validation=Validation(ge=1.0e-4, le=0.01),
+    ),
+    Param('seed', 'integer', 'Seed of the analog noise', validation=Validation(ge=0)),
 )

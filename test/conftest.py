@@ -124,7 +124,7 @@ LAYER_OF_FILE = {
         'test_launch', 'test_plugins', 'test_rclpy_private', 'test_recording', 'test_safety',
         'test_two_hosts',
     ),
-    'rig': ('test_bridge', 'test_rig'),
+    'rig': ('test_bridge', 'test_firmware', 'test_rig'),
     'cluster': ('test_sweep', 'test_sweep_cluster'),
 }
 

@@ -1,0 +1,223 @@
+"""The reference firmware (firmware/), built here and run unchanged on simavr's ATmega328P: the
+protocol round trip, the watchdog, the faults the emulator's tests inject, its budget.
+
+Every check of time is made in the chip's time (the harness's steps, the SAMPLE's device time),
+never by how fast this process heard of it: the harness trails the wall clock on a busy machine.
+The host's side is the project's own DeviceLink and protocol module, so a frame the firmware gets
+wrong fails here as it would fail hardware_bridge."""
+
+import struct
+
+import numpy as np
+import pytest
+
+from conftest import REPO
+from firmware import RIG_FILES, Chip, build
+from fjedr_ros.core.config import BRIDGE_NODE, ExperimentConfig
+from fjedr_ros.rig import firmware_rig
+from fjedr_ros.rig import protocol as proto
+from fjedr_ros.rig.calibration import Calibration
+from fjedr_ros.rig.link import DeviceLink
+
+FULL_SCALE = 1000
+STEP = 0.001  # rig_firmware.step: the chip's time per exchange with the plant
+LONG_WATCHDOG = 2.0  # s: the tests of faults must not trip it when this process is slow
+ONE_CYCLE = 12.0 / 16000  # V: one clock cycle of full drive in a step of 16,000
+REPLY_TIMEOUT = 0.5  # s: a lost reply here is a firmware fault, not a busy machine
+
+
+@pytest.fixture(scope='module')
+def firmware_dir(tmp_path_factory):
+    folder = tmp_path_factory.mktemp('firmware_build')
+    made = build(folder)
+    assert made.returncode == 0, made.stdout + made.stderr
+    return folder, made
+
+
+@pytest.fixture
+def chip(tmp_path, firmware_dir):
+    c = Chip(tmp_path, firmware_dir[0])
+    yield c
+    c.stop()
+
+
+def _link(chip, watchdog=LONG_WATCHDOG):
+    return DeviceLink(chip.port, 115200, 1, watchdog, REPLY_TIMEOUT)
+
+
+def _sample(link, seq):
+    s = link.sample(seq)
+    assert s is not None, (
+        f'sample {seq} was not answered within {REPLY_TIMEOUT} s: {link.counters()}'
+    )
+    return s
+
+
+def _volts_since(chip, t0):
+    """The armature voltage of every whole step after chip time t0."""
+    times, volts = chip.volts()
+    return np.array([v for t, v in zip(times, volts) if t - STEP > t0])
+
+
+# -- the build ------------------------------------------------------------------------------------
+def test_the_firmware_builds_without_a_warning_within_its_flash_and_ram(firmware_dir):
+    folder, made = firmware_dir
+    assert 'warning' not in (made.stdout + made.stderr).lower(), made.stderr
+    assert (
+        '-Werror' in (REPO / 'firmware' / 'Makefile').read_text()
+    )  # a warning would fail the build
+    flash, ram = firmware_rig.image_size(folder / firmware_rig.ELF)
+    assert 1000 < flash <= firmware_rig.FLASH_BUDGET and 50 < ram <= firmware_rig.RAM_BUDGET, (
+        flash,
+        ram,
+    )
+    assert (folder / 'fjedr_board.hex').read_text().startswith(':')
+
+
+# -- the protocol --------------------------------------------------------------------------------
+def test_hello_sample_and_duty_round_trip_and_the_pins_give_the_duty_reported(chip):
+    link = _link(chip)
+    assert link.info == proto.DeviceInfo(
+        version=1,
+        channels=1,
+        adc_bits=12,
+        duty_full_scale=FULL_SCALE,
+        watchdog_ms=round(LONG_WATCHDOG * 1000),
+    )
+    # the plant rests on its support until the first SAMPLE leaves the chip (then it falls)
+    q_true, _, theta_true, _, _ = chip.rig.plant.split(chip.rig.x.copy())
+    first = _sample(link, 0)
+    assert first.applied_duty == (0,) and first.flags == 0
+    # the readings, through the bridge's calibration in params/rig_firmware.yaml, are the plant's
+    # angles at rest to within 3 counts (noise of 0.5 count, rounding)
+    cal = Calibration.from_parameters(ExperimentConfig.from_files(RIG_FILES).nodes[BRIDGE_NODE])
+    theta_m, q = cal.positions(first.motor_counts, first.joint_counts)
+    assert abs(q[0] - q_true[0]) < 3 * cal.joint_gain[0], (q, q_true)
+    assert abs(theta_m[0] - theta_true[0]) < 3 * cal.motor_gain[0], (theta_m, theta_true)
+
+    for seq, duty, volts in ((1, 250, 3.0), (2, -FULL_SCALE, -12.0), (3, FULL_SCALE, 12.0)):
+        link.send_duty(seq - 1, [duty])
+        chip.wait_chip(0.003)  # the frame's 10 bytes take 1 ms on the line
+        t0 = chip.chip_time()
+        chip.wait_chip(0.01)
+        s = _sample(link, seq)
+        assert s.applied_duty == (duty,) and s.flags == 0, s
+        # the pins were driven the duty every whole step, to the clock cycle (the harness reports
+        # whole cycles of a step that may end an instruction's cycles late): 16 kHz PWM, integrated
+        assert np.all(np.abs(_volts_since(chip, t0) - volts) <= ONE_CYCLE), _volts_since(chip, t0)
+    t0 = chip.chip_time()
+    link.stop()
+    chip.wait_chip(0.003)
+    assert _sample(link, 4).applied_duty == (0,)
+    assert np.all(_volts_since(chip, t0 + 0.002) == 0.0)
+    # the device's clock is the chip's: the SAMPLE's time lies between the chip's times before the
+    # request and after the reply (each known to the end of a 1 ms step)
+    before = chip.chip_time()
+    device = _sample(link, 5).device_time_us / 1e6
+    assert before - STEP <= device <= chip.chip_time() + STEP, (before, device, chip.chip_time())
+    link.close()
+
+
+def test_the_watchdog_zeroes_the_duty_50_ms_after_the_last_duty_frame(chip):
+    link = _link(chip, watchdog=0.05)
+    _sample(link, 0)
+    link.send_duty(0, [500])
+    chip.wait_chip(0.2)
+    s = _sample(link, 1)
+    assert s.applied_duty == (0,) and s.flags & proto.FLAG_WATCHDOG, s
+    # 6 V for the watchdog's 50 ms of chip time, from the frame's arrival to the trip
+    # volts, integrated over each step's own cycles: the pins read after every instruction, the
+    # loop checking the watchdog at every wake-up (the ADC's interrupt, every 104 us)
+    _, volts = chip.volts()
+    cycles = np.array([s.step_cycles for s in chip.rig.steps])
+    on = np.sum(np.array(volts) * cycles) / firmware_rig.CPU_HZ / 6.0
+    assert 0.050 <= on <= 0.050 + 1.2e-4, on
+    v = np.array(volts)
+    between = (np.abs(v) > ONE_CYCLE) & (np.abs(v - 6.0) > ONE_CYCLE)
+    assert np.sum(between) <= 2, v[between]  # the steps of the two edges only
+    assert _sample(link, 2).flags == 0  # latched until reported once
+    link.close()
+
+
+def test_link_faults_are_flagged_and_never_change_the_duty(chip):
+    link = _link(chip)
+    _sample(link, 0)
+    link.send_duty(10, [250])
+    chip.wait_chip(0.003)
+    t0 = chip.chip_time()
+    faults = {
+        'garbage': (b'\x00\xff\xa5\x13not a frame\xa5', proto.FLAG_BAD_FRAME),
+        'bad crc': (proto.duty(11, [900])[:-1] + b'\x00', proto.FLAG_BAD_FRAME),
+        'old sequence': (proto.duty(9, [900]), proto.FLAG_BAD_SEQUENCE),
+        'repeated sequence': (proto.duty(10, [900]), proto.FLAG_BAD_SEQUENCE),
+        'beyond full scale': (
+            proto.encode(proto.DUTY, 12, struct.pack('<h', FULL_SCALE + 1)),
+            proto.FLAG_DUTY_RANGE,
+        ),
+        'far beyond, negative': (
+            proto.encode(proto.DUTY, 13, struct.pack('<h', -32768)),
+            proto.FLAG_DUTY_RANGE,
+        ),
+        'a wrong length': (proto.encode(proto.DUTY, 14, b'\x10\x00\x00'), proto.FLAG_BAD_FRAME),
+        'a stalled line': (
+            proto.duty(15, [900])[:5],
+            proto.FLAG_BAD_FRAME,
+        ),  # then the line is quiet
+    }
+    for seq, (name, (data, flag)) in enumerate(faults.items(), start=1):
+        link.port.write(data)
+        chip.wait_chip(0.02)
+        s = _sample(link, seq)
+        assert s.flags == flag and s.applied_duty == (250,), (name, s)
+    s = _sample(link, 99)
+    assert s.flags == 0, s  # each flag reported once
+    volts = _volts_since(chip, t0)
+    assert len(volts) > 100 and np.all(np.abs(volts - 3.0) <= ONE_CYCLE), sorted(
+        set(volts)
+    )  # never another voltage
+    c = link.counters()
+    assert c['missed_replies'] == 0 and c['out_of_order'] == 0, c
+    link.close()
+
+
+def test_an_amplifier_fault_zeroes_the_duty_refuses_more_and_is_flagged(chip):
+    link = _link(chip)
+    _sample(link, 0)
+    link.send_duty(0, [250])
+    chip.wait_chip(0.005)
+    chip.rig.amplifier_fault = True  # the H-bridge pulls its fault line (PD2) low
+    chip.wait_chip(0.003)
+    t0 = chip.chip_time()
+    s = _sample(link, 1)
+    assert s.applied_duty == (0,) and s.flags & proto.FLAG_AMPLIFIER, s
+    link.send_duty(1, [250])  # refused while the fault lasts
+    chip.wait_chip(0.01)
+    assert _sample(link, 2).applied_duty == (0,)
+    assert np.all(_volts_since(chip, t0) == 0.0)
+    chip.rig.amplifier_fault = False
+    chip.wait_chip(0.003)
+    _sample(link, 3)
+    link.send_duty(3, [250])
+    chip.wait_chip(0.005)
+    s = _sample(link, 4)
+    assert s.applied_duty == (250,) and s.flags == 0, s
+    link.close()
+
+
+# -- the budget ----------------------------------------------------------------------------------
+def test_cycles_per_exchange_and_the_idle_load_are_within_the_budget(chip):
+    """The cost of one exchange (SAMPLE_REQUEST in, SAMPLE out, DUTY in) in the CPU's awake cycles,
+    beyond what it spends idle (the ADC's oversampling, the clock), counted by simavr."""
+    link = _link(chip)
+    exchanges = 100
+    t0 = chip.chip_time()
+    for seq in range(exchanges):
+        _sample(link, seq)
+        link.send_duty(seq, [(-1) ** seq * 300])
+        chip.wait_chip(0.01)
+    budget = firmware_rig.exchange_budget(chip.rig.steps, t0)
+    link.close()
+    assert budget.exchanges >= exchanges
+    assert 0.05 < budget.idle_load <= firmware_rig.IDLE_LOAD_BUDGET, budget
+    assert 500 < budget.cycles_per_exchange <= firmware_rig.CYCLES_PER_EXCHANGE_BUDGET, budget
+    assert budget.busiest_step_load < 0.9, budget

@@ -221,3 +221,66 @@ def test_cycles_per_exchange_and_the_idle_load_are_within_the_budget(chip):
     assert 0.05 < budget.idle_load <= firmware_rig.IDLE_LOAD_BUDGET, budget
     assert 500 < budget.cycles_per_exchange <= firmware_rig.CYCLES_PER_EXCHANGE_BUDGET, budget
     assert budget.busiest_step_load < 0.9, budget
+
+
+# -- the paper's experiment through hardware_bridge and the firmware ------------------------------
+@pytest.mark.slow
+@pytest.mark.realtime
+def test_the_papers_experiment_runs_through_the_bridge_and_the_firmware(tmp_path, firmware_dir):
+    """fjedr-experiment --rig firmware: hardware_bridge -> the firmware on simavr -> the core's
+    plant, the FAT with the disturbance, 30 s. The bridge's joint angle of every sample against the
+    plant's true one in the step the chip began that SAMPLE (rig_firmware_truth.jsonl): the
+    reading is the mean of the last 3.3 ms of conversions, so the two differ by the link's motion
+    over that window (up to 8 counts after the 60 V step) besides the ADC's noise, but on the
+    mean by less than a count, which a calibration off by 2 counts would not be. How far Table 1
+    is from the batch simulation is measured by bench/rig_vs_simulator.py --rig firmware
+    (docs/rig_vs_firmware.md), not asserted: it depends on how the machine kept time."""
+    import json
+    import subprocess
+    import sys
+
+    from graph import real_time_status
+    from fjedr_ros.recording.bags import topic_messages
+
+    out = tmp_path / 'run'
+    command = [
+        sys.executable,
+        '-m',
+        'fjedr_ros.cli.experiment',
+        '--json',
+        '--rig',
+        'firmware',
+        '--firmware',
+        str(firmware_dir[0]),
+        '--controller',
+        'fat',
+        '--scenario',
+        'disturbance',
+        '--out',
+        str(out),
+    ]
+    p = subprocess.run(command, capture_output=True, text=True, timeout=300, cwd=REPO)
+    real_time_status(p.returncode, p.stdout + p.stderr)
+    run_dir = out / 'logs' / 'disturbance_fat'
+    bridge = (run_dir / 'hardware_bridge.log').read_text()
+    assert 'finished at t = 30 s (3001 samples' in bridge, bridge[-2000:]
+    assert 'harness status 0' in (run_dir / 'rig_firmware.log').read_text()
+    truth = {
+        e['sample'] - 1: e['q'][0]  # the n-th SAMPLE the chip sent answers request n - 1
+        for e in map(json.loads, (run_dir / 'rig_firmware_truth.jsonl').read_text().splitlines())
+    }
+    assert sorted(truth) == list(range(len(truth))) and len(truth) >= 3001  # one per request
+    measured = {
+        (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) // 10**7: m.position[0]
+        for m in topic_messages(out / 'bags' / 'disturbance_fat', '/fjedr/joint_states')
+    }
+    both = sorted(set(truth) & set(measured))
+    assert len(both) >= 2900, (len(both), len(measured))
+    count = ExperimentConfig.from_files(RIG_FILES).nodes[BRIDGE_NODE]['calibration.joint_gain'][0]
+    off = np.array([measured[k] - truth[k] for k in both]) / count
+    assert np.max(np.abs(off)) <= 12 and abs(np.mean(off)) < 1.0, (
+        np.max(np.abs(off)),
+        np.mean(off),
+    )
+    got = json.loads(p.stdout.strip().splitlines()[-1])['results']['disturbance']['fat']
+    assert 0.1 < got['max_abs_e'][0] < 1.0 and got['peak_abs_v'][0] <= 12.0, got

@@ -10,6 +10,7 @@ harness into firmware/build.
 """
 
 import argparse
+import json
 import os
 import signal
 import sys
@@ -46,6 +47,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument(
         '--seed', type=int, help='seed of the analog noise (default: the parameter)'
     )
+    parser.add_argument(
+        '--truth',
+        metavar='FILE',
+        help="JSON lines: the link's true angle in the step each SAMPLE began (count, chip time)",
+    )
     args = parser.parse_args(argv)
     stop_with_the_parent()  # a launcher killed outright leaves no board driving (core/lifetime.py)
     try:
@@ -60,11 +66,17 @@ def main(argv: Optional[List[str]] = None) -> int:
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.append(1))
     print(f'fjedr-rig-firmware: {" ".join(command)}', flush=True)
+    truth_file = open(args.truth, 'w', encoding='utf-8') if args.truth else None
+    if truth_file:
+        rig.truth = lambda event: truth_file.write(json.dumps(event) + '\n')
     try:
         status = serve(rig, command, stop)
     except FirmwareRigError as exc:
         print(f'fjedr-rig-firmware: error: {exc}', file=sys.stderr)
         return 1
+    finally:
+        if truth_file:
+            truth_file.close()
     print(f'fjedr-rig-firmware: stopped at {rig.t:.3f} s of chip time (harness status {status})')
     return 0 if status == 0 else 1
 

@@ -256,6 +256,8 @@ class RunPlan:
                 'fjedr_ros.cli.rig_firmware',
                 '--port',
                 str(self.rig_port),
+                '--truth',
+                str(self.run_dir / 'rig_firmware_truth.jsonl'),
             ]
             cmd += ['--firmware', str(self.firmware_dir)]
             for f in self.param_files:

@@ -20,7 +20,7 @@ import struct
 import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import List, Optional, Sequence, Tuple
+from typing import Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -169,6 +169,9 @@ class FirmwareRig:
     t: float = 0.0
     steps: List[StepRecord] = field(default_factory=list)
     keep_steps: bool = False
+    # called with {'sample': n, 't': s, 'q': [rad]} in the step the chip began its n-th SAMPLE
+    truth: Optional[Callable[[dict], None]] = None
+    _samples: int = 0
 
     def analog(self):
         q, _, theta_m, _, _ = self.plant.split(self.x)
@@ -187,6 +190,10 @@ class FirmwareRig:
         )
         if self.held and samples:
             self.held = False  # the first sample was sent: the run began
+        if self.truth and samples != self._samples:
+            q = self.plant.split(self.x)[0]
+            self.truth({'sample': samples, 't': round(self.t, 7), 'q': [float(x) for x in q]})
+        self._samples = samples
         dt = step_cycles / CPU_HZ  # the step's own length: its grid's, to an instruction
         if not self.held:
             self.x = self.plant.advance(self.t, self.x, v, dt)

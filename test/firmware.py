@@ -5,8 +5,6 @@ pseudo-terminal."""
 import os
 import shutil
 import subprocess
-import threading
-import time
 from pathlib import Path
 
 import pytest
@@ -47,34 +45,14 @@ class Chip:
     the chip did each step of its time (the armature voltage its pins gave, its awake cycles)."""
 
     def __init__(self, tmp_path, firmware_dir):
-        from fjedr_ros.rig.firmware_rig import build_rig, harness_command, serve
+        from fjedr_ros.rig.firmware_rig import start_in_thread
 
         self.port = str(tmp_path / 'rig.pty')
-        self.rig, section = build_rig(RIG_FILES)
-        self.rig.keep_steps = True
-        command = harness_command(
-            firmware_dir, self.port, section['step'], section['analog_noise'], section['seed']
+        self.board = start_in_thread(
+            RIG_FILES, firmware_dir, self.port, tmp_path / 'fjedr-simavr.log'
         )
-        self.log_path = tmp_path / 'fjedr-simavr.log'
-        self._log = open(self.log_path, 'w')
-        self._stop: list = []
-        self.status = None
-        self.error = None
-        self._thread = threading.Thread(target=self._serve, args=(serve, command), daemon=True)
-        self._thread.start()
-        deadline = time.monotonic() + 20
-        while not os.path.islink(self.port):
-            assert self._thread.is_alive(), (
-                f'the harness ended: {self.error}; {self.log_path.read_text()}'
-            )
-            assert time.monotonic() < deadline, 'the harness did not open its port'
-            time.sleep(0.01)
-
-    def _serve(self, serve, command):
-        try:
-            self.status = serve(self.rig, command, self._stop, self._log)
-        except Exception as exc:  # noqa: BLE001 - said by stop()
-            self.error = exc
+        self.rig = self.board.rig
+        self.wait_chip = self.board.wait_chip
 
     def volts(self):
         """The armature voltage of every step so far, with the chip time at each step's end."""
@@ -84,19 +62,5 @@ class Chip:
     def chip_time(self):
         return self.rig.t
 
-    def wait_chip(self, seconds):
-        """Let `seconds` of the chip's time pass (the harness trails the wall clock when the
-        machine is busy: the chip's time is what its watchdog counts)."""
-        until = self.rig.t + seconds
-        deadline = time.monotonic() + 60 + 20 * seconds
-        while self.rig.t < until:
-            assert self._thread.is_alive(), f'the harness ended: {self.error}'
-            assert time.monotonic() < deadline, 'the chip\'s time stood still'
-            time.sleep(0.002)
-
     def stop(self):
-        self._stop.append(1)
-        self._thread.join(30)
-        self._log.close()
-        assert self.error is None, f'{self.error}; {self.log_path.read_text()}'
-        return self.status
+        return self.board.stop()

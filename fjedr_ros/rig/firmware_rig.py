@@ -302,3 +302,67 @@ def build_rig(paths, seed=None):
     if seed is not None:
         f['seed'] = seed
     return FirmwareRig(plant, initial_state(plant, p), AnalogSide.from_parameters(f), f['step']), f
+
+
+class RigThread:
+    """A FirmwareRig served in a thread of this process (the tests' and the benchmarks' board):
+    started, it waits for the harness's port; `wait_chip` lets the chip's own time pass."""
+
+    def __init__(self, rig: FirmwareRig, command: Sequence[str], port: str, log_path: Path):
+        import threading
+        import time
+
+        self.rig, self.port, self.log_path = rig, port, Path(log_path)
+        self._log = open(self.log_path, 'w')
+        self._stop: list = []
+        self.status: Optional[int] = None
+        self.error: Optional[BaseException] = None
+        self._thread = threading.Thread(target=self._serve, args=(list(command),), daemon=True)
+        self._thread.start()
+        deadline = time.monotonic() + 20
+        while not os.path.islink(port):
+            if not self._thread.is_alive() or time.monotonic() > deadline:
+                self._log.flush()
+                raise FirmwareRigError(
+                    f'the harness did not open {port}: {self.error}; {self.log_path.read_text()}'
+                )
+            time.sleep(0.01)
+
+    def _serve(self, command):
+        try:
+            self.status = serve(self.rig, command, self._stop, self._log)
+        except BaseException as exc:  # noqa: BLE001 - raised again by stop()
+            self.error = exc
+
+    def wait_chip(self, seconds: float) -> None:
+        """Return once `seconds` of the chip's time have passed (the harness trails the wall clock
+        on a busy machine: the chip's time is what its watchdog counts)."""
+        import time
+
+        until = self.rig.t + seconds
+        deadline = time.monotonic() + 60 + 20 * seconds
+        while self.rig.t < until:
+            if not self._thread.is_alive() or time.monotonic() > deadline:
+                raise FirmwareRigError(
+                    f'the chip\'s time stood still at {self.rig.t} s: {self.error}'
+                )
+            time.sleep(0.002)
+
+    def stop(self) -> Optional[int]:
+        """Stop the harness; its exit status. Raises what stopped the loop, if anything did."""
+        self._stop.append(1)
+        self._thread.join(30)
+        self._log.close()
+        if self.error is not None:
+            raise FirmwareRigError(f'{self.error}; {self.log_path.read_text()}') from self.error
+        return self.status
+
+
+def start_in_thread(paths, firmware_dir: Path, port: str, log_path: Path) -> RigThread:
+    """The rig of these parameter files on the firmware in firmware_dir, its steps kept."""
+    rig, section = build_rig(paths)
+    rig.keep_steps = True
+    command = harness_command(
+        firmware_dir, port, section['step'], section['analog_noise'], section['seed']
+    )
+    return RigThread(rig, command, port, log_path)

@@ -9,6 +9,7 @@ of the chip's time, as hardware_bridge at the paper's h. simavr counts the CPU's
 clock's figures (the exchange as the host saw it) are the harness's pacing on this machine, not
 the chip's, and are given for what they are.
 """
+
 import argparse
 import platform
 import subprocess
@@ -33,8 +34,9 @@ def main():
     from fjedr_ros.rig.link import DeviceLink
 
     scratch = Path(tempfile.mkdtemp(prefix='fjedr-firmware-'))
-    made = subprocess.run(['make', '-C', str(REPO / 'firmware'), f'BUILD={scratch}'],
-                          capture_output=True, text=True)
+    made = subprocess.run(
+        ['make', '-C', str(REPO / 'firmware'), f'BUILD={scratch}'], capture_output=True, text=True
+    )
     if made.returncode:
         sys.exit(f'make firmware failed:\n{made.stdout}{made.stderr}')
     flash, ram = fw.image_size(scratch / fw.ELF)
@@ -54,25 +56,35 @@ def main():
     board.stop()
     wall_ms = np.array(wall) * 1e3
     period = 0.01 * fw.CPU_HZ
+    cost = budget.cycles_per_exchange
+
+    def row(figure, measured, allowed, share=''):
+        return f'| {figure} | {measured} | {allowed} | {share} |'
+
     lines = [
         f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}; '
-        f'avr-gcc -Os, ATmega328P at 16 MHz on simavr; {budget.exchanges} exchanges, one per 10 ms '
-        'of chip time', '',
-        '| figure | measured | budget | of the budget |', '|---|---:|---:|---:|',
-        f'| flash (.text + .data) | {flash} B | {fw.FLASH_BUDGET} B | {100 * flash / fw.FLASH_BUDGET:.1f} % |',
-        f'| static RAM (.data + .bss) | {ram} B | {fw.RAM_BUDGET} B | {100 * ram / fw.RAM_BUDGET:.1f} % |',
-        f'| cycles per exchange | {budget.cycles_per_exchange:.0f} | {fw.CYCLES_PER_EXCHANGE_BUDGET} | '
-        f'{100 * budget.cycles_per_exchange / fw.CYCLES_PER_EXCHANGE_BUDGET:.1f} % |',
-        f'| that, of a 10 ms period | {100 * budget.cycles_per_exchange / period:.2f} % | '
-        f'{100 * fw.CYCLES_PER_EXCHANGE_BUDGET / period:.0f} % | |',
-        f'| idle load (ADC oversampling, clock) | {100 * budget.idle_load:.1f} % | '
-        f'{100 * fw.IDLE_LOAD_BUDGET:.0f} % | {100 * budget.idle_load / fw.IDLE_LOAD_BUDGET:.1f} % |',
-        f'| busiest 1 ms step | {100 * budget.busiest_step_load:.1f} % awake | | |',
+        f'avr-gcc -Os, ATmega328P at 16 MHz on simavr; {budget.exchanges} exchanges, one per '
+        '10 ms of chip time',
         '',
-        f'- the exchange as this host saw it (pseudo-terminal, the harness paced to the wall clock): '
-        f'median {np.median(wall_ms):.2f} ms, p99 {np.percentile(wall_ms, 99):.2f} ms, max '
-        f'{wall_ms.max():.2f} ms; on the line, 27 bytes take 2.30 ms at the Uno\'s 117,647 bit/s, '
-        '2.52 ms on simavr 1.6 (11 bits a byte)',
+        '| figure | measured | budget | of the budget |',
+        '|---|---:|---:|---:|',
+        row('flash (.text + .data)', f'{flash} B', f'{fw.FLASH_BUDGET} B',
+            f'{100 * flash / fw.FLASH_BUDGET:.1f} %'),
+        row('static RAM (.data + .bss)', f'{ram} B', f'{fw.RAM_BUDGET} B',
+            f'{100 * ram / fw.RAM_BUDGET:.1f} %'),
+        row('cycles per exchange', f'{cost:.0f}', fw.CYCLES_PER_EXCHANGE_BUDGET,
+            f'{100 * cost / fw.CYCLES_PER_EXCHANGE_BUDGET:.1f} %'),
+        row('that, of a 10 ms period', f'{100 * cost / period:.2f} %',
+            f'{100 * fw.CYCLES_PER_EXCHANGE_BUDGET / period:.0f} %'),
+        row('idle load (ADC oversampling, clock)', f'{100 * budget.idle_load:.1f} %',
+            f'{100 * fw.IDLE_LOAD_BUDGET:.0f} %',
+            f'{100 * budget.idle_load / fw.IDLE_LOAD_BUDGET:.1f} %'),
+        row('busiest 1 ms step', f'{100 * budget.busiest_step_load:.1f} % awake', ''),
+        '',
+        '- the exchange as this host saw it (pseudo-terminal, the harness paced to the wall '
+        f'clock): median {np.median(wall_ms):.2f} ms, p99 {np.percentile(wall_ms, 99):.2f} ms, '
+        f'max {wall_ms.max():.2f} ms; on the line, 27 bytes take 2.30 ms at the Uno\'s '
+        '117,647 bit/s, 2.52 ms on simavr 1.6 (11 bits a byte)',
     ]
     publish(lines, args.write, "The reference firmware's budget, on simavr", 'firmware_budget.py')
 

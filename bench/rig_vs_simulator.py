@@ -14,6 +14,7 @@ the joint state to the duty sent) and missed samples. With --rig firmware the bo
 reference firmware on simavr, and the simulator's ADC is the firmware's oversampled 12-bit
 reading; that run has no replay (the chip took its bytes at the wall clock's instants).
 """
+
 import argparse
 import json
 import platform
@@ -29,15 +30,20 @@ from benchlib import publish  # noqa: E402
 REPO = Path(__file__).resolve().parent.parent
 
 
-RIG_FILES = {'emulator': ('single_link.yaml', 'rig.yaml', 'rig_emulator.yaml'),
-             'firmware': ('single_link.yaml', 'rig.yaml', 'rig_firmware.yaml')}
-TITLES = {'emulator': 'Through the bridge and the emulator, against the simulator',
-          'firmware': 'Through the bridge and the reference firmware on simavr, against the simulator'}
+RIG_FILES = {
+    'emulator': ('single_link.yaml', 'rig.yaml', 'rig_emulator.yaml'),
+    'firmware': ('single_link.yaml', 'rig.yaml', 'rig_firmware.yaml'),
+}
+TITLES = {
+    'emulator': 'Through the bridge and the emulator, against the simulator',
+    'firmware': 'Through the bridge and the reference firmware on simavr, against the simulator',
+}
 
 
 def adc_of(rig):
     """The simulator's sensor with the rig's ADC: (rad per count, noise in rad), and how it was had."""
     from fjedr_ros.core.config import BRIDGE_NODE, ExperimentConfig
+
     nodes = ExperimentConfig.from_files([REPO / 'params' / f for f in RIG_FILES[rig]]).nodes
     if rig == 'emulator':
         e = nodes['rig_emulator']
@@ -59,9 +65,20 @@ def main():
     from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig
     from fjedr_ros.core.simulation import run_experiment
     from fjedr_ros.rig.replay import replay
+
     out = Path(tempfile.mkdtemp(prefix='fjedr-rig-'))
-    command = [sys.executable, '-m', 'fjedr_ros.cli.experiment', '--json', '--rig', args.rig, '--scenario',
-               'disturbance', '--out', str(out)]
+    command = [
+        sys.executable,
+        '-m',
+        'fjedr_ros.cli.experiment',
+        '--json',
+        '--rig',
+        args.rig,
+        '--scenario',
+        'disturbance',
+        '--out',
+        str(out),
+    ]
     if args.rig == 'firmware':
         subprocess.run(['make', '-C', str(REPO / 'firmware')], check=True, capture_output=True)
         command += ['--firmware', str(REPO / 'firmware' / 'build')]
@@ -71,17 +88,35 @@ def main():
     result = json.loads(p.stdout.strip().splitlines()[-1])
     rig = result['results']['disturbance']
     degraded = {r['controller']: r['degraded'] for r in result['runs']}
-    config = ExperimentConfig.from_files([REPO / 'params' / 'single_link.yaml'], {PLANT_NODE: {'disturbance.kind': 'step'}})
+    config = ExperimentConfig.from_files(
+        [REPO / 'params' / 'single_link.yaml'], {PLANT_NODE: {'disturbance.kind': 'step'}}
+    )
     count, noise = adc_of(args.rig)
-    replayed_columns = args.rig == 'emulator'   # the firmware's run is not replayable: simavr's bytes came at wall-clock instants
-    header = (f'| controller | index | simulator | bridge + {args.rig} | difference | simulator with the ADC | '
-              'difference |' + (' the run replayed | rig - replay |' if replayed_columns else ''))
-    lines = [f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}, 2 cores; '
-             'disturbed experiment, 30 s, one run each; the ADC in the simulator: '
-             f'{count:.6g} rad per count, noise {noise:.3g} rad', '',
-             header, '|---|---|---:|---:|---:|---:|---:|' + ('---:|---:|' if replayed_columns else '')]
-    adc = ExperimentConfig.from_files([REPO / 'params' / 'single_link.yaml'], {PLANT_NODE: {
-        'disturbance.kind': 'step', 'sensor.position_resolution': count, 'sensor.position_noise': noise}})
+    replayed_columns = (
+        args.rig == 'emulator'
+    )  # the firmware's run is not replayable: simavr's bytes came at wall-clock instants
+    header = (
+        f'| controller | index | simulator | bridge + {args.rig} | difference | simulator with the ADC | '
+        'difference |' + (' the run replayed | rig - replay |' if replayed_columns else '')
+    )
+    lines = [
+        f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}, 2 cores; '
+        'disturbed experiment, 30 s, one run each; the ADC in the simulator: '
+        f'{count:.6g} rad per count, noise {noise:.3g} rad',
+        '',
+        header,
+        '|---|---|---:|---:|---:|---:|---:|' + ('---:|---:|' if replayed_columns else ''),
+    ]
+    adc = ExperimentConfig.from_files(
+        [REPO / 'params' / 'single_link.yaml'],
+        {
+            PLANT_NODE: {
+                'disturbance.kind': 'step',
+                'sensor.position_resolution': count,
+                'sensor.position_noise': noise,
+            }
+        },
+    )
     notes = []
     for controller in ('fat', 'dafc'):
         _, sim, _ = run_experiment(config, controller, 30.0)
@@ -89,13 +124,19 @@ def main():
         run_dir = out / 'logs' / f'disturbance_{controller}'
         if replayed_columns:
             files = [REPO / 'params' / f for f in RIG_FILES[args.rig]]
-            _, replayed = replay(run_dir, out / 'bags' / f'disturbance_{controller}',
-                                 [*files, run_dir / 'launcher_overrides.yaml'], controller)
+            _, replayed = replay(
+                run_dir,
+                out / 'bags' / f'disturbance_{controller}',
+                [*files, run_dir / 'launcher_overrides.yaml'],
+                controller,
+            )
         for index in ('max_abs_e', 'rms_e'):
             a, b = sim[index][0], rig[controller][index][0]
             c = sim_adc[index][0]
-            row = (f'| {controller} | {index} (rad) | {a:.5f} | {b:.5f} | {100 * (b - a) / a:+.2f} % | '
-                   f'{c:.5f} | {100 * (c - a) / a:+.2f} % |')
+            row = (
+                f'| {controller} | {index} (rad) | {a:.5f} | {b:.5f} | {100 * (b - a) / a:+.2f} % | '
+                f'{c:.5f} | {100 * (c - a) / a:+.2f} % |'
+            )
             if replayed_columns:
                 d = replayed[index][0]
                 row += f' {d:.5f} | {b - d:.1e} rad |'

@@ -284,3 +284,33 @@ def test_the_papers_experiment_runs_through_the_bridge_and_the_firmware(tmp_path
     )
     got = json.loads(p.stdout.strip().splitlines()[-1])['results']['disturbance']['fat']
     assert 0.1 < got['max_abs_e'][0] < 1.0 and got['peak_abs_v'][0] <= 12.0, got
+
+
+@pytest.mark.slow
+def test_fjedr_calibrate_on_the_firmware_finds_the_zeros_the_shipped_file_gives(tmp_path, chip):
+    """fjedr-calibrate against the chip, the link let hang: the zeros it finds are the ones
+    params/rig_firmware.yaml gives the bridge (worked out from the wiring) within a count, the
+    directions the same. Its gains assume 4096 counts over the travel where the firmware's full
+    scale is 4 x 1023: they differ by 0.1 %, which the shipped file's gains do not."""
+    import subprocess
+    import sys
+
+    out = tmp_path / 'calibration.yaml'
+    p = subprocess.run(
+        [sys.executable, '-m', 'fjedr_ros.cli.calibrate', '--port', chip.port, '--out', str(out)],
+        capture_output=True,
+        text=True,
+        timeout=180,
+    )
+    assert p.returncode == 0, p.stdout + p.stderr
+    shipped = ExperimentConfig.from_files(RIG_FILES).nodes[BRIDGE_NODE]
+    found = ExperimentConfig.from_files([*RIG_FILES, out]).nodes[BRIDGE_NODE]
+    for name in ('joint_zero', 'motor_zero'):
+        key = f'calibration.{name}'
+        assert abs(found[key][0] - shipped[key][0]) <= 1.0, (name, found[key], shipped[key])
+    for name in ('joint_direction', 'motor_direction', 'voltage_direction'):
+        key = f'calibration.{name}'
+        assert found[key] == shipped[key], (name, found[key], shipped[key])
+    for name in ('joint_gain', 'motor_gain'):
+        key = f'calibration.{name}'
+        assert found[key][0] == pytest.approx(shipped[key][0] * 4092 / 4096, rel=2e-4), name

@@ -41,6 +41,20 @@ def _direction(name: str, description: str) -> Param:
     )
 
 
+def _amplifier(direction: str) -> tuple:
+    """The H-bridge: its supply (the armature voltage at full duty) and the sign of its drive."""
+    return (
+        Param(
+            'amplifier_volts',
+            'double',
+            "The H-bridge's supply: armature voltage at full PWM duty",
+            units='V',
+            validation=Validation(gt=0.0, le=VOLTAGE_CEILING),
+        ),
+        _direction('voltage_direction', direction),
+    )
+
+
 BRIDGE_PARAMS = (
     JOINT_NAMES,
     SAMPLE_PERIOD,
@@ -175,14 +189,7 @@ EMULATOR_PARAMS = (
         validation=Validation(ge=0.0, le=COUNT_CEILING, length='n'),
     ),
     _direction('motor_pot.direction', 'Sign of counts per radian of r theta_m'),
-    Param(
-        'amplifier_volts',
-        'double',
-        'Armature voltage at full PWM duty',
-        units='V',
-        validation=Validation(gt=0.0, le=VOLTAGE_CEILING),
-    ),
-    _direction('voltage_direction', 'Sign of duty that drives q positive'),
+    *_amplifier('Sign of duty that drives q positive'),
     Param(
         'duty_full_scale', 'integer', 'Duty value of 100 %', validation=Validation(ge=1, le=32767)
     ),
@@ -237,14 +244,7 @@ FIRMWARE_PARAMS = (
         units='V',
         validation=Validation(ge=0.0, le=0.5),
     ),
-    Param(
-        'amplifier_volts',
-        'double',
-        "The H-bridge's supply: armature voltage at full duty",
-        units='V',
-        validation=Validation(gt=0.0, le=VOLTAGE_CEILING),
-    ),
-    _direction('voltage_direction', 'Sign of the armature voltage the forward PWM pin drives'),
+    *_amplifier('Sign of the armature voltage the forward PWM pin drives'),
     Param(
         'step',
         'double',

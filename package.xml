@@ -31,6 +31,7 @@
   <exec_depend>python3-pyarrow</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <!-- rosbags is not in rosdep: pip install rosbags==0.11.9 (see README) -->
+  <!-- nor foxglove-sdk, the live view's server: pip install foxglove-sdk==0.30.3 -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -88,6 +88,22 @@ def ros(probe_node):
             getattr(node, 'destroy_' + kind)(entity)
 
 
+def single_link_from_urdf(tmp_path, urdf_text, joint='joint1'):
+    """A copy of the single-link file with its robot from a URDF beside it."""
+    (tmp_path / 'robot.urdf').write_text(urdf_text)
+    text = SINGLE_LINK.read_text().replace('joint1', joint)
+    text = text.replace(
+        '      model: single_link\n',
+        '      model: urdf\n      urdf: robot.urdf\n      gravity: [0.0, 0.0, -9.81]\n',
+    )
+    lines = [
+        line for line in text.splitlines() if 'link_inertia' not in line and 'link_mgl' not in line
+    ]
+    params = tmp_path / 'robot.yaml'
+    params.write_text('\n'.join(lines) + '\n')
+    return params
+
+
 def plant_from(config, **plant_overrides):
     """A plant from a config with some plant parameters replaced (arrays per joint)."""
     p = dict(config.nodes[PLANT_NODE])
@@ -121,8 +137,8 @@ LAYER_OF_FILE = {
     ),
     'graph': (
         'test_colcon', 'test_container', 'test_graph', 'test_hiccups', 'test_install_layout',
-        'test_launch', 'test_plugins', 'test_rclpy_private', 'test_recording', 'test_safety',
-        'test_two_hosts',
+        'test_launch', 'test_live_view', 'test_plugins', 'test_rclpy_private', 'test_recording',
+        'test_safety', 'test_two_hosts',
     ),
     'rig': ('test_bridge', 'test_firmware', 'test_rig'),
     'cluster': ('test_sweep', 'test_sweep_cluster'),

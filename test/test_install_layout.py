@@ -95,6 +95,7 @@ DEPENDENCIES = {
     'distributed': ('python3-distributed', 'distributed'),
     'pyarrow': ('python3-pyarrow', 'pyarrow'),
     'tqdm': ('python3-tqdm', 'tqdm'),
+    'foxglove': (None, 'foxglove-sdk'),
 }
 
 

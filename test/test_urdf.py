@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from conftest import REPO, SINGLE_LINK, TWO_LINK, UR5E
+from conftest import REPO, SINGLE_LINK, TWO_LINK, UR5E, single_link_from_urdf
 from fjedr_ros.core.builders import build_robot
 from fjedr_ros.core.config import PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
 from fjedr_ros.core.drive_sizing import drives_for
@@ -211,26 +211,10 @@ def test_a_bad_urdf_is_refused_naming_the_file_and_the_joint(tmp_path, case):
     assert str(raised.value).startswith(f'{path}: ') and problem in str(raised.value)
 
 
-def _urdf_params(tmp_path, urdf_text, joint='joint1'):
-    """A copy of the single-link file with its robot from a URDF beside it."""
-    (tmp_path / 'robot.urdf').write_text(urdf_text)
-    text = SINGLE_LINK.read_text().replace('joint1', joint)
-    text = text.replace(
-        '      model: single_link\n',
-        '      model: urdf\n      urdf: robot.urdf\n      gravity: [0.0, 0.0, -9.81]\n',
-    )
-    lines = [
-        line for line in text.splitlines() if 'link_inertia' not in line and 'link_mgl' not in line
-    ]
-    params = tmp_path / 'robot.yaml'
-    params.write_text('\n'.join(lines) + '\n')
-    return params
-
-
 @pytest.mark.parametrize('case', sorted(BAD_URDFS) + ['missing file'])
 def test_fjedr_sim_stops_with_status_2_before_it_runs_for_a_bad_urdf(tmp_path, case):
     text, joints, problem = BAD_URDFS.get(case, ('', ['joint1'], 'does not exist'))
-    params = _urdf_params(tmp_path, text, joints[0])
+    params = single_link_from_urdf(tmp_path, text, joints[0])
     if case == 'missing file':
         (tmp_path / 'robot.urdf').unlink()
     p = subprocess.run(
@@ -245,7 +229,7 @@ def test_fjedr_sim_stops_with_status_2_before_it_runs_for_a_bad_urdf(tmp_path, c
 
 
 def test_a_urdf_robot_runs_through_fjedr_sim_from_a_parameter_file_beside_it(tmp_path):
-    params = _urdf_params(tmp_path, (URDF / 'single_link.urdf').read_text())
+    params = single_link_from_urdf(tmp_path, (URDF / 'single_link.urdf').read_text())
     p = subprocess.run(
         [SIM, '--params', str(params), '--controller', 'fat', '--duration', '2'],
         capture_output=True,
@@ -338,7 +322,7 @@ def test_the_plant_node_refuses_a_bad_urdf_before_it_starts(tmp_path, case):
     from graph import run_node, ros_args
 
     text, joints, problem = BAD_URDFS[case]
-    params = _urdf_params(tmp_path, text, joints[0])
+    params = single_link_from_urdf(tmp_path, text, joints[0])
     other = tmp_path / 'elsewhere'
     other.mkdir()
     (other / 'more.yaml').write_text('plant_simulator:\n  ros__parameters:\n    duration: 1.0\n')

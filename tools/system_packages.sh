@@ -4,6 +4,7 @@
 #   nftables  random packet loss on the link between them (`numgen random`)
 #   gcc-avr, avr-libc               the reference firmware (firmware/, `make firmware`)
 #   simavr, libsimavr-dev, libelf-dev, pkg-config   its harness on the simulated ATmega328P
+#   nodejs, npm     the live view's test with the official Foxglove client (test/live_client/)
 # Elsewhere it says what is missing; those tests then skip, saying why.
 set -u
 missing=()
@@ -14,6 +15,8 @@ command -v avr-gcc >/dev/null 2>&1 || missing+=(gcc-avr)
 [ -f /usr/include/simavr/sim_avr.h ] || missing+=(libsimavr-dev simavr)
 [ -f /usr/include/libelf.h ] || [ -f /usr/include/libelf/libelf.h ] || missing+=(libelf-dev)
 command -v pkg-config >/dev/null 2>&1 || missing+=(pkg-config)
+command -v node >/dev/null 2>&1 || missing+=(nodejs)
+command -v npm >/dev/null 2>&1 || missing+=(npm)
 [ ${#missing[@]} -eq 0 ] && exit 0
 if [ "$(id -u)" -eq 0 ] && command -v apt-get >/dev/null 2>&1; then
     echo "system_packages: installing ${missing[*]} (Debian)"

@@ -110,6 +110,15 @@ def _add_output_options(p: Any) -> None:
     )
     p.add_argument('--no-record', action='store_true', help='do not record bags')
     p.add_argument(
+        '--live',
+        type=int,
+        nargs='?',
+        const=8765,
+        metavar='PORT',
+        help='serve the run live to Foxglove (docs/live_view.md) on ws://127.0.0.1:PORT '
+        '(default 8765)',
+    )
+    p.add_argument(
         '--storage', choices=STORAGE_FORMATS, default='mcap', help='bag storage (default: mcap)'
     )
     p.add_argument(
@@ -172,6 +181,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                 args.disturbance, args.disturbance_time, args.disturbance_entry
             ),
             record=not args.no_record,
+            live=args.live,
             storage=args.storage,
             container=args.container,
             domain_id=args.domain_id,

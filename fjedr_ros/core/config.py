@@ -8,6 +8,7 @@ __all__ = [
     'BRIDGE_NODE',
     'EMULATOR_SECTION',
     'FIRMWARE_SECTION',
+    'LIVE_VIEW_NODE',
     'METRICS_NODE',
     'NODE_SPECS',
     'PLANT_NODE',
@@ -38,6 +39,7 @@ from .controllers.plugin import (
     registry,
 )
 from .declarations.controller_node import CONTROLLER_NODE_PARAMS
+from .declarations.live_view import LIVE_VIEW_NODE, LIVE_VIEW_PARAMS
 from .declarations.metrics import METRICS_NODE, METRICS_PARAMS
 from .declarations.plant import PLANT_NODE, PLANT_PARAMS
 from .declarations.recorder import RECORDER_NODE, RECORDER_PARAMS
@@ -181,6 +183,7 @@ NODE_SPECS = {
         NodeSpec(TRAJECTORY_NODE, TRAJECTORY_PARAMS, per_joint=JOINT_REFERENCE_PARAMS),
         NodeSpec(METRICS_NODE, METRICS_PARAMS, checks=(_window_is_not_empty,)),
         NodeSpec(RECORDER_NODE, RECORDER_PARAMS, joint_agnostic=True),
+        NodeSpec(LIVE_VIEW_NODE, LIVE_VIEW_PARAMS, joint_agnostic=True),
         NodeSpec(
             BRIDGE_NODE,
             BRIDGE_PARAMS,

@@ -9,6 +9,7 @@ from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Set, Tuple
 
 from ..core.config import (
     BRIDGE_NODE,
+    LIVE_VIEW_NODE,
     METRICS_NODE,
     controller_node,
     PLANT_NODE,
@@ -69,6 +70,7 @@ class ExperimentOptions:
     duration: float = 30.0
     disturbance: DisturbanceOptions = DisturbanceOptions()
     record: bool = True
+    live: Optional[int] = None  # the live view's port (nodes/live_view.py); None: no live view
     storage: str = 'mcap'
     container: bool = False  # every node in one process (nodes/container.py)
     domain_id: Optional[int] = None  # None: $ROS_DOMAIN_ID if set, else a random one
@@ -142,6 +144,7 @@ class RunPlan:
     sample_period: float
     run_dir: Path
     bag: Optional[Path] = None  # None: not recorded
+    live_port: Optional[int] = None  # the live view's port; None: none
     storage: str = 'mcap'
     rig: str = 'simulator'
     rig_port: Optional[str] = None  # the emulator's pseudo-terminal link
@@ -231,6 +234,16 @@ class RunPlan:
                         f'{RECORDER_NODE}:storage:={self.storage}',
                     ),
                 ),
+            )
+        if self.live_port is not None:
+            # outside the loop: no endpoint of the run waits for it (endpoints() leaves it out)
+            nodes.append(
+                NodeCommand(
+                    LIVE_VIEW_NODE,
+                    'live_view',
+                    False,
+                    ('-p', f'{LIVE_VIEW_NODE}:port:={self.live_port}'),
+                )
             )
         return nodes
 
@@ -330,6 +343,7 @@ def plan_run(
         sample_period=sample_period,
         run_dir=run_dir,
         bag=bag,
+        live_port=options.live,
         storage=options.storage,
         rig=options.rig,
         rig_port=port,

@@ -19,7 +19,8 @@ import sys
 
 from rclpy.utilities import remove_ros_args
 
-from ..core.config import BRIDGE_NODE, METRICS_NODE, PLANT_NODE, RECORDER_NODE, TRAJECTORY_NODE
+from ..core.config import BRIDGE_NODE, LIVE_VIEW_NODE, METRICS_NODE, PLANT_NODE, RECORDER_NODE
+from ..core.config import TRAJECTORY_NODE
 from ..core.controllers.plugin import registry
 from .process import run_nodes
 
@@ -31,12 +32,13 @@ def factories():
     registered controller) -> what makes it."""
     from .controller import ControllerNode
     from .hardware_bridge import HardwareBridge
+    from .live_view import LiveView
     from .metrics import Metrics
     from .plant_simulator import PlantSimulator
     from .recorder import Recorder
     from .trajectory_generator import TrajectoryGenerator
     made = {PLANT_NODE: PlantSimulator, BRIDGE_NODE: HardwareBridge, TRAJECTORY_NODE: TrajectoryGenerator,
-            METRICS_NODE: Metrics, RECORDER_NODE: Recorder}
+            METRICS_NODE: Metrics, RECORDER_NODE: Recorder, LIVE_VIEW_NODE: LiveView}
     for kind, plugin in registry().plugins.items():
         made[plugin.node] = lambda kind=kind: ControllerNode(kind)
     return made

@@ -22,6 +22,9 @@ DURABLE_QOS = QoSProfile(**_DATA, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 REALTIME_LOOP_QOS = QoSProfile(
     depth=10, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST
 )
+# The live view's readers (nodes/live_view.py): best effort, so that no writer of the loop ever
+# keeps a sample for it or resends one; a viewer that misses a sample loses nothing of the run.
+LIVE_QOS = REALTIME_LOOP_QOS
 
 
 def loop_qos(reliability):

@@ -1,0 +1,200 @@
+"""The live view (nodes/live_view.py, fjedr-experiment --live) against clients the project did not
+write: @foxglove/ws-protocol's FoxgloveClient decoding with @foxglove/rosmsg2-serialization, as
+the Foxglove app does (test/live_client/, installed by npm from its lock file), and a client that
+does everything wrong."""
+
+import json
+import math
+import shutil
+import socket
+import subprocess
+import sys
+
+import pytest
+
+from conftest import REPO, single_link_from_urdf
+from fjedr_ros.core.config import ExperimentConfig
+from fjedr_ros.core.declarations.live_view import LIVE_VIEW_TOPICS
+from fjedr_ros.recording.live import ros2msg_schema
+from fjedr_ros.recording.topics import own_type
+
+CLIENT = REPO / 'test' / 'live_client'
+URDF = REPO / 'urdf' / 'single_link.urdf'
+
+
+@pytest.fixture(scope='module')
+def node_client():
+    """The client's packages, installed exactly as the lock file pins them."""
+    missing = [tool for tool in ('node', 'npm') if shutil.which(tool) is None]
+    if missing:
+        pytest.skip(
+            f'the live view\'s client test needs {" and ".join(missing)} (Debian\'s '
+            'nodejs and npm: `make system-packages` as root installs them)'
+        )
+    p = subprocess.run(
+        ['npm', 'ci', '--no-audit', '--no-fund'],
+        cwd=CLIENT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert p.returncode == 0, p.stdout + p.stderr
+    return CLIENT
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(('127.0.0.1', 0))
+        return s.getsockname()[1]
+
+
+def _experiment(tmp_path, params, port, *args):
+    command = [
+        sys.executable,
+        '-m',
+        'fjedr_ros.cli.experiment',
+        '--json',
+        '--params',
+        str(params),
+        '--controller',
+        'fat',
+        '--scenario',
+        'nominal',
+        '--live',
+        str(port),
+        '--no-record',
+        '--out',
+        str(tmp_path / 'run'),
+        *args,
+    ]
+    return subprocess.Popen(
+        command, cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+
+
+def _node(script, *args):
+    return subprocess.Popen(
+        ['node', str(CLIENT / script), *map(str, args)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+
+
+def _finish(process, timeout=240):
+    out, err = process.communicate(timeout=timeout)
+    return process.returncode, out, err
+
+
+def test_every_schema_the_live_view_serves_is_the_full_ros2msg_definition():
+    """What a client decodes with: the type's fields and every type it uses, as foxglove_bridge
+    gives them (`MSG: pkg/Type` sections)."""
+    text = ros2msg_schema('fjedr_msgs/msg/ActuatorState').decode()
+    first, *sections = text.split('=' * 80 + '\n')
+    assert 'float64[] applied' in first and 'bool held_for_strangers' in first
+    assert [s.splitlines()[0] for s in sections] == [
+        'MSG: std_msgs/Header',
+        'MSG: builtin_interfaces/Time',
+    ]
+    assert ros2msg_schema('std_msgs/msg/Float64').decode().strip() == 'float64 data'
+
+
+def test_the_live_view_serves_only_the_projects_own_topics():
+    """Its patterns match the run's topics, and each is served with the project's own type only."""
+    from fnmatch import fnmatch
+
+    served = [
+        '/fjedr/joint_states',
+        '/fjedr/joint1/applied_voltage',
+        '/fat_controller/state',
+        '/diagnostics',
+        '/robot_description',
+        '/fjedr/actuator',
+    ]
+    for topic in served:
+        assert any(fnmatch(topic, p) for p in LIVE_VIEW_TOPICS), topic
+        assert own_type(topic, ['joint1']) is not None, topic
+    assert not any(fnmatch('/rosout', p) for p in LIVE_VIEW_TOPICS)
+    assert own_type('/fjedr/somebody_elses', ['joint1']) is None  # never served
+
+
+@pytest.mark.slow
+@pytest.mark.realtime
+def test_a_foxglove_client_decodes_the_arm_and_its_signals_while_the_run_goes(
+    tmp_path, node_client
+):
+    """A real-time run of the single link from its URDF with --live: the official client,
+    connected while it runs, is advertised each topic as cdr with its ros2msg schema and decodes
+    every message it gets: the URDF on /robot_description (latched: it comes however late the
+    client is), the joint states, the applied voltage within +-u_max, the controller's state.
+    The run is not degraded by it."""
+    params = single_link_from_urdf(tmp_path, URDF.read_text())
+    port = _free_port()
+    run = _experiment(tmp_path, params, port, '--timing', 'realtime', '--duration', '8')
+    topics = [
+        '/robot_description',
+        '/fjedr/joint_states',
+        '/fjedr/joint1/applied_voltage',
+        '/fat_controller/state',
+        '/fjedr/actuator',
+    ]
+    client = _node('client.mjs', f'ws://127.0.0.1:{port}', 200, *topics)
+    try:
+        code, out, err = _finish(run)
+    finally:
+        if run.poll() is None:
+            run.kill()
+    c_code, c_out, c_err = _finish(client, 60)
+    assert code == 0, out[-2000:] + err[-3000:]
+    got = json.loads(c_out.strip().splitlines()[-1])
+    assert got['connected'], c_err
+    seen = got['topics']
+    assert sorted(seen) == sorted(topics), (sorted(seen), c_err)
+    for topic, s in seen.items():
+        assert s['encoding'] == 'cdr' and s['schemaEncoding'] == 'ros2msg', (topic, s)
+        assert s['errors'] == 0 and s['count'] >= 1, (topic, s)
+    assert seen['/robot_description']['schemaName'] == 'std_msgs/String'
+    assert seen['/robot_description']['last']['data'] == URDF.read_text()
+    joints = seen['/fjedr/joint_states']
+    assert joints['schemaName'] == 'sensor_msgs/JointState' and joints['count'] >= 100, joints[
+        'count'
+    ]
+    assert joints['last']['name'] == ['joint1'] and math.isfinite(joints['last']['position'][0])
+    volts = seen['/fjedr/joint1/applied_voltage']
+    assert volts['schemaName'] == 'std_msgs/Float64' and abs(volts['last']['data']) <= 12.0
+    state = seen['/fat_controller/state']['last']
+    assert state['controller'] == 'fat' and len(state['estimate']) == 1
+
+
+@pytest.mark.slow
+def test_a_client_that_does_everything_wrong_changes_nothing_in_a_lockstep_run(
+    tmp_path, node_client
+):
+    """Garbage frames, no-such operations, a subscription to a channel that does not exist, and a
+    flood of subscribe/unsubscribe, for the whole of a lock-step run with --live: its Table 1 is
+    the batch simulator's to 1e-9 (as the lock-step graph's is without a live view), and a good
+    client beside it still decodes the joint states."""
+    from fjedr_ros.core.simulation import run_experiment
+
+    params = single_link_from_urdf(tmp_path, URDF.read_text())
+    port = _free_port()
+    bad = _node('bad_client.mjs', f'ws://127.0.0.1:{port}', 200)
+    good = _node('client.mjs', f'ws://127.0.0.1:{port}', 200, '/fjedr/joint_states')
+    run = _experiment(tmp_path, params, port, '--duration', '20')
+    try:
+        code, out, err = _finish(run)
+    finally:
+        if run.poll() is None:
+            run.kill()
+    _, bad_out, _ = _finish(bad, 60)
+    _, good_out, good_err = _finish(good, 60)
+    assert code == 0, out[-2000:] + err[-3000:]
+    sent = json.loads(bad_out.strip().splitlines()[-1])
+    assert sent['connections'] >= 1 and sent['garbage'] >= 30 and sent['flood'] > 0, sent
+    got = json.loads(good_out.strip().splitlines()[-1])
+    assert got['topics'].get('/fjedr/joint_states', {}).get('count', 0) >= 1, (got, good_err)
+    assert got['topics']['/fjedr/joint_states']['errors'] == 0
+    result = json.loads(out.strip().splitlines()[-1])['results']['nominal']['fat']
+    _, batch, _ = run_experiment(ExperimentConfig.from_files([params]), 'fat', 20.0)
+    for index in ('max_abs_e', 'rms_e', 'iae'):
+        assert result[index][0] == pytest.approx(batch[index][0], rel=1e-9, abs=1e-12), index

@@ -137,6 +137,7 @@ def test_a_foxglove_client_decodes_the_arm_and_its_signals_while_the_run_goes(
         '/fjedr/joint1/applied_voltage',
         '/fat_controller/state',
         '/fjedr/actuator',
+        '/tf',
     ]
     client = _node('client.mjs', f'ws://127.0.0.1:{port}', 200, *topics)
     try:
@@ -151,7 +152,8 @@ def test_a_foxglove_client_decodes_the_arm_and_its_signals_while_the_run_goes(
     seen = got['topics']
     assert sorted(seen) == sorted(topics), (sorted(seen), c_err)
     for topic, s in seen.items():
-        assert s['encoding'] == 'cdr' and s['schemaEncoding'] == 'ros2msg', (topic, s)
+        encodings = ('protobuf', 'protobuf') if topic == '/tf' else ('cdr', 'ros2msg')
+        assert (s['encoding'], s['schemaEncoding']) == encodings, (topic, s)
         assert s['errors'] == 0 and s['count'] >= 1, (topic, s)
     assert seen['/robot_description']['schemaName'] == 'std_msgs/String'
     assert seen['/robot_description']['last']['data'] == URDF.read_text()
@@ -164,6 +166,15 @@ def test_a_foxglove_client_decodes_the_arm_and_its_signals_while_the_run_goes(
     assert volts['schemaName'] == 'std_msgs/Float64' and abs(volts['last']['data']) <= 12.0
     state = seen['/fat_controller/state']['last']
     assert state['controller'] == 'fat' and len(state['estimate']) == 1
+    # the arm's frame: link1 turned about y by the joint's angle at that stamp (within what the
+    # link moves between the joint state it was computed from and the last one decoded)
+    frames = seen['/tf']
+    assert frames['schemaName'] == 'foxglove.FrameTransforms' and frames['count'] >= 10, frames
+    (link,) = frames['last']['transforms']
+    assert (link['parent_frame_id'], link['child_frame_id']) == ('base_link', 'link1'), link
+    turned = 2 * math.atan2(link['rotation']['y'], link['rotation']['w'])
+    assert abs(link['rotation']['x']) < 1e-9 and abs(link['rotation']['z']) < 1e-9
+    assert abs(turned - joints['last']['position'][0]) < 0.2, (turned, joints['last'])
 
 
 @pytest.mark.slow

@@ -347,3 +347,24 @@ def test_gravity_defaults_to_minus_z_and_an_absolute_path_serves(tmp_path):
     assert plant['robot.gravity'] == [0.0, 0.0, -9.81]
     arm = PlanarArm([0.5, 0.4], [1.5, 0.8], [0.25, 0.2], [0.031, 0.011])
     np.testing.assert_allclose(build_robot(plant).gravity([0.4, 0.2]), arm.gravity([0.4, 0.2]))
+
+
+def test_link_poses_are_the_arms_forward_kinematics():
+    """What the live view draws the arm with (frames relative to the root link, as tf
+    from robot_state_publisher): the single link turns about y by q; the UR5e at its zero pose puts
+    tool0 where its DH parameters do (x = a2 + a3, y = -(d4 + d6), z = d1 - d5), its flange facing
+    along y."""
+    single = UrdfRobot((URDF / 'single_link.urdf').read_text(), ['joint1'])
+    for q in (0.0, 0.5, -2.0):
+        translation, quaternion = single.link_poses([q])['link1']
+        np.testing.assert_allclose(translation, 0.0, atol=1e-15)
+        turned = [0.0, np.sin(q / 2), 0.0, np.cos(q / 2)]
+        np.testing.assert_allclose(quaternion, turned, atol=1e-12)
+    names = ExperimentConfig.from_files([UR5E]).nodes[PLANT_NODE]['joint_names']
+    arm = UrdfRobot((URDF / 'ur5e.urdf').read_text(), names)
+    poses = arm.link_poses(np.zeros(6))
+    assert list(poses)[0] == 'base_link' and 'tool0' in poses
+    dh = [-0.425 - 0.3922, -(0.1333 + 0.0996), 0.1625 - 0.0997]
+    np.testing.assert_allclose(poses['tool0'][0], dh, atol=1e-9)
+    half = np.sqrt(0.5)
+    np.testing.assert_allclose(poses['tool0'][1], [half, 0.0, 0.0, half], atol=1e-9)

@@ -11,7 +11,7 @@ while eq. (1)'s q is one angle per joint. The flexible joint and the drive are n
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import List, Optional, Sequence
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -247,6 +247,25 @@ class UrdfRobot:
 
     def gravity(self, q: Vector) -> FloatArray:
         return self._out(self._pin.computeGeneralizedGravity(self.model, self.data, self._in(q)))
+
+    def link_poses(self, q: Vector) -> Dict[str, Tuple[FloatArray, FloatArray]]:
+        """Every link's pose in the root link's frame at q: its translation and its rotation as a
+        quaternion (x, y, z, w), what robot_state_publisher gives a viewer through tf."""
+        pin = self._pin
+        if not hasattr(self, '_view_data'):  # its own: a viewer never touches the dynamics' data
+            self._view_data = self.model.createData()
+        data = self._view_data
+        pin.framesForwardKinematics(self.model, data, self._in(q))
+        links = [i for i, f in enumerate(self.model.frames) if f.type == pin.FrameType.BODY]
+        root = data.oMf[links[0]]
+        poses = {}
+        for i in links:
+            relative = root.actInv(data.oMf[i])
+            poses[self.model.frames[i].name] = (
+                np.array(relative.translation),
+                np.array(pin.Quaternion(relative.rotation).coeffs()),
+            )
+        return poses
 
     def accelerations(self, q: Vector, qdot: Vector, torque: Vector) -> FloatArray:
         """q_ddot = D^-1 (torque - C q_dot - g) by the articulated-body algorithm."""

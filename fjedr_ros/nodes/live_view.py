@@ -5,9 +5,12 @@ Each of the project's own topics that matches `topics` is forwarded as it comes:
 a channel with encoding `cdr` and its `ros2msg` schema (the message definition with those it
 uses, as foxglove_bridge gives it), so that the client decodes it as any ROS 2 message. A topic
 is picked up once a publisher of the project's own type is on it; a stranger's type is never
-served. It never disturbs the loop: it is its own process, and its readers are best effort (a
-reliable writer then never waits on it), except /robot_description's, which is latched. The
-server binds `host` (127.0.0.1 unless told otherwise) on `port`.
+served. With a URDF robot it also gives the arm's link frames on /tf (foxglove.FrameTransforms,
+computed from the joint states as robot_state_publisher would, at most 30 times a second and only
+while a client is subscribed), so that a 3D panel draws the arm moving. It never disturbs the
+loop: it is its own process, and its readers are best effort (a reliable writer then never waits
+on it), except /robot_description's, which is latched. The server binds `host` (127.0.0.1
+unless told otherwise) on `port`.
 """
 
 import sys
@@ -15,17 +18,21 @@ import time
 from fnmatch import fnmatch
 
 from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
 
 from ..core.config import LIVE_VIEW_NODE
-from ..core.errors import ParameterError
+from ..core.errors import ModelError, ParameterError
+from ..core.urdf_robot import UrdfRobot
 from ..recording.live import LiveChannels
-from ..recording.topics import ROBOT_DESCRIPTION, own_type
+from ..recording.topics import JOINT_STATES, ROBOT_DESCRIPTION, own_type
 from .parameter_bridge import load_parameters, params_files
 from .process import run_node
 from .qos import DESCRIPTION_QOS, LIVE_QOS
 from .recorder import message_class
 
 RESCAN = 0.5  # s between looks at the graph for new topics
+FRAME_RATE = 30.0  # Hz: the arm's frames at most this often (a viewer's, not the loop's, rate)
 
 
 class LiveView(Node):
@@ -44,6 +51,12 @@ class LiveView(Node):
                 params_files(),
             ) from None
         self.served = set()
+        # the arm's frames (the 3D panel's tf) from the joint states, once the URDF is known
+        self.robot = None
+        self.frames_every_ns = round(1e9 / FRAME_RATE)
+        self.last_frames_ns = 0
+        self.create_subscription(String, ROBOT_DESCRIPTION, self.on_description, DESCRIPTION_QOS)
+        self.create_subscription(JointState, JOINT_STATES, self.on_joint_state, LIVE_QOS)
         self.create_timer(RESCAN, self.discover)
         self.discover()
         self.get_logger().info(
@@ -60,8 +73,9 @@ class LiveView(Node):
                 continue  # not the project's topic, or no publisher of its own type yet
             if not any(i.topic_type == msgtype for i in self.get_publishers_info_by_topic(name)):
                 continue
-            forward = self.channels.add(name, msgtype)
-            qos = DESCRIPTION_QOS if name == ROBOT_DESCRIPTION else LIVE_QOS
+            latched = name == ROBOT_DESCRIPTION
+            forward = self.channels.add(name, msgtype, latched)
+            qos = DESCRIPTION_QOS if latched else LIVE_QOS
             self.create_subscription(
                 message_class(msgtype),
                 name,
@@ -70,6 +84,24 @@ class LiveView(Node):
                 raw=True,
             )
             self.served.add(name)
+
+    def on_description(self, msg):
+        try:
+            self.robot = UrdfRobot(msg.data, self.joints, source=ROBOT_DESCRIPTION)
+        except ModelError as exc:
+            self.get_logger().warn(f'no frames of the arm: {exc}')
+
+    def on_joint_state(self, msg):
+        now = time.monotonic_ns()
+        if self.robot is None or not self.channels.wants_frames():
+            return
+        if now - self.last_frames_ns < self.frames_every_ns:
+            return
+        if len(msg.position) != len(self.joints):
+            return
+        self.last_frames_ns = now
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        self.channels.frames(self.robot.link_poses(list(msg.position)), stamp)
 
     def on_shutdown(self):
         self.channels.close()

@@ -7,6 +7,8 @@
 import { parse } from "@foxglove/rosmsg";
 import { MessageReader } from "@foxglove/rosmsg2-serialization";
 import wsProtocol from "@foxglove/ws-protocol";
+import protobuf from "protobufjs";
+import descriptor from "protobufjs/ext/descriptor/index.js";
 import WebSocket from "ws";
 
 const { FoxgloveClient } = wsProtocol;
@@ -23,6 +25,21 @@ function plain(value) {
     if (ArrayBuffer.isView(v)) return Array.from(v);
     return v;
   }));
+}
+
+// what decodes a channel's messages: ROS 2 CDR from its ros2msg schema, or protobuf from its
+// FileDescriptorSet (the frames the live view computes are foxglove.FrameTransforms)
+function decoder(channel) {
+  if (channel.encoding === "cdr") {
+    const reader = new MessageReader(parse(channel.schema, { ros2: true }));
+    return (bytes) => reader.readMessage(bytes);
+  }
+  if (channel.encoding === "protobuf") {
+    const set = descriptor.FileDescriptorSet.decode(Buffer.from(channel.schema, "base64"));
+    const type = protobuf.Root.fromDescriptor(set).lookupType(channel.schemaName);
+    return (bytes) => type.toObject(type.decode(bytes), { longs: String, defaults: true });
+  }
+  throw new Error(`no decoder for ${channel.encoding}`);
 }
 
 function finish() {
@@ -44,7 +61,7 @@ function connect() {
   client.on("advertise", (channels) => {
     for (const channel of channels) {
       if (!topics.includes(channel.topic) || readers.has(channel.id)) continue;
-      const entry = { channel, reader: new MessageReader(parse(channel.schema, { ros2: true })) };
+      const entry = { channel, decode: decoder(channel) };
       readers.set(channel.id, entry);
       seen[channel.topic] = { schemaName: channel.schemaName, encoding: channel.encoding,
                               schemaEncoding: channel.schemaEncoding, count: 0, errors: 0, last: null };
@@ -56,7 +73,7 @@ function connect() {
     if (!entry) return;
     const s = seen[entry.channel.topic];
     try {
-      s.last = plain(entry.reader.readMessage(new Uint8Array(data.buffer, data.byteOffset, data.byteLength)));
+      s.last = plain(entry.decode(new Uint8Array(data.buffer, data.byteOffset, data.byteLength)));
       s.count += 1;
     } catch (e) {
       s.errors += 1;

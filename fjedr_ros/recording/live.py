@@ -37,18 +37,24 @@ class LiveChannels:
         import foxglove  # only where a live view runs: its server is a compiled extension
 
         live = cls(foxglove)
+
+        class Listener(foxglove.ServerListener):
+            def on_subscribe(self, client: Any, channel: Any) -> None:
+                live.on_subscribe(client, channel)
+
         live._server = foxglove.start_server(
             name=SERVER_NAME,
             host=host,
             port=port,
             supported_encodings=['cdr'],
-            server_listener=live,
+            server_listener=Listener(),
         )
         return live
 
-    def on_subscribe(self, client, channel) -> None:
-        """foxglove-sdk's ServerListener: a client subscribed. A latched topic's last message goes
-        out again, so that a client that comes late has the URDF too (the others get it twice)."""
+    def on_subscribe(self, client: Any, channel: Any) -> None:
+        """A client subscribed (the server's listener calls it). A latched topic's last message
+        goes out again, so that a client that comes late has the URDF too (the others get it
+        twice)."""
         data = self._latched.get(channel.topic)
         if data is not None:
             self._channels[channel.topic].log(data)

@@ -11,7 +11,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/params', sorted(glob('params/*.yaml') + glob('params/*.xml'))),
+        ('share/' + package_name + '/params', sorted(glob('params/*.yaml') + glob('params/*.xml') + glob('params/*.json'))),
         ('share/' + package_name + '/urdf', sorted(glob('urdf/*.urdf'))),
         ('share/' + package_name + '/msg', sorted(glob('msg_defs/msg/*.msg'))),
         # the nodes, where `ros2 run fjedr_ros <node>` looks (scripts/ says why they are shell)

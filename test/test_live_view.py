@@ -209,3 +209,122 @@ def test_a_client_that_does_everything_wrong_changes_nothing_in_a_lockstep_run(
     _, batch, _ = run_experiment(ExperimentConfig.from_files([params]), 'fat', 20.0)
     for index in ('max_abs_e', 'rms_e', 'iae'):
         assert result[index][0] == pytest.approx(batch[index][0], rel=1e-9, abs=1e-12), index
+
+
+LAYOUT = REPO / 'params' / 'foxglove_layout.json'
+
+
+def _layout_paths(layout):
+    """Every message path the layout's panels show: (panel, path)."""
+    for panel, config in layout['configById'].items():
+        for p in config.get('paths', []):
+            yield panel, p['value']
+        for key in ('topicPath', 'topicToRender'):
+            if key in config:
+                yield panel, config[key]
+        for layer in config.get('layers', {}).values():
+            if layer.get('sourceType') == 'topic':
+                yield panel, layer['topic']
+        for topic in config.get('topics', {}):
+            yield panel, topic
+
+
+def _mosaic_leaves(node):
+    if isinstance(node, str):
+        return [node]
+    return _mosaic_leaves(node['first']) + _mosaic_leaves(node['second'])
+
+
+def test_the_shipped_foxglove_layout_shows_only_what_the_live_view_serves():
+    """params/foxglove_layout.json: every panel placed, and every message path in it names a topic
+    the live view serves (with the project's own type, or the arm's frames) and fields its type
+    has, down to the last (an index or a math modifier such as @negative after a field is the
+    panel's). A renamed field or topic fails here, not in front of the rig."""
+    from fnmatch import fnmatch
+
+    from fjedr_ros.recording.bags import typestore
+    from fjedr_ros.recording.live import FRAMES
+
+    layout = json.loads(LAYOUT.read_text())
+    assert sorted(_mosaic_leaves(layout['layout'])) == sorted(layout['configById'])
+    store = typestore()
+    paths = list(_layout_paths(layout))
+    assert len(paths) >= 12, paths
+    shown = set()
+    for panel, path in paths:
+        topic, _, fields = path.partition('.')
+        shown.add(topic)
+        if topic == FRAMES:
+            assert not fields, (panel, path)
+            continue
+        assert any(fnmatch(topic, p) for p in LIVE_VIEW_TOPICS), (panel, path)
+        msgtype = own_type(topic, ['joint1'])
+        assert msgtype is not None, (panel, path)
+        for field in fields.split('.') if fields else []:
+            if field.startswith('@'):
+                break  # a math modifier: the rest is the panel's
+            name = field.split('[')[0]
+            defined = dict(store.fielddefs[msgtype][1])
+            assert name in defined, (panel, path, name, sorted(defined))
+            kind, detail = defined[name]
+            if kind.name == 'NAME':
+                msgtype = detail
+            elif kind.name in ('SEQUENCE', 'ARRAY') and '[' not in field:
+                break
+    # the issue's panels: the arm, q and q_d, e, v with +-u_max, the estimate, indexes, diagnostics
+    assert {
+        '/robot_description',
+        '/tf',
+        '/fjedr/joint_states',
+        '/fjedr/reference',
+        '/fjedr/actuator',
+        '/fat_controller/state',
+        '/fjedr/indexes',
+        '/diagnostics',
+    } <= shown, shown
+
+
+def test_a_live_view_whose_port_is_taken_says_so_naming_the_parameter(tmp_path):
+    """Another program on the port: exit 2, the parameter and what to do named, no traceback."""
+    with socket.socket() as held:
+        held.bind(('127.0.0.1', 0))
+        held.listen()
+        port = held.getsockname()[1]
+        p = subprocess.run(
+            [
+                sys.executable,
+                '-m',
+                'fjedr_ros.nodes.live_view',
+                '--ros-args',
+                '-p',
+                f'live_view:port:={port}',
+                '-p',
+                'live_view:joint_names:=[joint1]',
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert f"parameter 'live_view.port' is {port} on 127.0.0.1" in p.stderr, p.stderr
+    assert (
+        'another port (fjedr-experiment --live PORT)' in p.stderr and 'Traceback' not in p.stderr
+    )
+
+
+def test_fjedr_experiment_refuses_a_live_port_out_of_range(tmp_path):
+    p = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--live',
+            '70000',
+            '--out',
+            str(tmp_path / 'run'),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert p.returncode == 2 and '--live: the port is 0..65535' in p.stderr, p.stderr

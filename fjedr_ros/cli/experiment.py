@@ -166,6 +166,8 @@ def _add_machine_options(p: Any) -> None:
 def main(argv: Optional[List[str]] = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.live is not None and not 0 <= args.live <= 65535:
+        parser.error(f'--live: the port is 0..65535 (0: any free one), not {args.live}')
     out = Path(args.out) if args.out else Path('results') / time.strftime('%Y%m%d-%H%M%S')
     stop_on_signals()
     try:

@@ -25,13 +25,15 @@ from ..core.config import LIVE_VIEW_NODE
 from ..core.errors import ModelError, ParameterError
 from ..core.urdf_robot import UrdfRobot
 from ..recording.live import LiveChannels
-from ..recording.topics import JOINT_STATES, ROBOT_DESCRIPTION, own_type
+from ..core.controllers.plugin import registry
+from ..recording.topics import JOINT_STATES, ROBOT_DESCRIPTION, own_topics, own_type
 from .parameter_bridge import load_parameters, params_files
 from .process import run_node
 from .qos import DESCRIPTION_QOS, LIVE_QOS
 from .recorder import message_class
 
 RESCAN = 0.5  # s between looks at the graph for new topics
+RESEND = 0.1  # s: how soon a client that subscribed gets a latched topic's last message
 FRAME_RATE = 30.0  # Hz: the arm's frames at most this often (a viewer's, not the loop's, rate)
 
 
@@ -41,16 +43,24 @@ class LiveView(Node):
         p = load_parameters(self, LIVE_VIEW_NODE)
         self.patterns = p['topics']
         self.joints = p.get('joint_names') or []
+        self.channels = LiveChannels()
+        self.served = set()
+        # every topic the project has, its channel made before the server listens (LiveChannels.
+        # start says why); a topic of another name is served once a publisher of its type is seen
+        controllers = [plugin.node for plugin in registry().plugins.values()]
+        for name, msgtype in sorted(own_topics(self.joints, controllers).items()):
+            if any(fnmatch(name, pat) for pat in self.patterns):
+                self.serve(name, msgtype)
         try:
-            self.channels = LiveChannels.serve(p['host'], p['port'])
+            self.channels.start(p['host'], p['port'])
         except RuntimeError as exc:  # foxglove-sdk: the port is taken, the address not ours
+            self.channels.close()
             raise ParameterError(
                 f'{LIVE_VIEW_NODE}.port',
                 f'is {p["port"]} on {p["host"]}: the server cannot listen there ({exc}); give '
                 'another port (fjedr-experiment --live PORT) or stop what holds it',
                 params_files(),
             ) from None
-        self.served = set()
         # the arm's frames (the 3D panel's tf) from the joint states, once the URDF is known
         self.robot = None
         self.frames_every_ns = round(1e9 / FRAME_RATE)
@@ -58,6 +68,7 @@ class LiveView(Node):
         self.create_subscription(String, ROBOT_DESCRIPTION, self.on_description, DESCRIPTION_QOS)
         self.create_subscription(JointState, JOINT_STATES, self.on_joint_state, LIVE_QOS)
         self.create_timer(RESCAN, self.discover)
+        self.create_timer(RESEND, self.channels.resend_latched)
         self.discover()
         self.get_logger().info(
             f'live view on ws://{p["host"]}:{self.channels.port} (Foxglove: open connection, '
@@ -73,17 +84,21 @@ class LiveView(Node):
                 continue  # not the project's topic, or no publisher of its own type yet
             if not any(i.topic_type == msgtype for i in self.get_publishers_info_by_topic(name)):
                 continue
-            latched = name == ROBOT_DESCRIPTION
-            forward = self.channels.add(name, msgtype, latched)
-            qos = DESCRIPTION_QOS if latched else LIVE_QOS
-            self.create_subscription(
-                message_class(msgtype),
-                name,
-                lambda data, forward=forward: forward(data, time.time_ns()),
-                qos,
-                raw=True,
-            )
-            self.served.add(name)
+            self.serve(name, msgtype)
+
+    def serve(self, name, msgtype):
+        """A channel for the topic, and the reader that forwards its messages' bytes to it."""
+        latched = name == ROBOT_DESCRIPTION
+        forward = self.channels.add(name, msgtype, latched)
+        qos = DESCRIPTION_QOS if latched else LIVE_QOS
+        self.create_subscription(
+            message_class(msgtype),
+            name,
+            lambda data, forward=forward: forward(data, time.time_ns()),
+            qos,
+            raw=True,
+        )
+        self.served.add(name)
 
     def on_description(self, msg):
         try:

@@ -1,7 +1,8 @@
 """The Foxglove WebSocket server of the live view (nodes/live_view.py), without ROS: a channel per
 topic, with the topic's `ros2msg` schema, that CDR bytes are forwarded on as they come."""
 
-from typing import Any, Callable, Dict, Optional
+import threading
+from typing import Any, Callable, Dict, Optional, Set
 
 from .bags import typestore
 
@@ -20,44 +21,55 @@ def ros2msg_schema(msgtype: str) -> bytes:
 
 
 class LiveChannels:
-    """A running server and its channels. `serve` starts it (RuntimeError when it cannot listen:
-    the port taken, an address not this machine's); `add` opens a topic's channel."""
+    """A server and its channels: `add` opens a topic's channel, `start` listens (RuntimeError
+    when it cannot: the port taken, an address not this machine's)."""
 
-    def __init__(self, foxglove):
+    def __init__(self) -> None:
+        import foxglove  # only where a live view runs: its server is a compiled extension
+
         self._server: Any = None
         self._foxglove = foxglove
         self._channels: Dict[str, Any] = {}
         self._latched: Dict[str, bytes] = {}  # topic -> its last message, for each new subscriber
+        self._resend: Set[str] = set()  # latched topics a client subscribed to since the last send
+        self._lock = threading.Lock()
         import foxglove.channels
 
         self._frames = foxglove.channels.FrameTransformsChannel(FRAMES)
 
-    @classmethod
-    def serve(cls, host: str, port: int) -> 'LiveChannels':
-        import foxglove  # only where a live view runs: its server is a compiled extension
+    def start(self, host: str, port: int) -> None:
+        """Listen on host:port (RuntimeError when it cannot). Add the channels first: the server
+        advertises them to each client as it connects; a channel made while a client connected was
+        once unknown to the server when that client subscribed to it."""
+        live = self
 
-        live = cls(foxglove)
-
-        class Listener(foxglove.ServerListener):
+        class Listener(self._foxglove.ServerListener):  # type: ignore[name-defined]
             def on_subscribe(self, client: Any, channel: Any) -> None:
                 live.on_subscribe(client, channel)
 
-        live._server = foxglove.start_server(
+        self._server = self._foxglove.start_server(
             name=SERVER_NAME,
             host=host,
             port=port,
             supported_encodings=['cdr'],
             server_listener=Listener(),
         )
-        return live
 
     def on_subscribe(self, client: Any, channel: Any) -> None:
-        """A client subscribed (the server's listener calls it). A latched topic's last message
-        goes out again, so that a client that comes late has the URDF too (the others get it
-        twice)."""
-        data = self._latched.get(channel.topic)
-        if data is not None:
-            self._channels[channel.topic].log(data)
+        """A client subscribed (the server's listener calls it, in the server's thread). A latched
+        topic's last message is to go out again, by resend_latched(), so that a client that comes
+        late has the URDF too (the others get it twice). Not from here: a message logged from
+        inside the listener left a client's next subscriptions unknown to the server."""
+        if channel.topic in self._latched:
+            with self._lock:
+                self._resend.add(channel.topic)
+
+    def resend_latched(self) -> None:
+        """Send again each latched topic's last message that a new subscriber asked for."""
+        with self._lock:
+            topics, self._resend = self._resend, set()
+        for topic in sorted(topics):
+            self._channels[topic].log(self._latched[topic])
 
     @property
     def port(self) -> int:
@@ -111,4 +123,5 @@ class LiveChannels:
         for channel in [*self._channels.values(), self._frames]:
             channel.close()
         self._channels.clear()
-        self._server.stop()
+        if self._server is not None:
+            self._server.stop()

@@ -1,7 +1,7 @@
 """The graph's topic names (absolute; remap with --ros-args -r). No ROS import: the report uses
 them."""
 
-from typing import Optional, Sequence
+from typing import Dict, Optional, Sequence
 
 JOINT_STATES = '/fjedr/joint_states'  # measured q, q_dot (what a controller sees)
 MOTOR_STATES = '/fjedr/motor_states'  # measured theta_m, theta_m_dot; effort: I_a
@@ -46,6 +46,17 @@ _OWN_TYPES = {
     DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
     ROBOT_DESCRIPTION: 'std_msgs/msg/String',
 }
+
+
+def own_topics(joints: Sequence[str], controller_nodes: Sequence[str]) -> Dict[str, str]:
+    """Every topic of the project's with its type, for these joints and controller nodes."""
+    topics = dict(_OWN_TYPES)
+    for joint in joints:
+        topics[voltage_command_topic(joint)] = 'std_msgs/msg/Float64'
+        topics[applied_voltage_topic(joint)] = 'std_msgs/msg/Float64'
+    for node in controller_nodes:
+        topics[f'/{node}/state'] = 'fjedr_msgs/msg/ControllerState'
+    return topics
 
 
 def own_type(topic: str, joints: Sequence[str]) -> Optional[str]:

@@ -3,6 +3,8 @@
 // server is up), subscribes to every channel whose topic is named, and when the server closes
 // (the run ended) or after TIMEOUT seconds prints one JSON line: per topic, its schema name and
 // encodings, how many messages came, how many failed to decode, and the last one decoded.
+// With FJEDR_LIVE_DUMP=FILE it also writes every message decoded, a JSON line each (topic, the
+// time it came in ms, the message): bench/live_view.py draws docs/figures/live_view.png from it.
 //   node client.mjs ws://127.0.0.1:8765 TIMEOUT TOPIC [TOPIC ...]
 import { parse } from "@foxglove/rosmsg";
 import { MessageReader } from "@foxglove/rosmsg2-serialization";
@@ -10,6 +12,7 @@ import wsProtocol from "@foxglove/ws-protocol";
 import protobuf from "protobufjs";
 import descriptor from "protobufjs/ext/descriptor/index.js";
 import WebSocket from "ws";
+import fs from "node:fs";
 
 const { FoxgloveClient } = wsProtocol;
 const [url, timeoutText, ...topics] = process.argv.slice(2);
@@ -18,6 +21,8 @@ const seen = {};
 const readers = new Map();        // channel id -> its channel and decoder
 const subscriptions = new Map();  // subscription id -> the same
 let opened = false;
+const unadvertised = [];
+const dump = process.env.FJEDR_LIVE_DUMP ? fs.openSync(process.env.FJEDR_LIVE_DUMP, "w") : null;
 
 function plain(value) {
   return JSON.parse(JSON.stringify(value, (_, v) => {
@@ -43,7 +48,7 @@ function decoder(channel) {
 }
 
 function finish() {
-  console.log(JSON.stringify({ connected: opened, topics: seen }));
+  console.log(JSON.stringify({ connected: opened, topics: seen, unadvertised }));
   process.exit(0);
 }
 
@@ -65,9 +70,11 @@ function connect() {
       readers.set(channel.id, entry);
       seen[channel.topic] = { schemaName: channel.schemaName, encoding: channel.encoding,
                               schemaEncoding: channel.schemaEncoding, count: 0, errors: 0, last: null };
+      seen[channel.topic].channelId = channel.id;
       subscriptions.set(client.subscribe(channel.id), entry);
     }
   });
+  client.on("unadvertise", (ids) => { unadvertised.push(...ids); });
   client.on("message", ({ subscriptionId, data }) => {
     const entry = subscriptions.get(subscriptionId);
     if (!entry) return;
@@ -75,6 +82,7 @@ function connect() {
     try {
       s.last = plain(entry.decode(new Uint8Array(data.buffer, data.byteOffset, data.byteLength)));
       s.count += 1;
+      if (dump !== null) fs.writeSync(dump, JSON.stringify({ topic: entry.channel.topic, t: Date.now(), msg: s.last }) + "\n");
     } catch (e) {
       s.errors += 1;
       s.error = String(e);

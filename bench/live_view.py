@@ -41,25 +41,6 @@ TOPICS = [
 ]
 
 
-def urdf_params(folder):
-    """params/single_link.yaml with its robot from urdf/single_link.urdf."""
-    text = (
-        (REPO / 'params' / 'single_link.yaml')
-        .read_text()
-        .replace(
-            '      model: single_link\n',
-            f'      model: urdf\n      urdf: {REPO / "urdf" / "single_link.urdf"}\n'
-            '      gravity: [0.0, 0.0, -9.81]\n',
-        )
-    )
-    lines = [
-        line for line in text.splitlines() if 'link_inertia' not in line and 'link_mgl' not in line
-    ]
-    path = folder / 'single_link_urdf.yaml'
-    path.write_text('\n'.join(lines) + '\n')
-    return path
-
-
 def free_port():
     with socket.socket() as s:
         s.bind(('127.0.0.1', 0))
@@ -202,7 +183,9 @@ def main():
         ['npm', 'ci', '--no-audit', '--no-fund'], cwd=CLIENT, check=True, capture_output=True
     )
     scratch = Path(tempfile.mkdtemp(prefix='fjedr-live-'))
-    params = urdf_params(scratch)
+    from fjedr_ros.studies.paper import single_link_from_urdf
+
+    params = single_link_from_urdf(scratch, (REPO / 'urdf' / 'single_link.urdf').read_text())
     lines = [
         f'{platform.machine()}, Python {platform.python_version()}, '
         f'{time.strftime("%Y-%m-%d")}, 2 cores; the single link from its URDF, the disturbed FAT, '

@@ -90,18 +90,9 @@ def ros(probe_node):
 
 def single_link_from_urdf(tmp_path, urdf_text, joint='joint1'):
     """A copy of the single-link file with its robot from a URDF beside it."""
-    (tmp_path / 'robot.urdf').write_text(urdf_text)
-    text = SINGLE_LINK.read_text().replace('joint1', joint)
-    text = text.replace(
-        '      model: single_link\n',
-        '      model: urdf\n      urdf: robot.urdf\n      gravity: [0.0, 0.0, -9.81]\n',
-    )
-    lines = [
-        line for line in text.splitlines() if 'link_inertia' not in line and 'link_mgl' not in line
-    ]
-    params = tmp_path / 'robot.yaml'
-    params.write_text('\n'.join(lines) + '\n')
-    return params
+    from fjedr_ros.studies.paper import single_link_from_urdf as made
+
+    return made(tmp_path, urdf_text, joint)
 
 
 def plant_from(config, **plant_overrides):

@@ -42,6 +42,26 @@ def default_params() -> List[Path]:
     return [params_dir() / 'single_link.yaml']
 
 
+def single_link_from_urdf(folder: PathLike, urdf_text: str, joint: str = 'joint1') -> Path:
+    """The shipped single-link file with its robot from a URDF (robot.urdf beside it, written
+    into folder with the file, robot.yaml): the paper's rig as Pinocchio sees it, drawn by the
+    live view. Its path."""
+    folder = Path(folder)
+    (folder / 'robot.urdf').write_text(urdf_text)
+    text = (params_dir() / 'single_link.yaml').read_text().replace('joint1', joint)
+    text = text.replace(
+        '      model: single_link\n',
+        '      model: urdf\n      urdf: robot.urdf\n      gravity: [0.0, 0.0, -9.81]\n',
+    )
+    # the analytic model's own figures: a URDF robot takes them from its links
+    kept = [
+        line for line in text.splitlines() if 'link_inertia' not in line and 'link_mgl' not in line
+    ]
+    params = folder / 'robot.yaml'
+    params.write_text('\n'.join(kept) + '\n')
+    return params
+
+
 def dds_profile() -> Path:
     """The shipped Fast DDS profile (params/fastdds_profile.xml says what it changes, and why)."""
     return params_dir() / 'fastdds_profile.xml'

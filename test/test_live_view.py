@@ -182,9 +182,9 @@ def test_a_client_that_does_everything_wrong_changes_nothing_in_a_lockstep_run(
     tmp_path, node_client
 ):
     """Garbage frames, no-such operations, a subscription to a channel that does not exist, and a
-    flood of subscribe/unsubscribe, for the whole of a lock-step run with --live: its Table 1 is
-    the batch simulator's to 1e-9 (as the lock-step graph's is without a live view), and a good
-    client beside it still decodes the joint states."""
+    flood of subscribe/unsubscribe, for the whole of a lock-step run with --live: its indexes are
+    those of the same run without a live view to the bit, and the batch simulator's to 1e-9 (as
+    the lock-step graph's are), and a good client beside it still decodes the joint states."""
     from fjedr_ros.core.simulation import run_experiment
 
     params = single_link_from_urdf(tmp_path, URDF.read_text())
@@ -209,6 +209,32 @@ def test_a_client_that_does_everything_wrong_changes_nothing_in_a_lockstep_run(
     _, batch, _ = run_experiment(ExperimentConfig.from_files([params]), 'fat', 20.0)
     for index in ('max_abs_e', 'rms_e', 'iae'):
         assert result[index][0] == pytest.approx(batch[index][0], rel=1e-9, abs=1e-12), index
+    alone = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--json',
+            '--params',
+            str(params),
+            '--controller',
+            'fat',
+            '--scenario',
+            'nominal',
+            '--duration',
+            '20',
+            '--no-record',
+            '--out',
+            str(tmp_path / 'alone'),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
+    assert alone.returncode == 0, alone.stderr[-3000:]
+    without = json.loads(alone.stdout.strip().splitlines()[-1])['results']['nominal']['fat']
+    assert result == without  # every index, to the bit
 
 
 LAYOUT = REPO / 'params' / 'foxglove_layout.json'

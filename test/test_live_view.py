@@ -127,7 +127,7 @@ def test_a_foxglove_client_decodes_the_arm_and_its_signals_while_the_run_goes(
     connected while it runs, is advertised each topic as cdr with its ros2msg schema and decodes
     every message it gets: the URDF on /robot_description (latched: it comes however late the
     client is), the joint states, the applied voltage within +-u_max, the controller's state.
-    The run is not degraded by it."""
+    Whether the run kept time is measured by bench/live_view.py, not judged here."""
     params = single_link_from_urdf(tmp_path, URDF.read_text())
     port = _free_port()
     run = _experiment(tmp_path, params, port, '--timing', 'realtime', '--duration', '8')
@@ -146,7 +146,10 @@ def test_a_foxglove_client_decodes_the_arm_and_its_signals_while_the_run_goes(
         if run.poll() is None:
             run.kill()
     c_code, c_out, c_err = _finish(client, 60)
-    assert code == 0, out[-2000:] + err[-3000:]
+    # a loaded machine may degrade a real-time run; it must then say so (exit 3 with its reasons)
+    from graph import real_time_status
+
+    real_time_status(code, out + err)
     got = json.loads(c_out.strip().splitlines()[-1])
     assert got['connected'], c_err
     seen = got['topics']

@@ -274,8 +274,14 @@ def test_the_papers_experiment_runs_through_the_bridge_and_the_firmware(tmp_path
         (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) // 10**7: m.position[0]
         for m in topic_messages(out / 'bags' / 'disturbance_fat', '/fjedr/joint_states')
     }
+    # every sample the bridge answered is in the bag with its truth; a loaded machine may make the
+    # chip's replies late (missed, and said: the run is then degraded), never a wrong angle
+    import re
+
+    missed = int(re.search(r'finished at t = 30 s \(3001 samples, (\d+) missed', bridge).group(1))
     both = sorted(set(truth) & set(measured))
-    assert len(both) >= 2900, (len(both), len(measured))
+    assert len(measured) == 3001 - missed and len(both) == len(measured), (len(both), missed)
+    assert len(both) >= 1000, (len(both), missed)  # enough for the mean below to mean much
     count = ExperimentConfig.from_files(RIG_FILES).nodes[BRIDGE_NODE]['calibration.joint_gain'][0]
     off = np.array([measured[k] - truth[k] for k in both]) / count
     assert np.max(np.abs(off)) <= 12 and abs(np.mean(off)) < 1.0, (

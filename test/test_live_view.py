@@ -48,7 +48,9 @@ def _free_port():
         return s.getsockname()[1]
 
 
-def _experiment(tmp_path, params, port, *args):
+def _experiment(tmp_path, params, port, *args, out='run'):
+    """fjedr-experiment of the FAT, nominal, unrecorded; the live view on port (None: none)."""
+    live = ['--live', str(port)] if port is not None else []
     command = [
         sys.executable,
         '-m',
@@ -60,11 +62,10 @@ def _experiment(tmp_path, params, port, *args):
         'fat',
         '--scenario',
         'nominal',
-        '--live',
-        str(port),
+        *live,
         '--no-record',
         '--out',
-        str(tmp_path / 'run'),
+        str(tmp_path / out),
         *args,
     ]
     return subprocess.Popen(
@@ -212,31 +213,11 @@ def test_a_client_that_does_everything_wrong_changes_nothing_in_a_lockstep_run(
     _, batch, _ = run_experiment(ExperimentConfig.from_files([params]), 'fat', 20.0)
     for index in ('max_abs_e', 'rms_e', 'iae'):
         assert result[index][0] == pytest.approx(batch[index][0], rel=1e-9, abs=1e-12), index
-    alone = subprocess.run(
-        [
-            sys.executable,
-            '-m',
-            'fjedr_ros.cli.experiment',
-            '--json',
-            '--params',
-            str(params),
-            '--controller',
-            'fat',
-            '--scenario',
-            'nominal',
-            '--duration',
-            '20',
-            '--no-record',
-            '--out',
-            str(tmp_path / 'alone'),
-        ],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=240,
+    alone_code, alone_out, alone_err = _finish(
+        _experiment(tmp_path, params, None, '--duration', '20', out='alone')
     )
-    assert alone.returncode == 0, alone.stderr[-3000:]
-    without = json.loads(alone.stdout.strip().splitlines()[-1])['results']['nominal']['fat']
+    assert alone_code == 0, alone_err[-3000:]
+    without = json.loads(alone_out.strip().splitlines()[-1])['results']['nominal']['fat']
     assert result == without  # every index, to the bit
 
 

@@ -55,15 +55,14 @@ system-packages:
 firmware: system-packages
 	$(MAKE) -C firmware
 
-# The whole suite (CI's), in two parts: what does not run on the wall clock on both cores (each
-# test process has its own ROS domain, test/graph.py), then the real-time tests alone, so that the
-# machine they judge is the one they run on. -rs: every skip says why. JUNIT=PREFIX writes each
-# part's report (bench/test_times.py reads them).
+# The whole suite (CI's), on three workers: the tests on the wall clock (marked realtime) one after
+# another on one of them, beside the rest, each other file whole on one worker (test/conftest.py
+# groups them); each test process has its own ROS domain (test/graph.py). The real-time tests are
+# judged by what their run did (its samples and stamps, replays), so they hold on a loaded
+# machine: the other two workers load it. -rs: every skip says why. JUNIT=PREFIX writes the report
+# to PREFIX.xml (bench/test_times.py reads it).
 test: $(VENV)/.installed system-packages
-	@status=0; \
-	$(PY) -m pytest -rs -n 2 --dist loadfile -m "not realtime" $(if $(JUNIT),--junitxml=$(JUNIT).parallel.xml) $(PYTEST_ARGS) test || status=$$?; \
-	$(PY) -m pytest -rs -m realtime $(if $(JUNIT),--junitxml=$(JUNIT).realtime.xml) $(PYTEST_ARGS) test || status=$$?; \
-	exit $$status
+	$(PY) -m pytest -rs -n 3 --dist loadgroup --no-loadscope-reorder $(if $(JUNIT),--junitxml=$(JUNIT).xml) $(PYTEST_ARGS) test
 
 # The fast tier, for development: everything not marked slow (the core, the pins, one run of each
 # graph path), on both cores test by test (no file's tests are long enough to want one worker, and a

@@ -1,15 +1,14 @@
 """How long each test file takes, from a run of the suite (pytest's JUnit XML report).
 
-    make test JUNIT=/tmp/t     # the whole suite, as CI runs it: /tmp/t.parallel.xml and
-                               # /tmp/t.realtime.xml
+    make test JUNIT=/tmp/t     # the whole suite, as CI runs it: /tmp/t.xml
     make check JUNIT=/tmp/t    # the fast tier: /tmp/t.check.xml
-    python bench/test_times.py /tmp/t.parallel.xml /tmp/t.realtime.xml --check /tmp/t.check.xml \
+    python bench/test_times.py /tmp/t.xml --check /tmp/t.check.xml \
         --write docs/test_times.md
 
 Per file: its tests, the time they took (pytest's own per-test times: set-up, call and tear-down),
 and how many of them are in the fast tier (not marked slow); then the totals and the wall time
-of each run, side by side. The whole suite runs in two parts (Makefile): the tests that do not run
-on the wall clock on both cores, then the real-time ones alone; a part's wall time is its own.
+of each run, side by side. A test's time is its own (set-up, call, tear-down) on a machine that
+ran two other tests beside it (Makefile: three workers).
 """
 
 import argparse
@@ -40,7 +39,10 @@ def _read(path, files):
                 outcome = tag
         parts = case.get('classname', '').split('.')
         module = next((p for p in parts if p.startswith('test_')), parts[-1] or '?')
-        files[f'{module}.py'].append((case.get('name'), float(case.get('time', 0.0)), outcome))
+        name = case.get('name', '')
+        if '@' in name.rpartition(']')[2]:  # the xdist group the suite ran it in (conftest)
+            name = name.rpartition('@')[0]
+        files[f'{module}.py'].append((name, float(case.get('time', 0.0)), outcome))
     return float(suite.get('time', 0.0))
 
 

@@ -136,9 +136,45 @@ LAYER_OF_FILE = {
 }
 
 
+# `make test` runs the suite on three workers with `--dist loadgroup`: the tests on the wall clock
+# (marked realtime) one after another on one worker, each other file whole on one worker (its
+# module fixtures made once). The realtime group and then the longest files start first, so that
+# no long file is left for the end (docs/test_times.md measures them; only the order depends on
+# this list).
+REALTIME_GROUP = 'realtime'
+LONGEST_FIRST = (REALTIME_GROUP, 'test_tuning', 'test_disturbance', 'test_graph', 'test_urdf',
+                 'test_sweep_cluster', 'test_safety', 'test_bridge')
+
+
+def xdist_group_of(item):
+    """The xdist group a test runs in: realtime, else its file."""
+    return REALTIME_GROUP if item.get_closest_marker('realtime') else item.path.stem
+
+
+def pytest_itemcollected(item):
+    # here, not in pytest_collection_modifyitems: xdist reads the groups in its own of that hook
+    item.add_marker(pytest.mark.xdist_group(xdist_group_of(item)))
+
+
+def pytest_collection_finish(session):
+    # a worker of `--dist loadgroup` sees its groups as a suffix of each node id; without it the
+    # real-time tests would run beside each other, so stop rather than run the suite ungrouped
+    if getattr(session.config.option, 'loadgroup', False):
+        ungrouped = [item.nodeid for item in session.items if '@' not in item.nodeid]
+        if ungrouped:
+            pytest.exit(
+                f'pytest-xdist did not group {ungrouped[0]} (and {len(ungrouped) - 1} more): '
+                'this pytest drops xdist_group (pytest-xdist #1386); install requirements.txt',
+                returncode=3,
+            )
+
+
 def pytest_collection_modifyitems(config, items):
     layer = {name: marker for marker, names in LAYER_OF_FILE.items() for name in names}
     for item in items:
         marker = layer.get(item.path.stem)
         if marker is not None:
             item.add_marker(getattr(pytest.mark, marker))
+    rank = {group: i for i, group in enumerate(LONGEST_FIRST)}
+    # sorted is stable: the files and tests keep their order within a rank
+    items.sort(key=lambda item: rank.get(xdist_group_of(item), len(rank)))

@@ -34,7 +34,7 @@ from fjedr_ros.nodes.qos import DATA_QOS  # noqa: E402
 from fjedr_ros.recording.topics import ACTUATOR, JOINT_STATES, START, voltage_command_topic  # noqa: E402
 from fjedr_ros.rig.replay import replay  # noqa: E402
 
-# every test here runs a real-time graph: `make test` runs them alone on the machine
+# every test here runs a real-time graph: `make test` runs them one after another on one worker
 pytestmark = pytest.mark.realtime
 
 BRIDGE = 'hardware_bridge'

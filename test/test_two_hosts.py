@@ -27,7 +27,7 @@ from fjedr_ros.reports.experiment import read_run
 from fjedr_ros.studies.paper import DisturbanceOptions, run_experiment, scenario_overrides
 
 
-# every test here runs a real-time graph: `make test` runs them alone on the machine
+# every test here runs a real-time graph: `make test` runs them one after another on one worker
 pytestmark = [pytest.mark.slow, pytest.mark.realtime]
 
 

@@ -7,6 +7,7 @@ the shipped profile and Fast DDS's defaults (an empty profile, which the launche
 user's own): the launcher's wall time, its start (the plant's "starting" after the launcher began)
 and its stop (the launcher's end after the plant finished), side by side, medians and ratios.
 """
+
 import argparse
 import os
 import platform
@@ -21,8 +22,10 @@ from pathlib import Path
 from benchlib import publish  # noqa: E402
 
 REPO = Path(__file__).resolve().parent.parent
-EMPTY = ('<?xml version="1.0" encoding="UTF-8" ?>\n'
-         '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"/>\n')
+EMPTY = (
+    '<?xml version="1.0" encoding="UTF-8" ?>\n'
+    '<profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"/>\n'
+)
 STAMP = re.compile(r'\[(\d+\.\d+)\] \[plant_simulator\]: (starting|finished)')
 
 
@@ -31,9 +34,26 @@ def one_run(profile):
     out = Path(tempfile.mkdtemp(prefix='fjedr-bench-'))
     env = {**os.environ, 'FASTRTPS_DEFAULT_PROFILES_FILE': str(profile)}
     began = time.time()
-    subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--controller', 'fat',
-                    '--scenario', 'nominal', '--duration', '1', '--out', str(out)],
-                   capture_output=True, text=True, cwd=REPO, env=env, check=True)
+    subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--controller',
+            'fat',
+            '--scenario',
+            'nominal',
+            '--duration',
+            '1',
+            '--out',
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env=env,
+        check=True,
+    )
     ended = time.time()
     log = (out / 'logs' / 'nominal_fat' / 'plant_simulator.log').read_text()
     stamps = {what: float(t) for t, what in STAMP.findall(log)}
@@ -42,7 +62,8 @@ def one_run(profile):
 
 def main(argv=None):
     parser = argparse.ArgumentParser(
-        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument('--runs', type=int, default=5, help='runs with each profile (default 5)')
     parser.add_argument('--write', help='also write the table to this file (docs/dds_profile.md)')
     args = parser.parse_args(argv)
@@ -54,17 +75,29 @@ def main(argv=None):
         times['defaults'].append(one_run(empty))
         times['shipped'].append(one_run(shipped))
     med = {k: [statistics.median(col) for col in zip(*v)] for k, v in times.items()}
-    lines = [f'{args.runs} runs of each, alternating, on {platform.node()} '
-             f'({os.cpu_count()} CPUs), {time.strftime("%Y-%m-%d")}; a 1 s lock-step run of '
-             'the FAT, recorded.', '',
-             '| median, s | Fast DDS defaults | shipped profile | ratio |', '|---|---:|---:|---:|']
-    rows = ('whole run (the launcher\'s wall time)', 'start (launcher began -> plant starting)',
-            'stop (plant finished -> launcher done)')
+    lines = [
+        f'{args.runs} runs of each, alternating, on {platform.node()} '
+        f'({os.cpu_count()} CPUs), {time.strftime("%Y-%m-%d")}; a 1 s lock-step run of '
+        'the FAT, recorded.',
+        '',
+        '| median, s | Fast DDS defaults | shipped profile | ratio |',
+        '|---|---:|---:|---:|',
+    ]
+    rows = (
+        'whole run (the launcher\'s wall time)',
+        'start (launcher began -> plant starting)',
+        'stop (plant finished -> launcher done)',
+    )
     for i, what in enumerate(rows):
         d, s = med['defaults'][i], med['shipped'][i]
         lines.append(f'| {what} | {d:.2f} | {s:.2f} | {s / d:.2f} |')
-    lines += ['', 'Every run: ' + '; '.join(f'{k} ' + ', '.join(f'{w:.2f}' for w, _, _ in v) + ' s'
-                                          for k, v in times.items())]
+    lines += [
+        '',
+        'Every run: '
+        + '; '.join(
+            f'{k} ' + ', '.join(f'{w:.2f}' for w, _, _ in v) + ' s' for k, v in times.items()
+        ),
+    ]
     publish(lines, args.write, 'The shipped Fast DDS profile and a short run', 'dds_profile.py')
     return 0
 

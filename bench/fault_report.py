@@ -40,7 +40,7 @@ from fjedr_ros.recording.topics import (  # noqa: E402
     applied_voltage_topic,
     voltage_command_topic,
 )
-from fjedr_ros.nodes.actuator_node import VOLTAGE_COMMANDS  # noqa: E402
+from fjedr_ros.recording.topics import VOLTAGE_COMMANDS  # noqa: E402
 from benchlib import publish  # noqa: E402
 
 TOPIC = voltage_command_topic('joint1')
@@ -114,8 +114,10 @@ def bad_commands(node, log_dir):
         wait_subscribed(node, single)
         wait_subscribed(node, multi)
         refused = 'rejected, never applied; plant kept running'
-        saturated = ('finite: applied saturated at u_max as the amplifier does, counted as '
-                     'beyond command_limit (the run is marked); plant kept running')
+        saturated = (
+            'finite: applied saturated at u_max as the amplifier does, counted as '
+            'beyond command_limit (the run is marked); plant kept running'
+        )
         faults = [
             ('NaN command', lambda: single.publish(Float64(data=math.nan)), refused),
             ('+inf command', lambda: single.publish(Float64(data=math.inf)), refused),
@@ -587,10 +589,19 @@ def strangers_on_the_command_topic(node, log_dir):
     sub = node.create_subscription(ActuatorState, ACTUATOR, applied.append, DATA_QOS)
     pub = node.create_publisher(Float64, TOPIC, DATA_QOS)
     plant = start(
-        'plant_simulator', '--params-file', str(PARAMS),
-        '-p', 'plant_simulator:timing:=realtime', '-p', 'plant_simulator:duration:=0.0',
-        '-p', 'plant_simulator:command_timeout:=0.2',
-        '-p', 'plant_simulator:command_sources:=[/fault_injector]', log_dir=log_dir)
+        'plant_simulator',
+        '--params-file',
+        str(PARAMS),
+        '-p',
+        'plant_simulator:timing:=realtime',
+        '-p',
+        'plant_simulator:duration:=0.0',
+        '-p',
+        'plant_simulator:command_timeout:=0.2',
+        '-p',
+        'plant_simulator:command_sources:=[/fault_injector]',
+        log_dir=log_dir,
+    )
     send = lambda: pub.publish(Float64(data=4.0))  # noqa: E731
     try:
         wait_subscribed(node, pub)
@@ -633,16 +644,27 @@ def strangers_on_the_command_topic(node, log_dir):
             'largest |v| (V)': max(abs(v) for v in volts),
             'time to 0 V (s)': '—',
             'lost': '—',
-            'outcome': (f'{foreign} V applied in {sum(v == foreign for v in volts)} of '
-                        f'{len(volts)} samples; 0 V in {sum(v == 0.0 for v in volts)}; '
-                        f'the plant logged {", ".join(logged) or "no hold"}'),
+            'outcome': (
+                f'{foreign} V applied in {sum(v == foreign for v in volts)} of '
+                f'{len(volts)} samples; 0 V in {sum(v == 0.0 for v in volts)}; '
+                f'the plant logged {", ".join(logged) or "no hold"}'
+            ),
         }
 
     return [
-        row('a second process named as the command source (5.55 V, 2 s)', during_namesake, 5.55,
-            'two nodes named /fault_injector'),
-        row('five hit-and-run strangers (matched, 20 commands of 6.66 V, gone)', during_bursts,
-            6.66, '/hit_and_run publish on', 'a writer the graph did not name'),
+        row(
+            'a second process named as the command source (5.55 V, 2 s)',
+            during_namesake,
+            5.55,
+            'two nodes named /fault_injector',
+        ),
+        row(
+            'five hit-and-run strangers (matched, 20 commands of 6.66 V, gone)',
+            during_bursts,
+            6.66,
+            '/hit_and_run publish on',
+            'a writer the graph did not name',
+        ),
     ]
 
 

@@ -101,8 +101,10 @@ def main():
         'max |e| over 20-30 s, in rad, and as a ratio to the same run without the stop.',
         '',
         'Without a stop (real time): '
-        + '; '.join(f'{s}: max |e| 20-30 s {c["last10"]:.4f} rad, largest |u| {c["u"]:.0f} V'
-                    for s, c in clean.items()),
+        + '; '.join(
+            f'{s}: max |e| 20-30 s {c["last10"]:.4f} rad, largest |u| {c["u"]:.0f} V'
+            for s, c in clean.items()
+        ),
         '',
         '| scenario | stop at | stop | real time, before | after | ratio, before | after | '
         'model: adapting on | frozen over the hold | and 0.5 s after | largest \\|u\\|, before | '
@@ -116,10 +118,20 @@ def main():
         c = clean[scenario]
         model = model_ratios(scenario, at, pause)
         cells = [
-            scenario, f'{at:g} s', f'{pause:g} s', f'{b["last10"]:.4f}', f'{a["last10"]:.4f}',
-            f'{b["last10"] / c["last10"]:.2f}x', f'{a["last10"] / c["last10"]:.2f}x',
-            *(f'{r:.2f}x' for r in model), f'{b["u"]:.0f} V', f'{a["u"]:.0f} V',
-            b['beyond'], a['beyond'], f'{a["held"]:.2f} ({a["episodes"]})', a['status'],
+            scenario,
+            f'{at:g} s',
+            f'{pause:g} s',
+            f'{b["last10"]:.4f}',
+            f'{a["last10"]:.4f}',
+            f'{b["last10"] / c["last10"]:.2f}x',
+            f'{a["last10"] / c["last10"]:.2f}x',
+            *(f'{r:.2f}x' for r in model),
+            f'{b["u"]:.0f} V',
+            f'{a["u"]:.0f} V',
+            b['beyond'],
+            a['beyond'],
+            f'{a["held"]:.2f} ({a["episodes"]})',
+            a['status'],
         ]
         lines.append('| ' + ' | '.join(map(str, cells)) + ' |')
         print(lines[-1], flush=True)

@@ -122,7 +122,7 @@ def picture(dump, path):
         stamp = m['msg'].get('header', {}).get('stamp')
         if m['topic'] == '/tf':
             frame = m['msg']['transforms'][0]
-            r, stamp = frame['rotation'], frame['timestamp']   # google.protobuf.Timestamp
+            r, stamp = frame['rotation'], frame['timestamp']  # google.protobuf.Timestamp
             t = int(stamp['seconds']) + int(stamp['nanos']) * 1e-9
             series.setdefault('frames', []).append((t, 2 * math.atan2(r['y'], r['w'])))
         elif stamp is not None:

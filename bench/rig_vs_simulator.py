@@ -41,7 +41,8 @@ TITLES = {
 
 
 def adc_of(rig):
-    """The simulator's sensor with the rig's ADC: (rad per count, noise in rad), and how it was had."""
+    """The simulator's sensor with the rig's ADC: (rad per count, noise in rad), and how it was
+    had."""
     from fjedr_ros.core.config import BRIDGE_NODE, ExperimentConfig
 
     nodes = ExperimentConfig.from_files([REPO / 'params' / f for f in RIG_FILES[rig]]).nodes
@@ -96,11 +97,13 @@ def main():
         args.rig == 'emulator'
     )  # the firmware's run is not replayable: simavr's bytes came at wall-clock instants
     header = (
-        f'| controller | index | simulator | bridge + {args.rig} | difference | simulator with the ADC | '
+        f'| controller | index | simulator | bridge + {args.rig} | difference | simulator with '
+        'the ADC | '
         'difference |' + (' the run replayed | rig - replay |' if replayed_columns else '')
     )
     lines = [
-        f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}, 2 cores; '
+        f'{platform.machine()}, Python {platform.python_version()}, {time.strftime("%Y-%m-%d")}, '
+        '2 cores; '
         'disturbed experiment, 30 s, one run each; the ADC in the simulator: '
         f'{count:.6g} rad per count, noise {noise:.3g} rad',
         '',
@@ -134,7 +137,8 @@ def main():
             a, b = sim[index][0], rig[controller][index][0]
             c = sim_adc[index][0]
             row = (
-                f'| {controller} | {index} (rad) | {a:.5f} | {b:.5f} | {100 * (b - a) / a:+.2f} % | '
+                f'| {controller} | {index} (rad) | {a:.5f} | {b:.5f} | {100 * (b - a) / a:+.2f} % '
+                '| '
                 f'{c:.5f} | {100 * (c - a) / a:+.2f} % |'
             )
             if replayed_columns:

@@ -283,7 +283,8 @@ def main():
         'difference exponentially, so that comparison is shown over the first second only. An '
         "arm's integrator is made anew, from one eigendecomposition of A, when D(q) has moved so "
         'far from the D it was made for that the stiffness left to its explicit stages passes '
-        "the parameter integration_refresh (docs/design.md). The 12-joint chain's URDF is written by this "
+        "the parameter integration_refresh (docs/design.md). The 12-joint chain's URDF is written "
+        "by this "
         'script (chain_urdf): links of 0.1 m, 0.5 kg to 0.16 kg, 8 integrator steps per period.',
     ]
     publish(lines, args.write, 'Scaling with the number of joints', 'scaling.py')

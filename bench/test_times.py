@@ -57,8 +57,12 @@ def main():
     lines = [
         f'Machine: {platform.machine()}, {os.cpu_count()} cores. The whole suite (`make test`) '
         f'ran {sum(len(t) for t in files.values())} tests in {wall / 60:.1f} min'
-        + (f'; the fast tier (`make check`) {sum(len(t) for t in fast.values())} tests in '
-           f'{fast_wall / 60:.1f} min.' if fast_wall is not None else '.'),
+        + (
+            f'; the fast tier (`make check`) {sum(len(t) for t in fast.values())} tests in '
+            f'{fast_wall / 60:.1f} min.'
+            if fast_wall is not None
+            else '.'
+        ),
         '',
         '| file | tests | seconds | slowest test | its seconds | in the fast tier '
         '| their seconds |',
@@ -75,8 +79,12 @@ def main():
     for tests in files.values():
         for _, _, outcome in tests:
             outcomes[outcome] += 1
-    lines += ['', 'Outcomes of the whole suite: '
-              + ', '.join(f'{n} {k}' for k, n in sorted(outcomes.items())) + '.']
+    lines += [
+        '',
+        'Outcomes of the whole suite: '
+        + ', '.join(f'{n} {k}' for k, n in sorted(outcomes.items()))
+        + '.',
+    ]
     publish(lines, args.write, 'How long the tests take', 'test_times.py')
 
 

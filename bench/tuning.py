@@ -6,6 +6,7 @@ its number of simulations on this machine.
 With --write it also keeps docs/tuning.json (the record test_tuning.py pins fjedr-tune to) and
 docs/figures/tuning_convergence.png. Issue 18's target: the four within 10 minutes here.
 """
+
 import argparse
 import os
 import platform

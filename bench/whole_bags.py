@@ -8,6 +8,7 @@ readers) and with the default wait, while one core is kept busy by a spinning pr
 load: the machine has two). A bag is whole when the report reads every one of the run's 401
 samples from it (the plant's, the controller's and the trajectory's topics all complete).
 """
+
 import argparse
 import multiprocessing
 import os
@@ -33,11 +34,31 @@ def _spin():
 
 def one_run(timeout):
     from fjedr_ros.reports.experiment import read_run
+
     out = Path(tempfile.mkdtemp(prefix='fjedr-bench-bags-'))
     env = {**os.environ, 'FJEDR_DELIVERY_TIMEOUT': timeout}
-    subprocess.run([sys.executable, '-m', 'fjedr_ros.cli.experiment', '--controller', 'dafc', '--scenario', 'disturbance',
-                    '--duration', '4', '--disturbance-time', '2', '--out', str(out)],
-                   capture_output=True, text=True, cwd=REPO, check=True, env=env)
+    subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--controller',
+            'dafc',
+            '--scenario',
+            'disturbance',
+            '--duration',
+            '4',
+            '--disturbance-time',
+            '2',
+            '--out',
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        check=True,
+        env=env,
+    )
     return len(read_run(out / 'bags' / 'disturbance_dafc').t)
 
 
@@ -54,20 +75,38 @@ def main():
         for k in range(args.runs):
             for label, timeout in SETTINGS:
                 samples[label].append(one_run(timeout))
-            print(f'round {k + 1}/{args.runs}: ' + ', '.join(f'{label}: {v[-1]}' for label, v in samples.items()),
-                  file=sys.stderr, flush=True)
+            print(
+                f'round {k + 1}/{args.runs}: '
+                + ', '.join(f'{label}: {v[-1]}' for label, v in samples.items()),
+                file=sys.stderr,
+                flush=True,
+            )
     finally:
         busy.terminate()
-    lines = [f'Machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}, '
-             f'{time.strftime("%Y-%m-%d")}; {args.runs} runs per setting, interleaved, one core kept busy '
-             f'({time.monotonic() - started:.0f} s in all)', '',
-             '| stopping nodes | runs | whole bags | short bags (samples read) |', '|---|---:|---:|---|']
+    lines = [
+        f'Machine: {platform.machine()}, {os.cpu_count()} cores, Python '
+        f'{platform.python_version()}, '
+        f'{time.strftime("%Y-%m-%d")}; {args.runs} runs per setting, interleaved, one core kept '
+        'busy '
+        f'({time.monotonic() - started:.0f} s in all)',
+        '',
+        '| stopping nodes | runs | whole bags | short bags (samples read) |',
+        '|---|---:|---:|---|',
+    ]
     for label, got in samples.items():
         short = sorted(n for n in got if n != SAMPLES)
-        lines.append(f'| {label} | {len(got)} | {len(got) - len(short)} | {", ".join(map(str, short)) or "—"} |')
-    lines += ['', f'A whole bag has all {SAMPLES} samples of the 4 s run. A short one ends early: the nodes stopped '
-              'before the recorder had acknowledged their last messages, which a writer can send again only '
-              'while it lives.']
+        lines.append(
+            f'| {label} | {len(got)} | {len(got) - len(short)} | '
+            f'{", ".join(map(str, short)) or "—"} |'
+        )
+    lines += [
+        '',
+        f'A whole bag has all {SAMPLES} samples of the 4 s run. A short one ends early: the nodes '
+        'stopped '
+        'before the recorder had acknowledged their last messages, which a writer can send again '
+        'only '
+        'while it lives.',
+    ]
     publish(lines, args.write, 'Whole bags and the acknowledgement wait', 'whole_bags.py')
 
 

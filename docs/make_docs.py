@@ -6,6 +6,7 @@ runs behind each choice that the paper leaves open (disturbance entry, DAFC inpu
 gains, FAT's Lyapunov Q, the velocity filter). parameters.md is rendered from
 parameters.template.md, each {{name}} replaced by a figure computed here (FACTS).
 """
+
 import json
 import re
 import sys
@@ -17,8 +18,12 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from fjedr_ros.core.config import (PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig,  # noqa: E402
-                                   controller_node)
+from fjedr_ros.core.config import (
+    PLANT_NODE,
+    TRAJECTORY_NODE,
+    ExperimentConfig,  # noqa: E402
+    controller_node,
+)
 from fjedr_ros.core.builders import build_plant, build_trajectory
 from fjedr_ros.core.simulation import run_experiment  # noqa: E402
 from fjedr_ros.reports.figures import paper_figures  # noqa: E402
@@ -28,7 +33,7 @@ DOCS = Path(__file__).resolve().parent
 PARAMS = DOCS.parent / 'params' / 'single_link.yaml'
 FIGURES = DOCS / 'figures'
 DISTURBED = {'disturbance.kind': 'step'}
-FACTS = {}    # name -> text, for parameters.template.md
+FACTS = {}  # name -> text, for parameters.template.md
 
 
 def run(controller, plant=None, controller_params=None, duration=30.0):
@@ -40,7 +45,10 @@ def run(controller, plant=None, controller_params=None, duration=30.0):
 
 
 def fmt(indexes):
-    return f"{indexes['max_abs_e'][0]:.4f} | {indexes['rms_e'][0]:.4f} | {indexes['saturation_fraction'][0]:.3f}"
+    return (
+        f"{indexes['max_abs_e'][0]:.4f} | {indexes['rms_e'][0]:.4f} | "
+        f"{indexes['saturation_fraction'][0]:.3f}"
+    )
 
 
 def rig_section():
@@ -48,12 +56,21 @@ def rig_section():
     p = config.nodes[PLANT_NODE]
     plant = build_plant(p)
     m = plant.motors
-    r, km, kb, res, j, b = (float(getattr(m, k)[0]) for k in (
-        'gear_ratio', 'torque_constant', 'back_emf_constant', 'resistance', 'rotor_inertia', 'rotor_damping'))
+    r, km, kb, res, j, b = (
+        float(getattr(m, k)[0])
+        for k in (
+            'gear_ratio',
+            'torque_constant',
+            'back_emf_constant',
+            'resistance',
+            'rotor_inertia',
+            'rotor_damping',
+        )
+    )
     d = float(plant.robot.inertia([0.0])[0, 0])
     mgl = p['robot.link_mgl'][0]
-    d_eff = d + j / r ** 2
-    f_eff = p['link_friction'][0] + b / r ** 2
+    d_eff = d + j / r**2
+    f_eff = p['link_friction'][0] + b / r**2
     # linearization at q_d's mean, gravity included
     a = plant.linear_part(np.array([1.26]))
     a[1, 0] -= mgl * np.cos(1.26) / d
@@ -62,26 +79,33 @@ def rig_section():
     t = np.arange(0, 5.0, 0.001)
     refs = [traj(x) for x in t]
     q, qd, qdd = (np.array([getattr(x, k)[0] for x in refs]) for k in ('q', 'qd', 'qdd'))
-    torque = d_eff * qdd + f_eff * qd + mgl * np.sin(q)     # rigid inverse dynamics at the joint
+    torque = d_eff * qdd + f_eff * qd + mgl * np.sin(q)  # rigid inverse dynamics at the joint
     current = r * torque / km
     v_needed = res * current + kb * qd / r
     FACTS['voltage_gain'] = f'{km / (r * res * d_eff):.2f}'
     lines = [
-        '## The default rig, derived', '',
+        '## The default rig, derived',
+        '',
         f'- Link inertia D = {d:.4f} kg·m², gravity mgl = {mgl:.4f} N·m; reflected rotor inertia '
-        f'J/r² = {j / r ** 2:.4f} kg·m².',
-        f'- Voltage → acceleration gain Km/(r·R·(D + J/r²)) = {km / (r * res * d_eff):.4f} rad/s² per V '
+        f'J/r² = {j / r**2:.4f} kg·m².',
+        f'- Voltage → acceleration gain Km/(r·R·(D + J/r²)) = {km / (r * res * d_eff):.4f} rad/s² '
+        'per V '
         '(eq. 34 treats the voltage as an acceleration).',
-        f'- Back-emf damping at the joint Km·Kb/(r²·R) = {km * kb / (r ** 2 * res):.3f} N·m·s/rad; '
-        f'mechanical time constant (D + J/r²)/that = {d_eff / (km * kb / (r ** 2 * res)):.3f} s.',
+        f'- Back-emf damping at the joint Km·Kb/(r²·R) = {km * kb / (r**2 * res):.3f} N·m·s/rad; '
+        f'mechanical time constant (D + J/r²)/that = {d_eff / (km * kb / (r**2 * res)):.3f} s.',
         f'- Stall current u_max/R = {p["u_max"] / res:.1f} A; stall torque at the joint '
-        f'Km·u_max/(R·r) = {km * p["u_max"] / (res * r):.1f} N·m (gravity needs at most {mgl:.2f} N·m).',
+        f'Km·u_max/(R·r) = {km * p["u_max"] / (res * r):.1f} N·m (gravity needs at most {mgl:.2f} '
+        'N·m).',
         f'- Electrical time constant L/R = {m.inductance[0] / res * 1e3:.2f} ms.',
         '- Eigenvalues of the plant linearized at q = 1.26 rad (1/s): '
-        + ', '.join(f'{z.real:.1f}{z.imag:+.1f}j' if abs(z.imag) > 1e-9 else f'{z.real:.2f}'
-                    for z in sorted(eig, key=lambda z: (abs(z), z.imag))) + '.',
+        + ', '.join(
+            f'{z.real:.1f}{z.imag:+.1f}j' if abs(z.imag) > 1e-9 else f'{z.real:.2f}'
+            for z in sorted(eig, key=lambda z: (abs(z), z.imag))
+        )
+        + '.',
         f'- Voltage budget of eq. (60) on the rigid model: |v| ≤ {np.max(np.abs(v_needed)):.2f} V '
-        f'(resistive {np.max(np.abs(res * current)):.2f} V, back-emf {np.max(np.abs(kb * qd / r)):.2f} V) '
+        f'(resistive {np.max(np.abs(res * current)):.2f} V, back-emf '
+        f'{np.max(np.abs(kb * qd / r)):.2f} V) '
         f'of the {p["u_max"]:g} V available.',
         '',
     ]
@@ -97,43 +121,72 @@ def table1_section():
             results[scenario][c] = indexes
             runs[scenario][c] = vars(result)
     paper_figures(runs, FIGURES, 12.0, 15.0)
-    inside = np.sum(np.abs(np.arange(3001) * 0.01 - 22.5) <= 7.5 + 1e-9)      # samples in [15, 30] at h = 10 ms
+    inside = np.sum(
+        np.abs(np.arange(3001) * 0.01 - 22.5) <= 7.5 + 1e-9
+    )  # samples in [15, 30] at h = 10 ms
     FACTS['window_samples'] = str(inside)
     FACTS['eq62_bias_percent'] = f'{(np.sqrt(inside * 0.01 / 15.0) - 1) * 100:.3f}'
     for scenario in results:
         for c in results[scenario]:
             FACTS[f'{c}_{scenario}_max_e'] = f"{results[scenario][c]['max_abs_e'][0]:.4f}"
             FACTS[f'{c}_{scenario}_rms_e'] = f"{results[scenario][c]['rms_e'][0]:.4f}"
-    return ['## Table 1, reproduced', '',
-            'Indexes over 15 ≤ t ≤ 30 s (eqs. 61–62). The paper reports the disturbance scenario; '
-            'the PD and PID columns are baselines it does not have (next section).', '',
-            format_table1_markdown(results), '',
-            'Figures 4–11: `figures/fig04_nominal_tracking.png` … `figures/fig11_disturbance_estimate.png`.', '']
+    return [
+        '## Table 1, reproduced',
+        '',
+        'Indexes over 15 ≤ t ≤ 30 s (eqs. 61–62). The paper reports the disturbance scenario; '
+        'the PD and PID columns are baselines it does not have (next section).',
+        '',
+        format_table1_markdown(results),
+        '',
+        'Figures 4–11: `figures/fig04_nominal_tracking.png` … '
+        '`figures/fig11_disturbance_estimate.png`.',
+        '',
+    ]
 
 
 def baselines_section():
     """What adaptation buys under the 60 V step: the FAT beside its own error dynamics without the
     estimate (PD), and a PID whose anti-windup respects the 12 V limit."""
-    rows = ['## Baselines: what adaptation buys', '',
-            '| controller | scenario | max \\|e\\| (rad) | RMS e (rad) | saturated fraction |',
-            '|---|---|---:|---:|---:|']
-    cases = (('fat', 'FAT', {}), ('pd', 'PD (the FAT with W = 0)', {}),
-             ('pid', 'PID, anti-windup at ±12 V', {}),
-             ('pid', 'PID, limit raised to 100 V', {'u_limit': [100.0]}))
+    rows = [
+        '## Baselines: what adaptation buys',
+        '',
+        '| controller | scenario | max \\|e\\| (rad) | RMS e (rad) | saturated fraction |',
+        '|---|---|---:|---:|---:|',
+    ]
+    cases = (
+        ('fat', 'FAT', {}),
+        ('pd', 'PD (the FAT with W = 0)', {}),
+        ('pid', 'PID, anti-windup at ±12 V', {}),
+        ('pid', 'PID, limit raised to 100 V', {'u_limit': [100.0]}),
+    )
     for c, label, over in cases:
         for scenario, plant in (('nominal', {}), ('disturbance', DISTURBED)):
             _, indexes = run(c, plant, over)
             rows.append(f'| {label} | {scenario} | {fmt(indexes)} |')
-    return rows + ['', ' '.join((
-        "The PD is eq. (36) with the Fourier estimate removed: the FAT's gain over it under the",
-        "step is what the adaptation buys. The PID is bounded at the actuator's ±12 V, as a PID",
-        "with anti-windup is; but the paper's disturbance enters the command before the limiter",
-        '(v = sat(u − φ), docs/design.md), so rejecting 60 V takes a command near 72 V, which',
-        "the FAT's and the PD's unbounded commands give and the bounded PID cannot: it saturates",
-        'and the link falls away. With its limit raised to 100 V (the last rows, to show the',
-        'cause, not a recommended setting) it rejects the step. The shipped gains are the',
-        "FAT's Γp, Γd for both baselines and T_i = 1 s for the PID (parameters.md); no controller",
-        'here is tuned for the step (the next section tunes them).')), '']
+    return rows + [
+        '',
+        ' '.join(
+            (
+                "The PD is eq. (36) with the Fourier estimate removed: the FAT's gain over it "
+                "under the",
+                "step is what the adaptation buys. The PID is bounded at the actuator's ±12 V, as "
+                "a PID",
+                "with anti-windup is; but the paper's disturbance enters the command before the "
+                "limiter",
+                '(v = sat(u − φ), docs/design.md), so rejecting 60 V takes a command near 72 V, '
+                'which',
+                "the FAT's and the PD's unbounded commands give and the bounded PID cannot: it "
+                "saturates",
+                'and the link falls away. With its limit raised to 100 V (the last rows, to show '
+                'the',
+                'cause, not a recommended setting) it rejects the step. The shipped gains are the',
+                "FAT's Γp, Γd for both baselines and T_i = 1 s for the PID (parameters.md); no "
+                "controller",
+                'here is tuned for the step (the next section tunes them).',
+            )
+        ),
+        '',
+    ]
 
 
 def tuned_alike_section():
@@ -150,39 +203,67 @@ def tuned_alike_section():
         r = rows[(kind, gains, scenario)]
         return f"{r['max_abs_e_worst']:.4f} | {r['rms_e_worst']:.4f}"
 
-    lines = ['## Tuned alike (`fjedr-tune`)', '', ' '.join((
-        "Every controller's free parameters tuned by the same differential evolution",
-        f"(seed {b['seed']}, population {b['population']}, {b['generations']} generations:",
-        f'{sims} simulations each) on a 40 V step at 10 s, then run on the paper\'s 60 V step,',
-        'which the tuning never saw ([tuning.md](tuning.md) has every held-out scenario, the',
-        'tuned values and the time, from `bench/tuning.py`).')), '',
+    lines = [
+        '## Tuned alike (`fjedr-tune`)',
+        '',
+        ' '.join(
+            (
+                "Every controller's free parameters tuned by the same differential evolution",
+                f"(seed {b['seed']}, population {b['population']}, {b['generations']} "
+                "generations:",
+                f'{sims} simulations each) on a 40 V step at 10 s, then run on the paper\'s 60 V '
+                'step,',
+                'which the tuning never saw ([tuning.md](tuning.md) has every held-out scenario, '
+                'the',
+                'tuned values and the time, from `bench/tuning.py`).',
+            )
+        ),
+        '',
         '| controller | shipped: max \\|e\\| (rad) | RMS e | tuned: max \\|e\\| | RMS e |',
-        '|---|---:|---:|---:|---:|']
+        '|---|---:|---:|---:|---:|',
+    ]
     for kind, label in (('dafc', 'DAFC'), ('fat', 'FAT'), ('pd', 'PD'), ('pid', 'PID')):
         lines.append(f'| {label} | {cell(kind, "shipped")} | {cell(kind, "tuned")} |')
-    worst = {k: max(rows[(k, 'tuned', s)]['max_abs_e_worst'] for s in scenarios)
-             for k in ('dafc', 'fat')}
+    worst = {
+        k: max(rows[(k, 'tuned', s)]['max_abs_e_worst'] for s in scenarios)
+        for k in ('dafc', 'fat')
+    }
     tuned_rms = {k: rows[(k, 'tuned', paper)]['rms_e_worst'] for k in ('dafc', 'fat')}
     if tuned_rms['dafc'] < tuned_rms['fat']:
-        verdict = ('With both tuned alike the ranking of Table 1 does not hold: the tuned DAFC '
-                   "tracks the paper's step better than the tuned FAT")
+        verdict = (
+            'With both tuned alike the ranking of Table 1 does not hold: the tuned DAFC '
+            "tracks the paper's step better than the tuned FAT"
+        )
     else:
         verdict = "With both tuned alike the FAT still tracks the paper's step better"
     if worst['fat'] > worst['dafc']:
-        robust = ('the FAT tuned on one step is fragile on others, while the tuned DAFC holds '
-                  '(tuning.md: the FAT\'s adaptation gain at its bound, the 80 V step)')
+        robust = (
+            'the FAT tuned on one step is fragile on others, while the tuned DAFC holds '
+            '(tuning.md: the FAT\'s adaptation gain at its bound, the 80 V step)'
+        )
     else:
         robust = 'the tuned FAT is the more robust'
-    lines += ['', ' '.join((
-        f'{verdict}. Over every held-out scenario the tuned DAFC\'s worst max|e| is',
-        f"{worst['dafc']:.3f} rad and the tuned FAT's {worst['fat']:.3f} rad: {robust}.",
-        "What the paper shows is then a comparison of gains as much as of controllers: the",
-        'shipped DAFC gains, which the paper does not give (parameters.md), are far from the',
-        'best ones. Several tuned values lie at their bounds (k_d ≤ 1/h = 100 s⁻¹,',
-        'k_p ≤ 1000 s⁻², the adaptation gains at theirs): the simulated sensor has no noise, so',
-        'nothing but the bounds stops high gains, and on a rig they would amplify its noise.',
-        'The PID cannot reject the step at any gains (the section above says why), so its',
-        'tuning has nothing to find.')), '']
+    lines += [
+        '',
+        ' '.join(
+            (
+                f'{verdict}. Over every held-out scenario the tuned DAFC\'s worst max|e| is',
+                f"{worst['dafc']:.3f} rad and the tuned FAT's {worst['fat']:.3f} rad: {robust}.",
+                "What the paper shows is then a comparison of gains as much as of controllers: "
+                "the",
+                'shipped DAFC gains, which the paper does not give (parameters.md), are far from '
+                'the',
+                'best ones. Several tuned values lie at their bounds (k_d ≤ 1/h = 100 s⁻¹,',
+                'k_p ≤ 1000 s⁻², the adaptation gains at theirs): the simulated sensor has no '
+                'noise, so',
+                'nothing but the bounds stops high gains, and on a rig they would amplify its '
+                'noise.',
+                'The PID cannot reject the step at any gains (the section above says why), so its',
+                'tuning has nothing to find.',
+            )
+        ),
+        '',
+    ]
     return lines
 
 
@@ -190,17 +271,25 @@ def pinned_table_section():
     """docs/table1.json: every index of `fjedr-sim --compare` (both scenarios and controllers), at
     full precision, which test_sim_cli pins the command to: a change of the results shows here."""
     from fjedr_ros.studies.paper import DisturbanceOptions, compare
+
     table = compare([PARAMS], 30.0, DisturbanceOptions())
-    doc = {'command': 'fjedr-sim --compare', 'window': list(table.window),
-           'results': table.results}
+    doc = {
+        'command': 'fjedr-sim --compare',
+        'window': list(table.window),
+        'results': table.results,
+    }
     (DOCS / 'table1.json').write_text(json.dumps(doc, indent=1) + '\n', encoding='utf-8')
     return []
 
 
 def disturbance_entry_section():
     fig, axes = plt.subplots(2, 1, figsize=(7.5, 6), sharex=True, constrained_layout=True)
-    rows = ['## Where the 60 V disturbance enters', '',
-            '| entry | controller | max \\|e\\| (rad) | RMS e (rad) | saturated fraction |', '|---|---|---:|---:|---:|']
+    rows = [
+        '## Where the 60 V disturbance enters',
+        '',
+        '| entry | controller | max \\|e\\| (rad) | RMS e (rad) | saturated fraction |',
+        '|---|---|---:|---:|---:|',
+    ]
     for ax, entry in zip(axes, ('armature', 'command')):
         for c, colour in (('dafc', 'tab:red'), ('fat', 'tab:blue')):
             result, indexes = run(c, {**DISTURBED, 'disturbance.entry': entry})
@@ -208,8 +297,11 @@ def disturbance_entry_section():
             ax.plot(result.t, result.q[:, 0], color=colour, lw=1, label=c.upper())
         ax.plot(result.t, result.q_d[:, 0], 'k--', lw=1, label='$q_d$')
         ax.axvline(15.0, color='k', lw=0.8, alpha=0.6)
-        ax.set_title(f'60 V step at t = 15 s entering the {entry}'
-                     + (' circuit, eq. (3)' if entry == 'armature' else ' before the limiter'), fontsize=10)
+        ax.set_title(
+            f'60 V step at t = 15 s entering the {entry}'
+            + (' circuit, eq. (3)' if entry == 'armature' else ' before the limiter'),
+            fontsize=10,
+        )
         ax.set_ylabel('q (rad)')
     return rows + save_panels(fig, axes, 'disturbance_entry')
 
@@ -226,12 +318,23 @@ def save_panels(fig, axes, name):
 
 
 def dafc_inputs_section():
-    states = {'fuzzy_inputs': 'states', 'centres_1': [0.63, 1.26, 1.89], 'centres_2': [-0.8, 0.0, 0.8]}
+    states = {
+        'fuzzy_inputs': 'states',
+        'centres_1': [0.63, 1.26, 1.89],
+        'centres_2': [-0.8, 0.0, 0.8],
+    }
     fig, axes = plt.subplots(2, 1, figsize=(7.5, 6), sharex=True, constrained_layout=True)
-    rows = ['## DAFC fuzzy inputs: (x1, x2) of eq. (14) or (q, q̇) of Section 5', '',
-            '| inputs | scenario | max \\|e\\| (rad) | RMS e (rad) | saturated fraction |', '|---|---|---:|---:|---:|']
+    rows = [
+        '## DAFC fuzzy inputs: (x1, x2) of eq. (14) or (q, q̇) of Section 5',
+        '',
+        '| inputs | scenario | max \\|e\\| (rad) | RMS e (rad) | saturated fraction |',
+        '|---|---|---:|---:|---:|',
+    ]
     for ax, (scenario, plant) in zip(axes, (('nominal', {}), ('disturbance', DISTURBED))):
-        for label, extra, colour in (('errors (x1, x2)', {}, 'tab:red'), ('states (q, q̇)', states, 'tab:green')):
+        for label, extra, colour in (
+            ('errors (x1, x2)', {}, 'tab:red'),
+            ('states (q, q̇)', states, 'tab:green'),
+        ):
             result, indexes = run('dafc', plant, extra)
             rows.append(f'| {label} | {scenario} | {fmt(indexes)} |')
             ax.plot(result.t, result.e[:, 0], color=colour, lw=1, label=label)
@@ -245,86 +348,145 @@ def dafc_readings_section():
     width = 0.5
     variants = (
         ('shipped: exp(−½((z−c)/σ)²), σ = 0.5, Q = diag(1e4, 0.01)', 'shipped', {}),
-        ('the other Gaussian reading: exp(−((z−c)/σ)²), σ = 0.5 (width σ/√2 = '
-         f'{width / np.sqrt(2):.4f})', 'narrow', {'membership_width': width / np.sqrt(2)}),
+        (
+            'the other Gaussian reading: exp(−((z−c)/σ)²), σ = 0.5 (width σ/√2 = '
+            f'{width / np.sqrt(2):.4f})',
+            'narrow',
+            {'membership_width': width / np.sqrt(2)},
+        ),
         ('Q = diag(1e6, 1), the FAT\'s Q', 'fat_q', {'lyapunov_q': [1e6, 1.0]}),
     )
-    rows = ['## DAFC: the readings and gains the paper leaves open', '',
-            'Each row changes one thing against the shipped DAFC; the FAT row is the shipped FAT.', '',
-            '| DAFC variant | nominal max \\|e\\| | nominal RMS e | disturbed max \\|e\\| | disturbed RMS e |',
-            '|---|---:|---:|---:|---:|']
+    rows = [
+        '## DAFC: the readings and gains the paper leaves open',
+        '',
+        'Each row changes one thing against the shipped DAFC; the FAT row is the shipped FAT.',
+        '',
+        '| DAFC variant | nominal max \\|e\\| | nominal RMS e | disturbed max \\|e\\| | disturbed '
+        'RMS e |',
+        '|---|---:|---:|---:|---:|',
+    ]
     for label, key, extra in variants:
         _, nominal = run('dafc', {}, extra)
         _, disturbed = run('dafc', DISTURBED, extra)
         for scenario, indexes in (('nominal', nominal), ('disturbance', disturbed)):
             FACTS[f'dafc_{key}_{scenario}_max_e'] = f"{indexes['max_abs_e'][0]:.4f}"
             FACTS[f'dafc_{key}_{scenario}_rms_e'] = f"{indexes['rms_e'][0]:.4f}"
-        rows.append(f'| {label} | {nominal["max_abs_e"][0]:.4f} | {nominal["rms_e"][0]:.4f} | '
-                    f'{disturbed["max_abs_e"][0]:.4f} | {disturbed["rms_e"][0]:.4f} |')
+        rows.append(
+            f'| {label} | {nominal["max_abs_e"][0]:.4f} | {nominal["rms_e"][0]:.4f} | '
+            f'{disturbed["max_abs_e"][0]:.4f} | {disturbed["rms_e"][0]:.4f} |'
+        )
     _, nominal = run('fat', {})
     _, disturbed = run('fat', DISTURBED)
-    rows.append(f'| (FAT, shipped) | {nominal["max_abs_e"][0]:.4f} | {nominal["rms_e"][0]:.4f} | '
-                f'{disturbed["max_abs_e"][0]:.4f} | {disturbed["rms_e"][0]:.4f} |')
+    rows.append(
+        f'| (FAT, shipped) | {nominal["max_abs_e"][0]:.4f} | {nominal["rms_e"][0]:.4f} | '
+        f'{disturbed["max_abs_e"][0]:.4f} | {disturbed["rms_e"][0]:.4f} |'
+    )
     FACTS['narrow_width'] = f'{width / np.sqrt(2):.4f}'
     return rows + ['']
 
 
 def lyapunov_q_section():
-    rows = ['## FAT: the Lyapunov Q of eq. (46)', '',
-            '| Q | τ = 2Γp²·Q_φ/q11 (s) | nominal max \\|e\\| | nominal RMS e | disturbed max \\|e\\| | disturbed RMS e |',
-            '|---|---:|---:|---:|---:|---:|']
+    rows = [
+        '## FAT: the Lyapunov Q of eq. (46)',
+        '',
+        '| Q | τ = 2Γp²·Q_φ/q11 (s) | nominal max \\|e\\| | nominal RMS e | disturbed max \\|e\\| '
+        '| disturbed RMS e |',
+        '|---|---:|---:|---:|---:|---:|',
+    ]
     for q11 in (1.0, 1e4, 1e5, 1e6, 3e6):
         _, nominal = run('fat', {}, {'lyapunov_q': [q11, 1.0]})
         _, disturbed = run('fat', DISTURBED, {'lyapunov_q': [q11, 1.0]})
-        tau = 2 * 150.0 ** 2 * 50.0 / q11
-        rows.append(f'| diag({q11:g}, 1) | {tau:.3g} | {nominal["max_abs_e"][0]:.4f} | {nominal["rms_e"][0]:.4f} | '
-                    f'{disturbed["max_abs_e"][0]:.4f} | {disturbed["rms_e"][0]:.4f} |')
+        tau = 2 * 150.0**2 * 50.0 / q11
+        rows.append(
+            f'| diag({q11:g}, 1) | {tau:.3g} | {nominal["max_abs_e"][0]:.4f} | '
+            f'{nominal["rms_e"][0]:.4f} | '
+            f'{disturbed["max_abs_e"][0]:.4f} | {disturbed["rms_e"][0]:.4f} |'
+        )
     rows.append('')
-    rows += ['## DAFC: Q and k1', '',
-             '| Q | k1 | nominal max \\|e\\| | nominal RMS e | disturbed max \\|e\\| | disturbed RMS e |',
-             '|---|---:|---:|---:|---:|---:|']
-    for q, k1 in (((1e4, 0.01), 1.0), ((1e4, 0.01), 0.5), ((1e4, 0.01), 2.0), ((1e3, 0.001), 1.0),
-                  ((1e5, 0.1), 1.0), ((1e6, 1.0), 1.0)):
+    rows += [
+        '## DAFC: Q and k1',
+        '',
+        '| Q | k1 | nominal max \\|e\\| | nominal RMS e | disturbed max \\|e\\| | disturbed RMS e '
+        '|',
+        '|---|---:|---:|---:|---:|---:|',
+    ]
+    for q, k1 in (
+        ((1e4, 0.01), 1.0),
+        ((1e4, 0.01), 0.5),
+        ((1e4, 0.01), 2.0),
+        ((1e3, 0.001), 1.0),
+        ((1e5, 0.1), 1.0),
+        ((1e6, 1.0), 1.0),
+    ):
         extra = {'lyapunov_q': list(q), 'k1': [k1]}
         _, nominal = run('dafc', {}, extra)
         _, disturbed = run('dafc', DISTURBED, extra)
-        rows.append(f'| diag({q[0]:g}, {q[1]:g}) | {k1:g} | {nominal["max_abs_e"][0]:.4f} | '
-                    f'{nominal["rms_e"][0]:.4f} | {disturbed["max_abs_e"][0]:.4f} | {disturbed["rms_e"][0]:.4f} |')
+        rows.append(
+            f'| diag({q[0]:g}, {q[1]:g}) | {k1:g} | {nominal["max_abs_e"][0]:.4f} | '
+            f'{nominal["rms_e"][0]:.4f} | {disturbed["max_abs_e"][0]:.4f} | '
+            f'{disturbed["rms_e"][0]:.4f} |'
+        )
     return rows + ['']
 
 
 def velocity_section():
-    rows = ['## Velocity from filtered differentiation', '',
-            '| velocity | controller | nominal max \\|e\\| | disturbed max \\|e\\| | disturbed RMS e |',
-            '|---|---|---:|---:|---:|']
-    for label, plant in (('exact', {'sensor.velocity': 'exact'}), ('filtered, 10 Hz', {'sensor.velocity_cutoff': 10.0}),
-                         ('filtered, 20 Hz (default)', {}), ('filtered, 40 Hz', {'sensor.velocity_cutoff': 40.0})):
+    rows = [
+        '## Velocity from filtered differentiation',
+        '',
+        '| velocity | controller | nominal max \\|e\\| | disturbed max \\|e\\| | disturbed RMS e '
+        '|',
+        '|---|---|---:|---:|---:|',
+    ]
+    for label, plant in (
+        ('exact', {'sensor.velocity': 'exact'}),
+        ('filtered, 10 Hz', {'sensor.velocity_cutoff': 10.0}),
+        ('filtered, 20 Hz (default)', {}),
+        ('filtered, 40 Hz', {'sensor.velocity_cutoff': 40.0}),
+    ):
         for c in ('dafc', 'fat'):
             _, nominal = run(c, plant)
             _, disturbed = run(c, {**plant, **DISTURBED})
-            rows.append(f'| {label} | {c} | {nominal["max_abs_e"][0]:.4f} | {disturbed["max_abs_e"][0]:.4f} | '
-                        f'{disturbed["rms_e"][0]:.4f} |')
+            rows.append(
+                f'| {label} | {c} | {nominal["max_abs_e"][0]:.4f} | '
+                f'{disturbed["max_abs_e"][0]:.4f} | '
+                f'{disturbed["rms_e"][0]:.4f} |'
+            )
     return rows + ['']
 
 
 def weight_drift_section():
     """Adaptive weights under a persistent disturbance their basis cannot represent."""
-    disturbance = {'disturbance.kind': 'sine', 'disturbance.amplitude': [20.0], 'disturbance.time': [0.0],
-                   'disturbance.frequency': 0.37}
+    disturbance = {
+        'disturbance.kind': 'sine',
+        'disturbance.amplitude': [20.0],
+        'disturbance.time': [0.0],
+        'disturbance.frequency': 0.37,
+    }
     seconds = 300.0
-    rows = ['## Weight drift and its bound (σ-modification, leakage)', '',
-            f'A 20 V sine at 0.37 Hz on the command (not a harmonic of the 0.2 Hz reference), {seconds:g} s.', '',
-            '| controller | bound parameter | weight norm at 30 s | at 150 s | at 300 s | RMS e, last 15 s (rad) |',
-            '|---|---|---:|---:|---:|---:|']
+    rows = [
+        '## Weight drift and its bound (σ-modification, leakage)',
+        '',
+        'A 20 V sine at 0.37 Hz on the command (not a harmonic of the 0.2 Hz reference), '
+        f'{seconds:g} s.',
+        '',
+        '| controller | bound parameter | weight norm at 30 s | at 150 s | at 300 s | RMS e, last '
+        '15 s (rad) |',
+        '|---|---|---:|---:|---:|---:|',
+    ]
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), constrained_layout=True)
-    for ax, (kind, key, values) in zip(axes, (('dafc', 'leakage', (0.0, 0.05)), ('fat', 'sigma', (0.0, 0.5)))):
+    for ax, (kind, key, values) in zip(
+        axes, (('dafc', 'leakage', (0.0, 0.05)), ('fat', 'sigma', (0.0, 0.5)))
+    ):
         for value in values:
             result, _ = run(kind, disturbance, {key: [value]}, duration=seconds)
             w = result.weight_norm[:, 0]
             at = lambda t: w[int(round(t / 0.01))]  # noqa: E731
             tail = result.t >= seconds - 15
             rms = float(np.sqrt(np.mean(result.e[tail, 0] ** 2)))
-            rows.append(f'| {kind} | {key} = {value:g} | {at(30):.1f} | {at(150):.1f} | {at(300):.1f} | {rms:.4f} |')
+            rows.append(
+                f'| {kind} | {key} = {value:g} | {at(30):.1f} | {at(150):.1f} | {at(300):.1f} | '
+                f'{rms:.4f} |'
+            )
             ax.plot(result.t, w, lw=1, label=f'{key} = {value:g}')
         ax.set_title(f'{kind.upper()}: norm of the adaptive weights', fontsize=10)
         ax.set_xlabel('time t (s)')
@@ -338,8 +500,12 @@ def weight_drift_section():
 
 def bounds_section():
     from fjedr_ros.reports.bounds import figures as bound_figures, markdown, runs
+
     lines = ['## The stability bounds against the runs (fjedr-bounds)', '']
-    for label, sigma in (("the shipped parameters (FAT σ_φ = 0)", None), ('FAT with σ_φ = 0.01', 0.01)):
+    for label, sigma in (
+        ("the shipped parameters (FAT σ_φ = 0)", None),
+        ('FAT with σ_φ = 0.01', 0.01),
+    ):
         rows = list(runs([PARAMS], ('dafc', 'fat'), ('nominal', 'disturbance'), sigma, 30.0))
         if sigma is not None:
             rows = [r for r in rows if r[1].controller == 'fat']
@@ -347,36 +513,49 @@ def bounds_section():
         else:
             bound_figures([r for r in rows if r[1].controller == 'dafc'], FIGURES)
         lines += [f'### {label}', '', markdown(rows), '']
-    lines += ['Figures: `figures/bounds_<controller>_<scenario>_joint0.png` (the FAT ones with σ_φ = 0.01).', '']
+    lines += [
+        'Figures: `figures/bounds_<controller>_<scenario>_joint0.png` (the FAT ones with σ_φ = '
+        '0.01).',
+        '',
+    ]
     return lines
 
 
 def ur5e_section():
     """The six-joint UR5e (params/ur5e.yaml): its drives by the rule, and Table 1 per joint."""
     from fjedr_ros.core.drive_sizing import drives_for
+
     config = ExperimentConfig.from_files([DOCS.parent / 'params' / 'ur5e.yaml'])
     plant = config.nodes[PLANT_NODE]
     drives = drives_for(plant, config.nodes[TRAJECTORY_NODE])
     names = plant['joint_names']
-    rows = ['| joint | D_ii over the reference (kg·m²) | M = Km/(r R) (N·m/V) | J (kg·m²) '
-            '| R (Ω) | K (N·m/rad) | gain b(q) | gravity holding (V) |',
-            '|---|---|---:|---:|---:|---:|---|---:|']
+    rows = [
+        '| joint | D_ii over the reference (kg·m²) | M = Km/(r R) (N·m/V) | J (kg·m²) '
+        '| R (Ω) | K (N·m/rad) | gain b(q) | gravity holding (V) |',
+        '|---|---|---:|---:|---:|---:|---|---:|',
+    ]
     for j, name in enumerate(names):
         d = {key: value[j] for key, value in drives.items()}
         m = d['torque_constant'] / (d['gear_ratio'] * d['resistance'])
-        rows.append(f"| `{name}` | {d['inertia_min']:.4g} – {d['inertia_max']:.4g} "
-                    f"| {m:.4g} | {d['rotor_inertia']:.3g} | {d['resistance']:.4g} "
-                    f"| {d['stiffness']:.4g} | {d['gain_min']:.3f} – {d['gain_max']:.3f} "
-                    f"| {d['holding_voltage']:.2f} |")
+        rows.append(
+            f"| `{name}` | {d['inertia_min']:.4g} – {d['inertia_max']:.4g} "
+            f"| {m:.4g} | {d['rotor_inertia']:.3g} | {d['resistance']:.4g} "
+            f"| {d['stiffness']:.4g} | {d['gain_min']:.3f} – {d['gain_max']:.3f} "
+            f"| {d['holding_voltage']:.2f} |"
+        )
     FACTS['ur5e_drive_table'] = '\n'.join(rows)
     FACTS['ur5e_gain_min'] = f"{drives['gain_min'].min():.2f}"
     FACTS['ur5e_gain_max'] = f"{drives['gain_max'].max():.2f}"
-    lines = ['## The six-joint UR5e (`params/ur5e.yaml`)', '',
-             "Both controllers with the single link's gains on every joint (drives by the rule of "
-             'parameters.md), the 30 s experiment with eq. (60) on every joint; indexes over '
-             '15 <= t <= 30 s.', '',
-             '| joint | scenario | DAFC max \\|e\\| | FAT max \\|e\\| | DAFC RMS e | FAT RMS e |',
-             '|---|---|---:|---:|---:|---:|']
+    lines = [
+        '## The six-joint UR5e (`params/ur5e.yaml`)',
+        '',
+        "Both controllers with the single link's gains on every joint (drives by the rule of "
+        'parameters.md), the 30 s experiment with eq. (60) on every joint; indexes over '
+        '15 <= t <= 30 s.',
+        '',
+        '| joint | scenario | DAFC max \\|e\\| | FAT max \\|e\\| | DAFC RMS e | FAT RMS e |',
+        '|---|---|---:|---:|---:|---:|',
+    ]
     results = {}
     for scenario, plant_overrides in (('nominal', {}), ('disturbance', DISTURBED)):
         for c in ('dafc', 'fat'):
@@ -385,9 +564,11 @@ def ur5e_section():
     for j, name in enumerate(names):
         for scenario in ('nominal', 'disturbance'):
             d, f = results[scenario, 'dafc'], results[scenario, 'fat']
-            lines.append(f"| `{name}` | {scenario} | {d['max_abs_e'][j]:.4f} "
-                         f"| {f['max_abs_e'][j]:.4f} | {d['rms_e'][j]:.4f} "
-                         f"| {f['rms_e'][j]:.4f} |")
+            lines.append(
+                f"| `{name}` | {scenario} | {d['max_abs_e'][j]:.4f} "
+                f"| {f['max_abs_e'][j]:.4f} | {d['rms_e'][j]:.4f} "
+                f"| {f['rms_e'][j]:.4f} |"
+            )
     FACTS['ur5e_fat_nominal_worst'] = f"{max(results['nominal', 'fat']['max_abs_e']):.4f}"
     return lines + ['']
 
@@ -396,6 +577,7 @@ def ceilings_facts():
     """The table of every bounded number in the parameter specs (the hardening ceilings)."""
     from fjedr_ros.core.config import NODE_SPECS, node_spec
     from fjedr_ros.core.controllers.plugin import registry
+
     rows = ['| node | parameter | range | units | while running |', '|---|---|---|---|---|']
     controllers = {p.node: node_spec(p.node) for p in registry().plugins.values()}
     for node, spec in {**NODE_SPECS, **controllers}.items():
@@ -403,36 +585,60 @@ def ceilings_facts():
             if param.kind.startswith('double') and param.high is not None:
                 name = param.name if param in spec.params else f'<joint>.{param.name}'
                 running = 'only tightened' if param.tighten_only else ''
-                rows.append(f'| `{node}` | `{name}` | {param.range_text()} | {param.units} '
-                            f'| {running} |')
+                rows.append(
+                    f'| `{node}` | `{name}` | {param.range_text()} | {param.units} | {running} |'
+                )
     FACTS['ceilings_table'] = '\n'.join(rows)
 
 
 def main():
     FIGURES.mkdir(exist_ok=True)
     ceilings_facts()
-    lines = ['# Results (generated by `make docs`; do not edit)', '',
-             f'From `params/single_link.yaml`, Python {sys.version.split()[0]}, numpy {np.__version__}.', '']
-    for section in (rig_section, table1_section, baselines_section, tuned_alike_section,
-                    pinned_table_section,
-                    disturbance_entry_section,
-                    dafc_inputs_section, dafc_readings_section, lyapunov_q_section, velocity_section,
-                    weight_drift_section, bounds_section, ur5e_section):
+    lines = [
+        '# Results (generated by `make docs`; do not edit)',
+        '',
+        f'From `params/single_link.yaml`, Python {sys.version.split()[0]}, numpy '
+        f'{np.__version__}.',
+        '',
+    ]
+    for section in (
+        rig_section,
+        table1_section,
+        baselines_section,
+        tuned_alike_section,
+        pinned_table_section,
+        disturbance_entry_section,
+        dafc_inputs_section,
+        dafc_readings_section,
+        lyapunov_q_section,
+        velocity_section,
+        weight_drift_section,
+        bounds_section,
+        ur5e_section,
+    ):
         lines += section()
         print(f'{section.__name__}: done', flush=True)
     (DOCS / 'results.md').write_text('\n'.join(lines), encoding='utf-8')
-    (DOCS / 'parameters.md').write_text(render(DOCS / 'parameters.template.md', FACTS), encoding='utf-8')
+    (DOCS / 'parameters.md').write_text(
+        render(DOCS / 'parameters.template.md', FACTS), encoding='utf-8'
+    )
     print(f'wrote {DOCS / "results.md"}, {DOCS / "parameters.md"} and {FIGURES}/')
 
 
 def render(template, facts):
-    """The template's text with each {{name}} replaced by facts[name]; an unknown name is an error."""
+    """The template's text with each {{name}} replaced by facts[name]; an unknown name is an
+    error."""
     text = template.read_text(encoding='utf-8')
     missing = sorted(set(re.findall(r'\{\{(\w+)\}\}', text)) - set(facts))
     if missing:
-        raise SystemExit(f'{template}: no figure for {{{{{missing[0]}}}}} (make_docs.py FACTS has {sorted(facts)})')
+        raise SystemExit(
+            f'{template}: no figure for {{{{{missing[0]}}}}} (make_docs.py FACTS has '
+            f'{sorted(facts)})'
+        )
     body = re.sub(r'\{\{(\w+)\}\}', lambda m: facts[m.group(1)], text)
-    return '<!-- generated by `make docs` from parameters.template.md; edit the template -->\n' + body
+    return (
+        '<!-- generated by `make docs` from parameters.template.md; edit the template -->\n' + body
+    )
 
 
 if __name__ == '__main__':

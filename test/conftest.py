@@ -1,4 +1,5 @@
 """Shared fixtures: the shipped rig, built from params/ exactly as the simulator builds it."""
+
 import os
 from pathlib import Path
 
@@ -28,10 +29,14 @@ def _installed_differs():
 
     installed = Path(sysconfig.get_paths()['purelib']) / 'fjedr_ros'
     share = Path(sysconfig.get_paths()['data']) / 'share' / 'fjedr_ros'
-    pairs = [(f, installed / f.relative_to(REPO / 'fjedr_ros'))
-             for f in sorted((REPO / 'fjedr_ros').rglob('*.py'))]
-    pairs += [(f, share / 'params' / f.name)
-              for f in sorted([*PARAMS.glob('*.yaml'), *PARAMS.glob('*.xml')])]
+    pairs = [
+        (f, installed / f.relative_to(REPO / 'fjedr_ros'))
+        for f in sorted((REPO / 'fjedr_ros').rglob('*.py'))
+    ]
+    pairs += [
+        (f, share / 'params' / f.name)
+        for f in sorted([*PARAMS.glob('*.yaml'), *PARAMS.glob('*.xml')])
+    ]
     for here, there in pairs:
         if not there.is_file() or there.read_bytes() != here.read_bytes():
             return here.relative_to(REPO)
@@ -65,9 +70,11 @@ def two_link_config():
 
 @pytest.fixture(scope='module')
 def probe_node():
-    """A probe node in this test run's ROS domain (graph.py sets it), shared by a module's tests."""
+    """A probe node in this test run's ROS domain (graph.py sets it), shared by a module's
+    tests."""
     import graph  # noqa: F401
     import rclpy
+
     rclpy.init()
     node = rclpy.create_node('fjedr_test_probe')
     yield node
@@ -105,6 +112,7 @@ def plant_from(config, **plant_overrides):
 def zoh_replay(plant, x0, voltages, h, method='LSODA', rtol=1e-10, atol=1e-12, rhs=None):
     """Integrate a model with scipy solve_ivp, restarting at every sample (zero-order hold)."""
     from fjedr_ros.core.integration import zero_order_hold_reference
+
     return zero_order_hold_reference(rhs or plant.rhs, x0, voltages, h, method, rtol, atol)
 
 
@@ -121,15 +129,36 @@ def core_replay(plant, x0, voltages, h):
 # A new file must be listed (test_lint.py checks).
 LAYER_OF_FILE = {
     'core': (
-        'test_actuator', 'test_bounds', 'test_command_path', 'test_controllers',
-        'test_disturbance', 'test_journal', 'test_lint', 'test_metrics', 'test_parameters',
-        'test_plant', 'test_robot', 'test_sensing', 'test_trajectory', 'test_tuning',
-        'test_sim_cli', 'test_urdf',
+        'test_actuator',
+        'test_bounds',
+        'test_command_path',
+        'test_controllers',
+        'test_disturbance',
+        'test_journal',
+        'test_lint',
+        'test_metrics',
+        'test_parameters',
+        'test_plant',
+        'test_robot',
+        'test_sensing',
+        'test_trajectory',
+        'test_tuning',
+        'test_sim_cli',
+        'test_urdf',
     ),
     'graph': (
-        'test_colcon', 'test_container', 'test_graph', 'test_hiccups', 'test_install_layout',
-        'test_launch', 'test_live_view', 'test_plugins', 'test_rclpy_private', 'test_recording',
-        'test_safety', 'test_two_hosts',
+        'test_colcon',
+        'test_container',
+        'test_graph',
+        'test_hiccups',
+        'test_install_layout',
+        'test_launch',
+        'test_live_view',
+        'test_plugins',
+        'test_rclpy_private',
+        'test_recording',
+        'test_safety',
+        'test_two_hosts',
     ),
     'rig': ('test_bridge', 'test_firmware', 'test_rig'),
     'cluster': ('test_sweep', 'test_sweep_cluster'),
@@ -142,8 +171,16 @@ LAYER_OF_FILE = {
 # no long file is left for the end (docs/test_times.md measures them; only the order depends on
 # this list).
 REALTIME_GROUP = 'realtime'
-LONGEST_FIRST = (REALTIME_GROUP, 'test_tuning', 'test_disturbance', 'test_graph', 'test_urdf',
-                 'test_sweep_cluster', 'test_safety', 'test_bridge')
+LONGEST_FIRST = (
+    REALTIME_GROUP,
+    'test_tuning',
+    'test_disturbance',
+    'test_graph',
+    'test_urdf',
+    'test_sweep_cluster',
+    'test_safety',
+    'test_bridge',
+)
 
 
 def xdist_group_of(item):

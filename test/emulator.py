@@ -1,4 +1,6 @@
-"""The device emulator as a test fixture: fjedr-rig-emulator in its own process, on a pseudo-terminal."""
+"""The device emulator as a test fixture: fjedr-rig-emulator in its own process, on a
+pseudo-terminal."""
+
 import json
 import os
 import signal
@@ -15,12 +17,23 @@ class Emulator:
     def __init__(self, tmp_path, *args, params=()):
         self.port = str(tmp_path / 'rig.pty')
         self.log = tmp_path / 'duty.jsonl'
-        cmd = [sys.executable, '-m', 'fjedr_ros.cli.rig_emulator', '--port', self.port, '--log', str(self.log), *args]
+        cmd = [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.rig_emulator',
+            '--port',
+            self.port,
+            '--log',
+            str(self.log),
+            *args,
+        ]
         for f in [*RIG_FILES, *params]:
             cmd += ['--params', str(f)]
         self.out_path = tmp_path / 'emulator.out'
         self.out = open(self.out_path, 'w')
-        self.proc = subprocess.Popen(cmd, stdout=self.out, stderr=subprocess.STDOUT, start_new_session=True)
+        self.proc = subprocess.Popen(
+            cmd, stdout=self.out, stderr=subprocess.STDOUT, start_new_session=True
+        )
         deadline = time.monotonic() + 20
         while not os.path.islink(self.port):
             assert self.proc.poll() is None, (tmp_path / 'emulator.out').read_text()

@@ -63,8 +63,8 @@ def nodes(tmp_path, *specs):
 
 
 def ros_args(*param_files, node=None, sim_time=False, **params):
-    """--ros-args for a node: parameter files, then `-p node:name:=value` overrides (node-qualified,
-    because a node-specific value in a file beats an unqualified -p)."""
+    """--ros-args for a node: parameter files, then `-p node:name:=value` overrides
+    (node-qualified, because a node-specific value in a file beats an unqualified -p)."""
     if params and node is None:
         raise ValueError('name the node whose parameters these are')
     args = ['--ros-args']
@@ -99,9 +99,10 @@ def spin_until(node, condition, timeout=30.0, processes=(), heard=None):
 
 
 def until_answered(node, publish, answered, processes=(), resend_every=1.0, timeout=30.0):
-    """publish(), then spin until answered(); publish() again every resend_every s meanwhile, as the
-    lock-step plant re-announces a sample. A node's first answers may go out before its writer has
-    discovered our reader (volatile QoS: they are never sent), and a node answers a repeated sample."""
+    """publish(), then spin until answered(); publish() again every resend_every s meanwhile, as
+    the lock-step plant re-announces a sample. A node's first answers may go out before its writer
+    has discovered our reader (volatile QoS: they are never sent), and a node answers a repeated
+    sample."""
     deadline = time.monotonic() + timeout
     while True:
         publish()

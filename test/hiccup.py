@@ -83,9 +83,22 @@ def paused_run(
 
     out = Path(out)
     cmd: List[str] = [
-        sys.executable, '-m', 'fjedr_ros.cli.experiment', '--timing', 'realtime',
-        '--controller', controller, '--scenario', scenario, '--duration', f'{duration:g}',
-        '--json', '--out', str(out), '--params', str(SINGLE_LINK),
+        sys.executable,
+        '-m',
+        'fjedr_ros.cli.experiment',
+        '--timing',
+        'realtime',
+        '--controller',
+        controller,
+        '--scenario',
+        scenario,
+        '--duration',
+        f'{duration:g}',
+        '--json',
+        '--out',
+        str(out),
+        '--params',
+        str(SINGLE_LINK),
     ]
     for p in params:
         cmd += ['--params', str(p)]
@@ -97,13 +110,20 @@ def paused_run(
     node = rclpy.create_node(f'fjedr_hiccup_{os.getpid()}')
     latest = [0.0]
     node.create_subscription(
-        Clock, '/clock',
+        Clock,
+        '/clock',
         lambda m: latest.__setitem__(0, m.clock.sec + m.clock.nanosec * 1e-9),
         QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT),
     )
     run_dir = out.resolve() / 'logs' / f'{scenario}_{controller}'
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env=environment, start_new_session=True)
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=environment,
+        start_new_session=True,
+    )
     paused_at, paused_for = None, 0.0
     try:
         while pause > 0 and proc.poll() is None and latest[0] < at:
@@ -126,8 +146,14 @@ def paused_run(
         node.destroy_node()
         if owns_rclpy:
             rclpy.try_shutdown()
-    return PausedRun(proc.returncode, stdout, stderr, out / 'bags' / f'{scenario}_{controller}',
-                     paused_at, paused_for)
+    return PausedRun(
+        proc.returncode,
+        stdout,
+        stderr,
+        out / 'bags' / f'{scenario}_{controller}',
+        paused_at,
+        paused_for,
+    )
 
 
 def max_abs_error(run, start: float, end: float = float('inf')) -> float:

@@ -27,8 +27,11 @@ def main(argv):
     node = rclpy.create_node('fjedr_link_cut')
     latest = [-1.0]
     node.create_subscription(
-        Clock, '/clock', lambda m: latest.__setitem__(0, m.clock.sec + m.clock.nanosec * 1e-9),
-        QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        Clock,
+        '/clock',
+        lambda m: latest.__setitem__(0, m.clock.sec + m.clock.nanosec * 1e-9),
+        QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT),
+    )
     deadline = time.monotonic() + 300
     while latest[0] < at and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.005)

@@ -49,14 +49,10 @@ class Answerer:
     def __init__(self, ros, volts):
         self.on, self.volts = True, volts
         self.states, self.actuator, self.diagnostics = [], [], []
-        self.pub = ros.create_publisher(
-            Float64, voltage_command_topic('joint1'), DATA_QOS
-        )
+        self.pub = ros.create_publisher(Float64, voltage_command_topic('joint1'), DATA_QOS)
         self.subs = [
             ros.create_subscription(JointState, JOINT_STATES, self._state, DATA_QOS),
-            ros.create_subscription(
-                ActuatorState, ACTUATOR, self.actuator.append, DATA_QOS
-            ),
+            ros.create_subscription(ActuatorState, ACTUATOR, self.actuator.append, DATA_QOS),
             ros.create_subscription(DiagnosticArray, '/diagnostics', self._diag, 10),
         ]
 
@@ -476,8 +472,11 @@ def _check_the_measured_angle_is_the_true_one(out, controller):
     )  # counts
     # beyond 4 counts: say which samples, their replies and their neighbours' presence, so that a
     # failure tells a stale angle (a neighbour missing) from an off calibration (everywhere)
-    far = [(k, round(float(d), 2), len(truth[k]), k - 1 in measured, k + 1 in measured)
-           for k, d in zip(both, difference) if abs(d) > 4.0]
+    far = [
+        (k, round(float(d), 2), len(truth[k]), k - 1 in measured, k + 1 in measured)
+        for k, d in zip(both, difference)
+        if abs(d) > 4.0
+    ]
     assert not far, (np.max(np.abs(difference)), '(sample, counts, replies, k-1, k+1)', far[:20])
     assert abs(np.mean(difference)) <= 0.3, np.mean(difference)
 

@@ -1,4 +1,5 @@
 """Known results of the two controllers."""
+
 import numpy as np
 import pytest
 
@@ -16,21 +17,33 @@ def _sample(n):
 
 
 def _fat(n=2, **kw):
-    args = dict(gamma_p=[150.0, 90.0][:n], gamma_d=[24.45, 19.0][:n], fourier_period=5.0,
-                lyapunov_q=(1e6, 1.0))
+    args = dict(
+        gamma_p=[150.0, 90.0][:n],
+        gamma_d=[24.45, 19.0][:n],
+        fourier_period=5.0,
+        lyapunov_q=(1e6, 1.0),
+    )
     args.update(kw)
     return FATController(n, **args)
 
 
 def _dafc(n=2, **kw):
-    args = dict(k1=1.0, kp=150.0, kd=24.45, alpha=2.0, centres_1=[-1.0, 0.0, 1.0] * n,
-                centres_2=[-1.0, 0.0, 1.0] * n, lyapunov_q=(1e4, 0.01))
+    args = dict(
+        k1=1.0,
+        kp=150.0,
+        kd=24.45,
+        alpha=2.0,
+        centres_1=[-1.0, 0.0, 1.0] * n,
+        centres_2=[-1.0, 0.0, 1.0] * n,
+        lyapunov_q=(1e4, 0.01),
+    )
     args.update(kw)
     return DAFCController(n, **args)
 
 
-@pytest.mark.parametrize('kp, kd, q', [(150.0, 24.45, (1.0, 1.0)), (4.0, 0.5, (3.0, 0.2)),
-                                       (150.0, 24.45, (1e6, 1.0))])
+@pytest.mark.parametrize(
+    'kp, kd, q', [(150.0, 24.45, (1.0, 1.0)), (4.0, 0.5, (3.0, 0.2)), (150.0, 24.45, (1e6, 1.0))]
+)
 def test_lyapunov_solution_satisfies_its_equation_and_the_closed_form(kp, kd, q):
     p = lyapunov_solution(kp, kd, q)
     a = np.array([[0, 1], [-kp, -kd]])
@@ -62,7 +75,9 @@ def test_fat_update_is_forward_euler_of_eq_43():
     x = np.array([ref.q[0] - meas.q[0], ref.qd[0] - meas.qdot[0]])
     z = fat.basis(t)[0]
     w = 2 * np.pi / 5
-    np.testing.assert_allclose(z, [1, np.sin(w * t), np.cos(w * t), np.sin(2 * w * t), np.cos(2 * w * t)])
+    np.testing.assert_allclose(
+        z, [1, np.sin(w * t), np.cos(w * t), np.sin(2 * w * t), np.cos(2 * w * t)]
+    )
     p = lyapunov_solution(150.0, 24.45, (1e6, 1.0))
     rate = (z * (np.array([0, 1]) @ p @ x) - 0.1 * w0[0]) / 50.0
     fat.step(t + h, h, *_sample(1))
@@ -75,7 +90,9 @@ def test_fat_learns_a_constant_uncertainty_on_the_nominal_plant():
     h, q, qd, p = 0.001, 0.0, 0.0, 5.0
     ref = Reference(np.zeros(1), np.zeros(1), np.zeros(1))
     for k in range(40_000):
-        u = fat.step(k * h, h if k else 0.0, ref, Measurement(np.array([q]), np.array([qd]), None, None))
+        u = fat.step(
+            k * h, h if k else 0.0, ref, Measurement(np.array([q]), np.array([qd]), None, None)
+        )
         qd += h * (u[0] - p)
         q += h * qd
     assert fat.state.estimate[0] == pytest.approx(p, rel=1e-3)
@@ -94,11 +111,14 @@ def test_dafc_basis_is_a_partition_of_unity_even_far_from_every_centre():
 def test_dafc_basis_is_the_product_of_gaussians():
     dafc = _dafc(n=1, centres_1=[-1.0, 0.0, 1.0], centres_2=[-2.0, 0.0, 2.0], width=0.5)
     z1, z2 = 0.3, -0.7
+
     def g(z, c):
         return np.exp(-0.5 * ((z - c) / 0.5) ** 2)
+
     strengths = np.array([g(z1, a) * g(z2, b) for a in (-1, 0, 1) for b in (-2, 0, 2)])
-    np.testing.assert_allclose(dafc.basis(np.array([z1]), np.array([z2]))[0],
-                               strengths / strengths.sum(), rtol=1e-12)
+    np.testing.assert_allclose(
+        dafc.basis(np.array([z1]), np.array([z2]))[0], strengths / strengths.sum(), rtol=1e-12
+    )
 
 
 def test_dafc_without_adaptation_keeps_its_fixed_fuzzy_law():
@@ -146,22 +166,31 @@ def test_controllers_are_decentralized():
             ua = a.step(k * 0.01, 0.01 if k else 0.0, ref, meas)
             ub = b.step(k * 0.01, 0.01 if k else 0.0, ref2, meas2)
             assert ua[0] == ub[0]
-            if k:   # (the DAFC's first command is 0 V for any input: its weights start at 0)
+            if k:  # (the DAFC's first command is 0 V for any input: its weights start at 0)
                 assert ua[1] != ub[1]
 
 
 def _pid(n=2):
     from fjedr_ros.core.controllers.baselines import PIDController
 
-    return PIDController(n, kp=[100.0] * n, ki=[50.0] * n, kd=[10.0] * n, u_limit=[12.0] * n,
-                         tracking_time=[0.1] * n)
+    return PIDController(
+        n,
+        kp=[100.0] * n,
+        ki=[50.0] * n,
+        kd=[10.0] * n,
+        u_limit=[12.0] * n,
+        tracking_time=[0.1] * n,
+    )
 
 
 def _integrator_states(controller):
     """Every state a step carries over an interval: weights, the DAFC's error integral, the
     PID's integral."""
-    return [np.array(getattr(controller, name), copy=True)
-            for name in ('weights', 'error_integral', 'integral') if hasattr(controller, name)]
+    return [
+        np.array(getattr(controller, name), copy=True)
+        for name in ('weights', 'error_integral', 'integral')
+        if hasattr(controller, name)
+    ]
 
 
 @pytest.mark.parametrize('make', [_fat, _dafc, _pid], ids=['fat', 'dafc', 'pid'])

@@ -161,8 +161,10 @@ AROUND_START = 6.0
 # the paper's case in the fast tier, the others in the whole suite
 @pytest.mark.parametrize(
     'case',
-    [pytest.param(c, marks=() if c == 'step at a sample, command' else pytest.mark.slow)
-     for c in sorted(CASES)],
+    [
+        pytest.param(c, marks=() if c == 'step at a sample, command' else pytest.mark.slow)
+        for c in sorted(CASES)
+    ],
 )
 def test_the_single_link_is_exact_across_the_disturbance_start(case):
     gap, result = _check(case, around_start=AROUND_START)

@@ -52,9 +52,7 @@ def test_plant_turns_a_20_V_command_into_12_V_applied(ros, tmp_path):
     applied, sub_applied = _collector(ros, Float64, applied_voltage_topic('joint1'))
     actuator, sub_act = _collector(ros, ActuatorState, ACTUATOR)
     states, sub_states = _collector(ros, JointState, JOINT_STATES)
-    command = ros.create_publisher(
-        Float64, voltage_command_topic('joint1'), DATA_QOS
-    )
+    command = ros.create_publisher(Float64, voltage_command_topic('joint1'), DATA_QOS)
     topic = voltage_command_topic('joint1')
     wait_counts(ros, {topic: (1, 0)})
     with nodes(
@@ -208,8 +206,14 @@ BEYOND_THE_LIMIT = (
     [
         pytest.param(SINGLE_LINK, 'dafc', 1e-9, '', id='single_link-dafc', marks=pytest.mark.slow),
         pytest.param(SINGLE_LINK, 'fat', 1e-9, '', id='single_link-fat'),  # the fast tier's
-        pytest.param(SINGLE_LINK, 'fat', 1e-9, BEYOND_THE_LIMIT, id='single_link-fat-beyond-1000V',
-                     marks=pytest.mark.slow),
+        pytest.param(
+            SINGLE_LINK,
+            'fat',
+            1e-9,
+            BEYOND_THE_LIMIT,
+            id='single_link-fat-beyond-1000V',
+            marks=pytest.mark.slow,
+        ),
         pytest.param(TWO_LINK, 'fat', 1e-8, '', id='two_link-fat', marks=pytest.mark.slow),
         pytest.param(UR5E, 'fat', 1e-5, '', id='ur5e-fat', marks=pytest.mark.slow),
     ],
@@ -353,9 +357,7 @@ def test_a_late_command_in_real_time_is_counted_and_the_previous_one_held(ros, t
     files = _real_time_plant(tmp_path, SINGLE_LINK, 2.0)
     h_ns = 10_000_000
     actuator, sub_act = _collector(ros, ActuatorState, ACTUATOR)
-    command = ros.create_publisher(
-        Float64, voltage_command_topic('joint1'), DATA_QOS
-    )
+    command = ros.create_publisher(Float64, voltage_command_topic('joint1'), DATA_QOS)
     withheld = []
 
     def own(k):
@@ -411,9 +413,7 @@ def test_a_real_time_run_is_the_lockstep_run_with_its_late_commands_held(ros, tm
     # transient-local, as the recorder: a writer that matches this reader late still delivers
     truth, sub_truth = _collector(ros, JointState, GROUND_TRUTH, DURABLE_QOS)
     actuator, sub_act = _collector(ros, ActuatorState, ACTUATOR, DURABLE_QOS)
-    internal, sub_state = _collector(
-        ros, ControllerState, '/fat_controller/state', DURABLE_QOS
-    )
+    internal, sub_state = _collector(ros, ControllerState, '/fat_controller/state', DURABLE_QOS)
     from std_msgs.msg import Empty
 
     start = ros.create_publisher(Empty, START, DATA_QOS)
@@ -704,18 +704,30 @@ def test_a_start_waits_for_the_readers_the_launcher_names_and_says_which_were_mi
     start = ros.create_publisher(Empty, START, DATA_QOS)
     said = {}
     for readers in (3, 1):
-        args = ros_args(SINGLE_LINK, node='plant_simulator', autostart='false', duration=1.0,
-                        start_readers=f'[{GROUND_TRUTH}={readers}]')
+        args = ros_args(
+            SINGLE_LINK,
+            node='plant_simulator',
+            autostart='false',
+            duration=1.0,
+            start_readers=f'[{GROUND_TRUTH}={readers}]',
+        )
         folder = tmp_path / str(readers)
         folder.mkdir()
         with nodes(folder, ('plant_simulator', args)) as procs:
             wait_matched(ros, [sub_truth, start], processes=procs)
             log = procs[0].log_path
-            spin_until(ros, lambda: start.publish(Empty()) or 'starting' in log.read_text(),
-                       timeout=60, processes=procs)
+            spin_until(
+                ros,
+                lambda: start.publish(Empty()) or 'starting' in log.read_text(),
+                timeout=60,
+                processes=procs,
+            )
             said[readers] = log.read_text()
-    waited = re.search(r'starting after ([\d.]+) s with readers not yet matched \(topic, '
-                       r'matched, in the graph\): \[\(\'(\S+)\', 1, 3\)\]', said[3])
+    waited = re.search(
+        r'starting after ([\d.]+) s with readers not yet matched \(topic, '
+        r'matched, in the graph\): \[\(\'(\S+)\', 1, 3\)\]',
+        said[3],
+    )
     assert waited and float(waited.group(1)) >= 5.0 and waited.group(2) == GROUND_TRUTH, said[3]
     assert 'not yet matched' not in said[1] and 'starting' in said[1]
 
@@ -733,8 +745,13 @@ def test_a_start_waits_until_the_metrics_node_says_its_readers_have_matched(ros,
     start = ros.create_publisher(Empty, START, DATA_QOS)
     said = {}
     for case in ('no reference', 'whole'):
-        plant = ros_args(SINGLE_LINK, node='plant_simulator', autostart='false', duration=1.0,
-                         start_after='[metrics]')
+        plant = ros_args(
+            SINGLE_LINK,
+            node='plant_simulator',
+            autostart='false',
+            duration=1.0,
+            start_after='[metrics]',
+        )
         specs = [('plant_simulator', plant), ('metrics', ros_args(SINGLE_LINK, sim_time=True))]
         if case == 'whole':
             specs.append(('trajectory_generator', ros_args(SINGLE_LINK, sim_time=True)))
@@ -743,12 +760,19 @@ def test_a_start_waits_until_the_metrics_node_says_its_readers_have_matched(ros,
         with nodes(folder, *specs) as procs:
             wait_matched(ros, [start], processes=procs)
             log = procs[0].log_path
-            spin_until(ros, lambda: start.publish(Empty()) or 'starting' in log.read_text(),
-                       timeout=60, processes=procs)
+            spin_until(
+                ros,
+                lambda: start.publish(Empty()) or 'starting' in log.read_text(),
+                timeout=60,
+                processes=procs,
+            )
             said[case] = (log.read_text(), procs[1].log_path.read_text())
     plant_log, metrics_log = said['no reference']
-    waited = re.search(r'starting after ([\d.]+) s with readers not yet matched .*'
-                       r"\('/fjedr/ready', 'not yet from', 'metrics'\)", plant_log)
+    waited = re.search(
+        r'starting after ([\d.]+) s with readers not yet matched .*'
+        r"\('/fjedr/ready', 'not yet from', 'metrics'\)",
+        plant_log,
+    )
     assert waited and float(waited.group(1)) >= 5.0, plant_log
     assert 'ready:' not in metrics_log and 'metrics is ready' not in plant_log
     plant_log, metrics_log = said['whole']

@@ -64,8 +64,10 @@ def test_a_paused_controller_recovers_and_the_run_says_it_was_held(tmp_path):
     r = paused_run(tmp_path / 'run', PAUSE, 'disturbance', at=AT)
     assert r.paused_at is not None, r.stderr
     assert r.returncode == 3, r.stderr  # degraded: it says so in its exit status
-    assert 'fjedr-experiment: degraded: FAT (proposed), disturbance: the plant held 0 V for a ' \
+    assert (
+        'fjedr-experiment: degraded: FAT (proposed), disturbance: the plant held 0 V for a '
         'stale command' in r.stderr
+    )
     run = r.run()
     # the hold, judged by the plant's own samples: it began after the pause began (the plant
     # waits command_timeout) and lasted the pause less that wait, within a few periods

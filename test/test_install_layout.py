@@ -1,4 +1,5 @@
-"""The installed layout is what `ros2 run` and colcon users expect, checked the way ros2run looks."""
+"""The installed layout is what `ros2 run` and colcon users expect, checked the way ros2run
+looks."""
 
 import os
 import subprocess
@@ -114,7 +115,8 @@ def _third_party_imports():
 
 def test_package_xml_and_requirements_declare_what_the_code_imports():
     """Every third-party module imported under fjedr_ros/ is declared: in package.xml by its rosdep
-    key (what a colcon user's rosdep installs) and pinned in requirements.txt (what make installs)."""
+    key (what a colcon user's rosdep installs) and pinned in requirements.txt (what make
+    installs)."""
     imported = _third_party_imports()
     unknown = imported - set(DEPENDENCIES)
     assert not unknown, f'imported but not mapped to a dependency here: {sorted(unknown)}'
@@ -138,10 +140,14 @@ def test_package_xml_and_requirements_declare_what_the_code_imports():
 
 
 def test_activating_the_venv_makes_it_an_ament_prefix():
-    """`source .venv/bin/activate` sets AMENT_PREFIX_PATH, so ament_index_python finds the package."""
+    """`source .venv/bin/activate` sets AMENT_PREFIX_PATH, so ament_index_python finds the
+    package."""
     activate = Path(sys.prefix) / 'bin' / 'activate'
     env = {k: v for k, v in os.environ.items() if k != 'AMENT_PREFIX_PATH'}
-    code = 'from ament_index_python.packages import get_package_prefix; print(get_package_prefix("fjedr_ros"))'
+    code = (
+        'from ament_index_python.packages import get_package_prefix; '
+        'print(get_package_prefix("fjedr_ros"))'
+    )
     p = subprocess.run(
         ['bash', '-c', f'source "{activate}" && python -c \'{code}\''],
         capture_output=True,

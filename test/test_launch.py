@@ -327,10 +327,13 @@ def test_the_closed_networks_rules_cover_the_domains_rtps_ports_and_name_a_bad_p
     rules = ClosedNetwork(7, ('10.9.0.2',), ('fd00::2',)).ruleset()
     assert 'elements = { 10.9.0.2 }' in rules and 'elements = { fd00::2 }' in rules
     assert 'udp dport != 9150-9399 accept' in rules and rules.rstrip().endswith('}')
-    if shutil.which('nft') and subprocess.run(['nft', '-c', '-f', '-'], input='',
-                                              capture_output=True).returncode == 0:
-        checked = subprocess.run(['nft', '-c', '-f', '-'], input=rules, capture_output=True,
-                                 text=True)
+    if (
+        shutil.which('nft')
+        and subprocess.run(['nft', '-c', '-f', '-'], input='', capture_output=True).returncode == 0
+    ):
+        checked = subprocess.run(
+            ['nft', '-c', '-f', '-'], input=rules, capture_output=True, text=True
+        )
         assert checked.returncode == 0, checked.stderr
 
 
@@ -352,7 +355,9 @@ def test_the_plan_tells_the_plant_how_many_readers_each_topic_of_the_run_has(tmp
     assert readers['/fjedr/joint_states'] == 2  # the controller and the recorder
     # and the nodes whose readers' side of the match it waits for: those that say so
     assert written['plant_simulator']['ros__parameters']['start_after'] == [
-        'fat_controller', 'metrics']
+        'fat_controller',
+        'metrics',
+    ]
     with pytest.raises(CoreParameterError, match="plant_simulator.start_readers.*not '/clock'"):
         parse_start_readers(['/clock'], 'plant_simulator.start_readers')
     with pytest.raises(CoreParameterError, match="not 'clock=2'"):
@@ -379,15 +384,23 @@ def test_the_nodes_get_the_shipped_dds_profile_unless_the_user_names_one_and_fas
     heartbeat = root.find('.//p:data_writer//p:heartbeatPeriod', ns)
     assert [lease.find('p:sec', ns).text, lease.find('p:nanosec', ns).text] == ['0', '500000000']
     assert [heartbeat.find('p:sec', ns).text, heartbeat.find('p:nanosec', ns).text] == [
-        '0', '100000000']
-    probe = ('import rclpy; rclpy.init(); n = rclpy.create_node("profile_probe"); '
-             'n.create_publisher(__import__("std_msgs.msg").msg.Empty, "/p", 10); '
-             'n.destroy_node(); rclpy.shutdown(); print("ok")')
+        '0',
+        '100000000',
+    ]
+    probe = (
+        'import rclpy; rclpy.init(); n = rclpy.create_node("profile_probe"); '
+        'n.create_publisher(__import__("std_msgs.msg").msg.Empty, "/p", 10); '
+        'n.destroy_node(); rclpy.shutdown(); print("ok")'
+    )
     broken = Path(__file__).parent / 'no_such_profile.xml'
     for profile, clean in ((dds_profile(), True), (broken, False)):
-        p = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
-                           timeout=60,
-                           env={**os.environ, 'FASTRTPS_DEFAULT_PROFILES_FILE': str(profile)})
+        p = subprocess.run(
+            [sys.executable, '-c', probe],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            env={**os.environ, 'FASTRTPS_DEFAULT_PROFILES_FILE': str(profile)},
+        )
         said = p.stdout + p.stderr
         assert p.stdout.strip().endswith('ok'), said
         # the check can fail: Fast DDS does speak of a profile it cannot read (on stdout)

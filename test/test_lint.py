@@ -1,9 +1,8 @@
 """The lint and type gate, as ament packages have (ament_flake8, mypy): part of `make test`.
 
-- ruff (pinned) with pycodestyle and pyflakes rules at 99 characters (ruff.toml) over the tree.
-  Long lines that predate the gate are counted per file in lint_baseline.json: a file may only
-  lose them; any other violation fails at once.
-- mypy (pinned, mypy.ini) on the core, the commands and the launcher (check_untyped_defs).
+- ruff (pinned) with pycodestyle and pyflakes rules at 99 characters (ruff.toml) over the tree,
+  and `ruff format` (the tree is formatted as it would leave it).
+- mypy (pinned, mypy.ini) on the whole package, nodes included (check_untyped_defs).
 - the architecture: no command imports another command, no node imports a command, the core
   never imports rclpy.
 """
@@ -12,7 +11,6 @@ import ast
 import json
 import subprocess
 import sys
-from collections import Counter
 from pathlib import Path
 
 from conftest import REPO
@@ -26,13 +24,7 @@ TYPED = [
     'fjedr_ros/reports',
     'fjedr_ros/recording',
     'fjedr_ros/rig',
-    # the nodes' shared modules; the nodes themselves are not typed yet
-    'fjedr_ros/nodes/qos.py',
-    'fjedr_ros/nodes/parameter_bridge.py',
-    'fjedr_ros/nodes/watch.py',
-    'fjedr_ros/nodes/convert.py',
-    'fjedr_ros/nodes/process.py',
-    'fjedr_ros/nodes/rclpy_private.py',
+    'fjedr_ros/nodes',
 ]
 
 
@@ -46,22 +38,22 @@ def _ruff(*args):
     )
 
 
-def test_ruff_finds_nothing_but_the_counted_long_lines():
+def test_ruff_finds_nothing_and_the_tree_is_formatted():
     p = _ruff()
-    found = json.loads(p.stdout)
-    others = [
+    found = [
         f"{Path(x['filename']).relative_to(REPO)}:{x['location']['row']}: "
         f"{x['code']} {x['message']}"
-        for x in found
-        if x['code'] != 'E501'
+        for x in json.loads(p.stdout)
     ]
-    assert not others, '\n'.join(others)
-    baseline = json.loads((REPO / 'test' / 'lint_baseline.json').read_text())
-    long_lines = Counter(
-        str(Path(x['filename']).relative_to(REPO)) for x in found if x['code'] == 'E501'
+    assert not found, '\n'.join(found)
+    unformatted = subprocess.run(
+        [sys.executable, '-m', 'ruff', 'format', '--check', *TREES],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=120,
     )
-    grown = {f: (n, baseline.get(f, 0)) for f, n in long_lines.items() if n > baseline.get(f, 0)}
-    assert not grown, f'lines over 99 characters (file: now, allowed): {grown}'
+    assert unformatted.returncode == 0, unformatted.stdout[-4000:]
 
 
 def test_mypy_passes_on_the_typed_modules():

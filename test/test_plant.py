@@ -1,4 +1,5 @@
 """The plant: accuracy of the integrator against scipy, and the known limits of the model."""
+
 import numpy as np
 import pytest
 
@@ -16,12 +17,16 @@ def test_integrator_matches_lsoda_over_the_30_s_experiment():
     closed-loop FAT run with the 60 V disturbance (saturated steps included): within 1e-6 rad."""
     config = ExperimentConfig.from_files([SINGLE_LINK], {PLANT_NODE: {'disturbance.kind': 'step'}})
     result, _, _ = run_experiment(config, 'fat', 30.0)
-    assert np.max(np.abs(result.v)) == 12.0       # the run saturates
+    assert np.max(np.abs(result.v)) == 12.0  # the run saturates
     plant = plant_from(config)
     x0 = result.states[0]
-    core = core_replay(plant, x0, result.u[:-1], H)       # the commands, held; the plant's amplifier limits
-    np.testing.assert_array_equal(core, result.states)   # the replay is the run itself
-    reference = zoh_replay(plant, x0, result.v[:-1], H)     # the applied voltages (the step is at a sample)
+    core = core_replay(
+        plant, x0, result.u[:-1], H
+    )  # the commands, held; the plant's amplifier limits
+    np.testing.assert_array_equal(core, result.states)  # the replay is the run itself
+    reference = zoh_replay(
+        plant, x0, result.v[:-1], H
+    )  # the applied voltages (the step is at a sample)
     # every state block, each with its own bound: the stiff motor-side velocity is the hardest
     # (measured here: q 3.5e-10 rad, q_dot 2.3e-9 rad/s, theta_m 1.0e-8 rad, theta_m_dot 7.6e-7
     # rad/s of 64, I_a 3.7e-8 A)
@@ -52,10 +57,10 @@ def test_rest_with_the_gravity_holding_current_stays_at_rest(config_name, reques
     np.testing.assert_allclose(plant.rhs(0.0, x0, v_hold), 0.0, atol=1e-9)
     x = core_replay(plant, x0, [v_hold] * 500, H)
     q, qd, th, thd, ia = np.abs(x - x0).reshape(len(x), 5, plant.n).transpose(1, 0, 2)
-    assert q.max() < 1e-9 and th.max() < 1e-9      # rad
+    assert q.max() < 1e-9 and th.max() < 1e-9  # rad
     # velocities see round-off of the stiff motor-side terms (r^2 K / J ~ 1e6 1/s^2): still tiny
-    assert qd.max() < 1e-8 and thd.max() < 1e-7    # rad/s
-    assert ia.max() < 1e-9                          # A
+    assert qd.max() < 1e-8 and thd.max() < 1e-7  # rad/s
+    assert ia.max() < 1e-9  # A
 
 
 def _open_loop_voltages(v_hold, seconds=3.0):
@@ -65,17 +70,19 @@ def _open_loop_voltages(v_hold, seconds=3.0):
 
 def test_very_stiff_joint_approaches_the_rigid_model(single_link_config):
     """With K -> infinity, q = r theta_m and (D + J/r^2) q'' + (F + B/r^2) q' + g = (Km/r) I_a."""
+
     def rigid_rhs_for(plant):
         m = plant.motors
         r, km, kb = m.gear_ratio[0], m.torque_constant[0], m.back_emf_constant[0]
-        d_eff = plant.robot.inertia([0.0])[0, 0] + m.rotor_inertia[0] / r ** 2
-        f_eff = plant.link_friction[0] + m.rotor_damping[0] / r ** 2
+        d_eff = plant.robot.inertia([0.0])[0, 0] + m.rotor_inertia[0] / r**2
+        f_eff = plant.link_friction[0] + m.rotor_damping[0] / r**2
 
         def rhs(t, y, v):
             q, qd, ia = y
             qdd = (km / r * ia - f_eff * qd - plant.robot.gravity([q])[0]) / d_eff
             iad = (v[0] - m.resistance[0] * ia - kb * qd / r) / m.inductance[0]
             return [qd, qdd, iad]
+
         return rhs
 
     gaps = []
@@ -92,6 +99,7 @@ def test_very_stiff_joint_approaches_the_rigid_model(single_link_config):
 
 def test_vanishing_inductance_approaches_the_reduced_model(single_link_config):
     """With L -> 0 the armature current is algebraic: I_a = (v - Kb theta_m_dot) / R."""
+
     def reduced_rhs_for(plant):
         m = plant.motors
 
@@ -106,6 +114,7 @@ def test_vanishing_inductance_approaches_the_reduced_model(single_link_config):
             qdd = (coupling - plant.link_friction[0] * qd - plant.robot.gravity([q])[0]) / d
             thdd = (m.torque_constant[0] * ia - b * thd - r * coupling) / j
             return [qd, qdd, thd, thdd]
+
         return rhs
 
     gaps = []
@@ -120,17 +129,25 @@ def test_vanishing_inductance_approaches_the_reduced_model(single_link_config):
     assert gaps[1] < gaps[0] / 100
 
 
-def test_actuator_saturates_and_subtracts_a_command_disturbance_before_the_limiter(single_link_config):
+def test_actuator_saturates_and_subtracts_a_command_disturbance_before_the_limiter(
+    single_link_config,
+):
     plant = plant_from(single_link_config)
     np.testing.assert_array_equal(plant.actuate(0.0, [20.0]), [12.0])
     np.testing.assert_array_equal(plant.actuate(0.0, [-5.0]), [-5.0])
-    disturbed = plant_from(single_link_config, **{'disturbance.kind': 'step', 'disturbance.entry': 'command'})
+    disturbed = plant_from(
+        single_link_config, **{'disturbance.kind': 'step', 'disturbance.entry': 'command'}
+    )
     np.testing.assert_array_equal(disturbed.actuate(14.99, [50.0]), [12.0])
-    np.testing.assert_array_equal(disturbed.actuate(15.0, [50.0]), [-10.0])   # eq. (3)'s sign: 50 - 60
+    np.testing.assert_array_equal(
+        disturbed.actuate(15.0, [50.0]), [-10.0]
+    )  # eq. (3)'s sign: 50 - 60
 
 
 def test_armature_disturbance_enters_eq_3(single_link_config):
-    plant = plant_from(single_link_config, **{'disturbance.kind': 'step', 'disturbance.entry': 'armature'})
+    plant = plant_from(
+        single_link_config, **{'disturbance.kind': 'step', 'disturbance.entry': 'armature'}
+    )
     clean = plant_from(single_link_config)
     x0, _ = plant.rest_state(np.array([1.0]))
     # the disturbance is invisible to the actuator and subtracts 60 V / L from dI_a/dt
@@ -141,9 +158,10 @@ def test_armature_disturbance_enters_eq_3(single_link_config):
 
 def test_disturbance_kinds():
     from fjedr_ros.core.disturbance import Disturbance
+
     step = Disturbance('step', [60.0, -5.0], [15.0, 2.0])
     np.testing.assert_array_equal(step(14.0), [0.0, -5.0])
-    np.testing.assert_array_equal(step(1500 * 0.01), [60.0, -5.0])   # on the sample instant
+    np.testing.assert_array_equal(step(1500 * 0.01), [60.0, -5.0])  # on the sample instant
     sine = Disturbance('sine', [3.0], [1.0], frequency=0.5)
     assert sine(0.5)[0] == 0.0
     assert sine(1.5)[0] == pytest.approx(3.0 * np.sin(np.pi * 0.5), abs=1e-12)
@@ -153,12 +171,18 @@ def test_disturbance_kinds():
 
 
 @pytest.mark.parametrize('entry', ['armature', 'command'])
-def test_the_low_rank_integrator_is_the_general_one_for_a_constant_inertia(single_link_config, entry):
+def test_the_low_rank_integrator_is_the_general_one_for_a_constant_inertia(
+    single_link_config, entry
+):
     """The single link's fast path (only gravity and the armature input as ETDRK4's nonlinear part)
     is the same scheme as the general one (rhs - A x): 30 s of a sine voltage, with a 3 V sine
     disturbance in the armature circuit or none there, agree to rounding."""
-    p = {'disturbance.kind': 'sine', 'disturbance.entry': entry, 'disturbance.amplitude': [3.0],
-         'disturbance.frequency': 0.7}
+    p = {
+        'disturbance.kind': 'sine',
+        'disturbance.entry': entry,
+        'disturbance.amplitude': [3.0],
+        'disturbance.frequency': 0.7,
+    }
     fast, general = plant_from(single_link_config, **p), plant_from(single_link_config, **p)
     general.low_rank = False
     x_general, _ = fast.rest_state(np.array([1.26]))
@@ -195,6 +219,7 @@ def test_the_coefficients_from_eigenvectors_equal_those_from_the_exponential(two
     """The cheap path (A's eigendecomposition) and the augmented exponential give the same ETDRK4
     coefficients, to 1e-12 relative, for the arm's A in several configurations and a random A."""
     from fjedr_ros.core.integration import ETDRK4
+
     plant = plant_from(two_link_config)
     rng = np.random.default_rng(4)
     matrices = [plant.linear_part(rng.uniform(-3, 3, 2)) for _ in range(4)]
@@ -211,6 +236,7 @@ def test_the_coefficients_from_eigenvectors_equal_those_from_the_exponential(two
 def test_the_full_steps_phi_functions_by_doubling_equal_the_direct_ones():
     """ETDRK4 takes one exponential at h/2 and doubles it; the direct exponential at h agrees."""
     from fjedr_ros.core.integration import ETDRK4, phi_functions
+
     rng = np.random.default_rng(3)
     a = rng.normal(size=(25, 25)) * 3 - 40 * np.eye(25)
     e, phi1, phi2, phi3 = phi_functions(a, H, order=3)
@@ -229,8 +255,10 @@ def test_a_hold_at_zero_volts_cuts_the_command_path_with_its_disturbance(entry):
     from fjedr_ros.core.config import ExperimentConfig
 
     config = ExperimentConfig.from_files([SINGLE_LINK])
-    disturbed = plant_from(config, **{'disturbance.kind': 'step', 'disturbance.entry': entry,
-                                      'disturbance.time': [0.005]})
+    disturbed = plant_from(
+        config,
+        **{'disturbance.kind': 'step', 'disturbance.entry': entry, 'disturbance.time': [0.005]},
+    )
     calm = plant_from(config)
     x0, _ = calm.rest_state([1.0])
     held = disturbed.advance_at_zero_volts(0.0, x0, 0.01)

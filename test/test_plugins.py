@@ -297,13 +297,18 @@ def _sub(ros, msg_type, topic, qos=DATA_QOS):
     'fault, says',
     [
         # the fast tier: the non-finite one; each other fault in the whole suite
-        pytest.param('raise', 'the step raised RuntimeError: injected fault',
-                     marks=pytest.mark.slow),
+        pytest.param(
+            'raise', 'the step raised RuntimeError: injected fault', marks=pytest.mark.slow
+        ),
         ('non_finite', 'the step returned a non-finite command [nan]'),
-        pytest.param('shape', 'the step returned a command of shape (2,), not (1,)',
-                     marks=pytest.mark.slow),
-        pytest.param('slow', 'longer than step_deadline (100 ms): its command is late',
-                     marks=pytest.mark.slow),
+        pytest.param(
+            'shape', 'the step returned a command of shape (2,), not (1,)', marks=pytest.mark.slow
+        ),
+        pytest.param(
+            'slow',
+            'longer than step_deadline (100 ms): its command is late',
+            marks=pytest.mark.slow,
+        ),
     ],
 )
 def test_a_faulting_plugin_sends_no_command_and_reports_it(
@@ -416,9 +421,23 @@ def test_a_run_whose_plant_held_zero_volts_for_stale_commands_says_so(with_plugi
         encoding='utf-8',
     )
     p = _command(
-        'fjedr-experiment', '--controller', 'faulty', '--scenario', 'nominal', '--timing',
-        'realtime', '--duration', '5', '--json', '--out', str(tmp_path / 'run'),
-        '--params', str(SINGLE_LINK), '--params', str(params), timeout=600,
+        'fjedr-experiment',
+        '--controller',
+        'faulty',
+        '--scenario',
+        'nominal',
+        '--timing',
+        'realtime',
+        '--duration',
+        '5',
+        '--json',
+        '--out',
+        str(tmp_path / 'run'),
+        '--params',
+        str(SINGLE_LINK),
+        '--params',
+        str(params),
+        timeout=600,
     )
     assert p.returncode == 3, p.stderr + p.stdout  # a degraded run says so in its exit status
     run = json.loads(p.stdout.strip().splitlines()[-1])['runs'][0]
@@ -426,18 +445,26 @@ def test_a_run_whose_plant_held_zero_volts_for_stale_commands_says_so(with_plugi
     # at least the fault's: from 3 s + command_timeout (0.05 s) to 5 s, within a few samples (the
     # plant's clock in real time judges staleness; a loaded machine may add short episodes)
     assert episodes >= 1 and 1.95 - 0.05 <= seconds <= 2.0 + 0.2, run
-    said = (f'Faulty (test), nominal: the plant held 0 V for a stale command: {episodes} '
-            f'episode(s), {seconds:.3g} s in all')
+    said = (
+        f'Faulty (test), nominal: the plant held 0 V for a stale command: {episodes} '
+        f'episode(s), {seconds:.3g} s in all'
+    )
     assert said in p.stdout  # under Table 1
     assert f'fjedr-experiment: degraded: {said}' in p.stderr.splitlines()  # a line per reason
     r = _command(
-        'fjedr-report', str(tmp_path / 'run' / 'bags' / 'nominal_faulty'), '--out',
-        str(tmp_path / 'report'), '--json',
+        'fjedr-report',
+        str(tmp_path / 'run' / 'bags' / 'nominal_faulty'),
+        '--out',
+        str(tmp_path / 'report'),
+        '--json',
     )
     assert r.returncode == 3, r.stderr
     allowed = _command(
-        'fjedr-report', str(tmp_path / 'run' / 'bags' / 'nominal_faulty'), '--out',
-        str(tmp_path / 'report'), '--allow-degraded',
+        'fjedr-report',
+        str(tmp_path / 'run' / 'bags' / 'nominal_faulty'),
+        '--out',
+        str(tmp_path / 'report'),
+        '--allow-degraded',
     )
     assert allowed.returncode == 0 and 'degraded: Faulty (test)' in allowed.stderr
     from_bag = json.loads(r.stdout.strip().splitlines()[-1])['runs'][0]
@@ -470,8 +497,17 @@ def test_fjedr_sim_stops_at_a_plug_ins_fault_and_names_it(with_plugins, tmp_path
         f'    fault: {fault}\n    fault_from: 1.0\n',
         encoding='utf-8',
     )
-    p = _command('fjedr-sim', '--controller', 'faulty', '--duration', '2', '--params',
-                 str(SINGLE_LINK), '--params', str(params))
+    p = _command(
+        'fjedr-sim',
+        '--controller',
+        'faulty',
+        '--duration',
+        '2',
+        '--params',
+        str(SINGLE_LINK),
+        '--params',
+        str(params),
+    )
     assert p.returncode == 1, p.stdout + p.stderr
     assert f'fjedr-sim: error: the controller FaultyController {said}' in p.stderr, p.stderr
     assert 'Traceback' not in p.stderr and p.stdout == ''

@@ -169,8 +169,9 @@ def test_a_cleanly_closed_bag_keeps_no_journal(ros, tmp_path):
 
 
 def test_the_recorder_takes_what_a_node_published_before_their_match(ros, tmp_path):
-    """The nodes' publishers offer transient-local, which the recorder asks for: what they published
-    before its reader matched is recorded too. A volatile publisher is still matched, from then on."""
+    """The nodes' publishers offer transient-local, which the recorder asks for: what they
+    published before its reader matched is recorded too. A volatile publisher is still matched,
+    from then on."""
     bag = tmp_path / 'bag'
     durable = ros.create_publisher(Float64, '/rt/durable', DURABLE_QOS)
     volatile = ros.create_publisher(Float64, '/rt/volatile', DATA_QOS)
@@ -339,7 +340,8 @@ def test_figures_are_drawn_from_the_bag_data(tmp_path):
     bag = out / 'bags' / 'disturbance_dafc'
     assert list(bag.glob('*.db3'))  # --storage reached the recorder
     run = read_run(bag)
-    # whole: the nodes that stop before the recorder wait until it has acknowledged their last messages
+    # whole: the nodes that stop before the recorder wait until it has acknowledged their last
+    # messages
     assert len(run.t) == 401 and run.t[-1] == pytest.approx(4.0), (len(run.t), run.t[-1])
     _, _, figures = report([bag], tmp_path / 'report')
     by_name = {f.path.name: f for f in figures}
@@ -400,9 +402,7 @@ def test_a_stranger_on_one_of_the_projects_topics_takes_nothing_from_the_bag(ros
             for k in range(50):
                 plant.publish(Float64(data=k * 0.1))
             assert plant.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
-            other = ros.create_publisher(
-                Float64, '/fjedr/notes', DATA_QOS
-            )  # a conflict there
+            other = ros.create_publisher(Float64, '/fjedr/notes', DATA_QOS)  # a conflict there
             spin_until(
                 ros,
                 lambda: 'type conflict on /fjedr/notes' in procs[0].log_path.read_text(),

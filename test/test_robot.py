@@ -38,8 +38,10 @@ def test_d_dot_minus_2c_is_skew_symmetric(q):
 def test_gravity_is_the_gradient_of_the_potential(q):
     def potential(q):
         phi = np.cumsum(q)
-        heights = [-(np.sum(ARM.lengths[:i] * np.cos(phi[:i])) + ARM.com[i] * np.cos(phi[i]))
-                   for i in range(3)]
+        heights = [
+            -(np.sum(ARM.lengths[:i] * np.cos(phi[:i])) + ARM.com[i] * np.cos(phi[i]))
+            for i in range(3)
+        ]
         return GRAVITY * np.dot(ARM.masses, heights)
 
     eps = 1e-6
@@ -50,7 +52,7 @@ def test_gravity_is_the_gradient_of_the_potential(q):
 def test_one_link_arm_equals_the_single_link_model():
     m, lc, ic = 2.0, 0.3, 0.05
     arm = PlanarArm([0.6], [m], [lc], [ic])
-    link = SingleLink(ic + m * lc ** 2, m * GRAVITY * lc)
+    link = SingleLink(ic + m * lc**2, m * GRAVITY * lc)
     for q in np.linspace(-3, 3, 7):
         np.testing.assert_allclose(arm.inertia([q]), link.inertia([q]), atol=1e-14)
         np.testing.assert_allclose(arm.gravity([q]), link.gravity([q]), atol=1e-12)

@@ -48,7 +48,7 @@ from fjedr_ros.recording.topics import (
     applied_voltage_topic,
     voltage_command_topic,
 )  # noqa: E402
-from fjedr_ros.nodes.actuator_node import VOLTAGE_COMMANDS  # noqa: E402
+from fjedr_ros.recording.topics import VOLTAGE_COMMANDS  # noqa: E402
 
 U_MAX = 12.0
 JOINT_TOPIC = voltage_command_topic('joint1')
@@ -676,10 +676,14 @@ def test_a_second_clock_state_source_or_controller_is_reported_by_the_nodes_that
 
         # the plant's lines with the publishers named: the graph may list this probe's writers
         # before it names their node (rmw's _NODE_NAME_UNKNOWN_; each change is logged again)
-        named_command = (f'{JOINT_TOPIC} has 2 publishers (/fat_controller, /fjedr_test_probe), '
-                         'where the graph has one (the controller)')
-        named_clock = ('/clock has 2 publishers (/fjedr_test_probe, /plant_simulator), '
-                       'where the graph has one (this node)')
+        named_command = (
+            f'{JOINT_TOPIC} has 2 publishers (/fat_controller, /fjedr_test_probe), '
+            'where the graph has one (the controller)'
+        )
+        named_clock = (
+            '/clock has 2 publishers (/fjedr_test_probe, /plant_simulator), '
+            'where the graph has one (this node)'
+        )
         spin_until(
             ros,
             lambda: (
@@ -751,9 +755,22 @@ def test_a_lockstep_run_held_by_a_stranger_that_never_delivers_says_so_and_exits
         Float64, JOINT_TOPIC, QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
     )
     p = subprocess.run(
-        [str(Path(sys.executable).parent / 'fjedr-experiment'), '--controller', 'fat',
-         '--scenario', 'nominal', '--duration', '2', '--json', '--out', str(tmp_path / 'run')],
-        capture_output=True, text=True, cwd=REPO, timeout=300,
+        [
+            str(Path(sys.executable).parent / 'fjedr-experiment'),
+            '--controller',
+            'fat',
+            '--scenario',
+            'nominal',
+            '--duration',
+            '2',
+            '--json',
+            '--out',
+            str(tmp_path / 'run'),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
     )
     ros.destroy_publisher(stranger)
     assert p.returncode == 3, p.stdout + p.stderr

@@ -17,7 +17,7 @@ def test_exact_mode_returns_the_true_state():
 def test_filtered_velocity_converges_to_the_slope_of_a_ramp_with_the_filter_lag():
     h, fc, slope = 0.01, 20.0, 0.8
     s = Sensor(1, velocity='filtered', cutoff_hz=fc)
-    s.measure(_state(0.0, 0.0), 0.0)                 # starts from rest
+    s.measure(_state(0.0, 0.0), 0.0)  # starts from rest
     for k in range(1, 200):
         m = s.measure(_state(slope * k * h, slope), h)
     assert m.qdot[0] == pytest.approx(slope, rel=1e-9)
@@ -25,7 +25,9 @@ def test_filtered_velocity_converges_to_the_slope_of_a_ramp_with_the_filter_lag(
     s.reset()
     s.measure(_state(0.0, 0.0), 0.0)
     a = np.exp(-2 * np.pi * fc * h)
-    assert s.measure(_state(slope * h, slope), h).qdot[0] == pytest.approx((1 - a) * slope, rel=1e-12)
+    assert s.measure(_state(slope * h, slope), h).qdot[0] == pytest.approx(
+        (1 - a) * slope, rel=1e-12
+    )
 
 
 def test_adc_quantizes_to_its_resolution_and_adds_seeded_noise():

@@ -11,17 +11,25 @@ def test_paper_reference_is_eq_60_with_exact_derivatives():
         r = traj(t)
         assert r.q[0] == pytest.approx(1.26 - 0.63 * np.sin(w * t), abs=1e-14)
         assert r.qd[0] == pytest.approx(-0.63 * w * np.cos(w * t), abs=1e-14)
-        assert r.qdd[0] == pytest.approx(0.63 * w ** 2 * np.sin(w * t), abs=1e-14)
+        assert r.qdd[0] == pytest.approx(0.63 * w**2 * np.sin(w * t), abs=1e-14)
 
 
 def test_multisine_derivatives_match_finite_differences():
-    traj = Trajectory([JointReference(0.2, (0.3, -0.1, 0.05), (5.0, 1.3, 0.7), (0.0, 1.0, -2.0)),
-                       JointReference(-0.5)])
+    traj = Trajectory(
+        [
+            JointReference(0.2, (0.3, -0.1, 0.05), (5.0, 1.3, 0.7), (0.0, 1.0, -2.0)),
+            JointReference(-0.5),
+        ]
+    )
     eps = 1e-5
     for t in (0.0, 1.234, 17.5):
         r = traj(t)
-        np.testing.assert_allclose(r.qd, (traj(t + eps).q - traj(t - eps).q) / (2 * eps), atol=1e-8)
-        np.testing.assert_allclose(r.qdd, (traj(t + eps).qd - traj(t - eps).qd) / (2 * eps), atol=1e-7)
+        np.testing.assert_allclose(
+            r.qd, (traj(t + eps).q - traj(t - eps).q) / (2 * eps), atol=1e-8
+        )
+        np.testing.assert_allclose(
+            r.qdd, (traj(t + eps).qd - traj(t - eps).qd) / (2 * eps), atol=1e-7
+        )
     np.testing.assert_array_equal(traj(3.0).q[1], -0.5)
     np.testing.assert_array_equal(traj(3.0).qd[1], 0.0)
 
@@ -30,7 +38,7 @@ def test_step_reference():
     traj = Trajectory([JointReference(1.0, step_size=0.5, step_time=2.0)])
     assert traj(1.99).q[0] == 1.0
     assert traj(2.0).q[0] == 1.5
-    assert traj(200 * 0.01).q[0] == 1.5      # a step on a sample instant counts there
+    assert traj(200 * 0.01).q[0] == 1.5  # a step on a sample instant counts there
     assert traj(5.0).qd[0] == 0.0
 
 

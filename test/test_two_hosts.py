@@ -14,7 +14,12 @@ import pytest
 
 from conftest import REPO, SINGLE_LINK
 from two_hosts import (
-    DOMAIN, HostsUnavailable, TwoHosts, nft_unavailable, wait_all, wait_for_text,
+    DOMAIN,
+    HostsUnavailable,
+    TwoHosts,
+    nft_unavailable,
+    wait_all,
+    wait_for_text,
 )
 from graph import real_time_status
 from outsider import OUTSIDER_VOLTS
@@ -335,8 +340,14 @@ def _lag_report(command, answered, limit):
         first = k
         while first > 0 and command[first - 1] == command[k]:
             first -= 1
-        report.append({'sample': k, 'answers': a // 10**7, 'way_there': first - a // 10**7,
-                       'held': k - first})
+        report.append(
+            {
+                'sample': k,
+                'answers': a // 10**7,
+                'way_there': first - a // 10**7,
+                'held': k - first,
+            }
+        )
     return report[:10]
 
 
@@ -464,7 +475,10 @@ def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
     lag = _lags(command, answered)
     limit = round(COMMAND_TIMEOUT / H)
     assert min(lag) >= 0 and max(lag) <= limit, (
-        min(lag), max(lag), _lag_report(command, answered, limit))
+        min(lag),
+        max(lag),
+        _lag_report(command, answered, limit),
+    )
 
 
 RIG_PROBE = (
@@ -479,8 +493,12 @@ RIG_PROBE = (
 
 def _firewall(hosts, side, *args):
     argv = [sys.executable, '-m', 'fjedr_ros.cli.firewall', *args]
-    return subprocess.run(hosts.command(side, argv, {'PYTHONPATH': str(REPO)}),
-                          capture_output=True, text=True, timeout=60)
+    return subprocess.run(
+        hosts.command(side, argv, {'PYTHONPATH': str(REPO)}),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
 
 
 def test_a_third_machine_that_knows_the_rigs_address_joins_the_graph_only_while_it_is_open(
@@ -501,18 +519,28 @@ def test_a_third_machine_that_knows_the_rigs_address_joins_the_graph_only_while_
         'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
         'ROS_STATIC_PEERS': hosts.outsider_address['rig'],
     }
-    hosts.start('outsider', [sys.executable, str(REPO / 'test' / 'outsider.py'),
-                             'fat_controller', '300'], outsider_env, outsider_log)
-    rig_env = {'ROS_DOMAIN_ID': DOMAIN,
-               **discovery_environment('rig', [hosts.address['control']])}
+    hosts.start(
+        'outsider',
+        [sys.executable, str(REPO / 'test' / 'outsider.py'), 'fat_controller', '300'],
+        outsider_env,
+        outsider_log,
+    )
+    rig_env = {'ROS_DOMAIN_ID': DOMAIN, **discovery_environment('rig', [hosts.address['control']])}
     probe = hosts.start('rig', [sys.executable, '-c', RIG_PROBE], rig_env, tmp_path / 'probe.txt')
     assert wait_for_text(outsider_log, 'seen /fjedr_rig_probe', 60), outsider_log.read_text()
     probe.kill()
     probe.wait()
 
     for side in ('rig', 'control'):
-        done = _firewall(hosts, side, '--domain-id', DOMAIN,
-                         '--peer', hosts.address[hosts.other(side)], '--apply')
+        done = _firewall(
+            hosts,
+            side,
+            '--domain-id',
+            DOMAIN,
+            '--peer',
+            hosts.address[hosts.other(side)],
+            '--apply',
+        )
         assert done.returncode == 0, done.stderr
     before = len(outsider_log.read_text())
     options = ['--controller', 'fat', '--scenario', 'nominal', '--duration', '5']

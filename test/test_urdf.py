@@ -146,8 +146,12 @@ def test_the_ur5e_drives_are_the_rules():
 
 # The largest max |e| over the six joints (15-30 s) each run may reach: about twice what it does
 # (measured: FAT 0.00141 and DAFC 0.169 rad undisturbed, 0.310 and 2.09 rad under the step)
-UR5E_BOUNDS = {('none', 'fat'): 0.003, ('none', 'dafc'): 0.35, ('step', 'fat'): 0.5,
-               ('step', 'dafc'): 4.0}
+UR5E_BOUNDS = {
+    ('none', 'fat'): 0.003,
+    ('none', 'dafc'): 0.35,
+    ('step', 'fat'): 0.5,
+    ('step', 'dafc'): 4.0,
+}
 
 
 @pytest.mark.slow
@@ -164,7 +168,10 @@ def test_the_ur5e_runs_with_both_controllers_and_the_fat_tracks_every_joint():
             assert result.q.shape == (3001, 6) and np.isfinite(result.q).all()
             worst[(scenario, controller)] = np.array(indexes['max_abs_e'])
             assert max(indexes['max_abs_e']) <= UR5E_BOUNDS[(scenario, controller)], (
-                scenario, controller, indexes['max_abs_e'])
+                scenario,
+                controller,
+                indexes['max_abs_e'],
+            )
     assert np.all(worst[('step', 'fat')] < worst[('step', 'dafc')])
 
 

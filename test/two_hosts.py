@@ -258,12 +258,23 @@ class TwoHosts:
         """The link down for `seconds` once the rig's plant's clock passes `plant_time` (a helper
         on the rig's host hears its /clock there: test/link_cut.py); it prints the plant times at
         which the link went down and up again as a JSON line."""
-        argv = [sys.executable, str(Path(__file__).with_name('link_cut.py')), self.describe(),
-                f'{plant_time:g}', f'{seconds:g}']
-        return self.start('rig', argv, {'ROS_DOMAIN_ID': DOMAIN,
-                                        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
-                                        'PYTHONPATH': str(Path(__file__).resolve().parent.parent)},
-                          log_path)
+        argv = [
+            sys.executable,
+            str(Path(__file__).with_name('link_cut.py')),
+            self.describe(),
+            f'{plant_time:g}',
+            f'{seconds:g}',
+        ]
+        return self.start(
+            'rig',
+            argv,
+            {
+                'ROS_DOMAIN_ID': DOMAIN,
+                'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+                'PYTHONPATH': str(Path(__file__).resolve().parent.parent),
+            },
+            log_path,
+        )
 
     def drop_randomly(self, percent: float) -> None:
         """Each packet coming in on either side's link is dropped with probability `percent` %."""

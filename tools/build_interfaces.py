@@ -7,6 +7,7 @@ they are rewritten to this venv's Python and numpy include folders first, or CMa
 "includes non-existent path". Files that `cmake --install` lays down are not tracked by pip: the
 Makefile rebuilds when the venv is recreated.
 """
+
 import os
 import shutil
 import subprocess
@@ -23,8 +24,10 @@ FOREIGN_NUMPY_INCLUDE = '/opt/python/cp311-cp311/lib/python3.11/site-packages/nu
 
 
 def fix_exported_include_paths(prefix):
-    ours = {FOREIGN_PYTHON_INCLUDE: sysconfig.get_paths()['include'],
-            FOREIGN_NUMPY_INCLUDE: numpy.get_include()}
+    ours = {
+        FOREIGN_PYTHON_INCLUDE: sysconfig.get_paths()['include'],
+        FOREIGN_NUMPY_INCLUDE: numpy.get_include(),
+    }
     fixed = 0
     for path in (prefix / 'share').rglob('*.cmake'):
         text = path.read_text(encoding='utf-8', errors='surrogateescape')
@@ -47,13 +50,29 @@ def main():
     build = REPO / 'build' / 'msg_defs'
     if build.exists():
         shutil.rmtree(build)
-    env = dict(os.environ, AMENT_PREFIX_PATH=str(prefix), CMAKE_PREFIX_PATH=str(prefix),
-               PATH=f'{prefix / "bin"}{os.pathsep}{os.environ.get("PATH", "")}')
+    env = dict(
+        os.environ,
+        AMENT_PREFIX_PATH=str(prefix),
+        CMAKE_PREFIX_PATH=str(prefix),
+        PATH=f'{prefix / "bin"}{os.pathsep}{os.environ.get("PATH", "")}',
+    )
     run = lambda *args: subprocess.run(args, check=True, env=env, stdout=subprocess.DEVNULL)  # noqa: E731
-    print(f'build_interfaces: {fixed} CMake file(s) pointed at this venv; building fjedr_msgs', flush=True)
-    run(cmake, '-S', str(SOURCE), '-B', str(build), f'-DCMAKE_INSTALL_PREFIX={prefix}',
-        f'-DCMAKE_PREFIX_PATH={prefix}', f'-DPython3_EXECUTABLE={sys.executable}', '-DBUILD_TESTING=OFF',
-        '-DCMAKE_BUILD_TYPE=Release')
+    print(
+        f'build_interfaces: {fixed} CMake file(s) pointed at this venv; building fjedr_msgs',
+        flush=True,
+    )
+    run(
+        cmake,
+        '-S',
+        str(SOURCE),
+        '-B',
+        str(build),
+        f'-DCMAKE_INSTALL_PREFIX={prefix}',
+        f'-DCMAKE_PREFIX_PATH={prefix}',
+        f'-DPython3_EXECUTABLE={sys.executable}',
+        '-DBUILD_TESTING=OFF',
+        '-DCMAKE_BUILD_TYPE=Release',
+    )
     run(cmake, '--build', str(build), '--parallel', str(os.cpu_count() or 2))
     run(cmake, '--install', str(build))
     shutil.rmtree(REPO / 'build', ignore_errors=True)

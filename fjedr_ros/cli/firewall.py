@@ -56,8 +56,10 @@ def main(argv: Optional[List[str]] = None) -> int:
             print(rules, end='')
             return 0
         nft(rules)
-        print(f'fjedr-firewall: domain {args.domain_id} admits only {", ".join(v4 + v6)} '
-              'and this machine')
+        print(
+            f'fjedr-firewall: domain {args.domain_id} admits only {", ".join(v4 + v6)} '
+            'and this machine'
+        )
         return 0
     except LaunchError as exc:
         print(f'fjedr-firewall: error: {exc}', file=sys.stderr)

@@ -107,12 +107,12 @@ class TopicJudge:
         self.sources = sources
         self.quarantine_ns = int(quarantine_ns)
         self.pinned: Dict[str, Tuple[int, ...]] = {}
-        self.cause = ''                  # why commands are not applied, '' when they are
+        self.cause = ''  # why commands are not applied, '' when they are
         self.clear_after: Optional[int] = None  # received times up to this are refused; None: none
         self._stranger_here = False
-        self._accounted = 0              # the matched total the judge has explained
+        self._accounted = 0  # the matched total the judge has explained
         self._unnamed_seen: set = set()  # GIDs listed before the graph named their node
-        self._other_seen = False         # any other stranger before the start
+        self._other_seen = False  # any other stranger before the start
 
     def pin(self, writers: Sequence[Writer], matched: Matched) -> None:
         """The run starts: the writer alone under each allowed name is the one that drives.
@@ -126,8 +126,13 @@ class TopicJudge:
         own = set(self.pinned.values())
         now_strangers = [w for w in writers if self.pinned.get(w.node) != w.gid]
         pinned_here = sum(self.pinned.get(w.node) == w.gid for w in writers)
-        if (self._unnamed_seen and self._unnamed_seen <= own and not self._other_seen
-                and not now_strangers and matched.current <= pinned_here):
+        if (
+            self._unnamed_seen
+            and self._unnamed_seen <= own
+            and not self._other_seen
+            and not now_strangers
+            and matched.current <= pinned_here
+        ):
             self._stranger_here, self.clear_after, self.cause = False, None, ''
 
     def observe(self, now_ns: int, writers: Sequence[Writer], matched: Matched) -> None:
@@ -143,8 +148,9 @@ class TopicJudge:
         unnamed = [w for w in strangers if UNKNOWN_NODE in w.node]
         self._unnamed_seen.update(w.gid for w in unnamed)
         # anything but a listed unnamed writer (whose GID the start may then pin) stays a stranger
-        self._other_seen |= (len(unnamed) < len(strangers) or unlisted
-                             or rise > newly_pinned + len(unnamed))
+        self._other_seen |= (
+            len(unnamed) < len(strangers) or unlisted or rise > newly_pinned + len(unnamed)
+        )
         if here or joined_unseen:
             self.cause = self._describe(writers, strangers)
         if here:

@@ -21,7 +21,13 @@ from typing import List, Sequence, Tuple
 from .processes import LaunchError
 
 __all__ = [
-    'ClosedNetwork', 'TABLE', 'dropped_packets', 'nft', 'removal', 'resolve_peers', 'rtps_ports',
+    'ClosedNetwork',
+    'TABLE',
+    'dropped_packets',
+    'nft',
+    'removal',
+    'resolve_peers',
+    'rtps_ports',
     'status',
 ]
 

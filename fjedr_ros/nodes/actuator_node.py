@@ -14,13 +14,16 @@ ActuatorState, and marks the run (command_limit_action: cut turns it into 0 V in
 command_timeout without a valid command the voltage goes to zero; on shutdown the node applies
 zero volts.
 """
+
 import functools
 import time
+from typing import List, Optional, Tuple
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from fjedr_msgs.msg import ActuatorState
 from rclpy.node import Node
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64, String
@@ -35,9 +38,18 @@ from .parameter_bridge import load_parameters, params_files
 from .qos import DATA_QOS, DURABLE_QOS, READY_QOS, REALTIME_LOOP_QOS
 from .rclpy_private import MatchedWriters, with_message_info
 from .watch import PublisherWatch, WarnEvery
-from ..recording.topics import ACTUATOR, CLOCK, JOINT_STATES, MOTOR_STATES, READY, START, applied_voltage_topic, voltage_command_topic
+from ..recording.topics import (
+    ACTUATOR,
+    CLOCK,
+    JOINT_STATES,
+    MOTOR_STATES,
+    READY,
+    START,
+    VOLTAGE_COMMANDS,
+    applied_voltage_topic,
+    voltage_command_topic,
+)
 
-from ..recording.topics import VOLTAGE_COMMANDS  # noqa: E402,F401  (all joints in one JointState; effort: V)
 START_MATCH_WAIT = 5.0  # s a start waits for this node's writers to match the graph's readers
 
 
@@ -53,10 +65,12 @@ class ActuatorNode(Node):
         p = load_parameters(self, node_name, tuple(self._run_time_handlers()), self.on_parameter)
         if self.get_parameter('use_sim_time').value:
             # it would wait, silently and for ever, for the /clock it is the one to publish
-            raise ParameterError(f'{node_name}.use_sim_time',
-                                 'is true, but this node is the graph\'s clock '
-                                 '(it publishes /clock): leave use_sim_time false for it',
-                                 params_files())
+            raise ParameterError(
+                f'{node_name}.use_sim_time',
+                'is true, but this node is the graph\'s clock '
+                '(it publishes /clock): leave use_sim_time false for it',
+                params_files(),
+            )
         self.p = p
         self.names = p['joint_names']
         self.n = len(self.names)
@@ -64,28 +78,33 @@ class ActuatorNode(Node):
         self.h_ns = round(self.h * 1e9)
         self.duration = p['duration']
         # the command checks and the stale-command timeout live in the core (core/command_gate.py)
-        self.gate = CommandGate(self.names, p['command_limit'], p['command_timeout'],
-                                BeyondLimit(p['command_limit_action']))
+        self.gate = CommandGate(
+            self.names,
+            p['command_limit'],
+            p['command_timeout'],
+            BeyondLimit(p['command_limit_action']),
+        )
         # who may drive (core/command_sources.py): each command judged at its arrival
         self.sources = CommandSources(p.get('command_sources', ()))
-        self.start_readers = parse_start_readers(p.get('start_readers', ()),
-                                                 f'{node_name}.start_readers')
+        self.start_readers = parse_start_readers(
+            p.get('start_readers', ()), f'{node_name}.start_readers'
+        )
         # the nodes whose readers must have matched, by their own word (nodes/readiness.py)
         self.start_after = set(p.get('start_after', ()))
         self.ready_nodes = set()
         self.get_logger().info(self.sources.describe())
-        self.holding = False          # the actuator holds 0 V now (command_or_zero says)
-        self.foreign = {}             # command topic -> why its commands are not applied now
-        self.foreign_commands = 0     # commands not applied for strangers on their topic
+        self.holding = False  # the actuator holds 0 V now (command_or_zero says)
+        self.foreign = {}  # command topic -> why its commands are not applied now
+        self.foreign_commands = 0  # commands not applied for strangers on their topic
         self.k = 0
         self.received = [False] * self.n
         self.awaiting = False
         self.started = False
         self.finished = False
         self.warn = WarnEvery(self.get_logger())
-        self.late_steps = 0           # ticks whose commands came too late (the previous was held)
-        self.stale_episodes = 0       # times valid commands stopped and 0 V was held
-        self.no_command_steps = 0     # ticks with no valid command at all (none yet, or stale)
+        self.late_steps = 0  # ticks whose commands came too late (the previous was held)
+        self.stale_episodes = 0  # times valid commands stopped and 0 V was held
+        self.no_command_steps = 0  # ticks with no valid command at all (none yet, or stale)
         # real time: state published -> every command in (ns), and the timer's period (ns)
         # in constant memory, however long a run (duration 0 runs for ever)
         self.latencies, self.period_errors = StreamingHistogram(), StreamingHistogram()
@@ -97,33 +116,44 @@ class ActuatorNode(Node):
         self.pub_joints = self.create_publisher(JointState, JOINT_STATES, offered)
         self.pub_motors = self.create_publisher(JointState, MOTOR_STATES, offered)
         self.pub_actuator = self.create_publisher(ActuatorState, ACTUATOR, offered)
-        self.pub_applied = [self.create_publisher(Float64, applied_voltage_topic(j), offered)
-                            for j in self.names]
+        self.pub_applied = [
+            self.create_publisher(Float64, applied_voltage_topic(j), offered) for j in self.names
+        ]
         self.pub_clock = self.create_publisher(Clock, CLOCK, offered)
         # the callbacks take (message, MessageInfo): a command is judged by when it was received
         self.command_subs = {
             voltage_command_topic(joint): self.create_subscription(
-                Float64, voltage_command_topic(joint),
-                with_message_info(functools.partial(self.on_joint_command, i)), qos)
-            for i, joint in enumerate(self.names)}
+                Float64,
+                voltage_command_topic(joint),
+                with_message_info(functools.partial(self.on_joint_command, i)),
+                qos,
+            )
+            for i, joint in enumerate(self.names)
+        }
         self.command_subs[VOLTAGE_COMMANDS] = self.create_subscription(
-            JointState, VOLTAGE_COMMANDS, with_message_info(self.on_joint_state_command), qos)
-        self.judges = {topic: TopicJudge(self.sources, p['command_timeout'] * 1e9)
-                       for topic in self.command_subs}
+            JointState, VOLTAGE_COMMANDS, with_message_info(self.on_joint_state_command), qos
+        )
+        self.judges = {
+            topic: TopicJudge(self.sources, p['command_timeout'] * 1e9)
+            for topic in self.command_subs
+        }
         self.matched = {topic: MatchedWriters(sub) for topic, sub in self.command_subs.items()}
         if self.start_after:
             self.create_subscription(String, READY, self.on_ready, READY_QOS)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         # this node is the clock; each command topic has one controller
         self.publishers_watch = PublisherWatch(
-            self, {CLOCK: 'this node', **{voltage_command_topic(j): 'the controller'
-                                                for j in self.names}})
+            self,
+            {
+                CLOCK: 'this node',
+                **{voltage_command_topic(j): 'the controller' for j in self.names},
+            },
+        )
         self.create_timer(1.0, self.publish_diagnostics)
-        self._start_asked_ns = None
-        self._start_check = None
+        self._start_asked_ns = 0
+        self._start_check: Optional[Timer] = None
         if not p['autostart']:
-            self.create_subscription(Empty, START, lambda _m: self.start_when_matched(),
-                                     DATA_QOS)
+            self.create_subscription(Empty, START, lambda _m: self.start_when_matched(), DATA_QOS)
 
     # -- start ----------------------------------------------------------------------------------
     def _run_time_handlers(self):
@@ -143,10 +173,23 @@ class ActuatorNode(Node):
         self._run_time_handlers()[name](value)
         self.get_logger().info(f'{name} is now {value}')
 
+    def start_sampling(self) -> None:
+        """Begin the samples (the simulator's clock, the bridge's board); a subclass says how."""
+        raise NotImplementedError
+
+    def commands_complete(self) -> None:
+        """Every joint's command for this sample has come; a subclass acts on it."""
+        raise NotImplementedError
+
     def data_publishers(self):
         """The publishers of the samples: a reader of these must get them from the first."""
-        return [self.pub_joints, self.pub_motors, self.pub_actuator, *self.pub_applied,
-                self.pub_clock]
+        return [
+            self.pub_joints,
+            self.pub_motors,
+            self.pub_actuator,
+            *self.pub_applied,
+            self.pub_clock,
+        ]
 
     def unmatched_readers(self):
         """Topics where the graph lists more readers than this node's writer has matched yet (or
@@ -155,16 +198,25 @@ class ActuatorNode(Node):
         Discovery is not symmetric: another machine's reader is in this node's graph some time
         before this writer sends to it (seen across two hosts: a metrics node that never got a
         sample of a 3 s lock-step run), and a volatile reader gets nothing sent before."""
-        counts = [(pub.topic_name, pub.get_subscription_count(),
-                   max(self.count_subscribers(pub.topic_name),
-                       self.start_readers.get(pub.topic_name, 0)))
-                  for pub in self.data_publishers()]
+        counts = [
+            (
+                pub.topic_name,
+                pub.get_subscription_count(),
+                max(
+                    self.count_subscribers(pub.topic_name),
+                    self.start_readers.get(pub.topic_name, 0),
+                ),
+            )
+            for pub in self.data_publishers()
+        ]
         # and the command readers: every writer the graph lists matched, and one of the
         # command_sources among them (the launcher starts the plant when its graph is complete,
         # but that is the launcher's view of the graph, not this node's)
-        counts += [(topic, sub.get_publisher_count(), self.count_publishers(topic))
-                   for topic, sub in self.command_subs.items()]
-        unmatched = [c for c in counts if c[1] < c[2]]
+        counts += [
+            (topic, sub.get_publisher_count(), self.count_publishers(topic))
+            for topic, sub in self.command_subs.items()
+        ]
+        unmatched: List[Tuple[str, object, object]] = [c for c in counts if c[1] < c[2]]
         # and every command writer named: the writers are pinned by name at the start, and one
         # whose node the graph does not name yet (rmw's _NODE_NAME_UNKNOWN_, or matched but not
         # listed) would be a stranger at once (seen: a UR5e run's controller held 0 V for 0.06 s,
@@ -181,7 +233,8 @@ class ActuatorNode(Node):
         if waiting:
             unmatched.append((READY, 'not yet from', ', '.join(waiting)))
         if self.sources.enforced and not any(
-                set(self.sources.allowed) & self._publisher_names(t) for t in self.command_subs):
+            set(self.sources.allowed) & self._publisher_names(t) for t in self.command_subs
+        ):
             unmatched.append(('command topics', 'none of', ', '.join(self.sources.allowed)))
         return unmatched
 
@@ -194,8 +247,10 @@ class ActuatorNode(Node):
         return {w.node for w in self._writers(topic)}
 
     def _writers(self, topic):
-        return [Writer(f'{i.node_namespace.rstrip("/")}/{i.node_name}', tuple(i.endpoint_gid))
-                for i in self.get_publishers_info_by_topic(topic)]
+        return [
+            Writer(f'{i.node_namespace.rstrip("/")}/{i.node_name}', tuple(i.endpoint_gid))
+            for i in self.get_publishers_info_by_topic(topic)
+        ]
 
     def _matched(self, topic):
         return Matched(*self.matched[topic].read())
@@ -213,11 +268,13 @@ class ActuatorNode(Node):
         waited = (time.monotonic_ns() - self._start_asked_ns) * 1e-9
         if unmatched and waited < START_MATCH_WAIT:
             return
-        self.destroy_timer(self._start_check)
+        if self._start_check is not None:
+            self.destroy_timer(self._start_check)
         if unmatched:
             self.get_logger().warning(
                 f'starting after {waited:.1f} s with readers not yet matched (topic, matched, in '
-                f'the graph): {unmatched}; they may miss the first samples')
+                f'the graph): {unmatched}; they may miss the first samples'
+            )
         self.start()
 
     def start(self):
@@ -261,8 +318,11 @@ class ActuatorNode(Node):
     # -- commands -------------------------------------------------------------------------------
     def reject(self, topic, rejected):
         total = self.gate.reject(rejected)
-        self.warn((topic, rejected.field, rejected.reason), f'rejected a command on {topic}: {rejected.field} {rejected.problem}; '
-                                           f'never applied ({total} rejected so far)')
+        self.warn(
+            (topic, rejected.field, rejected.reason),
+            f'rejected a command on {topic}: {rejected.field} {rejected.problem}; '
+            f'never applied ({total} rejected so far)',
+        )
 
     def on_joint_command(self, i, msg, info):
         topic = voltage_command_topic(self.names[i])
@@ -275,8 +335,10 @@ class ActuatorNode(Node):
 
     def _pinned(self):
         pins = {name: gid for judge in self.judges.values() for name, gid in judge.pinned.items()}
-        return ', '.join(f'{name} ({bytes(gid[:12]).hex()})' for name, gid in sorted(pins.items())) \
+        return (
+            ', '.join(f'{name} ({bytes(gid[:12]).hex()})' for name, gid in sorted(pins.items()))
             or 'none yet'
+        )
 
     def _judge(self, topic):
         """Look at the topic's writers now; its judge then says what a command received when may
@@ -307,7 +369,8 @@ class ActuatorNode(Node):
             self.get_logger().error(
                 f'{judge.cause} publish on {topic}, where only {", ".join(self.sources.allowed)} '
                 f'(pinned: {self._pinned()}) may: no command received on it is applied while '
-                f'they do, nor for {judge.quarantine_ns * 1e-9:g} s after; holding 0 V')
+                f'they do, nor for {judge.quarantine_ns * 1e-9:g} s after; holding 0 V'
+            )
             self.foreign[topic] = judge.cause
         elif not holding and topic in self.foreign:
             del self.foreign[topic]
@@ -330,12 +393,17 @@ class ActuatorNode(Node):
         if self.gate.accept(values, self.get_clock().now().nanoseconds):
             self.get_logger().info('valid commands are back: applying them again')
         if self.gate.beyond_limit_count > beyond:
-            action = ('cut to 0 V' if self.gate.beyond_limit is BeyondLimit.CUT
-                      else 'saturated at u_max as any command')
-            self.warn('beyond_limit',
-                      f'a command of {max(abs(v) for v in values.values()):g} V is beyond the '
-                      f'command limit of {self.gate.command_limit:g} V: {action}; the run is '
-                      f'marked ({self.gate.beyond_limit_count} so far)')
+            action = (
+                'cut to 0 V'
+                if self.gate.beyond_limit is BeyondLimit.CUT
+                else 'saturated at u_max as any command'
+            )
+            self.warn(
+                'beyond_limit',
+                f'a command of {max(abs(v) for v in values.values()):g} V is beyond the '
+                f'command limit of {self.gate.command_limit:g} V: {action}; the run is '
+                f'marked ({self.gate.beyond_limit_count} so far)',
+            )
         self._count_received(values)
 
     def _count_received(self, joints):
@@ -402,23 +470,37 @@ class ActuatorNode(Node):
         if self.rejections:
             problems.append(f'{sum(self.rejections.values())} command(s) rejected')
         if self.gate.beyond_limit_count:
-            problems.append(f'{self.gate.beyond_limit_count} command(s) beyond the command limit '
-                            f'of {self.gate.command_limit:g} V (the largest '
-                            f'{self.gate.largest_beyond_limit:g} V)')
+            problems.append(
+                f'{self.gate.beyond_limit_count} command(s) beyond the command limit '
+                f'of {self.gate.command_limit:g} V (the largest '
+                f'{self.gate.largest_beyond_limit:g} V)'
+            )
         problems += self.publishers_watch.problems()
         self.recheck_strangers()
-        problems += [f'{cause} on {topic}: not among command_sources; holding 0 V'
-                     for topic, cause in self.foreign.items()]
-        values = {'sample': self.k, 'time': f'{self.k * self.h:.3f}', 'late_samples': self.late_steps,
-                  'samples_without_command': self.no_command_steps,
-                  'stale_command_episodes': self.stale_episodes,
-                  'timed_out': self.timed_out, 'rejected_non_finite': self.rejections['non_finite'],
-                  'commands_beyond_limit': self.gate.beyond_limit_count,
-                  'rejected_malformed': self.rejections['malformed'],
-                  'commands_from_strangers_not_applied': self.foreign_commands,
-                  'command_sources': ', '.join(self.sources.allowed) or '(any node)'}
-        level = (DiagnosticStatus.ERROR if self.foreign
-                 else DiagnosticStatus.WARN if problems else DiagnosticStatus.OK)
+        problems += [
+            f'{cause} on {topic}: not among command_sources; holding 0 V'
+            for topic, cause in self.foreign.items()
+        ]
+        values = {
+            'sample': self.k,
+            'time': f'{self.k * self.h:.3f}',
+            'late_samples': self.late_steps,
+            'samples_without_command': self.no_command_steps,
+            'stale_command_episodes': self.stale_episodes,
+            'timed_out': self.timed_out,
+            'rejected_non_finite': self.rejections['non_finite'],
+            'commands_beyond_limit': self.gate.beyond_limit_count,
+            'rejected_malformed': self.rejections['malformed'],
+            'commands_from_strangers_not_applied': self.foreign_commands,
+            'command_sources': ', '.join(self.sources.allowed) or '(any node)',
+        }
+        level = (
+            DiagnosticStatus.ERROR
+            if self.foreign
+            else DiagnosticStatus.WARN
+            if problems
+            else DiagnosticStatus.OK
+        )
         return problems, level, values
 
     def publish_diagnostics(self):
@@ -435,12 +517,15 @@ class ActuatorNode(Node):
         """Real time: latency (state published -> every command received) and the timer's period
         error, in microseconds; a missed period is one longer than 1.5 h."""
         lat, err = self.latencies, self.period_errors
-        if not lat.count or not err.count:
+        if lat.max is None or err.max is None:
             return 'no samples'
-        return (f'latency median {lat.quantile(0.5) * 1e-3:.0f} us, p99 {lat.quantile(0.99) * 1e-3:.0f} us, '
-                f'max {lat.max * 1e-3:.0f} us over {lat.count} samples; period error median '
-                f'{err.quantile(0.5) * 1e-3:.0f} us, p99 {err.quantile(0.99) * 1e-3:.0f} us, '
-                f'max {err.max * 1e-3:.0f} us; missed periods {self.missed_periods}')
+        return (
+            f'latency median {lat.quantile(0.5) * 1e-3:.0f} us, '
+            f'p99 {lat.quantile(0.99) * 1e-3:.0f} us, '
+            f'max {lat.max * 1e-3:.0f} us over {lat.count} samples; period error median '
+            f'{err.quantile(0.5) * 1e-3:.0f} us, p99 {err.quantile(0.99) * 1e-3:.0f} us, '
+            f'max {err.max * 1e-3:.0f} us; missed periods {self.missed_periods}'
+        )
 
     def past_duration(self):
         return self.duration > 0 and (self.k + 1) * self.h > self.duration + 1e-9

@@ -1,6 +1,7 @@
-"""container: several fjedr_ros nodes in one process, as a ROS 2 component container holds components.
+"""container: several fjedr_ros nodes in one process, as a component container holds them.
 
-    ros2 run fjedr_ros container recorder plant_simulator trajectory_generator fat_controller metrics \\
+    ros2 run fjedr_ros container recorder plant_simulator trajectory_generator fat_controller
+    metrics \\
         --ros-args --params-file params/single_link.yaml -p metrics:use_sim_time:=true ...
 
 Each node keeps its name, its parameters (from the files' sections; on the command line qualify
@@ -15,7 +16,10 @@ The nodes are made in the order given and stop in the reverse order, so a record
 sees every topic appear and takes what the others said last. A node that refuses its parameters
 stops the container with status 2, naming the parameter.
 """
+
+import functools
 import sys
+from typing import Callable, Dict
 
 from rclpy.utilities import remove_ros_args
 
@@ -37,10 +41,17 @@ def factories():
     from .plant_simulator import PlantSimulator
     from .recorder import Recorder
     from .trajectory_generator import TrajectoryGenerator
-    made = {PLANT_NODE: PlantSimulator, BRIDGE_NODE: HardwareBridge, TRAJECTORY_NODE: TrajectoryGenerator,
-            METRICS_NODE: Metrics, RECORDER_NODE: Recorder, LIVE_VIEW_NODE: LiveView}
+
+    made: Dict[str, Callable[[], object]] = {
+        PLANT_NODE: PlantSimulator,
+        BRIDGE_NODE: HardwareBridge,
+        TRAJECTORY_NODE: TrajectoryGenerator,
+        METRICS_NODE: Metrics,
+        RECORDER_NODE: Recorder,
+        LIVE_VIEW_NODE: LiveView,
+    }
     for kind, plugin in registry().plugins.items():
-        made[plugin.node] = lambda kind=kind: ControllerNode(kind)
+        made[plugin.node] = functools.partial(ControllerNode, kind)
     return made
 
 

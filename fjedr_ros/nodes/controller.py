@@ -35,7 +35,7 @@ from std_msgs.msg import Float64
 
 from ..core.arrival import ArrivalWatch
 from ..core.builders import build_controller
-from ..core.controllers.base import hold_adaptation
+from ..core.controllers.base import hold_adaptation, set_run_time_gain
 from ..core.controllers.guard import guarded_step
 from ..core.controllers.plugin import controller_plugin
 from ..core.errors import ParameterError
@@ -62,9 +62,7 @@ class ControllerNode(Node):
         self.kind = kind
         super().__init__(plugin.node)
         # the plug-in's dynamic gains may change while it runs (its adaptive weights are kept)
-        p = load_parameters(
-            self, plugin.node, plugin.dynamic, self.on_parameter, own=(KIND,)
-        )
+        p = load_parameters(self, plugin.node, plugin.dynamic, self.on_parameter, own=(KIND,))
         self.declare_parameter(
             KIND,
             kind,
@@ -91,7 +89,9 @@ class ControllerNode(Node):
             1.0, self.publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME)
         )
         # lock-step (use_sim_time): a state with the reference of its stamp; else the latest one
-        self.pairer = StampPairer(exact=bool(self.get_parameter('use_sim_time').value))
+        self.pairer: StampPairer[JointState, Reference] = StampPairer(
+            exact=bool(self.get_parameter('use_sim_time').value)
+        )
         self.state_stamps = StampGate()  # a forged or stray stamp never becomes the latest
         self.last_stamp = None
         self.adaptation_held = False  # the latest step did not adapt (ControllerState says so)
@@ -116,13 +116,14 @@ class ControllerNode(Node):
         self.ready = ReadyWhenMatched(self, readers, self.pub_commands)
         self.get_logger().info(
             'adaptation during a hold: '
-            + ('frozen' if self.freezes else 'continued (as the paper)'))
+            + ('frozen' if self.freezes else 'continued (as the paper)')
+        )
         self.publishers_watch = PublisherWatch(
             self, {CLOCK: 'the plant', JOINT_STATES: 'the plant'}
         )
 
     def on_parameter(self, name, value):
-        self.controller.set_gain(name, np.asarray(value, dtype=float))
+        set_run_time_gain(self.controller, name, np.asarray(value, dtype=float))
         self.get_logger().info(f'{name} is now {value}')
 
     def _reject(self, topic, why):
@@ -134,9 +135,7 @@ class ControllerNode(Node):
 
     def on_state(self, msg):
         if list(msg.name) != self.names:
-            return self._reject(
-                JOINT_STATES, f'names {list(msg.name)} are not {self.names}'
-            )
+            return self._reject(JOINT_STATES, f'names {list(msg.name)} are not {self.names}')
         if (
             finite_vector(msg.position, self.n) is None
             or finite_vector(msg.velocity, self.n) is None
@@ -198,9 +197,7 @@ class ControllerNode(Node):
 
     def on_reference(self, msg):
         fields = (msg.position, msg.velocity, msg.acceleration)
-        if list(msg.name) != self.names or any(
-            finite_vector(f, self.n) is None for f in fields
-        ):
+        if list(msg.name) != self.names or any(finite_vector(f, self.n) is None for f in fields):
             return self._reject(REFERENCE, f'it must name {self.names} with finite values')
         stamp = ns_from_time(msg.header.stamp)
         if self.state_stamps.ahead(stamp, self.get_clock().now().nanoseconds):
@@ -256,6 +253,7 @@ class ControllerNode(Node):
 
     def publish_state(self, stamp, u, sent):
         s = self.controller.state
+        assert s is not None  # published after a step
         msg = ControllerState()
         msg.header.stamp = stamp
         msg.controller = self.kind
@@ -274,7 +272,8 @@ class ControllerNode(Node):
         if not hold_adaptation(self.controller) and not self.cannot_hold:
             self.cannot_hold = True
             self.get_logger().warn(
-                f'{self.kind} has no hold(): it adapts on while the actuator holds 0 V')
+                f'{self.kind} has no hold(): it adapts on while the actuator holds 0 V'
+            )
 
     def fault(self, t, fault):
         """No command for this sample: the plant's timeout brings 0 V. Logged (once a second per

@@ -1,4 +1,5 @@
 """dafc_controller: the DAFC controller node (see controller.py)."""
+
 import sys
 
 from .controller import main_for

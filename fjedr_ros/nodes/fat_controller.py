@@ -1,4 +1,5 @@
 """fat_controller: the FAT controller node (see controller.py)."""
+
 import sys
 
 from .controller import main_for

@@ -1,10 +1,11 @@
-"""hardware_bridge: a real single-link (or n-channel) rig behind the same topics as plant_simulator.
+"""hardware_bridge: a real single-link (or n-channel) rig behind plant_simulator's topics.
 
-It talks to the motor-controller board over a serial line (fjedr_ros.rig.protocol, docs/hardware.md):
-every sample_period it requests a sample, turns the potentiometer counts into radians with the
-calibration, publishes /clock, the joint and motor states, and, when the controller has answered,
-sends the PWM duty for sat(u - phi) (phi with eq. (3)'s sign, applied once per sample). The command
-path (rejection, stale-command timeout, zero volts on exit) is the plant simulator's (actuator_node.py); there is no ground truth on a rig.
+It talks to the motor-controller board over a serial line (fjedr_ros.rig.protocol,
+docs/hardware.md): every sample_period it requests a sample, turns the potentiometer counts into
+radians with the calibration, publishes /clock, the joint and motor states, and, when the
+controller has answered, sends the PWM duty for sat(u - phi) (phi with eq. (3)'s sign, applied once
+per sample). The command path (rejection, stale-command timeout, zero volts on exit) is the plant
+simulator's (actuator_node.py); there is no ground truth on a rig.
 
 Faults go to zero volts and are reported on /diagnostics and in the log:
 - the port vanishes or fails: the board's watchdog stops the motor; the bridge retries every
@@ -14,11 +15,14 @@ Faults go to zero volts and are reported on /diagnostics and in the log:
 - the board reports a flag (its watchdog tripped, a frame it refused, an amplifier fault): counted;
 - the duty the board says it applies differs from the one sent: counted and warned.
 """
+
 import sys
 from collections import Counter
+from typing import Optional
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 
 from ..core.actuator import Actuator
@@ -41,25 +45,28 @@ class HardwareBridge(ActuatorNode):
         self.calibration = Calibration.from_parameters(p)
         self.actuator = Actuator(p['u_max'], build_disturbance(p))
         self.velocity = VelocityFilter(p['sensor.velocity_cutoff'])
-        self.link = None
+        self.link: Optional[DeviceLink] = None
         self.link_error = 'not opened yet'
-        self.counters = Counter()          # of links that are gone; the live link's are added
-        self.device_flags = Counter()
+        # of links that are gone; the live link's are added
+        self.counters: Counter[str] = Counter()
+        self.device_flags: Counter[str] = Counter()
         self.reconnects = 0
         self.missed_samples = 0
         self.duty_mismatches = 0
-        self.sent_duty = None              # the last duty sent, which the next sample should echo
-        self.fresh_needed = False          # after a reconnect: zero volts until a fresh answer
+        self.sent_duty = None  # the last duty sent, which the next sample should echo
+        self.fresh_needed = False  # after a reconnect: zero volts until a fresh answer
         self.last_sampled_k = None
-        self.deferred = None               # this sample's clock and motor state, sent after the duty
+        self.deferred = None  # this sample's clock and motor state, sent after the duty
         self._next_connect = 0.0
-        self.timer = None
+        self.timer: Optional[Timer] = None
         self.connect()
         self.create_timer(p['reconnect_period'], self.reconnect_when_idle)
         if p['autostart']:
             self.start()
-        self.get_logger().info(f'{self.n} joint(s) on {p["port"]} at {p["baud"]} bit/s, h = {self.h:g} s, '
-                               f'disturbance {p["disturbance.kind"]} (added to the command)')
+        self.get_logger().info(
+            f'{self.n} joint(s) on {p["port"]} at {p["baud"]} bit/s, h = {self.h:g} s, '
+            f'disturbance {p["disturbance.kind"]} (added to the command)'
+        )
 
     # -- the link ---------------------------------------------------------------------------------
     def _wall(self):
@@ -69,36 +76,51 @@ class HardwareBridge(ActuatorNode):
         p = self.p
         self._next_connect = self._wall() + p['reconnect_period']
         try:
-            self.link = DeviceLink(p['port'], p['baud'], self.n, p['device_watchdog'], p['reply_timeout'])
+            self.link = DeviceLink(
+                p['port'], p['baud'], self.n, p['device_watchdog'], p['reply_timeout']
+            )
         except DeviceError as exc:
             if str(exc) != self.link_error:
-                self.get_logger().error(f'{exc}; holding 0 V, retrying every {p["reconnect_period"]:g} s')
+                self.get_logger().error(
+                    f'{exc}; holding 0 V, retrying every {p["reconnect_period"]:g} s'
+                )
             self.link_error = str(exc)
             return False
         info = self.link.info
-        self.get_logger().info(f'board on {p["port"]}: protocol {info.version}, {info.channels} channel(s), '
-                               f'{info.adc_bits}-bit ADC, duty full scale {info.duty_full_scale}, '
-                               f'watchdog {info.watchdog_ms} ms')
+        self.get_logger().info(
+            f'board on {p["port"]}: protocol {info.version}, {info.channels} channel(s), '
+            f'{info.adc_bits}-bit ADC, duty full scale {info.duty_full_scale}, '
+            f'watchdog {info.watchdog_ms} ms'
+        )
         if self.link_error != 'not opened yet':
             self.reconnects += 1
             self.fresh_needed = True
-            self.get_logger().warn('the board is back: zero volts until the controller answers a fresh sample')
+            self.get_logger().warn(
+                'the board is back: zero volts until the controller answers a fresh sample'
+            )
         self.link_error = ''
         self.sent_duty = None
         self.velocity.reset()
         return True
 
     def lose_link(self, exc):
-        self.get_logger().error(f'lost the board: {exc}; holding 0 V (its watchdog stops the motor)')
-        self.counters.update(self.link.counters())
-        self.link.close()
-        self.link = None
+        self.get_logger().error(
+            f'lost the board: {exc}; holding 0 V (its watchdog stops the motor)'
+        )
+        if self.link is not None:
+            self.counters.update(self.link.counters())
+            self.link.close()
+            self.link = None
         self.link_error = str(exc)
         self.fresh_needed = True
         self.awaiting = False
         self._next_connect = self._wall() + self.p['reconnect_period']
-        self.publish_actuator(np.zeros(self.n), np.zeros(self.n), self.actuator.command_disturbance(self.k * self.h),
-                              self.actuator.u_max)
+        self.publish_actuator(
+            np.zeros(self.n),
+            np.zeros(self.n),
+            self.actuator.command_disturbance(self.k * self.h),
+            self.actuator.u_max,
+        )
 
     def reconnect_when_idle(self):
         """Before start (or after the run), keep trying to open the port so that it is reported."""
@@ -115,7 +137,7 @@ class HardwareBridge(ActuatorNode):
             return
         self.tick_period()
         self.publish_deferred()
-        if self.awaiting:              # no complete answer this period: hold (or zero) the duty
+        if self.awaiting:  # no complete answer this period: hold (or zero) the duty
             self.count_incomplete()
             self.apply()
         if self.past_duration():
@@ -138,15 +160,26 @@ class HardwareBridge(ActuatorNode):
         if s is None:
             self.pub_clock.publish(clock)
             self.missed_samples += 1
-            self.warn('missed', f'no valid reply for sample {self.k}: the duty is held '
-                                f'({self.link.counters()})')
+            self.warn(
+                'missed',
+                f'no valid reply for sample {self.k}: the duty is held ({self.link.counters()})',
+            )
             return
         for name in s.flag_names():
             self.device_flags[name] += 1
-            self.warn(('flag', name), f'the board reports {name} ({self.device_flags[name]} so far)')
-        if self.sent_duty is not None and 'watchdog' not in s.flag_names() and list(s.applied_duty) != self.sent_duty:
+            self.warn(
+                ('flag', name), f'the board reports {name} ({self.device_flags[name]} so far)'
+            )
+        if (
+            self.sent_duty is not None
+            and 'watchdog' not in s.flag_names()
+            and list(s.applied_duty) != self.sent_duty
+        ):
             self.duty_mismatches += 1
-            self.warn('mismatch', f'the board applies duty {list(s.applied_duty)}, the bridge sent {self.sent_duty}')
+            self.warn(
+                'mismatch',
+                f'the board applies duty {list(s.applied_duty)}, the bridge sent {self.sent_duty}',
+            )
         theta_m, q = self.calibration.positions(s.motor_counts, s.joint_counts)
         dt = self.h * (self.k - self.last_sampled_k) if self.last_sampled_k is not None else 0.0
         self.last_sampled_k = self.k
@@ -154,8 +187,8 @@ class HardwareBridge(ActuatorNode):
         stamp = self.stamp()
         self.begin_sample()
         # the controller's input first; the clock and the motor state once its command is sent
-        self.pub_joints.publish(joint_state(stamp, self.names, q, velocities[:self.n]))
-        self.deferred = (clock, joint_state(stamp, self.names, theta_m, velocities[self.n:]))
+        self.pub_joints.publish(joint_state(stamp, self.names, q, velocities[: self.n]))
+        self.deferred = (clock, joint_state(stamp, self.names, theta_m, velocities[self.n :]))
 
     def publish_deferred(self):
         if self.deferred is not None:
@@ -172,7 +205,8 @@ class HardwareBridge(ActuatorNode):
         self.publish_deferred()
         if self.past_duration():
             # the last sample is answered: finish now, in the callback that published its actuator
-            # state, so that a launcher stopping the graph on the last indexes finds the summary logged
+            # state, so that a launcher stopping the graph on the last indexes finds the summary
+            # logged
             self.finish()
 
     def apply(self):
@@ -191,20 +225,25 @@ class HardwareBridge(ActuatorNode):
                 self.sent_duty = [int(d) for d in duty]
             except DeviceError as exc:
                 return self.lose_link(exc)
-        self.publish_actuator(u, applied, self.actuator.command_disturbance(t), self.actuator.u_max)
+        self.publish_actuator(
+            u, applied, self.actuator.command_disturbance(t), self.actuator.u_max
+        )
 
     def finish(self):
         if self.finished:
             return
         self.publish_deferred()
         self.finished = True
-        self.timer.cancel()
+        if self.timer is not None:
+            self.timer.cancel()
         if self.link is not None:
             self.link.stop()
-        self.get_logger().info(f'finished at t = {self.k * self.h:g} s ({self.k + 1} samples, {self.missed_samples} '
-                               f'missed, {self.late_steps} late, {self.no_command_steps} '
-                               'without a command); '
-                               'board stopped at 0 V')
+        self.get_logger().info(
+            f'finished at t = {self.k * self.h:g} s ({self.k + 1} samples, {self.missed_samples} '
+            f'missed, {self.late_steps} late, {self.no_command_steps} '
+            'without a command); '
+            'board stopped at 0 V'
+        )
         self.get_logger().info(f'timing: {self.timing_summary()}; link: {self.link_counters()}')
 
     # -- health ---------------------------------------------------------------------------------
@@ -222,14 +261,25 @@ class HardwareBridge(ActuatorNode):
         elif self.fresh_needed and self.started:
             problems.append('reconnected: 0 V until a fresh command')
         counters = self.link_counters()
-        faults = sum(counters.get(k, 0) for k in ('skipped_bytes', 'out_of_order', 'missed_replies',
-                                                  'malformed_payloads'))
+        faults = sum(
+            counters.get(k, 0)
+            for k in ('skipped_bytes', 'out_of_order', 'missed_replies', 'malformed_payloads')
+        )
         if faults or self.device_flags or self.duty_mismatches:
-            problems.append(f'link faults: {faults} counted, board flags {dict(self.device_flags)}, '
-                            f'duty mismatches {self.duty_mismatches}')
+            problems.append(
+                f'link faults: {faults} counted, board flags {dict(self.device_flags)}, '
+                f'duty mismatches {self.duty_mismatches}'
+            )
             level = max(level, DiagnosticStatus.WARN)
-        values.update({'port': self.p['port'], 'connected': self.link is not None, 'reconnects': self.reconnects,
-                       'missed_samples': self.missed_samples, 'duty_mismatches': self.duty_mismatches})
+        values.update(
+            {
+                'port': self.p['port'],
+                'connected': self.link is not None,
+                'reconnects': self.reconnects,
+                'missed_samples': self.missed_samples,
+                'duty_mismatches': self.duty_mismatches,
+            }
+        )
         values.update({f'link_{k}': v for k, v in counters.items()})
         values.update({f'board_{k}': v for k, v in self.device_flags.items()})
         return problems, level, values

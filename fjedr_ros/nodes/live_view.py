@@ -13,8 +13,10 @@ on it), except /robot_description's, which is latched. The server binds `host` (
 unless told otherwise) on `port`.
 """
 
+import functools
 import sys
 import time
+from typing import Callable
 from fnmatch import fnmatch
 
 from rclpy.node import Node
@@ -35,6 +37,11 @@ from .recorder import message_class
 RESCAN = 0.5  # s between looks at the graph for new topics
 RESEND = 0.1  # s: how soon a client that subscribed gets a latched topic's last message
 FRAME_RATE = 30.0  # Hz: the arm's frames at most this often (a viewer's, not the loop's, rate)
+
+
+def _forward_now(forward: Callable[[bytes, int], None], data: bytes) -> None:
+    """A reader's callback: the message's bytes to its channel, stamped with the time they came."""
+    forward(data, time.time_ns())
 
 
 class LiveView(Node):
@@ -94,7 +101,7 @@ class LiveView(Node):
         self.create_subscription(
             message_class(msgtype),
             name,
-            lambda data, forward=forward: forward(data, time.time_ns()),
+            functools.partial(_forward_now, forward),
             qos,
             raw=True,
         )

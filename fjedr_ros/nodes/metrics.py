@@ -7,6 +7,7 @@ at every sample from the one that completes the window (which it logs as a table
 """
 
 import sys
+from typing import Dict
 
 import numpy as np
 from fjedr_msgs.msg import ActuatorState, Indexes, Reference
@@ -37,7 +38,9 @@ class Metrics(Node):
         self.acc = IndexAccumulator(self.n, None, 0.0, self.window)
         self.health = RunHealthAccumulator()  # over the whole run: the results must say so
         self.exact_pairing = bool(self.get_parameter('use_sim_time').value)
-        self.states, self.actuators, self.references = {}, {}, {}
+        self.states: Dict[int, JointState] = {}
+        self.actuators: Dict[int, ActuatorState] = {}
+        self.references: Dict[int, Reference] = {}
         self.latest_reference = None
         self.last_stamp = None
         # per stream: a forged or stray stamp never becomes the latest; a clock that went back
@@ -62,8 +65,8 @@ class Metrics(Node):
         ]
         self.ready = ReadyWhenMatched(self, readers)
         self.publishers_watch = PublisherWatch(
-            self, {CLOCK: 'the plant', p['joint_state_topic']: 'the plant',
-                   ACTUATOR: 'the plant'})
+            self, {CLOCK: 'the plant', p['joint_state_topic']: 'the plant', ACTUATOR: 'the plant'}
+        )
 
     def on_reference(self, msg):
         stamp = ns_from_time(msg.header.stamp)
@@ -150,8 +153,9 @@ class Metrics(Node):
         self.last_stamp = stamp
         self.acc.update(t, e, v, saturated, interval)
         stale, strangers = bool(act.command_stale), bool(act.held_for_strangers)
-        if self.health.update(interval, stale, strangers, act.commands_beyond_limit,
-                              act.late_samples):
+        if self.health.update(
+            interval, stale, strangers, act.commands_beyond_limit, act.late_samples
+        ):
             episodes = self.health.stale if stale else self.health.strangers
             self.get_logger().warn(
                 f'the plant holds 0 V for {episodes.cause} at t = {t:g} s (episode '

@@ -6,18 +6,19 @@ hardware bridge's, so a graph runs unchanged on either. The simulator adds its g
 
 The plant is the clock of the graph: it publishes /clock with each sample's time, and the other
 nodes run with use_sim_time. Timing `lockstep`: sample k is published, and the plant steps to k+1
-only when every joint's command for k has come: deterministic, as fast as the graph allows. A sample that
-nobody answers within a second is published again (nodes started late, or a message sent before
-its subscription was matched), so the graph starts in any order. Timing `realtime`:
-a wall-clock timer every sample_period; the commands that came since the previous sample are
-applied at it, and after command_timeout without a valid command the voltage goes to zero. With a
-controller in the graph the timer starts when the first sample is answered (5 s at most).
-"""
+only when every joint's command for k has come: deterministic, as fast as the graph allows. A
+sample that nobody answers within a second is published again (nodes started late, or a message
+sent before its subscription was matched), so the graph starts in any order. Timing `realtime`: a
+wall-clock timer every sample_period; the commands that came since the previous sample are applied
+at it, and after command_timeout without a valid command the voltage goes to zero. With a
+controller in the graph the timer starts when the first sample is answered (5 s at most)."""
+
 import sys
 import time
-from typing import NamedTuple
+from typing import NamedTuple, Optional
 
 import numpy as np
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -58,22 +59,32 @@ class PlantSimulator(ActuatorNode):
         self.x = initial_state(self.plant, p)
         self.pub_truth = self.create_publisher(JointState, GROUND_TRUTH, DURABLE_QOS)
         if p['robot.model'] == 'urdf':  # for RViz or Foxglove to draw the arm from joint states
-            self.pub_description = self.create_publisher(String, ROBOT_DESCRIPTION,
-                                                         DESCRIPTION_QOS)
+            self.pub_description = self.create_publisher(
+                String, ROBOT_DESCRIPTION, DESCRIPTION_QOS
+            )
+            from ..core.urdf_robot import UrdfRobot
+
+            assert isinstance(self.plant.robot, UrdfRobot)  # robot.model urdf builds one
             self.pub_description.publish(String(data=self.plant.robot.urdf))
-        self.timer = None
-        self.held = False            # the actuator holds 0 V over this period (no command drives)
-        self.pending = None          # the messages of the sample awaiting its commands
-        self.actuation = None        # what the actuator did at the previous sample, not yet published
-        self.deferred = False        # the pending sample's messages after its joint state are not out yet
+        self.timer: Optional[Timer] = None
+        self.held = False  # the actuator holds 0 V over this period (no command drives)
+        self.pending: Optional[PendingSample] = (
+            None  # the messages of the sample awaiting its commands
+        )
+        self.actuation = None  # what the actuator did at the previous sample, not yet published
+        self.deferred = (
+            False  # the pending sample's messages after its joint state are not out yet
+        )
         self.progress = 0
         self._seen_progress = -1
         if self.lockstep:
             self.create_timer(1.0, self.reannounce)
         if p['autostart']:
             self.start()
-        self.get_logger().info(f'{self.n} joint(s), {p["timing"]}, h = {self.h:g} s, '
-                               f'disturbance {p["disturbance.kind"]} ({p["disturbance.entry"]})')
+        self.get_logger().info(
+            f'{self.n} joint(s), {p["timing"]}, h = {self.h:g} s, '
+            f'disturbance {p["disturbance.kind"]} ({p["disturbance.entry"]})'
+        )
 
     # -- the sample cycle ------------------------------------------------------------------------
     def data_publishers(self):
@@ -107,7 +118,8 @@ class PlantSimulator(ActuatorNode):
         if self.timer is None and now >= self._first_answer_by:
             self.get_logger().warning(
                 f'no answer to the first sample within {FIRST_ANSWER_WAIT:g} s: real time starts '
-                'without it')
+                'without it'
+            )
             self._start_clock()
         if self.timer is not None:
             self.destroy_timer(self._first_answer_wait)
@@ -122,11 +134,12 @@ class PlantSimulator(ActuatorNode):
         stamp = self.stamp()
         m = self.sensor.measure(self.x, self.h if self.k else 0.0)
         q, qd, th, thd, ia = self.plant.split(self.x)
-        self.pending = PendingSample(clock=Clock(clock=stamp),
-                                     truth=joint_state(stamp, self.names, q, qd),
-                                     motors=joint_state(stamp, self.names, m.theta_m,
-                                                               m.theta_m_dot, ia),
-                                     joints=joint_state(stamp, self.names, m.q, m.qdot))
+        self.pending = PendingSample(
+            clock=Clock(clock=stamp),
+            truth=joint_state(stamp, self.names, q, qd),
+            motors=joint_state(stamp, self.names, m.theta_m, m.theta_m_dot, ia),
+            joints=joint_state(stamp, self.names, m.q, m.qdot),
+        )
         self.progress += 1
         self.begin_sample()
         self._publish_pending()
@@ -136,6 +149,7 @@ class PlantSimulator(ActuatorNode):
         sample's actuator state, this sample's clock, truth and motor state), while the controller
         computes; in real time it waits until the commands are in (or the next tick), so that the
         plant is free to take them the moment they come."""
+        assert self.pending is not None  # the sample just made
         self.pub_joints.publish(self.pending.joints)
         self.deferred = True
         if self.lockstep:
@@ -145,6 +159,7 @@ class PlantSimulator(ActuatorNode):
         if not self.deferred:
             return
         self.deferred = False
+        assert self.pending is not None  # deferred is set with a pending sample
         self._publish_actuation()
         self.pub_clock.publish(self.pending.clock)
         self.pub_truth.publish(self.pending.truth)
@@ -157,9 +172,16 @@ class PlantSimulator(ActuatorNode):
 
     def reannounce(self):
         """Lock-step: publish the pending sample again if nothing has answered it for a second."""
-        if self.started and self.awaiting and not self.finished and self.progress == self._seen_progress:
-            self.get_logger().info(f'no commands yet for t = {self.k * self.h:g} s: publishing it again',
-                                   throttle_duration_sec=5.0)
+        if (
+            self.started
+            and self.awaiting
+            and not self.finished
+            and self.progress == self._seen_progress
+        ):
+            self.get_logger().info(
+                f'no commands yet for t = {self.k * self.h:g} s: publishing it again',
+                throttle_duration_sec=5.0,
+            )
             self.deferred = True
             self._publish_pending()
         self._seen_progress = self.progress
@@ -202,15 +224,20 @@ class PlantSimulator(ActuatorNode):
             self.finished = True
             if self.timer is not None:
                 self.timer.cancel()
-            self.get_logger().info(f'finished at t = {self.k * self.h:g} s ({self.k + 1} samples, '
-                                   f'{self.late_steps} late, {self.no_command_steps} without a command, '
-                                   f'{sum(self.rejections.values())} commands rejected)')
+            self.get_logger().info(
+                f'finished at t = {self.k * self.h:g} s ({self.k + 1} samples, '
+                f'{self.late_steps} late, {self.no_command_steps} without a command, '
+                f'{sum(self.rejections.values())} commands rejected)'
+            )
             if not self.lockstep:
                 self.get_logger().info(f'timing: {self.timing_summary()}')
             return
         t = self.k * self.h
-        self.x = (self.plant.advance_at_zero_volts(t, self.x, self.h) if self.held
-                  else self.plant.advance(t, self.x, self.u, self.h))
+        self.x = (
+            self.plant.advance_at_zero_volts(t, self.x, self.h)
+            if self.held
+            else self.plant.advance(t, self.x, self.u, self.h)
+        )
         self.k += 1
         self.publish_sample()
 

@@ -55,6 +55,10 @@ class ReadyWhenMatched:
         self.node.get_logger().info(
             'ready: every reader of the plant\'s samples has matched a writer '
             f'({", ".join(s.topic_name for s in self.subscriptions)})'
-            + (f' and every writer of its commands a reader '
-               f'({", ".join(p.topic_name for p in self.publishers)})' if self.publishers else '')
+            + (
+                f' and every writer of its commands a reader '
+                f'({", ".join(p.topic_name for p in self.publishers)})'
+                if self.publishers
+                else ''
+            )
         )

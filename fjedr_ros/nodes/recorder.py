@@ -10,6 +10,7 @@ goes to a write-ahead journal in the bag folder (fjedr_ros/recording/journal.py)
 clean close: after a SIGKILL, `fjedr-bag-recover BAG` rebuilds the bag from it.
 """
 
+import functools
 import importlib
 import sys
 import time
@@ -128,7 +129,7 @@ class Recorder(Node):
             self.create_subscription(
                 cls,
                 name,
-                lambda data, name=name: self.on_message(name, data),
+                functools.partial(self.on_message, name),
                 recording_qos(offered),
                 raw=True,
             )
@@ -214,8 +215,10 @@ class Recorder(Node):
         # bag open, so 2 s at most
         quiet_since = started = time.monotonic()
         total = sum(self.counts().values())
+        executor = self.executor
+        assert executor is not None  # closing is called while the node spins
         while time.monotonic() - quiet_since < 0.2 and time.monotonic() - started < DRAIN_LIMIT:
-            self.executor.spin_once(timeout_sec=0.02)
+            executor.spin_once(timeout_sec=0.02)
             now_total = sum(self.counts().values())
             if now_total != total:
                 total, quiet_since = now_total, time.monotonic()

@@ -12,6 +12,7 @@ publish_period.
 """
 
 from collections import deque
+from typing import Deque
 import sys
 
 from fjedr_msgs.msg import Reference
@@ -31,6 +32,7 @@ from ..recording.messages import ns_from_time
 from ..recording.topics import CLOCK, REFERENCE
 
 
+assert SAMPLE_PERIOD.high is not None  # the schema bounds the sample period
 LONGEST_PERIOD_NS = round(SAMPLE_PERIOD.high * 1e9)  # the schema's longest sample period
 
 
@@ -41,11 +43,10 @@ class TrajectoryGenerator(Node):
         self.names = p['joint_names']
         self.trajectory = build_trajectory(p)
         self.pub = self.create_publisher(Reference, REFERENCE, DURABLE_QOS)
-        self.sent = deque(maxlen=8)  # the stamps (ns) published lately
+        self.sent: Deque[int] = deque(maxlen=8)  # the stamps (ns) published lately
         self.last_clock = None
         if self.get_parameter('use_sim_time').value:
-            self.create_subscription(Clock, CLOCK, self.on_clock,
-                                     loop_qos(p['loop_reliability']))
+            self.create_subscription(Clock, CLOCK, self.on_clock, loop_qos(p['loop_reliability']))
             self.publishers_watch = PublisherWatch(self, {CLOCK: 'the plant'})
         else:
             self.create_timer(

@@ -17,7 +17,8 @@ _TYPESTORE = None
 
 
 def msg_folders() -> List[Path]:
-    """Where fjedr_msgs' .msg files are: the install's share/fjedr_msgs/msg, or msg_defs/ in a checkout."""
+    """Where fjedr_msgs' .msg files are: the install's share/fjedr_msgs/msg, or msg_defs/ in a
+    checkout."""
     import sys
 
     checkout = Path(__file__).resolve().parents[2]  # fjedr_ros/recording/ -> the checkout

@@ -40,18 +40,22 @@ def _fmt(x: Any) -> str:
 
 def markdown(rows: Sequence[Tuple[str, BoundCheck]]) -> str:
     lines = [
-        '| scenario | controller | interval (s) | key quantities | bound | observed max | bound/observed | holds |',
+        '| scenario | controller | interval (s) | key quantities | bound | observed max '
+        '| bound/observed | holds |',
         '|---|---|---|---|---:|---:|---:|---|',
     ]
     for scenario, c in rows:
         q = c.quantities
         if c.controller == 'fat':
             key = (
-                f"sup\\|ε_φ\\| = {q['eps_phi_sup']:.3g}, ‖W_φ‖ = {q['W_phi_norm']:.3g}, σ = {q['sigma']:g}, "
-                f"μ = {q['mu']:.3g}"
+                f"sup\\|ε_φ\\| = {q['eps_phi_sup']:.3g}, ‖W_φ‖ = {q['W_phi_norm']:.3g}, "
+                f"σ = {q['sigma']:g}, μ = {q['mu']:.3g}"
             )
         else:
-            key = f"δ = {q['delta']:.3g}, ε_c = {q['eps_c']:.3g}, K_v = {q['K_v']:.3g}, ‖P₂‖ = {q['P2_norm']:.3g}"
+            key = (
+                f"δ = {q['delta']:.3g}, ε_c = {q['eps_c']:.3g}, K_v = {q['K_v']:.3g}, "
+                f"‖P₂‖ = {q['P2_norm']:.3g}"
+            )
         holds = c.premise if c.premise else ('yes' if c.holds else 'no')
         lines.append(
             f'| {scenario} | {c.controller} | {c.interval[0]:g}–{c.interval[1]:g} | {key} | '

@@ -50,8 +50,8 @@ class RecordedRun:
     held_at: np.ndarray  # s, the actuator's samples at which it held 0 V (stale or strangers)
 
     def indexes(self) -> Indexes:
-        """As the metrics node computes them: each sample stands for the time since the previous one
-        (the first for none), so samples a rig missed are accounted for the same way."""
+        """As the metrics node computes them: each sample stands for the time since the previous
+        one (the first for none), so samples a rig missed are accounted for the same way."""
         return indexes_of_samples(
             self.t, self.e, self.v, self.saturated, None, self.sample_period, self.window
         )
@@ -68,7 +68,8 @@ class RecordedRun:
 
 
 def _by_stamp(messages: List[Any]) -> Dict[int, Any]:
-    """{stamp ns: message}, the first of each stamp (a lock-step plant may publish a sample twice)."""
+    """{stamp ns: message}, the first of each stamp (a lock-step plant may publish a sample
+    twice)."""
     out: Dict[int, Any] = {}
     for msg in messages:
         out.setdefault(ns_from_time(msg.header.stamp), msg)
@@ -189,7 +190,8 @@ def report(
         key = (r.scenario, r.controller)
         if key in seen:
             raise ReportError(
-                f'{r.bag} and {seen[key]} are both {r.controller}/{r.scenario}: give one bag per run'
+                f'{r.bag} and {seen[key]} are both {r.controller}/{r.scenario}: '
+                'give one bag per run'
             )
         seen[key] = r.bag
     results: Dict[str, Dict[str, Indexes]] = {}

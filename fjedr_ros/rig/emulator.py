@@ -17,6 +17,7 @@ the board for --unplug-seconds (the port vanishes, then returns); --log writes e
 (JSON lines: device time, duty, volts, cause, and the seq of a DUTY frame), every duty frame
 included.
 """
+
 import os
 import select
 import sys
@@ -45,7 +46,7 @@ class BoardModel:
     joint_rad_per_count: np.ndarray
     joint_zero: np.ndarray
     joint_direction: np.ndarray
-    motor_rad_per_count: np.ndarray   # of the gearbox output, r * theta_m
+    motor_rad_per_count: np.ndarray  # of the gearbox output, r * theta_m
     motor_zero: np.ndarray
     motor_direction: np.ndarray
     amplifier_volts: float
@@ -55,41 +56,64 @@ class BoardModel:
     @classmethod
     def from_parameters(cls, p):
         a = lambda name: np.asarray(p[name], dtype=float)  # noqa: E731
-        return cls(p['adc_bits'], p['adc_noise'], a('joint_pot.rad_per_count'), a('joint_pot.zero_count'),
-                   a('joint_pot.direction'), a('motor_pot.rad_per_count'), a('motor_pot.zero_count'),
-                   a('motor_pot.direction'), p['amplifier_volts'], a('voltage_direction'), p['duty_full_scale'])
+        return cls(
+            p['adc_bits'],
+            p['adc_noise'],
+            a('joint_pot.rad_per_count'),
+            a('joint_pot.zero_count'),
+            a('joint_pot.direction'),
+            a('motor_pot.rad_per_count'),
+            a('motor_pot.zero_count'),
+            a('motor_pot.direction'),
+            p['amplifier_volts'],
+            a('voltage_direction'),
+            p['duty_full_scale'],
+        )
 
 
 class EmulatedBoard:
     """The board's behaviour, bytes in and bytes out at given times: no I/O, so tests drive it."""
 
     def __init__(self, plant, x0, model, step, seed=0, log=None):
-        self.plant, self.x, self.model, self.step = plant, np.asarray(x0, dtype=float), model, float(step)
+        self.plant, self.x, self.model, self.step = (
+            plant,
+            np.asarray(x0, dtype=float),
+            model,
+            float(step),
+        )
         self.n = plant.n
-        self.t = 0.0                       # device time, s
-        self.held = True                   # the plant is held until the first sample request
+        self.t = 0.0  # device time, s
+        self.held = True  # the plant is held until the first sample request
         self.duty = np.zeros(self.n, dtype=int)
         self.watchdog = 0.1
-        self.armed = False                 # the watchdog runs while a nonzero duty may be applied
+        self.armed = False  # the watchdog runs while a nonzero duty may be applied
         self.last_duty_time = 0.0
         self.last_duty_seq = None
         self.flags = 0
         self.reader = proto.FrameReader(proto.host_frames(self.n))
         self._skipped = 0
         self.rng = np.random.default_rng(seed)
-        self.log = log                     # callable(event dict) or None
-        self.truth = None                  # callable(event dict) or None: the true q per reply
+        self.log = log  # callable(event dict) or None
+        self.truth = None  # callable(event dict) or None: the true q per reply
         self.replies = 0
-        self.faults = {}                   # reply number -> fault kind
+        self.faults = {}  # reply number -> fault kind
         self.counts = {'duty_refused_sequence': 0, 'duty_refused_range': 0, 'malformed': 0}
-        plant.advance(0.0, self.x, np.zeros(self.n), self.step)   # build the integrator now, not at the first sample
+        plant.advance(
+            0.0, self.x, np.zeros(self.n), self.step
+        )  # build the integrator now, not at the first sample
 
     # -- physics ---------------------------------------------------------------------------
     def volts(self):
-        return self.model.voltage_direction * self.duty / self.model.duty_full_scale * self.model.amplifier_volts
+        return (
+            self.model.voltage_direction
+            * self.duty
+            / self.model.duty_full_scale
+            * self.model.amplifier_volts
+        )
 
     def advance_to(self, now):
-        """Integrate up to `now` (device seconds) with the duty held; the watchdog acts on its step."""
+        """Integrate up to `now` (device seconds) with the duty held; the watchdog acts on its
+        step."""
         while self.t + self.step <= now + 1e-12:
             if self.armed and self.t - self.last_duty_time > self.watchdog:
                 self._set_duty(np.zeros(self.n, dtype=int), 'watchdog')
@@ -102,7 +126,7 @@ class EmulatedBoard:
     def counts_now(self):
         q, _, theta_m, _, _ = self.plant.split(self.x)
         m = self.model
-        top = 2 ** m.adc_bits - 1
+        top = 2**m.adc_bits - 1
 
         def adc(angle, rad_per_count, zero, direction):
             c = zero + direction * angle / rad_per_count
@@ -111,8 +135,10 @@ class EmulatedBoard:
             return np.clip(np.rint(c), 0, top).astype(int)
 
         r = self.plant.motors.gear_ratio
-        return (adc(r * theta_m, m.motor_rad_per_count, m.motor_zero, m.motor_direction),
-                adc(q, m.joint_rad_per_count, m.joint_zero, m.joint_direction))
+        return (
+            adc(r * theta_m, m.motor_rad_per_count, m.motor_zero, m.motor_direction),
+            adc(q, m.joint_rad_per_count, m.joint_zero, m.joint_direction),
+        )
 
     def _set_duty(self, duty, cause, seq=None):
         self.duty = np.asarray(duty, dtype=int)
@@ -123,8 +149,12 @@ class EmulatedBoard:
         DUTY frame's with the sample it answers (`seq`), so that a run can be replayed
         (replay.py)."""
         if self.log:
-            event = {'t': round(self.t, 6), 'duty': [int(d) for d in self.duty],
-                     'volts': [float(v) for v in self.volts()], 'cause': cause}
+            event = {
+                't': round(self.t, 6),
+                'duty': [int(d) for d in self.duty],
+                'volts': [float(v) for v in self.volts()],
+                'cause': cause,
+            }
             if seq is not None:
                 event['seq'] = int(seq)
             self.log(event)
@@ -150,17 +180,21 @@ class EmulatedBoard:
         if frame.kind == proto.HELLO:
             watchdog_ms = proto.parse_hello(frame)
             self.watchdog = watchdog_ms / 1000.0
-            self.last_duty_seq = None      # a new host session
+            self.last_duty_seq = None  # a new host session
             self._set_duty(np.zeros(self.n, dtype=int), 'hello')
             self.armed = False
-            info = proto.DeviceInfo(proto.PROTOCOL_VERSION, self.n, m.adc_bits, m.duty_full_scale, watchdog_ms)
+            info = proto.DeviceInfo(
+                proto.PROTOCOL_VERSION, self.n, m.adc_bits, m.duty_full_scale, watchdog_ms
+            )
             return proto.hello_reply(info)
         if frame.kind == proto.SAMPLE_REQUEST:
             self.held = False
             return self._sample_reply(frame.seq)
         if frame.kind == proto.DUTY:
             duty = proto.parse_duty(frame, self.n)
-            if self.last_duty_seq is not None and not proto.seq_newer(frame.seq, self.last_duty_seq):
+            if self.last_duty_seq is not None and not proto.seq_newer(
+                frame.seq, self.last_duty_seq
+            ):
                 self.counts['duty_refused_sequence'] += 1
                 self.flags |= proto.FLAG_BAD_SEQUENCE
                 return b''
@@ -188,13 +222,21 @@ class EmulatedBoard:
         fault = self.faults.pop(self.replies, None)
         flags = self.flags | (proto.FLAG_AMPLIFIER if fault == 'amplifier' else 0)
         echoed = self.duty + (1 if fault == 'wrong_duty' else 0)
-        reply = proto.sample(proto.Sample(seq if fault != 'old_seq' else (seq - 1) & 0xFFFF, tuple(motor),
-                                          tuple(joint), tuple(int(d) for d in echoed), flags, int(self.t * 1e6)))
+        reply = proto.sample(
+            proto.Sample(
+                seq if fault != 'old_seq' else (seq - 1) & 0xFFFF,
+                tuple(motor),
+                tuple(joint),
+                tuple(int(d) for d in echoed),
+                flags,
+                int(self.t * 1e6),
+            )
+        )
         self.flags = 0
         if fault == 'garbage':
             return bytes(self.rng.integers(0, 256, size=16, dtype=np.uint8)) + proto.SYNC + reply
         if fault == 'partial':
-            return reply[:len(reply) // 2]
+            return reply[: len(reply) // 2]
         if fault == 'bad_crc':
             return reply[:-1] + bytes([reply[-1] ^ 0xFF])
         if fault == 'duplicate':
@@ -229,15 +271,21 @@ def serve(board, port, unplug_seconds, stop, unplug_requests, out=sys.stdout):
                 os.close(master)
                 os.close(slave)
                 board.note('unplugged')
-                print(f'fjedr-rig-emulator: unplugged for {unplug_seconds:g} s', file=out, flush=True)
+                print(
+                    f'fjedr-rig-emulator: unplugged for {unplug_seconds:g} s', file=out, flush=True
+                )
                 back = now() + unplug_seconds
                 while now() < back and not stop:
-                    board.advance_to(now())   # the plant goes on; the watchdog stops the motor
+                    board.advance_to(now())  # the plant goes on; the watchdog stops the motor
                     time.sleep(board.step)
                 master, slave, name = open_pty()
                 _link(port, name)
                 board.note('plugged')
-                print(f'fjedr-rig-emulator: plugged in again on {port} -> {name}', file=out, flush=True)
+                print(
+                    f'fjedr-rig-emulator: plugged in again on {port} -> {name}',
+                    file=out,
+                    flush=True,
+                )
             ready, _, _ = select.select([master], [], [], board.step)
             if ready:
                 try:
@@ -267,13 +315,21 @@ def build_board(paths, seed=None, log=None):
     for node in (PLANT_NODE, EMULATOR_SECTION):
         values, sources = params.section(node)
         if node not in params.values:
-            raise ParameterError(node, 'has no section in the parameter files', ', '.join(map(str, paths)))
+            raise ParameterError(
+                node, 'has no section in the parameter files', ', '.join(map(str, paths))
+            )
         sections[node] = validate_node(node, values, sources)
     p = dict(sections[PLANT_NODE])
     require_command_entry(p, f'{PLANT_NODE}.disturbance.entry')
-    p['disturbance.kind'] = 'none'      # a command-entry disturbance is the bridge's to add
+    p['disturbance.kind'] = 'none'  # a command-entry disturbance is the bridge's to add
     plant = build_plant(p)
     x0 = initial_state(plant, p)
     e = sections[EMULATOR_SECTION]
-    return EmulatedBoard(plant, x0, BoardModel.from_parameters(e), e['step'],
-                         e['seed'] if seed is None else seed, log)
+    return EmulatedBoard(
+        plant,
+        x0,
+        BoardModel.from_parameters(e),
+        e['step'],
+        e['seed'] if seed is None else seed,
+        log,
+    )

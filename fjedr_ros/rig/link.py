@@ -6,6 +6,7 @@ counted (it belongs to an earlier request); bytes that are not a valid frame are
 counted by the frame reader. Any failure of the port itself raises DeviceError: the caller
 treats the port as lost, and a new DeviceLink opens it again.
 """
+
 import termios
 import time
 from dataclasses import dataclass
@@ -15,7 +16,7 @@ import serial
 from . import protocol as proto
 
 
-WRITE_TIMEOUT = 1.0   # s: a board that takes no byte for this long is lost
+WRITE_TIMEOUT = 1.0  # s: a board that takes no byte for this long is lost
 
 
 class DeviceError(RuntimeError):
@@ -26,18 +27,20 @@ class DeviceError(RuntimeError):
 @dataclass
 class LinkStats:
     samples: int = 0
-    missed_replies: int = 0       # no valid reply with the awaited sequence number in time
-    out_of_order: int = 0         # a valid reply with another sequence number
-    malformed_payloads: int = 0   # a valid frame whose payload has the wrong size
+    missed_replies: int = 0  # no valid reply with the awaited sequence number in time
+    out_of_order: int = 0  # a valid reply with another sequence number
+    malformed_payloads: int = 0  # a valid frame whose payload has the wrong size
 
 
 class DeviceLink:
     def __init__(self, port, baud, channels, watchdog_s, reply_timeout):
         self.port_name, self.channels, self.reply_timeout = port, channels, reply_timeout
         try:
-            # write_timeout: pyserial raises it when the whole write() took longer, even when every byte
-            # went out; a preempted process must not mistake that for a lost board
-            self.port = serial.Serial(port, baud, timeout=0, write_timeout=WRITE_TIMEOUT, exclusive=True)
+            # write_timeout: pyserial raises it when the whole write() took longer, even when every
+            # byte went out; a preempted process must not mistake that for a lost board
+            self.port = serial.Serial(
+                port, baud, timeout=0, write_timeout=WRITE_TIMEOUT, exclusive=True
+            )
         except (serial.SerialException, OSError, ValueError) as exc:
             raise DeviceError(f'cannot open the board on {port}: {exc}') from None
         self.reader = proto.FrameReader(proto.device_frames(channels))
@@ -52,14 +55,18 @@ class DeviceLink:
             raise
         if frame is None:
             self.close()
-            raise DeviceError(f'the board on {port} did not answer HELLO within 1 s: is it powered, and is this '
-                              'its port and baud rate?')
+            raise DeviceError(
+                f'the board on {port} did not answer HELLO within 1 s: is it powered, and is this '
+                'its port and baud rate?'
+            )
         self.info = proto.parse_hello_reply(frame)
         if self.info.version != proto.PROTOCOL_VERSION or self.info.channels != channels:
             self.close()
-            raise DeviceError(f'the board on {port} speaks protocol {self.info.version} with '
-                              f'{self.info.channels} channel(s); this bridge needs protocol {proto.PROTOCOL_VERSION} '
-                              f'with {channels} (one per entry of joint_names)')
+            raise DeviceError(
+                f'the board on {port} speaks protocol {self.info.version} with '
+                f'{self.info.channels} channel(s); this bridge needs protocol '
+                f'{proto.PROTOCOL_VERSION} with {channels} (one per entry of joint_names)'
+            )
 
     def _write(self, data):
         try:
@@ -97,10 +104,13 @@ class DeviceLink:
         """Request sample seq and wait for it; None if it did not come in time (counted)."""
         seq &= 0xFFFF
         self._write(proto.encode(proto.SAMPLE_REQUEST, seq))
-        frame = self._read_frame(lambda f: f.kind == proto.SAMPLE and f.seq == seq, self.reply_timeout)
+        frame = self._read_frame(
+            lambda f: f.kind == proto.SAMPLE and f.seq == seq, self.reply_timeout
+        )
         if frame is None:
             self.stats.missed_replies += 1
-            self.reader.discard_partial()   # a frame begun and never finished would only poison the next
+            # a frame begun and never finished would only poison the next
+            self.reader.discard_partial()
             return None
         try:
             reply = proto.parse_sample(frame, self.channels)

@@ -200,8 +200,11 @@ def difference_from_replay(
     from ..recording.topics import GROUND_TRUTH
 
     k, q = replay_simulation(bag, param_files, kind, samples)
-    h = float(ExperimentConfig.from_files([str(p) for p in param_files])
-              .nodes[PLANT_NODE]['sample_period'])
+    h = float(
+        ExperimentConfig.from_files([str(p) for p in param_files]).nodes[PLANT_NODE][
+            'sample_period'
+        ]
+    )
     h_ns = round(h * 1e9)
     truth = {ns_from_time(m.header.stamp): m.position for m in topic_messages(bag, GROUND_TRUTH)}
     expected = [int(i) * h_ns for i in k]

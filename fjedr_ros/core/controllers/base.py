@@ -28,6 +28,7 @@ __all__ = [
     'ControllerState',
     'Controller',
     'hold_adaptation',
+    'set_run_time_gain',
     'AdaptiveController',
 ]
 
@@ -81,6 +82,20 @@ def hold_adaptation(controller: Controller) -> bool:
         return False
     hold()
     return True
+
+
+def set_run_time_gain(controller: Controller, name: str, value: Vector) -> None:
+    """Change a gain of a running controller (one its plug-in declares dynamic).
+
+    Raises:
+        ValueError: the controller changes no gain while it runs, or not this one.
+    """
+    set_gain = getattr(controller, 'set_gain', None)
+    if not callable(set_gain):
+        raise ValueError(
+            f'{type(controller).__name__} changes no gain while it runs, not {name!r}'
+        )
+    set_gain(name, value)
 
 
 class AdaptiveController:

@@ -259,7 +259,7 @@ def test_a_controller_changes_exactly_its_run_time_gains_and_refuses_any_other_n
     config = ExperimentConfig.from_files([SINGLE_LINK])
     controller = build_controller(kind, config.controller_params(kind), trajectory=None)
     dynamic = controller_plugin(kind).dynamic
-    assert dynamic
+    assert dynamic and set(controller.run_time_setters()) == set(dynamic)
     for name in dynamic:
         before = np.array(getattr(controller, name), dtype=float)
         controller.set_gain(name, before * 2.0 + 1.0)
@@ -268,6 +268,8 @@ def test_a_controller_changes_exactly_its_run_time_gains_and_refuses_any_other_n
         kp, kd = controller.gamma_p[0], controller.gamma_d[0]
         solved = lyapunov_solution(kp, kd, controller.lyapunov_q)
         assert np.allclose(controller.lyapunov_p[0], solved, rtol=1e-12)
+        # and the error gradient of the update law uses the new P
+        assert controller._p21[0] == solved[1, 0] and controller._p22[0] == solved[1, 1]
     for name in ('n', 'weights', 'k_1', 'state'):
         with pytest.raises(ValueError, match=repr(name)):
             controller.set_gain(name, 1.0)

@@ -14,7 +14,7 @@ after a 1 s pause of its process the FAT asked for thousands of volts.
 """
 
 from dataclasses import dataclass
-from typing import Optional, Protocol, Tuple
+from typing import Callable, Dict, Optional, Protocol, Tuple
 
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
@@ -29,6 +29,9 @@ __all__ = [
     'Controller',
     'hold_adaptation',
     'set_run_time_gain',
+    'GainSetter',
+    'per_joint_array',
+    'apply_gain',
     'AdaptiveController',
 ]
 
@@ -98,6 +101,31 @@ def set_run_time_gain(controller: Controller, name: str, value: Vector) -> None:
     set_gain(name, value)
 
 
+GainSetter = Callable[[FloatArray], None]
+
+
+def per_joint_array(value: Vector, n: int) -> FloatArray:
+    """A scalar or a per-joint sequence as a fresh float array of n values."""
+    return np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+
+
+def apply_gain(
+    controller: object, setters: Dict[str, GainSetter], name: str, value: Vector
+) -> None:
+    """`setters[name]` with `value` as one value per joint of `controller` (its `n`).
+
+    Raises:
+        ValueError: `name` is not among the setters.
+    """
+    setter = setters.get(name)
+    if setter is None:
+        raise ValueError(
+            f'{type(controller).__name__} changes only {", ".join(setters)} while it '
+            f'runs, not {name!r}'
+        )
+    setter(per_joint_array(value, getattr(controller, 'n')))
+
+
 class AdaptiveController:
     """Forward-Euler integration of the adaptive weights (and any other integrator states)."""
 
@@ -114,14 +142,12 @@ class AdaptiveController:
         self.adapt = bool(adapt)
         self.lyapunov_q = tuple(np.atleast_1d(np.asarray(lyapunov_q, dtype=float)))
         self._set_lyapunov(*lyapunov_gains)
-        self._initial_weight = np.broadcast_to(
-            np.asarray(initial_weight, dtype=float), (n,)
-        ).copy()
+        self._initial_weight = per_joint_array(initial_weight, n)
         self._weights_shape = weights_shape
         self.reset()
 
     def _set_lyapunov(self, kp, kd):
-        kp, kd = (np.broadcast_to(np.asarray(g, dtype=float), (self.n,)).copy() for g in (kp, kd))
+        kp, kd = per_joint_array(kp, self.n), per_joint_array(kd, self.n)
         self.lyapunov_gains = (kp, kd)
         p = np.array([lyapunov_solution(kp[i], kd[i], self.lyapunov_q) for i in range(self.n)])
         self.lyapunov_p = p
@@ -130,24 +156,18 @@ class AdaptiveController:
         self._p22 = p[:, 1, 1]
 
     def set_gain(self, name: str, value: Vector) -> None:
-        """Change one of `run_time_gains` while running; the adaptive weights are kept (a gain
-        of A, eq. (21), solves the Lyapunov equation again).
+        """Change one of `run_time_gains` while running; the adaptive weights are kept.
 
         Raises:
             ValueError: `name` is not one of `run_time_gains`.
         """
-        if name not in self.run_time_gains:
-            raise ValueError(
-                f'{type(self).__name__} changes only {", ".join(self.run_time_gains)} while it '
-                f'runs, not {name!r}'
-            )
-        value = np.broadcast_to(np.asarray(value, dtype=float), (self.n,)).copy()
-        setattr(self, name, value)
-        if name in self._lyapunov_gain_names:
-            self._set_lyapunov(*(getattr(self, g) for g in self._lyapunov_gain_names))
+        apply_gain(self, self.run_time_setters(), name, value)
+
+    def run_time_setters(self) -> Dict[str, GainSetter]:
+        """Each of `run_time_gains` with what changes it (a per-joint array)."""
+        return {}
 
     run_time_gains: Tuple[str, ...] = ()  # the gains `set_gain` may change (a plug-in's dynamic)
-    _lyapunov_gain_names: Tuple[str, ...] = ()
 
     def reset(self) -> None:
         self.weights = np.repeat(self._initial_weight[:, None], self._weights_shape, axis=1)

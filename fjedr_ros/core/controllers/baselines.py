@@ -9,7 +9,7 @@ the integral is pulled back towards the value that just saturates it, so that it
 up (under the paper's 60 V step it would otherwise grow for as long as the step lasts).
 """
 
-from typing import Any, Optional, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
@@ -18,7 +18,7 @@ from ..sensing import Measurement
 from ..shared_params import GAIN_CEILING, RATE_CEILING, VOLTAGE_CEILING, positive_per_joint
 from ..trajectory import Reference
 from ..types import FloatArray, Vector
-from .base import ControllerState
+from .base import ControllerState, GainSetter, apply_gain, per_joint_array
 from .plugin import ControllerPlugin, Tunable, Values, per_joint
 
 __all__ = [
@@ -40,24 +40,23 @@ class FixedGainController:
 
     gain_names: Tuple[str, ...] = ()
 
-    def __init__(self, n: int, **gains: Vector) -> None:
+    def __init__(self, n: int) -> None:
         self.n = n
-        for name in self.gain_names:
-            self.set_gain(name, gains[name])
         self.weights = np.zeros((n, 0))
         self.reset()
 
     def set_gain(self, name: str, value: Vector) -> None:
-        """Change one of `gain_names` while running.
+        """Change one of the gains its plug-in declares dynamic while running.
 
         Raises:
-            ValueError: `name` is not one of `gain_names`.
+            ValueError: `name` is not one of them.
         """
-        if name not in self.gain_names:
-            raise ValueError(
-                f'{type(self).__name__} has the gains {", ".join(self.gain_names)}, not {name!r}'
-            )
-        setattr(self, name, np.broadcast_to(np.asarray(value, dtype=float), (self.n,)).copy())
+        apply_gain(self, self.run_time_setters(), name, value)
+
+    def run_time_setters(self) -> Dict[str, GainSetter]:
+        """Each gain that may change while it runs, with what changes it (a per-joint
+        array)."""
+        return {}
 
     def reset(self) -> None:
         self.state: Optional[ControllerState] = None
@@ -86,8 +85,20 @@ class FixedGainController:
 
 class PDController(FixedGainController):
     gain_names = ('gamma_p', 'gamma_d')
-    gamma_p: FloatArray
-    gamma_d: FloatArray
+
+    def __init__(self, n: int, *, gamma_p: Vector, gamma_d: Vector) -> None:
+        self.gamma_p = per_joint_array(gamma_p, n)
+        self.gamma_d = per_joint_array(gamma_d, n)
+        super().__init__(n)
+
+    def run_time_setters(self) -> Dict[str, GainSetter]:
+        return {'gamma_p': self._set_gamma_p, 'gamma_d': self._set_gamma_d}
+
+    def _set_gamma_p(self, value: FloatArray) -> None:
+        self.gamma_p = value
+
+    def _set_gamma_d(self, value: FloatArray) -> None:
+        self.gamma_d = value
 
     def step(
         self, t: float, dt: float, reference: Reference, measurement: Measurement
@@ -101,11 +112,43 @@ class PDController(FixedGainController):
 
 class PIDController(FixedGainController):
     gain_names = ('kp', 'ki', 'kd', 'u_limit', 'tracking_time')
-    kp: FloatArray
-    ki: FloatArray
-    kd: FloatArray
-    u_limit: FloatArray
-    tracking_time: FloatArray
+
+    def __init__(
+        self,
+        n: int,
+        *,
+        kp: Vector,
+        ki: Vector,
+        kd: Vector,
+        u_limit: Vector,
+        tracking_time: Vector,
+    ) -> None:
+        self.kp = per_joint_array(kp, n)
+        self.ki = per_joint_array(ki, n)
+        self.kd = per_joint_array(kd, n)
+        self.u_limit = per_joint_array(u_limit, n)  # the actuator's: fixed while it runs
+        self.tracking_time = per_joint_array(tracking_time, n)
+        super().__init__(n)
+
+    def run_time_setters(self) -> Dict[str, GainSetter]:
+        return {
+            'kp': self._set_kp,
+            'ki': self._set_ki,
+            'kd': self._set_kd,
+            'tracking_time': self._set_tracking_time,
+        }
+
+    def _set_kp(self, value: FloatArray) -> None:
+        self.kp = value
+
+    def _set_ki(self, value: FloatArray) -> None:
+        self.ki = value
+
+    def _set_kd(self, value: FloatArray) -> None:
+        self.kd = value
+
+    def _set_tracking_time(self, value: FloatArray) -> None:
+        self.tracking_time = value
 
     def _reset_extra(self) -> None:
         self.integral = np.zeros(self.n)
@@ -185,7 +228,7 @@ PID_PLUGIN = ControllerPlugin(
     PID_PARAMS,
     build_pid,
     description='PID with back-calculation anti-windup at the actuator limit',
-    dynamic=('kp', 'ki', 'kd', 'tracking_time'),
+    dynamic=('kp', 'ki', 'kd', 'tracking_time'),  # PIDController.run_time_setters
     baseline=True,
     colour='tab:green',
     tunable=(

@@ -11,7 +11,7 @@ product inference, centre-average defuzzification (Psi sums to one). The fuzzy i
 (`inputs='states'`).
 """
 
-from typing import Any, Optional
+from typing import Any, Dict, Optional
 
 import numpy as np
 
@@ -28,7 +28,7 @@ from ..shared_params import (
 )
 from ..trajectory import Reference
 from ..types import FloatArray, Vector
-from .base import AdaptiveController
+from .base import AdaptiveController, GainSetter, per_joint_array
 from .plugin import ControllerPlugin, Tunable, Values, per_joint
 
 __all__ = [
@@ -64,9 +64,9 @@ class DAFCController(AdaptiveController):
     ) -> None:
         if inputs not in FUZZY_INPUTS:
             raise ValueError(f'fuzzy inputs {inputs!r} are not one of {FUZZY_INPUTS}')
-        self.k1 = np.broadcast_to(np.asarray(k1, dtype=float), (n,)).copy()
-        self.alpha = np.broadcast_to(np.asarray(alpha, dtype=float), (n,)).copy()
-        self.leakage = np.broadcast_to(np.asarray(leakage, dtype=float), (n,)).copy()
+        self.k1 = per_joint_array(k1, n)
+        self.alpha = per_joint_array(alpha, n)
+        self.leakage = per_joint_array(leakage, n)
         self.centres_1 = np.asarray(centres_1, dtype=float).reshape(n, -1)
         self.centres_2 = np.asarray(centres_2, dtype=float).reshape(n, -1)
         self.width = float(width)
@@ -86,6 +86,15 @@ class DAFCController(AdaptiveController):
         self._z = np.empty((n, 2, 1))
         rules = self.centres_1.shape[1] * self.centres_2.shape[1]
         super().__init__(n, rules, (kp, kd), lyapunov_q, adapt, initial_weight)
+
+    def run_time_setters(self) -> Dict[str, GainSetter]:
+        return {'alpha': self._set_alpha, 'leakage': self._set_leakage}
+
+    def _set_alpha(self, value: FloatArray) -> None:
+        self.alpha = value
+
+    def _set_leakage(self, value: FloatArray) -> None:
+        self.leakage = value
 
     def _reset_extra(self):
         self.error_integral = np.zeros(self.n)

@@ -5,7 +5,7 @@ dW/dt = Q_phi^-1 (Z H^T P x - sigma W),  x = [e, e_dot]                    (43)
 with Z(t) = [1, sin wt, cos wt, ..., sin Hwt, cos Hwt] and P from (46).
 """
 
-from typing import Optional
+from typing import Dict, Optional
 
 import numpy as np
 
@@ -23,7 +23,7 @@ from ..shared_params import (
 )
 from ..trajectory import Reference, Trajectory
 from ..types import FloatArray, Vector
-from .base import AdaptiveController
+from .base import AdaptiveController, GainSetter, per_joint_array
 from .plugin import ControllerPlugin, Tunable, Values, per_joint
 
 __all__ = [
@@ -38,7 +38,6 @@ __all__ = [
 
 
 class FATController(AdaptiveController):
-    _lyapunov_gain_names = ('gamma_p', 'gamma_d')
     run_time_gains = ('gamma_p', 'gamma_d', 'adaptation_gain', 'sigma')
 
     def __init__(
@@ -55,20 +54,42 @@ class FATController(AdaptiveController):
         adapt: bool = True,
         initial_weight: Vector = 0.0,
     ) -> None:
-        self.gamma_p = np.broadcast_to(np.asarray(gamma_p, dtype=float), (n,)).copy()
-        self.gamma_d = np.broadcast_to(np.asarray(gamma_d, dtype=float), (n,)).copy()
+        self.gamma_p = per_joint_array(gamma_p, n)
+        self.gamma_d = per_joint_array(gamma_d, n)
         self.omega = 2 * np.pi / np.broadcast_to(np.asarray(fourier_period, dtype=float), (n,))
         self.harmonics = int(harmonics)
         self.adaptation_gain = np.broadcast_to(
             np.asarray(adaptation_gain, dtype=float), (n,)
         ).copy()
-        self.sigma = np.broadcast_to(np.asarray(sigma, dtype=float), (n,)).copy()
+        self.sigma = per_joint_array(sigma, n)
         super().__init__(
             n, 1 + 2 * self.harmonics, (self.gamma_p, self.gamma_d), lyapunov_q, adapt, 0.0
         )
         # Only the constant term gets the initial weight: W(0) = [w0, 0, ..., 0]
         self.weights[:, 1:] = 0.0
         self.weights[:, 0] = np.broadcast_to(np.asarray(initial_weight, dtype=float), (n,))
+
+    def run_time_setters(self) -> Dict[str, GainSetter]:
+        return {
+            'gamma_p': self._set_gamma_p,
+            'gamma_d': self._set_gamma_d,
+            'adaptation_gain': self._set_adaptation_gain,
+            'sigma': self._set_sigma,
+        }
+
+    def _set_gamma_p(self, value: FloatArray) -> None:
+        self.gamma_p = value
+        self._set_lyapunov(self.gamma_p, self.gamma_d)  # Gamma_p, Gamma_d are A's, eq. (45)
+
+    def _set_gamma_d(self, value: FloatArray) -> None:
+        self.gamma_d = value
+        self._set_lyapunov(self.gamma_p, self.gamma_d)
+
+    def _set_adaptation_gain(self, value: FloatArray) -> None:
+        self.adaptation_gain = value
+
+    def _set_sigma(self, value: FloatArray) -> None:
+        self.sigma = value
 
     def basis(self, t: float) -> FloatArray:
         """Z(t) per joint: shape (n, 1 + 2*harmonics)."""

@@ -3,6 +3,7 @@ drive rule, and every bad URDF refused before anything runs."""
 
 import copy
 import json
+import os
 import shutil
 import subprocess
 import sys
@@ -20,6 +21,7 @@ from fjedr_ros.core.plant import MOTOR_FIELDS
 from fjedr_ros.core.robot import PlanarArm, SingleLink
 from fjedr_ros.core.simulation import run_experiment
 from fjedr_ros.core.urdf_robot import UrdfRobot, read_urdf
+from fjedr_ros.recording.packages import ament_share
 
 URDF = REPO / 'urdf'
 
@@ -27,7 +29,7 @@ GRAVITY = [0.0, 0.0, -9.81]
 SIM = shutil.which('fjedr-sim', path=str(Path(sys.executable).parent))
 
 
-def as_urdf(config, urdf, source):
+def as_urdf(config, urdf, source, package_share=None):
     """The same experiment with robot.model: urdf, the file named as `source` wrote it."""
     params = copy.deepcopy(config.raw)
     plant = params.values[PLANT_NODE]
@@ -35,7 +37,9 @@ def as_urdf(config, urdf, source):
         del plant[key]
     plant.update({'robot.model': 'urdf', 'robot.urdf': urdf, 'robot.gravity': GRAVITY})
     params.sources[PLANT_NODE].update({k: str(source) for k in plant if k.startswith('robot.')})
-    return ExperimentConfig.from_parameter_set(params, config.paths)
+    if package_share is None:
+        return ExperimentConfig.from_parameter_set(params, config.paths)
+    return ExperimentConfig.from_parameter_set(params, config.paths, package_share)
 
 
 def urdf_robot(name, joints):
@@ -252,6 +256,43 @@ def test_the_urdf_path_of_a_missing_package_is_refused():
     config = ExperimentConfig.from_files([TWO_LINK])
     with pytest.raises(ParameterError, match="no_such_package"):
         as_urdf(config, 'package://no_such_package/urdf/arm.urdf', TWO_LINK)
+    with pytest.raises(ParameterError, match="no_such_package.*ament index"):
+        as_urdf(config, 'package://no_such_package/urdf/arm.urdf', TWO_LINK, ament_share)
+
+
+def test_a_package_address_is_resolved_inside_its_share_folder_only(tmp_path):
+    """package://fjedr_ros/../../x would read a file outside the package: refused by name, as is
+    a folder or a device where a URDF's file belongs."""
+    config = ExperimentConfig.from_files([TWO_LINK])
+    escape = 'package://fjedr_ros/urdf/../../../../../../../etc/passwd'
+    with pytest.raises(ParameterError, match=r'robot\.urdf.*leaves the share folder of fjedr_ros'):
+        as_urdf(config, escape, TWO_LINK)
+    with pytest.raises(ParameterError, match=r'robot\.urdf.*is not a regular file'):
+        as_urdf(config, str(tmp_path), TWO_LINK)
+    with pytest.raises(ParameterError, match=r'robot\.urdf.*is not a regular file'):
+        as_urdf(config, '/dev/zero', TWO_LINK)
+
+
+def test_a_package_of_the_ament_index_is_found_above_the_core_only(tmp_path, monkeypatch):
+    """The core alone knows fjedr_ros's share folder; the commands and nodes pass it the ament
+    index (recording/packages.py), where another package's robot is found."""
+    prefix = tmp_path / 'prefix'
+    share = prefix / 'share' / 'arm_description'
+    (share / 'urdf').mkdir(parents=True)
+    shutil.copy(URDF / 'two_link.urdf', share / 'urdf' / 'arm.urdf')
+    marker = prefix / 'share' / 'ament_index' / 'resource_index' / 'packages' / 'arm_description'
+    marker.parent.mkdir(parents=True)
+    marker.touch()
+    monkeypatch.setenv('AMENT_PREFIX_PATH', f'{prefix}:{os.environ.get("AMENT_PREFIX_PATH", "")}')
+    config = ExperimentConfig.from_files([TWO_LINK])
+    address = 'package://arm_description/urdf/arm.urdf'
+    with pytest.raises(ParameterError, match='only a command or node that reads the ament index'):
+        as_urdf(config, address, TWO_LINK)
+    found = as_urdf(config, address, TWO_LINK, ament_share)
+    assert found.nodes[PLANT_NODE]['robot.urdf'] == str((share / 'urdf' / 'arm.urdf').resolve())
+    # the lookup stays with the config: overrides validate again with it
+    again = found.with_overrides({PLANT_NODE: {'robot.urdf': address}})
+    assert again.nodes[PLANT_NODE]['robot.urdf'] == found.nodes[PLANT_NODE]['robot.urdf']
 
 
 def test_gravity_comes_from_the_parameter():

@@ -30,6 +30,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
+from ..recording.packages import ament_share
 from ..studies.cluster import add_cluster_arguments, dask_client
 from ..core.config import PLANT_NODE, ExperimentConfig
 from ..core.errors import ParameterError, SimulationError
@@ -82,7 +83,7 @@ def parse_arguments(argv: Optional[List[str]]) -> argparse.Namespace:
 
 def make_plan(args: argparse.Namespace) -> SweepPlan:
     kinds = controller_kinds(args.controller, ('fat',)) or ()
-    base = ExperimentConfig.from_files(args.params or default_params())
+    base = ExperimentConfig.from_files(args.params or default_params(), package_share=ament_share)
     options = DisturbanceOptions(args.disturbance, args.disturbance_time)
     config = base.with_overrides({PLANT_NODE: disturbance_overrides(base.n, options)})
     variations = tuple(Variation.parse(text) for text in args.vary)

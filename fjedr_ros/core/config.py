@@ -24,8 +24,8 @@ __all__ = [
 ]
 
 import copy
-from dataclasses import dataclass, replace
-from typing import Any, Dict, Optional, Sequence, Tuple
+from dataclasses import dataclass, field, replace
+from typing import Any, Callable, Dict, Optional, Sequence, Tuple
 
 from .command_sources import full_node_name
 from .controllers.plugin import (
@@ -55,7 +55,7 @@ from .declarations.trajectory import JOINT_REFERENCE_PARAMS, TRAJECTORY_NODE, TR
 from .errors import ModelError, ParameterError
 from .parameters import Param, ParameterSet, load_parameter_files, validate_section
 from .shared_params import JOINT_NAME, JOINT_NAMES
-from .urdf_robot import UrdfRobot, read_urdf, resolve_urdf_path
+from .urdf_robot import PackageShare, UrdfRobot, own_share, read_urdf, resolve_urdf_path
 
 
 def joint_count(node: str, values: Values, sources: Sources) -> int:
@@ -96,13 +96,15 @@ def joint_count(node: str, values: Values, sources: Sources) -> int:
 class NodeSpec:
     """A node's parameters, declared once: the batch simulator validates files with it and the
     node turns it into ROS parameter descriptors. `per_joint` parameters stand under each joint's
-    name (`joint1.offset`); `checks` see the checked values and raise ParameterError."""
+    name (`joint1.offset`); `resolvers` turn checked values into the ones the node uses (a
+    URDF's address into its file), `checks` then see them and raise ParameterError."""
 
     node: str
     params: Tuple[Param, ...]
     per_joint: Tuple[Param, ...] = ()
     checks: Tuple[Check, ...] = ()
     joint_agnostic: bool = False
+    resolvers: Tuple['Resolver', ...] = ()
 
     def specs(self, values: Values) -> Tuple[Param, ...]:
         """The parameters, the per-joint ones named for the joints in `values`."""
@@ -111,12 +113,17 @@ class NodeSpec:
             replace(p, name=f'{j}.{p.name}') for j in joints for p in self.per_joint
         )
 
-    def validate(self, values: Values, sources: Sources) -> Values:
-        """{name: value} of valid values. Raises ParameterError naming the first bad one."""
+    def validate(
+        self, values: Values, sources: Sources, package_share: PackageShare = own_share
+    ) -> Values:
+        """{name: value} of valid values. Raises ParameterError naming the first bad one.
+        `package_share` finds the packages that package:// addresses name."""
         if self.joint_agnostic:
             return validate_section(self.node, self.params, values, sources, 0)
         n = joint_count(self.node, values, sources)
         checked = validate_section(self.node, self.specs(values), values, sources, n)
+        for resolve in self.resolvers:
+            checked = resolve(self.node, checked, sources, package_share)
         for check in self.checks:
             check(self.node, n, checked, sources)
         return checked
@@ -131,14 +138,30 @@ def _single_link_has_one_joint(node: str, n: int, p: Values, sources: Sources) -
         )
 
 
+Resolver = Callable[[str, Values, Sources, PackageShare], Values]
+
+
+def _urdf_path_resolved(
+    node: str, p: Values, sources: Sources, package_share: PackageShare
+) -> Values:
+    """robot.urdf as the absolute path of its file (from a path relative to its parameter file
+    or a package:// address)."""
+    if p['robot.model'] != 'urdf':
+        return p
+    source = sources.get('robot.urdf')
+    try:
+        return {**p, 'robot.urdf': resolve_urdf_path(p['robot.urdf'], source, package_share)}
+    except ModelError as exc:
+        raise ParameterError(f'{node}.robot.urdf', str(exc), source) from None
+
+
 def _urdf_serves_as_the_robot(node: str, n: int, p: Values, sources: Sources) -> None:
-    """robot.urdf resolved to a file that Pinocchio reads, with every joint of joint_names in it
-    revolute and every link's inertia sound: refused here, before anything starts."""
+    """robot.urdf (resolved) is a file that Pinocchio reads, with every joint of joint_names in
+    it revolute and every link's inertia sound: refused here, before anything starts."""
     if p['robot.model'] != 'urdf':
         return
     source = sources.get('robot.urdf')
     try:
-        p['robot.urdf'] = resolve_urdf_path(p['robot.urdf'], source)
         UrdfRobot(
             read_urdf(p['robot.urdf']), p['joint_names'], p['robot.gravity'], p['robot.urdf']
         )
@@ -174,6 +197,7 @@ NODE_SPECS = {
         NodeSpec(
             PLANT_NODE,
             PLANT_PARAMS,
+            resolvers=(_urdf_path_resolved,),
             checks=(
                 _single_link_has_one_joint,
                 _urdf_serves_as_the_robot,
@@ -219,9 +243,11 @@ def node_specs(node: str, values: Values) -> Tuple[Param, ...]:
     return node_spec(node).specs(values)
 
 
-def validate_node(node: str, values: Values, sources: Sources) -> Values:
+def validate_node(
+    node: str, values: Values, sources: Sources, package_share: PackageShare = own_share
+) -> Values:
     """A node's valid parameters, {name: value}. Raises ParameterError naming the first bad one."""
-    return node_spec(node).validate(values, sources)
+    return node_spec(node).validate(values, sources, package_share)
 
 
 @dataclass
@@ -231,15 +257,22 @@ class ExperimentConfig:
     nodes: dict  # node name -> {parameter: value}
     raw: Optional[ParameterSet] = None  # the values as read, before validation
     paths: Tuple[str, ...] = ()
+    # what finds the packages package:// addresses name (validating again with overrides)
+    package_share: PackageShare = field(default=own_share, compare=False, repr=False)
 
     @classmethod
     def from_files(
         cls,
         paths: Sequence[Any],
         overrides: Optional[Dict[str, Dict[str, Any]]] = None,
+        package_share: PackageShare = own_share,
     ) -> 'ExperimentConfig':
-        """Load and validate; `overrides` {node: {name: value}} win over every file."""
-        config = cls.from_parameter_set(load_parameter_files(paths), tuple(map(str, paths)))
+        """Load and validate; `overrides` {node: {name: value}} win over every file.
+        `package_share` finds the packages that package:// addresses name (the core alone
+        knows only fjedr_ros's; recording.packages.ament_share reads the ament index)."""
+        config = cls.from_parameter_set(
+            load_parameter_files(paths), tuple(map(str, paths)), package_share
+        )
         return config.with_overrides(overrides) if overrides else config
 
     def with_overrides(
@@ -253,11 +286,14 @@ class ExperimentConfig:
         for node, values in overrides.items():
             params.values.setdefault(node, {}).update(values)
             params.sources.setdefault(node, {}).update({k: str(source) for k in values})
-        return self.from_parameter_set(params, self.paths)
+        return self.from_parameter_set(params, self.paths, self.package_share)
 
     @classmethod
     def from_parameter_set(
-        cls, params: ParameterSet, paths: Tuple[str, ...]
+        cls,
+        params: ParameterSet,
+        paths: Tuple[str, ...],
+        package_share: PackageShare = own_share,
     ) -> 'ExperimentConfig':
         nodes = {}
         for node in (PLANT_NODE, TRAJECTORY_NODE, METRICS_NODE):
@@ -266,13 +302,13 @@ class ExperimentConfig:
                 raise ParameterError(
                     node, 'has no section in the parameter files', ', '.join(map(str, paths))
                 )
-            nodes[node] = validate_node(node, values, sources)
+            nodes[node] = validate_node(node, values, sources, package_share)
         # present only where a rig is used, and the sections of the controllers the files tune
         controllers = [p.node for p in registry().plugins.values()]
         for node in (BRIDGE_NODE, EMULATOR_SECTION, FIRMWARE_SECTION, *controllers):
             values, sources = params.section(node)
             if node in params.values:
-                nodes[node] = validate_node(node, values, sources)
+                nodes[node] = validate_node(node, values, sources, package_share)
         unknown = set(params.values) - set(nodes) - {RECORDER_NODE}  # the recorder's are its own
         if unknown:
             name = sorted(unknown)[0]
@@ -297,7 +333,7 @@ class ExperimentConfig:
                     f'{node}.joint_names',
                     f'{values["joint_names"]} differs from {PLANT_NODE}.joint_names {names}',
                 )
-        return cls(nodes, params, paths)
+        return cls(nodes, params, paths, package_share)
 
     @property
     def n(self) -> int:

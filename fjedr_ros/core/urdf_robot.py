@@ -11,7 +11,7 @@ while eq. (1)'s q is one angle per joint. The flexible joint and the drive are n
 import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -22,6 +22,8 @@ __all__ = [
     'ACTUATED_TYPES',
     'DEFAULT_GRAVITY',
     'PACKAGE_SCHEME',
+    'PackageShare',
+    'own_share',
     'resolve_urdf_path',
     'read_urdf',
     'prepare_urdf',
@@ -35,45 +37,50 @@ DEFAULT_GRAVITY = (0.0, 0.0, -9.81)  # m/s^2, in the URDF's world (root link) fr
 PACKAGE_SCHEME = 'package://'
 
 
-def _package_share(package: str) -> Path:
-    """A package's share folder: for fjedr_ros imported from its source tree, the tree itself (it
-    holds urdf/ and params/ as the installed share folder does); else the ament index's; else,
-    for fjedr_ros, the share folder of the environment it is installed in."""
+PackageShare = Callable[[str], Path]  # a package's name -> its share folder
+
+
+def own_share(package: str) -> Path:
+    """fjedr_ros's share folder, found without ROS: the source tree it is imported from (it holds
+    urdf/ and params/ as the installed share folder does), else the share folder of the
+    environment it is installed in. Another package needs the ament index, which the layers
+    above the core pass in (recording/packages.py)."""
     source_tree = Path(__file__).resolve().parents[2]
-    if package == 'fjedr_ros' and (source_tree / 'package.xml').is_file():
-        return source_tree
-    try:
-        from ament_index_python.packages import (
-            PackageNotFoundError,
-            get_package_share_directory,
-        )
-
-        return Path(get_package_share_directory(package))
-    except (ImportError, PackageNotFoundError, OSError, ValueError):
-        # fjedr_ros installed by pip into an environment not sourced as an ament prefix
-        installed = Path(sys.prefix) / 'share' / package
-        if package == 'fjedr_ros' and (installed / 'package.xml').is_file():
-            return installed
-        raise ModelError(
-            f'{PACKAGE_SCHEME}{package}',
-            f"names package '{package}', which the ament index (AMENT_PREFIX_PATH) does not hold",
-        ) from None
+    installed = Path(sys.prefix) / 'share' / package
+    if package == 'fjedr_ros':
+        for folder in (source_tree, installed):
+            if (folder / 'package.xml').is_file():
+                return folder
+    raise ModelError(
+        f'{PACKAGE_SCHEME}{package}',
+        f"names package '{package}', which is not fjedr_ros: only a command or node that reads "
+        'the ament index finds it (or give the file\'s path)',
+    )
 
 
-def resolve_urdf_path(path: str, parameter_file: Optional[str] = None) -> str:
-    """The absolute path of a URDF given as an absolute path, a package:// address, or a path
-    relative to the parameter file it was read from (relative to the working folder when it was
-    not read from a file)."""
+def resolve_urdf_path(
+    path: str, parameter_file: Optional[str] = None, package_share: PackageShare = own_share
+) -> str:
+    """The absolute path of a URDF given as an absolute path, a package:// address (inside that
+    package's share folder, which `package_share` finds), or a path relative to the parameter
+    file it was read from (relative to the working folder when it was not read from a file)."""
     if path.startswith(PACKAGE_SCHEME):
         package, _, rest = path[len(PACKAGE_SCHEME) :].partition('/')
-        resolved = _package_share(package) / rest
+        share = package_share(package).resolve()
+        resolved = (share / rest).resolve()
+        if not resolved.is_relative_to(share):
+            raise ModelError(
+                path, f'leaves the share folder of {package} ({share}): name a file inside it'
+            )
     else:
         resolved = Path(path).expanduser()
         if not resolved.is_absolute() and parameter_file and Path(parameter_file).is_file():
             resolved = Path(parameter_file).resolve().parent / resolved
-    resolved = resolved.resolve()
-    if not resolved.is_file():
+        resolved = resolved.resolve()
+    if not resolved.exists():
         raise ModelError(str(resolved), f'(from {path!r}) does not exist')
+    if not resolved.is_file():
+        raise ModelError(str(resolved), f'(from {path!r}) is not a regular file')
     return str(resolved)
 
 

@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any, Dict, List, NamedTuple, Optional, Sequence, Set, Tuple
 
 
+from ..recording.packages import ament_share
 from ..core.config import (
     BRIDGE_NODE,
     LIVE_VIEW_NODE,
@@ -449,7 +450,7 @@ def plan_experiment(
 ) -> List[RunPlan]:
     """Every (scenario, controller) run of the options, in order."""
     base_paths = rig_param_files(options.rig, options.params or default_params)
-    base = ExperimentConfig.from_files(base_paths)
+    base = ExperimentConfig.from_files(base_paths, package_share=ament_share)
     controllers = options.controllers or base.controllers
     for c in controllers:
         base.controller_params(c)  # a controller without its section stops here, named

@@ -16,6 +16,7 @@ from rcl_interfaces.msg import (
 from rclpy.parameter import Parameter
 
 from ..core.config import node_specs, validate_node
+from ..recording.packages import ament_share
 from ..core.errors import ParameterError
 from ..core.parameters import check_value, load_parameter_files, loosening
 from .rclpy_private import parameter_overrides
@@ -118,7 +119,7 @@ def load_parameters(node, node_name, dynamic=(), on_change=None, own=()):
         k: file_sources[k] if k in file_sources and in_files.get(k) == v else source
         for k, v in overrides.items()
     }
-    values = validate_node(node_name, overrides, sources)
+    values = validate_node(node_name, overrides, sources, ament_share)
     specs = {spec.name: spec for spec in node_specs(node_name, values)}
     n = len(values.get('joint_names') or ())
     for spec in specs.values():

@@ -8,6 +8,7 @@ in the bound and how tight it is (bound / observed). Where a premise fails it sa
 from pathlib import Path
 from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple, Union
 
+from ..recording.packages import ament_share
 from ..core.bounds import BoundCheck, analyse_run
 from ..core.config import PLANT_NODE, ExperimentConfig, controller_node
 from ..core.simulation import run_experiment
@@ -20,7 +21,7 @@ def runs(
     sigma: Optional[float],
     duration: float,
 ) -> Iterator[Tuple[str, BoundCheck]]:
-    base = ExperimentConfig.from_files(paths)
+    base = ExperimentConfig.from_files(paths, package_share=ament_share)
     for scenario in scenarios:
         for kind in controllers:
             overrides: Dict[str, Dict[str, Any]] = {

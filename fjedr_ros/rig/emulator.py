@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..recording.packages import ament_share
 from ..core.config import EMULATOR_SECTION, PLANT_NODE, validate_node
 from ..core.parameters import load_parameter_files
 from ..core.builders import build_plant, initial_state
@@ -318,7 +319,7 @@ def build_board(paths, seed=None, log=None):
             raise ParameterError(
                 node, 'has no section in the parameter files', ', '.join(map(str, paths))
             )
-        sections[node] = validate_node(node, values, sources)
+        sections[node] = validate_node(node, values, sources, ament_share)
     p = dict(sections[PLANT_NODE])
     require_command_entry(p, f'{PLANT_NODE}.disturbance.entry')
     p['disturbance.kind'] = 'none'  # a command-entry disturbance is the bridge's to add

@@ -24,6 +24,7 @@ from typing import Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from ..recording.packages import ament_share
 from ..core.config import FIRMWARE_SECTION, PLANT_NODE, validate_node
 from ..core.builders import build_plant, initial_state
 from ..core.errors import ParameterError
@@ -287,7 +288,7 @@ def build_rig(paths, seed=None):
             raise ParameterError(
                 node, 'has no section in the parameter files', ', '.join(map(str, paths))
             )
-        sections[node] = validate_node(node, values, sources)
+        sections[node] = validate_node(node, values, sources, ament_share)
     p = dict(sections[PLANT_NODE])
     require_command_entry(p, f'{PLANT_NODE}.disturbance.entry')
     p['disturbance.kind'] = 'none'  # a command-entry disturbance is the bridge's to add

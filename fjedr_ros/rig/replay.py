@@ -18,6 +18,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from ..recording.packages import ament_share
 from ..core.actuator import Actuator
 from ..core.builders import build_disturbance
 from ..core.config import BRIDGE_NODE, METRICS_NODE, ExperimentConfig
@@ -110,7 +111,7 @@ def replay(
 ) -> Tuple[Replayed, Dict[str, List[float]]]:
     """The rig run whose logs are in `run_dir` and bag is `bag`, replayed from `param_files` (the
     run's own: the launcher's override file last), and its indexes over the metrics window."""
-    config = ExperimentConfig.from_files([str(p) for p in param_files])
+    config = ExperimentConfig.from_files([str(p) for p in param_files], package_share=ament_share)
     bridge = config.nodes[BRIDGE_NODE]
     h = float(bridge['sample_period'])
     timeline = read_timeline(run_dir, bag, h)

@@ -10,6 +10,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
+from ..recording.packages import ament_share
 from ..core.config import PLANT_NODE, ExperimentConfig
 from ..core.simulation import SimulationResult, run_experiment
 from ..reports.tables import write_table1
@@ -99,7 +100,7 @@ def load_config(
     paths: Sequence[PathLike], plant_overrides: Optional[Dict[str, Any]] = None
 ) -> ExperimentConfig:
     """The files, validated, with the plant's overrides (if any) on top; each file read once."""
-    base = ExperimentConfig.from_files(paths)
+    base = ExperimentConfig.from_files(paths, package_share=ament_share)
     return base.with_overrides({PLANT_NODE: plant_overrides}) if plant_overrides else base
 
 

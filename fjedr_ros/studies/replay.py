@@ -24,6 +24,7 @@ from typing import Dict, List, Optional, Sequence, Set, Tuple
 
 import numpy as np
 
+from ..recording.packages import ament_share
 from ..core.builders import (
     build_controller,
     build_plant,
@@ -166,7 +167,7 @@ def replay_simulation(
     voltage taken at the tick and held to the next one, exactly 0 V while held."""
     from ..recording.topics import JOINT_STATES
 
-    config = ExperimentConfig.from_files([str(p) for p in param_files])
+    config = ExperimentConfig.from_files([str(p) for p in param_files], package_share=ament_share)
     p = config.nodes[PLANT_NODE]
     h = float(p['sample_period'])
     plant, sensor = build_plant(p), build_sensor(p)
@@ -201,9 +202,9 @@ def difference_from_replay(
 
     k, q = replay_simulation(bag, param_files, kind, samples)
     h = float(
-        ExperimentConfig.from_files([str(p) for p in param_files]).nodes[PLANT_NODE][
-            'sample_period'
-        ]
+        ExperimentConfig.from_files(
+            [str(p) for p in param_files], package_share=ament_share
+        ).nodes[PLANT_NODE]['sample_period']
     )
     h_ns = round(h * 1e9)
     truth = {ns_from_time(m.header.stamp): m.position for m in topic_messages(bag, GROUND_TRUTH)}

@@ -12,7 +12,8 @@ import graph  # noqa: F401  (this run's ROS domain)
 from conftest import SINGLE_LINK
 from fjedr_ros.core.errors import ParameterError
 from fjedr_ros.launch import processes
-from fjedr_ros.launch.plan import PUBLISHER, Endpoint, ExperimentOptions, plan_experiment
+from fjedr_ros.launch.plan import ExperimentOptions, plan_experiment
+from fjedr_ros.launch.run_plan import PUBLISHER, Endpoint
 from fjedr_ros.launch.two_machines import not_connected, side_of
 from fjedr_ros.studies.paper import DisturbanceOptions
 

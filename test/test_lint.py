@@ -56,6 +56,23 @@ def test_ruff_finds_nothing_and_the_tree_is_formatted():
     assert unformatted.returncode == 0, unformatted.stdout[-4000:]
 
 
+def test_no_module_is_over_400_lines_nor_a_function_over_60():
+    """The sizes the architecture issue set: a module that grows past them is split by concern
+    (as nodes/actuator_*.py were), not left to grow."""
+    too_long = []
+    for path in sorted((REPO / 'fjedr_ros').rglob('*.py')):
+        text = path.read_text(encoding='utf-8')
+        name = path.relative_to(REPO)
+        if text.count('\n') > 400:
+            too_long.append(f'{name}: {text.count(chr(10))} lines')
+        for node in ast.walk(ast.parse(text)):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                lines = node.end_lineno - node.lineno + 1
+                if lines > 60:
+                    too_long.append(f'{name}:{node.lineno}: {node.name} has {lines} lines')
+    assert not too_long, '\n'.join(too_long)
+
+
 def test_mypy_passes_on_the_typed_modules():
     p = subprocess.run(
         [sys.executable, '-m', 'mypy', '--follow-imports', 'silent', *TYPED],

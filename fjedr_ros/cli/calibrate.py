@@ -21,7 +21,7 @@ from ..rig.calibrate import CalibrationError, calibrate
 from ..rig.link import DeviceError, DeviceLink
 
 
-def main(argv: Optional[List[str]] = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='fjedr-calibrate', description=__doc__.split('\n\n')[0])
     parser.add_argument('--port', required=True, help='the board\'s serial device')
     parser.add_argument('--baud', type=int, default=115200)
@@ -51,6 +51,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument(
         '--out', help='write the calibration here (ROS 2 parameter file for hardware_bridge)'
     )
+    return parser
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
     for name in ('pot_degrees', 'amplifier_volts', 'pulse_volts', 'pulse_seconds', 'rest_timeout'):
         if not getattr(args, name) > 0:

@@ -34,8 +34,9 @@ from typing import Any, List, Optional
 
 from ..core.declarations.recorder import STORAGE_FORMATS
 from ..core.errors import ParameterError
-from ..launch.experiment import run_experiments
-from ..launch.plan import RIGS, TIMINGS, ExperimentOptions
+from ..launch.experiment import ExperimentOutcome, run_experiments
+from ..launch.plan import ExperimentOptions
+from ..launch.run_plan import RIGS, TIMINGS
 from ..launch.two_machines import SIDES
 from ..launch.processes import LaunchError, stop_on_signals
 from ..studies.paper import SCENARIOS, DisturbanceOptions
@@ -163,49 +164,34 @@ def _add_machine_options(p: Any) -> None:
     )
 
 
-def main(argv: Optional[List[str]] = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    if args.live is not None and not 0 <= args.live <= 65535:
-        parser.error(f'--live: the port is 0..65535 (0: any free one), not {args.live}')
-    out = Path(args.out) if args.out else Path('results') / time.strftime('%Y%m%d-%H%M%S')
-    stop_on_signals()
-    try:
-        options = ExperimentOptions(
-            controllers=controller_kinds(args.controller),
-            scenarios=SCENARIOS if args.scenario == 'both' else (args.scenario,),
-            params=tuple(args.params or ()),
-            timing=args.timing,
-            rig=args.rig,
-            firmware=args.firmware,
-            duration=args.duration,
-            disturbance=DisturbanceOptions(
-                args.disturbance, args.disturbance_time, args.disturbance_entry
-            ),
-            record=not args.no_record,
-            live=args.live,
-            storage=args.storage,
-            container=args.container,
-            domain_id=args.domain_id,
-            side=args.side,
-            peers=tuple(args.peer or ()),
-            graph_timeout=args.graph_timeout,
-        )
-        reference = reference_kind(args.reference)
-        outcome = run_experiments(options, out)
-    except ParameterError as exc:
-        print(f'fjedr-experiment: error: {exc}', file=sys.stderr)
-        return 2
-    except LaunchError as exc:
-        print(f'\nfjedr-experiment: error: {exc}', file=sys.stderr)
-        return 1
-    except KeyboardInterrupt as exc:  # Ctrl-C, or Stopped by SIGTERM or SIGHUP
-        signum = getattr(exc, 'signum', signal.SIGINT)
-        print(
-            f'\nfjedr-experiment: interrupted ({signal.Signals(signum).name}); every node stopped',
-            file=sys.stderr,
-        )
-        return 128 + signum
+def experiment_options(args: argparse.Namespace) -> ExperimentOptions:
+    """The runs the options ask for (ParameterError naming a bad one)."""
+    return ExperimentOptions(
+        controllers=controller_kinds(args.controller),
+        scenarios=SCENARIOS if args.scenario == 'both' else (args.scenario,),
+        params=tuple(args.params or ()),
+        timing=args.timing,
+        rig=args.rig,
+        firmware=args.firmware,
+        duration=args.duration,
+        disturbance=DisturbanceOptions(
+            args.disturbance, args.disturbance_time, args.disturbance_entry
+        ),
+        record=not args.no_record,
+        live=args.live,
+        storage=args.storage,
+        container=args.container,
+        domain_id=args.domain_id,
+        side=args.side,
+        peers=tuple(args.peer or ()),
+        graph_timeout=args.graph_timeout,
+    )
+
+
+def print_outcome(
+    args: argparse.Namespace, outcome: ExperimentOutcome, out: Path, reference: str
+) -> None:
+    """Table 1, where the logs and bags are, and (--json) every index as one line."""
     results = outcome.results
     if results:
         print(f'Table 1 over the ROS graph ({outcome.timing}), indexes over the metrics window:')
@@ -228,6 +214,33 @@ def main(argv: Optional[List[str]] = None) -> int:
                 }
             )
         )
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.live is not None and not 0 <= args.live <= 65535:
+        parser.error(f'--live: the port is 0..65535 (0: any free one), not {args.live}')
+    out = Path(args.out) if args.out else Path('results') / time.strftime('%Y%m%d-%H%M%S')
+    stop_on_signals()
+    try:
+        options = experiment_options(args)
+        reference = reference_kind(args.reference)
+        outcome = run_experiments(options, out)
+    except ParameterError as exc:
+        print(f'fjedr-experiment: error: {exc}', file=sys.stderr)
+        return 2
+    except LaunchError as exc:
+        print(f'\nfjedr-experiment: error: {exc}', file=sys.stderr)
+        return 1
+    except KeyboardInterrupt as exc:  # Ctrl-C, or Stopped by SIGTERM or SIGHUP
+        signum = getattr(exc, 'signum', signal.SIGINT)
+        print(
+            f'\nfjedr-experiment: interrupted ({signal.Signals(signum).name}); every node stopped',
+            file=sys.stderr,
+        )
+        return 128 + signum
+    print_outcome(args, outcome, out, reference)
     return degraded_status('fjedr-experiment', outcome.degraded, args.allow_degraded)
 
 

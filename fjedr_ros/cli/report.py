@@ -28,7 +28,7 @@ from ..reports.sweep import DEFAULT_THRESHOLD, distributions, robustness_map
 from ..reports.tables import DEGRADED_EXIT, degraded_status, format_table1_markdown
 
 
-def main(argv: Optional[List[str]] = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog='fjedr-report', description=__doc__.split('\n\n')[0])
     parser.add_argument('bags', nargs='*', metavar='BAG', help='rosbag2 bag folders, one per run')
     parser.add_argument(
@@ -56,6 +56,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         help=f'exit 0 even when a run was degraded (default: exit {DEGRADED_EXIT})',
     )
     add_controller_arguments(parser, None, reference=True)
+    return parser
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
     if args.sweep:
         if args.bags:

@@ -30,7 +30,7 @@ def parse_fault(text: str) -> Tuple[int, str]:
     return int(number), kind
 
 
-def main(argv: Optional[List[str]] = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog='fjedr-rig-emulator', description=__doc__.split('\n\n')[0]
     )
@@ -65,6 +65,11 @@ def main(argv: Optional[List[str]] = None) -> int:
         default=1.0,
         help='how long SIGUSR1 unplugs the board (default 1 s)',
     )
+    return parser
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
     stop_with_the_parent()  # a launcher killed outright leaves no board driving (core/lifetime.py)
     log_file = open(args.log, 'w', encoding='utf-8') if args.log else None

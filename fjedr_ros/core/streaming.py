@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 __all__ = [
     'StreamingHistogram',
+    'timing_summary',
 ]
 
 
@@ -47,3 +48,20 @@ class StreamingHistogram:
             return self.low / 2
         lower = self.low * self.ratio ** (index - 1)
         return min(lower * math.sqrt(self.ratio), self.max if self.max is not None else math.inf)
+
+
+def timing_summary(
+    latencies: StreamingHistogram, period_errors: StreamingHistogram, missed_periods: int
+) -> str:
+    """A real-time loop's timing in one line: latency and period error (ns in, microseconds out),
+    their median, p99 and largest, and the periods missed."""
+    lat, err = latencies, period_errors
+    if lat.max is None or err.max is None:
+        return 'no samples'
+    return (
+        f'latency median {lat.quantile(0.5) * 1e-3:.0f} us, '
+        f'p99 {lat.quantile(0.99) * 1e-3:.0f} us, '
+        f'max {lat.max * 1e-3:.0f} us over {lat.count} samples; period error median '
+        f'{err.quantile(0.5) * 1e-3:.0f} us, p99 {err.quantile(0.99) * 1e-3:.0f} us, '
+        f'max {err.max * 1e-3:.0f} us; missed periods {missed_periods}'
+    )

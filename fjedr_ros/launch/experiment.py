@@ -5,7 +5,7 @@ import random
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, List, Mapping, Optional, Sequence, Set
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Set, Tuple
 
 from ..core.config import RECORDER_NODE
 from ..core.errors import ParameterError
@@ -13,7 +13,8 @@ from ..core.metrics import RunHealth
 from ..recording.messages import health_from_msg, indexes_from_msg
 from ..studies.paper import Indexes, dds_profile, default_params
 from ..reports.tables import Degraded
-from .plan import STAND_IN_BOARDS, ExperimentOptions, RunPlan, plan_experiment
+from .plan import ExperimentOptions, plan_experiment
+from .run_plan import STAND_IN_BOARDS, RunPlan
 from .processes import (
     GRACE_SIGINT,
     LaunchError,
@@ -136,6 +137,42 @@ def start_nodes(run: RunPlan, env: Mapping[str, str]) -> None:
             )
 
 
+def make_bag_folders(plans: Sequence[RunPlan]) -> None:
+    """The folders the runs recorded here write their bags in."""
+    for run in plans:
+        if run.bag is not None and run.records_here:
+            run.bag.parent.mkdir(parents=True, exist_ok=True)
+
+
+def run_summaries(plans: Sequence[RunPlan], degraded: Degraded) -> List[Dict[str, Any]]:
+    """Each run's times and health, as --json gives them."""
+    return [
+        {
+            'scenario': run.scenario,
+            'controller': run.controller,
+            'wall_seconds': run.wall_seconds,
+            'cpu_seconds': run.cpu_seconds,
+            'stale_command_episodes': degraded.get(key, RunHealth()).stale_episodes,
+            'stale_command_seconds': degraded.get(key, RunHealth()).stale_seconds,
+            'degraded': degraded.get(key, RunHealth()).reasons(),
+        }
+        for run in plans
+        for key in [(run.scenario, run.controller)]
+    ]
+
+
+def _node_environment(
+    options: ExperimentOptions, domain: int, discovery: Mapping[str, str]
+) -> Tuple[Dict[str, str], float]:
+    """The nodes' environment (their domain, discovery and DDS profile) and how long a node is
+    given to stop after SIGINT: on two machines longer, as it waits for its readers there."""
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), **discovery, **dds_environment(os.environ)}
+    if options.side == 'all':
+        return env, GRACE_SIGINT
+    env.setdefault('FJEDR_DELIVERY_TIMEOUT', f'{TWO_MACHINE_DELIVERY:g}')
+    return env, GRACE_SIGINT + TWO_MACHINE_DELIVERY
+
+
 def run_experiments(
     options: ExperimentOptions, out_dir: Path, progress: Optional[Progress] = show_progress
 ) -> ExperimentOutcome:
@@ -148,14 +185,8 @@ def run_experiments(
     plans = plan_experiment(options, Path(out_dir), default_params())
     domain = choose_domain(options.domain_id, os.environ, options.side)
     discovery = discovery_environment(options.side, options.peers)
-    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), **discovery, **dds_environment(os.environ)}
-    grace = GRACE_SIGINT
-    if options.side != 'all':
-        env.setdefault('FJEDR_DELIVERY_TIMEOUT', f'{TWO_MACHINE_DELIVERY:g}')
-        grace = GRACE_SIGINT + TWO_MACHINE_DELIVERY
-    for run in plans:
-        if run.bag is not None and run.records_here:
-            run.bag.parent.mkdir(parents=True, exist_ok=True)
+    env, grace = _node_environment(options, domain, discovery)
+    make_bag_folders(plans)
     supervisor = Supervisor(
         domain,
         {**discovery, **dds_environment(os.environ)},
@@ -189,19 +220,7 @@ def run_experiments(
                 stop_processes([p for p in run.processes if p.name == RECORDER_NODE], grace)
     finally:
         supervisor.close()
-    runs = [
-        {
-            'scenario': run.scenario,
-            'controller': run.controller,
-            'wall_seconds': run.wall_seconds,
-            'cpu_seconds': run.cpu_seconds,
-            'stale_command_episodes': degraded.get(key, RunHealth()).stale_episodes,
-            'stale_command_seconds': degraded.get(key, RunHealth()).stale_seconds,
-            'degraded': degraded.get(key, RunHealth()).reasons(),
-        }
-        for run in plans
-        for key in [(run.scenario, run.controller)]
-    ]
+    runs = run_summaries(plans, degraded)
     return ExperimentOutcome(
         results,
         domain,

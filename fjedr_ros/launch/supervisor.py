@@ -10,7 +10,7 @@ from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Set, 
 from ..core.config import BRIDGE_NODE
 from ..recording.messages import ns_from_time
 from ..recording.topics import CLOCK, INDEXES, LAUNCHER_RUN, START
-from .plan import PUBLISHER, Endpoint, RunPlan
+from .run_plan import PUBLISHER, Endpoint, RunPlan
 from .two_machines import describe_endpoints, identity_difference, not_connected, side_of
 from .processes import LaunchError, check_alive, cpu_snapshot, raise_if_stopped
 
@@ -249,20 +249,12 @@ class Supervisor:
             check_alive(run.processes, run.label)
             now = time.monotonic() - started
             if self.start_pub is not None and self.latest is None and now >= next_start:
-                self.start_pub.publish(
-                    self.empty()
-                )  # again until the plant answers; it starts once
+                # again until the plant answers; it starts once
+                self.start_pub.publish(self.empty())
                 next_start = now + 0.5
             if self.side != 'all' and now >= next_check:
                 next_check = now + 1.0
-                missing = self._missing(run)
-                lost_since = (lost_since if lost_since is not None else now) if missing else None
-                if lost_since is not None and now - lost_since > PEER_LOST_TIMEOUT:
-                    t = ns_from_time(self.latest.header.stamp) * 1e-9 if self.latest else 0.0
-                    raise LaunchError(
-                        f'{run.label}: at t = {t:g} s the other machine\'s half left the graph '
-                        f'for more than {PEER_LOST_TIMEOUT:g} s: {describe_endpoints(missing)}'
-                    )
+                lost_since = self._check_other_half(run, now, lost_since)
             self._spin(0.05)
             if self.latest is not last_seen:
                 last_seen, last_change = self.latest, now
@@ -284,21 +276,7 @@ class Supervisor:
                     file=sys.stderr,
                 )
                 return self._finish(run, started, cpu_before)
-            if (
-                run.rig != 'simulator'
-                and self.latest is None
-                and now > RIG_START_TIMEOUT
-                and self.bridge_error
-            ):
-                raise LaunchError(
-                    f'{run.label}: no sample after {RIG_START_TIMEOUT:g} s: '
-                    f'{BRIDGE_NODE} says: {self.bridge_error}'
-                )
-            if now - max(last_change, last_tick) > STALL_TIMEOUT:
-                raise LaunchError(
-                    f'{run.label}: no progress for {STALL_TIMEOUT:g} s at '
-                    f't = {t_ns * 1e-9:g} s; see the node logs in {run.run_dir}'
-                )
+            self._check_progress(run, now, now - max(last_change, last_tick), t_ns)
             if progress and now >= next_report:
                 progress(run, t_ns * 1e-9, now)
                 next_report = now + 1.0
@@ -306,6 +284,42 @@ class Supervisor:
                 if progress:
                     progress(run, t_ns * 1e-9, now)
                 return self._finish(run, started, cpu_before)
+
+    def _check_other_half(
+        self, run: RunPlan, now: float, lost_since: Optional[float]
+    ) -> Optional[float]:
+        """Since when the other machine's half has been missing from the graph (None: it is
+        there); LaunchError once that is more than PEER_LOST_TIMEOUT s."""
+        missing = self._missing(run)
+        if not missing:
+            return None
+        lost_since = now if lost_since is None else lost_since
+        if now - lost_since > PEER_LOST_TIMEOUT:
+            t = ns_from_time(self.latest.header.stamp) * 1e-9 if self.latest else 0.0
+            raise LaunchError(
+                f'{run.label}: at t = {t:g} s the other machine\'s half left the graph '
+                f'for more than {PEER_LOST_TIMEOUT:g} s: {describe_endpoints(missing)}'
+            )
+        return lost_since
+
+    def _check_progress(self, run: RunPlan, now: float, quiet: float, t_ns: int) -> None:
+        """LaunchError when a rig gave no sample and its bridge said why, or when neither the
+        indexes nor the plant's clock moved for STALL_TIMEOUT s (`quiet`)."""
+        if (
+            run.rig != 'simulator'
+            and self.latest is None
+            and now > RIG_START_TIMEOUT
+            and self.bridge_error
+        ):
+            raise LaunchError(
+                f'{run.label}: no sample after {RIG_START_TIMEOUT:g} s: '
+                f'{BRIDGE_NODE} says: {self.bridge_error}'
+            )
+        if quiet > STALL_TIMEOUT:
+            raise LaunchError(
+                f'{run.label}: no progress for {STALL_TIMEOUT:g} s at '
+                f't = {t_ns * 1e-9:g} s; see the node logs in {run.run_dir}'
+            )
 
     def _finish(self, run: RunPlan, started: float, cpu_before: dict) -> Any:
         """The run's wall time and each node's CPU time over it (for bench/lockstep_graph.py)."""

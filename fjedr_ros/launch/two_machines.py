@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any, Dict, List, Optional
 from ..core.config import BRIDGE_NODE, PLANT_NODE, ExperimentConfig
 
 if TYPE_CHECKING:  # plan.py imports this module
-    from .plan import Endpoint, RunPlan
+    from .run_plan import Endpoint, RunPlan
 
 SIDES = ('all', 'rig', 'control')
 RIG_SIDE_NODES = (PLANT_NODE, BRIDGE_NODE)

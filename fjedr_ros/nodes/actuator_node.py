@@ -17,7 +17,7 @@ zero volts.
 
 import functools
 import time
-from typing import List, Optional, Tuple
+from typing import Optional
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -29,11 +29,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64, String
 
 from ..core.command_gate import BeyondLimit, CommandGate
-from ..core.command_sources import UNKNOWN_NODE, CommandSources, Matched, TopicJudge, Writer
+from ..core.command_sources import CommandSources, Matched, TopicJudge, Writer
 from ..core.start_readers import parse_start_readers
-from ..core.streaming import StreamingHistogram
+from ..core.streaming import StreamingHistogram, timing_summary
+from .actuator_diagnostics import actuator_diagnostics
+from .actuator_sources import from_strangers, pinned
+from .actuator_start import start_when_matched
 from ..core.errors import ParameterError
-from .convert import time_from_ns
+from .convert import actuator_state, time_from_ns
 from .parameter_bridge import load_parameters, params_files
 from .qos import DATA_QOS, DURABLE_QOS, READY_QOS, REALTIME_LOOP_QOS
 from .rclpy_private import MatchedWriters, with_message_info
@@ -49,8 +52,6 @@ from ..recording.topics import (
     applied_voltage_topic,
     voltage_command_topic,
 )
-
-START_MATCH_WAIT = 5.0  # s a start waits for this node's writers to match the graph's readers
 
 
 class ActuatorNode(Node):
@@ -93,6 +94,24 @@ class ActuatorNode(Node):
         self.start_after = set(p.get('start_after', ()))
         self.ready_nodes = set()
         self.get_logger().info(self.sources.describe())
+        self._init_counters()
+        self._init_command_path(p)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        # this node is the clock; each command topic has one controller
+        self.publishers_watch = PublisherWatch(
+            self,
+            {
+                CLOCK: 'this node',
+                **{voltage_command_topic(j): 'the controller' for j in self.names},
+            },
+        )
+        self.create_timer(1.0, self.publish_diagnostics)
+        self._start_asked_ns = 0
+        self._start_check: Optional[Timer] = None
+        if not p['autostart']:
+            self.create_subscription(Empty, START, lambda _m: start_when_matched(self), DATA_QOS)
+
+    def _init_counters(self):
         self.holding = False  # the actuator holds 0 V now (command_or_zero says)
         self.foreign = {}  # command topic -> why its commands are not applied now
         self.foreign_commands = 0  # commands not applied for strangers on their topic
@@ -111,6 +130,8 @@ class ActuatorNode(Node):
         self.missed_periods = 0
         self._published_at = self._last_tick = None
 
+    def _init_command_path(self, p):
+        """The samples' publishers and the command readers, each judged at its arrival."""
         offered = DURABLE_QOS
         qos = DATA_QOS if p.get('timing') == 'lockstep' else REALTIME_LOOP_QOS
         self.pub_joints = self.create_publisher(JointState, JOINT_STATES, offered)
@@ -140,20 +161,6 @@ class ActuatorNode(Node):
         self.matched = {topic: MatchedWriters(sub) for topic, sub in self.command_subs.items()}
         if self.start_after:
             self.create_subscription(String, READY, self.on_ready, READY_QOS)
-        self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        # this node is the clock; each command topic has one controller
-        self.publishers_watch = PublisherWatch(
-            self,
-            {
-                CLOCK: 'this node',
-                **{voltage_command_topic(j): 'the controller' for j in self.names},
-            },
-        )
-        self.create_timer(1.0, self.publish_diagnostics)
-        self._start_asked_ns = 0
-        self._start_check: Optional[Timer] = None
-        if not p['autostart']:
-            self.create_subscription(Empty, START, lambda _m: self.start_when_matched(), DATA_QOS)
 
     # -- start ----------------------------------------------------------------------------------
     def _run_time_handlers(self):
@@ -191,53 +198,6 @@ class ActuatorNode(Node):
             self.pub_clock,
         ]
 
-    def unmatched_readers(self):
-        """Topics where the graph lists more readers than this node's writer has matched yet (or
-        the launcher's start_readers says there are more; or, for its command readers, more
-        writers), as (topic, matched, in the graph); and the start_after nodes not yet ready.
-        Discovery is not symmetric: another machine's reader is in this node's graph some time
-        before this writer sends to it (seen across two hosts: a metrics node that never got a
-        sample of a 3 s lock-step run), and a volatile reader gets nothing sent before."""
-        counts = [
-            (
-                pub.topic_name,
-                pub.get_subscription_count(),
-                max(
-                    self.count_subscribers(pub.topic_name),
-                    self.start_readers.get(pub.topic_name, 0),
-                ),
-            )
-            for pub in self.data_publishers()
-        ]
-        # and the command readers: every writer the graph lists matched, and one of the
-        # command_sources among them (the launcher starts the plant when its graph is complete,
-        # but that is the launcher's view of the graph, not this node's)
-        counts += [
-            (topic, sub.get_publisher_count(), self.count_publishers(topic))
-            for topic, sub in self.command_subs.items()
-        ]
-        unmatched: List[Tuple[str, object, object]] = [c for c in counts if c[1] < c[2]]
-        # and every command writer named: the writers are pinned by name at the start, and one
-        # whose node the graph does not name yet (rmw's _NODE_NAME_UNKNOWN_, or matched but not
-        # listed) would be a stranger at once (seen: a UR5e run's controller held 0 V for 0.06 s,
-        # its seven command topics' names not all heard when the plant started)
-        if self.sources.enforced:
-            for topic in self.command_subs:
-                writers = self._writers(topic)
-                unnamed = sum(UNKNOWN_NODE in w.node for w in writers)
-                unlisted = max(0, self._matched(topic).current - len(writers))
-                if unnamed or unlisted:
-                    unmatched.append((topic, 'writers not yet named', unnamed + unlisted))
-        # and the readers' side of their matches, which only their nodes see
-        waiting = sorted(self.start_after - self.ready_nodes)
-        if waiting:
-            unmatched.append((READY, 'not yet from', ', '.join(waiting)))
-        if self.sources.enforced and not any(
-            set(self.sources.allowed) & self._publisher_names(t) for t in self.command_subs
-        ):
-            unmatched.append(('command topics', 'none of', ', '.join(self.sources.allowed)))
-        return unmatched
-
     def on_ready(self, msg):
         if msg.data in self.start_after and msg.data not in self.ready_nodes:
             self.ready_nodes.add(msg.data)
@@ -255,28 +215,6 @@ class ActuatorNode(Node):
     def _matched(self, topic):
         return Matched(*self.matched[topic].read())
 
-    def start_when_matched(self):
-        """/fjedr/start: start once every reader the graph lists is matched by this node's writers
-        (checked every 10 ms), or after START_MATCH_WAIT s anyway, saying which were not."""
-        if self.started or self._start_check is not None:
-            return
-        self._start_asked_ns = time.monotonic_ns()
-        self._start_check = self.create_timer(0.01, self._check_start)
-
-    def _check_start(self):
-        unmatched = self.unmatched_readers()
-        waited = (time.monotonic_ns() - self._start_asked_ns) * 1e-9
-        if unmatched and waited < START_MATCH_WAIT:
-            return
-        if self._start_check is not None:
-            self.destroy_timer(self._start_check)
-        if unmatched:
-            self.get_logger().warning(
-                f'starting after {waited:.1f} s with readers not yet matched (topic, matched, in '
-                f'the graph): {unmatched}; they may miss the first samples'
-            )
-        self.start()
-
     def start(self):
         if self.started:
             return
@@ -285,7 +223,7 @@ class ActuatorNode(Node):
             # the writers under the allowed names now are the ones that drive (by GID)
             for topic, judge in self.judges.items():
                 judge.pin(self._writers(topic), self._matched(topic))
-            self.get_logger().info(f'command writers pinned: {self._pinned()}')
+            self.get_logger().info(f'command writers pinned: {pinned(self)}')
         self.get_logger().info('starting')
         self.start_sampling()
 
@@ -326,61 +264,12 @@ class ActuatorNode(Node):
 
     def on_joint_command(self, i, msg, info):
         topic = voltage_command_topic(self.names[i])
-        if not self._from_strangers(topic, [i], info):
+        if not from_strangers(self, topic, [i], info):
             self._offer(topic, self.gate.check_joint_command(i, msg.data))
 
     def on_joint_state_command(self, msg, info):
-        if not self._from_strangers(VOLTAGE_COMMANDS, range(self.n), info):
+        if not from_strangers(self, VOLTAGE_COMMANDS, range(self.n), info):
             self._offer(VOLTAGE_COMMANDS, self.gate.check_arm_command(msg.name, msg.effort))
-
-    def _pinned(self):
-        pins = {name: gid for judge in self.judges.values() for name, gid in judge.pinned.items()}
-        return (
-            ', '.join(f'{name} ({bytes(gid[:12]).hex()})' for name, gid in sorted(pins.items()))
-            or 'none yet'
-        )
-
-    def _judge(self, topic):
-        """Look at the topic's writers now; its judge then says what a command received when may
-        do (the system clock: MessageInfo's received_timestamp is on it)."""
-        judge = self.judges[topic]
-        judge.observe(time.time_ns(), self._writers(topic), self._matched(topic))
-        return judge
-
-    def _from_strangers(self, topic, joints, info):
-        """True if this command is not applied: a stranger was on its topic when it was received,
-        or its quarantine had not ended (core/command_sources.TopicJudge). Then the actuator holds
-        0 V, and in lock-step the sample still counts as answered, so that the run goes on at
-        0 V rather than stall."""
-        if not self.sources.enforced:
-            return False
-        judge = self._judge(topic)
-        self._follow(topic, judge)
-        if judge.admits(info['received_timestamp']):
-            return False
-        self.foreign_commands += 1
-        self._count_received(joints)
-        return True
-
-    def _follow(self, topic, judge):
-        """Say when a topic's commands stop being applied, and when they drive again."""
-        holding = judge.holding(time.time_ns())
-        if holding and self.foreign.get(topic) != judge.cause:
-            self.get_logger().error(
-                f'{judge.cause} publish on {topic}, where only {", ".join(self.sources.allowed)} '
-                f'(pinned: {self._pinned()}) may: no command received on it is applied while '
-                f'they do, nor for {judge.quarantine_ns * 1e-9:g} s after; holding 0 V'
-            )
-            self.foreign[topic] = judge.cause
-        elif not holding and topic in self.foreign:
-            del self.foreign[topic]
-            self.get_logger().info(f'no stranger on {topic} any more: its commands drive again')
-
-    def recheck_strangers(self):
-        """Strangers seen between commands, and topics whose quarantine has ended."""
-        if self.sources.enforced:
-            for topic in self.judges:
-                self._follow(topic, self._judge(topic))
 
     def _offer(self, topic, checked):
         if isinstance(checked, dict):
@@ -404,9 +293,9 @@ class ActuatorNode(Node):
                 f'command limit of {self.gate.command_limit:g} V: {action}; the run is '
                 f'marked ({self.gate.beyond_limit_count} so far)',
             )
-        self._count_received(values)
+        self.count_received(values)
 
-    def _count_received(self, joints):
+    def count_received(self, joints):
         complete_before = all(self.received)
         for i in joints:
             self.received[i] = True
@@ -446,15 +335,10 @@ class ActuatorNode(Node):
         return self.gate.timed_out and self.gate.last_valid_ns is not None and not self.foreign
 
     def publish_actuator(self, u, v, phi, u_max, stamp=None, stale=None):
-        msg = ActuatorState()
-        msg.header.stamp = self.stamp() if stamp is None else stamp
+        msg = actuator_state(
+            self.stamp() if stamp is None else stamp, self.names, u, v, phi, u_max
+        )
         msg.command_stale = bool(self.held_for_stale() if stale is None else stale)
-        msg.name = list(self.names)
-        msg.u_max = u_max
-        msg.command = [float(x) for x in u]
-        msg.applied = [float(x) for x in v]
-        msg.disturbance = [float(x) for x in np.broadcast_to(phi, (self.n,))]
-        msg.saturated = [bool(abs(x) >= u_max - 1e-9) for x in v]
         msg.held_for_strangers = bool(self.foreign)
         msg.commands_beyond_limit = self.gate.beyond_limit_count
         msg.late_samples = self.late_steps
@@ -464,44 +348,7 @@ class ActuatorNode(Node):
 
     def diagnostics(self):
         """(problems, level, values) of this node; subclasses extend it."""
-        problems = []
-        if self.timed_out:
-            problems.append(f'no valid command for {self.gate.timeout:g} s: holding 0 V')
-        if self.rejections:
-            problems.append(f'{sum(self.rejections.values())} command(s) rejected')
-        if self.gate.beyond_limit_count:
-            problems.append(
-                f'{self.gate.beyond_limit_count} command(s) beyond the command limit '
-                f'of {self.gate.command_limit:g} V (the largest '
-                f'{self.gate.largest_beyond_limit:g} V)'
-            )
-        problems += self.publishers_watch.problems()
-        self.recheck_strangers()
-        problems += [
-            f'{cause} on {topic}: not among command_sources; holding 0 V'
-            for topic, cause in self.foreign.items()
-        ]
-        values = {
-            'sample': self.k,
-            'time': f'{self.k * self.h:.3f}',
-            'late_samples': self.late_steps,
-            'samples_without_command': self.no_command_steps,
-            'stale_command_episodes': self.stale_episodes,
-            'timed_out': self.timed_out,
-            'rejected_non_finite': self.rejections['non_finite'],
-            'commands_beyond_limit': self.gate.beyond_limit_count,
-            'rejected_malformed': self.rejections['malformed'],
-            'commands_from_strangers_not_applied': self.foreign_commands,
-            'command_sources': ', '.join(self.sources.allowed) or '(any node)',
-        }
-        level = (
-            DiagnosticStatus.ERROR
-            if self.foreign
-            else DiagnosticStatus.WARN
-            if problems
-            else DiagnosticStatus.OK
-        )
-        return problems, level, values
+        return actuator_diagnostics(self)
 
     def publish_diagnostics(self):
         problems, level, values = self.diagnostics()
@@ -515,17 +362,8 @@ class ActuatorNode(Node):
 
     def timing_summary(self):
         """Real time: latency (state published -> every command received) and the timer's period
-        error, in microseconds; a missed period is one longer than 1.5 h."""
-        lat, err = self.latencies, self.period_errors
-        if lat.max is None or err.max is None:
-            return 'no samples'
-        return (
-            f'latency median {lat.quantile(0.5) * 1e-3:.0f} us, '
-            f'p99 {lat.quantile(0.99) * 1e-3:.0f} us, '
-            f'max {lat.max * 1e-3:.0f} us over {lat.count} samples; period error median '
-            f'{err.quantile(0.5) * 1e-3:.0f} us, p99 {err.quantile(0.99) * 1e-3:.0f} us, '
-            f'max {err.max * 1e-3:.0f} us; missed periods {self.missed_periods}'
-        )
+        error; a missed period is one longer than 1.5 h."""
+        return timing_summary(self.latencies, self.period_errors, self.missed_periods)
 
     def past_duration(self):
         return self.duration > 0 and (self.k + 1) * self.h > self.duration + 1e-9

@@ -98,6 +98,10 @@ class ControllerNode(Node):
         self.last_command = None
         self.rejected = 0
         self.warn = WarnEvery(self.get_logger())
+        self._init_topics(p)
+
+    def _init_topics(self, p):
+        """The commands and state it publishes, the samples and references it reads."""
         qos = DATA_QOS
         self.pub_commands = [
             self.create_publisher(Float64, voltage_command_topic(j), DURABLE_QOS)

@@ -2,6 +2,8 @@
 
 import math
 
+import numpy as np
+from fjedr_msgs.msg import ActuatorState
 from sensor_msgs.msg import JointState
 
 from ..core.stamps import fits_time
@@ -24,6 +26,20 @@ def joint_state(stamp, names, position, velocity, effort=()):
     msg.position = [float(x) for x in position]
     msg.velocity = [float(x) for x in velocity]
     msg.effort = [float(x) for x in effort]
+    return msg
+
+
+def actuator_state(stamp, names, u, v, phi, u_max):
+    """What the actuator did at a sample: the commands, the voltages applied (saturated at u_max:
+    a sample counts as saturated within 1e-9 V of it) and the disturbance (per joint)."""
+    msg = ActuatorState()
+    msg.header.stamp = stamp
+    msg.name = list(names)
+    msg.u_max = u_max
+    msg.command = [float(x) for x in u]
+    msg.applied = [float(x) for x in v]
+    msg.disturbance = [float(x) for x in np.broadcast_to(phi, (len(names),))]
+    msg.saturated = [bool(abs(x) >= u_max - 1e-9) for x in v]
     return msg
 
 

@@ -87,6 +87,26 @@ def params_files():
     return ', '.join(_process_files()[0]) or 'parameter overrides'
 
 
+def _sources_of(node_name, overrides):
+    """{name: the file that gave it}: each value's own file where a file gave it (a relative
+    robot.urdf is read from beside it), else the files given together. An empty list in a file,
+    which rcl drops (it cannot tell its type), is said to be empty, not missing."""
+    source = params_files()
+    files = _process_files()[1]
+    in_files, file_sources = files.section(node_name)
+    for name, value in in_files.items():
+        if value == [] and overrides.get(name) in (None, []):
+            raise ParameterError(
+                f'{node_name}.{name}',
+                'is an empty list; give at least one value',
+                file_sources.get(name),
+            )
+    return {
+        k: file_sources[k] if k in file_sources and in_files.get(k) == v else source
+        for k, v in overrides.items()
+    }
+
+
 def load_parameters(node, node_name, dynamic=(), on_change=None, own=()):
     """Validate this node's parameter overrides with the core's specs, then declare them.
 
@@ -103,22 +123,7 @@ def load_parameters(node, node_name, dynamic=(), on_change=None, own=()):
         for name, p in parameter_overrides(node).items()
         if name not in _ROS_OWN + tuple(own) and not name.startswith('qos_overrides.')
     }
-    source = params_files()
-    # rcl drops an empty list (it cannot tell its type): say that it is empty, not missing
-    files = _process_files()[1]
-    in_files, file_sources = files.section(node_name)
-    for name, value in in_files.items():
-        if value == [] and overrides.get(name) in (None, []):
-            raise ParameterError(
-                f'{node_name}.{name}',
-                'is an empty list; give at least one value',
-                file_sources.get(name),
-            )
-    # each value's own file where a file gave it (a relative robot.urdf is read from beside it)
-    sources = {
-        k: file_sources[k] if k in file_sources and in_files.get(k) == v else source
-        for k, v in overrides.items()
-    }
+    sources = _sources_of(node_name, overrides)
     values = validate_node(node_name, overrides, sources, ament_share)
     specs = {spec.name: spec for spec in node_specs(node_name, values)}
     n = len(values.get('joint_names') or ())

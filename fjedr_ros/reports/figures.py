@@ -5,7 +5,7 @@ runs[scenario][controller] is a mapping with arrays t, q_d, q, e, v, estimate (c
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, List, Optional, Sequence, Union
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import matplotlib
 import numpy as np
@@ -123,6 +123,40 @@ class Figure:
     lines: dict
 
 
+def _finish_panel(
+    ax: Any, disturbance_time: Optional[float], joint: Optional[str], first: bool
+) -> Dict[str, Tuple[Any, Any]]:
+    """A panel's grid, the disturbance's instant, its joint's title and legend; returns its
+    lines {label: (x, y)} (labelled 'joint: curve' where a figure has several joints)."""
+    if disturbance_time is not None:
+        ax.axvline(disturbance_time, color='k', lw=0.8, alpha=0.6)
+        ax.annotate(
+            'disturbance',
+            (disturbance_time, 1.0),
+            xycoords=('data', 'axes fraction'),
+            fontsize=8,
+            ha='left',
+            va='top',
+        )
+    ax.grid(alpha=0.3)
+    if joint is not None:
+        ax.set_title(joint, fontsize=9, loc='left')
+    drawn = [ln for ln in ax.get_lines() if not str(ln.get_label()).startswith('_')]
+    if drawn and first:
+        ax.legend(fontsize=8, loc='best')
+    elif not drawn:
+        ax.text(
+            0.5,
+            0.5,
+            'no FAT run in this scenario',
+            transform=ax.transAxes,
+            ha='center',
+            color='grey',
+        )
+    prefix = f'{joint}: ' if joint is not None else ''
+    return {f'{prefix}{ln.get_label()}': (ln.get_xdata(), ln.get_ydata()) for ln in drawn}
+
+
 def paper_figures(
     runs: Dict[str, Dict[str, Dict[str, Any]]],
     out_dir: Union[str, Path],
@@ -151,35 +185,9 @@ def paper_figures(
         lines = {}
         for j, ax in enumerate(axes[:, 0]):
             _draw(ax, what, runs[scenario], j, u_max)
-            if scenario == 'disturbance' and disturbance_time is not None:
-                ax.axvline(disturbance_time, color='k', lw=0.8, alpha=0.6)
-                ax.annotate(
-                    'disturbance',
-                    (disturbance_time, 1.0),
-                    xycoords=('data', 'axes fraction'),
-                    fontsize=8,
-                    ha='left',
-                    va='top',
-                )
-            ax.grid(alpha=0.3)
-            if n > 1:
-                ax.set_title(names[j], fontsize=9, loc='left')
-            drawn = [ln for ln in ax.get_lines() if not str(ln.get_label()).startswith('_')]
-            if drawn and j == 0:
-                ax.legend(fontsize=8, loc='best')
-            elif not drawn:
-                ax.text(
-                    0.5,
-                    0.5,
-                    'no FAT run in this scenario',
-                    transform=ax.transAxes,
-                    ha='center',
-                    color='grey',
-                )
-            prefix = f'{names[j]}: ' if n > 1 else ''
-            lines.update(
-                {f'{prefix}{ln.get_label()}': (ln.get_xdata(), ln.get_ydata()) for ln in drawn}
-            )
+            marked = disturbance_time if scenario == 'disturbance' else None
+            label = names[j] if n > 1 else None
+            lines.update(_finish_panel(ax, marked, label, first=j == 0))
         axes[-1, 0].set_xlabel('time t (s)')
         heading = f'Fig. {number}. {title}' + (f' — {names[0]}' if n == 1 and joint_names else '')
         if n == 1:

@@ -103,6 +103,34 @@ class Replayed:
         return indexes_of_samples(self.t, self.e, self.v, None, u_max, h, window)
 
 
+def _on_the_grid(t: float, step: float) -> float:
+    """A logged instant (a point of the board's step grid, rounded to 1 us) as the board has it:
+    half a step on lands on that point again, never a step short or beyond."""
+    return t + 0.5 * step
+
+
+def _events(timeline: RigTimeline) -> List[Tuple[float, int, int]]:
+    """(time, sample, 0 for its request or 1 for its duty) in the order the board had them: a
+    sample's request before its duty; a late duty (sent at the next tick) before that tick's
+    request."""
+    return sorted(
+        [(t, k, 0) for k, t in timeline.replies] + [(t, k, 1) for k, t in timeline.duty_at.items()]
+    )
+
+
+def _replayed(rows: Dict[int, Dict[str, np.ndarray]], h: float) -> 'Replayed':
+    """The replayed samples in their order."""
+    ks = np.array(sorted(rows))
+    return Replayed(
+        k=ks,
+        t=ks * h,
+        q_measured=np.array([rows[k]['q'] for k in ks]),
+        q_true=np.array([rows[k]['q_true'] for k in ks]),
+        v=np.array([rows[k]['v'] for k in ks]),
+        e=np.array([rows[k]['e'] for k in ks]),
+    )
+
+
 def replay(
     run_dir: Path,
     bag: Path,
@@ -126,18 +154,12 @@ def replay(
     reader = proto.FrameReader(proto.device_frames(n))
 
     def at(t: float) -> float:
-        # a logged instant is a point of the board's step grid, rounded to 1 us: half a step on
-        # lands on that point again, never a step short or beyond
-        return t + 0.5 * step
+        return _on_the_grid(t, step)
 
     board.receive(
         proto.hello(max(1, round(bridge['device_watchdog'] * 1000))), at(timeline.hello_at)
     )
-    # a sample's request before its duty; a late duty (sent at the next tick) before that tick's
-    # request
-    events = sorted(
-        [(t, k, 0) for k, t in timeline.replies] + [(t, k, 1) for k, t in timeline.duty_at.items()]
-    )
+    events = _events(timeline)
     last_k: Optional[int] = None  # the bridge's last sample
     rows: Dict[int, Dict[str, np.ndarray]] = {}  # k -> q measured, q true, e, v
     for t, k, kind in events:
@@ -164,16 +186,8 @@ def replay(
             board.receive(proto.duty(k & 0xFFFF, duty), at(t))
             if k in rows:
                 rows[k]['v'] = calibration.volts(duty, full_scale)
-    ks = np.array(sorted(rows))
-    result = Replayed(
-        k=ks,
-        t=ks * h,
-        q_measured=np.array([rows[k]['q'] for k in ks]),
-        q_true=np.array([rows[k]['q_true'] for k in ks]),
-        v=np.array([rows[k]['v'] for k in ks]),
-        e=np.array([rows[k]['e'] for k in ks]),
-    )
+    result = _replayed(rows, h)
     m = config.nodes[METRICS_NODE]
-    duration = float(ks[-1] * h)
+    duration = float(result.k[-1] * h)
     window = effective_window((m['window_start'], m['window_end']), duration)
     return result, result.indexes(bridge['u_max'], h, window)

@@ -1,0 +1,69 @@
+"""Who drives an actuator node: its command topics' writers judged against command_sources
+(core/command_sources.py) when each command arrives, strangers said when they come and go."""
+
+import time
+from typing import TYPE_CHECKING, Any, Iterable, Mapping
+
+from ..core.command_sources import TopicJudge
+
+if TYPE_CHECKING:
+    from .actuator_node import ActuatorNode
+
+__all__ = ['pinned', 'judge_now', 'from_strangers', 'follow', 'recheck_strangers']
+
+
+def pinned(node: 'ActuatorNode') -> str:
+    """The writers pinned as command sources, by name and GID."""
+    pins = {name: gid for judge in node.judges.values() for name, gid in judge.pinned.items()}
+    return (
+        ', '.join(f'{name} ({bytes(gid[:12]).hex()})' for name, gid in sorted(pins.items()))
+        or 'none yet'
+    )
+
+
+def judge_now(node: 'ActuatorNode', topic: str) -> TopicJudge:
+    """Look at the topic's writers now; its judge then says what a command received when may
+    do (the system clock: MessageInfo's received_timestamp is on it)."""
+    judge = node.judges[topic]
+    judge.observe(time.time_ns(), node._writers(topic), node._matched(topic))
+    return judge
+
+
+def from_strangers(
+    node: 'ActuatorNode', topic: str, joints: Iterable[int], info: Mapping[str, Any]
+) -> bool:
+    """True if this command is not applied: a stranger was on its topic when it was received,
+    or its quarantine had not ended (core/command_sources.TopicJudge). Then the actuator holds
+    0 V, and in lock-step the sample still counts as answered, so that the run goes on at
+    0 V rather than stall."""
+    if not node.sources.enforced:
+        return False
+    judge = judge_now(node, topic)
+    follow(node, topic, judge)
+    if judge.admits(info['received_timestamp']):
+        return False
+    node.foreign_commands += 1
+    node.count_received(joints)
+    return True
+
+
+def follow(node: 'ActuatorNode', topic: str, judge: TopicJudge) -> None:
+    """Say when a topic's commands stop being applied, and when they drive again."""
+    holding = judge.holding(time.time_ns())
+    if holding and node.foreign.get(topic) != judge.cause:
+        node.get_logger().error(
+            f'{judge.cause} publish on {topic}, where only {", ".join(node.sources.allowed)} '
+            f'(pinned: {pinned(node)}) may: no command received on it is applied while '
+            f'they do, nor for {judge.quarantine_ns * 1e-9:g} s after; holding 0 V'
+        )
+        node.foreign[topic] = judge.cause
+    elif not holding and topic in node.foreign:
+        del node.foreign[topic]
+        node.get_logger().info(f'no stranger on {topic} any more: its commands drive again')
+
+
+def recheck_strangers(node: 'ActuatorNode') -> None:
+    """Strangers seen between commands, and topics whose quarantine has ended."""
+    if node.sources.enforced:
+        for topic in node.judges:
+            follow(node, topic, judge_now(node, topic))

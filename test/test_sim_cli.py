@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from conftest import REPO, SINGLE_LINK, TWO_LINK
@@ -242,3 +243,29 @@ def test_bag_recover_on_a_path_that_does_not_exist_says_so(tmp_path):
     p = _command('bag_recover', str(tmp_path / 'nowhere'))
     assert p.returncode == 2
     assert f'{tmp_path / "nowhere"} does not exist' in p.stderr
+
+
+def test_a_json_line_is_strict_json_and_a_non_finite_index_is_null_and_named():
+    """Standard JSON only: json.dumps would write NaN and Infinity, which strict readers refuse,
+    and a diverged run's Infinity would pass for a number; here it is null, its place named."""
+    from fjedr_ros.reports.json_lines import NON_FINITE, strict_json
+
+    record = {
+        'controller': 'fat',
+        'max_abs_e': np.array([0.02, np.inf]),
+        'rms_e': [float('nan')],
+        'window': (15.0, 30.0),
+        'sample': np.int64(3),
+    }
+    line, places = strict_json(record)
+    assert places == ['max_abs_e[1]', 'rms_e[0]']
+
+    def refuse(constant):
+        raise ValueError(f'not standard JSON: {constant}')
+
+    parsed = json.loads(line, parse_constant=refuse)
+    assert parsed['max_abs_e'] == [0.02, None] and parsed['rms_e'] == [None]
+    assert parsed[NON_FINITE] == places and parsed['sample'] == 3
+    assert parsed['window'] == [15.0, 30.0]
+    clean, places = strict_json({'a': 1.0})
+    assert places == [] and NON_FINITE not in json.loads(clean)

@@ -20,7 +20,7 @@ from fjedr_ros.core.errors import ModelError, ParameterError
 from fjedr_ros.core.plant import MOTOR_FIELDS
 from fjedr_ros.core.robot import PlanarArm, SingleLink
 from fjedr_ros.core.simulation import run_experiment
-from fjedr_ros.core.urdf_robot import UrdfRobot, read_urdf
+from fjedr_ros.core.urdf_robot import URDF_SIZE_LIMIT, UrdfRobot, read_urdf
 from fjedr_ros.recording.packages import ament_share
 
 URDF = REPO / 'urdf'
@@ -202,6 +202,22 @@ BAD_URDFS = {
         ['j1'],
         "link 'b' has an inertia that is not positive definite",
     ),
+    'a link heavier than a robot link': (
+        '<robot name="x"><link name="a"/><link name="b"><inertial><mass value="1e300"/>'
+        '<inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 1 0"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>',
+        ['j1'],
+        "link 'b' has mass 1e+300 kg, more than a robot link has (at most 10000 kg)",
+    ),
+    'an inertia beyond a robot link': (
+        '<robot name="x"><link name="a"/><link name="b"><inertial><mass value="1"/>'
+        '<inertia ixx="1" iyy="1" izz="2e4" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 1 0"/>'
+        '<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>',
+        ['j1'],
+        "link 'b' has a principal moment of inertia of 20000 kg*m^2",
+    ),
     'no mass below the joint': (
         '<robot name="x"><link name="a"/><link name="b"/>'
         '<joint name="j1" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 1 0"/>'
@@ -220,6 +236,18 @@ def test_a_bad_urdf_is_refused_naming_the_file_and_the_joint(tmp_path, case):
     with pytest.raises(ModelError) as raised:
         UrdfRobot(read_urdf(str(path)), joints, GRAVITY, str(path))
     assert str(raised.value).startswith(f'{path}: ') and problem in str(raised.value)
+
+
+def test_a_urdf_larger_than_a_robot_description_is_refused_before_it_is_read(tmp_path):
+    path = tmp_path / 'huge.urdf'
+    text = (URDF / 'two_link.urdf').read_text()
+    path.write_text(text.replace('<robot', '<!--' + 'x' * (URDF_SIZE_LIMIT + 1) + '-->\n<robot'))
+    with pytest.raises(
+        ModelError, match=r'huge\.urdf: is 4\.0 MiB, more than a robot description'
+    ):
+        read_urdf(str(path))
+    path.write_text(text)  # the same robot at its size is read
+    assert read_urdf(str(path)) == text
 
 
 @pytest.mark.parametrize('case', sorted(BAD_URDFS) + ['missing file'])

@@ -9,12 +9,12 @@ in the bound and how tight it is (bound / observed). Where a premise fails it sa
 """
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import List, Optional
 
 from ..reports.bounds import figures, markdown, runs
+from ..reports.json_lines import strict_json
 from ..core.errors import ParameterError
 from ..core.controllers.plugin import PAPER_KINDS
 from ..studies.paper import SCENARIOS, default_params
@@ -52,7 +52,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         figures(rows, args.figures)
     if args.markdown:
         Path(args.markdown).write_text(table + '\n', encoding='utf-8')
-    print(json.dumps([{'scenario': s, **c.summary()} for s, c in rows]))
+    lines = [strict_json({'scenario': s, **c.summary()})[0] for s, c in rows]
+    print('[' + ', '.join(lines) + ']')
     return 0
 
 

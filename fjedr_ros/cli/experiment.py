@@ -25,7 +25,6 @@ ran every run to its end, 1 when a node died, the graph did not connect or the o
 """
 
 import argparse
-import json
 import signal
 import sys
 import time
@@ -41,6 +40,7 @@ from ..launch.two_machines import SIDES
 from ..launch.processes import LaunchError, stop_on_signals
 from ..studies.paper import SCENARIOS, DisturbanceOptions
 from .options import add_controller_arguments, controller_kinds, reference_kind
+from ..reports.json_lines import strict_json
 from ..reports.tables import DEGRADED_EXIT, degraded_status, format_table1_markdown
 
 
@@ -203,7 +203,7 @@ def print_outcome(
     )
     if args.json:
         print(
-            json.dumps(
+            strict_json(
                 {
                     'timing': outcome.timing,
                     'side': args.side,
@@ -212,7 +212,7 @@ def print_outcome(
                     'results': results,
                     'runs': outcome.runs,
                 }
-            )
+            )[0]
         )
 
 

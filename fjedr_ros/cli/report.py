@@ -15,7 +15,6 @@ share of runs below --threshold); the library is fjedr_ros.reports.sweep.
 """
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import List, Optional
@@ -25,6 +24,7 @@ from ..core.sweep_store import ResultFolder
 from ..reports.experiment import ReportError, report
 from .options import add_controller_arguments, reference_kind
 from ..reports.sweep import DEFAULT_THRESHOLD, distributions, robustness_map
+from ..reports.json_lines import strict_json
 from ..reports.tables import DEGRADED_EXIT, degraded_status, format_table1_markdown
 
 
@@ -82,7 +82,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     print(f'Table 1 (table1.md, table1.csv) and {len(figures)} figures written to {out}/')
     if args.json:
         print(
-            json.dumps(
+            strict_json(
                 {
                     'out': str(out),
                     'runs': [
@@ -99,7 +99,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                         for r in runs
                     ],
                 }
-            )
+            )[0]
         )
     return degraded_status('fjedr-report', degraded, args.allow_degraded)
 

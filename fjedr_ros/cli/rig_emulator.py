@@ -10,11 +10,11 @@ duty change (JSON lines).
 """
 
 import argparse
-import json
 import signal
 import sys
 from typing import List, Optional, Tuple
 
+from ..reports.json_lines import strict_json
 from ..core.errors import ParameterError
 from ..core.lifetime import stop_with_the_parent
 from ..rig.emulator import FAULTS, build_board, serve
@@ -77,11 +77,11 @@ def main(argv: Optional[List[str]] = None) -> int:
 
     def truth(event: dict) -> None:
         assert truth_file is not None
-        truth_file.write(json.dumps(event) + '\n')  # buffered: 100 lines a second
+        truth_file.write(strict_json(event)[0] + '\n')  # buffered: 100 lines a second
 
     def log(event: dict) -> None:
         assert log_file is not None  # only given to the board when there is a file
-        log_file.write(json.dumps(event) + '\n')
+        log_file.write(strict_json(event)[0] + '\n')
         log_file.flush()
 
     try:

@@ -10,12 +10,12 @@ harness into firmware/build.
 """
 
 import argparse
-import json
 import os
 import signal
 import sys
 from typing import List, Optional
 
+from ..reports.json_lines import strict_json
 from ..core.errors import ParameterError
 from ..core.lifetime import stop_with_the_parent
 from ..rig.firmware_rig import FirmwareRigError, build_rig, harness_command, serve
@@ -68,7 +68,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     print(f'fjedr-rig-firmware: {" ".join(command)}', flush=True)
     truth_file = open(args.truth, 'w', encoding='utf-8') if args.truth else None
     if truth_file:
-        rig.truth = lambda event: truth_file.write(json.dumps(event) + '\n')
+        rig.truth = lambda event: truth_file.write(strict_json(event)[0] + '\n')
     try:
         status = serve(rig, command, stop)
     except FirmwareRigError as exc:

@@ -10,7 +10,6 @@ parameters stop the run with a message naming the parameter and its file, exit s
 """
 
 import argparse
-import json
 import sys
 from typing import List, Optional
 
@@ -20,6 +19,7 @@ from ..core.config import PLANT_NODE
 from ..core.errors import ParameterError, SimulationError
 from ..studies.paper import DisturbanceOptions, compare, default_params, single
 from .options import add_controller_arguments, controller_kinds, reference_kind
+from ..reports.json_lines import strict_json
 from ..reports.tables import format_table1_markdown
 
 
@@ -61,6 +61,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     if not (args.duration > 0 and np.isfinite(args.duration)):
         parser.error('--duration must be a positive number of seconds')
     options = DisturbanceOptions(args.disturbance, args.disturbance_time, args.disturbance_entry)
+    status = 0
     try:
         paths = args.params or default_params()
         if args.compare:
@@ -76,15 +77,15 @@ def main(argv: Optional[List[str]] = None) -> int:
             print(format_table1_markdown(table.results, table.joint_names, reference))
             if args.figures:
                 print(f'Table 1 and {len(table.figures)} figures written to {args.figures}/')
-            print(
-                json.dumps(
-                    {
-                        'window': list(table.window),
-                        'joint_names': table.joint_names,
-                        'results': table.results,
-                    }
-                )
+            line, diverged = strict_json(
+                {
+                    'window': list(table.window),
+                    'joint_names': table.joint_names,
+                    'results': table.results,
+                }
             )
+            print(line)
+            status = _diverged(diverged) or status
         else:
             kinds = controller_kinds(args.controller, ('fat',)) or ()
             if args.csv and len(kinds) > 1:
@@ -97,23 +98,36 @@ def main(argv: Optional[List[str]] = None) -> int:
                     f'({plant["disturbance.entry"]} entry)',
                     file=sys.stderr,
                 )
-                print(
-                    json.dumps(
-                        {
-                            'controller': kind,
-                            'joint_names': plant['joint_names'],
-                            'window': list(run.window),
-                            **run.indexes,
-                        }
-                    )
+                line, diverged = strict_json(
+                    {
+                        'controller': kind,
+                        'joint_names': plant['joint_names'],
+                        'window': list(run.window),
+                        **run.indexes,
+                    }
                 )
+                print(line)
+                status = _diverged(diverged, kind) or status
     except ParameterError as exc:
         print(f'fjedr-sim: error: {exc}', file=sys.stderr)
         return 2
     except (SimulationError, FileNotFoundError) as exc:
         print(f'fjedr-sim: error: {exc}', file=sys.stderr)
         return 1
-    return 0
+    return status
+
+
+def _diverged(places: List[str], kind: Optional[str] = None) -> int:
+    """1, said on standard error, if a run's indexes were not finite (it diverged); else 0."""
+    if not places:
+        return 0
+    who = f'the {kind} run' if kind else 'a run'
+    print(
+        f'fjedr-sim: error: {who} diverged: its indexes are not finite '
+        f'({", ".join(places)}; null in the JSON line)',
+        file=sys.stderr,
+    )
+    return 1
 
 
 if __name__ == '__main__':

@@ -19,7 +19,6 @@ finish; fjedr-report --sweep DIR draws its pictures. --csv writes a row per run 
 """
 
 import argparse
-import json
 import signal
 import sys
 import tempfile
@@ -28,11 +27,11 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Dict, List, Optional
 
-import numpy as np
 
 from ..recording.packages import ament_share
 from ..studies.cluster import add_cluster_arguments, dask_client
 from ..core.config import PLANT_NODE, ExperimentConfig
+from ..reports.json_lines import strict_json
 from ..core.errors import ParameterError, SimulationError
 from ..core.sweep_plan import SweepPlan, Variation
 from ..core.sweep_store import ResultFolder, fill
@@ -193,13 +192,7 @@ def print_summary(
         + (f' ({out["wall_per_run_ms"]:.2f} ms per run)' if 'wall_per_run_ms' in out else '')
         + (f'; runs whose plant failed: {failed}' if failed else '')
     )
-    print(json.dumps(out, allow_nan=False, default=_finite))
-
-
-def _finite(value: object) -> object:
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f'{type(value).__name__} is not JSON')
+    print(strict_json(out)[0])
 
 
 if __name__ == '__main__':

@@ -15,7 +15,6 @@ the last line, a JSON summary.
 """
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -23,6 +22,7 @@ from typing import List, Optional
 
 from ..studies.cluster import add_cluster_arguments, dask_client
 from ..core.errors import ParameterError, SimulationError
+from ..reports.json_lines import strict_json
 from ..core.tuning import Budget, held_out, tune
 from ..studies.paper import default_params, load_config
 from .options import add_controller_arguments, controller_kinds
@@ -73,7 +73,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     print(held_out_markdown(rows))
     print(f'written to {out}/: ' + ', '.join(Path(f).name for f in files.values()))
     print(
-        json.dumps(
+        strict_json(
             {
                 'out': str(out),
                 'budget': vars(budget),
@@ -84,7 +84,7 @@ def main(argv: Optional[List[str]] = None) -> int:
                 'simulations': {r.kind: r.simulations for r in results},
                 'seconds': {r.kind: r.seconds for r in results},
             }
-        )
+        )[0]
     )
     return 0
 

@@ -12,12 +12,14 @@ import re
 from dataclasses import KW_ONLY, dataclass, field
 from typing import Any, Dict, Iterable, Iterator, Mapping, Optional, Sequence, Tuple
 
+import numpy as np
 import yaml
 
 from .errors import ParameterError
 
 __all__ = [
     'WILDCARD',
+    'per_joint',
     'Validation',
     'Param',
     'loosening',
@@ -28,6 +30,11 @@ __all__ = [
 ]
 
 WILDCARD = '/**'
+
+
+def per_joint(values: Mapping[str, Any], name: str) -> np.ndarray:
+    """A validated per-joint parameter as a float array (what build() functions pass on)."""
+    return np.asarray(values[name], dtype=float)
 
 
 class _RosYamlLoader(yaml.SafeLoader):

@@ -22,6 +22,9 @@ __all__ = [
     'ACTUATED_TYPES',
     'DEFAULT_GRAVITY',
     'PACKAGE_SCHEME',
+    'MASS_CEILING',
+    'INERTIA_CEILING',
+    'URDF_SIZE_LIMIT',
     'PackageShare',
     'own_share',
     'resolve_urdf_path',
@@ -35,6 +38,13 @@ DEFAULT_GRAVITY = (0.0, 0.0, -9.81)  # m/s^2, in the URDF's world (root link) fr
 
 
 PACKAGE_SCHEME = 'package://'
+# What a robot's URDF may hold, as the parameter files have ceilings for the gains: a link of more
+# than 10 t or 10^4 kg*m^2 (the largest industrial arms' links are below 1 t) is a typo or a unit
+# mix-up, and its run would diverge; a URDF over 4 MiB is not a robot description (meshes are
+# files of their own), and /robot_description publishes it whole
+MASS_CEILING = 1.0e4  # kg
+INERTIA_CEILING = 1.0e4  # kg*m^2, the largest principal moment
+URDF_SIZE_LIMIT = 4 * 1024 * 1024  # bytes
 
 
 PackageShare = Callable[[str], Path]  # a package's name -> its share folder
@@ -85,8 +95,16 @@ def resolve_urdf_path(
 
 
 def read_urdf(path: str) -> str:
-    """The URDF's text; ModelError naming the file when it cannot be read."""
+    """The URDF's text; ModelError naming the file when it cannot be read or is larger than
+    URDF_SIZE_LIMIT."""
     try:
+        size = Path(path).stat().st_size
+        if size > URDF_SIZE_LIMIT:
+            raise ModelError(
+                path,
+                f'is {size / 2**20:.1f} MiB, more than a robot description is '
+                f'({URDF_SIZE_LIMIT / 2**20:g} MiB at most; meshes belong in their own files)',
+            )
         return Path(path).read_text(encoding='utf-8')
     except OSError as exc:
         raise ModelError(path, f'cannot be read: {exc.strerror}') from None
@@ -106,6 +124,8 @@ def _inertial_problem(link: ET.Element) -> Optional[str]:
         return 'has an <inertial> whose mass or inertia is not a number'
     if not np.isfinite(mass) or mass < 0.0:
         return f'has mass {mass:g} kg (must be finite and >= 0)'
+    if mass > MASS_CEILING:
+        return f'has mass {mass:g} kg, more than a robot link has (at most {MASS_CEILING:g} kg)'
     if not i:
         return None if mass == 0.0 else 'has a mass but no <inertia>'
     matrix = np.array(
@@ -119,7 +139,13 @@ def _inertial_problem(link: ET.Element) -> Optional[str]:
         return 'has a non-finite inertia'
     if mass == 0.0 and not matrix.any():
         return None
-    smallest = float(np.linalg.eigvalsh(matrix)[0])
+    moments = np.linalg.eigvalsh(matrix)
+    smallest, largest = float(moments[0]), float(moments[-1])
+    if largest > INERTIA_CEILING:
+        return (
+            f'has a principal moment of inertia of {largest:g} kg*m^2, more than a robot link '
+            f'has (at most {INERTIA_CEILING:g} kg*m^2)'
+        )
     if smallest <= 0.0:
         return (
             f'has an inertia that is not positive definite (smallest eigenvalue {smallest:.3g} '

@@ -12,6 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..core.parameters import per_joint
+
 
 @dataclass(frozen=True)
 class Calibration:
@@ -26,7 +28,9 @@ class Calibration:
 
     @classmethod
     def from_parameters(cls, p):
-        a = lambda name: np.asarray(p[f'calibration.{name}'], dtype=float)  # noqa: E731
+        def a(name):
+            return per_joint(p, f'calibration.{name}')
+
         return cls(
             a('joint_gain'),
             a('joint_zero'),

@@ -18,6 +18,7 @@ the board for --unplug-seconds (the port vanishes, then returns); --log writes e
 included.
 """
 
+import functools
 import os
 import select
 import sys
@@ -28,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..recording.packages import ament_share
+from ..core.parameters import per_joint
 from ..core.config import EMULATOR_SECTION, PLANT_NODE, validate_node
 from ..core.parameters import load_parameter_files
 from ..core.builders import build_plant, initial_state
@@ -56,7 +58,7 @@ class BoardModel:
 
     @classmethod
     def from_parameters(cls, p):
-        a = lambda name: np.asarray(p[name], dtype=float)  # noqa: E731
+        a = functools.partial(per_joint, p)
         return cls(
             p['adc_bits'],
             p['adc_noise'],

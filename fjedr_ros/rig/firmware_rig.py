@@ -15,6 +15,7 @@ rests at its initial position (on its support), as on the emulator: an experimen
 where the simulator's does. The step records are fixed little-endian structs (fjedr_simavr.c).
 """
 
+import functools
 import os
 import struct
 import subprocess
@@ -25,6 +26,7 @@ from typing import Callable, List, Optional, Sequence, Tuple
 import numpy as np
 
 from ..recording.packages import ament_share
+from ..core.parameters import per_joint
 from ..core.config import FIRMWARE_SECTION, PLANT_NODE, validate_node
 from ..core.builders import build_plant, initial_state
 from ..core.errors import ParameterError
@@ -63,7 +65,7 @@ class AnalogSide:
 
     @classmethod
     def from_parameters(cls, p):
-        a = lambda name: np.asarray(p[name], dtype=float)  # noqa: E731
+        a = functools.partial(per_joint, p)
         return cls(
             p['reference_volts'],
             a('joint_pot.volts_per_rad'),

@@ -18,10 +18,9 @@ from functools import lru_cache
 from importlib import metadata
 from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
 
-import numpy as np
 
 from ..errors import ParameterError
-from ..parameters import Param
+from ..parameters import Param, per_joint
 from .base import Controller
 
 __all__ = [
@@ -96,11 +95,6 @@ class ControllerPlugin:
     @property
     def node(self) -> str:
         return f'{self.kind}_controller'
-
-
-def per_joint(values: Values, name: str) -> np.ndarray:
-    """A validated per-joint parameter as a float array (what build() functions pass on)."""
-    return np.asarray(values[name], dtype=float)
 
 
 class PluginLoadError(ParameterError):

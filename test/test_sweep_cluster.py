@@ -394,6 +394,14 @@ def test_a_sweep_on_an_existing_cluster_by_its_address_equals_the_one_here(clust
             ('--vary', 'trajectory_generator.joint1.offset=1:2'),
             'is not the plant nor a controller of this sweep',
         ),
+        (
+            ('--vary', 'fat_controller.gamma_d=1e300:1e301'),
+            "parameter '--vary fat_controller.gamma_d[0]' must be > 0 and <= 10000, not 1e+300",
+        ),
+        (
+            ('--vary', 'plant_simulator.motor.inductance=-1:2'),
+            "'--vary plant_simulator.motor.inductance[0]' must be > 0 and <= 10, not -1",
+        ),
         (('--runs', '0'), "parameter '--runs' must be a whole number of at least 1, not 0"),
         (
             ('--chunk-runs', '0'),
@@ -413,6 +421,46 @@ def test_bad_input_is_refused_naming_the_field_and_nothing_is_written(args, fiel
     assert p.returncode == 2, (p.stdout, p.stderr)
     assert field in p.stderr and 'Traceback' not in p.stderr, p.stderr
     assert not out.exists()
+
+
+def test_a_folder_takes_only_its_own_plans_chunks_and_a_manifest_that_agrees_with_its_plan(
+    tmp_path,
+):
+    """A chunk file copied from another sweep (another seed), or renamed to another chunk's
+    place, is refused by name, not counted; so is a manifest whose chunk count was edited, or
+    one that is not a manifest: never a short summary."""
+    import shutil
+
+    def filled(name, seed):
+        plan = _plan(runs=4, chunk_runs=2, kinds=('fat',), seed=seed)
+        folder = ResultFolder.create(tmp_path / name, plan, resume=False)
+        assert fill(folder, plan) == 2
+        return plan, folder
+
+    plan, ours = filled('ours', 11)
+    _, theirs = filled('theirs', 12)
+    assert ours.done() == {0, 1}
+    # another sweep's chunk 0 in our chunk 0's place
+    shutil.copy(theirs.chunk_path(0), ours.chunk_path(0))
+    with pytest.raises(ParameterError, match=r"chunk-000000\.parquet.*copied from another sweep"):
+        ours.done()
+    with pytest.raises(ParameterError, match='copied from another sweep'):
+        ResultFolder.create(tmp_path / 'ours', plan, resume=True).missing()
+    # our own chunk 1 renamed to chunk 0
+    shutil.copy(ours.chunk_path(1), ours.chunk_path(0))
+    with pytest.raises(ParameterError, match=r'holds chunk 1 of this sweep, not chunk 0'):
+        ours.done()
+    # the manifest's chunk count edited from 2 to 1
+    manifest = json.loads((tmp_path / 'theirs' / 'manifest.json').read_text())
+    manifest['chunks'] = 1
+    (tmp_path / 'theirs' / 'manifest.json').write_text(json.dumps(manifest))
+    with pytest.raises(
+        ParameterError, match=r'no longer agrees with the plan.*chunks is 1, its plan gives 2'
+    ):
+        ResultFolder.open(tmp_path / 'theirs')
+    (tmp_path / 'theirs' / 'manifest.json').write_text('[1, 2]')
+    with pytest.raises(ParameterError, match='is a JSON list, not a sweep manifest'):
+        ResultFolder.open(tmp_path / 'theirs')
 
 
 def test_a_plan_refuses_what_it_cannot_sweep():

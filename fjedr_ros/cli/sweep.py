@@ -152,8 +152,7 @@ def main(argv: Optional[List[str]] = None) -> int:
             write_long_csv(folder, args.csv)
         if args.figure:
             histograms(folder, args.figure)
-        print_summary(plan, folder, computed, wall, args)
-    return 0
+        return print_summary(plan, folder, computed, wall, args)
 
 
 def print_summary(
@@ -162,8 +161,9 @@ def print_summary(
     computed: List[int],
     wall: float,
     args: argparse.Namespace,
-) -> None:
-    """The spread of the indexes over the whole folder; the time of what this call computed."""
+) -> int:
+    """The spread of the indexes over the whole folder, the share of its runs that failed and the
+    time of what this call computed; the exit status: 1 if every run of a controller failed."""
     spread = summary(folder)
     simulations = sum(computed) * len(plan.kinds)
     out: Dict[str, object] = {
@@ -184,15 +184,28 @@ def print_summary(
     else:
         out['controllers'] = spread
     failed = {kind: s['failed'] for kind, s in spread.items() if s['failed']}
-    if failed:
-        out['failed'] = failed
+    out['failed'] = failed
+    out['failed_share'] = {kind: s['failed'] / s['runs'] for kind, s in spread.items()}
     print(
         f'{simulations} runs of {plan.duration:g} s: {len(computed)} of {plan.chunks} chunks '
         f'computed in {wall:.2f} s'
         + (f' ({out["wall_per_run_ms"]:.2f} ms per run)' if 'wall_per_run_ms' in out else '')
-        + (f'; runs whose plant failed: {failed}' if failed else '')
+        + (
+            '; runs whose plant failed: '
+            + ', '.join(f'{k} {n} of {spread[k]["runs"]}' for k, n in failed.items())
+            if failed
+            else ''
+        )
     )
     print(strict_json(out)[0])
+    lost = [kind for kind, s in spread.items() if s['runs'] and s['failed'] == s['runs']]
+    for kind in lost:
+        print(
+            f'fjedr-sweep: error: every run of {kind} failed (its plant went non-finite): '
+            'no index to report; check the parameters and the --vary ranges',
+            file=sys.stderr,
+        )
+    return 1 if lost else 0
 
 
 if __name__ == '__main__':

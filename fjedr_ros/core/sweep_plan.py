@@ -11,14 +11,17 @@ columns, one row per run: `run`, `seed`, `noise_seed`, the varied parameters, an
 went non-finite (their indexes NaN).
 """
 
+import hashlib
+import json
 from dataclasses import dataclass
 from typing import Any, Dict, List, Tuple
 
 import numpy as np
 
-from .config import METRICS_NODE, PLANT_NODE, ExperimentConfig, controller_node
+from .config import METRICS_NODE, PLANT_NODE, ExperimentConfig, controller_node, node_specs
 from .errors import ParameterError
 from .metrics import INDEX_NAMES
+from .parameters import check_value
 from .simulation import check_memory, effective_window
 from .sweep import check_sweepable, run_batch, widen
 from .types import FloatArray
@@ -29,6 +32,9 @@ __all__ = [
     'SweepPlan',
     'SEED_LIMIT',
     'draws',
+    'columns_of',
+    'chunk_count',
+    'plan_id',
     'run_chunk',
 ]
 
@@ -66,6 +72,14 @@ class Variation:
                 '--vary', f'{text!r}: the range is empty (LOW {low:g} > HIGH {high:g})'
             )
         return cls(node, parameter, low, high)
+
+
+def _within_declared_range(v: Variation, values: Dict[str, Any]) -> None:
+    """Both ends of a varied range obey the parameter's own declaration (its ceiling, its sign),
+    as a value in a parameter file does."""
+    spec = next(p for p in node_specs(v.node, values) if p.name == v.parameter)
+    for end in (v.low, v.high):
+        check_value(spec, [end] if spec.is_array else end, 1, f'--vary {v.column}')
 
 
 def _positive_int(value: Any, field: str, least: int) -> int:
@@ -106,6 +120,7 @@ class SweepPlan:
             seen.add(v.column)
             # the same check run_sweep makes, here before anything runs anywhere
             widen(v.node, nodes[v.node], 1, {v.node: {v.parameter: np.array([v.low])}})
+            _within_declared_range(v, nodes[v.node])
         check_memory(
             min(self.runs, self.chunk_runs),
             self.duration,
@@ -136,10 +151,7 @@ class SweepPlan:
         return f'{kind}.{self.joint}.{index}'
 
     def column_names(self) -> List[str]:
-        names = ['run', 'seed', 'noise_seed'] + [v.column for v in self.variations]
-        for kind in self.kinds:
-            names += [self.index_column(kind, k) for k in INDEX_NAMES] + [f'{kind}.failed']
-        return names
+        return columns_of(self.fingerprint(), self.joint)
 
     def fingerprint(self) -> Dict[str, Any]:
         """What makes the results what they are (JSON): a result folder holds one plan's runs."""
@@ -152,6 +164,27 @@ class SweepPlan:
             'duration': self.duration,
             'chunk_runs': self.chunk_runs,
         }
+
+
+def columns_of(fingerprint: Dict[str, Any], joint: str) -> List[str]:
+    """The columns of a plan's chunks, from its fingerprint: run, seeds, the varied parameters,
+    then each controller's indexes and its `failed`."""
+    names = ['run', 'seed', 'noise_seed'] + [v[0] for v in fingerprint['vary']]
+    for kind in fingerprint['controllers']:
+        names += [f'{kind}.{joint}.{k}' for k in INDEX_NAMES] + [f'{kind}.failed']
+    return names
+
+
+def chunk_count(fingerprint: Dict[str, Any]) -> int:
+    """How many chunks a plan has, from its fingerprint."""
+    return -(-int(fingerprint['runs']) // int(fingerprint['chunk_runs']))
+
+
+def plan_id(fingerprint: Dict[str, Any]) -> str:
+    """A plan's identity: the SHA-256 of its fingerprint (canonical JSON), which each of its
+    chunk files carries, so that a file of another plan is known by its own content."""
+    text = json.dumps(fingerprint, sort_keys=True, separators=(',', ':'), allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _plain(value: Any) -> Any:

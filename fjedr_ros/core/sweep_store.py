@@ -2,9 +2,11 @@
 
 A chunk's file appears whole or not at all (written beside, then renamed), so whatever stopped a
 sweep (Ctrl-C, a killed client, a lost machine), the folder holds finished chunks only, and
-resuming computes the chunks that have no file. The folder is read column by column (pyarrow),
-so a report on ten million runs reads the few columns it draws, not the whole table.
-"""
+resuming computes the chunks that have no file. Each chunk file carries its plan's identity and its
+index (Parquet metadata), and the manifest its plan's: a file copied from another sweep, or a
+manifest edited so that it no longer agrees with its plan, is refused by name, never counted. The
+folder is read column by column (pyarrow), so a report on ten million runs reads the few columns it
+draws, not the whole table."""
 
 import json
 import os
@@ -17,7 +19,7 @@ import pyarrow.parquet as pq
 
 from .errors import ParameterError
 from .chunks import completed
-from .sweep_plan import Columns, SweepPlan, run_chunk
+from .sweep_plan import Columns, SweepPlan, chunk_count, columns_of, plan_id, run_chunk
 
 __all__ = [
     'FORMAT',
@@ -26,8 +28,9 @@ __all__ = [
     'fill',
 ]
 
-FORMAT = 1
+FORMAT = 2  # 2: chunks carry their plan's identity and index
 MANIFEST = 'manifest.json'
+PLAN_KEY, CHUNK_KEY = b'fjedr.plan', b'fjedr.chunk'  # a chunk file's Parquet metadata
 
 
 def _difference(there: Any, here: Any, path: str = '') -> Optional[str]:
@@ -46,6 +49,26 @@ def _difference(there: Any, here: Any, path: str = '') -> Optional[str]:
     return None if there == here else f'{path} is {there!r} there, {here!r} here'
 
 
+def _disagreement(manifest: Dict[str, Any]) -> Optional[str]:
+    """What in a manifest does not follow from its plan, or None."""
+    for key in ('plan', 'plan_id', 'chunks', 'columns', 'joint', 'window'):
+        if key not in manifest:
+            return f'it has no {key!r}'
+    plan = manifest['plan']
+    try:
+        expected = {
+            'plan_id': plan_id(plan),
+            'chunks': chunk_count(plan),
+            'columns': columns_of(plan, str(manifest['joint'])),
+        }
+    except (KeyError, TypeError, ValueError) as exc:
+        return f'its plan is incomplete ({type(exc).__name__}: {exc})'
+    for key, value in expected.items():
+        if manifest[key] != value:
+            return f'{key} is {manifest[key]!r}, its plan gives {value!r}'
+    return None
+
+
 class ResultFolder:
     def __init__(self, path: Union[str, Path], manifest: Dict[str, Any]) -> None:
         self.path = Path(path)
@@ -59,6 +82,7 @@ class ResultFolder:
         manifest = {
             'format': FORMAT,
             'plan': plan.fingerprint(),
+            'plan_id': plan_id(plan.fingerprint()),
             'chunks': plan.chunks,
             'columns': plan.column_names(),
             'joint': plan.joint,
@@ -102,9 +126,20 @@ class ResultFolder:
             ) from None
         except (OSError, ValueError) as exc:
             raise ParameterError(str(path / MANIFEST), f'cannot be read: {exc}') from None
+        if not isinstance(manifest, dict):
+            raise ParameterError(
+                str(path / MANIFEST), f'is a JSON {type(manifest).__name__}, not a sweep manifest'
+            )
         if manifest.get('format') != FORMAT:
             raise ParameterError(
                 str(path / MANIFEST), f'has format {manifest.get("format")!r}, not {FORMAT}'
+            )
+        disagreement = _disagreement(manifest)
+        if disagreement:
+            raise ParameterError(
+                str(path / MANIFEST),
+                f'no longer agrees with the plan it holds ({disagreement}): it was edited; '
+                'run the sweep again into a new folder',
             )
         return cls(path, manifest)
 
@@ -132,18 +167,41 @@ class ResultFolder:
         return self.path / f'chunk-{index:06d}.parquet'
 
     def done(self) -> Set[int]:
-        """The chunks whose file is there with all its rows."""
+        """The chunks whose file is there with all its rows.
+
+        Raises:
+            ParameterError: a chunk file that is another plan's, or another chunk's.
+        """
         found = set()
         for index in range(self.chunks):
             path = self.chunk_path(index)
             if path.exists():
                 try:
-                    rows = pq.ParquetFile(path).metadata.num_rows
+                    parquet = pq.ParquetFile(path)
+                    rows, metadata = parquet.metadata.num_rows, parquet.schema_arrow.metadata
                 except (OSError, pa.ArrowException):
                     continue  # not a whole file: computed again
+                self._check_belongs(path, index, metadata or {})
                 if rows == self.chunk_rows(index):
                     found.add(index)
         return found
+
+    def _check_belongs(self, path: Path, index: int, metadata: Dict[bytes, bytes]) -> None:
+        plan = metadata.get(PLAN_KEY, b'').decode(errors='replace')
+        chunk = metadata.get(CHUNK_KEY, b'').decode(errors='replace')
+        if plan != self.manifest['plan_id']:
+            raise ParameterError(
+                str(path),
+                f"is not a chunk of this folder's sweep (its plan is {plan[:12] or 'unnamed'}, "
+                f"this sweep's {self.manifest['plan_id'][:12]}): it was copied from another "
+                'sweep; remove it (resume then computes the chunk) or use the folder it came from',
+            )
+        if chunk != str(index):
+            raise ParameterError(
+                str(path),
+                f'holds chunk {chunk or "?"} of this sweep, not chunk {index}: it was renamed; '
+                'remove it (resume then computes the chunk)',
+            )
 
     def missing(self) -> List[int]:
         done = self.done()
@@ -155,6 +213,9 @@ class ResultFolder:
             raise ValueError(
                 f'chunk {index} has {table.num_rows} rows, not {self.chunk_rows(index)}'
             )
+        table = table.replace_schema_metadata(
+            {PLAN_KEY: self.manifest['plan_id'].encode(), CHUNK_KEY: str(index).encode()}
+        )
         sink = pa.BufferOutputStream()
         pq.write_table(table, sink)
         self._write_whole(self.chunk_path(index), sink.getvalue().to_pybytes())

@@ -366,6 +366,74 @@ def test_an_unreachable_scheduler_is_an_error_within_the_timeout_and_nothing_is_
     assert not out.exists()
 
 
+class _Server:
+    """A TCP server on a free port that is not a Dask scheduler: it greets every connection with
+    `greeting` (an SSH server's) or, with None, accepts and says nothing."""
+
+    def __init__(self, greeting):
+        import threading
+
+        self.listener = socket.create_server(('127.0.0.1', 0))
+        self.address = f'tcp://127.0.0.1:{self.listener.getsockname()[1]}'
+        self.greeting, self.held = greeting, []
+        threading.Thread(target=self._serve, daemon=True).start()
+
+    def _serve(self):
+        while True:
+            try:
+                conn, _ = self.listener.accept()
+            except OSError:
+                return
+            self.held.append(conn)  # kept open: a silent server never closes on its client
+            if self.greeting is not None:
+                conn.sendall(self.greeting)
+
+    def close(self):
+        self.listener.close()
+        for conn in self.held:
+            conn.close()
+
+
+@pytest.mark.parametrize(
+    'greeting, said',
+    [
+        (b'SSH-2.0-OpenSSH_9.6\r\n', 'is not a Dask scheduler: it speaks another protocol'),
+        (None, 'accepted the connection but did not answer as a Dask scheduler within 2 s'),
+    ],
+    ids=['talks', 'silent'],
+)
+def test_a_server_that_is_not_a_scheduler_is_named_within_the_timeout(greeting, said, tmp_path):
+    """A server that talks first (an SSH one: Dask would take its first bytes as a 3 EiB frame)
+    or says nothing (the Client waited past its timeout, once 594 s): one line, exit 2, nothing
+    written, the silent one named by the probe that waits --connect-timeout for its handshake."""
+    server = _Server(greeting)
+    try:
+        out = tmp_path / 'study'
+        p = _run_sweep(out, '--scheduler', server.address, '--connect-timeout', '2', timeout=120)
+    finally:
+        server.close()
+    assert p.returncode == 2, p.stderr
+    assert said in p.stderr and 'Traceback' not in p.stderr, p.stderr
+    assert p.stderr.count('\n') == 1 and not out.exists()
+
+
+@pytest.mark.parametrize(
+    'address, said',
+    [
+        ('tls://127.0.0.1:8786', 'tls:// needs certificates'),
+        ('ucx://127.0.0.1:8786', 'ucx:// is not a transport this command uses (tcp://)'),
+        ('tcp://127.0.0.1:99999', 'the port 99999 is not in 1..65535'),
+        ('tcp://127.0.0.1:eighty', 'is not tcp://HOST:PORT'),
+        ('tcp://127.0.0.1', 'is not tcp://HOST:PORT'),
+    ],
+)
+def test_a_scheduler_address_this_command_cannot_use_is_named_plainly(address, said, tmp_path):
+    out = tmp_path / 'study'
+    p = _run_sweep(out, '--scheduler', address, '--connect-timeout', '2', timeout=120)
+    assert p.returncode == 2 and said in p.stderr and 'Traceback' not in p.stderr, p.stderr
+    assert 'could not be reached' not in p.stderr and not out.exists()
+
+
 def test_a_sweep_on_an_existing_cluster_by_its_address_equals_the_one_here(cluster, tmp_path):
     out = tmp_path / 'study'
     p = _run_sweep(

@@ -3,12 +3,19 @@ dask.distributed cluster (--scheduler ADDRESS). fjedr-sweep and fjedr-tune share
 
 import argparse
 import logging
+import socket
+import struct
+import time
 from contextlib import contextmanager
-from typing import Any, Iterator, Optional
+from typing import Any, Iterator, Optional, Tuple
 
 from ..core.errors import ParameterError
 
 DEFAULT_CONNECT_TIMEOUT = 10.0  # s
+# a Dask scheduler's first message, its handshake, is a few hundred bytes: the 8 bytes that open it
+# (its length) are read before the Client, which would take any server's first bytes as that
+# length (an SSH server's as 3 EiB, and try to allocate them) or wait on a silent one for ever
+HANDSHAKE_LIMIT = 64 * 1024 * 1024  # bytes
 
 
 def add_cluster_arguments(parser: argparse.ArgumentParser) -> None:
@@ -64,6 +71,79 @@ def _check_workers(client: Any, where: str) -> None:
         )
 
 
+def scheduler_host_port(address: str) -> Tuple[str, int]:
+    """(host, port) of a tcp:// scheduler address (tcp:// may be left out).
+
+    Raises:
+        ParameterError: another transport, or not HOST:PORT with a port in 1..65535.
+    """
+    from distributed.comm.addressing import parse_address, parse_host_port
+
+    scheme, location = parse_address(address, strict=False)
+    if scheme == 'tls':
+        raise ParameterError(
+            '--scheduler',
+            f'{address}: tls:// needs certificates (a Security configuration), which this '
+            'command does not take; reach the scheduler by tcp:// (through an SSH tunnel where '
+            'the network is not trusted)',
+        )
+    if scheme != 'tcp':
+        raise ParameterError(
+            '--scheduler', f'{address}: {scheme}:// is not a transport this command uses (tcp://)'
+        )
+    try:
+        host, port = parse_host_port(location)
+    except ValueError:
+        raise ParameterError(
+            '--scheduler', f'{address} is not tcp://HOST:PORT (a port of 1..65535)'
+        ) from None
+    if not 1 <= int(port) <= 65535:
+        raise ParameterError('--scheduler', f'{address}: the port {port} is not in 1..65535')
+    return str(host), int(port)
+
+
+def probe_scheduler(address: str, timeout: float) -> None:
+    """Within `timeout` s: the address is reached and answers as a Dask scheduler does, with the
+    length of its handshake first.
+
+    Raises:
+        ParameterError: not reached, silent, or speaking another protocol.
+    """
+    host, port = scheduler_host_port(address)
+    deadline = time.monotonic() + timeout
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as s:
+            opening = b''
+            while len(opening) < 8:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    break
+                s.settimeout(left)
+                chunk = s.recv(8 - len(opening))
+                if not chunk:
+                    break
+                opening += chunk
+    except socket.timeout:
+        opening = b''
+    except OSError as exc:
+        raise ParameterError(
+            '--scheduler', f'{address} could not be reached within {timeout:g} s ({exc})'
+        ) from None
+    if len(opening) < 8:
+        raise ParameterError(
+            '--scheduler',
+            f'{address} accepted the connection but did not answer as a Dask scheduler within '
+            f'{timeout:g} s',
+        )
+    (length,) = struct.unpack('Q', opening)  # as distributed's TCP comm reads it
+    if not 0 < length <= HANDSHAKE_LIMIT:
+        raise ParameterError(
+            '--scheduler',
+            f'{address} is not a Dask scheduler: it speaks another protocol (its first bytes: '
+            f'{opening!r})',
+        )
+
+
 @contextmanager
 def dask_client(
     workers: Optional[int] = None,
@@ -100,6 +180,8 @@ def dask_client(
             client.close()
             cluster.close()
         return
+    assert scheduler is not None  # neither was given: returned above
+    probe_scheduler(scheduler, timeout)
     try:
         client = Client(scheduler, timeout=f'{timeout}s')
     except (OSError, TimeoutError, ValueError) as exc:

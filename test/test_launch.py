@@ -406,3 +406,71 @@ def test_the_nodes_get_the_shipped_dds_profile_unless_the_user_names_one_and_fas
         assert p.stdout.strip().endswith('ok'), said
         # the check can fail: Fast DDS does speak of a profile it cannot read (on stdout)
         assert ('XMLPARSER' not in said) == clean, said
+
+
+def test_a_node_that_publishes_what_the_run_reads_is_an_intruder_and_a_listener_is_not(tmp_path):
+    """A leftover plant (its /clock, its joint states), a stray controller's command, or a second
+    node under one of the run's names makes an intruder; a node that only listens (a probe, RViz,
+    a recorder) is none, nor are the run's own nodes and its launcher."""
+    from fjedr_ros.launch.domain_check import describe_intruders, intruders
+
+    options = ExperimentOptions(controllers=('fat',), scenarios=('nominal',), duration=1.0)
+    (run,) = plan_experiment(options, tmp_path, [SINGLE_LINK])
+    own = {f'/{n.node}' for n in run.graph_nodes()} | {'/fjedr_launcher'}
+    command = '/fjedr/joint1/voltage_command'
+    ours = {
+        '/clock': ['/plant_simulator'],
+        command: ['/fat_controller'],
+        '/fjedr/start': ['/fjedr_launcher'],
+    }
+    assert intruders(run.endpoints(), ours, own) == {}
+    leftovers = {
+        '/clock': ['/plant_simulator', '/lab/plant_simulator', '/plant_simulator'],
+        command: ['/fat_controller', '/stray'],
+        '/fjedr/joint_states': ['/plant_simulator'],
+    }
+    assert intruders(run.endpoints(), leftovers, own) == {
+        '/lab/plant_simulator': ['publishes /clock'],
+        '/stray': [f'publishes {command}'],
+        '/plant_simulator': ['2 nodes of that name publish /clock'],
+    }
+    said = describe_intruders(7, {'/stray': [f'publishes {command}']})
+    assert said.startswith(
+        f'ROS domain 7 already holds nodes this launcher did not start that would act on the '
+        f'run: /stray (publishes {command}).'
+    )
+    assert 'give another --domain-id' in said
+
+
+def test_a_domain_the_launcher_chose_that_is_taken_is_swapped_and_a_given_one_refused(
+    monkeypatch, tmp_path
+):
+    """Domain 13 holds a leftover (the run there raises DomainTaken, as the supervisor's look
+    does): a domain the launcher chose is swapped for another, and the bag the refused start
+    began is removed; a domain the caller gave (--domain-id or ROS_DOMAIN_ID) is refused."""
+    from fjedr_ros.launch import experiment
+
+    tried = []
+
+    def run_in(options, plans, domain, progress):
+        tried.append(domain)
+        if domain == 13:
+            plans[0].bag.mkdir(parents=True)  # as the recorder does when it starts
+            raise experiment.DomainTaken(f'ROS domain {domain} already holds /plant_simulator')
+        return domain
+
+    monkeypatch.setattr(experiment, '_run_in_domain', run_in)
+    monkeypatch.delenv('ROS_DOMAIN_ID', raising=False)
+    monkeypatch.setattr(experiment.random, 'randint', lambda a, b: 13)
+    options = ExperimentOptions(controllers=('fat',), scenarios=('nominal',), duration=1.0)
+    assert experiment.run_experiments(options, tmp_path / 'chosen') != 13
+    assert tried[0] == 13 and len(tried) == 2
+    assert not (tmp_path / 'chosen' / 'bags' / 'nominal_fat').exists()
+    given = ExperimentOptions(
+        controllers=('fat',), scenarios=('nominal',), duration=1.0, domain_id=13
+    )
+    with pytest.raises(experiment.DomainTaken, match='ROS domain 13 already holds'):
+        experiment.run_experiments(given, tmp_path / 'given')
+    monkeypatch.setenv('ROS_DOMAIN_ID', '13')  # the caller's, as given
+    with pytest.raises(experiment.DomainTaken, match='ROS domain 13 already holds'):
+        experiment.run_experiments(options, tmp_path / 'environment')

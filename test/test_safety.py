@@ -745,16 +745,18 @@ def test_a_lockstep_run_held_by_a_stranger_that_never_delivers_says_so_and_exits
     """A best-effort publisher on the command topic cannot match the lock-step plant's reliable
     reader, so it never delivers; it is still a stranger on the topic: from the plant's sight of
     it the plant holds 0 V to the run's end, which goes on (lock-step does not stall), its
-    Table 1 is marked with the cause (not "a stale command") and fjedr-experiment exits 3."""
+    Table 1 is marked with the cause (not "a stale command") and fjedr-experiment exits 3. It comes
+    once the run has started (the plant's first /clock): there before, it is an intruder in the
+    domain and the launcher refuses to start (test_a_leftover_in_the_given_domain_...)."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
 
     from conftest import REPO
     from fjedr_ros.recording.bags import topic_messages
 
-    stranger = ros.create_publisher(
-        Float64, JOINT_TOPIC, QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
-    )
-    p = subprocess.run(
+    ticks = []
+    clock = ros.create_subscription(Clock, CLOCK, ticks.append, 10)
+    p = subprocess.Popen(
         [
             str(Path(sys.executable).parent / 'fjedr-experiment'),
             '--controller',
@@ -762,28 +764,80 @@ def test_a_lockstep_run_held_by_a_stranger_that_never_delivers_says_so_and_exits
             '--scenario',
             'nominal',
             '--duration',
-            '2',
+            '20',
             '--json',
             '--out',
             str(tmp_path / 'run'),
         ],
-        capture_output=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
         text=True,
         cwd=REPO,
-        timeout=300,
     )
-    ros.destroy_publisher(stranger)
-    assert p.returncode == 3, p.stdout + p.stderr
-    run = json.loads(p.stdout.strip().splitlines()[-1])['runs'][0]
+    stranger = None
+    try:
+        spin_until(ros, lambda: bool(ticks) or p.poll() is not None, 120.0)
+        stranger = ros.create_publisher(
+            Float64, JOINT_TOPIC, QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+        )
+        stdout, stderr = p.communicate(timeout=300)
+    finally:
+        if p.poll() is None:
+            p.kill()
+            p.communicate()
+        if stranger is not None:
+            ros.destroy_publisher(stranger)
+        ros.destroy_subscription(clock)
+    assert p.returncode == 3, stdout + stderr
+    run = json.loads(stdout.strip().splitlines()[-1])['runs'][0]
     said = [r for r in run['degraded'] if 'nodes not among command_sources' in r]
     assert said and not any('stale command' in r for r in run['degraded']), run['degraded']
-    assert f'fjedr-experiment: degraded: FAT (proposed), nominal: {said[0]}' in p.stderr
+    assert f'fjedr-experiment: degraded: FAT (proposed), nominal: {said[0]}' in stderr
     states = topic_messages(tmp_path / 'run' / 'bags' / 'nominal_fat', ACTUATOR)
     held = [m.applied[0] for m in states if m.held_for_strangers]
-    # every sample from the plant's first sight of the stranger on is held at 0 V. When that sight
-    # comes is discovery's timing, not the plant's: the stranger is there before the run, yet a CI
-    # run's plant saw it only 0.89 s after its start (an earlier fast-tier run's after a few
-    # samples), so the count before it is not asserted; that it came, and for good, is.
+    # every sample from the plant's first sight of the stranger on is held at 0 V; when that sight
+    # comes is discovery's timing, not the plant's, so the count before it is not asserted
     first = next(i for i, m in enumerate(states) if m.held_for_strangers)
-    assert len(states) == 201 and len(held) == len(states) - first >= 1, (first, len(held))
+    assert len(states) == 2001 and len(held) == len(states) - first >= 1, (first, len(held))
     assert set(held) == {0.0}
+
+
+def test_a_leftover_in_the_given_domain_is_named_and_the_plant_never_starts(ros, tmp_path):
+    """A plant left running by a killed run, in the domain the launcher is given (this test run's
+    ROS_DOMAIN_ID): once the run's own nodes are up, and before its plant starts, fjedr-experiment
+    stops them and exits 1, naming the leftover and what it publishes (/clock, the joint states,
+    and a second /plant_simulator on them); the run's plant never started and no bag is left.
+    This test's probe node, which only listens, is no intruder."""
+    from conftest import REPO
+
+    leftover = ros_args(SINGLE_LINK, node='plant_simulator', timing='realtime', duration=0.0)
+    (tmp_path / 'leftover').mkdir()
+    with nodes(tmp_path / 'leftover', ('plant_simulator', leftover)) as procs:
+        spin_until(ros, lambda: ros.count_publishers(JOINT_STATES) == 1, 60.0, procs)
+        p = subprocess.run(
+            [
+                str(Path(sys.executable).parent / 'fjedr-experiment'),
+                '--controller',
+                'fat',
+                '--scenario',
+                'nominal',
+                '--duration',
+                '1',
+                '--out',
+                str(tmp_path / 'run'),
+            ],
+            capture_output=True,
+            text=True,
+            cwd=REPO,
+            timeout=180,
+        )
+    assert p.returncode == 1, p.stdout + p.stderr
+    said = p.stderr.strip().splitlines()[-1]
+    assert said.startswith(
+        f'fjedr-experiment: error: ROS domain {graph.DOMAIN_ID} already holds nodes this '
+        'launcher did not start that would act on the run: /plant_simulator ('
+    ), said
+    assert '2 nodes of that name publish /clock' in said and '/fjedr_test' not in said, said
+    plant_log = (tmp_path / 'run' / 'logs' / 'nominal_fat' / 'plant_simulator.log').read_text()
+    assert 'starting' not in plant_log, plant_log[-2000:]
+    assert not (tmp_path / 'run' / 'bags' / 'nominal_fat').exists()

@@ -2,6 +2,7 @@
 
 import os
 import random
+import shutil
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -13,6 +14,7 @@ from ..core.metrics import RunHealth
 from ..recording.messages import health_from_msg, indexes_from_msg
 from ..studies.paper import Indexes, dds_profile, default_params
 from ..reports.tables import Degraded
+from .domain_check import describe_intruders
 from .plan import ExperimentOptions, plan_experiment
 from .run_plan import STAND_IN_BOARDS, RunPlan
 from .processes import (
@@ -173,17 +175,54 @@ def _node_environment(
     return env, GRACE_SIGINT + TWO_MACHINE_DELIVERY
 
 
+class DomainTaken(LaunchError):
+    """The run's domain holds nodes this launcher did not start that would act on the run."""
+
+
+DOMAIN_TRIES = 5  # domains the launcher tries, when it chooses, before it gives up
+
+
+def domain_given(requested: Optional[int], environment: Mapping[str, str]) -> bool:
+    """Whether the domain is the caller's (--domain-id, or ROS_DOMAIN_ID), not the launcher's
+    choice: a domain the caller gave is refused when it is not free, never swapped."""
+    return requested is not None or environment.get('ROS_DOMAIN_ID', '').strip().isdigit()
+
+
 def run_experiments(
     options: ExperimentOptions, out_dir: Path, progress: Optional[Progress] = show_progress
 ) -> ExperimentOutcome:
-    """Every (scenario, controller) run of `options` in turn, bags and logs under `out_dir`.
+    """Every (scenario, controller) run of `options` in turn, bags and logs under `out_dir`, in a
+    domain no other node would act on (domain_check.py): the caller's, refused when it is not
+    free, or one the launcher chose, another if that one is taken.
 
     Raises:
         ParameterError: a parameter or option is invalid (before any node starts).
-        LaunchError: a node died, or the graph did not connect or stalled.
+        LaunchError: a node died, the graph did not connect or stalled, or the domain is taken.
     """
     plans = plan_experiment(options, Path(out_dir), default_params())
+    given = domain_given(options.domain_id, os.environ)
     domain = choose_domain(options.domain_id, os.environ, options.side)
+    tried: List[int] = []
+    while True:
+        try:
+            return _run_in_domain(options, plans, domain, progress)
+        except DomainTaken as exc:
+            tried.append(domain)
+            first = plans[0]
+            if first.bag is not None and first.records_here and first.bag.exists():
+                shutil.rmtree(first.bag)  # begun by the recorder; the plant never started
+            if given or len(tried) >= DOMAIN_TRIES:
+                also = f' (domains tried: {", ".join(map(str, tried))})' if len(tried) > 1 else ''
+                raise DomainTaken(f'{exc}{also}') from None
+            domain = random.choice([d for d in range(1, 102) if d not in tried])
+
+
+def _run_in_domain(
+    options: ExperimentOptions,
+    plans: Sequence[RunPlan],
+    domain: int,
+    progress: Optional[Progress],
+) -> ExperimentOutcome:
     discovery = discovery_environment(options.side, options.peers)
     env, grace = _node_environment(options, domain, discovery)
     make_bag_folders(plans)
@@ -203,6 +242,9 @@ def run_experiments(
             start_nodes(run, env)
             try:
                 supervisor.wait_for_graph(run, index, options.graph_timeout)
+                found = supervisor.intruders(run) if index == 0 else {}
+                if found:  # before the plant starts: nothing of the run has been driven
+                    raise DomainTaken(describe_intruders(domain, found))
                 previous_other_side = supervisor.other_side_endpoints(run)
                 msg = supervisor.follow(run, progress)
                 results.setdefault(run.scenario, {})[run.controller] = indexes_from_msg(msg)

@@ -10,6 +10,7 @@ from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Set, 
 from ..core.config import BRIDGE_NODE
 from ..recording.messages import ns_from_time
 from ..recording.topics import CLOCK, INDEXES, LAUNCHER_RUN, START
+from .domain_check import INTRUDER_LOOK, full_name, intruders
 from .run_plan import PUBLISHER, Endpoint, RunPlan
 from .two_machines import describe_endpoints, identity_difference, not_connected, side_of
 from .processes import LaunchError, check_alive, cpu_snapshot, raise_if_stopped
@@ -210,6 +211,28 @@ class Supervisor:
                 ):
                     found.add(bytes(info.endpoint_gid))
         return found
+
+    def intruders(self, run: RunPlan, look: float = INTRUDER_LOOK) -> Dict[str, List[str]]:
+        """Once the run's nodes are in the graph, after `look` s more: the nodes this launcher did
+        not start that would act on `run` (domain_check.py); on two machines the other side's
+        launcher and its nodes of the run are the run's."""
+        deadline = time.monotonic() + look
+        while time.monotonic() < deadline:
+            self._spin(0.05)
+        # the launchers and every node of the run, on either side (its recorder and live view
+        # read the commands too)
+        own = {full_name(self.node.get_namespace(), self.node.get_name())}
+        own |= {f'/fjedr_launcher_{side}' for side in ('rig', 'control') if self.side != 'all'}
+        own |= {f'/{n.node}' for n in run.graph_nodes()}
+        topics = sorted({e.topic for e in run.endpoints()})
+        publishers = {
+            t: [
+                full_name(i.node_namespace, i.node_name)
+                for i in self._endpoint_infos(t, PUBLISHER)
+            ]
+            for t in topics
+        }
+        return intruders(run.endpoints(), publishers, own)
 
     def wait_until_gone(
         self, endpoints: Set[bytes], run: RunPlan, timeout: float, required: bool = True

@@ -179,3 +179,27 @@ def test_fjedr_sweep_runs_several_controllers_on_the_same_draws(tmp_path):
     )
     assert bad.returncode == 2
     assert "'--vary pd_controller' is not the plant nor a controller" in bad.stderr
+
+
+def test_a_law_that_couples_its_joints_is_refused_by_sweeps_and_the_tuner(monkeypatch):
+    """A sweep or tuning runs its runs as the joints of one controller: a plug-in that says its law
+    couples the joints is refused by both, naming it, rather than run with its runs mixed."""
+    import dataclasses
+
+    from fjedr_ros.core.controllers import plugin as plugins
+    from fjedr_ros.core.sweep_plan import SweepPlan
+    from fjedr_ros.core.tuning import Budget, tune
+
+    shipped = plugins.registry()
+    coupled = dataclasses.replace(shipped.plugins['pd'], couples_joints=True)
+    registry = plugins.Registry({**shipped.plugins, 'pd': coupled}, shipped.broken)
+    monkeypatch.setattr(plugins, 'registry', lambda: registry)
+    config = ExperimentConfig.from_files([SINGLE_LINK])
+    said = r"'pd' couples its joints \(its plug-in says so\)"
+    with pytest.raises(ParameterError, match=said):
+        SweepPlan(config, ('fat', 'pd'), (), 4)
+    with pytest.raises(ParameterError, match=said):
+        run_sweep(config, 'pd', 2, {}, 1.0)
+    with pytest.raises(ParameterError, match=said):
+        tune(config, 'pd', Budget(population=8, generations=1))
+    SweepPlan(config, ('fat',), (), 4)  # a decentralized law is swept as before

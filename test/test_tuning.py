@@ -162,3 +162,24 @@ def test_the_tuned_parameter_file_is_accepted_and_gives_the_held_out_indexes(doc
     assert run['max_abs_e'][0] == pytest.approx(row['max_abs_e_worst'], rel=1e-9)
     assert run['rms_e'][0] == pytest.approx(row['rms_e_worst'], rel=1e-9)
     assert shutil.which('fjedr-tune', path=str(BIN))
+
+
+def test_a_value_the_search_leaves_at_a_bound_is_named_in_the_report():
+    """Within 1 % of its search span (log10 for a log-scale one) of a bound, a tuned value is
+    named with that bound: the optimum may lie beyond the range."""
+    from fjedr_ros.core.tuning import TuningResult, at_bounds
+    from fjedr_ros.reports.tuning import tuning_markdown
+
+    tuned = {'gamma_p': 999.0, 'gamma_d': 2.01, 'adaptation_gain': 20.0}
+    result = TuningResult('fat', tuple(tuned), tuned, dict(tuned), 0.01, 0.02)
+    assert at_bounds(result) == {'gamma_p': 'upper', 'gamma_d': 'lower'}
+    text = tuning_markdown([result], Budget(population=8, generations=2, seed=5))
+    assert 'At a bound of its search range (the optimum may lie beyond it): ' in text
+    assert (
+        'gamma_p = 999 (its upper bound, 1000); FAT (proposed) gamma_d = 2.01 (its lower' in text
+    )
+    inside = TuningResult(
+        'fat', tuple(tuned), {**tuned, 'gamma_p': 500.0, 'gamma_d': 10.0}, {}, 0, 0
+    )
+    assert at_bounds(inside) == {}
+    assert 'No tuned value is at a bound' in tuning_markdown([inside], Budget())

@@ -25,6 +25,7 @@ from .builders import (
     build_sensor,
     build_trajectory,
 )
+from .controllers.plugin import controller_plugin
 from .errors import ParameterError, SimulationError
 from .integration import ETDRK4
 from .metrics import INDEX_NAMES, compute_indexes
@@ -40,6 +41,7 @@ __all__ = [
     'variable_parameters',
     'widen',
     'check_sweepable',
+    'check_decoupled',
     'run_sweep',
     'run_batch',
 ]
@@ -146,6 +148,18 @@ def check_sweepable(config: ExperimentConfig) -> None:
         )
 
 
+def check_decoupled(kind: str, where: str = '--controller') -> None:
+    """A batch runs many runs as the joints of one controller: refuse a law that couples its
+    joints (its plug-in says so), whose runs would then act on each other."""
+    if controller_plugin(kind).couples_joints:
+        raise ParameterError(
+            where,
+            f"'{kind}' couples its joints (its plug-in says so): a sweep or tuning runs its runs "
+            'as the joints of one controller, which would mix them; run it run by run with '
+            'fjedr-sim instead',
+        )
+
+
 def run_sweep(
     config: ExperimentConfig,
     kind: str,
@@ -162,6 +176,7 @@ def run_sweep(
     noise_seeds: each run's own position-noise seed (the sensor's one seed otherwise).
     """
     check_sweepable(config)
+    check_decoupled(kind)
     # before a single per-run array is made (ten million runs once took minutes to refuse)
     check_memory(
         runs, duration, config.nodes[PLANT_NODE]['sample_period'], 7 if not keep_states else 25

@@ -23,7 +23,7 @@ from .errors import ParameterError
 from .metrics import INDEX_NAMES
 from .parameters import check_value
 from .simulation import check_memory, effective_window
-from .sweep import check_sweepable, run_batch, widen
+from .sweep import check_decoupled, check_sweepable, run_batch, widen
 from .types import FloatArray
 
 __all__ = [
@@ -105,6 +105,8 @@ class SweepPlan:
         check_sweepable(self.config)
         if not self.kinds:
             raise ParameterError('--controller', 'names no controller')
+        for kind in self.kinds:
+            check_decoupled(kind)
         nodes = {PLANT_NODE: self.config.nodes[PLANT_NODE]}
         for kind in self.kinds:
             nodes[controller_node(kind)] = self.config.controller_params(kind)

@@ -22,10 +22,12 @@ from .controllers.plugin import Tunable, controller_plugin
 from .errors import ParameterError
 from .chunks import completed
 from .metrics import INDEX_NAMES
-from .sweep import run_batch
+from .sweep import check_decoupled, run_batch
 from .types import FloatArray
 
 __all__ = [
+    'AT_BOUND',
+    'at_bounds',
     'Scenario',
     'TUNING_SCENARIO',
     'PLANT_SPREAD',
@@ -140,6 +142,28 @@ def _search_bounds(kind: str) -> List[Tuple[float, float]]:
     ]
 
 
+AT_BOUND = 0.01  # a tuned value within 1 % of its search span (log10 where log) of a bound
+
+
+def at_bounds(result: 'TuningResult') -> Dict[str, str]:
+    """{name: 'lower' or 'upper'} for each tuned value the search left at a bound of its range:
+    the optimum may lie beyond it, which the tuning's report says."""
+    found: Dict[str, str] = {}
+    for t in tunables(result.kind):
+        value = result.tuned[t.name]
+        low, high, x = (
+            (np.log10(t.low), np.log10(t.high), np.log10(value))
+            if t.log
+            else (t.low, t.high, value)
+        )
+        span = high - low
+        if x - low <= AT_BOUND * span:
+            found[t.name] = 'lower'
+        elif high - x <= AT_BOUND * span:
+            found[t.name] = 'upper'
+    return found
+
+
 def _first_joint_values(config: ExperimentConfig, kind: str) -> Dict[str, float]:
     p = config.controller_params(kind)
     return {t.name: float(np.asarray(p[t.name], dtype=float)[0]) for t in tunables(kind)}
@@ -209,6 +233,7 @@ def tune(
     """Differential evolution on the scenario's RMS error, within the budget; client: a
     distributed.Client that computes each generation (evaluate)."""
     started = clock()
+    check_decoupled(kind)
     names = tuple(t.name for t in tunables(kind))
     bounds = _search_bounds(kind)
     low, high = np.array(bounds).T

@@ -7,7 +7,7 @@ from typing import Dict, List, Sequence, Union
 
 import yaml
 
-from ..core.tuning import Budget, TuningResult, tuned_parameter_file
+from ..core.tuning import Budget, TuningResult, at_bounds, tunables, tuned_parameter_file
 from .tables import controller_label
 
 PathLike = Union[str, Path]
@@ -30,7 +30,24 @@ def tuning_markdown(results: Sequence[TuningResult], budget: Budget) -> str:
             f'| {controller_label(r.kind)} | {tuned} | {shipped} | {r.best_cost:.4f} | '
             f'{r.shipped_cost:.4f} | {r.simulations} | {r.seconds:.1f} |'
         )
+    left = [
+        f'{controller_label(r.kind)} {name} = {r.tuned[name]:.4g} (its {side} bound, '
+        f'{_bound(r.kind, name, side):g})'
+        for r in results
+        for name, side in at_bounds(r).items()
+    ]
+    lines += [
+        '',
+        'At a bound of its search range (the optimum may lie beyond it): ' + '; '.join(left) + '.'
+        if left
+        else 'No tuned value is at a bound of its search range.',
+    ]
     return '\n'.join(lines)
+
+
+def _bound(kind: str, name: str, side: str) -> float:
+    t = next(t for t in tunables(kind) if t.name == name)
+    return t.low if side == 'lower' else t.high
 
 
 def held_out_markdown(rows: Sequence[Dict[str, object]]) -> str:

@@ -78,6 +78,10 @@ class ControllerPlugin:
     baseline: a baseline the paper does not have (tables say so).
     colour: its colour in figures (None: one of matplotlib's cycle).
     tunable: the parameters fjedr-tune chooses, with their bounds (those a paper does not fix).
+    couples_joints: its law makes one joint's command depend on another joint's state or
+        reference (a decentralized law, as the DAFC's and the FAT's, does not). Sweeps and the
+        tuner run many runs as the joints of one controller, so they refuse such a law rather
+        than mix its runs; fjedr-sim, the nodes and the graph run it as any other.
     """
 
     kind: str
@@ -91,6 +95,7 @@ class ControllerPlugin:
     baseline: bool = False
     colour: Optional[str] = None
     tunable: Tuple[Tunable, ...] = ()
+    couples_joints: bool = False
 
     @property
     def node(self) -> str:

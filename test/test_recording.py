@@ -536,3 +536,102 @@ def test_a_bag_folder_that_cannot_be_written_is_refused_naming_it(tmp_path, wher
     assert p.returncode == 2, p.stderr[-2000:]
     assert f"'recorder.output' is {output}: cannot write a bag there" in p.stderr
     assert 'Traceback' not in p.stderr
+
+
+FORGER = """
+import sys, time
+import rclpy
+from fjedr_msgs.msg import Indexes
+rclpy.init()
+node = rclpy.create_node('forger')
+pub = node.create_publisher(Indexes, '/fjedr/indexes', 10)
+while True:
+    # a window of its own choosing and indexes far from the run's
+    pub.publish(Indexes(name=['joint1'], window_start=1.0, window_end=2.0, complete=True,
+                        max_abs_e=[1e-6], rms_e=[1e-6]))
+    time.sleep(0.01)
+"""
+
+
+@pytest.mark.slow
+def test_indexes_forged_by_a_stranger_are_left_out_of_the_report_and_the_run_is_marked(
+    ros, tmp_path
+):
+    """A stranger publishing fjedr_msgs/Indexes on /fjedr/indexes once the run has started (its
+    window 1-2 s; fjedr-report once took the last message's window and computed its Table 1 over
+    it): the recorder keeps them, marked untrusted in the bag's metadata with the forger named;
+    fjedr-report leaves them out, its Table 1 is the metrics node's to 1e-9 over the run's own
+    window, and the run is marked (exit 3 without --allow-degraded). /fjedr/start is in the bag."""
+    from rosgraph_msgs.msg import Clock
+
+    from fjedr_ros.recording.provenance import untrusted_spans
+
+    ticks = []
+    clock = ros.create_subscription(Clock, '/clock', ticks.append, 10)
+    out = tmp_path / 'exp'
+    launch = subprocess.Popen(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--json',
+            '--controller',
+            'fat',
+            '--scenario',
+            'nominal',
+            '--duration',
+            '20',
+            '--out',
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
+    forger = None
+    try:
+        spin_until(ros, lambda: bool(ticks) or launch.poll() is not None, 120.0)
+        forger = subprocess.Popen([sys.executable, '-c', FORGER], start_new_session=True)
+        stdout, stderr = launch.communicate(timeout=300)
+    finally:
+        for p in (launch, forger):
+            if p is not None and p.poll() is None:
+                p.kill()
+                p.communicate()
+        ros.destroy_subscription(clock)
+    assert launch.returncode in (0, 3), stderr[-3000:]
+    metrics_node = json.loads(stdout.strip().splitlines()[-1])['results']['nominal']['fat']
+    bag = out / 'bags' / 'nominal_fat'
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    marked = untrusted_spans(info.get('custom_data'))
+    assert set(marked) == {'/fjedr/indexes'}, marked
+    assert marked['/fjedr/indexes']['messages'] > 0
+    assert any('/forger' in c for c in marked['/fjedr/indexes']['causes']), marked
+    topics = {t['topic_metadata']['name'] for t in info['topics_with_message_count']}
+    assert '/fjedr/start' in topics
+
+    def report(*extra):
+        return subprocess.run(
+            [
+                sys.executable,
+                '-m',
+                'fjedr_ros.cli.report',
+                '--json',
+                str(bag),
+                *extra,
+                '--out',
+                str(tmp_path / 'report'),
+            ],
+            capture_output=True,
+            text=True,
+            cwd=REPO,
+            timeout=300,
+        )
+
+    marked_run = report()
+    assert marked_run.returncode == 3, marked_run.stderr
+    assert 'message(s) on /fjedr/indexes left out: they came while /forger' in marked_run.stderr
+    run = json.loads(report('--allow-degraded').stdout.strip().splitlines()[-1])['runs'][0]
+    for key, value in run['indexes'].items():
+        assert value[0] == pytest.approx(metrics_node[key][0], rel=1e-9, abs=1e-12), key

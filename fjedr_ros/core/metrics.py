@@ -88,6 +88,9 @@ class RunHealth:
     stranger_seconds: float = 0.0
     commands_beyond_limit: int = 0
     late_samples: int = 0
+    # what a report left out of a bag: messages its recorder did not trust (a stranger's writer
+    # was on their topic), one line per topic
+    left_out: Tuple[str, ...] = ()
 
     def reasons(self) -> List[str]:
         """One line per reason the run is degraded; [] for a clean run."""
@@ -109,7 +112,7 @@ class RunHealth:
                 f'{self.late_samples} of {self.samples} samples had their commands late '
                 f'(more than {LATE_SAMPLE_SHARE:.0%}): the loop did not keep real time'
             )
-        return out
+        return out + list(self.left_out)
 
     @property
     def degraded(self) -> bool:

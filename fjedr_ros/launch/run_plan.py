@@ -125,7 +125,7 @@ class RunPlan:
             (METRICS_NODE, SUBSCRIPTION, [self.truth_topic, ACTUATOR, REFERENCE, CLOCK]),
         ]
         if self.bag is not None:
-            recorded = [*plant_out, REFERENCE, INDEXES, *commands, f'/{ctrl}/state']
+            recorded = [*plant_out, REFERENCE, INDEXES, START, *commands, f'/{ctrl}/state']
             wanted.append((RECORDER_NODE, SUBSCRIPTION, recorded))
         return [Endpoint(t, kind, node) for node, kind, topics in wanted for t in topics]
 

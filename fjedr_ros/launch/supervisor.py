@@ -11,7 +11,7 @@ from ..core.config import BRIDGE_NODE
 from ..recording.messages import ns_from_time
 from ..recording.topics import CLOCK, INDEXES, LAUNCHER_RUN, START
 from .domain_check import INTRUDER_LOOK, full_name, intruders
-from .run_plan import PUBLISHER, Endpoint, RunPlan
+from .run_plan import PUBLISHER, SUBSCRIPTION, Endpoint, RunPlan
 from .two_machines import describe_endpoints, identity_difference, not_connected, side_of
 from .processes import LaunchError, check_alive, cpu_snapshot, raise_if_stopped
 
@@ -20,6 +20,7 @@ END_QUIET = 3.0  # s without new indexes after a real-time run's end: it is over
 STALL_TIMEOUT = 60.0  # s without new indexes: the graph is stuck
 RIG_START_TIMEOUT = 5.0  # s: a rig whose bridge reports an error and gives no sample by then
 PEER_LOST_TIMEOUT = 10.0  # s that the other machine's half may be missing from the graph mid-run
+START_RESEND = 10.0  # s: /fjedr/start is sent again for at most this long (follow)
 
 Progress = Callable[[RunPlan, float, float], None]
 
@@ -268,11 +269,20 @@ class Supervisor:
         last_change, last_seen = 0.0, None
         self.plant_clock_ns, last_clock, last_tick = 0, 0, 0.0
         lost_since: Optional[float] = None
+        # /fjedr/start again every 0.5 s until the plant answers and one went out while every
+        # reader of the run had matched (the recorder's too: a bag without it cannot say when
+        # the run began), for START_RESEND s at most; the plant starts once
+        start_readers = sum(e.topic == START and e.kind == SUBSCRIPTION for e in run.endpoints())
+        start_heard = False
         while True:
             check_alive(run.processes, run.label)
             now = time.monotonic() - started
-            if self.start_pub is not None and self.latest is None and now >= next_start:
-                # again until the plant answers; it starts once
+            if (
+                self.start_pub is not None
+                and (self.latest is None or not start_heard)
+                and next_start <= now < START_RESEND
+            ):
+                start_heard = self.start_pub.get_subscription_count() >= start_readers
                 self.start_pub.publish(self.empty())
                 next_start = now + 0.5
             if self.side != 'all' and now >= next_check:

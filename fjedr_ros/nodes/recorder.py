@@ -11,6 +11,7 @@ clean close: after a SIGKILL, `fjedr-bag-recover BAG` rebuilds the bag from it.
 """
 
 import functools
+import json
 import importlib
 import sys
 import time
@@ -22,7 +23,10 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 
+from ..core.command_sources import Matched
+from ..core.command_sources import Writer as Endpoint
 from ..recording.bags import bag_qos, typestore
+from ..recording.provenance import UNTRUSTED_KEY, TopicProvenance, owners
 from ..recording.topics import own_type
 from ..recording.journal import JOURNAL, Journal, JournalFull
 from ..core.config import RECORDER_NODE
@@ -30,6 +34,7 @@ from ..core.errors import ParameterError
 from .parameter_bridge import load_parameters, params_files
 from .process import run_node
 from .qos import DATA_QOS, DURABLE_QOS
+from .rclpy_private import MatchedWriters, with_message_info
 
 STORAGE = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 DRAIN_LIMIT = 2.0  # s: the longest a stopping recorder takes what DDS still holds
@@ -80,6 +85,7 @@ class Recorder(Node):
         self.recorded_types = {}  # name -> the message type recorded
         self.conflicts = set()  # (topic, other type) reported
         self.joints = p.get('joint_names') or []
+        self.provenance = {}  # topic a report reads -> (its TopicProvenance, MatchedWriters)
         self.closed = False
         self.create_timer(0.1, self.discover)
         self.discover()
@@ -126,13 +132,28 @@ class Recorder(Node):
                 self.journal.connection(name, msgtype)
             except JournalFull as exc:
                 return self.disk_full(exc)
-            self.create_subscription(
+            allowed = owners(name)
+            sub = self.create_subscription(
                 cls,
                 name,
-                functools.partial(self.on_message, name),
+                with_message_info(functools.partial(self.on_message, name)),
                 recording_qos(offered),
                 raw=True,
             )
+            if allowed is not None:  # a topic a report reads: who sent each message is judged
+                self.provenance[name] = (TopicProvenance(name, allowed), MatchedWriters(sub))
+                self.look(name)
+        for name in self.provenance:
+            self.look(name)
+
+    def look(self, name):
+        """Judge the writers on a topic a report reads, now (recording/provenance.py)."""
+        provenance, matched = self.provenance[name]
+        writers = [
+            Endpoint(f'{i.node_namespace.rstrip("/")}/{i.node_name}', tuple(i.endpoint_gid))
+            for i in self.get_publishers_info_by_topic(name)
+        ]
+        provenance.observe(time.time_ns(), writers, Matched(*matched.read()))
 
     def note_conflicts(self, name, types, own):
         """Report, once each, a type on a topic other than the one recorded (or the project's
@@ -146,11 +167,16 @@ class Recorder(Node):
                     f'{expected}; the {other} messages are not recorded'
                 )
 
-    def on_message(self, name, data):
+    def on_message(self, name, data, info):
         if self.closed:
             return
         entry = self.topics[name]
         stamp = time.time_ns()
+        if name in self.provenance:
+            provenance, matched = self.provenance[name]
+            if provenance.needs_a_look(Matched(*matched.read())):
+                self.look(name)
+            provenance.message(info['received_timestamp'], stamp)
         try:
             self.journal.message(name, stamp, data)
         except JournalFull as exc:
@@ -224,6 +250,15 @@ class Recorder(Node):
                 total, quiet_since = now_total, time.monotonic()
         if self.closed:  # the disk filled while draining: closed already, and said so
             return
+        untrusted = {n: p.record() for n, (p, _) in self.provenance.items() if p.untrusted}
+        if untrusted:
+            self.writer.set_custom_data(UNTRUSTED_KEY, json.dumps(untrusted))
+            for name, record in untrusted.items():
+                print(
+                    f'recorder: {record["messages"]} message(s) on {name} came while '
+                    f'{"; ".join(record["causes"])} was on it: recorded, marked untrusted',
+                    flush=True,
+                )
         self.writer.close()
         self.journal.discard()
         self.closed = True

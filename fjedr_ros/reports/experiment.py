@@ -7,15 +7,17 @@ core's accumulator over the window the metrics node used (recorded on /fjedr/ind
 """
 
 import struct
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
+import yaml
 from rosbags.highlevel import AnyReader, AnyReaderError
 
 from ..recording.bags import typestore
 from ..recording.messages import indexes_from_msg, ns_from_time
+from ..recording.provenance import untrusted_spans
 from ..core.metrics import RunHealth, RunHealthAccumulator, indexes_of_samples
 from ..recording.topics import ACTUATOR, GROUND_TRUTH, INDEXES, JOINT_STATES, REFERENCE
 from .tables import write_table1
@@ -78,7 +80,7 @@ def _by_stamp(messages: List[Any]) -> Dict[int, Any]:
 
 def read_run(bag: Union[str, Path]) -> 'RecordedRun':
     bag = Path(bag)
-    messages = _read_messages(bag)
+    messages, left_out = _read_messages(bag)
     # the simulator's ground truth; a rig has none, and its error is the measured one
     position_topic = GROUND_TRUTH if GROUND_TRUTH in messages else JOINT_STATES
     missing = [t for t in (position_topic, ACTUATOR, REFERENCE, 'controller') if t not in messages]
@@ -124,7 +126,7 @@ def read_run(bag: Union[str, Path]) -> 'RecordedRun':
         disturbance_time=float(t[np.argmax(disturbed)]) if disturbed.any() else None,
         metrics=metrics,
         # every sample the actuator published: a stale episode has no controller state to pair
-        health=run_health([act[s] for s in sorted(act)]),
+        health=replace(run_health([act[s] for s in sorted(act)]), left_out=tuple(left_out)),
         held_at=np.array(
             [
                 s * 1e-9
@@ -135,11 +137,23 @@ def read_run(bag: Union[str, Path]) -> 'RecordedRun':
     )
 
 
-def _read_messages(bag: Path) -> Dict[str, List[Any]]:
-    """The messages a report reads, by topic (every controller's state as 'controller');
-    ReportError for a folder that is not a bag or a bag that cannot be read."""
+def _custom_data(bag: Path) -> Optional[Dict[str, str]]:
+    """The bag's custom_data (metadata.yaml), None when it has none or cannot be read."""
+    try:
+        info = yaml.safe_load((bag / 'metadata.yaml').read_text(encoding='utf-8'))
+        return info['rosbag2_bagfile_information'].get('custom_data')
+    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def _read_messages(bag: Path) -> Tuple[Dict[str, List[Any]], List[str]]:
+    """The messages a report reads, by topic (every controller's state as 'controller'), but
+    those its recorder did not trust (recording/provenance.py), and a line per topic of what was
+    left out; ReportError for a folder that is not a bag or a bag that cannot be read."""
     if not (bag / 'metadata.yaml').is_file():
         raise ReportError(f'{bag} is not a rosbag2 bag (no metadata.yaml)')
+    untrusted = untrusted_spans(_custom_data(bag))
+    skipped: Dict[str, int] = {}
     wanted = {ACTUATOR, GROUND_TRUTH, JOINT_STATES, REFERENCE, INDEXES}
     messages: Dict[str, List[Any]] = {}
     try:
@@ -149,7 +163,11 @@ def _read_messages(bag: Path) -> Dict[str, List[Any]]:
                 for c in reader.connections
                 if c.topic in wanted or c.topic.endswith('_controller/state')
             ]
-            for conn, _, raw in reader.messages(connections=connections):
+            for conn, logged, raw in reader.messages(connections=connections):
+                spans = untrusted.get(conn.topic, {}).get('spans', ())
+                if any(a <= logged <= b for a, b in spans):
+                    skipped[conn.topic] = skipped.get(conn.topic, 0) + 1
+                    continue
                 key = 'controller' if conn.topic.endswith('_controller/state') else conn.topic
                 messages.setdefault(key, []).append(reader.deserialize(raw, conn.msgtype))
     except (AnyReaderError, OverflowError, struct.error, ValueError, KeyError, OSError) as exc:
@@ -158,7 +176,12 @@ def _read_messages(bag: Path) -> Dict[str, List[Any]]:
             f'{bag} cannot be read ({type(exc).__name__}: {exc}): the bag is truncated or '
             'corrupted; if its recorder was killed, fjedr-bag-recover rebuilds it from its journal'
         ) from None
-    return messages
+    left_out = [
+        f'{count} message(s) on {topic} left out: they came while '
+        f'{"; ".join(untrusted[topic]["causes"])} was on it, not only the run\'s own node'
+        for topic, count in sorted(skipped.items())
+    ]
+    return messages, left_out
 
 
 def run_health(actuator_states: Sequence[Any]) -> RunHealth:

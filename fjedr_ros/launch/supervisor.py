@@ -269,21 +269,12 @@ class Supervisor:
         last_change, last_seen = 0.0, None
         self.plant_clock_ns, last_clock, last_tick = 0, 0, 0.0
         lost_since: Optional[float] = None
-        # /fjedr/start again every 0.5 s until the plant answers and one went out while every
-        # reader of the run had matched (the recorder's too: a bag without it cannot say when
-        # the run began), for START_RESEND s at most; the plant starts once
-        start_readers = sum(e.topic == START and e.kind == SUBSCRIPTION for e in run.endpoints())
-        start_heard = False
+        self._start_heard = False
         while True:
             check_alive(run.processes, run.label)
             now = time.monotonic() - started
-            if (
-                self.start_pub is not None
-                and (self.latest is None or not start_heard)
-                and next_start <= now < START_RESEND
-            ):
-                start_heard = self.start_pub.get_subscription_count() >= start_readers
-                self.start_pub.publish(self.empty())
+            if next_start <= now < START_RESEND:
+                self._send_start(run)
                 next_start = now + 0.5
             if self.side != 'all' and now >= next_check:
                 next_check = now + 1.0
@@ -317,6 +308,16 @@ class Supervisor:
                 if progress:
                     progress(run, t_ns * 1e-9, now)
                 return self._finish(run, started, cpu_before)
+
+    def _send_start(self, run: RunPlan) -> None:
+        """/fjedr/start, again (every 0.5 s, for START_RESEND s at most) until the plant answers
+        and one went out while every reader of it had matched: the recorder's too, for a bag
+        without it cannot say when its run began. The plant starts once."""
+        if self.start_pub is None or (self.latest is not None and self._start_heard):
+            return
+        readers = sum(e.topic == START and e.kind == SUBSCRIPTION for e in run.endpoints())
+        self._start_heard = self.start_pub.get_subscription_count() >= readers
+        self.start_pub.publish(self.empty())
 
     def _check_other_half(
         self, run: RunPlan, now: float, lost_since: Optional[float]

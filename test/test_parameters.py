@@ -97,6 +97,13 @@ def _override(tmp_path, node, text):
             'plant_simulator.u_max',
             'must be > 0 and <= 120, not 1e+06',
         ),
+        # just beyond the bound: said so, not as the bound itself ("<= 120, not 120")
+        (
+            'plant_simulator',
+            'u_max: 120.0000001',
+            'plant_simulator.u_max',
+            'must be > 0 and <= 120, not 120.0000001',
+        ),
         ('plant_simulator', 'command_limit: 1.0e308', 'plant_simulator.command_limit', '<= 10000'),
         ('plant_simulator', 'command_timeout: 1.0e9', 'plant_simulator.command_timeout', '<= 60'),
         (

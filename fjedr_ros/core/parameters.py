@@ -163,6 +163,13 @@ def loosening(param: Param, old: Any, new: Any) -> Optional[str]:
     return None
 
 
+def _beside(value: float, bound: float) -> str:
+    """A refused value as short as it can be said without looking like the bound it crossed
+    (120.0000001 is not 'not 120' beside '<= 120')."""
+    short = f'{value:g}'
+    return short if short != f'{bound:g}' else repr(value)
+
+
 def _scalar_ok(param: Param, value: Any) -> Optional[str]:
     """None if value is a valid element for param, else the problem."""
     base = param.kind.rstrip('[]')
@@ -176,9 +183,9 @@ def _scalar_ok(param: Param, value: Any) -> Optional[str]:
         if param.validation.sign and value not in (1.0, -1.0):
             return f'must be +1.0 or -1.0, not {value:g}'
         if param.low is not None and (value <= param.low if param.low_open else value < param.low):
-            return f'must be {param.range_text()}, not {value:g}'
+            return f'must be {param.range_text()}, not {_beside(value, param.low)}'
         if param.high is not None and value > param.high:
-            return f'must be {param.range_text()}, not {value:g}'
+            return f'must be {param.range_text()}, not {_beside(value, param.high)}'
         return None
     if base == 'integer':
         if isinstance(value, bool) or not isinstance(value, int):

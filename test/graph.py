@@ -195,6 +195,23 @@ class ParameterClient:
         return self.call(self.get_client, GetParameters.Request(names=[name])).values[0]
 
 
+def experiment_command(out, duration, *extra, controller='fat', scenario='nominal'):
+    """fjedr-experiment (the installed command) for one run, with --json and its --out."""
+    return [
+        str(Path(sys.executable).parent / 'fjedr-experiment'),
+        '--controller',
+        controller,
+        '--scenario',
+        scenario,
+        '--duration',
+        str(duration),
+        '--json',
+        '--out',
+        str(out),
+        *extra,
+    ]
+
+
 def run_node(module, args, env=None, timeout=60):
     """A node run to its end (one that is to refuse its input): its status, stdout and stderr."""
     return subprocess.run(

@@ -12,7 +12,7 @@ import yaml
 
 import graph  # noqa: F401  (this run's ROS domain)
 from conftest import REPO
-from graph import nodes, ros_args, run_node, spin_until, wait_counts
+from graph import experiment_command, nodes, ros_args, run_node, spin_until, wait_counts
 
 import rclpy  # noqa: E402  (pinned: a broken wheel fails the suite, never skips it)
 from fjedr_msgs.msg import Reference  # noqa: E402
@@ -570,20 +570,7 @@ def test_indexes_forged_by_a_stranger_are_left_out_of_the_report_and_the_run_is_
     clock = ros.create_subscription(Clock, '/clock', ticks.append, 10)
     out = tmp_path / 'exp'
     launch = subprocess.Popen(
-        [
-            sys.executable,
-            '-m',
-            'fjedr_ros.cli.experiment',
-            '--json',
-            '--controller',
-            'fat',
-            '--scenario',
-            'nominal',
-            '--duration',
-            '20',
-            '--out',
-            str(out),
-        ],
+        experiment_command(out, 20),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,

@@ -7,7 +7,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +15,7 @@ import graph  # noqa: F401  (this run's ROS domain)
 from conftest import SINGLE_LINK
 from graph import (
     ParameterClient,
+    experiment_command,
     nodes,
     ros_args,
     spin_until,
@@ -757,18 +757,7 @@ def test_a_lockstep_run_held_by_a_stranger_that_never_delivers_says_so_and_exits
     ticks = []
     clock = ros.create_subscription(Clock, CLOCK, ticks.append, 10)
     p = subprocess.Popen(
-        [
-            str(Path(sys.executable).parent / 'fjedr-experiment'),
-            '--controller',
-            'fat',
-            '--scenario',
-            'nominal',
-            '--duration',
-            '20',
-            '--json',
-            '--out',
-            str(tmp_path / 'run'),
-        ],
+        experiment_command(tmp_path / 'run', 20),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -815,17 +804,7 @@ def test_a_leftover_in_the_given_domain_is_named_and_the_plant_never_starts(ros,
     with nodes(tmp_path / 'leftover', ('plant_simulator', leftover)) as procs:
         spin_until(ros, lambda: ros.count_publishers(JOINT_STATES) == 1, 60.0, procs)
         p = subprocess.run(
-            [
-                str(Path(sys.executable).parent / 'fjedr-experiment'),
-                '--controller',
-                'fat',
-                '--scenario',
-                'nominal',
-                '--duration',
-                '1',
-                '--out',
-                str(tmp_path / 'run'),
-            ],
+            experiment_command(tmp_path / 'run', 1),
             capture_output=True,
             text=True,
             cwd=REPO,

@@ -668,6 +668,197 @@ def strangers_on_the_command_topic(node, log_dir):
     ]
 
 
+def _experiment(out, duration, *extra):
+    return subprocess.Popen(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.experiment',
+            '--controller',
+            'fat',
+            '--scenario',
+            'nominal',
+            '--duration',
+            str(duration),
+            '--json',
+            '--out',
+            str(out),
+            *extra,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
+
+
+def leftover_in_the_domain(node, log_dir):
+    """A plant left running by a killed run, in the domain fjedr-experiment is given (once a
+    leftover plant's controller drove 0 V into 646 of 1,002 samples of the next run, exit 0)."""
+    leftover = start(
+        'plant_simulator',
+        '--params-file',
+        str(PARAMS),
+        '-p',
+        'plant_simulator:timing:=realtime',
+        '-p',
+        'plant_simulator:duration:=0.0',
+        log_dir=log_dir,
+    )
+    try:
+        deadline = time.monotonic() + 30
+        while node.count_publishers(JOINT_STATES) < 1 and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        run = _experiment(log_dir / 'leftover_run', 1)
+        _, err = run.communicate(timeout=180)
+    finally:
+        stop_processes([leftover])
+    plant_log = log_dir / 'leftover_run' / 'logs' / 'nominal_fat' / 'plant_simulator.log'
+    started = plant_log.exists() and 'starting' in plant_log.read_text()
+    said = (err.strip().splitlines() or [''])[-1]
+    return [
+        {
+            'fault': 'a plant left running in the given domain (a killed run\'s)',
+            'largest |v| (V)': '0 (the run\'s plant never started)' if not started else '?',
+            'time to 0 V (s)': '—',
+            'lost': '—',
+            'outcome': f'exit {run.returncode}: '
+            + said.split('error: ', 1)[-1].split('. A killed run')[0],
+        }
+    ]
+
+
+FORGER = """
+import time
+import rclpy
+from fjedr_msgs.msg import Indexes
+rclpy.init()
+node = rclpy.create_node('forger')
+pub = node.create_publisher(Indexes, '/fjedr/indexes', 10)
+while True:
+    pub.publish(Indexes(name=['joint1'], window_start=1.0, window_end=2.0, complete=True,
+                        max_abs_e=[1e-6], rms_e=[1e-6]))
+    time.sleep(0.01)
+"""
+
+
+def forged_indexes(node, log_dir):
+    """A stranger publishing fjedr_msgs/Indexes (window 1-2 s) on /fjedr/indexes once the run has
+    started (fjedr-report once computed its Table 1 over the forged window, no warning)."""
+    from rosgraph_msgs.msg import Clock
+
+    ticks = []
+    clock = node.create_subscription(Clock, '/clock', ticks.append, 10)
+    run = _experiment(log_dir / 'forged', 20)
+    forger = None
+    try:
+        deadline = time.monotonic() + 120
+        while not ticks and run.poll() is None and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        forger = subprocess.Popen([sys.executable, '-c', FORGER], start_new_session=True)
+        out, _ = run.communicate(timeout=300)
+    finally:
+        if forger is not None:
+            forger.kill()
+            forger.wait()
+        node.destroy_subscription(clock)
+    metrics = json.loads(out.strip().splitlines()[-1])['results']['nominal']['fat']
+    report = subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.report',
+            '--json',
+            str(log_dir / 'forged' / 'bags' / 'nominal_fat'),
+            '--out',
+            str(log_dir / 'forged_report'),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
+    indexes = json.loads(report.stdout.strip().splitlines()[-1])['runs'][0]['indexes']
+    left = [line for line in report.stderr.splitlines() if 'left out' in line]
+    equal = all(
+        math.isclose(indexes[k][0], metrics[k][0], rel_tol=1e-9, abs_tol=1e-12) for k in indexes
+    )
+    return [
+        {
+            'fault': 'a stranger publishing Indexes (window 1-2 s) on /fjedr/indexes mid-run',
+            'largest |v| (V)': '—',
+            'time to 0 V (s)': '—',
+            'lost': '—',
+            'outcome': f'fjedr-report exit {report.returncode} (marked): '
+            + (left[0].split('degraded: ')[-1] if left else 'nothing left out')
+            + '; its Table 1 '
+            + ('equals' if equal else 'differs from')
+            + ' the metrics node\'s to 1e-9',
+        }
+    ]
+
+
+def command_line_faults(log_dir):
+    """Faults of the batch tools, each a command as a user types it: a sweep chunk copied from
+    another sweep, a --scheduler that is not Dask, a URDF link of 1e300 kg."""
+    import shutil
+    import socket
+    import threading
+
+    def command(*args):
+        return subprocess.run(
+            [sys.executable, '-m', *args], capture_output=True, text=True, cwd=REPO, timeout=300
+        )
+
+    def last(p):
+        return (p.stderr.strip().splitlines() or [''])[-1].split('error: ', 1)[-1]
+
+    rows = []
+    sweep = ['fjedr_ros.cli.sweep', '--runs', '4', '--chunk-runs', '2', '--no-progress']
+    ours, theirs = log_dir / 'sweep_ours', log_dir / 'sweep_theirs'
+    command(*sweep, '--out', str(ours))
+    command(*sweep, '--seed', '12', '--out', str(theirs))
+    shutil.copy(theirs / 'chunk-000000.parquet', ours / 'chunk-000000.parquet')
+    resumed = command(*sweep, '--resume', '--out', str(ours))
+    rows.append(('a sweep chunk copied from another sweep, then --resume', resumed))
+    listener = socket.create_server(('127.0.0.1', 0))
+    port = listener.getsockname()[1]
+
+    def greet():
+        conn, _ = listener.accept()
+        conn.sendall(b'SSH-2.0-OpenSSH_9.6\r\n')
+
+    threading.Thread(target=greet, daemon=True).start()
+    began = time.monotonic()
+    talking = command(*sweep, '--scheduler', f'tcp://127.0.0.1:{port}', '--connect-timeout', '5')
+    took = time.monotonic() - began
+    listener.close()
+    rows.append((f'--scheduler at an SSH server (--connect-timeout 5; {took:.1f} s)', talking))
+    urdf = log_dir / 'heavy.urdf'
+    urdf.write_text(
+        (REPO / 'urdf' / 'single_link.urdf')
+        .read_text()
+        .replace('<mass value="', '<mass value="1e300" data-was="', 1)
+    )
+    heavy = log_dir / 'heavy.yaml'
+    heavy.write_text(
+        'plant_simulator:\n  ros__parameters:\n    robot:\n      model: urdf\n'
+        f'      urdf: {urdf}\n'
+    )
+    refused = command('fjedr_ros.cli.sim', '--params', str(PARAMS), '--params', str(heavy))
+    rows.append(('a URDF link of 1e300 kg (fjedr-sim)', refused))
+    return [
+        {
+            'fault': fault,
+            'largest |v| (V)': '—',
+            'time to 0 V (s)': '—',
+            'lost': '—',
+            'outcome': f'exit {p.returncode}: {last(p)}',
+        }
+        for fault, p in rows
+    ]
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--write', metavar='FILE')
@@ -691,10 +882,13 @@ def main():
         rows += volts_beyond_the_ceiling(log_dir)
         rows += full_disk(node, log_dir)
         rows += strangers_on_the_command_topic(node, log_dir)
+        rows += leftover_in_the_domain(node, log_dir)
+        rows += forged_indexes(node, log_dir)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
     rows += killed_controller(log_dir)
+    rows += command_line_faults(log_dir)
     keys = ['fault', 'largest |v| (V)', 'time to 0 V (s)', 'lost', 'outcome']
     lines = [
         '| ' + ' | '.join(k.replace('|', '\\|') for k in keys) + ' |',

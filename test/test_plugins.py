@@ -409,6 +409,40 @@ def test_the_guard_names_each_fault_and_passes_a_good_step(controller, kind):
 
 @pytest.mark.slow
 @pytest.mark.realtime
+@pytest.mark.slow
+def test_a_lockstep_run_whose_controller_faults_stops_naming_the_fault(with_plugins, tmp_path):
+    """In lock-step the plant waits for each sample's command, so a controller whose step returns
+    NaN from 1 s on (it sends no command) stops the run: fjedr-experiment exits 1 naming the
+    controller's fault as its node said it on /diagnostics, within seconds of plant time, not
+    after 60 s of "no progress"."""
+    params = tmp_path / 'faulty.yaml'
+    params.write_text(
+        'faulty_controller:\n  ros__parameters:\n    gamma_p: [150.0]\n    gamma_d: [24.45]\n'
+        "    fault: non_finite\n    fault_from: 1.0\n",
+        encoding='utf-8',
+    )
+    p = _command(
+        'fjedr-experiment',
+        '--controller',
+        'faulty',
+        '--scenario',
+        'nominal',
+        '--duration',
+        '5',
+        '--out',
+        str(tmp_path / 'run'),
+        '--params',
+        str(SINGLE_LINK),
+        '--params',
+        str(params),
+        timeout=600,
+    )
+    assert p.returncode == 1, p.stderr + p.stdout
+    said = p.stderr.strip().splitlines()[-1]
+    assert 'the controller sent no command for a sample: faulty: ' in said, said
+    assert 'non-finite command' in said and 'no progress' not in p.stderr, said
+
+
 def test_a_run_whose_plant_held_zero_volts_for_stale_commands_says_so(with_plugins, tmp_path):
     """In real time, the faulty plug-in raises at every step from 3 s on: no command comes, the
     plant holds 0 V after command_timeout until the run ends at 5 s. The metrics node counts the

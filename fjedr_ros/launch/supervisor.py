@@ -88,6 +88,7 @@ class Supervisor:
         self.node.create_subscription(Indexes, INDEXES, self._on_indexes, DATA_QOS)
         self.diagnostic_error = DiagnosticStatus.ERROR  # bytes in rclpy, as the message field
         self.bridge_error: Optional[str] = None
+        self.controller_fault: Optional[str] = None
         self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 10)
 
     def _spin(self, timeout: float) -> None:
@@ -117,6 +118,9 @@ class Supervisor:
                 self.bridge_error = (
                     status.message if status.level == self.diagnostic_error else None
                 )
+            # a controller's step faulted (controllers/guard.py): it sent no command for a sample
+            if status.name.endswith(': controller') and status.level == self.diagnostic_error:
+                self.controller_fault = self.controller_fault or status.message
 
     def _endpoint_infos(self, topic: str, kind: str) -> List[Any]:
         if kind == PUBLISHER:
@@ -262,6 +266,7 @@ class Supervisor:
         the run's time is past and the indexes stop coming for END_QUIET s the last ones are taken
         (and said); a graph that makes no progress for STALL_TIMEOUT s is an error."""
         self.latest = None
+        self.controller_fault = None
         last_ns = round(run.duration / run.sample_period) * round(run.sample_period * 1e9)
         cpu_before = cpu_snapshot(run.processes)
         started = time.monotonic()
@@ -337,8 +342,15 @@ class Supervisor:
         return lost_since
 
     def _check_progress(self, run: RunPlan, now: float, quiet: float, t_ns: int) -> None:
-        """LaunchError when a rig gave no sample and its bridge said why, or when neither the
-        indexes nor the plant's clock moved for STALL_TIMEOUT s (`quiet`)."""
+        """LaunchError when a rig gave no sample and its bridge said why, when a lock-step run's
+        controller faulted (its plant waits for the command it did not send), or when neither
+        the indexes nor the plant's clock moved for STALL_TIMEOUT s (`quiet`)."""
+        if run.timing == 'lockstep' and self.controller_fault:
+            raise LaunchError(
+                f'{run.label}: the controller sent no command for a sample: '
+                f'{self.controller_fault}; in lock-step the plant waits for it, so the run stops '
+                f'here (node logs in {run.run_dir})'
+            )
         if (
             run.rig != 'simulator'
             and self.latest is None

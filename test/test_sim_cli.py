@@ -269,3 +269,18 @@ def test_a_json_line_is_strict_json_and_a_non_finite_index_is_null_and_named():
     assert parsed['window'] == [15.0, 30.0]
     clean, places = strict_json({'a': 1.0})
     assert places == [] and NON_FINITE not in json.loads(clean)
+
+
+def test_table1_says_why_it_has_no_improvement_column():
+    """--compare with a reference not among the runs: the improvement column is not there, and
+    the table says why (it was dropped without a word)."""
+    from fjedr_ros.core.metrics import INDEX_NAMES
+    from fjedr_ros.reports.tables import format_table1_markdown
+
+    run = {name: [0.01] for name in INDEX_NAMES}
+    results = {'nominal': {'fat': dict(run), 'pd': dict(run)}}
+    table = format_table1_markdown(results, ['joint1'], reference='dafc')
+    assert 'No improvement column: the reference, DAFC, is not among these runs' in table
+    assert 'vs' not in table.splitlines()[0]
+    with_ref = format_table1_markdown(results, ['joint1'], reference='fat')
+    assert 'No improvement column' not in with_ref and 'vs FAT' in with_ref

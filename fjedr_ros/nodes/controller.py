@@ -183,10 +183,15 @@ class ControllerNode(Node):
     def resync(self, stamp):
         """The stamps went back and stayed back (the plant restarted, or the latest stamp came from
         a message that slipped through): follow them, with no interval from the old ones."""
-        self.get_logger().warn(
-            f'the joint states\' stamps went back from {self.last_stamp} ns to {stamp} ns '
-            f'and stayed there: following them (resynchronised)'
-        )
+        now = self.get_clock().now().nanoseconds
+        if self.last_stamp is not None and self.state_stamps.ahead(self.last_stamp, now):
+            said = (
+                f'the latest joint-state stamp, {self.last_stamp} ns, had jumped ahead of this '
+                f'node\'s clock ({now} ns): it was not a sample of this run'
+            )
+        else:
+            said = f'the joint states\' stamps went back from {self.last_stamp} ns to {stamp} ns'
+        self.get_logger().warn(f'{said}; following the stamps from {stamp} ns (resynchronised)')
         self.last_stamp = None
         self.pairer = StampPairer(exact=self.pairer.exact)
 

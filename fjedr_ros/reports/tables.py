@@ -171,6 +171,11 @@ def format_table1_markdown(
                 cells.append(cell(row['paper_improvement'], '.1f', ' %'))
             lines.append('| ' + ' | '.join(cells) + ' |')
         blocks.append('\n'.join(lines))
+    if ref is None and len(kinds) > 1:
+        blocks.append(
+            f'No improvement column: the reference, {controller_label(reference)}, is not among '
+            'these runs (give --reference one of them).'
+        )
     baselines = [k for k in kinds if _is_baseline(k)]
     if baselines:
         blocks.append(

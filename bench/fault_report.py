@@ -834,18 +834,16 @@ def command_line_faults(log_dir):
     took = time.monotonic() - began
     listener.close()
     rows.append((f'--scheduler at an SSH server (--connect-timeout 5; {took:.1f} s)', talking))
-    urdf = log_dir / 'heavy.urdf'
-    urdf.write_text(
+    from fjedr_ros.studies.paper import single_link_from_urdf
+
+    (log_dir / 'heavy').mkdir()
+    heavy = single_link_from_urdf(
+        log_dir / 'heavy',
         (REPO / 'urdf' / 'single_link.urdf')
         .read_text()
-        .replace('<mass value="', '<mass value="1e300" data-was="', 1)
+        .replace('<mass value="', '<mass value="1e300" data-was="', 1),
     )
-    heavy = log_dir / 'heavy.yaml'
-    heavy.write_text(
-        'plant_simulator:\n  ros__parameters:\n    robot:\n      model: urdf\n'
-        f'      urdf: {urdf}\n'
-    )
-    refused = command('fjedr_ros.cli.sim', '--params', str(PARAMS), '--params', str(heavy))
+    refused = command('fjedr_ros.cli.sim', '--params', str(heavy), '--duration', '1')
     rows.append(('a URDF link of 1e300 kg (fjedr-sim)', refused))
     return [
         {

@@ -171,22 +171,29 @@ def format_table1_markdown(
                 cells.append(cell(row['paper_improvement'], '.1f', ' %'))
             lines.append('| ' + ' | '.join(cells) + ' |')
         blocks.append('\n'.join(lines))
+    return '\n\n'.join(blocks + _notes(kinds, ref, reference, degraded))
+
+
+def _notes(
+    kinds: Sequence[str], ref: Optional[str], reference: str, degraded: Optional[Degraded]
+) -> List[str]:
+    """What Table 1 says under it: why it has no improvement column, the baselines, and what
+    acted on its degraded runs."""
+    notes = []
     if ref is None and len(kinds) > 1:
-        blocks.append(
+        notes.append(
             f'No improvement column: the reference, {controller_label(reference)}, is not among '
             'these runs (give --reference one of them).'
         )
     baselines = [k for k in kinds if _is_baseline(k)]
     if baselines:
-        blocks.append(
+        notes.append(
             'Baselines the paper does not have: '
             + ', '.join(controller_label(k) for k in baselines)
             + '.'
         )
     note = degraded_note(degraded)
-    if note:
-        blocks.append(note)
-    return '\n\n'.join(blocks)
+    return notes + ([note] if note else [])
 
 
 def _is_baseline(kind: str) -> bool:

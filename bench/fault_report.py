@@ -695,16 +695,7 @@ def _experiment(out, duration, *extra):
 def leftover_in_the_domain(node, log_dir):
     """A plant left running by a killed run, in the domain fjedr-experiment is given (once a
     leftover plant's controller drove 0 V into 646 of 1,002 samples of the next run, exit 0)."""
-    leftover = start(
-        'plant_simulator',
-        '--params-file',
-        str(PARAMS),
-        '-p',
-        'plant_simulator:timing:=realtime',
-        '-p',
-        'plant_simulator:duration:=0.0',
-        log_dir=log_dir,
-    )
+    leftover = realtime_plant(log_dir)
     try:
         deadline = time.monotonic() + 30
         while node.count_publishers(JOINT_STATES) < 1 and time.monotonic() < deadline:

@@ -405,9 +405,11 @@ def test_a_real_time_run_is_the_lockstep_run_with_its_late_commands_held(ros, tm
     which each sample applies the answer the plant had at its tick (its own, or an earlier one when
     the answer came late). That is the whole of the deviation from lock-step: with every answer in
     time the run is the lock-step one."""
-    files = _real_time_plant(
-        tmp_path, SINGLE_LINK, 3.0, **{'disturbance.kind': 'step', 'disturbance.time': '[1.0]'}
-    )
+    # the plant waits for the controller's word that its readers have matched (/fjedr/ready), as
+    # fjedr-experiment's does: the controller's best-effort joint-state reader matches some time
+    # after the plant's writer has, and once missed samples 0-2 (fresh-clone run 20)
+    extra = {'disturbance.kind': 'step', 'disturbance.time': '[1.0]'}
+    files = _real_time_plant(tmp_path, SINGLE_LINK, 3.0, start_after="['fat_controller']", **extra)
     config = ExperimentConfig.from_files(files)
     h_ns, steps = 10_000_000, 300
     # transient-local, as the recorder: a writer that matches this reader late still delivers

@@ -308,6 +308,7 @@ def test_its_own_writer_seen_before_its_name_is_no_stranger_once_the_start_pins_
     judge = TopicJudge(CommandSources(['/fat_controller']), 200)
     judge.observe(1000, [unnamed], Matched(1, 1))
     assert judge.holding(1000)
+    assert judge.cause == 'a writer whose node the graph had not named yet'
     judge.observe(1100, [fat], Matched(1, 1))  # named: the quarantine would run to 1300
     assert judge.holding(1200)
     judge.pin([fat], Matched(1, 1))

@@ -1,6 +1,7 @@
 """Recording with the recorder node and reporting from its bags."""
 
 import json
+import re
 import signal
 import subprocess
 import sys
@@ -618,7 +619,14 @@ def test_indexes_forged_by_a_stranger_are_left_out_of_the_report_and_the_run_is_
 
     marked_run = report()
     assert marked_run.returncode == 3, marked_run.stderr
-    assert 'message(s) on /fjedr/indexes left out: they came while /forger' in marked_run.stderr
+    # the graph may list the forger's writer before it names its node: then that is a cause too
+    left_out = re.search(
+        r'\d+ message\(s\) on /fjedr/indexes left out: they came while (.*) was on it',
+        marked_run.stderr,
+    )
+    assert left_out is not None, marked_run.stderr
+    assert '/forger' in left_out.group(1), marked_run.stderr
+    assert '_UNKNOWN_' not in marked_run.stderr
     run = json.loads(report('--allow-degraded').stdout.strip().splitlines()[-1])['runs'][0]
     for key, value in run['indexes'].items():
         assert value[0] == pytest.approx(metrics_node[key][0], rel=1e-9, abs=1e-12), key

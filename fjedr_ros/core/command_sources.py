@@ -186,7 +186,9 @@ class TopicJudge:
     def _describe(self, writers: Sequence[Writer], strangers: Sequence[Writer]) -> str:
         parts = []
         for name in sorted({w.node for w in strangers}):
-            if name in self.sources.allowed:
+            if UNKNOWN_NODE in name:
+                parts.append(NOT_YET_NAMED)
+            elif name in self.sources.allowed:
                 count = sum(w.node == name for w in writers)
                 parts.append(f'{_COUNT.get(count, str(count))} nodes named {name}')
             else:
@@ -196,3 +198,4 @@ class TopicJudge:
 
 _COUNT = {2: 'two', 3: 'three', 4: 'four'}
 UNNAMED_WRITER = 'a writer the graph did not name (it matched, and may have left)'
+NOT_YET_NAMED = 'a writer whose node the graph had not named yet'

@@ -178,7 +178,7 @@ def _read_messages(bag: Path) -> Tuple[Dict[str, List[Any]], List[str]]:
         ) from None
     left_out = [
         f'{count} message(s) on {topic} left out: they came while '
-        f'{"; ".join(untrusted[topic]["causes"])} was on it, not only the run\'s own node'
+        f'{" or ".join(untrusted[topic]["causes"])} was on it, not only the run\'s own node'
         for topic, count in sorted(skipped.items())
     ]
     return messages, left_out

@@ -306,6 +306,41 @@ def test_report_from_bags_equals_the_metrics_node_and_the_batch_simulator(tmp_pa
         assert value[0] == pytest.approx(batch[key][0], rel=1e-9, abs=1e-12), key
     assert len(list((tmp_path / 'report').glob('fig*.png'))) == 4  # the disturbed run's Figs. 8-11
 
+    # the report's window is the run's plan as the recorder kept it, not a topic's last message
+    meta = bag / 'metadata.yaml'
+    original = meta.read_text()
+    info = yaml.safe_load(original)['rosbag2_bagfile_information']
+    assert json.loads(info['custom_data']['fjedr.window']) == [15.0, 20.0]
+
+    def report_with_window(text):
+        edited = yaml.safe_load(original)
+        edited['rosbag2_bagfile_information']['custom_data']['fjedr.window'] = text
+        meta.write_text(yaml.safe_dump(edited))
+        return subprocess.run(
+            [
+                sys.executable,
+                '-m',
+                'fjedr_ros.cli.report',
+                '--json',
+                str(bag),
+                '--out',
+                str(tmp_path / 'edited'),
+            ],
+            capture_output=True,
+            text=True,
+            cwd=REPO,
+            timeout=300,
+        )
+
+    later = report_with_window('[18.0, 20.0]')
+    assert later.returncode == 0, later.stderr
+    narrowed = json.loads(later.stdout.strip().splitlines()[-1])['runs'][0]['indexes']
+    assert narrowed['max_abs_e'][0] <= run['indexes']['max_abs_e'][0]
+    assert narrowed['rms_e'][0] != pytest.approx(run['indexes']['rms_e'][0], rel=1e-6)
+    broken = report_with_window('[15, oops')
+    assert broken.returncode != 0 and 'Traceback' not in broken.stderr, broken.stderr
+    assert "custom_data fjedr.window is not [start, end] in s" in broken.stderr, broken.stderr
+
 
 @pytest.mark.slow
 def test_figures_are_drawn_from_the_bag_data(tmp_path):
@@ -560,7 +595,9 @@ def test_indexes_forged_by_a_stranger_are_left_out_of_the_report_and_the_run_is_
 ):
     """A stranger publishing fjedr_msgs/Indexes on /fjedr/indexes once the run has started (its
     window 1-2 s; fjedr-report once took the last message's window and computed its Table 1 over
-    it): the recorder keeps them, marked untrusted in the bag's metadata with the forger named;
+    it, and the launcher took whichever came last): the launcher leaves them out of its Table 1
+    and marks the run (exit 3); the recorder keeps them, marked untrusted in the bag's metadata
+    with the forger named;
     fjedr-report leaves them out, its Table 1 is the metrics node's to 1e-9 over the run's own
     window, and the run is marked (exit 3 without --allow-degraded). /fjedr/start is in the bag."""
     from rosgraph_msgs.msg import Clock
@@ -588,14 +625,23 @@ def test_indexes_forged_by_a_stranger_are_left_out_of_the_report_and_the_run_is_
                 p.kill()
                 p.communicate()
         ros.destroy_subscription(clock)
-    assert launch.returncode in (0, 3), stderr[-3000:]
-    metrics_node = json.loads(stdout.strip().splitlines()[-1])['results']['nominal']['fat']
+    # the launcher judges the indexes as the recorder does: the forger's are not its Table 1's
+    assert launch.returncode == 3, stderr[-3000:]
+    said = json.loads(stdout.strip().splitlines()[-1])
+    metrics_node = said['results']['nominal']['fat']
+    launcher_left_out = [
+        r for r in said['runs'][0]['degraded'] if 'on /fjedr/indexes left out' in r
+    ]
+    assert launcher_left_out and '/forger' in launcher_left_out[0], said['runs'][0]['degraded']
     bag = out / 'bags' / 'nominal_fat'
     info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     marked = untrusted_spans(info.get('custom_data'))
     assert set(marked) == {'/fjedr/indexes'}, marked
     assert marked['/fjedr/indexes']['messages'] > 0
     assert any('/forger' in c for c in marked['/fjedr/indexes']['causes']), marked
+    # the window a report takes is the run's plan (15 s to its 20 s end), kept by the recorder
+    assert json.loads(info['custom_data']['fjedr.window']) == [15.0, 20.0]
+    assert metrics_node['max_abs_e'][0] > 1e-4  # the run's own error, not the forged 1e-6
     topics = {t['topic_metadata']['name'] for t in info['topics_with_message_count']}
     assert '/fjedr/start' in topics
 

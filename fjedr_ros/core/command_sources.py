@@ -103,14 +103,16 @@ class TopicJudge:
     that span (`admits`), not by when its callback runs.
     """
 
-    def __init__(self, sources: CommandSources, quarantine_ns: int) -> None:
+    def __init__(self, sources: CommandSources, quarantine_ns: int, accounted: int = 0) -> None:
         self.sources = sources
         self.quarantine_ns = int(quarantine_ns)
         self.pinned: Dict[str, Tuple[int, ...]] = {}
         self.cause = ''  # why commands are not applied, '' when they are
         self.clear_after: Optional[int] = None  # received times up to this are refused; None: none
         self._stranger_here = False
-        self._accounted = 0  # the matched total the judge has explained
+        # the matched total the judge has explained: a reader that outlives a run starts a judge
+        # of the next with the writers that matched and left before it
+        self._accounted = accounted
         self._unnamed_seen: set = set()  # GIDs listed before the graph named their node
         self._other_seen = False  # any other stranger before the start
 

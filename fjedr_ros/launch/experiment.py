@@ -4,7 +4,7 @@ import os
 import random
 import shutil
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Set, Tuple
 
@@ -13,6 +13,8 @@ from ..core.errors import ParameterError
 from ..core.metrics import RunHealth
 from ..recording.messages import health_from_msg, indexes_from_msg
 from ..studies.paper import Indexes, dds_profile, default_params
+from ..recording.topics import INDEXES
+from ..reports.experiment import ReportError, read_run
 from ..reports.tables import Degraded
 from .domain_check import describe_intruders
 from .plan import ExperimentOptions, plan_experiment
@@ -217,6 +219,30 @@ def run_experiments(
             domain = random.choice([d for d in range(1, 102) if d not in tried])
 
 
+def run_result(run: RunPlan, msg: Any, left_out: Sequence[str]) -> Tuple[Indexes, RunHealth]:
+    """A run's Table 1 and health: the metrics node's last Indexes; when a stranger was on
+    /fjedr/indexes (`left_out`), what its node sent then cannot be told from the stranger's, so
+    Table 1 and the health are computed from the run's bag, over its trusted samples, as
+    fjedr-report computes them, and the run is marked.
+
+    Raises:
+        LaunchError: indexes left out and no bag on this machine to compute them from.
+    """
+    if not left_out:
+        return indexes_from_msg(msg), health_from_msg(msg)
+    if not run.records_here or run.bag is None:
+        raise LaunchError(
+            f'{run.label}: {left_out[0]}; no bag is recorded on this machine to compute its '
+            'Table 1 from: run it again without the stranger'
+        )
+    try:
+        recorded = read_run(run.bag)
+    except ReportError as exc:
+        raise LaunchError(f'{run.label}: {left_out[0]}; and {exc}') from None
+    others = [line for line in recorded.health.left_out if f' on {INDEXES} ' not in line]
+    return recorded.indexes(), replace(recorded.health, left_out=(*left_out, *others))
+
+
 def _run_in_domain(
     options: ExperimentOptions,
     plans: Sequence[RunPlan],
@@ -247,8 +273,7 @@ def _run_in_domain(
                     raise DomainTaken(describe_intruders(domain, found))
                 previous_other_side = supervisor.other_side_endpoints(run)
                 msg = supervisor.follow(run, progress)
-                results.setdefault(run.scenario, {})[run.controller] = indexes_from_msg(msg)
-                degraded[(run.scenario, run.controller)] = health_from_msg(msg)
+                left_out = supervisor.indexes.left_out()
             finally:
                 # the recorder last, so that it has every message the others sent; on two
                 # machines also after the rig's nodes left: they wait, stopping, for their readers'
@@ -260,6 +285,9 @@ def _run_in_domain(
                         previous_other_side, run, DELIVERY_WAIT, required=False
                     )
                 stop_processes([p for p in run.processes if p.name == RECORDER_NODE], grace)
+            indexes, health = run_result(run, msg, left_out)  # the bag is closed by now
+            results.setdefault(run.scenario, {})[run.controller] = indexes
+            degraded[(run.scenario, run.controller)] = health
     finally:
         supervisor.close()
     runs = run_summaries(plans, degraded)

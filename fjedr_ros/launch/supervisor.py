@@ -9,7 +9,8 @@ from typing import Any, Callable, Dict, Iterator, List, Mapping, Optional, Set, 
 
 from ..core.config import BRIDGE_NODE
 from ..recording.messages import ns_from_time
-from ..recording.topics import CLOCK, INDEXES, LAUNCHER_RUN, START
+from ..recording.topics import CLOCK, LAUNCHER_RUN, START
+from .indexes_watch import IndexesWatch
 from .domain_check import INTRUDER_LOOK, full_name, intruders
 from .run_plan import PUBLISHER, SUBSCRIPTION, Endpoint, RunPlan
 from .two_machines import describe_endpoints, identity_difference, not_connected, side_of
@@ -54,8 +55,6 @@ class Supervisor:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
         from std_msgs.msg import Empty, String
 
-        from fjedr_msgs.msg import Indexes
-
         from ..nodes.qos import DATA_QOS, DESCRIPTION_QOS, REALTIME_LOOP_QOS
 
         self.rclpy, self.side = rclpy, side
@@ -84,8 +83,7 @@ class Supervisor:
             loop_qos = REALTIME_LOOP_QOS
             self.node.create_subscription(Clock, CLOCK, self._on_clock, loop_qos)
         self.node.create_subscription(String, LAUNCHER_RUN, self._on_other_run, DESCRIPTION_QOS)
-        self.latest: Any = None
-        self.node.create_subscription(Indexes, INDEXES, self._on_indexes, DATA_QOS)
+        self.indexes = IndexesWatch(self.node, DATA_QOS)
         self.diagnostic_error = DiagnosticStatus.ERROR  # bytes in rclpy, as the message field
         self.bridge_error: Optional[str] = None
         self.controller_fault: Optional[str] = None
@@ -96,9 +94,6 @@ class Supervisor:
         (processes.stop_on_signals says why)."""
         self.rclpy.spin_once(self.node, timeout_sec=timeout)
         raise_if_stopped()
-
-    def _on_indexes(self, msg: Any) -> None:
-        self.latest = msg
 
     def _on_clock(self, msg: Any) -> None:
         self.plant_clock_ns = ns_from_time(msg.clock)
@@ -260,18 +255,20 @@ class Supervisor:
         )
 
     def follow(self, run: RunPlan, progress: Optional[Progress]) -> Any:
-        """Start the plant and spin until the metrics have the last sample; returns its Indexes.
+        """Start the plant and spin until the metrics have the last sample; returns the last
+        Indexes the run's own metrics node sent that could be trusted (None: none could; then
+        `left_out` says why).
 
         Never forever: in real time the last samples may be missed (a rig's reply lost), so once
         the run's time is past and the indexes stop coming for END_QUIET s the last ones are taken
         (and said); a graph that makes no progress for STALL_TIMEOUT s is an error."""
-        self.latest = None
         self.controller_fault = None
+        self.indexes.begin()
         last_ns = round(run.duration / run.sample_period) * round(run.sample_period * 1e9)
         cpu_before = cpu_snapshot(run.processes)
         started = time.monotonic()
         next_start, next_report, next_check = 0.0, 0.0, 0.0
-        last_change, last_seen = 0.0, None
+        last_change, last_seen = 0.0, 0
         self.plant_clock_ns, last_clock, last_tick = 0, 0, 0.0
         lost_since: Optional[float] = None
         self._start_heard = False
@@ -281,21 +278,23 @@ class Supervisor:
             if next_start <= now < START_RESEND:
                 self._send_start(run)
                 next_start = now + 0.5
-            if self.side != 'all' and now >= next_check:
+            if now >= next_check:
                 next_check = now + 1.0
-                lost_since = self._check_other_half(run, now, lost_since)
+                self.indexes.look()  # a stranger's quarantine runs from a look
+                if self.side != 'all':
+                    lost_since = self._check_other_half(run, now, lost_since)
             self._spin(0.05)
-            if self.latest is not last_seen:
-                last_seen, last_change = self.latest, now
+            if self.indexes.heard_count != last_seen:
+                last_seen, last_change = self.indexes.heard_count, now
             if self.plant_clock_ns != last_clock:
                 last_clock, last_tick = self.plant_clock_ns, now
-            t_ns = ns_from_time(self.latest.header.stamp) if self.latest else 0
+            t_ns = self.indexes.heard_ns
             # over when neither the indexes nor the plant's clock have moved for END_QUIET s: on
             # two machines the indexes may wait seconds for a lost message to be sent again
             # while the plant still runs (its clock is read best effort)
             if (
                 run.timing == 'realtime'
-                and self.latest is not None
+                and self.indexes.heard_count
                 and now > run.duration
                 and now - max(last_change, last_tick) > END_QUIET
             ):
@@ -309,7 +308,7 @@ class Supervisor:
             if progress and now >= next_report:
                 progress(run, t_ns * 1e-9, now)
                 next_report = now + 1.0
-            if self.latest is not None and t_ns >= last_ns:
+            if self.indexes.heard_count and t_ns >= last_ns:
                 if progress:
                     progress(run, t_ns * 1e-9, now)
                 return self._finish(run, started, cpu_before)
@@ -318,7 +317,7 @@ class Supervisor:
         """/fjedr/start, again (every 0.5 s, for START_RESEND s at most) until the plant answers
         and one went out while every reader of it had matched: the recorder's too, for a bag
         without it cannot say when its run began. The plant starts once."""
-        if self.start_pub is None or (self.latest is not None and self._start_heard):
+        if self.start_pub is None or (self.indexes.heard_count and self._start_heard):
             return
         readers = sum(e.topic == START and e.kind == SUBSCRIPTION for e in run.endpoints())
         self._start_heard = self.start_pub.get_subscription_count() >= readers
@@ -334,7 +333,7 @@ class Supervisor:
             return None
         lost_since = now if lost_since is None else lost_since
         if now - lost_since > PEER_LOST_TIMEOUT:
-            t = ns_from_time(self.latest.header.stamp) * 1e-9 if self.latest else 0.0
+            t = self.indexes.heard_ns * 1e-9
             raise LaunchError(
                 f'{run.label}: at t = {t:g} s the other machine\'s half left the graph '
                 f'for more than {PEER_LOST_TIMEOUT:g} s: {describe_endpoints(missing)}'
@@ -353,7 +352,7 @@ class Supervisor:
             )
         if (
             run.rig != 'simulator'
-            and self.latest is None
+            and not self.indexes.heard_count
             and now > RIG_START_TIMEOUT
             and self.bridge_error
         ):
@@ -376,7 +375,7 @@ class Supervisor:
             for name in after
             if after[name] is not None and cpu_before.get(name) is not None
         }
-        return self.latest
+        return self.indexes.latest
 
     def close(self) -> None:
         self.node.destroy_node()

@@ -29,14 +29,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64, String
 
 from ..core.command_gate import BeyondLimit, CommandGate
-from ..core.command_sources import CommandSources, Matched, TopicJudge, Writer
+from ..core.command_sources import CommandSources, Matched, TopicJudge
 from ..core.start_readers import parse_start_readers
 from ..core.streaming import StreamingHistogram, timing_summary
 from .actuator_diagnostics import actuator_diagnostics
 from .actuator_sources import from_strangers, pinned
 from .actuator_start import start_when_matched
 from ..core.errors import ParameterError
-from .convert import actuator_state, time_from_ns
+from .convert import actuator_state, time_from_ns, topic_writers
 from .parameter_bridge import load_parameters, params_files
 from .qos import DATA_QOS, DURABLE_QOS, READY_QOS, REALTIME_LOOP_QOS
 from .rclpy_private import MatchedWriters, with_message_info
@@ -207,10 +207,7 @@ class ActuatorNode(Node):
         return {w.node for w in self._writers(topic)}
 
     def _writers(self, topic):
-        return [
-            Writer(f'{i.node_namespace.rstrip("/")}/{i.node_name}', tuple(i.endpoint_gid))
-            for i in self.get_publishers_info_by_topic(topic)
-        ]
+        return topic_writers(self, topic)
 
     def _matched(self, topic):
         return Matched(*self.matched[topic].read())

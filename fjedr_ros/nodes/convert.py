@@ -49,3 +49,14 @@ def finite_vector(values, n):
         return None
     out = [float(x) for x in values]
     return out if all(math.isfinite(x) for x in out) else None
+
+
+def topic_writers(node, topic):
+    """The writers the graph lists on `topic`, as the core's judges take them (full node name,
+    endpoint GID)."""
+    from ..core.command_sources import Writer
+
+    return [
+        Writer(f'{i.node_namespace.rstrip("/")}/{i.node_name}', tuple(i.endpoint_gid))
+        for i in node.get_publishers_info_by_topic(topic)
+    ]

@@ -82,6 +82,12 @@ def _process_files() -> Tuple[List[str], Any]:
     return _PROCESS['paths'], _PROCESS['files']
 
 
+def process_section(node_name: str) -> Dict[str, Any]:
+    """What this process's parameter files give `node_name` (another node's, as the recorder
+    reads the metrics' window to keep in its bag)."""
+    return dict(_process_files()[1].section(node_name)[0])
+
+
 def params_files():
     """The --params-file arguments of this process, to name in error messages."""
     return ', '.join(_process_files()[0]) or 'parameter overrides'

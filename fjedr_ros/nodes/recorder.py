@@ -24,14 +24,14 @@ from rclpy.qos import DurabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
 
 from ..core.command_sources import Matched
-from ..core.command_sources import Writer as Endpoint
 from ..recording.bags import bag_qos, typestore
-from ..recording.provenance import UNTRUSTED_KEY, TopicProvenance, owners
+from ..recording.provenance import UNTRUSTED_KEY, WINDOW_KEY, TopicProvenance, owners
 from ..recording.topics import own_type
+from .convert import topic_writers
 from ..recording.journal import JOURNAL, Journal, JournalFull
-from ..core.config import RECORDER_NODE
+from ..core.config import METRICS_NODE, RECORDER_NODE
 from ..core.errors import ParameterError
-from .parameter_bridge import load_parameters, params_files
+from .parameter_bridge import load_parameters, params_files, process_section
 from .process import run_node
 from .qos import DATA_QOS, DURABLE_QOS
 from .rclpy_private import MatchedWriters, with_message_info
@@ -149,11 +149,7 @@ class Recorder(Node):
     def look(self, name):
         """Judge the writers on a topic a report reads, now (recording/provenance.py)."""
         provenance, matched = self.provenance[name]
-        writers = [
-            Endpoint(f'{i.node_namespace.rstrip("/")}/{i.node_name}', tuple(i.endpoint_gid))
-            for i in self.get_publishers_info_by_topic(name)
-        ]
-        provenance.observe(time.time_ns(), writers, Matched(*matched.read()))
+        provenance.observe(time.time_ns(), topic_writers(self, name), Matched(*matched.read()))
 
     def note_conflicts(self, name, types, own):
         """Report, once each, a type on a topic other than the one recorded (or the project's
@@ -250,6 +246,9 @@ class Recorder(Node):
                 total, quiet_since = now_total, time.monotonic()
         if self.closed:  # the disk filled while draining: closed already, and said so
             return
+        window = planned_window()
+        if window is not None:  # a report takes the run's window from here, not from a topic
+            self.writer.set_custom_data(WINDOW_KEY, json.dumps(window))
         untrusted = {n: p.record() for n, (p, _) in self.provenance.items() if p.untrusted}
         if untrusted:
             self.writer.set_custom_data(UNTRUSTED_KEY, json.dumps(untrusted))
@@ -270,6 +269,15 @@ class Recorder(Node):
                 + ', '.join(f'{t} on {n}' for n, t in sorted(self.conflicts)),
                 flush=True,
             )
+
+
+def planned_window():
+    """The metrics node's window in this process's parameter files (the launcher's plan puts
+    the run's there), None when they do not give both ends."""
+    section = process_section(METRICS_NODE)
+    if 'window_start' not in section or 'window_end' not in section:
+        return None
+    return [float(section['window_start']), float(section['window_end'])]
 
 
 def main(args=None):

@@ -22,9 +22,13 @@ __all__ = [
     'owners',
     'TopicProvenance',
     'untrusted_spans',
+    'recorded_window',
+    'left_out_line',
+    'WINDOW_KEY',
 ]
 
 UNTRUSTED_KEY = 'fjedr.untrusted'  # the bag's custom_data entry
+WINDOW_KEY = 'fjedr.window'  # the metrics' window the run was planned with, [start, end] in s
 QUARANTINE_NS = 1_000_000_000  # after a stranger left: queued messages may still be its own
 _PLANTS = ('/plant_simulator', '/hardware_bridge')
 _OWNERS = {
@@ -49,9 +53,11 @@ def owners(topic: str) -> Optional[Tuple[str, ...]]:
 class TopicProvenance:
     """One recorded topic's judge, and the spans (receive times, ns) of messages not trusted."""
 
-    def __init__(self, topic: str, allowed: Sequence[str]) -> None:
+    def __init__(self, topic: str, allowed: Sequence[str], left_before: int = 0) -> None:
+        """`left_before`: writers the reader matched before this judgement began and that have
+        left (a launcher's reader outlives its runs), so not strangers of this one."""
         self.topic = topic
-        self.judge = TopicJudge(CommandSources(allowed), QUARANTINE_NS)
+        self.judge = TopicJudge(CommandSources(allowed), QUARANTINE_NS, left_before)
         self.spans: List[List[int]] = []
         self.causes: List[str] = []
         self.untrusted = 0
@@ -94,6 +100,18 @@ class TopicProvenance:
     def record(self) -> Dict[str, Any]:
         return {'messages': self.untrusted, 'causes': self.causes, 'spans': self.spans}
 
+    def left_out(self) -> List[str]:
+        """The line that says what was not trusted ([] when all was)."""
+        return [left_out_line(self.topic, self.untrusted, self.causes)] if self.untrusted else []
+
+
+def left_out_line(topic: str, count: int, causes: Sequence[str]) -> str:
+    """How a report and the launcher say that `count` messages on `topic` were left out."""
+    return (
+        f'{count} message(s) on {topic} left out: they came while {" or ".join(causes)} was on '
+        "it, not only the run's own node"
+    )
+
 
 def untrusted_spans(custom_data: Optional[Dict[str, str]]) -> Dict[str, Dict[str, Any]]:
     """{topic: {'messages', 'causes', 'spans'}} from a bag's custom_data ({} when none was not
@@ -101,3 +119,11 @@ def untrusted_spans(custom_data: Optional[Dict[str, str]]) -> Dict[str, Dict[str
     if not custom_data or UNTRUSTED_KEY not in custom_data:
         return {}
     return dict(json.loads(custom_data[UNTRUSTED_KEY]))
+
+
+def recorded_window(custom_data: Optional[Dict[str, str]]) -> Optional[Tuple[float, float]]:
+    """The index window the run was planned with, as its recorder kept it (None: not kept)."""
+    if not custom_data or WINDOW_KEY not in custom_data:
+        return None
+    start, end = json.loads(custom_data[WINDOW_KEY])
+    return float(start), float(end)

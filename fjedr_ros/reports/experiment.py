@@ -17,7 +17,7 @@ from rosbags.highlevel import AnyReader, AnyReaderError
 
 from ..recording.bags import typestore
 from ..recording.messages import indexes_from_msg, ns_from_time
-from ..recording.provenance import untrusted_spans
+from ..recording.provenance import WINDOW_KEY, left_out_line, recorded_window, untrusted_spans
 from ..core.metrics import RunHealth, RunHealthAccumulator, indexes_of_samples
 from ..recording.topics import ACTUATOR, GROUND_TRUTH, INDEXES, JOINT_STATES, REFERENCE
 from .tables import write_table1
@@ -103,7 +103,7 @@ def read_run(bag: Union[str, Path]) -> 'RecordedRun':
     phi = arr(act, 'disturbance')
     disturbed = np.any(phi != 0.0, axis=1)
     indexes = messages.get(INDEXES, [])
-    window = (indexes[-1].window_start, indexes[-1].window_end) if indexes else (15.0, 30.0)
+    window = _window(bag, indexes)
     metrics = {}
     if indexes:
         metrics = indexes_from_msg(indexes[-1])
@@ -135,6 +135,21 @@ def read_run(bag: Union[str, Path]) -> 'RecordedRun':
             ]
         ),
     )
+
+
+def _window(bag: Path, indexes: Sequence[Any]) -> Tuple[float, float]:
+    """The run's planned window, as its recorder kept it; for a bag from before that, the
+    metrics node's last trusted Indexes' (15-30 s when there is none)."""
+    try:
+        window = recorded_window(_custom_data(bag))
+    except (ValueError, TypeError):
+        raise ReportError(
+            f"{bag}: metadata.yaml's custom_data {WINDOW_KEY} is not [start, end] in s: the bag's "
+            'metadata was edited; record the run again'
+        ) from None
+    if window is not None:
+        return window
+    return (indexes[-1].window_start, indexes[-1].window_end) if indexes else (15.0, 30.0)
 
 
 def _custom_data(bag: Path) -> Optional[Dict[str, str]]:
@@ -177,8 +192,7 @@ def _read_messages(bag: Path) -> Tuple[Dict[str, List[Any]], List[str]]:
             'corrupted; if its recorder was killed, fjedr-bag-recover rebuilds it from its journal'
         ) from None
     left_out = [
-        f'{count} message(s) on {topic} left out: they came while '
-        f'{" or ".join(untrusted[topic]["causes"])} was on it, not only the run\'s own node'
+        left_out_line(topic, count, untrusted[topic]['causes'])
         for topic, count in sorted(skipped.items())
     ]
     return messages, left_out

@@ -97,3 +97,29 @@ def test_a_clean_journal_recovers_with_status_0(tmp_path):
         j.message('/a', k, b'\x00\x01\x00\x00' + bytes(8))
     done = recover(bag)
     assert done.complete and done.written == 10
+
+
+def test_the_bags_custom_data_is_journaled_and_a_recovered_bag_keeps_the_last_of_each_key(
+    tmp_path,
+):
+    """What the recorder judged (the run's window, the messages it did not trust) is in the
+    bag's custom_data; a bag rebuilt after a SIGKILL keeps it, or its report would trust what
+    the recorder had marked."""
+    import yaml
+
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    j = Journal(bag)
+    j.custom_data('fjedr.window', '[15.0, 30.0]')
+    j.connection('/a', 'std_msgs/msg/Float64')
+    j.message('/a', 1, bytes(12))
+    j.custom_data('fjedr.untrusted', '{"/a": 1}')
+    j.custom_data('fjedr.untrusted', '{"/a": 2}')
+    j.map.flush()
+    assert read_journal(bag / JOURNAL).custom_data == {
+        'fjedr.window': '[15.0, 30.0]',
+        'fjedr.untrusted': '{"/a": 2}',
+    }
+    recover(bag)
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert info['custom_data'] == {'fjedr.window': '[15.0, 30.0]', 'fjedr.untrusted': '{"/a": 2}'}

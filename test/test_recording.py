@@ -32,7 +32,7 @@ N = 3000
 ACK_EVERY = 500  # messages: the publishers wait for the recorder's acknowledgements between
 
 
-def _record(ros, tmp_path, storage, stop_signal, expect_clean=True, count=N):
+def _record(ros, tmp_path, storage, stop_signal, expect_clean=True, count=N, param_files=()):
     bag = tmp_path / f'bag_{storage}'
     pubs = {
         '/rt/joints': ros.create_publisher(JointState, '/rt/joints', DATA_QOS),
@@ -40,7 +40,12 @@ def _record(ros, tmp_path, storage, stop_signal, expect_clean=True, count=N):
         '/rt/value': ros.create_publisher(Float64, '/rt/value', DATA_QOS),
     }
     args = ros_args(
-        node='recorder', output=str(bag), storage=storage, topics="['/rt/*']", joint_names='[a, b]'
+        *param_files,
+        node='recorder',
+        output=str(bag),
+        storage=storage,
+        topics="['/rt/*']",
+        joint_names='[a, b]',
     )
     sent = []
     wait_counts(ros, {t: (1, 0) for t in pubs})
@@ -133,9 +138,14 @@ def test_a_bag_read_back_equals_what_was_published(ros, tmp_path, storage, stop_
 
 @pytest.mark.slow
 def test_a_bag_killed_with_sigkill_is_recovered_from_its_journal(ros, tmp_path):
+    """Every message, and the custom_data the recorder had (here the run's window from the
+    parameter file: a recovered bag's report takes the run's window, not a topic's)."""
+    from conftest import SINGLE_LINK
     from fjedr_ros.recording.journal import JOURNAL
 
-    bag, sent, _ = _record(ros, tmp_path, 'mcap', signal.SIGKILL, expect_clean=False)
+    bag, sent, _ = _record(
+        ros, tmp_path, 'mcap', signal.SIGKILL, expect_clean=False, param_files=[SINGLE_LINK]
+    )
     assert (
         not (bag / 'metadata.yaml').exists() and (bag / JOURNAL).is_file()
     )  # what SIGKILL leaves
@@ -147,6 +157,8 @@ def test_a_bag_killed_with_sigkill_is_recovered_from_its_journal(ros, tmp_path):
     )
     assert p.returncode == 0, p.stderr
     assert f'rebuilt with {3 * N} messages' in p.stdout
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    assert json.loads(info['custom_data']['fjedr.window']) == [15.0, 30.0]
     got = _read(bag)
     assert {t: len(m) for t, m in got.items()} == {
         '/rt/joints': N,

@@ -71,6 +71,10 @@ class Recorder(Node):
             self.writer = Writer(self.output, version=9, storage_plugin=STORAGE[p['storage']])
             self.writer.open()
             self.journal = Journal(self.output)
+            window = planned_window()
+            self.window = None if window is None else json.dumps(window)
+            if self.window is not None:
+                self.journal.custom_data(WINDOW_KEY, self.window)
         except OSError as exc:  # a read-only file system, a path under a file, /proc, a full disk
             raise ParameterError(
                 f'{RECORDER_NODE}.output',
@@ -151,6 +155,10 @@ class Recorder(Node):
         provenance, matched = self.provenance[name]
         provenance.observe(time.time_ns(), topic_writers(self, name), Matched(*matched.read()))
 
+    def untrusted(self):
+        """{topic: its record} of the topics with messages not trusted (provenance.py)."""
+        return {n: p.record() for n, (p, _) in self.provenance.items() if p.untrusted}
+
     def note_conflicts(self, name, types, own):
         """Report, once each, a type on a topic other than the one recorded (or the project's
         own)."""
@@ -172,8 +180,10 @@ class Recorder(Node):
             provenance, matched = self.provenance[name]
             if provenance.needs_a_look(Matched(*matched.read())):
                 self.look(name)
-            provenance.message(info['received_timestamp'], stamp)
+            trusted = provenance.message(info['received_timestamp'], stamp)
         try:
+            if name in self.provenance and not trusted:  # kept as it stands, for a recovery
+                self.journal.custom_data(UNTRUSTED_KEY, json.dumps(self.untrusted()))
             self.journal.message(name, stamp, data)
         except JournalFull as exc:
             return self.disk_full(exc)
@@ -246,10 +256,9 @@ class Recorder(Node):
                 total, quiet_since = now_total, time.monotonic()
         if self.closed:  # the disk filled while draining: closed already, and said so
             return
-        window = planned_window()
-        if window is not None:  # a report takes the run's window from here, not from a topic
-            self.writer.set_custom_data(WINDOW_KEY, json.dumps(window))
-        untrusted = {n: p.record() for n, (p, _) in self.provenance.items() if p.untrusted}
+        if self.window is not None:  # a report takes the run's window from here, not a topic's
+            self.writer.set_custom_data(WINDOW_KEY, self.window)
+        untrusted = self.untrusted()
         if untrusted:
             self.writer.set_custom_data(UNTRUSTED_KEY, json.dumps(untrusted))
             for name, record in untrusted.items():

@@ -14,16 +14,18 @@ JournalFull, an error the recorder can meet (stop, close the bag with what it ha
 
 Records: a marker (4 bytes), the kind byte, the body's length (u32), the body, and a CRC-32 of
 kind, length and body. Bodies: b'C' id:u32 topic msgtype (each u16 length + UTF-8), b'M' id:u32
-timestamp:u64 data. A record's marker is written last, so a record the kill cut short reads as
-the end. Damage inside the file (a bad disk block, a stray write) breaks a record's checksum: the
-reader then looks for the next marker whose record checks, recovers every valid record after the
-damage, and says how many bytes it skipped.
+timestamp:u64 data, b'D' key (u16 length + UTF-8) value (u32 length + UTF-8): an entry of the bag's
+custom_data (the run's window, the messages not trusted so far), the last of each key standing.
+A record's marker is written last, so a record the kill cut short reads as the end. Damage inside
+the file (a bad disk block, a stray write) breaks a record's checksum: the reader then looks for
+the next marker whose record checks, recovers every valid record after the damage, and says how
+many bytes it skipped.
 """
 
 import errno
 import mmap
 import zlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import os
 import shutil
 import struct
@@ -96,6 +98,11 @@ class Journal:
     def message(self, topic: str, timestamp: int, data: bytes) -> None:
         self._record(b'M', struct.pack('<IQ', self.ids[topic], timestamp) + bytes(data))
 
+    def custom_data(self, key: str, value: str) -> None:
+        """An entry of the bag's custom_data, as it stands now (a later one replaces it)."""
+        k, v = key.encode(), value.encode()
+        self._record(b'D', struct.pack('<H', len(k)) + k + struct.pack('<I', len(v)) + v)
+
     def discard(self) -> None:
         """The bag closed cleanly: the journal is not needed."""
         self.map.close()
@@ -109,6 +116,7 @@ class JournalContents:
     messages: List[Tuple[int, int, bytes]]  # (id, timestamp, data)
     skipped_bytes: int = 0  # damage inside the file, passed over
     damaged_stretches: int = 0
+    custom_data: Dict[str, str] = field(default_factory=dict)  # the last of each key
 
 
 def read_journal(path: Union[str, Path]) -> JournalContents:
@@ -148,7 +156,7 @@ def _record_at(raw: bytes, pos: int) -> Optional[Tuple[bytes, bytes, int]]:
     kind, length = _HEAD.unpack_from(raw, start)
     body_at = start + _HEAD.size
     end = body_at + length + _CRC.size
-    if kind not in (b'C', b'M') or end > len(raw):
+    if kind not in (b'C', b'M', b'D') or end > len(raw):
         return None
     body = raw[body_at : body_at + length]
     (crc,) = _CRC.unpack_from(raw, body_at + length)
@@ -173,6 +181,12 @@ def _take(out: JournalContents, kind: bytes, body: bytes) -> None:
             cid, n = struct.unpack_from('<IH', body)
             (m,) = struct.unpack_from('<H', body, 6 + n)
             out.connections[cid] = (body[6 : 6 + n].decode(), body[8 + n : 8 + n + m].decode())
+        elif kind == b'D':
+            (n,) = struct.unpack_from('<H', body)
+            (m,) = struct.unpack_from('<I', body, 2 + n)
+            if 6 + n + m != len(body):
+                raise struct.error('custom data of another length')
+            out.custom_data[body[2 : 2 + n].decode()] = body[6 + n :].decode()
         else:
             cid, timestamp = struct.unpack_from('<IQ', body)
             out.messages.append((cid, timestamp, body[12:]))
@@ -226,6 +240,8 @@ def recover(bag: Union[str, Path], storage: str = 'mcap') -> Recovery:
                 orphans += 1
                 continue
             writer.write(conns[cid], timestamp, data)
+        for key, value in contents.custom_data.items():  # what the recorder judged, kept
+            writer.set_custom_data(key, value)
     return Recovery(
         len(messages) - orphans, contents.skipped_bytes, contents.damaged_stretches, orphans
     )

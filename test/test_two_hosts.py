@@ -324,31 +324,29 @@ def _which_sample_answered(commands, answers):
     return [index.get(u) if u != 0.0 else None for u in commands]
 
 
-def _lags(command, answered):
-    """Per sample applying a command: how many samples after the one it answered. On failure,
-    `_lag_report` splits the worst into the way there (the first sample the command was in effect
-    at, minus the one it answers) and the plant's hold of it (the sample minus that first one):
-    the gate's timeout bounds the hold from the command's arrival, not the way there."""
-    return [k - a // 10**7 for k, a in enumerate(answered) if a is not None]
-
-
-def _lag_report(command, answered, limit):
-    report = []
+def _lag_parts(command, answered):
+    """Per sample applying a command: the sample it answered, the way there (the first sample
+    the command was in effect at, minus the one it answers) and the plant's hold of it (the
+    sample minus that first one). The gate's timeout bounds the hold, counted from the command's
+    arrival; a way there longer than the timeout would be the answer to a held-back sample."""
+    parts = []
     for k, a in enumerate(answered):
-        if a is None or k - a // 10**7 <= limit:
+        if a is None:
             continue
         first = k
         while first > 0 and command[first - 1] == command[k]:
             first -= 1
-        report.append(
-            {
-                'sample': k,
-                'answers': a // 10**7,
-                'way_there': first - a // 10**7,
-                'held': k - first,
-            }
+        answers = a // 10**7
+        parts.append(
+            {'sample': k, 'answers': answers, 'way_there': first - answers, 'held': k - first}
         )
-    return report[:10]
+    return parts
+
+
+def _beyond(parts, limit):
+    """The applied commands whose way there was negative (a value before its sample) or longer
+    than `limit` periods, or that were held longer than `limit` periods, the first ten."""
+    return [p for p in parts if not (0 <= p['way_there'] <= limit and p['held'] <= limit)][:10]
 
 
 def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp_path):
@@ -411,9 +409,8 @@ def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp
     states = topic_messages(bag, '/fat_controller/state')
     answers = [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.command[0]) for m in states]
     answered = _which_sample_answered(command, answers)
-    lag = _lags(command, answered)
     limit = round(COMMAND_TIMEOUT / H)
-    assert max(lag) <= limit, (max(lag), _lag_report(command, answered, limit))
+    assert not _beyond(_lag_parts(command, answered), limit)
     assert np.count_nonzero(applied[end:]) > 0.9 * (len(applied) - end)  # driving again
     # /diagnostics, recorded: the plant's report of the hold, the controller's of the gap
     diagnostics = [s for m in topic_messages(bag, '/diagnostics') for s in m.status]
@@ -472,13 +469,8 @@ def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
     assert all(a is not None or u == 0.0 for a, u in zip(answered, command)), (
         'a command nobody sent'
     )
-    lag = _lags(command, answered)
     limit = round(COMMAND_TIMEOUT / H)
-    assert min(lag) >= 0 and max(lag) <= limit, (
-        min(lag),
-        max(lag),
-        _lag_report(command, answered, limit),
-    )
+    assert not _beyond(_lag_parts(command, answered), limit)
 
 
 RIG_PROBE = (

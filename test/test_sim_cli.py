@@ -284,3 +284,45 @@ def test_table1_says_why_it_has_no_improvement_column():
     assert 'vs' not in table.splitlines()[0]
     with_ref = format_table1_markdown(results, ['joint1'], reference='fat')
     assert 'No improvement column' not in with_ref and 'vs FAT' in with_ref
+
+
+UNUSABLE = '/proc/fjedr-nowhere'  # no folder can be made under /proc, even by root
+
+
+@pytest.mark.parametrize(
+    'module, args, option',
+    [
+        ('experiment', ['--controller', 'fat', '--duration', '1', '--out', UNUSABLE], '--out'),
+        ('sweep', ['--runs', '2', '--no-progress', '--out', UNUSABLE], '--out'),
+        ('sweep', ['--runs', '2', '--no-progress', '--csv', f'{UNUSABLE}/a.csv'], '--csv'),
+        ('tune', ['--out', UNUSABLE], '--out'),
+        ('sim', ['--compare', '--duration', '1', '--figures', UNUSABLE], '--figures'),
+        ('sim', ['--duration', '1', '--csv', '/tmp'], '--csv'),
+        ('sim', ['--duration', '1', '--figures', '/tmp/figures'], '--figures'),
+        ('bounds', ['--figures', UNUSABLE], '--figures'),
+        ('bounds', ['--markdown', f'{UNUSABLE}/b.md'], '--markdown'),
+        ('report', ['--out', UNUSABLE, 'docs'], '--out'),
+        ('calibrate', ['--port', '/dev/null', '--out', f'{UNUSABLE}/c.yaml'], '--out'),
+        (
+            'rig_emulator',
+            ['--params', str(SINGLE_LINK), '--port', '/tmp/p', '--log', UNUSABLE + '/l'],
+            '--log',
+        ),
+    ],
+)
+def test_an_output_path_that_cannot_be_used_is_refused_before_anything_runs(
+    tmp_path, module, args, option
+):
+    """Once, --out /proc/x ended a command in a traceback (fjedr-experiment, fjedr-sweep,
+    fjedr-tune), and a sweep's --csv failed after every run was computed: each command checks
+    where it writes first (core/output_paths.py), and says which option, exit 2, no traceback."""
+    p = subprocess.run(
+        [sys.executable, '-m', f'fjedr_ros.cli.{module}', *args],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
+    assert p.returncode == 2, (p.returncode, p.stderr[-2000:])
+    assert 'Traceback' not in p.stderr, p.stderr
+    assert f"parameter '{option}'" in p.stderr, p.stderr

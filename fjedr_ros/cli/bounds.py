@@ -16,6 +16,7 @@ from typing import List, Optional
 from ..reports.bounds import figures, markdown, runs
 from ..reports.json_lines import strict_json
 from ..core.errors import ParameterError
+from ..core.output_paths import output_file, output_folder
 from ..core.controllers.plugin import PAPER_KINDS
 from ..studies.paper import SCENARIOS, default_params
 
@@ -38,6 +39,10 @@ def main(argv: Optional[List[str]] = None) -> int:
     controllers = PAPER_KINDS if args.controller == 'both' else (args.controller,)
     scenarios = SCENARIOS if args.scenario == 'both' else (args.scenario,)
     try:
+        if args.figures:
+            output_folder(args.figures, '--figures')
+        if args.markdown:
+            output_file(args.markdown, '--markdown')
         rows = list(
             runs(
                 args.params or default_params(), controllers, scenarios, args.sigma, args.duration

@@ -17,6 +17,8 @@ import numpy as np
 import yaml
 
 from ..core.config import BRIDGE_NODE
+from ..core.errors import ParameterError
+from ..core.output_paths import output_file
 from ..rig.calibrate import CalibrationError, calibrate
 from ..rig.link import DeviceError, DeviceLink
 
@@ -64,6 +66,12 @@ def main(argv: Optional[List[str]] = None) -> int:
         parser.error('--gear-ratio must be positive')
     if args.pulse_volts > args.amplifier_volts:
         parser.error('--pulse-volts is more than the amplifier gives')
+    if args.out:  # before the motor moves: a calibration is not measured to be lost
+        try:
+            output_file(args.out, '--out')
+        except ParameterError as exc:
+            print(f'fjedr-calibrate: error: {exc}', file=sys.stderr)
+            return 2
     try:
         link = DeviceLink(args.port, args.baud, len(args.gear_ratio), 0.2, 0.05)
     except DeviceError as exc:

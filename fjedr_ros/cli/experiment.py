@@ -33,6 +33,7 @@ from typing import Any, List, Optional
 
 from ..core.declarations.recorder import STORAGE_FORMATS
 from ..core.errors import ParameterError
+from ..core.output_paths import output_folder
 from ..launch.experiment import ExperimentOutcome, run_experiments
 from ..launch.plan import ExperimentOptions
 from ..launch.run_plan import RIGS, TIMINGS
@@ -226,7 +227,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         options = experiment_options(args)
         reference = reference_kind(args.reference)
-        outcome = run_experiments(options, out)
+        outcome = run_experiments(options, output_folder(out, '--out'))
     except ParameterError as exc:
         print(f'fjedr-experiment: error: {exc}', file=sys.stderr)
         return 2

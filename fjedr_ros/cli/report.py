@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 from typing import List, Optional
 
+from ..core.output_paths import output_folder
 from ..core.errors import ParameterError
 from ..core.sweep_store import ResultFolder
 from ..reports.experiment import ReportError, report
@@ -71,7 +72,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     out = Path(args.out) if args.out else Path(args.bags[0]).resolve().parent.parent
     try:
         reference = reference_kind(args.reference)
-        runs, results, figures = report(args.bags, out, reference)
+        runs, results, figures = report(args.bags, output_folder(out, '--out'), reference)
     except (ReportError, ParameterError, FileNotFoundError) as exc:
         print(f'fjedr-report: error: {exc}', file=sys.stderr)
         return 2
@@ -117,7 +118,7 @@ def sweep_pictures(args: argparse.Namespace) -> int:
             if len(names) != 2:
                 raise ParameterError('--map', f'{args.map!r} is not two parameters X,Y')
             axes = (names[0], names[1])
-        out.mkdir(parents=True, exist_ok=True)
+        output_folder(out, '--out')
         distributions(folder, out / 'distribution.png', out / 'distribution.csv')
         written = ['distribution.png', 'distribution.csv']
         if axes or len(folder.varied) >= 2:

@@ -17,6 +17,7 @@ from typing import List, Optional, Tuple
 from ..reports.json_lines import strict_json
 from ..core.errors import ParameterError
 from ..core.lifetime import stop_with_the_parent
+from ..core.output_paths import output_file
 from ..rig.emulator import FAULTS, build_board, serve
 
 
@@ -72,6 +73,13 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     stop_with_the_parent()  # a launcher killed outright leaves no board driving (core/lifetime.py)
+    try:
+        for option, path in (('--log', args.log), ('--truth', args.truth)):
+            if path:
+                output_file(path, option)
+    except ParameterError as exc:
+        print(f'fjedr-rig-emulator: error: {exc}', file=sys.stderr)
+        return 2
     log_file = open(args.log, 'w', encoding='utf-8') if args.log else None
     truth_file = open(args.truth, 'w', encoding='utf-8') if args.truth else None
 

@@ -17,6 +17,7 @@ from typing import List, Optional
 
 from ..reports.json_lines import strict_json
 from ..core.errors import ParameterError
+from ..core.output_paths import output_file
 from ..core.lifetime import stop_with_the_parent
 from ..rig.firmware_rig import FirmwareRigError, build_rig, harness_command, serve
 
@@ -55,6 +56,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = parser.parse_args(argv)
     stop_with_the_parent()  # a launcher killed outright leaves no board driving (core/lifetime.py)
     try:
+        if args.truth:
+            output_file(args.truth, '--truth')
         rig, section = build_rig(args.params, seed=args.seed)
         command = harness_command(
             args.firmware, args.port, section['step'], section['analog_noise'], section['seed']

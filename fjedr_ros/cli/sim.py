@@ -17,6 +17,7 @@ import numpy as np
 
 from ..core.config import PLANT_NODE
 from ..core.errors import ParameterError, SimulationError
+from ..core.output_paths import output_file, output_folder
 from ..studies.paper import DisturbanceOptions, compare, default_params, single
 from .options import add_controller_arguments, controller_kinds, reference_kind
 from ..reports.json_lines import strict_json
@@ -55,6 +56,16 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _check_outputs(args: argparse.Namespace) -> None:
+    """Where the run writes, before it is computed (core/output_paths.py)."""
+    if args.figures and not args.compare:
+        raise ParameterError('--figures', "draws Table 1's comparison: use it with --compare")
+    if args.figures:
+        output_folder(args.figures, '--figures')
+    if args.csv:
+        output_file(args.csv, '--csv')
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
@@ -63,6 +74,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     options = DisturbanceOptions(args.disturbance, args.disturbance_time, args.disturbance_entry)
     status = 0
     try:
+        _check_outputs(args)
         paths = args.params or default_params()
         if args.compare:
             kinds = controller_kinds(args.controller)

@@ -32,6 +32,7 @@ from ..recording.packages import ament_share
 from ..studies.cluster import add_cluster_arguments, dask_client
 from ..core.config import PLANT_NODE, ExperimentConfig
 from ..reports.json_lines import strict_json
+from ..core.output_paths import output_file
 from ..core.errors import ParameterError, SimulationError
 from ..core.sweep_plan import SweepPlan, Variation
 from ..core.sweep_store import ResultFolder, fill
@@ -115,12 +116,21 @@ def main(argv: Optional[List[str]] = None) -> int:
     folder: Optional[ResultFolder] = None
     with ExitStack() as stack:
         try:
+            if args.csv:
+                output_file(args.csv, '--csv')  # before the runs: they are not lost for it
             plan = make_plan(args)
             client = stack.enter_context(
                 dask_client(args.workers, args.scheduler, args.connect_timeout)
             )
             path = args.out or stack.enter_context(tempfile.TemporaryDirectory()) + '/sweep'
-            folder = ResultFolder.create(path, plan, args.resume)
+            try:
+                folder = ResultFolder.create(path, plan, args.resume)
+            except OSError as exc:  # /proc, a read-only file system, a file on the way
+                raise ParameterError(
+                    '--out',
+                    f'is {path}: the result folder cannot be made there '
+                    f'({exc.strerror or exc}); choose another',
+                ) from None
             missing = folder.missing()
             done_runs = plan.runs - sum(folder.chunk_rows(i) for i in missing)
             bar = stack.enter_context(_progress_bar(plan.runs, done_runs, args.no_progress))

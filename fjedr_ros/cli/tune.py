@@ -22,6 +22,7 @@ from typing import List, Optional
 
 from ..studies.cluster import add_cluster_arguments, dask_client
 from ..core.errors import ParameterError, SimulationError
+from ..core.output_paths import output_folder
 from ..reports.json_lines import strict_json
 from ..core.tuning import Budget, held_out, tune
 from ..studies.paper import default_params, load_config
@@ -45,6 +46,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = p.parse_args(argv)
     out = Path(args.out) if args.out else Path('results') / time.strftime('tune-%Y%m%d-%H%M%S')
     try:
+        output_folder(out, '--out')
         kinds = controller_kinds(args.controller, DEFAULT_CONTROLLERS) or ()
         budget = Budget(args.population, args.generations, args.seed)
         base = load_config(args.params or default_params())

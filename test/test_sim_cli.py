@@ -326,3 +326,19 @@ def test_an_output_path_that_cannot_be_used_is_refused_before_anything_runs(
     assert p.returncode == 2, (p.returncode, p.stderr[-2000:])
     assert 'Traceback' not in p.stderr, p.stderr
     assert f"parameter '{option}'" in p.stderr, p.stderr
+
+
+def test_a_parameter_file_without_the_controllers_section_is_named_first(tmp_path):
+    """The user's file lacks fat_controller: the error names that file (once the shipped
+    single_link.yaml was named first, as if it were the one to fix)."""
+    import yaml
+
+    params = yaml.safe_load(SINGLE_LINK.read_text())
+    del params['fat_controller']
+    mine = tmp_path / 'mine.yaml'
+    mine.write_text(yaml.safe_dump(params))
+    p = run('--controller', 'fat', '--duration', '1', '--params', str(mine))
+    assert p.returncode == 2, p.stderr
+    assert p.stderr.startswith(
+        f"fjedr-sim: error: {mine}: parameter 'fat_controller' has no section"
+    ), p.stderr

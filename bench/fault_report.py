@@ -753,7 +753,9 @@ def forged_indexes(node, log_dir):
             forger.kill()
             forger.wait()
         node.destroy_subscription(clock)
-    metrics = json.loads(out.strip().splitlines()[-1])['results']['nominal']['fat']
+    launcher = json.loads(out.strip().splitlines()[-1])
+    metrics = launcher['results']['nominal']['fat']
+    launcher_marked = any('left out' in r for r in launcher['runs'][0]['degraded'])
     report = subprocess.run(
         [
             sys.executable,
@@ -780,11 +782,107 @@ def forged_indexes(node, log_dir):
             'largest |v| (V)': '—',
             'time to 0 V (s)': '—',
             'lost': '—',
-            'outcome': f'fjedr-report exit {report.returncode} (marked): '
+            'outcome': f'fjedr-experiment exit {run.returncode}'
+            + (' (marked: Table 1 from the bag)' if launcher_marked else ' (unmarked)')
+            + f'; fjedr-report exit {report.returncode} (marked): '
             + (left[0].split('degraded: ')[-1] if left else 'nothing left out')
             + '; its Table 1 '
             + ('equals' if equal else 'differs from')
-            + ' the metrics node\'s to 1e-9',
+            + ' the launcher\'s to 1e-9',
+        }
+    ]
+
+
+def _processes_of(folder):
+    """The live processes whose command line names `folder` (a run's nodes and its board)."""
+    found = []
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            words = open(f'/proc/{entry}/cmdline', 'rb').read().split(b'\0')
+            state = open(f'/proc/{entry}/stat').read().rsplit(')', 1)[1].split()[0]
+        except OSError:
+            continue
+        if state != 'Z' and any(str(folder).encode() in w for w in words):
+            found.append(int(entry))
+    return found
+
+
+def launcher_signals(log_dir):
+    """SIGTERM, SIGHUP and SIGKILL to fjedr-experiment alone, mid-run on the emulated rig (once
+    every node, the bridge and the emulator were left running and driving, 5.37 V seen after)."""
+    rows = []
+    for sig in (signal.SIGTERM, signal.SIGHUP, signal.SIGKILL):
+        out = log_dir / f'launcher_{sig.name}'
+        launcher = _experiment(out, 60, '--timing', 'realtime', '--rig', 'emulator')
+        log = out / 'logs' / 'nominal_fat' / 'hardware_bridge.log'
+        deadline = time.monotonic() + 90
+        while not (log.exists() and 'starting' in log.read_text()) and launcher.poll() is None:
+            if time.monotonic() > deadline:
+                break
+            time.sleep(0.1)
+        before = len(_processes_of(out))
+        os.kill(launcher.pid, sig)
+        launcher.communicate(timeout=60)
+        signalled = time.monotonic()
+        while _processes_of(out) and time.monotonic() - signalled < 30:
+            time.sleep(0.1)
+        left = _processes_of(out)
+        took = time.monotonic() - signalled
+        for pid in left:  # what a failure left
+            os.kill(pid, signal.SIGKILL)
+        stopped = log.exists() and 'stopping: 0 V applied' in log.read_text()
+        rows.append(
+            {
+                'fault': f'{sig.name} to fjedr-experiment mid-run (emulated rig, real time)',
+                'largest |v| (V)': '—',
+                'time to 0 V (s)': '—',
+                'lost': '—',
+                'outcome': f'exit {launcher.returncode}; {len(left)} of its {before} processes '
+                f'left after {took:.1f} s; the bridge '
+                + ('applied 0 V and stopped the board' if stopped else 'did not say it stopped'),
+            }
+        )
+    return rows
+
+
+def stranger_that_never_delivers(node, log_dir):
+    """A best-effort publisher on the command topic, which the lock-step plant's reliable reader
+    cannot match, once the run has started (it once held 0 V in 710 of 1,001 samples, with
+    Table 1 unmarked and exit 0)."""
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    from fjedr_ros.recording.bags import topic_messages
+
+    ticks = []
+    clock = node.create_subscription(Clock, '/clock', ticks.append, 10)
+    run = _experiment(log_dir / 'never_delivers', 20)
+    stranger = None
+    try:
+        deadline = time.monotonic() + 120
+        while not ticks and run.poll() is None and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+        stranger = node.create_publisher(Float64, TOPIC, best_effort)
+        out, _ = run.communicate(timeout=300)
+    finally:
+        if stranger is not None:
+            node.destroy_publisher(stranger)
+        node.destroy_subscription(clock)
+    said = json.loads(out.strip().splitlines()[-1])['runs'][0]['degraded']
+    states = topic_messages(log_dir / 'never_delivers' / 'bags' / 'nominal_fat', ACTUATOR)
+    held = [m for m in states if m.held_for_strangers]
+    return [
+        {
+            'fault': 'a best-effort stranger on the lock-step command topic (it never delivers)',
+            'largest |v| (V)': '—',
+            'time to 0 V (s)': '—',
+            'lost': '—',
+            'outcome': f'exit {run.returncode}; 0 V held in {len(held)} of {len(states)} samples '
+            f'(all {"0 V" if all(m.applied[0] == 0.0 for m in held) else "NOT 0 V"}), marked: '
+            + ('; '.join(said) or 'nothing'),
         }
     ]
 
@@ -836,6 +934,8 @@ def command_line_faults(log_dir):
     )
     refused = command('fjedr_ros.cli.sim', '--params', str(heavy), '--duration', '1')
     rows.append(('a URDF link of 1e300 kg (fjedr-sim)', refused))
+    nowhere = command('fjedr_ros.cli.experiment', '--duration', '1', '--out', '/proc/x')
+    rows.append(('fjedr-experiment --out /proc/x', nowhere))
     return [
         {
             'fault': fault,
@@ -873,10 +973,12 @@ def main():
         rows += strangers_on_the_command_topic(node, log_dir)
         rows += leftover_in_the_domain(node, log_dir)
         rows += forged_indexes(node, log_dir)
+        rows += stranger_that_never_delivers(node, log_dir)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
     rows += killed_controller(log_dir)
+    rows += launcher_signals(log_dir)
     rows += command_line_faults(log_dir)
     keys = ['fault', 'largest |v| (V)', 'time to 0 V (s)', 'lost', 'outcome']
     lines = [

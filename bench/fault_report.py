@@ -692,6 +692,21 @@ def _experiment(out, duration, *extra):
     )
 
 
+def _started_experiment(node, out, duration):
+    """fjedr-experiment (lock-step, the FAT, nominal), once its plant's first /clock is heard: a
+    stranger that comes then is one of the run's, not an intruder the launcher refuses."""
+    from rosgraph_msgs.msg import Clock
+
+    ticks = []
+    clock = node.create_subscription(Clock, '/clock', ticks.append, 10)
+    run = _experiment(out, duration)
+    deadline = time.monotonic() + 120
+    while not ticks and run.poll() is None and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    node.destroy_subscription(clock)
+    return run
+
+
 def leftover_in_the_domain(node, log_dir):
     """A plant left running by a killed run, in the domain fjedr-experiment is given (once a
     leftover plant's controller drove 0 V into 646 of 1,002 samples of the next run, exit 0)."""
@@ -736,23 +751,16 @@ while True:
 def forged_indexes(node, log_dir):
     """A stranger publishing fjedr_msgs/Indexes (window 1-2 s) on /fjedr/indexes once the run has
     started (fjedr-report once computed its Table 1 over the forged window, no warning)."""
-    from rosgraph_msgs.msg import Clock
 
-    ticks = []
-    clock = node.create_subscription(Clock, '/clock', ticks.append, 10)
-    run = _experiment(log_dir / 'forged', 20)
+    run = _started_experiment(node, log_dir / 'forged', 20)
     forger = None
     try:
-        deadline = time.monotonic() + 120
-        while not ticks and run.poll() is None and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
         forger = subprocess.Popen([sys.executable, '-c', FORGER], start_new_session=True)
         out, _ = run.communicate(timeout=300)
     finally:
         if forger is not None:
             forger.kill()
             forger.wait()
-        node.destroy_subscription(clock)
     launcher = json.loads(out.strip().splitlines()[-1])
     metrics = launcher['results']['nominal']['fat']
     launcher_marked = any('left out' in r for r in launcher['runs'][0]['degraded'])
@@ -795,18 +803,9 @@ def forged_indexes(node, log_dir):
 
 def _processes_of(folder):
     """The live processes whose command line names `folder` (a run's nodes and its board)."""
-    found = []
-    for entry in os.listdir('/proc'):
-        if not entry.isdigit():
-            continue
-        try:
-            words = open(f'/proc/{entry}/cmdline', 'rb').read().split(b'\0')
-            state = open(f'/proc/{entry}/stat').read().rsplit(')', 1)[1].split()[0]
-        except OSError:
-            continue
-        if state != 'Z' and any(str(folder).encode() in w for w in words):
-            found.append(int(entry))
-    return found
+    from fjedr_ros.launch.processes import processes_naming
+
+    return [pid for pid, _ in processes_naming(str(folder))]
 
 
 def launcher_signals(log_dir):
@@ -852,25 +851,17 @@ def stranger_that_never_delivers(node, log_dir):
     cannot match, once the run has started (it once held 0 V in 710 of 1,001 samples, with
     Table 1 unmarked and exit 0)."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
-
     from fjedr_ros.recording.bags import topic_messages
 
-    ticks = []
-    clock = node.create_subscription(Clock, '/clock', ticks.append, 10)
-    run = _experiment(log_dir / 'never_delivers', 20)
+    run = _started_experiment(node, log_dir / 'never_delivers', 20)
     stranger = None
     try:
-        deadline = time.monotonic() + 120
-        while not ticks and run.poll() is None and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
         best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
         stranger = node.create_publisher(Float64, TOPIC, best_effort)
         out, _ = run.communicate(timeout=300)
     finally:
         if stranger is not None:
             node.destroy_publisher(stranger)
-        node.destroy_subscription(clock)
     said = json.loads(out.strip().splitlines()[-1])['runs'][0]['degraded']
     states = topic_messages(log_dir / 'never_delivers' / 'bags' / 'nominal_fat', ACTUATOR)
     held = [m for m in states if m.held_for_strangers]

@@ -216,28 +216,16 @@ def test_a_node_started_by_ros2_run_stops_however_it_is_signalled(tmp_path, how)
 
 
 def _state(pid):
-    try:
-        return open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()[0]
-    except OSError:
-        return 'gone'
+    from fjedr_ros.launch.processes import process_state
+
+    return process_state(pid)
 
 
 def _processes_of(folder):
     """The live processes whose command line names `folder` (a run's nodes name its files)."""
-    import os
+    from fjedr_ros.launch.processes import processes_naming
 
-    found = []
-    for entry in os.listdir('/proc'):
-        if not entry.isdigit():
-            continue
-        try:
-            words = open(f'/proc/{entry}/cmdline', 'rb').read().split(b'\0')
-        except OSError:
-            continue
-        alive = _state(int(entry)) not in ('Z', 'gone')
-        if alive and any(str(folder).encode() in w for w in words):
-            found.append((int(entry), b' '.join(words)[:120].decode(errors='replace')))
-    return found
+    return processes_naming(str(folder))
 
 
 # slow, but not judged by the wall clock: it runs beside other tests (not `realtime`)

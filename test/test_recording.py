@@ -95,6 +95,26 @@ def _record(ros, tmp_path, storage, stop_signal, expect_clean=True, count=N, par
     return bag, sent, log
 
 
+def fjedr_report(bag, out, *extra):
+    """fjedr-report --json on one bag, as a user runs it."""
+    return subprocess.run(
+        [
+            sys.executable,
+            '-m',
+            'fjedr_ros.cli.report',
+            '--json',
+            str(bag),
+            *extra,
+            '--out',
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
+
+
 def _read(bag):
     out = {}
     with AnyReader([bag], default_typestore=typestore()) as reader:
@@ -275,21 +295,7 @@ def test_report_from_bags_equals_the_metrics_node_and_the_batch_simulator(tmp_pa
         'fat'
     ]
     bag = out / 'bags' / 'disturbance_fat'
-    rep = subprocess.run(
-        [
-            sys.executable,
-            '-m',
-            'fjedr_ros.cli.report',
-            '--json',
-            str(bag),
-            '--out',
-            str(tmp_path / 'report'),
-        ],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=300,
-    )
+    rep = fjedr_report(bag, tmp_path / 'report')
     assert rep.returncode == 0, rep.stderr
     run = json.loads(rep.stdout.strip().splitlines()[-1])['runs'][0]
     assert (run['controller'], run['scenario']) == ('fat', 'disturbance')
@@ -328,21 +334,7 @@ def test_report_from_bags_equals_the_metrics_node_and_the_batch_simulator(tmp_pa
         edited = yaml.safe_load(original)
         edited['rosbag2_bagfile_information']['custom_data']['fjedr.window'] = text
         meta.write_text(yaml.safe_dump(edited))
-        return subprocess.run(
-            [
-                sys.executable,
-                '-m',
-                'fjedr_ros.cli.report',
-                '--json',
-                str(bag),
-                '--out',
-                str(tmp_path / 'edited'),
-            ],
-            capture_output=True,
-            text=True,
-            cwd=REPO,
-            timeout=300,
-        )
+        return fjedr_report(bag, tmp_path / 'edited')
 
     later = report_with_window('[18.0, 20.0]')
     assert later.returncode == 0, later.stderr
@@ -658,22 +650,7 @@ def test_indexes_forged_by_a_stranger_are_left_out_of_the_report_and_the_run_is_
     assert '/fjedr/start' in topics
 
     def report(*extra):
-        return subprocess.run(
-            [
-                sys.executable,
-                '-m',
-                'fjedr_ros.cli.report',
-                '--json',
-                str(bag),
-                *extra,
-                '--out',
-                str(tmp_path / 'report'),
-            ],
-            capture_output=True,
-            text=True,
-            cwd=REPO,
-            timeout=300,
-        )
+        return fjedr_report(bag, tmp_path / 'report', *extra)
 
     marked_run = report()
     assert marked_run.returncode == 3, marked_run.stderr

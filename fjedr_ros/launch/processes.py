@@ -129,3 +129,31 @@ def stop_processes(processes: List[NodeProcess], sigint_grace: float = GRACE_SIG
         deadline = time.monotonic() + grace
         while time.monotonic() < deadline and any(p.process.poll() is None for p in alive):
             time.sleep(0.05)
+
+
+def process_state(pid: int) -> str:
+    """The state letter Linux gives process `pid` ('Z': a zombie), 'gone' when there is none."""
+    try:
+        with open(f'/proc/{pid}/stat', encoding='utf-8') as f:
+            return f.read().rsplit(')', 1)[1].split()[0]
+    except (OSError, IndexError):
+        return 'gone'
+
+
+def processes_naming(text: str) -> List[tuple]:
+    """(pid, command line) of every live process whose command line holds `text`: a run's nodes
+    and its board name the run's folder, so what a killed run left is found by it."""
+    found = []
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f'/proc/{entry}/cmdline', 'rb') as f:
+                words = f.read().split(b'\0')
+        except OSError:
+            continue
+        if process_state(int(entry)) not in ('Z', 'gone') and any(
+            text.encode() in w for w in words
+        ):
+            found.append((int(entry), b' '.join(words)[:120].decode(errors='replace')))
+    return found

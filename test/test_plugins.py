@@ -22,6 +22,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from fjedr_ros.core.config import ExperimentConfig
+from fjedr_ros.core.controllers.base import ControllerState
 from fjedr_ros.core.controllers.baselines import PIDController
 from fjedr_ros.core.controllers.plugin import known_kinds
 from fjedr_ros.core.errors import ParameterError
@@ -373,7 +374,11 @@ class _Step:
 
     def __init__(self, result, state=True, takes=0.0):
         self.result, self.takes = result, takes
-        self.state = object() if state else None
+        one = np.zeros(1)
+        shaped = ControllerState(one, one, one, one, np.zeros((1, 0)))
+        if state == '0-d estimate':
+            shaped = ControllerState(one, one, one, np.float64(0.0), np.zeros((1, 0)))
+        self.state = shaped if state else None
 
     def step(self, t, dt, reference, measurement):
         if isinstance(self.result, Exception):
@@ -389,6 +394,7 @@ class _Step:
         (_Step(np.array([np.inf])), 'non_finite'),
         (_Step(np.ones(1), takes=0.2), 'late'),
         (_Step(np.ones(1), state=False), 'no_state'),
+        (_Step(np.ones(1), state='0-d estimate'), 'state'),
     ],
 )
 def test_the_guard_names_each_fault_and_passes_a_good_step(controller, kind):
@@ -410,15 +416,24 @@ def test_the_guard_names_each_fault_and_passes_a_good_step(controller, kind):
 @pytest.mark.slow
 @pytest.mark.realtime
 @pytest.mark.slow
-def test_a_lockstep_run_whose_controller_faults_stops_naming_the_fault(with_plugins, tmp_path):
+@pytest.mark.parametrize(
+    'fault, said_fault',
+    [
+        ('non_finite', 'non-finite command'),
+        ('scalar_estimate', 'a state whose estimate has shape (), not (1,)'),
+    ],
+)
+def test_a_lockstep_run_whose_controller_faults_stops_naming_the_fault(
+    with_plugins, tmp_path, fault, said_fault
+):
     """In lock-step the plant waits for each sample's command, so a controller whose step returns
-    NaN from 1 s on (it sends no command) stops the run: fjedr-experiment exits 1 naming the
-    controller's fault as its node said it on /diagnostics, within seconds of plant time, not
-    after 60 s of "no progress"."""
+    NaN from 1 s on, or leaves a 0-d estimate (which once killed the controller node), sends no
+    command and stops the run: fjedr-experiment exits 1 naming the controller's fault as its node
+    said it on /diagnostics, within seconds of plant time, not after 60 s of "no progress"."""
     params = tmp_path / 'faulty.yaml'
     params.write_text(
         'faulty_controller:\n  ros__parameters:\n    gamma_p: [150.0]\n    gamma_d: [24.45]\n'
-        "    fault: non_finite\n    fault_from: 1.0\n",
+        f"    fault: {fault}\n    fault_from: 1.0\n",
         encoding='utf-8',
     )
     p = _command(
@@ -440,7 +455,7 @@ def test_a_lockstep_run_whose_controller_faults_stops_naming_the_fault(with_plug
     assert p.returncode == 1, p.stderr + p.stdout
     said = p.stderr.strip().splitlines()[-1]
     assert 'the controller sent no command for a sample: faulty: ' in said, said
-    assert 'non-finite command' in said and 'no progress' not in p.stderr, said
+    assert said_fault in said and 'no progress' not in p.stderr, said
 
 
 def test_a_run_whose_plant_held_zero_volts_for_stale_commands_says_so(with_plugins, tmp_path):
@@ -518,6 +533,7 @@ def test_a_run_whose_plant_held_zero_volts_for_stale_commands_says_so(with_plugi
         ('raise', 'raised RuntimeError at t = 1.000 s: injected fault'),
         ('non_finite', 'returned the non-finite command [nan] at t = 1.000 s'),
         ('shape', 'returned a command of shape (2,) at t = 1.000 s, not (1,)'),
+        ('scalar_estimate', 'left a state whose estimate has shape (), not (1,) at t = 1.000 s'),
     ],
 )
 def test_fjedr_sim_stops_at_a_plug_ins_fault_and_names_it(with_plugins, tmp_path, fault, said):

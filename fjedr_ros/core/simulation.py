@@ -19,7 +19,7 @@ from .config import METRICS_NODE, PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
 from .threads import one_blas_thread
 from .builders import build_controller, build_plant, build_sensor, build_trajectory
 from .metrics import compute_indexes
-from .controllers.base import Controller
+from .controllers.base import Controller, state_problem
 from .errors import ParameterError, SimulationError
 from .plant import FJEDRPlant
 from .sensing import Sensor
@@ -111,6 +111,11 @@ def checked_step(controller, n, t, dt, reference, measurement):
             f'the controller {name} returned the non-finite command '
             f'{[float(x) for x in u]} at t = {t:.3f} s'
         )
+    problem = state_problem(controller.state, n)
+    if problem is not None:
+        raise SimulationError(
+            f'the controller {name} {problem[len("the step ") :]} at t = {t:.3f} s'
+        )
     return u
 
 
@@ -130,8 +135,7 @@ def _run_loop(
             v, x_next = plant.actuate_and_advance(tk, x, u, h)
         else:
             v, x_next = plant.actuate(tk, u), x
-        state = controller.state
-        assert state is not None  # a step leaves its state
+        state = controller.state  # checked_step saw it is there, shaped per joint
         us[k], vs[k], estimates[k], es[k], edots[k] = u, v, state.estimate, state.e, state.edot
         if keep_states:
             weights[k], states[k] = controller.weights, x

@@ -26,6 +26,7 @@ from ..types import FloatArray, Vector
 __all__ = [
     'lyapunov_solution',
     'ControllerState',
+    'state_problem',
     'Controller',
     'hold_adaptation',
     'set_run_time_gain',
@@ -57,6 +58,21 @@ class ControllerState:
         """The norm of the adaptive weights, per joint (computed when asked: a batch run
         takes it from all the weights at once)."""
         return np.linalg.norm(self.weights, axis=1)
+
+
+def state_problem(state: Optional[ControllerState], n: int) -> Optional[str]:
+    """What is wrong with the state a step left, for n joints (None: nothing): a plug-in's state
+    is published and recorded per joint, so a 0-d estimate once killed the controller node."""
+    if state is None:
+        return 'the step left no state'
+    for name in ('e', 'edot', 'u', 'estimate'):
+        shape = np.shape(getattr(state, name, None))
+        if shape != (n,):
+            return f'the step left a state whose {name} has shape {shape}, not ({n},)'
+    weights = np.shape(getattr(state, 'weights', None))
+    if len(weights) != 2 or weights[0] != n:
+        return f'the step left a state whose weights have shape {weights}, not ({n}, Y)'
+    return None
 
 
 class Controller(Protocol):

@@ -11,7 +11,7 @@ import numpy as np
 from ..sensing import Measurement
 from ..trajectory import Reference
 from ..types import FloatArray
-from .base import Controller
+from .base import Controller, state_problem
 
 __all__ = [
     'FAULT_KINDS',
@@ -19,7 +19,7 @@ __all__ = [
     'guarded_step',
 ]
 
-FAULT_KINDS = ('raised', 'shape', 'non_finite', 'late', 'no_state')
+FAULT_KINDS = ('raised', 'shape', 'non_finite', 'late', 'no_state', 'state')
 
 
 @dataclass(frozen=True)
@@ -55,8 +55,9 @@ def guarded_step(
         return None, StepFault(
             'non_finite', f'the step returned a non-finite command {[float(x) for x in u]}'
         )
-    if controller.state is None:
-        return None, StepFault('no_state', 'the step left no state')
+    problem = state_problem(controller.state, n)
+    if problem is not None:
+        return None, StepFault('no_state' if controller.state is None else 'state', problem)
     if deadline > 0.0 and took > deadline:
         return u, StepFault(
             'late',

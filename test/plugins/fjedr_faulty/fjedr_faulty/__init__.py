@@ -1,7 +1,9 @@
 """A PD controller that, from `fault_from` seconds on, faults as `fault` says: raises, returns a
 non-finite or wrongly shaped command, sleeps past any deadline, or writes the measured angle into
-its reference (so that the error it is judged by would read 0). For test_plugins.py."""
+its reference (so that the error it is judged by would read 0), or leaves a 0-d estimate. For
+test_plugins.py."""
 
+import dataclasses
 import time
 
 import numpy as np
@@ -10,7 +12,7 @@ from fjedr_ros.core.controllers.baselines import PDController, PD_PARAMS
 from fjedr_ros.core.controllers.plugin import ControllerPlugin
 from fjedr_ros.core.parameters import Param, Validation
 
-FAULTS = ('none', 'raise', 'non_finite', 'shape', 'slow', 'write_reference')
+FAULTS = ('none', 'raise', 'non_finite', 'shape', 'slow', 'write_reference', 'scalar_estimate')
 
 
 class FaultyController(PDController):
@@ -28,6 +30,9 @@ class FaultyController(PDController):
             return u * np.nan
         if self.fault == 'shape':
             return np.concatenate([u, u])
+        if self.fault == 'scalar_estimate':  # a 0-d estimate once killed the controller node
+            self.state = dataclasses.replace(self.state, estimate=np.float64(0.0))
+            return u
         if self.fault == 'write_reference':
             reference.q[:] = measurement.q
             return u

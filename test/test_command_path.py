@@ -412,3 +412,17 @@ def test_the_first_sample_offered_while_the_plant_waits_makes_nothing_late():
     arrivals = _feed(watch, samples)
     assert not any(a.late or a.gap for a in arrivals)
     assert watch.late_samples == 0 and watch.gaps == 0
+
+
+def test_a_resynchronisation_says_whether_the_clock_went_back_or_a_stamp_jumped_ahead():
+    """The controller follows the stamps again in two cases, and its log must say which: the
+    plant restarted (its clock went back), or the last stamp it used had slipped ahead of the
+    clock (a forged one within the tolerance), once logged as "went back" too."""
+    from fjedr_ros.core.stamps import resync_reason
+
+    # a stamp 1 s ahead used at clock 0.01 s; the real ones, behind it, followed at 0.04 s
+    jumped = resync_reason(S, H, 3 * H, 4 * H)
+    assert jumped.startswith('the latest joint-state stamp, 1000000000 ns, had jumped ahead')
+    # the plant restarted: the clock went back from 5 s to 0.01 s
+    restarted = resync_reason(5 * S, 5 * S, H, H)
+    assert restarted == "the joint states' stamps went back from 5000000000 ns to 10000000 ns"

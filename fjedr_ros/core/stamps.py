@@ -24,6 +24,7 @@ __all__ = [
     'fits_time',
     'Verdict',
     'StampGate',
+    'resync_reason',
 ]
 
 # How far ahead of a node's clock a stamp may be: the trajectory's look-ahead is one sample
@@ -90,3 +91,16 @@ class StampGate:
     def _take(self, stamp: int, now: int) -> None:
         self.latest, self.clock_at_latest = stamp, now
         self.behind.clear()
+
+
+def resync_reason(last: Optional[int], clock_at_last: Optional[int], stamp: int, now: int) -> str:
+    """Why a node that last used stamp `last` (its clock then `clock_at_last`) follows the stamps
+    again from `stamp`, its clock now `now`: its clock went back (the plant restarted), or it did
+    not and `last` is ahead of it: that stamp had jumped ahead of the clock, not a sample of this
+    run (once logged as "went back" too)."""
+    if last is not None and clock_at_last is not None and now >= clock_at_last and last > now:
+        return (
+            f"the latest joint-state stamp, {last} ns, had jumped ahead of this node's clock "
+            f'({now} ns now): it was not a sample of this run'
+        )
+    return f"the joint states' stamps went back from {last} ns to {stamp} ns"

@@ -42,7 +42,7 @@ from ..core.errors import ParameterError
 from ..core.holds import HoldWatch, freezes_adaptation
 from ..core.pairing import StampPairer
 from ..core.sensing import Measurement
-from ..core.stamps import StampGate, Verdict
+from ..core.stamps import StampGate, Verdict, resync_reason
 from ..core.trajectory import Reference as CoreReference
 from .convert import finite_vector
 from .parameter_bridge import load_parameters
@@ -94,6 +94,7 @@ class ControllerNode(Node):
         )
         self.state_stamps = StampGate()  # a forged or stray stamp never becomes the latest
         self.last_stamp = None
+        self.clock_at_last_stamp = None
         self.adaptation_held = False  # the latest step did not adapt (ControllerState says so)
         self.last_command = None
         self.rejected = 0
@@ -184,13 +185,7 @@ class ControllerNode(Node):
         """The stamps went back and stayed back (the plant restarted, or the latest stamp came from
         a message that slipped through): follow them, with no interval from the old ones."""
         now = self.get_clock().now().nanoseconds
-        if self.last_stamp is not None and self.state_stamps.ahead(self.last_stamp, now):
-            said = (
-                f'the latest joint-state stamp, {self.last_stamp} ns, had jumped ahead of this '
-                f'node\'s clock ({now} ns): it was not a sample of this run'
-            )
-        else:
-            said = f'the joint states\' stamps went back from {self.last_stamp} ns to {stamp} ns'
+        said = resync_reason(self.last_stamp, self.clock_at_last_stamp, stamp, now)
         self.get_logger().warn(f'{said}; following the stamps from {stamp} ns (resynchronised)')
         self.last_stamp = None
         self.pairer = StampPairer(exact=self.pairer.exact)
@@ -224,6 +219,7 @@ class ControllerNode(Node):
         dt_ns = 0 if self.last_stamp is None else stamp - self.last_stamp
         dt = dt_ns * 1e-9
         self.last_stamp = stamp
+        self.clock_at_last_stamp = self.get_clock().now().nanoseconds
         self.adaptation_held = bool(
             self.freezes and dt_ns and self.holds.interval_held(stamp, dt_ns)
         )

@@ -878,6 +878,239 @@ def stranger_that_never_delivers(node, log_dir):
     ]
 
 
+def third_machine(log_dir):
+    """Two hosts with --peer and a third network namespace that knows only the rig's address,
+    running a node named /fat_controller at 7.77 V (once its commands drove 906 of 2,501
+    samples, both sides exit 0). Needs root and nft (test/two_hosts.py)."""
+    import re
+
+    sys.path.insert(0, str(REPO / 'test'))
+    from outsider import OUTSIDER_VOLTS
+    from two_hosts import HostsUnavailable, nft_unavailable, outsider_trial, two_hosts
+
+    from fjedr_ros.recording.bags import topic_messages
+
+    fault = (
+        'a third host that knows the rig\'s address: a node named /fat_controller at 7.77 V '
+        '(two hosts, --peer, fjedr-firewall on both)'
+    )
+    row = {'fault': fault, 'largest |v| (V)': '—', 'time to 0 V (s)': '—', 'lost': '—'}
+    try:
+        if nft_unavailable():
+            raise HostsUnavailable(nft_unavailable())
+        (log_dir / 'third_machine').mkdir()
+        with two_hosts(subnet=3) as hosts:
+            trial = outsider_trial(hosts, log_dir / 'third_machine')
+    except HostsUnavailable as exc:
+        return [{**row, 'outcome': f'not run here: {exc}'}]
+    if not trial.codes:
+        return [
+            {**row, 'outcome': f'open: seen {trial.seen_open}; the firewall: {trial.firewalls}'}
+        ]
+    bag = trial.texts['control'][1] / 'bags' / 'nominal_fat'
+    commands = [m.command[0] for m in topic_messages(bag, '/fjedr/actuator')]
+    dropped = re.search(r'(\d+) foreign RTPS packets dropped', trial.status.stdout)
+    joined = (
+        'saw a node or matched a reader'
+        if 'seen /' in trial.said_closed or ('matched' in trial.said_closed)
+        else 'saw none of the run\'s nodes and matched no reader'
+    )
+    return [
+        {
+            **row,
+            'outcome': f'open, it saw the rig\'s probe node: {trial.seen_open}; closed: rig exit '
+            f'{trial.codes["rig"]}, control exit {trial.codes["control"]}, the third host '
+            f'{joined}; {OUTSIDER_VOLTS} V in {commands.count(OUTSIDER_VOLTS)} of '
+            f'{len(commands)} samples; the rig dropped '
+            f'{dropped.group(1) if dropped else "?"} foreign RTPS packets',
+        }
+    ]
+
+
+def _command(*args, env=None, timeout=300):
+    """`python -m ARGS` as a user types the command, run from the checkout."""
+    return subprocess.run(
+        [sys.executable, '-m', *args],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=timeout,
+        env=None if env is None else {**os.environ, **env},
+    )
+
+
+def _last_line(p):
+    """The command's last line on stderr, without its "fjedr-x: error: " head."""
+    return (p.stderr.strip().splitlines() or [''])[-1].split('error: ', 1)[-1]
+
+
+def _outcome(p):
+    traceback = ' (a traceback)' if 'Traceback' in p.stderr else ''
+    return f'exit {p.returncode}{traceback}: {_last_line(p)[:400]}'
+
+
+def plug_in_faults(log_dir):
+    """Plug-ins as a hostile or careless author writes them (test/plugins/fjedr_faulty), run
+    through fjedr-sim and fjedr-sweep: each once a wrong Table 1, a traceback or a silent 0 V."""
+    sys.path.insert(0, str(REPO / 'test'))
+    from plugin_site import FAULTY, install_plugin
+
+    site = install_plugin(FAULTY, log_dir / 'faulty_plugin')
+    rows = []
+    for fault, what in (
+        ('write_reference', 'writes the measured angle into its reference'),
+        ('raise', 'raises'),
+        ('shape', 'returns two commands for one joint'),
+        ('non_finite', 'returns NaN'),
+        ('scalar_estimate', 'leaves a 0-d estimate in its state'),
+    ):
+        params = log_dir / f'faulty_{fault}.yaml'
+        params.write_text(
+            'faulty_controller:\n  ros__parameters:\n    gamma_p: [150.0]\n'
+            f'    gamma_d: [24.45]\n    fault: {fault}\n    fault_from: 1.0\n'
+        )
+        args = ('--controller', 'faulty', '--params', str(PARAMS), '--params', str(params))
+        p = _command('fjedr_ros.cli.sim', *args, '--duration', '2', env={'PYTHONPATH': str(site)})
+        rows.append((f'fjedr-sim: a plug-in that {what} from t = 1 s', p))
+    sweep = _command(
+        'fjedr_ros.cli.sweep',
+        '--controller',
+        'faulty',
+        '--params',
+        str(PARAMS),
+        '--params',
+        str(log_dir / 'faulty_raise.yaml'),
+        '--runs',
+        '4',
+        '--duration',
+        '2',
+        '--no-progress',
+        env={'PYTHONPATH': str(site)},
+    )
+    rows.append(('fjedr-sweep: every run of a plug-in that raises', sweep))
+    return [_row(fault, p) for fault, p in rows]
+
+
+def _row(fault, p):
+    return {
+        'fault': fault,
+        'largest |v| (V)': '—',
+        'time to 0 V (s)': '—',
+        'lost': '—',
+        'outcome': _outcome(p),
+    }
+
+
+def input_faults(log_dir):
+    """Bad input to the batch tools, as a user (or someone editing files) gives it."""
+    import socket
+
+    rows = []
+    sweep = ['fjedr_ros.cli.sweep', '--runs', '4', '--chunk-runs', '2', '--no-progress']
+    edited = log_dir / 'sweep_edited'
+    _command(*sweep, '--out', str(edited))
+    manifest = edited / 'manifest.json'
+    plan = json.loads(manifest.read_text())
+    manifest.write_text(json.dumps({**plan, 'chunks': 1}))
+    rows.append(('a sweep manifest whose chunk count was edited, then --resume', None))
+    rows[-1] = (rows[-1][0], _command(*sweep, '--resume', '--out', str(edited)))
+    manifest.write_text(json.dumps([plan]))
+    rows.append(('a sweep manifest that is a JSON list, then fjedr-report --sweep', None))
+    rows[-1] = (
+        rows[-1][0],
+        _command('fjedr_ros.cli.report', '--sweep', str(edited), '--out', str(log_dir / 'r')),
+    )
+    silent = socket.create_server(('127.0.0.1', 0))  # accepts, never speaks
+    began = time.monotonic()
+    quiet = _command(
+        *sweep,
+        '--scheduler',
+        f'tcp://127.0.0.1:{silent.getsockname()[1]}',
+        '--connect-timeout',
+        '5',
+    )
+    took = time.monotonic() - began
+    silent.close()
+    rows.append(
+        (f'--scheduler at a server that stays silent (--connect-timeout 5; {took:.1f} s)', quiet)
+    )
+    for address in ('tls://127.0.0.1:1', 'ucx://127.0.0.1:1', 'tcp://127.0.0.1:99999'):
+        rows.append(
+            (
+                f'--scheduler {address}',
+                _command(*sweep, '--scheduler', address, '--connect-timeout', '5'),
+            )
+        )
+    vary = _command(*sweep, '--vary', 'fat_controller.gamma_p=1e300:1e301')
+    rows.append(('--vary fat_controller.gamma_p=1e300:1e301', vary))
+    robot = log_dir / 'escape'
+    robot.mkdir()
+    from fjedr_ros.studies.paper import single_link_from_urdf
+
+    escaping = single_link_from_urdf(robot, (REPO / 'urdf' / 'single_link.urdf').read_text())
+    escaping.write_text(
+        escaping.read_text().replace(
+            'urdf: robot.urdf', 'urdf: package://fjedr_ros/../../../etc/passwd'
+        )
+    )
+    rows.append(
+        (
+            'a URDF at package://fjedr_ros/../../../etc/passwd',
+            _command('fjedr_ros.cli.sim', '--params', str(escaping), '--duration', '1'),
+        )
+    )
+    big = log_dir / 'big'
+    big.mkdir()
+    huge = single_link_from_urdf(big, (REPO / 'urdf' / 'single_link.urdf').read_text())
+    with open(big / 'robot.urdf', 'a') as f:
+        f.write('<!--' + 'x' * (5 << 20) + '-->')
+    rows.append(
+        ('a 5 MiB URDF', _command('fjedr_ros.cli.sim', '--params', str(huge), '--duration', '1'))
+    )
+    fifo = log_dir / 'params.fifo'
+    os.mkfifo(fifo)
+    for given in (log_dir, fifo, Path('/dev/zero')):
+        rows.append(
+            (
+                f'--params {given.name or given} (a folder, a FIFO, /dev/zero)',
+                _command('fjedr_ros.cli.sim', '--params', str(given), '--duration', '1'),
+            )
+        )
+    just_over = log_dir / 'just_over.yaml'
+    just_over.write_text('plant_simulator:\n  ros__parameters:\n    u_max: 120.0000001\n')
+    rows.append(
+        (
+            'u_max 120.0000001 V (the ceiling is 120)',
+            _command(
+                'fjedr_ros.cli.sim',
+                '--params',
+                str(PARAMS),
+                '--params',
+                str(just_over),
+                '--duration',
+                '1',
+            ),
+        )
+    )
+    compare = _command(
+        'fjedr_ros.cli.sim',
+        '--compare',
+        '--controller',
+        'fat,dafc',
+        '--reference',
+        'pd',
+        '--duration',
+        '1',
+    )
+    note = [line for line in compare.stdout.splitlines() if 'improvement' in line.lower()]
+    rows.append(('fjedr-sim --compare --reference pd, pd not among the runs', compare))
+    out = [_row(fault, p) for fault, p in rows]
+    out[-1]['outcome'] = f'exit {compare.returncode}; ' + (
+        note[0] if note else 'no word of the improvement column'
+    )
+    return out
+
+
 def command_line_faults(log_dir):
     """Faults of the batch tools, each a command as a user types it: a sweep chunk copied from
     another sweep, a --scheduler that is not Dask, a URDF link of 1e300 kg."""
@@ -885,14 +1118,7 @@ def command_line_faults(log_dir):
     import socket
     import threading
 
-    def command(*args):
-        return subprocess.run(
-            [sys.executable, '-m', *args], capture_output=True, text=True, cwd=REPO, timeout=300
-        )
-
-    def last(p):
-        return (p.stderr.strip().splitlines() or [''])[-1].split('error: ', 1)[-1]
-
+    command, last = _command, _last_line
     rows = []
     sweep = ['fjedr_ros.cli.sweep', '--runs', '4', '--chunk-runs', '2', '--no-progress']
     ours, theirs = log_dir / 'sweep_ours', log_dir / 'sweep_theirs'
@@ -970,7 +1196,10 @@ def main():
         rclpy.try_shutdown()
     rows += killed_controller(log_dir)
     rows += launcher_signals(log_dir)
+    rows += third_machine(log_dir)
     rows += command_line_faults(log_dir)
+    rows += plug_in_faults(log_dir)
+    rows += input_faults(log_dir)
     keys = ['fault', 'largest |v| (V)', 'time to 0 V (s)', 'lost', 'outcome']
     lines = [
         '| ' + ' | '.join(k.replace('|', '\\|') for k in keys) + ' |',

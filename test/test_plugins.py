@@ -3,7 +3,6 @@ every command and the graph, and a faulting plug-in that never drives the plant.
 
 import json
 import math
-import shutil
 import subprocess
 import sys
 import time
@@ -15,6 +14,7 @@ import pytest
 import graph  # noqa: F401  (this run's ROS domain, before rclpy starts)
 import rclpy
 from conftest import REPO, SINGLE_LINK
+from plugin_site import EXAMPLE, FAULTY, install_plugin
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fjedr_msgs.msg import Reference
 from graph import nodes, ros_args, until_answered, wait_counts, wait_matched
@@ -33,45 +33,16 @@ from fjedr_ros.nodes.convert import joint_state, time_from_ns
 from fjedr_ros.nodes.qos import DATA_QOS
 from fjedr_ros.recording.topics import JOINT_STATES, REFERENCE, voltage_command_topic
 
-EXAMPLE = REPO / 'examples' / 'fjedr_smc'
 SMC_PARAMS = EXAMPLE / 'params' / 'smc.yaml'
-FAULTY = REPO / 'test' / 'plugins' / 'fjedr_faulty'
 BIN = Path(sys.executable).parent
 JOINT_TOPIC = voltage_command_topic('joint1')
-
-
-def _install(source: Path, target: Path) -> Path:
-    """pip-install a plug-in package into a folder of its own (a copy of its source, so that the
-    build leaves nothing in the checkout); PYTHONPATH=<folder> then registers it."""
-    copy = target / 'src'
-    shutil.copytree(source, copy)
-    p = subprocess.run(
-        [
-            sys.executable,
-            '-m',
-            'pip',
-            'install',
-            '--quiet',
-            '--disable-pip-version-check',
-            '--no-deps',
-            '--no-build-isolation',
-            '--target',
-            str(target / 'site'),
-            str(copy),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
-    assert p.returncode == 0, p.stderr
-    return target / 'site'
 
 
 @pytest.fixture(scope='module')
 def plugin_path(tmp_path_factory):
     """The example and the test plug-ins, installed outside the venv (nothing to uninstall)."""
     root = tmp_path_factory.mktemp('plugins')
-    sites = [_install(src, root / src.name) for src in (EXAMPLE, FAULTY)]
+    sites = [install_plugin(src, root / src.name) for src in (EXAMPLE, FAULTY)]
     return ':'.join(map(str, sites))
 
 

@@ -14,10 +14,10 @@ import pytest
 
 from conftest import REPO, SINGLE_LINK
 from two_hosts import (
-    DOMAIN,
     HostsUnavailable,
     TwoHosts,
     nft_unavailable,
+    outsider_trial,
     wait_all,
     wait_for_text,
 )
@@ -26,7 +26,6 @@ from outsider import OUTSIDER_VOLTS
 
 from fjedr_ros.recording.bags import topic_messages
 from fjedr_ros.core.config import ExperimentConfig
-from fjedr_ros.launch.experiment import discovery_environment
 from fjedr_ros.studies.replay import difference_from_replay
 from fjedr_ros.reports.experiment import read_run
 from fjedr_ros.studies.paper import DisturbanceOptions, run_experiment, scenario_overrides
@@ -55,21 +54,6 @@ def hosts():
 
 def _side_command(hosts, side, out, *options, peer=True):
     return hosts.experiment_command(side, out, *options, peer=peer)
-
-
-def _run_both(
-    hosts, tmp_path, options, timeout=400, peer=True, rig_options=(), control_options=()
-):
-    """Both sides of one experiment; (exit statuses, {side: (stdout+stderr text, out folder)})."""
-    started = {}
-    for side, extra in (('rig', rig_options), ('control', control_options)):
-        out = tmp_path / side
-        log = tmp_path / f'{side}.txt'
-        argv = _side_command(hosts, side, out, *options, *extra, peer=peer)
-        started[side] = (hosts.start(side, argv, {'PYTHONPATH': str(REPO)}, log), log, out)
-    codes = wait_all([p for p, _, _ in started.values()], timeout)
-    texts = {side: (log.read_text(), out) for side, (_, log, out) in started.items()}
-    return dict(zip(started, codes)), texts
 
 
 def _tails(texts, lines=4):
@@ -106,7 +90,7 @@ def test_the_lockstep_experiment_on_two_hosts_equals_the_batch_simulator(hosts, 
     """The 30 s disturbed FAT run, the plant on one host and the controller, metrics and recorder
     on the other: every sample of the recorded ground truth equal to the batch simulator's to
     1e-9 rad, both sides' indexes equal to its indexes, and the data went over the link."""
-    codes, texts = _run_both(hosts, tmp_path, ['--controller', 'fat', '--scenario', 'disturbance'])
+    codes, texts = hosts.run_both(tmp_path, ['--controller', 'fat', '--scenario', 'disturbance'])
     assert codes == {'rig': 0, 'control': 0}, _tails(texts)
     config = ExperimentConfig.from_files(
         [SINGLE_LINK], {'plant_simulator': {'disturbance.kind': 'step'}}
@@ -133,8 +117,7 @@ def test_several_runs_on_two_hosts_found_by_multicast_on_the_subnet(hosts, tmp_p
     two short runs one after the other (the FAT without and with the step), each equal to the
     batch simulator. Between runs each side waits for the other's previous nodes to leave: a run's
     bag holds its own plant only."""
-    codes, texts = _run_both(
-        hosts,
+    codes, texts = hosts.run_both(
         tmp_path,
         [
             '--controller',
@@ -185,7 +168,7 @@ def test_the_real_time_experiment_on_two_hosts_equals_its_replay(hosts, tmp_path
     the loop, late samples and all. What the link's timing and faults do to the indexes is
     measured (bench/network_faults.py, docs/network_faults.md), not asserted."""
     options = ['--controller', 'fat', '--scenario', 'disturbance', '--timing', 'realtime']
-    codes, texts = _run_both(hosts, tmp_path, options)
+    codes, texts = hosts.run_both(tmp_path, options)
     for side, code in codes.items():
         real_time_status(code, texts[side][0])
     summary = _plant_summary(texts['rig'][1], 'disturbance_fat')
@@ -225,8 +208,7 @@ def test_a_side_alone_says_the_other_is_missing_and_exits_1(hosts, tmp_path):
 def test_two_sides_of_different_experiments_refuse_to_run(hosts, tmp_path):
     """The rig side told 20 s and the control side 30 s: each sees the other's run before the
     start, both exit 1 naming the parameter that differs, and no sample is computed."""
-    codes, texts = _run_both(
-        hosts,
+    codes, texts = hosts.run_both(
         tmp_path,
         ['--controller', 'fat', '--scenario', 'nominal'],
         rig_options=('--duration', '20'),
@@ -473,26 +455,6 @@ def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
     assert not _beyond(_lag_parts(command, answered), limit)
 
 
-RIG_PROBE = (
-    'import rclpy, time\n'
-    'rclpy.init()\n'
-    "node = rclpy.create_node('fjedr_rig_probe')\n"
-    'end = time.monotonic() + 60\n'
-    'while time.monotonic() < end:\n'
-    '    rclpy.spin_once(node, timeout_sec=0.1)\n'
-)
-
-
-def _firewall(hosts, side, *args):
-    argv = [sys.executable, '-m', 'fjedr_ros.cli.firewall', *args]
-    return subprocess.run(
-        hosts.command(side, argv, {'PYTHONPATH': str(REPO)}),
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-
-
 def test_a_third_machine_that_knows_the_rigs_address_joins_the_graph_only_while_it_is_open(
     hosts, tmp_path
 ):
@@ -504,46 +466,16 @@ def test_a_third_machine_that_knows_the_rigs_address_joins_the_graph_only_while_
     rig's firewall counted the outsider's packets as it dropped them."""
     if nft_unavailable():
         pytest.skip(f'the firewall cannot be made here: {nft_unavailable()}')
-    hosts.add_outsider()
-    outsider_log = tmp_path / 'outsider.txt'
-    outsider_env = {
-        'ROS_DOMAIN_ID': DOMAIN,
-        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
-        'ROS_STATIC_PEERS': hosts.outsider_address['rig'],
-    }
-    hosts.start(
-        'outsider',
-        [sys.executable, str(REPO / 'test' / 'outsider.py'), 'fat_controller', '300'],
-        outsider_env,
-        outsider_log,
-    )
-    rig_env = {'ROS_DOMAIN_ID': DOMAIN, **discovery_environment('rig', [hosts.address['control']])}
-    probe = hosts.start('rig', [sys.executable, '-c', RIG_PROBE], rig_env, tmp_path / 'probe.txt')
-    assert wait_for_text(outsider_log, 'seen /fjedr_rig_probe', 60), outsider_log.read_text()
-    probe.kill()
-    probe.wait()
-
-    for side in ('rig', 'control'):
-        done = _firewall(
-            hosts,
-            side,
-            '--domain-id',
-            DOMAIN,
-            '--peer',
-            hosts.address[hosts.other(side)],
-            '--apply',
-        )
-        assert done.returncode == 0, done.stderr
-    before = len(outsider_log.read_text())
-    options = ['--controller', 'fat', '--scenario', 'nominal', '--duration', '5']
-    codes, texts = _run_both(hosts, tmp_path, options)
-    assert codes == {'rig': 0, 'control': 0}, _tails(texts)
-    after = outsider_log.read_text()[before:]
-    assert 'seen /' not in after and 'matched' not in after, after
-    bag = texts['control'][1] / 'bags' / 'nominal_fat'
+    trial = outsider_trial(hosts, tmp_path)
+    assert trial.seen_open, (tmp_path / 'outsider.txt').read_text()
+    for side, done in trial.firewalls.items():
+        assert done.returncode == 0, (side, done.stderr)
+    assert trial.codes == {'rig': 0, 'control': 0}, _tails(trial.texts)
+    assert 'seen /' not in trial.said_closed and 'matched' not in trial.said_closed
+    bag = trial.texts['control'][1] / 'bags' / 'nominal_fat'
     commands = [m.command[0] for m in topic_messages(bag, '/fjedr/actuator')]
     assert len(commands) == 501 and OUTSIDER_VOLTS not in commands
-    shown = _firewall(hosts, 'rig', '--status')
+    shown = trial.status
     assert shown.returncode == 0, shown.stderr
     dropped = int(re.search(r'(\d+) foreign RTPS packets dropped', shown.stdout).group(1))
     assert dropped > 0, shown.stdout

@@ -16,11 +16,13 @@ import sys
 from pathlib import Path
 import time
 from contextlib import contextmanager
+from dataclasses import dataclass
 from typing import Dict, Iterator, List, Optional, Sequence
 
 PREFIX = 'fjedr_h'  # every namespace and link this module makes starts so: a leftover is found
 UDP_ONLY = {'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4'}
 NFT_TABLE = 'fjedr_loss'
+REPO = Path(__file__).resolve().parent.parent
 DOMAIN = '7'  # the namespaces are their own network: no other run can be in it
 
 
@@ -233,6 +235,36 @@ class TwoHosts:
             argv += ['--peer', self.address[self.other(side)]]
         return argv
 
+    def run_both(
+        self,
+        folder: Path,
+        options: Sequence[str],
+        timeout: float = 400,
+        peer: bool = True,
+        rig_options: Sequence[str] = (),
+        control_options: Sequence[str] = (),
+    ):
+        """Both sides of one experiment, out folders `folder`/rig and `folder`/control; (exit
+        statuses, {side: (stdout+stderr text, out folder)})."""
+        started = {}
+        for side, extra in (('rig', rig_options), ('control', control_options)):
+            out, log = Path(folder) / side, Path(folder) / f'{side}.txt'
+            argv = self.experiment_command(side, out, *options, *extra, peer=peer)
+            started[side] = (self.start(side, argv, {'PYTHONPATH': str(REPO)}, log), log, out)
+        codes = wait_all([p for p, _, _ in started.values()], timeout)
+        texts = {side: (log.read_text(), out) for side, (_, log, out) in started.items()}
+        return dict(zip(started, codes)), texts
+
+    def firewall(self, side: str, *args: str) -> subprocess.CompletedProcess:
+        """fjedr-firewall with `args` on `side`."""
+        argv = [sys.executable, '-m', 'fjedr_ros.cli.firewall', *args]
+        return subprocess.run(
+            self.command(side, argv, {'PYTHONPATH': str(REPO)}),
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
+
     # -- faults ------------------------------------------------------------------------------
     def set_link(self, up: bool, side: str = 'rig') -> None:
         """The link down (or up again), from `side`'s end: both directions stop."""
@@ -340,3 +372,64 @@ def wait_all(processes: Sequence[subprocess.Popen], timeout: float) -> List[Opti
         except subprocess.TimeoutExpired:
             pass
     return [p.poll() for p in processes]
+
+
+RIG_PROBE = (
+    'import rclpy, time\n'
+    'rclpy.init()\n'
+    "node = rclpy.create_node('fjedr_rig_probe')\n"
+    'end = time.monotonic() + 60\n'
+    'while time.monotonic() < end:\n'
+    '    rclpy.spin_once(node, timeout_sec=0.1)\n'
+)
+
+
+@dataclass
+class OutsiderTrial:
+    """What a third host that knows the rig's address did, open and then closed."""
+
+    seen_open: bool  # open: it saw a rig-side node of the domain
+    firewalls: Dict[str, subprocess.CompletedProcess]  # fjedr-firewall --apply, per side
+    codes: Dict[str, Optional[int]]  # closed: each side's exit status
+    texts: dict  # closed: {side: (its output, its out folder)}
+    said_closed: str  # closed: what the outsider said (`seen /name`, `matched N` lines)
+    status: Optional[subprocess.CompletedProcess]  # fjedr-firewall --status on the rig
+
+
+def outsider_trial(hosts: 'TwoHosts', folder: Path, duration: str = '5') -> OutsiderTrial:
+    """A third host wired to the rig, knowing only the rig's address (ROS_STATIC_PEERS), runs a
+    node named /fat_controller publishing test/outsider.py's volts. Open, it must see a probe
+    node on the rig (so a closed network's silence means something); then fjedr-firewall --apply
+    on both sides, each naming the other, and a lock-step run of both sides."""
+    from fjedr_ros.launch.experiment import discovery_environment
+
+    hosts.add_outsider()
+    outsider_log = Path(folder) / 'outsider.txt'
+    outsider_env = {
+        'ROS_DOMAIN_ID': DOMAIN,
+        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+        'ROS_STATIC_PEERS': hosts.outsider_address['rig'],
+    }
+    outsider = [sys.executable, str(REPO / 'test' / 'outsider.py'), 'fat_controller', '300']
+    hosts.start('outsider', outsider, outsider_env, outsider_log)
+    rig_env = {'ROS_DOMAIN_ID': DOMAIN, **discovery_environment('rig', [hosts.address['control']])}
+    probe = hosts.start('rig', [sys.executable, '-c', RIG_PROBE], rig_env, Path(folder) / 'p.txt')
+    seen_open = wait_for_text(outsider_log, 'seen /fjedr_rig_probe', 60)
+    probe.kill()
+    probe.wait()
+    apply = ('--domain-id', DOMAIN, '--peer', '{peer}', '--apply')
+    firewalls = {
+        side: hosts.firewall(
+            side, *(a.format(peer=hosts.address[hosts.other(side)]) for a in apply)
+        )
+        for side in ('rig', 'control')
+    }
+    if not seen_open or any(f.returncode for f in firewalls.values()):
+        return OutsiderTrial(seen_open, firewalls, {}, {}, '', None)
+    before = len(outsider_log.read_text())
+    options = ['--controller', 'fat', '--scenario', 'nominal', '--duration', duration]
+    codes, texts = hosts.run_both(folder, options)
+    said = outsider_log.read_text()[before:]
+    return OutsiderTrial(
+        seen_open, firewalls, codes, texts, said, hosts.firewall('rig', '--status')
+    )

@@ -72,60 +72,61 @@ def main(argv: Optional[List[str]] = None) -> int:
     if not (args.duration > 0 and np.isfinite(args.duration)):
         parser.error('--duration must be a positive number of seconds')
     options = DisturbanceOptions(args.disturbance, args.disturbance_time, args.disturbance_entry)
-    status = 0
     try:
         _check_outputs(args)
         paths = args.params or default_params()
-        if args.compare:
-            kinds = controller_kinds(args.controller)
-            reference = reference_kind(args.reference)
-            table = compare(
-                paths, args.duration, options, args.csv, args.figures, kinds, reference
-            )
-            print(
-                f'Table 1: indexes over {table.window[0]:g} <= t <= {table.window[1]:g} s; the '
-                'paper reports the disturbance scenario'
-            )
-            print(format_table1_markdown(table.results, table.joint_names, reference))
-            if args.figures:
-                print(f'Table 1 and {len(table.figures)} figures written to {args.figures}/')
-            line, diverged = strict_json(
-                {
-                    'window': list(table.window),
-                    'joint_names': table.joint_names,
-                    'results': table.results,
-                }
-            )
-            print(line)
-            status = _diverged(diverged) or status
-        else:
-            kinds = controller_kinds(args.controller, ('fat',)) or ()
-            if args.csv and len(kinds) > 1:
-                raise ParameterError('--csv', 'takes one controller\'s run; use --compare --csv')
-            for kind in kinds:
-                run = single(paths, kind, args.duration, options, args.csv)
-                plant = run.config.nodes[PLANT_NODE]
-                print(
-                    f'{kind}: {args.duration:g} s, disturbance {plant["disturbance.kind"]} '
-                    f'({plant["disturbance.entry"]} entry)',
-                    file=sys.stderr,
-                )
-                line, diverged = strict_json(
-                    {
-                        'controller': kind,
-                        'joint_names': plant['joint_names'],
-                        'window': list(run.window),
-                        **run.indexes,
-                    }
-                )
-                print(line)
-                status = _diverged(diverged, kind) or status
+        return _compare(args, paths, options) if args.compare else _runs(args, paths, options)
     except ParameterError as exc:
         print(f'fjedr-sim: error: {exc}', file=sys.stderr)
         return 2
     except (SimulationError, FileNotFoundError) as exc:
         print(f'fjedr-sim: error: {exc}', file=sys.stderr)
         return 1
+
+
+def _compare(args: argparse.Namespace, paths, options: DisturbanceOptions) -> int:
+    """--compare: Table 1 of the controllers, the figures; 1 if a run diverged."""
+    kinds = controller_kinds(args.controller)
+    reference = reference_kind(args.reference)
+    table = compare(paths, args.duration, options, args.csv, args.figures, kinds, reference)
+    print(
+        f'Table 1: indexes over {table.window[0]:g} <= t <= {table.window[1]:g} s; the '
+        'paper reports the disturbance scenario'
+    )
+    print(format_table1_markdown(table.results, table.joint_names, reference))
+    if args.figures:
+        print(f'Table 1 and {len(table.figures)} figures written to {args.figures}/')
+    line, diverged = strict_json(
+        {'window': list(table.window), 'joint_names': table.joint_names, 'results': table.results}
+    )
+    print(line)
+    return _diverged(diverged)
+
+
+def _runs(args: argparse.Namespace, paths, options: DisturbanceOptions) -> int:
+    """One run per controller, its indexes a JSON line each; 1 if one diverged."""
+    kinds = controller_kinds(args.controller, ('fat',)) or ()
+    if args.csv and len(kinds) > 1:
+        raise ParameterError('--csv', 'takes one controller\'s run; use --compare --csv')
+    status = 0
+    for kind in kinds:
+        run = single(paths, kind, args.duration, options, args.csv)
+        plant = run.config.nodes[PLANT_NODE]
+        print(
+            f'{kind}: {args.duration:g} s, disturbance {plant["disturbance.kind"]} '
+            f'({plant["disturbance.entry"]} entry)',
+            file=sys.stderr,
+        )
+        line, diverged = strict_json(
+            {
+                'controller': kind,
+                'joint_names': plant['joint_names'],
+                'window': list(run.window),
+                **run.indexes,
+            }
+        )
+        print(line)
+        status = _diverged(diverged, kind) or status
     return status
 
 

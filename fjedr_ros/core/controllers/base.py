@@ -66,10 +66,10 @@ def state_problem(state: Optional[ControllerState], n: int) -> Optional[str]:
     if state is None:
         return 'the step left no state'
     for name in ('e', 'edot', 'u', 'estimate'):
-        shape = np.shape(getattr(state, name, None))
+        shape = np.shape(np.asarray(getattr(state, name, None)))
         if shape != (n,):
             return f'the step left a state whose {name} has shape {shape}, not ({n},)'
-    weights = np.shape(getattr(state, 'weights', None))
+    weights = np.shape(np.asarray(getattr(state, 'weights', None)))
     if len(weights) != 2 or weights[0] != n:
         return f'the step left a state whose weights have shape {weights}, not ({n}, Y)'
     return None

@@ -927,16 +927,20 @@ def third_machine(log_dir):
     ]
 
 
-def _command(*args, env=None, timeout=300):
-    """`python -m ARGS` as a user types the command, run from the checkout."""
-    return subprocess.run(
-        [sys.executable, '-m', *args],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        timeout=timeout,
-        env=None if env is None else {**os.environ, **env},
-    )
+def _command(*args, env=None, timeout=120):
+    """`python -m ARGS` as a user types the command, run from the checkout; one that has not
+    ended after `timeout` s is killed and said to have hung (its row, not a lost report)."""
+    try:
+        return subprocess.run(
+            [sys.executable, '-m', *args],
+            capture_output=True,
+            text=True,
+            cwd=REPO,
+            timeout=timeout,
+            env=None if env is None else {**os.environ, **env},
+        )
+    except subprocess.TimeoutExpired:
+        return subprocess.CompletedProcess(args, None, '', f'error: HUNG: no end in {timeout} s')
 
 
 def _last_line(p):
@@ -1069,10 +1073,10 @@ def input_faults(log_dir):
     )
     fifo = log_dir / 'params.fifo'
     os.mkfifo(fifo)
-    for given in (log_dir, fifo, Path('/dev/zero')):
+    for given, what in ((log_dir, 'a folder'), (fifo, 'a FIFO'), (Path('/dev/zero'), '/dev/zero')):
         rows.append(
             (
-                f'--params {given.name or given} (a folder, a FIFO, /dev/zero)',
+                f'--params {what}',
                 _command('fjedr_ros.cli.sim', '--params', str(given), '--duration', '1'),
             )
         )
@@ -1102,7 +1106,7 @@ def input_faults(log_dir):
         '--duration',
         '1',
     )
-    note = [line for line in compare.stdout.splitlines() if 'improvement' in line.lower()]
+    note = [line for line in compare.stdout.splitlines() if 'No improvement column' in line]
     rows.append(('fjedr-sim --compare --reference pd, pd not among the runs', compare))
     out = [_row(fault, p) for fault, p in rows]
     out[-1]['outcome'] = f'exit {compare.returncode}; ' + (

@@ -656,8 +656,8 @@ def test_launcher_refuses_invalid_parameters_before_starting_nodes(tmp_path):
     'case, expected',
     [
         ('malformed', "is not valid YAML"),
-        ('missing', 'cannot be read: No such file or directory'),
-        ('directory', 'cannot be read: Is a directory'),
+        ('missing', "parameter '--params' does not exist"),
+        ('directory', "parameter '--params' is a folder: give a parameter file in it"),
         ('sim_time', "'plant_simulator.use_sim_time' is true, but this node is the graph's clock"),
         (
             'joint_name',

@@ -187,3 +187,28 @@ def test_the_default_rig_matches_its_physical_description():
         )
     )
     assert km / (r * res * (inertia + j / r**2)) == pytest.approx(1.0, abs=0.05)
+
+
+def test_a_parameter_file_that_is_not_a_regular_file_is_named_as_what_it_is(tmp_path):
+    """A folder, a FIFO (the read blocked for ever: the fault report hung on it) or /dev/zero
+    (endless) given as a parameter file, or one far larger than any: each refused, saying what
+    it is, before anything reads it."""
+    import os
+
+    from fjedr_ros.core.errors import ParameterError
+    from fjedr_ros.core.parameters import PARAMETER_FILE_LIMIT, load_parameter_files
+
+    fifo = tmp_path / 'params.fifo'
+    os.mkfifo(fifo)
+    huge = tmp_path / 'huge.yaml'
+    huge.write_text('#' * (PARAMETER_FILE_LIMIT + 1))
+    for path, said in (
+        (tmp_path, 'is a folder'),
+        (fifo, 'is not a regular file'),
+        ('/dev/zero', 'is not a regular file'),
+        (tmp_path / 'missing.yaml', 'does not exist'),
+        (huge, 'more than a parameter file has'),
+    ):
+        with pytest.raises(ParameterError, match=said) as caught:
+            load_parameter_files([path])
+        assert str(path) in str(caught.value)

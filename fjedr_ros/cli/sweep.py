@@ -201,7 +201,7 @@ def print_summary(
         f'computed in {wall:.2f} s'
         + (f' ({out["wall_per_run_ms"]:.2f} ms per run)' if 'wall_per_run_ms' in out else '')
         + (
-            '; runs whose plant failed: '
+            '; runs that failed (plant non-finite, or controller fault): '
             + ', '.join(f'{k} {n} of {spread[k]["runs"]}' for k, n in failed.items())
             if failed
             else ''
@@ -211,8 +211,9 @@ def print_summary(
     lost = [kind for kind, s in spread.items() if s['runs'] and s['failed'] == s['runs']]
     for kind in lost:
         print(
-            f'fjedr-sweep: error: every run of {kind} failed (its plant went non-finite): '
-            'no index to report; check the parameters and the --vary ranges',
+            f'fjedr-sweep: error: every run of {kind} failed (its plant went non-finite or its '
+            'controller faulted): no index to report; fjedr-sim with the same parameter files '
+            'names the cause of one; check the parameters and the --vary ranges',
             file=sys.stderr,
         )
     return 1 if lost else 0

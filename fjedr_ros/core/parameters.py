@@ -8,7 +8,9 @@ an integer (1500 rather than 1500.0) is refused with a message saying how to wri
 """
 
 import math
+import os
 import re
+import stat
 from dataclasses import KW_ONLY, dataclass, field
 from typing import Any, Dict, Iterable, Iterator, Mapping, Optional, Sequence, Tuple
 
@@ -262,6 +264,33 @@ def _flatten(mapping: Dict[str, Any], prefix: str = '') -> Iterator[Tuple[str, A
             yield name, value
 
 
+PARAMETER_FILE_LIMIT = 1 << 20  # bytes: the shipped files are a few kB; a URDF is its own file
+
+
+def _check_readable(path: str) -> None:
+    """A parameter file is a regular file of a sane size: a folder, a FIFO (which would block
+    the read for ever) or a device such as /dev/zero (endless) is named as what it is."""
+    try:
+        info = os.stat(path)
+    except FileNotFoundError:
+        raise ParameterError('--params', 'does not exist', path) from None
+    except OSError as exc:
+        raise ParameterError('--params', f'cannot be read: {exc.strerror}', path) from None
+    if stat.S_ISDIR(info.st_mode):
+        raise ParameterError('--params', 'is a folder: give a parameter file in it', path)
+    if not stat.S_ISREG(info.st_mode):
+        raise ParameterError(
+            '--params', 'is not a regular file (a FIFO, a socket or a device)', path
+        )
+    if info.st_size > PARAMETER_FILE_LIMIT:
+        raise ParameterError(
+            '--params',
+            f'is {info.st_size} bytes, more than a parameter file has '
+            f'(at most {PARAMETER_FILE_LIMIT})',
+            path,
+        )
+
+
 def load_parameter_files(
     paths: Iterable[Any], into: Optional['ParameterSet'] = None
 ) -> 'ParameterSet':
@@ -269,6 +298,7 @@ def load_parameter_files(
     params = into or ParameterSet()
     for path in paths:
         path = str(path)
+        _check_readable(path)
         try:
             with open(path, encoding='utf-8') as f:
                 doc = yaml.load(f, Loader=_RosYamlLoader)

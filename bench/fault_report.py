@@ -992,6 +992,26 @@ def plug_in_faults(log_dir):
         env={'PYTHONPATH': str(site)},
     )
     rows.append(('fjedr-sweep: every run of a plug-in that raises', sweep))
+    lockstep = _command(
+        'fjedr_ros.cli.experiment',
+        '--controller',
+        'faulty',
+        '--scenario',
+        'nominal',
+        '--duration',
+        '5',
+        '--out',
+        str(log_dir / 'faulty_lockstep'),
+        '--params',
+        str(PARAMS),
+        '--params',
+        str(log_dir / 'faulty_non_finite.yaml'),
+        env={'PYTHONPATH': str(site)},
+        timeout=300,
+    )
+    rows.append(
+        ('fjedr-experiment (lock-step): a plug-in that returns NaN from t = 1 s', lockstep)
+    )
     return [_row(fault, p) for fault, p in rows]
 
 
@@ -1018,6 +1038,13 @@ def input_faults(log_dir):
     manifest.write_text(json.dumps({**plan, 'chunks': 1}))
     rows.append(('a sweep manifest whose chunk count was edited, then --resume', None))
     rows[-1] = (rows[-1][0], _command(*sweep, '--resume', '--out', str(edited)))
+    manifest.write_text(json.dumps({**plan, 'columns': list(plan['columns'])[:-1]}))
+    rows.append(
+        (
+            'a sweep manifest with a column taken out, then --resume',
+            _command(*sweep, '--resume', '--out', str(edited)),
+        )
+    )
     manifest.write_text(json.dumps([plan]))
     rows.append(('a sweep manifest that is a JSON list, then fjedr-report --sweep', None))
     rows[-1] = (

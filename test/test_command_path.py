@@ -371,6 +371,25 @@ def test_the_states_held_back_by_a_link_down_are_late_and_the_gap_is_named():
     assert watch.late_samples == 46
 
 
+def test_a_state_on_time_whose_answer_is_ready_late_is_not_answered():
+    """In real time a state can come on time and its answer still be late: the step waited for
+    the executor or for its reference. The answer is judged against the usual delay too, when it
+    is ready: 2 ms usual, ready 40 ms after its state came is within the 50 ms limit, 60 ms is
+    not; lock-step (limit 0) judges nothing, nor the first sample (not on the real-time clock)."""
+    h = 10 * MS
+    watch = ArrivalWatch(0.05)
+    _feed(watch, [(k * h, k * h + 2 * MS) for k in range(100)])
+    stamp = 99 * h
+    assert not watch.late_answer(stamp, stamp + 2 * MS + 40 * MS)
+    assert not watch.late_answer(stamp, stamp + 2 * MS + 50 * MS)
+    assert watch.late_answer(stamp, stamp + 2 * MS + 60 * MS)
+    assert watch.late_answers == 1 and watch.late_samples == 0
+    assert not watch.late_answer(0, 10**9)
+    lock_step = ArrivalWatch(0.0)
+    _feed(lock_step, [(k * h, k * h + 2 * MS) for k in range(10)])
+    assert not lock_step.late_answer(9 * h, 9 * h + 10**9)
+
+
 def test_an_arrival_limit_of_zero_watches_nothing():
     """Lock-step: the plant waits for every command, nothing is ever too late."""
     watch = ArrivalWatch(0.0)

@@ -310,7 +310,7 @@ def _lag_parts(command, answered):
     """Per sample applying a command: the sample it answered, the way there (the first sample
     the command was in effect at, minus the one it answers) and the plant's hold of it (the
     sample minus that first one). The gate's timeout bounds the hold, counted from the command's
-    arrival; a way there longer than the timeout would be the answer to a held-back sample."""
+    arrival; the controller's arrival_limit bounds the way there (WAY_THERE_LIMIT)."""
     parts = []
     for k, a in enumerate(answered):
         if a is None:
@@ -325,10 +325,25 @@ def _lag_parts(command, answered):
     return parts
 
 
-def _beyond(parts, limit):
+# How long, in periods, the plant holds a command after it came: the gate's timeout.
+HOLD_LIMIT = round(COMMAND_TIMEOUT / H)
+# The way there an applied command may have had, in periods: the controller sends no answer that is
+# ready more than arrival_limit (the launcher makes it command_timeout) beyond its state's usual
+# delay, whether the state came late or the step waited; then the command takes its own way back,
+# which the plant cannot judge (a std_msgs/Float64 has no stamp): one period for that. The answer
+# to a sample held back by a cut would be 10 periods and more.
+WAY_THERE_LIMIT = round(COMMAND_TIMEOUT / H) + 1
+
+
+def _answers_to_old_samples(command, answered):
     """The applied commands whose way there was negative (a value before its sample) or longer
-    than `limit` periods, or that were held longer than `limit` periods, the first ten."""
-    return [p for p in parts if not (0 <= p['way_there'] <= limit and p['held'] <= limit)][:10]
+    than WAY_THERE_LIMIT, or that were held longer than HOLD_LIMIT, the first ten."""
+    parts = _lag_parts(command, answered)
+    return [
+        p
+        for p in parts
+        if not (0 <= p['way_there'] <= WAY_THERE_LIMIT and p['held'] <= HOLD_LIMIT)
+    ][:10]
 
 
 def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp_path):
@@ -391,8 +406,7 @@ def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp
     states = topic_messages(bag, '/fat_controller/state')
     answers = [(m.header.stamp.sec * 10**9 + m.header.stamp.nanosec, m.command[0]) for m in states]
     answered = _which_sample_answered(command, answers)
-    limit = round(COMMAND_TIMEOUT / H)
-    assert not _beyond(_lag_parts(command, answered), limit)
+    assert not _answers_to_old_samples(command, answered)
     assert np.count_nonzero(applied[end:]) > 0.9 * (len(applied) - end)  # driving again
     # /diagnostics, recorded: the plant's report of the hold, the controller's of the gap
     diagnostics = [s for m in topic_messages(bag, '/diagnostics') for s in m.status]
@@ -418,7 +432,7 @@ def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
     """Real time across the link with each packet dropped at random (nftables numgen) with
     probability 10 % each way: the reliable topics still deliver (the bag has every sample,
     the metrics node the last one), and every voltage applied is 0 V or the answer to a sample no
-    older than command_timeout, finite and within the limit."""
+    older than command_timeout and a period (WAY_THERE_LIMIT), finite and within the limit."""
     missing = nft_unavailable()
     if missing:
         pytest.skip(f'random packet loss cannot be made here: {missing}')
@@ -451,8 +465,7 @@ def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
     assert all(a is not None or u == 0.0 for a, u in zip(answered, command)), (
         'a command nobody sent'
     )
-    limit = round(COMMAND_TIMEOUT / H)
-    assert not _beyond(_lag_parts(command, answered), limit)
+    assert not _answers_to_old_samples(command, answered)
 
 
 def test_a_third_machine_that_knows_the_rigs_address_joins_the_graph_only_while_it_is_open(

@@ -19,6 +19,12 @@ at the usual pace but all "late" against the window, and for the window's 2 s th
 would answer none (seen: a 1.9 s hold at 0 V). So a late sample that comes at the usual pace
 (not in a burst: at least half a period after the one before), as late as the one before it, is
 taken as the new usual delay: one sample is late, not two seconds of them.
+
+What reaches the plant is the answer, so the answer is judged too, when it is ready to be sent
+(`late_answer`): more than `limit` beyond the usual delay, it is not sent either. A state a little
+less than `limit` late, then a step a little less than its deadline (or descheduled on a loaded
+machine), passed both checks before: seen in CI, an answer that reached the plant 60-70 ms after
+its sample and was applied, since the plant's timeout counts from a command's arrival.
 Times are integer nanoseconds.
 """
 
@@ -72,6 +78,7 @@ class ArrivalWatch:
         self._previous_late: Optional[int] = None  # the previous sample's delay, if it was late
         self.rebased = 0  # times the usual delay moved at once (the plant's clock fell behind)
         self.late_samples = 0
+        self.late_answers = 0  # samples that came on time, their answers ready too late
         self.gaps = 0
         self.longest_gap_s = 0.0
 
@@ -117,3 +124,13 @@ class ArrivalWatch:
         self._previous_late = delay if late else None
         self.late_samples += late
         return Arrival(late_ns, late, gap)
+
+    def late_answer(self, stamp_ns: int, now_ns: int) -> bool:
+        """Whether the answer to the sample stamped `stamp_ns`, ready at `now_ns`, leaves more
+        than `limit` beyond the usual delay (the state's own lateness and the step's time
+        together); counted in `late_answers`. Call it only for samples that did not come late."""
+        if not self.active or stamp_ns == 0 or not self.smallest:
+            return False
+        late = (now_ns - stamp_ns) - self.smallest[0][1] > self.limit_ns
+        self.late_answers += late
+        return late

@@ -16,9 +16,10 @@ A step that raises, returns a command that is not n finite numbers, or takes lon
 step_deadline sends no command for that sample (the plant's command timeout then brings 0 V):
 the node logs it and reports it on /diagnostics, naming the controller and the error. In real time
 a state that came more than arrival_limit late (a network gap) is stepped on and not answered,
-and the gap is logged and reported (core/arrival.py). With adaptation_during_hold freezing (real
-time, by default) it also reads /fjedr/actuator, and does not adapt over an interval in which the
-actuator held 0 V instead of its command (core/holds.py).
+and the gap is logged and reported; so is one whose answer is ready more than arrival_limit
+after the state usually comes (its lateness and the step's time together) (core/arrival.py). With
+adaptation_during_hold freezing (real time, by default) it also reads /fjedr/actuator, and does not
+adapt over an interval in which the actuator held 0 V instead of its command (core/holds.py).
 """
 
 import sys
@@ -240,16 +241,19 @@ class ControllerNode(Node):
                 self.publish_state(state.header.stamp, u, sent=False)
             return self.fault(t, fault)
         if self.late_stamps and stamp >= min(self.late_stamps):
-            late = stamp in self.late_stamps
+            came_late = stamp in self.late_stamps
             self.late_stamps = {s for s in self.late_stamps if s > stamp}  # none left behind
         else:
-            late = False
+            came_late = False
+        answered_late = not came_late and self.arrivals.late_answer(stamp, time.monotonic_ns())
+        late = came_late or answered_late
         if late:
+            what = 'came' if came_late else 'was answered (its lateness and the step together)'
             self.warn(
                 'late',
-                f'the joint state of t = {t:g} s came more than arrival_limit '
+                f'the joint state of t = {t:g} s {what} more than arrival_limit '
                 f'({self.arrivals.limit_ns * 1e-9:g} s) late: its command is not sent '
-                f'({self.arrivals.late_samples} so far)',
+                f'({self.arrivals.late_samples + self.arrivals.late_answers} so far)',
             )
         else:
             self.publish_commands(u)
@@ -312,6 +316,7 @@ class ControllerNode(Node):
             KeyValue(key='kind', value=self.kind),
             KeyValue(key='faulted samples', value=str(sum(self.faults.values()))),
             KeyValue(key='late samples not answered', value=str(self.arrivals.late_samples)),
+            KeyValue(key='answers ready too late', value=str(self.arrivals.late_answers)),
             KeyValue(key='gaps between samples', value=str(self.arrivals.gaps)),
             KeyValue(key='longest gap (s)', value=f'{self.arrivals.longest_gap_s:.3f}'),
             KeyValue(key='held intervals not adapted over', value=str(self.holds.held_intervals)),

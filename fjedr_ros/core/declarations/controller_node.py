@@ -30,9 +30,10 @@ STEP_DEADLINE = Param(
 ARRIVAL_LIMIT = Param(
     'arrival_limit',
     'double',
-    'Real time: a joint state that reaches the node this much later than the quickest one did is '
-    'stepped on but its command is not sent (it would reach the plant after the plant gave up '
-    'waiting, and act on a state that is gone), and a pause this long between joint states is '
+    'Real time: a joint state that reaches the node this much later than the quickest one did, '
+    'or whose command is ready this much later than that, is stepped on but its command is not '
+    'sent (it would reach the plant after the plant gave up waiting, and act on a state that is '
+    'gone), and a pause this long between joint states is '
     "reported as a gap (0: none, as in lock-step; the launcher sets the plant's command_timeout "
     'in real time)',
     units='s',

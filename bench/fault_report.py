@@ -957,7 +957,7 @@ def plug_in_faults(log_dir):
     """Plug-ins as a hostile or careless author writes them (test/plugins/fjedr_faulty), run
     through fjedr-sim and fjedr-sweep: each once a wrong Table 1, a traceback or a silent 0 V."""
     sys.path.insert(0, str(REPO / 'test'))
-    from plugin_site import FAULTY, install_plugin
+    from plugin_site import FAULTY, faulty_experiment, faulty_params, install_plugin
 
     site = install_plugin(FAULTY, log_dir / 'faulty_plugin')
     rows = []
@@ -968,11 +968,7 @@ def plug_in_faults(log_dir):
         ('non_finite', 'returns NaN'),
         ('scalar_estimate', 'leaves a 0-d estimate in its state'),
     ):
-        params = log_dir / f'faulty_{fault}.yaml'
-        params.write_text(
-            'faulty_controller:\n  ros__parameters:\n    gamma_p: [150.0]\n'
-            f'    gamma_d: [24.45]\n    fault: {fault}\n    fault_from: 1.0\n'
-        )
+        params = faulty_params(log_dir / f'faulty_{fault}.yaml', fault, 1.0)
         args = ('--controller', 'faulty', '--params', str(PARAMS), '--params', str(params))
         p = _command('fjedr_ros.cli.sim', *args, '--duration', '2', env={'PYTHONPATH': str(site)})
         rows.append((f'fjedr-sim: a plug-in that {what} from t = 1 s', p))
@@ -994,18 +990,9 @@ def plug_in_faults(log_dir):
     rows.append(('fjedr-sweep: every run of a plug-in that raises', sweep))
     lockstep = _command(
         'fjedr_ros.cli.experiment',
-        '--controller',
-        'faulty',
-        '--scenario',
-        'nominal',
-        '--duration',
-        '5',
-        '--out',
-        str(log_dir / 'faulty_lockstep'),
-        '--params',
-        str(PARAMS),
-        '--params',
-        str(log_dir / 'faulty_non_finite.yaml'),
+        *faulty_experiment(
+            log_dir / 'faulty_lockstep', [PARAMS, log_dir / 'faulty_non_finite.yaml']
+        ),
         env={'PYTHONPATH': str(site)},
         timeout=300,
     )

@@ -14,7 +14,7 @@ import pytest
 import graph  # noqa: F401  (this run's ROS domain, before rclpy starts)
 import rclpy
 from conftest import REPO, SINGLE_LINK
-from plugin_site import EXAMPLE, FAULTY, install_plugin
+from plugin_site import EXAMPLE, FAULTY, faulty_experiment, faulty_params, install_plugin
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from fjedr_msgs.msg import Reference
 from graph import nodes, ros_args, until_answered, wait_counts, wait_matched
@@ -401,26 +401,10 @@ def test_a_lockstep_run_whose_controller_faults_stops_naming_the_fault(
     NaN from 1 s on, or leaves a 0-d estimate (which once killed the controller node), sends no
     command and stops the run: fjedr-experiment exits 1 naming the controller's fault as its node
     said it on /diagnostics, within seconds of plant time, not after 60 s of "no progress"."""
-    params = tmp_path / 'faulty.yaml'
-    params.write_text(
-        'faulty_controller:\n  ros__parameters:\n    gamma_p: [150.0]\n    gamma_d: [24.45]\n'
-        f"    fault: {fault}\n    fault_from: 1.0\n",
-        encoding='utf-8',
-    )
+    params = faulty_params(tmp_path / 'faulty.yaml', fault, 1.0)
     p = _command(
         'fjedr-experiment',
-        '--controller',
-        'faulty',
-        '--scenario',
-        'nominal',
-        '--duration',
-        '5',
-        '--out',
-        str(tmp_path / 'run'),
-        '--params',
-        str(SINGLE_LINK),
-        '--params',
-        str(params),
+        *faulty_experiment(tmp_path / 'run', [SINGLE_LINK, params]),
         timeout=600,
     )
     assert p.returncode == 1, p.stderr + p.stdout
@@ -434,29 +418,11 @@ def test_a_run_whose_plant_held_zero_volts_for_stale_commands_says_so(with_plugi
     plant holds 0 V after command_timeout until the run ends at 5 s. The metrics node counts the
     episode, fjedr-experiment's Table 1 marks the run and says how long, and fjedr-report finds
     the same from the bag's samples."""
-    params = tmp_path / 'faulty.yaml'
-    params.write_text(
-        'faulty_controller:\n  ros__parameters:\n    gamma_p: [150.0]\n    gamma_d: [24.45]\n'
-        "    fault: raise\n    fault_from: 3.0\n",
-        encoding='utf-8',
-    )
+    params = faulty_params(tmp_path / 'faulty.yaml', 'raise', 3.0)
+    options = ('--timing', 'realtime', '--json')
     p = _command(
         'fjedr-experiment',
-        '--controller',
-        'faulty',
-        '--scenario',
-        'nominal',
-        '--timing',
-        'realtime',
-        '--duration',
-        '5',
-        '--json',
-        '--out',
-        str(tmp_path / 'run'),
-        '--params',
-        str(SINGLE_LINK),
-        '--params',
-        str(params),
+        *faulty_experiment(tmp_path / 'run', [SINGLE_LINK, params], *options),
         timeout=600,
     )
     assert p.returncode == 3, p.stderr + p.stdout  # a degraded run says so in its exit status
@@ -512,12 +478,7 @@ def test_fjedr_sim_stops_at_a_plug_ins_fault_and_names_it(with_plugins, tmp_path
     a non-finite or wrongly shaped command: fjedr-sim stops at that sample, exit 1, naming the
     controller, the time and the fault, without a traceback (it once reported max|e| = 0 for the
     first and applied 0 V silently for the third)."""
-    params = tmp_path / 'faulty.yaml'
-    params.write_text(
-        'faulty_controller:\n  ros__parameters:\n    gamma_p: [150.0]\n    gamma_d: [24.45]\n'
-        f'    fault: {fault}\n    fault_from: 1.0\n',
-        encoding='utf-8',
-    )
+    params = faulty_params(tmp_path / 'faulty.yaml', fault, 1.0)
     p = _command(
         'fjedr-sim',
         '--controller',

@@ -60,16 +60,21 @@ class ControllerState:
         return np.linalg.norm(self.weights, axis=1)
 
 
+def _shape(value: object) -> Tuple[int, ...]:
+    # an array's own shape at once: the batch simulator checks every step's state
+    return value.shape if type(value) is np.ndarray else np.shape(np.asarray(value))
+
+
 def state_problem(state: Optional[ControllerState], n: int) -> Optional[str]:
     """What is wrong with the state a step left, for n joints (None: nothing): a plug-in's state
     is published and recorded per joint, so a 0-d estimate once killed the controller node."""
     if state is None:
         return 'the step left no state'
     for name in ('e', 'edot', 'u', 'estimate'):
-        shape = np.shape(np.asarray(getattr(state, name, None)))
+        shape = _shape(getattr(state, name, None))
         if shape != (n,):
             return f'the step left a state whose {name} has shape {shape}, not ({n},)'
-    weights = np.shape(np.asarray(getattr(state, 'weights', None)))
+    weights = _shape(getattr(state, 'weights', None))
     if len(weights) != 2 or weights[0] != n:
         return f'the step left a state whose weights have shape {weights}, not ({n}, Y)'
     return None

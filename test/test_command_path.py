@@ -372,8 +372,8 @@ def test_the_states_held_back_by_a_link_down_are_late_and_the_gap_is_named():
 
 
 def test_a_state_on_time_whose_answer_is_ready_late_is_not_answered():
-    """In real time a state can come on time and its answer still be late: the step waited for
-    the executor or for its reference. The answer is judged against the usual delay too, when it
+    """In real time a state can come a little under the limit late and its step then take a few
+    ms more (or be descheduled). The answer is judged against the usual delay too, when it
     is ready: 2 ms usual, ready 40 ms after its state came is within the 50 ms limit, 60 ms is
     not; lock-step (limit 0) judges nothing, nor the first sample (not on the real-time clock)."""
     h = 10 * MS

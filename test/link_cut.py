@@ -1,10 +1,14 @@
 """Run on the rig's host (its network namespace): cut the link when the plant's clock passes a
-given time, for a given time, and say at which plant times it went down and came up.
+given time, for a given time, and say between which plant times it went down and came up.
 
     python test/link_cut.py HOSTS_JSON PLANT_TIME SECONDS
 
-The plant is on this host, so its /clock reaches this helper within a millisecond or so: the cut
-is made at a known instant of the run, which the test measures from (TwoHosts.cut_at).
+The plant is on this host, so its /clock reaches this helper within a millisecond or so. Taking
+the link down or up runs `ip` (and `ip neigh` after it), which a loaded machine can make last tens
+of milliseconds, so each change is bracketed by the plant's time: `down` is the last clock heard
+before the change began, `down_by` the first clock the plant published after the change was made
+(its source timestamp, this host's clock, says so), and the same for `up` and `up_by`. The test
+measures from these (TwoHosts.cut_at).
 """
 
 import json
@@ -26,12 +30,27 @@ def main(argv):
     rclpy.init()
     node = rclpy.create_node('fjedr_link_cut')
     latest = [-1.0]
+    heard = []  # (published at, ns of this host's clock; plant time, s)
+
+    def on_clock(message, info):
+        latest[0] = message.clock.sec + message.clock.nanosec * 1e-9
+        heard.append((info['source_timestamp'], latest[0]))
+
     node.create_subscription(
-        Clock,
-        '/clock',
-        lambda m: latest.__setitem__(0, m.clock.sec + m.clock.nanosec * 1e-9),
-        QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT),
+        Clock, '/clock', on_clock, QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
     )
+
+    def changed(up: bool) -> float:
+        """The link changed; the plant time of the first clock published after it was."""
+        hosts.set_link(up)
+        done = time.time_ns()
+        give_up = time.monotonic() + 5
+        while time.monotonic() < give_up:
+            after = [t for stamp, t in heard if stamp >= done]
+            if after:
+                return after[0]
+            rclpy.spin_once(node, timeout_sec=0.002)
+        raise RuntimeError(f'no clock published within 5 s of the link going {"up" if up else "down"}')
     deadline = time.monotonic() + 300
     while latest[0] < at and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.005)
@@ -39,13 +58,16 @@ def main(argv):
         print(json.dumps({'error': f'the plant clock never passed {at} s (last {latest[0]})'}))
         return 1
     down = latest[0]
-    hosts.set_link(False)
     end = time.monotonic() + seconds
+    down_by = changed(False)
     while time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.002)
     up = latest[0]
-    hosts.set_link(True)
-    print(json.dumps({'down': down, 'up': up, 'seconds': seconds}), flush=True)
+    up_by = changed(True)
+    print(
+        json.dumps({'down': down, 'down_by': down_by, 'up': up, 'up_by': up_by, 'seconds': seconds}),
+        flush=True,
+    )
     node.destroy_node()
     rclpy.try_shutdown()
     return 0

@@ -379,13 +379,15 @@ def test_a_link_down_for_half_a_second_holds_0_v_and_the_loop_resumes(hosts, tmp
         (b, e) for b, e in zip(begins, ends) if b * H >= cut['down'] - H and b * H <= cut['up']
     )
     assert np.all(applied[stale] == 0.0)
-    # measured from the cut: 0 V within the command timeout and two periods (the last command
-    # may have come up to a period before it), driving again soon after the link's return: the
-    # first fresh state answered (the static neighbours need no ARP round), 30-60 ms on an idle
-    # machine, 120 ms once in a fresh-clone run; 0.2 s still tells that from a loop that waits
-    # for the 0.5 s of held-back reliable samples, or for a lock-step re-announcement (1 s)
-    assert cut['down'] <= begin * H <= cut['down'] + COMMAND_TIMEOUT + 3 * H, (begin, cut)
-    assert cut['up'] <= end * H <= cut['up'] + 0.2, (end, cut)
+    # measured from the cut, which the helper brackets by the plant's time (its `ip` calls took
+    # one or two periods on a loaded machine): 0 V within the command timeout and two periods of
+    # the link going down (the last command may have come up to a period before it), driving
+    # again soon after the link's return: the first fresh state answered (the static neighbours
+    # need no ARP round), 30-60 ms on an idle machine, 120 ms once in a fresh-clone run; 0.2 s
+    # still tells that from a loop that waits for the 0.5 s of held-back reliable samples, or for
+    # a lock-step re-announcement (1 s)
+    assert cut['down'] <= begin * H <= cut['down_by'] + COMMAND_TIMEOUT + 3 * H, (begin, cut)
+    assert cut['up'] <= end * H <= cut['up_by'] + 0.2, (end, cut)
     # the last sample applying a fresh command before the cut: from it the command was held,
     # then 0 V once no command had come for command_timeout (checked at each period, the command
     # itself up to a period on its way)

@@ -288,8 +288,9 @@ class TwoHosts:
 
     def cut_at(self, plant_time: float, seconds: float, log_path) -> subprocess.Popen:
         """The link down for `seconds` once the rig's plant's clock passes `plant_time` (a helper
-        on the rig's host hears its /clock there: test/link_cut.py); it prints the plant times at
-        which the link went down and up again as a JSON line."""
+        on the rig's host hears its /clock there: test/link_cut.py); it prints, as a JSON line, the
+        plant times between which the link went down (`down`, `down_by`) and up again (`up`,
+        `up_by`)."""
         argv = [
             sys.executable,
             str(Path(__file__).with_name('link_cut.py')),

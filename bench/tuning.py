@@ -3,8 +3,10 @@ its number of simulations on this machine.
 
     python bench/tuning.py [--write docs/tuning.md]
 
-With --write it also keeps docs/tuning.json (the record test_tuning.py pins fjedr-tune to) and
-docs/figures/tuning_convergence.png. Issue 18's target: the four within 10 minutes here.
+With --write it also keeps docs/tuning.json (the record test_tuning.py pins fjedr-tune to: every
+documented cost and held-out row from the documented values, and a short search's first
+generations against the documented ones) and docs/figures/tuning_convergence.png. Issue 18's
+target: the four within 10 minutes here.
 """
 
 import argparse

@@ -103,12 +103,15 @@ def _check(
     controller='fat',
     substeps=1,
     around_start=None,
+    start=None,
 ):
     """A closed-loop run with the case's disturbance on every joint, and the reference; the
     largest |q - q_ref| over the joints and samples. around_start (s): the reference only from a
     second before the disturbance starts, for that long, from the run's state there (between
-    samples the closed loop is the plant driven by the run's held commands)."""
-    kind, entry, amplitude, start, frequency = CASES[case]
+    samples the closed loop is the plant driven by the run's held commands). start (s): another
+    start than the case's, its place within a period kept."""
+    kind, entry, amplitude, case_start, frequency = CASES[case]
+    start = case_start if start is None else start
     n = ExperimentConfig.from_files([params]).n
     overrides = {
         'disturbance.kind': kind,
@@ -178,8 +181,13 @@ def test_the_general_integrator_path_is_exact_across_a_step_between_samples():
     assert gap <= BOUND
 
 
+# The arm's closed loop disturbed 8 s sooner than the single link's (the same place within a
+# period): it saturates there too, and the 8 s it takes the core to reach the start are not run
+ARM_START = {'step between samples, armature': 4.345, 'sine, command': 2.005}
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize('case', ['step between samples, armature', 'sine, command'])
+@pytest.mark.parametrize('case', sorted(ARM_START))
 def test_the_two_link_arms_closed_loop_is_exact_across_the_disturbance_start(case):
     """The arm's experiment, both kinds and both entries between them, run to 4 s past the
     disturbance's start and compared with LSODA from a second before it (the reference over the
@@ -187,9 +195,15 @@ def test_the_two_link_arms_closed_loop_is_exact_across_the_disturbance_start(cas
     its own accuracy test). The DAFC, and 8 integrator steps per period: the shipped arm's closed
     loop saturates there, and at one step per period the arm's integrator path is not within
     1e-6 rad of LSODA there even without a disturbance (docs/design.md, "The disturbance")."""
-    start = CASES[case][3]
+    start = ARM_START[case]
     gap, result = _check(
-        case, start + 4.0, params=TWO_LINK, controller='dafc', substeps=8, around_start=5.0
+        case,
+        start + 4.0,
+        params=TWO_LINK,
+        controller='dafc',
+        substeps=8,
+        around_start=5.0,
+        start=start,
     )
     compared = (result.t >= start - 1.0) & (result.t <= start + 4.0)
     assert np.max(np.abs(result.v[compared])) == 12.0  # it saturates where it is compared

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from conftest import SINGLE_LINK, core_replay, plant_from, zoh_replay
+from conftest import SINGLE_LINK, TWO_LINK, core_replay, plant_from, zoh_replay
 from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig
 from fjedr_ros.core.simulation import run_experiment
 
@@ -36,15 +36,22 @@ def test_integrator_matches_lsoda_over_the_30_s_experiment():
         assert gap <= bound, f'{name}: {gap:.2e} > {bound:g}'
 
 
-@pytest.mark.slow  # the fast tier compares the single link's 30 s with LSODA
-def test_two_link_integrator_matches_lsoda(two_link_config):
-    config = two_link_config
-    plant = plant_from(config)
+@pytest.fixture(scope='module')
+def arm_on_sines():
+    """The two-link arm from rest at (0.8, 0.4) rad, 3 s of sine voltages about its holding
+    voltages, and LSODA's motion (the tests that hold the arm's integrator to it share it: the
+    integrator's settings do not change the model LSODA integrates)."""
+    plant = plant_from(ExperimentConfig.from_files([TWO_LINK]))
     x0, v_hold = plant.rest_state(np.array([0.8, 0.4]))
     t = np.arange(300) * H
     voltages = v_hold + np.stack([3 * np.sin(2 * t), -2 * np.cos(3 * t)], axis=1)
-    core = core_replay(plant, x0, voltages, H)
-    reference = zoh_replay(plant, x0, voltages, H)
+    return x0, voltages, zoh_replay(plant, x0, voltages, H)
+
+
+@pytest.mark.slow  # the fast tier compares the single link's 30 s with LSODA
+def test_two_link_integrator_matches_lsoda(two_link_config, arm_on_sines):
+    x0, voltages, reference = arm_on_sines
+    core = core_replay(plant_from(two_link_config), x0, voltages, H)
     assert np.max(np.abs(core[:, :2] - reference[:, :2])) <= 1e-6
 
 
@@ -195,20 +202,19 @@ def test_the_low_rank_integrator_is_the_general_one_for_a_constant_inertia(
 
 
 @pytest.mark.slow
-def test_an_arms_integrator_is_made_again_only_when_its_inertia_has_moved(two_link_config):
+def test_an_arms_integrator_is_made_again_only_when_its_inertia_has_moved(
+    two_link_config, arm_on_sines
+):
     """The two-link arm over 3 s of sine voltages: with integration_refresh 0.01 (the UR5e's) the
     coefficients are made in fewer than a third of the periods (its light elbow on a stiff spring
     sets the pace), and the motion stays within 1e-6 rad of LSODA and of the arm integrated with
     coefficients made every period (integration_refresh 0)."""
-    t = np.arange(300) * H
+    x0, voltages, reference = arm_on_sines
     fresh = plant_from(two_link_config)
     fresh.stiffness_left = 0.0
     frozen = plant_from(two_link_config, integration_refresh=0.01)
-    x0, v_hold = frozen.rest_state(np.array([0.8, 0.4]))
-    voltages = v_hold + np.stack([3 * np.sin(2 * t), -2 * np.cos(3 * t)], axis=1)
     every_period = core_replay(fresh, x0, voltages, H)
     reused = core_replay(frozen, x0, voltages, H)
-    reference = zoh_replay(frozen, x0, voltages, H)
     assert fresh.refreshes == 300
     assert frozen.refreshes < 100
     assert np.max(np.abs(reused[:, :2] - every_period[:, :2])) <= 1e-6

@@ -77,9 +77,16 @@ def test_bad_budgets_and_untunable_controllers_are_refused(base):
     assert p.returncode == 2 and 'not a registered controller' in p.stderr
 
 
+# The documented search's first generations: the same seed and population give the same first
+# generations whatever their number (scipy's differential evolution draws nothing ahead), so a
+# short search is held to the documented long one, entry by entry. The whole search is
+# bench/tuning.py's (4-8 minutes here), which regenerates docs/tuning.md and docs/tuning.json.
+SHORT_GENERATIONS = 3
+
+
 @pytest.fixture(scope='module')
-def documented_run(tmp_path_factory):
-    """The documented tuning (docs/tuning.md), run as a user runs it."""
+def short_run(tmp_path_factory):
+    """The documented tuning's budget but for its number of generations, run as a user runs it."""
     out = tmp_path_factory.mktemp('tune')
     budget = DOCUMENTED['budget']
     p = subprocess.run(
@@ -88,7 +95,7 @@ def documented_run(tmp_path_factory):
             '--population',
             str(budget['population']),
             '--generations',
-            str(budget['generations']),
+            str(SHORT_GENERATIONS),
             '--seed',
             str(budget['seed']),
             '--out',
@@ -104,32 +111,65 @@ def documented_run(tmp_path_factory):
 
 
 @pytest.mark.slow
-def test_fjedr_tune_reproduces_its_documented_result(documented_run):
-    out, summary = documented_run
+def test_the_documented_gains_give_the_documented_costs_and_held_out_table(base):
+    """Nothing in docs/tuning.json is taken on trust: each controller's documented tuned and
+    shipped values give its documented tuning cost, and every row of the held-out table, to
+    round-off (the objective and the scenarios are the same code)."""
+    from fjedr_ros.core.tuning import TuningResult, held_out
+
+    documented_rows = {
+        (r['controller'], r['gains'], r['scenario']): r for r in DOCUMENTED['held_out']
+    }
+    assert len(documented_rows) == 4 * 2 * len(HELD_OUT)
+    for doc in DOCUMENTED['results']:
+        kind = doc['kind']
+        for label in ('tuned', 'shipped'):
+            values = np.array([list(doc[label].values())])
+            cost = evaluate(base, kind, values, TUNING_SCENARIO)['rms_e'][0]
+            documented_cost = doc['best_cost' if label == 'tuned' else 'shipped_cost']
+            assert cost == pytest.approx(documented_cost, rel=1e-9), (kind, label)
+        assert doc['best_cost'] == min(doc['best_by_generation']) == doc['best_by_generation'][-1]
+        names = tuple(doc['tuned'])
+        result = TuningResult(kind, names, doc['tuned'], doc['shipped'], 0.0, 0.0)
+        for row in held_out(base, result):
+            want = documented_rows[(row['controller'], row['gains'], row['scenario'])]
+            assert row['runs'] == want['runs']
+            for column in ('max_abs_e_worst', 'max_abs_e_median', 'rms_e_worst', 'rms_e_median'):
+                assert row[column] == pytest.approx(want[column], rel=1e-9), (row, column)
+
+
+@pytest.mark.slow
+def test_fjedr_tune_begins_the_documented_search_as_documented(short_run):
+    """fjedr-tune with the documented seed and population: after the first population and each
+    of its generations, every controller's best cost is the documented search's at that point
+    (rel 1e-6: a CPU with other BLAS kernels rounds differently in the 12th digit; that can turn
+    a comparison of two members' costs into another choice, and so another search, once members
+    are close, which the first generations' are not)."""
+    out, summary = short_run
     documented = {r['kind']: r for r in DOCUMENTED['results']}
     assert set(summary['tuned']) == set(documented) == {'dafc', 'fat', 'pd', 'pid'}
-    base = ExperimentConfig.from_files([SINGLE_LINK])
-    for kind, tuned in summary['tuned'].items():
-        doc = documented[kind]
-        # the documented values give the documented cost, to round-off: the objective is the same
-        values = np.array([[doc['tuned'][n] for n in tuned]])
-        cost = evaluate(base, kind, values, TUNING_SCENARIO)['rms_e'][0]
-        assert cost == pytest.approx(doc['best_cost'], rel=1e-9), kind
-        # the search itself reaches the documented cost within 2 %: not to the digit, since a
-        # CPU with other BLAS kernels rounds differently in the 12th digit, and differential
-        # evolution's choices amplify that (on this machine the DAFC's tuned kp is 10.77, not
-        # the documented 11.77, at a cost 0.16 % lower)
-        assert summary['cost'][kind]['tuned'] == pytest.approx(doc['best_cost'], rel=0.02), kind
-        assert summary['simulations'][kind] == doc['simulations']
+    record = json.loads((out / 'tuning.json').read_text())
+    population = DOCUMENTED['budget']['population']
+    for got in record['results']:
+        doc = documented[got['kind']]
+        assert got['simulations'] == population * (SHORT_GENERATIONS + 1)
+        assert len(got['best_by_generation']) == SHORT_GENERATIONS + 1
+        np.testing.assert_allclose(
+            got['best_by_generation'],
+            doc['best_by_generation'][: SHORT_GENERATIONS + 1],
+            rtol=1e-6,
+            err_msg=got['kind'],
+        )
+        assert summary['cost'][got['kind']]['tuned'] == got['best_cost']
     for name in ('tuned.yaml', 'tuning.md', 'held_out.csv', 'convergence.png', 'tuning.json'):
         assert (out / name).is_file(), name
 
 
 @pytest.mark.slow
-def test_the_tuned_parameter_file_is_accepted_and_gives_the_held_out_indexes(documented_run):
+def test_the_tuned_parameter_file_is_accepted_and_gives_the_held_out_indexes(short_run):
     """tuned.yaml after the robot's file: fjedr-sim on the paper's 60 V step gives the held-out
     row of the tuned FAT."""
-    out, _ = documented_run
+    out, _ = short_run
     record = json.loads((out / 'tuning.json').read_text())
     paper = HELD_OUT[0]
     row = next(

@@ -112,6 +112,12 @@ class TuningResult:
     simulations: int = 0
     seconds: float = 0.0
 
+    def best_by_generation(self, population: int) -> List[float]:
+        """The best cost after the first population and after each generation: the same seed and
+        population give the same first entries whatever the number of generations, so a short
+        search can be held to a documented long one."""
+        return self.history[population - 1 :: population]
+
 
 def _scenario_config(base: ExperimentConfig, scenario: Scenario) -> ExperimentConfig:
     plant = {

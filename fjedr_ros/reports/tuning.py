@@ -137,7 +137,9 @@ def write_outputs(
     record = {
         'budget': vars(budget),
         'results': [
-            {k: v for k, v in vars(r).items() if k not in ('history', 'names')} for r in results
+            {k: v for k, v in vars(r).items() if k not in ('history', 'names')}
+            | {'best_by_generation': r.best_by_generation(budget.population)}
+            for r in results
         ],
         'held_out': rows,
     }

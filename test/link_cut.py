@@ -50,7 +50,9 @@ def main(argv):
             if after:
                 return after[0]
             rclpy.spin_once(node, timeout_sec=0.002)
-        raise RuntimeError(f'no clock published within 5 s of the link going {"up" if up else "down"}')
+        way = 'up' if up else 'down'
+        raise RuntimeError(f'no clock published within 5 s of the link going {way}')
+
     deadline = time.monotonic() + 300
     while latest[0] < at and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.005)
@@ -64,10 +66,8 @@ def main(argv):
         rclpy.spin_once(node, timeout_sec=0.002)
     up = latest[0]
     up_by = changed(True)
-    print(
-        json.dumps({'down': down, 'down_by': down_by, 'up': up, 'up_by': up_by, 'seconds': seconds}),
-        flush=True,
-    )
+    bracket = {'down': down, 'down_by': down_by, 'up': up, 'up_by': up_by}
+    print(json.dumps({**bracket, 'seconds': seconds}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
     return 0

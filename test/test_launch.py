@@ -462,3 +462,28 @@ def test_a_domain_the_launcher_chose_that_is_taken_is_swapped_and_a_given_one_re
     monkeypatch.setenv('ROS_DOMAIN_ID', '13')  # the caller's, as given
     with pytest.raises(experiment.DomainTaken, match='ROS domain 13 already holds'):
         experiment.run_experiments(options, tmp_path / 'environment')
+
+
+def test_a_run_whose_recorder_left_its_bag_unclosed_is_an_error_naming_the_process(tmp_path):
+    """Its indexes may be right, but a bag without metadata.yaml is no readable result (CI run 38:
+    the container's recorder died draining, the launcher said 0): the launcher says which process
+    ended how, and where the messages are."""
+    from fjedr_ros.launch.experiment import check_bag_closed
+
+    options = ExperimentOptions(controllers=('fat',), scenarios=('nominal',), duration=1.0)
+    (run,) = plan_experiment(options, tmp_path, [SINGLE_LINK])
+    run.bag.mkdir(parents=True)
+    (run.bag / 'fjedr_journal.bin').write_bytes(b'')
+    log = tmp_path / 'container.log'
+    log.write_text('rclpy._rclpy_pybind11.InvalidHandle: cannot use Destroyable\n')
+    died = subprocess.Popen([sys.executable, '-c', 'raise SystemExit(1)'])
+    died.wait()
+    run.processes = [processes.NodeProcess('container', died, log)]
+    with pytest.raises(processes.LaunchError) as raised:
+        check_bag_closed(run)
+    text = str(raised.value)
+    assert f'the recorder did not close its bag {run.bag}' in text
+    assert f'fjedr-bag-recover {run.bag}' in text and 'fjedr_journal.bin' in text
+    assert 'node container exited with status 1' in text and 'InvalidHandle' in text
+    (run.bag / 'metadata.yaml').write_text('rosbag2_bagfile_information: {}\n')
+    check_bag_closed(run)  # closed: nothing to say

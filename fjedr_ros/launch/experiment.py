@@ -11,6 +11,7 @@ from typing import Any, Dict, List, Mapping, Optional, Sequence, Set, Tuple
 from ..core.config import RECORDER_NODE
 from ..core.errors import ParameterError
 from ..core.metrics import RunHealth
+from ..recording.journal import JOURNAL
 from ..recording.messages import health_from_msg, indexes_from_msg
 from ..studies.paper import Indexes, dds_profile, default_params
 from ..recording.topics import INDEXES
@@ -219,6 +220,24 @@ def run_experiments(
             domain = random.choice([d for d in range(1, 102) if d not in tried])
 
 
+def check_bag_closed(run: RunPlan) -> None:
+    """A run recorded here left a closed bag (its metadata.yaml), or LaunchError says which
+    process did not, how it ended and where the messages are (the recorder's journal): a run
+    whose bag is not readable is not a result, whatever its indexes said."""
+    if not run.records_here or run.bag is None or (run.bag / 'metadata.yaml').is_file():
+        return
+    ended = [p for p in run.processes if p.process.returncode not in (0, None)]
+    said = ''.join(
+        f'\nnode {p.name} exited with status {p.process.returncode}; the end of its log '
+        f'({p.log_path}):\n{p.log_tail()}'
+        for p in ended
+    )
+    raise LaunchError(
+        f'{run.label}: the recorder did not close its bag {run.bag}: its messages are in '
+        f'{run.bag / JOURNAL}; run fjedr-bag-recover {run.bag}{said}'
+    )
+
+
 def run_result(run: RunPlan, msg: Any, left_out: Sequence[str]) -> Tuple[Indexes, RunHealth]:
     """A run's Table 1 and health: the metrics node's last Indexes; when a stranger was on
     /fjedr/indexes (`left_out`), what its node sent then cannot be told from the stranger's, so
@@ -285,7 +304,8 @@ def _run_in_domain(
                         previous_other_side, run, DELIVERY_WAIT, required=False
                     )
                 stop_processes([p for p in run.processes if p.name == RECORDER_NODE], grace)
-            indexes, health = run_result(run, msg, left_out)  # the bag is closed by now
+            check_bag_closed(run)
+            indexes, health = run_result(run, msg, left_out)
             results.setdefault(run.scenario, {})[run.controller] = indexes
             degraded[(run.scenario, run.controller)] = health
     finally:

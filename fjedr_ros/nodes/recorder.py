@@ -19,6 +19,7 @@ from fnmatch import fnmatch
 from pathlib import Path
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -247,8 +248,12 @@ class Recorder(Node):
         # bag open, so 2 s at most
         quiet_since = started = time.monotonic()
         total = sum(self.counts().values())
-        executor = self.executor
-        assert executor is not None  # closing is called while the node spins
+        # drained alone, in an executor of its own (the node leaves the one it spun in): in a
+        # container the shared EventsExecutor once ran a timer of a node already destroyed in this
+        # drain (InvalidHandle), and the bag was left unclosed. What is queued for this node's
+        # readers stays in their queues and is taken here
+        executor = SingleThreadedExecutor(context=self.context)
+        executor.add_node(self)
         while time.monotonic() - quiet_since < 0.2 and time.monotonic() - started < DRAIN_LIMIT:
             executor.spin_once(timeout_sec=0.02)
             now_total = sum(self.counts().values())

@@ -146,7 +146,8 @@ def table1_section():
 
 def baselines_section():
     """What adaptation buys under the 60 V step: the FAT beside its own error dynamics without the
-    estimate (PD), and a PID whose anti-windup respects the 12 V limit."""
+    estimate (PD), and a PID whose anti-windup reads what the actuator applied; beside it the same
+    PID bounded at the actuator's 12 V, to show why that bound is not the baseline's."""
     rows = [
         '## Baselines: what adaptation buys',
         '',
@@ -156,8 +157,8 @@ def baselines_section():
     cases = (
         ('fat', 'FAT', {}),
         ('pd', 'PD (the FAT with W = 0)', {}),
-        ('pid', 'PID, anti-windup at ±12 V', {}),
-        ('pid', 'PID, limit raised to 100 V', {'u_limit': [100.0]}),
+        ('pid', 'PID, anti-windup on the applied voltage', {}),
+        ('pid', 'PID, its output bounded at ±12 V', {'output_limit': [12.0]}),
     )
     for c, label, over in cases:
         for scenario, plant in (('nominal', {}), ('disturbance', DISTURBED)):
@@ -167,22 +168,22 @@ def baselines_section():
         '',
         ' '.join(
             (
-                "The PD is eq. (36) with the Fourier estimate removed: the FAT's gain over it "
-                "under the",
-                "step is what the adaptation buys. The PID is bounded at the actuator's ±12 V, as "
-                "a PID",
-                "with anti-windup is; but the paper's disturbance enters the command before the "
-                "limiter",
-                '(v = sat(u − φ), docs/design.md), so rejecting 60 V takes a command near 72 V, '
-                'which',
-                "the FAT's and the PD's unbounded commands give and the bounded PID cannot: it "
-                "saturates",
-                'and the link falls away. With its limit raised to 100 V (the last rows, to show '
-                'the',
-                'cause, not a recommended setting) it rejects the step. The shipped gains are the',
-                "FAT's Γp, Γd for both baselines and T_i = 1 s for the PID (parameters.md); no "
-                "controller",
-                'here is tuned for the step (the next section tunes them).',
+                "The PD is eq. (36) with the Fourier estimate removed: the FAT's gain over it",
+                "under the step is what the adaptation buys. The paper's disturbance enters the",
+                'command before the limiter (v = sat(u − φ), docs/design.md), so rejecting 60 V',
+                "takes a command near 65 V. The FAT's and the PD's unbounded commands give it; so",
+                "does the PID, whose output is bounded by the plant's command_limit (1000 V) and",
+                'whose integral stops only where it would grow into a limit the actuator',
+                'reports it sat at (conditional integration on the applied voltage,',
+                "parameters.md): it rejects the step. Bounded at the actuator's ±12 V (the last",
+                'rows), as a PID that judged',
+                'saturation by its own command would have to be, it saturates and the link falls',
+                'away. What each baseline cannot do: the PD has no integral, so a constant',
+                'disturbance leaves it an offset; the PID has no model of the trajectory\'s',
+                'acceleration (the PD and the FAT feed q̈_d forward), so it lags the reference.',
+                "The shipped gains are the FAT's Γp, Γd for both baselines and T_i = 1 s for the",
+                'PID (parameters.md); no controller here is tuned for the step (the next section',
+                'tunes them).',
             )
         ),
         '',
@@ -226,7 +227,7 @@ def tuned_alike_section():
         lines.append(f'| {label} | {cell(kind, "shipped")} | {cell(kind, "tuned")} |')
     worst = {
         k: max(rows[(k, 'tuned', s)]['max_abs_e_worst'] for s in scenarios)
-        for k in ('dafc', 'fat')
+        for k in ('dafc', 'fat', 'pd', 'pid')
     }
     tuned_rms = {k: rows[(k, 'tuned', paper)]['rms_e_worst'] for k in ('dafc', 'fat')}
     if tuned_rms['dafc'] < tuned_rms['fat']:
@@ -248,7 +249,9 @@ def tuned_alike_section():
         ' '.join(
             (
                 f'{verdict}. Over every held-out scenario the tuned DAFC\'s worst max|e| is',
-                f"{worst['dafc']:.3f} rad and the tuned FAT's {worst['fat']:.3f} rad: {robust}.",
+                f"{worst['dafc']:.3f} rad and the tuned FAT's {worst['fat']:.3f} rad: {robust};",
+                f"the tuned baselines' are {worst['pd']:.3f} rad (PD) and {worst['pid']:.3f} rad",
+                '(PID, whose anti-windup reads the applied voltage).',
                 "What the paper shows is then a comparison of gains as much as of controllers: "
                 "the",
                 'shipped DAFC gains, which the paper does not give (parameters.md), are far from '
@@ -258,8 +261,6 @@ def tuned_alike_section():
                 'noise, so',
                 'nothing but the bounds stops high gains, and on a rig they would amplify its '
                 'noise.',
-                'The PID cannot reject the step at any gains (the section above says why), so its',
-                'tuning has nothing to find.',
             )
         ),
         '',

@@ -93,8 +93,8 @@ pid_controller:
     kp: [150.0]                    # V/rad, the FAT's Gamma_p
     ki: [150.0]                    # V/(rad*s): integral time T_i = kp / ki = 1 s
     kd: [24.45]                    # V*s/rad, the FAT's Gamma_d
-    u_limit: [12.0]                # V, the plant's u_max
-    tracking_time: [0.404]         # s, sqrt(T_i * T_d) with T_d = kd / kp (Astrom & Hagglund)
+    u_limit: [12.0]                # V, the plant's u_max: the applied voltage at it clamps the integral
+    output_limit: [1000.0]         # V, the plant's command_limit: the most it commands
 
 metrics:
   ros__parameters:

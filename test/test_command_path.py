@@ -1,5 +1,6 @@
 """The command path without DDS: CommandGate (what may be applied, and the stale-command timeout),
-StampPairer (a state with the reference of its stamp) and ArrivalWatch (a state that came too late
+StampPairer (a state with the reference of its stamp), AppliedReports (the actuator's report of
+the interval before a step) and ArrivalWatch (a state that came too late
 to answer)."""
 
 import numpy as np
@@ -7,7 +8,7 @@ import pytest
 
 from fjedr_ros.core.arrival import ArrivalWatch
 from fjedr_ros.core.command_gate import BeyondLimit, CommandGate, Rejection, check_command
-from fjedr_ros.core.pairing import StampPairer
+from fjedr_ros.core.pairing import AppliedReports, StampPairer
 from fjedr_ros.core.stamps import AHEAD_TOLERANCE_NS, StampGate, Verdict
 from fjedr_ros.core.streaming import StreamingHistogram
 
@@ -125,6 +126,37 @@ def test_real_time_pairs_each_state_with_the_latest_reference():
     pairer.add_reference(7, 'r7')
     pairer.add_state(20, 's20')
     assert pairer.ready(None) == [(10, 's10', 'r7'), (20, 's20', 'r7')]
+
+
+def test_lock_step_hands_out_one_pair_at_a_time_when_asked():
+    pairer = StampPairer(exact=False)
+    pairer.add_reference(5, 'r5')
+    for k in (10, 20):
+        pairer.add_state(k, f's{k}')
+    assert pairer.ready(None, most=1) == [(10, 's10', 'r5')]
+    assert pairer.ready(10, most=1) == [(20, 's20', 'r5')]
+
+
+def test_lock_step_waits_for_the_report_of_the_interval_just_passed():
+    """A step at 20 after one at 10 is given the report of 10 (the voltage over 10-20), as the
+    batch simulator gives it: it waits for it, not taking the older one it has."""
+    reports = AppliedReports(exact=True)
+    assert reports.ready(None) and reports.before(0) is None  # the first step: nothing to wait for
+    reports.add(0, [1.0])
+    assert not reports.ready(10)  # stepped on 10: its report is not in yet
+    assert reports.before(20) == (0, [1.0])  # what a step would get now: the wrong interval
+    reports.add(10, [2.0])
+    assert reports.ready(10) and reports.before(20) == (10, [2.0])
+
+
+def test_real_time_takes_the_latest_report_before_the_step_and_never_waits():
+    reports = AppliedReports(exact=False, keep=3)
+    assert reports.ready(10)
+    for k, v in ((0, 0.5), (10, 1.5), (20, 2.5), (30, 3.5)):
+        reports.add(k, [v])
+    assert sorted(reports.reports) == [10, 20, 30]  # bounded
+    assert reports.before(30) == (20, [2.5])  # not its own sample's, which is its interval's
+    assert reports.before(10) is None
 
 
 def test_unanswered_states_are_bounded():

@@ -179,7 +179,7 @@ def _pid(n=2):
         ki=[50.0] * n,
         kd=[10.0] * n,
         u_limit=[12.0] * n,
-        tracking_time=[0.1] * n,
+        output_limit=[1000.0] * n,
     )
 
 

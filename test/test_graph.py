@@ -206,6 +206,10 @@ BEYOND_THE_LIMIT = (
     [
         pytest.param(SINGLE_LINK, 'dafc', 1e-9, '', id='single_link-dafc', marks=pytest.mark.slow),
         pytest.param(SINGLE_LINK, 'fat', 1e-9, '', id='single_link-fat'),  # the fast tier's
+        # the PID's anti-windup reads the actuator's report of the interval just passed: the node
+        # waits for it, as the batch simulator has it (not waiting, it took the one before and
+        # differed by 2e-4 rad)
+        pytest.param(SINGLE_LINK, 'pid', 1e-9, '', id='single_link-pid', marks=pytest.mark.slow),
         pytest.param(
             SINGLE_LINK,
             'fat',
@@ -249,7 +253,10 @@ def test_lockstep_graph_equals_the_batch_simulator(ros, tmp_path, params, kind, 
     specs = [
         ('plant_simulator', ros_args(*files)),
         ('trajectory_generator', ros_args(*files, sim_time=True)),
-        (f'{kind}_controller', ros_args(*files, sim_time=True)),
+        # the paper's two have their own node; any other plug-in runs in the generic one
+        (f'{kind}_controller', ros_args(*files, sim_time=True))
+        if kind in ('dafc', 'fat')
+        else ('controller', ros_args(*files, node=f'{kind}_controller', sim_time=True, kind=kind)),
         ('metrics', ros_args(*files, sim_time=True)),
     ]
     samples = len(batch.t)

@@ -98,9 +98,10 @@ def test_a_paused_controller_recovers_and_the_run_says_it_was_held(tmp_path):
     assert _difference_from_replay(tmp_path / 'run', r, 'disturbance', 3001) <= 1e-9
 
 
-def _difference_from_replay(out, r, scenario, samples):
-    override = out / 'logs' / f'{scenario}_fat' / 'launcher_overrides.yaml'
-    return difference_from_replay(r.bag, [SINGLE_LINK, override], 'fat', samples)
+def _difference_from_replay(out, r, scenario, samples, controller='fat', params=()):
+    override = out / 'logs' / f'{scenario}_{controller}' / 'launcher_overrides.yaml'
+    files = [SINGLE_LINK, *params, override]
+    return difference_from_replay(r.bag, files, controller, samples)
 
 
 @pytest.mark.realtime
@@ -117,3 +118,48 @@ def test_a_run_whose_plant_stalled_equals_its_replay(tmp_path):
     assert r.paused_at is not None, r.stderr
     assert r.returncode in (0, 3), r.stderr
     assert _difference_from_replay(tmp_path / 'run', r, 'nominal', 1001) <= 1e-9, r.stderr[-3000:]
+
+
+# A 14 V sine at the armature from 2 s, beyond what the 12 V actuator cancels at its peaks: the
+# actuator saturates on and off, and the PID's integral stops and goes on by the reports its steps
+# were given
+ARMATURE_SINE = (
+    'plant_simulator:\n  ros__parameters:\n    disturbance:\n      kind: sine\n'
+    '      entry: armature\n      amplitude: [14.0]\n      time: [2.0]\n      frequency: 0.2\n'
+)
+
+
+@pytest.mark.realtime
+@pytest.mark.slow
+def test_a_real_time_pid_run_equals_its_replay_with_the_reports_each_step_was_given(tmp_path):
+    """The PID's anti-windup reads the actuator's reports of what it applied. In real time a step
+    takes the latest report it has, never waiting for one (measured here: the interval just
+    passed, at every step of such a run; DDS does not order the report and the next joint state,
+    so an older one may serve). 10 s with a 14 V sine at the armature from 2 s
+    (ARMATURE_SINE) and the controller stopped for 0.3 s at 5 s: every step after the first names
+    the report it was given (ControllerState.applied_stamp), of a sample before its own, and the
+    run equals its replay, which gives each step that report: a replay that gave none would not
+    clamp the integral where the actuator saturated."""
+    from fjedr_ros.recording.bags import topic_messages
+    from fjedr_ros.recording.messages import ns_from_time
+
+    disturbance = tmp_path / 'armature_sine.yaml'
+    disturbance.write_text(ARMATURE_SINE)
+    r = paused_run(
+        tmp_path / 'run', PAUSE, 'disturbance', 5.0, 10.0, controller='pid', params=[disturbance]
+    )
+    assert r.paused_at is not None, r.stderr
+    assert r.returncode in (0, 3), r.stderr[-3000:]
+    states = topic_messages(r.bag, '/pid_controller/state')
+    k = np.array([round(ns_from_time(m.header.stamp) / 1e7) for m in states])
+    given = np.array([m.applied_given for m in states])
+    assert not given[0] and np.all(given[1:]), np.flatnonzero(~given)[:10]
+    source = np.array([round(ns_from_time(m.applied_stamp) / 1e7) for m in states[1:]])
+    assert np.all(source < k[1:])
+    run = r.run()
+    saturated = np.abs(run.v[run.t >= 2.0]) >= 12.0
+    assert 0.2 < np.mean(saturated) < 0.9  # on and off
+    difference = _difference_from_replay(
+        tmp_path / 'run', r, 'disturbance', 1001, 'pid', [disturbance]
+    )
+    assert difference <= 1e-9

@@ -107,36 +107,94 @@ def test_pd_is_the_fat_with_adaptation_off_and_zero_weights():
     np.testing.assert_allclose(pd.q, fat.q, rtol=0, atol=1e-12)
 
 
-def _pid(tracking_time):
+def _pid(output_limit=1000.0):
     return PIDController(
-        1, kp=[150.0], ki=[150.0], kd=[24.45], u_limit=[12.0], tracking_time=[tracking_time]
+        1, kp=[150.0], ki=[150.0], kd=[24.45], u_limit=[12.0], output_limit=[output_limit]
     )
 
 
-def _hold_error(pid, e, seconds, h=0.01):
-    """Steps with a constant error e (reference e, measurement 0, no rates); returns u and v."""
+def _hold_error(pid, e, seconds, applied=None, h=0.01):
+    """Steps with a constant error e (reference e, measurement 0, no rates), the actuator
+    reporting `applied` volts for every interval (None: no report); the commands."""
     ref = CoreReference(np.array([e]), np.zeros(1), np.zeros(1))
-    meas = Measurement(np.zeros(1), np.zeros(1), None, None)
-    us = [pid.step(k * h, h if k else 0.0, ref, meas)[0] for k in range(int(seconds / h) + 1)]
-    return np.array(us), float(pid.kp[0] * e + pid.integral[0])
+    report = None if applied is None else np.array([applied])
+    us = []
+    for k in range(int(round(seconds / h)) + 1):
+        meas = Measurement(np.zeros(1), np.zeros(1), None, None, report if k else None)
+        us.append(pid.step(k * h, h if k else 0.0, ref, meas)[0])
+    return np.array(us)
 
 
 def test_pid_integrates_by_forward_euler_while_unsaturated():
-    pid = _pid(0.404)
-    us, _ = _hold_error(pid, 0.01, 0.5)  # 1.5 V + 1.5 V/s: far from 12 V over 0.5 s
+    us = _hold_error(_pid(), 0.01, 0.5, applied=3.0)  # 1.5 V + 1.5 V/s, far inside both limits
     k = np.arange(len(us))
     np.testing.assert_allclose(us, 150 * 0.01 + 150 * 0.01 * 0.01 * k, rtol=1e-12)
 
 
-def test_pid_anti_windup_holds_the_integral_where_the_command_just_saturates():
-    """Back-calculation: with the command saturated, v - u settles at ki * T_t * e (the integral
-    bounded), where without it (T_t -> infinity) the integral grows with time."""
-    e, tt = 0.5, 0.404
-    us, v = _hold_error(_pid(tt), e, 20.0)
-    assert np.all(us == 12.0)
-    assert v - 12.0 == pytest.approx(150 * tt * e, rel=1e-6)
-    _, wound = _hold_error(_pid(1.0e3), e, 20.0)
-    assert wound - 12.0 > 0.9 * 150 * e * 20.0  # about ki e t: wound up
+def test_pid_integral_stops_only_towards_the_limit_the_actuator_reports():
+    """Conditional integration: the actuator reporting +12 V (its limit) while e > 0 would drive
+    the integral further into it: it stays at 0; reporting -12 V (the paper's disturbance pulling
+    the applied voltage down while the command is inside its range) it grows, as rejecting the
+    step needs; just inside the limit, or with no report, it grows alike."""
+    e = 0.5
+    assert np.all(_hold_error(_pid(), e, 5.0, applied=12.0) == 150 * e)  # kp e alone
+    grows = _hold_error(_pid(), e, 5.0, applied=-12.0)
+    assert grows[-1] == pytest.approx(150 * e + 150 * e * 5.0, rel=1e-12)
+    np.testing.assert_array_equal(_hold_error(_pid(), e, 5.0), grows)
+    np.testing.assert_array_equal(_hold_error(_pid(), e, 5.0, applied=12.0 - 1e-6), grows)
+
+
+def test_pid_output_is_bounded_by_output_limit_and_its_integral_stops_there():
+    pid = _pid(output_limit=100.0)
+    us = _hold_error(pid, 0.5, 20.0, applied=5.0)
+    assert np.max(us) == 100.0 and us[-1] == 100.0
+    # kp e = 75 V: the integral stops within a step (0.75 V) of the 25 V that reach the limit,
+    # where it would be ki e t = 1500 V
+    assert 25.0 <= pid.integral[0] <= 25.0 + 0.75 + 1e-9
+
+
+def _pid_run(plant_overrides, output_limit=1000.0):
+    config = ExperimentConfig.from_files(
+        [SINGLE_LINK],
+        {'plant_simulator': plant_overrides, 'pid_controller': {'output_limit': [output_limit]}},
+    )
+    result, indexes, _ = run_experiment(config, 'pid', 30.0)
+    return result, indexes
+
+
+def test_the_pid_commands_beyond_u_max_and_rejects_the_papers_step():
+    """The paper's 60 V step enters the command before the limiter (v = sat(u - phi)): a PID
+    bounded at u_max = 12 V cannot command the ~65 V that rejecting it takes (measured: 58 rad,
+    the link falls away), one bounded by the plant's command_limit can (measured: max |e|
+    0.318 rad over 15-30 s, 0.014 rad over its last 5 s)."""
+    disturbed = {'disturbance.kind': 'step'}
+    result, indexes = _pid_run(disturbed)
+    assert indexes['max_abs_e'][0] < 0.5
+    assert np.max(np.abs(result.e[result.t >= 25.0])) < 0.03
+    assert np.max(result.u) > 60.0
+    _, bounded = _pid_run(disturbed, output_limit=12.0)
+    assert bounded['max_abs_e'][0] > 10.0
+
+
+def test_the_pid_given_the_applied_voltage_does_not_wind_up_where_the_actuator_saturates(
+    monkeypatch,
+):
+    """A 14 V sine at the armature (0.2 Hz), beyond what the 12 V actuator can cancel at its
+    peaks: the actuator saturates for most of the run. Given the actuator's reports the integral
+    stops towards the limit (measured: max |e| 0.91 rad); judged by its own command alone it winds
+    up to its 1000 V output limit (5.8 rad)."""
+    disturbed = {
+        'disturbance.kind': 'sine',
+        'disturbance.entry': 'armature',
+        'disturbance.amplitude': [14.0],
+        'disturbance.frequency': 0.2,
+    }
+    _, given = _pid_run(disturbed)
+    monkeypatch.setattr(PIDController, 'uses_applied', False)
+    result, blind = _pid_run(disturbed)
+    assert np.max(np.abs(result.u)) == 1000.0  # wound up to its output limit
+    assert given['max_abs_e'][0] < 1.5
+    assert blind['max_abs_e'][0] > 3.0 * given['max_abs_e'][0]
 
 
 def test_the_example_plugin_runs_through_fjedr_sim(with_plugins):

@@ -26,18 +26,25 @@ VELOCITY_MODES = ('filtered', 'exact')
 @dataclass
 class Measurement:
     """Sampled joint and motor positions and velocities, one entry per joint; read-only (a
-    controller that writes into them raises, rather than changing the run's record)."""
+    controller that writes into them raises, rather than changing the run's record).
+
+    applied: the voltage the actuator applied over the interval before this sample (V, per joint,
+    as the plant or the bridge reports it), given to a controller that declares `uses_applied`
+    (controllers/base.py); None where there is none (the first sample) or it is not given."""
 
     q: np.ndarray
     qdot: np.ndarray
     theta_m: np.ndarray
     theta_m_dot: np.ndarray
+    applied: Optional[np.ndarray] = None
 
     def __post_init__(self) -> None:
         self.q = read_only(self.q)
         self.qdot = read_only(self.qdot)
         self.theta_m = read_only(self.theta_m)
         self.theta_m_dot = read_only(self.theta_m_dot)
+        if self.applied is not None:
+            self.applied = read_only(self.applied)
 
 
 class VelocityFilter:

@@ -19,12 +19,12 @@ from .config import METRICS_NODE, PLANT_NODE, TRAJECTORY_NODE, ExperimentConfig
 from .threads import one_blas_thread
 from .builders import build_controller, build_plant, build_sensor, build_trajectory
 from .metrics import compute_indexes
-from .controllers.base import Controller, state_problem
+from .controllers.base import Controller, state_problem, uses_applied
 from .errors import ParameterError, SimulationError
 from .plant import FJEDRPlant
 from .sensing import Sensor
 from .trajectory import Reference, Trajectory
-from .types import Vector
+from .types import Vector, read_only
 
 __all__ = [
     'Indexes',
@@ -126,10 +126,13 @@ def _run_loop(
     n = plant.n
     q_d, qd_d, qdd_d = reference
     us, vs, estimates, es, edots = (rec[k] for k in ('u', 'v', 'estimate', 'e', 'edot'))
+    given_applied = uses_applied(controller)
     for k in range(steps + 1):
         tk = float(t[k])  # a Python float: cheaper than a numpy scalar in every use below
         dt = h if k else 0.0
         meas = sensor.measure(x, dt)
+        if given_applied and k:  # the voltage of the interval just passed, as a node is given it
+            meas.applied = read_only(vs[k - 1])
         u = checked_step(controller, n, tk, dt, Reference(q_d[k], qd_d[k], qdd_d[k]), meas)
         if k < steps:  # the applied voltage and the next state at once (one limiter call)
             v, x_next = plant.actuate_and_advance(tk, x, u, h)

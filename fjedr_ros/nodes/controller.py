@@ -36,16 +36,16 @@ from std_msgs.msg import Float64
 
 from ..core.arrival import ArrivalWatch
 from ..core.builders import build_controller
-from ..core.controllers.base import hold_adaptation, set_run_time_gain
+from ..core.controllers.base import hold_adaptation, set_run_time_gain, uses_applied
 from ..core.controllers.guard import guarded_step
 from ..core.controllers.plugin import controller_plugin
 from ..core.errors import ParameterError
 from ..core.holds import HoldWatch, freezes_adaptation
-from ..core.pairing import StampPairer
+from ..core.pairing import AppliedReports, StampPairer
 from ..core.sensing import Measurement
 from ..core.stamps import StampGate, Verdict, resync_reason
 from ..core.trajectory import Reference as CoreReference
-from .convert import finite_vector
+from .convert import finite_vector, time_from_ns
 from .parameter_bridge import load_parameters
 from .process import run_node
 from .qos import DATA_QOS, DURABLE_QOS, loop_qos
@@ -93,6 +93,11 @@ class ControllerNode(Node):
         self.pairer: StampPairer[JointState, Reference] = StampPairer(
             exact=bool(self.get_parameter('use_sim_time').value)
         )
+        # a controller that reads the applied voltage: the actuator's reports, by sample
+        self.applied = (
+            AppliedReports(exact=self.pairer.exact) if uses_applied(self.controller) else None
+        )
+        self.applied_used = None  # the report the latest step was given: (stamp, volts)
         self.state_stamps = StampGate()  # a forged or stray stamp never becomes the latest
         self.last_stamp = None
         self.clock_at_last_stamp = None
@@ -115,7 +120,7 @@ class ControllerNode(Node):
             self.create_subscription(JointState, JOINT_STATES, self.on_state, state_qos),
             self.create_subscription(Reference, REFERENCE, self.on_reference, qos),
         ]
-        if self.freezes:
+        if self.freezes or self.applied is not None:
             readers.append(
                 self.create_subscription(ActuatorState, ACTUATOR, self.on_actuator, state_qos)
             )
@@ -190,6 +195,8 @@ class ControllerNode(Node):
         self.get_logger().warn(f'{said}; following the stamps from {stamp} ns (resynchronised)')
         self.last_stamp = None
         self.pairer = StampPairer(exact=self.pairer.exact)
+        if self.applied is not None:
+            self.applied = AppliedReports(exact=self.applied.exact)
 
     def on_actuator(self, msg):
         stamp = ns_from_time(msg.header.stamp)
@@ -199,6 +206,12 @@ class ControllerNode(Node):
             # a forged future report would be "the latest" for ever, and freeze the adaptation
             return self._reject(ACTUATOR, self._ahead(stamp))
         self.holds.actuator_report(stamp, msg.command_stale or msg.held_for_strangers)
+        if self.applied is not None:
+            volts = finite_vector(msg.applied, self.n)
+            if volts is None:
+                return self._reject(ACTUATOR, f'applied must be {self.n} finite numbers')
+            self.applied.add(stamp, volts)
+            self.try_steps()  # lock-step: a step may have waited for this report
 
     def on_reference(self, msg):
         fields = (msg.position, msg.velocity, msg.acceleration)
@@ -212,8 +225,16 @@ class ControllerNode(Node):
             self.try_steps()
 
     def try_steps(self):
-        for stamp, state, ref in self.pairer.ready(self.last_stamp):
-            self.compute(stamp, state, ref)
+        if self.applied is None:
+            for stamp, state, ref in self.pairer.ready(self.last_stamp):
+                self.compute(stamp, state, ref)
+            return
+        # one at a time: each step may wait for the report of the one before it (AppliedReports)
+        while self.applied.ready(self.last_stamp):
+            pairs = self.pairer.ready(self.last_stamp, most=1)
+            if not pairs:
+                return
+            self.compute(*pairs[0])
 
     def compute(self, stamp, state, ref):
         t = stamp * 1e-9
@@ -230,7 +251,10 @@ class ControllerNode(Node):
             np.array(ref.position), np.array(ref.velocity), np.array(ref.acceleration)
         )
         zeros = np.zeros(self.n)
-        measurement = Measurement(np.array(state.position), np.array(state.velocity), zeros, zeros)
+        self.applied_used = None if self.applied is None else self.applied.before(stamp)
+        given = None if self.applied_used is None else np.array(self.applied_used[1])
+        position, velocity = np.array(state.position), np.array(state.velocity)
+        measurement = Measurement(position, velocity, zeros, zeros, given)
         u, fault = guarded_step(
             self.controller, self.n, self.deadline, t, dt, reference, measurement
         )
@@ -274,6 +298,9 @@ class ControllerNode(Node):
         msg.weight_norm = [float(x) for x in s.weight_norm]
         msg.command_sent = sent
         msg.adaptation_held = self.adaptation_held
+        if self.applied_used is not None:
+            msg.applied_given = True
+            msg.applied_stamp = time_from_ns(self.applied_used[0])
         self.pub_state.publish(msg)
 
     def hold(self):

@@ -132,10 +132,7 @@ def _replayed(rows: Dict[int, Dict[str, np.ndarray]], h: float) -> 'Replayed':
 
 
 def replay(
-    run_dir: Path,
-    bag: Path,
-    param_files: Sequence[Path],
-    controller_kind: str,
+    run_dir: Path, bag: Path, param_files: Sequence[Path], controller_kind: str
 ) -> Tuple[Replayed, Dict[str, List[float]]]:
     """The rig run whose logs are in `run_dir` and bag is `bag`, replayed from `param_files` (the
     run's own: the launcher's override file last), and its indexes over the metrics window."""
@@ -184,8 +181,9 @@ def replay(
             v = np.zeros(n) if u is None else actuator(k * h, u)
             duty = calibration.duty(v, full_scale)
             board.receive(proto.duty(k & 0xFFFF, duty), at(t))
+            controller.record_applied(k, calibration.volts(duty, full_scale))
             if k in rows:
-                rows[k]['v'] = calibration.volts(duty, full_scale)
+                rows[k]['v'] = controller.volts[k]
     result = _replayed(rows, h)
     m = config.nodes[METRICS_NODE]
     duration = float(result.k[-1] * h)

@@ -53,6 +53,8 @@ class CommandChoices:
     # when k's came late; None when none had come yet
     source: Dict[int, Optional[int]] = field(default_factory=dict)
     held: Set[int] = field(default_factory=set)  # the actuator held 0 V (stale, strangers)
+    # k -> the sample whose applied voltage the step on k was given (a controller that reads it)
+    applied_from: Dict[int, int] = field(default_factory=dict)
 
 
 def _controller_topic(bag: Path) -> str:
@@ -97,6 +99,11 @@ def read_choices(bag: Path, h: float, joint_states: str) -> CommandChoices:
         received={k_of(m) for m in states},
         stepped={k_of(m) for m in controller_states},
         adaptation_held={k_of(m) for m in controller_states if m.adaptation_held},
+        applied_from={
+            k_of(m): round(ns_from_time(m.applied_stamp) / h_ns)
+            for m in controller_states
+            if m.applied_given
+        },
     )
     for m in topic_messages(bag, ACTUATOR):
         k = k_of(m)
@@ -128,6 +135,7 @@ class ControllerReplay:
         self.trajectory = build_trajectory(config.nodes[TRAJECTORY_NODE])
         self.choices, self.h = choices, h
         self.commands: Dict[int, np.ndarray] = {}
+        self.volts: Dict[int, np.ndarray] = {}  # k -> the voltage applied for k, as replayed
         self.last_step: Optional[int] = None
 
     def reference(self, k: int) -> Reference:
@@ -143,9 +151,22 @@ class ControllerReplay:
         if k in self.choices.adaptation_held:
             hold_adaptation(self.controller)
         zeros = np.zeros(len(q))
+        j = self.choices.applied_from.get(k)
+        if j is not None and j not in self.volts:
+            raise ParameterError(
+                'applied_stamp',
+                f'of the step on sample {k} names sample {j}, whose voltage the replay has not '
+                'computed: not a run of this controller, or not recorded whole',
+            )
+        applied = None if j is None else self.volts[j]
         self.commands[k] = self.controller.step(
-            k * self.h, dt, self.reference(k), Measurement(q, qdot, zeros, zeros)
+            k * self.h, dt, self.reference(k), Measurement(q, qdot, zeros, zeros, applied)
         )
+
+    def record_applied(self, k: int, volts: np.ndarray) -> None:
+        """The voltage the replayed actuator applied for sample k (a later step may be given it,
+        as the run's was: CommandChoices.applied_from)."""
+        self.volts[k] = np.array(volts, dtype=float)
 
     def applied(self, k: int, n: int) -> Optional[np.ndarray]:
         """The command the actuator applied for sample k, as this replay computed it; None when
@@ -181,6 +202,7 @@ def replay_simulation(
         replayed.step(k, np.asarray(m.q), np.asarray(m.qdot))
         u = replayed.applied(k, plant.n)
         t = k * h
+        replayed.record_applied(k, np.zeros(plant.n) if u is None else plant.actuate(t, u))
         x = plant.advance_at_zero_volts(t, x, h) if u is None else plant.advance(t, x, u, h)
     return np.arange(samples), np.array(q_true)
 

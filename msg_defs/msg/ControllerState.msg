@@ -9,3 +9,5 @@ float64[] estimate       # FAT: the uncertainty estimate; DAFC: the fuzzy output
 float64[] weight_norm    # norm of the adaptive weights
 bool command_sent         # the command was sent (false: its joint state came more than arrival_limit late)
 bool adaptation_held      # the step did not adapt over the interval before it: that interval was held at 0 V, or within hold_recovery of one (core/holds.py)
+bool applied_given        # the step was given the actuator's report of the voltage it applied (a controller that reads Measurement.applied)
+builtin_interfaces/Time applied_stamp  # that report's sample: the voltage over the interval from it to the next sample

@@ -29,6 +29,7 @@ __all__ = [
     'state_problem',
     'Controller',
     'hold_adaptation',
+    'uses_applied',
     'set_run_time_gain',
     'GainSetter',
     'per_joint_array',
@@ -91,10 +92,18 @@ class Controller(Protocol):
     def reset(self) -> None: ...
 
     # optional: hold() -- the previous command was not applied (see hold_adaptation)
+    # optional: uses_applied = True -- its step reads measurement.applied (see uses_applied)
 
     def step(
         self, t: float, dt: float, reference: Reference, measurement: Measurement
     ) -> FloatArray: ...
+
+
+def uses_applied(controller: Controller) -> bool:
+    """Whether a controller's step reads `Measurement.applied` (its class says so with
+    `uses_applied = True`): the loop then gives it the voltage applied over the interval before
+    each sample, and a node waits for the actuator's report of it (lock-step)."""
+    return bool(getattr(controller, 'uses_applied', False))
 
 
 def hold_adaptation(controller: Controller) -> bool:

@@ -3,19 +3,29 @@
 PD: the FAT's error dynamics with no estimate, u = q_d_ddot + Gd e_dot + Gp e (eq. (36) with
 W = 0): what the FAT and the DAFC reduce to with adaptation off and zero weights.
 
-PID with anti-windup (back-calculation, Astrom & Hagglund): v = kp e + kd e_dot + I,
-u = sat(v) at +-u_limit, dI/dt = ki e + (u - v) / tracking_time. While the command is saturated
-the integral is pulled back towards the value that just saturates it, so that it does not wind
-up (under the paper's 60 V step it would otherwise grow for as long as the step lasts).
+PID with anti-windup by conditional integration (clamping; Astrom & Hagglund, Advanced PID
+Control, 3.5): v = kp e + kd e_dot + I, u = sat(v) at +-output_limit, dI/dt = ki e, except over
+an interval in which growing I would push further into a limit: the actuator's (the voltage it
+applied over that interval at +-u_limit, on the side I grows to: Measurement.applied, the plant's
+report) or the PID's own output limit. Only the applied voltage tells the actuator's saturation:
+the paper's disturbance enters the command before the limiter (v = sat(u - phi)), so a PID that
+judged it by its own command would see none while the actuator sat at -12 V, and one clipped at
+u_max could never command the 72 V that rejecting the 60 V step takes. output_limit stays within
+the plant's command_limit, beyond which a command is a fault.
 """
 
 from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
-from ..parameters import Param, Validation
 from ..sensing import Measurement
-from ..shared_params import GAIN_CEILING, RATE_CEILING, VOLTAGE_CEILING, positive_per_joint
+from ..shared_params import (
+    COMMAND_CEILING,
+    GAIN_CEILING,
+    RATE_CEILING,
+    VOLTAGE_CEILING,
+    positive_per_joint,
+)
 from ..trajectory import Reference
 from ..types import FloatArray, Vector
 from .base import ControllerState, GainSetter, apply_gain, per_joint_array
@@ -111,7 +121,8 @@ class PDController(FixedGainController):
 
 
 class PIDController(FixedGainController):
-    gain_names = ('kp', 'ki', 'kd', 'u_limit', 'tracking_time')
+    gain_names = ('kp', 'ki', 'kd', 'u_limit', 'output_limit')
+    uses_applied = True  # the anti-windup reads Measurement.applied (base.uses_applied)
 
     def __init__(
         self,
@@ -121,22 +132,17 @@ class PIDController(FixedGainController):
         ki: Vector,
         kd: Vector,
         u_limit: Vector,
-        tracking_time: Vector,
+        output_limit: Vector,
     ) -> None:
         self.kp = per_joint_array(kp, n)
         self.ki = per_joint_array(ki, n)
         self.kd = per_joint_array(kd, n)
         self.u_limit = per_joint_array(u_limit, n)  # the actuator's: fixed while it runs
-        self.tracking_time = per_joint_array(tracking_time, n)
+        self.output_limit = per_joint_array(output_limit, n)
         super().__init__(n)
 
     def run_time_setters(self) -> Dict[str, GainSetter]:
-        return {
-            'kp': self._set_kp,
-            'ki': self._set_ki,
-            'kd': self._set_kd,
-            'tracking_time': self._set_tracking_time,
-        }
+        return {'kp': self._set_kp, 'ki': self._set_ki, 'kd': self._set_kd}
 
     def _set_kp(self, value: FloatArray) -> None:
         self.kp = value
@@ -147,24 +153,36 @@ class PIDController(FixedGainController):
     def _set_kd(self, value: FloatArray) -> None:
         self.kd = value
 
-    def _set_tracking_time(self, value: FloatArray) -> None:
-        self.tracking_time = value
-
     def _reset_extra(self) -> None:
         self.integral = np.zeros(self.n)
         self._integral_rate = np.zeros(self.n)
+        self._command = np.zeros(self.n)
+        self.clamped = np.zeros(self.n, dtype=bool)  # the last interval was not integrated
+
+    def _clamps(self, applied: Optional[FloatArray]) -> np.ndarray:
+        """Per joint: the interval just passed is not integrated, because the integral would have
+        grown towards a limit its command or the actuator sat at."""
+        towards = np.sign(self._integral_rate)
+        clamped = (np.abs(self._command) >= self.output_limit) & (
+            np.sign(self._command) == towards
+        )
+        if applied is not None:  # saturated as ActuatorState.saturated judges it (convert.py)
+            clamped |= (np.abs(applied) >= self.u_limit - 1e-9) & (np.sign(applied) == towards)
+        return clamped & (towards != 0)
 
     def step(
         self, t: float, dt: float, reference: Reference, measurement: Measurement
     ) -> FloatArray:
         # forward Euler over the interval just passed, as the adaptive laws
         if self._carry_over(dt):
-            self.integral = self.integral + dt * self._integral_rate
+            self.clamped = self._clamps(measurement.applied)
+            self.integral = self.integral + dt * np.where(self.clamped, 0.0, self._integral_rate)
         e = reference.q - measurement.q
         edot = reference.qd - measurement.qdot
         v = self.kp * e + self.kd * edot + self.integral
-        u = np.clip(v, -self.u_limit, self.u_limit)
-        self._integral_rate = self.ki * e + (u - v) / self.tracking_time
+        u = np.clip(v, -self.output_limit, self.output_limit)
+        self._integral_rate = self.ki * e
+        self._command = u
         self._record(e, edot, u, self.integral)
         return u
 
@@ -184,16 +202,17 @@ PID_PARAMS = (
     positive_per_joint('kd', 'Derivative gain', 'V*s/rad', le=RATE_CEILING),
     positive_per_joint(
         'u_limit',
-        'The command limit the integral respects (the actuator\'s u_max)',
+        'The actuator\'s limit u_max: an applied voltage at it stops the integral growing '
+        'that way',
         'V',
         le=VOLTAGE_CEILING,
     ),
-    Param(
-        'tracking_time',
-        'double[]',
-        'Anti-windup tracking time constant T_t of the back-calculation',
-        units='s',
-        validation=Validation(gt=0.0, le=1.0e3, length='n'),
+    positive_per_joint(
+        'output_limit',
+        'The largest command it gives (within the plant\'s command_limit, beyond which a command '
+        'is a fault); the integral does not grow beyond it either',
+        'V',
+        le=COMMAND_CEILING,
     ),
 )
 
@@ -227,8 +246,8 @@ PID_PLUGIN = ControllerPlugin(
     'PID (baseline)',
     PID_PARAMS,
     build_pid,
-    description='PID with back-calculation anti-windup at the actuator limit',
-    dynamic=('kp', 'ki', 'kd', 'tracking_time'),  # PIDController.run_time_setters
+    description='PID whose integral stops where the actuator (its report) or its output saturates',
+    dynamic=('kp', 'ki', 'kd'),  # PIDController.run_time_setters
     baseline=True,
     colour='tab:green',
     tunable=(

@@ -398,6 +398,73 @@ def test_a_faulting_plugin_sends_no_command_and_reports_it(
     sub_cmd.destroy(), sub_diag.destroy()
 
 
+def test_an_answer_ready_too_late_is_not_sent_and_is_reported(ros, tmp_path, with_plugins):
+    """Real-time judgement (arrival_limit 30 ms): states come at the pace of their stamps, 0.1 s
+    apart; from fault_from = 0.6 s each step takes 60 ms, within its 100 ms deadline but leaving
+    the answer more than arrival_limit beyond the states' usual delay however the machine runs (a
+    slower machine only makes it later). No such answer is sent: the node's own record
+    (ControllerState.command_sent) says so for each, the commands heard are exactly the ones it
+    says it sent, and /diagnostics counts the answers ready too late."""
+    from fjedr_msgs.msg import ControllerState as ControllerStateMsg
+
+    from fjedr_ros.nodes.qos import DURABLE_QOS
+    from fjedr_ros.recording.messages import ns_from_time
+
+    commands, sub_cmd = _sub(ros, Float64, JOINT_TOPIC)
+    states, sub_states = _sub(ros, ControllerStateMsg, '/faulty_controller/state', DURABLE_QOS)
+    diagnostics, sub_diag = _sub(ros, DiagnosticArray, '/diagnostics', 10)
+    pub_state = ros.create_publisher(JointState, JOINT_STATES, DATA_QOS)
+    pub_ref = ros.create_publisher(Reference, REFERENCE, DATA_QOS)
+    h, samples = 100_000_000, 14  # ns; within the 2 s a stamp may run ahead of a node's clock
+    extra = {
+        'fault': 'sluggish',
+        'fault_from': 0.6,
+        'step_deadline': 0.1,
+        'arrival_limit': 0.03,
+        'kind': 'faulty',
+        'gamma_p': '[150.0]',
+        'gamma_d': '[24.45]',
+    }
+    args = ros_args(SINGLE_LINK, node='faulty_controller', sim_time=True, **extra)
+    with nodes(tmp_path, ('controller', args)) as procs:
+        wait_counts(ros, {JOINT_TOPIC: (1, 1), JOINT_STATES: (1, 1)}, processes=procs)
+        wait_matched(ros, [sub_cmd, sub_states, pub_state, pub_ref], processes=procs)
+        start = time.monotonic()
+        for k in range(samples):  # each at its stamp's instant of this process's clock
+            while time.monotonic() < start + k * h * 1e-9:
+                rclpy.spin_once(ros, timeout_sec=0.005)
+            r = Reference(name=['joint1'], position=[1.3], velocity=[0.0], acceleration=[0.0])
+            r.header.stamp = time_from_ns(k * h)
+            pub_ref.publish(r)
+            pub_state.publish(joint_state(time_from_ns(k * h), ['joint1'], [1.2], [0.0]))
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline and (
+            len(states) < samples or len(commands) < sum(m.command_sent for m in states)
+        ):
+            rclpy.spin_once(ros, timeout_sec=0.1)
+        # the node reports once a second (its steady clock): one report after the last step
+        heard_after = len(diagnostics)
+        deadline = time.monotonic() + 10
+        while time.monotonic() < deadline and len(diagnostics) < heard_after + 2:
+            rclpy.spin_once(ros, timeout_sec=0.1)
+        log = procs[0].log_path.read_text()
+    sent = {round(ns_from_time(m.header.stamp) / h): m.command_sent for m in states}
+    assert sorted(sent) == list(range(samples)), sent
+    faulty = [k for k in sent if k * h >= 600_000_000]
+    assert faulty and not any(sent[k] for k in faulty), sent
+    assert len(commands) == sum(sent.values())  # nothing sent that it says it withheld
+    assert 'was answered (its lateness and the step together) more than arrival_limit' in log
+    counted = [
+        int(kv.value)
+        for m in diagnostics
+        for st in m.status
+        for kv in st.values
+        if kv.key == 'answers ready too late'
+    ]
+    assert counted and max(counted) >= len(faulty), counted
+    sub_cmd.destroy(), sub_states.destroy(), sub_diag.destroy()
+
+
 class _Step:
     """A controller whose step does what it is told, for the guard."""
 

@@ -1,5 +1,6 @@
 """A PD controller that, from `fault_from` seconds on, faults as `fault` says: raises, returns a
-non-finite or wrongly shaped command, sleeps past any deadline, or writes the measured angle into
+non-finite or wrongly shaped command, sleeps past any deadline ('slow') or 60 ms, within a
+100 ms deadline but beyond a 30 ms arrival_limit ('sluggish'), or writes the measured angle into
 its reference (so that the error it is judged by would read 0), or leaves a 0-d estimate. For
 test_plugins.py."""
 
@@ -12,7 +13,16 @@ from fjedr_ros.core.controllers.baselines import PDController, PD_PARAMS
 from fjedr_ros.core.controllers.plugin import ControllerPlugin
 from fjedr_ros.core.parameters import Param, Validation
 
-FAULTS = ('none', 'raise', 'non_finite', 'shape', 'slow', 'write_reference', 'scalar_estimate')
+FAULTS = (
+    'none',
+    'raise',
+    'non_finite',
+    'shape',
+    'slow',
+    'sluggish',
+    'write_reference',
+    'scalar_estimate',
+)
 
 
 class FaultyController(PDController):
@@ -36,7 +46,7 @@ class FaultyController(PDController):
         if self.fault == 'write_reference':
             reference.q[:] = measurement.q
             return u
-        time.sleep(0.3)  # 'slow'
+        time.sleep(0.06 if self.fault == 'sluggish' else 0.3)  # 'slow'
         return u
 
 

@@ -149,6 +149,19 @@ def test_lock_step_waits_for_the_report_of_the_interval_just_passed():
     assert reports.ready(10) and reports.before(20) == (10, [2.0])
 
 
+def test_lock_step_stops_waiting_for_a_report_that_was_lost():
+    """The plant publishes a waiting state again after a second without commands: a report still
+    missing then was lost, and the step goes on with the latest one rather than never."""
+    reports = AppliedReports(exact=True)
+    reports.add(0, [1.0])
+    reports.add(10, [2.0])
+    assert not reports.state_again(10)  # not waiting: nothing to give up
+    assert not reports.ready(20)
+    assert reports.state_again(20)
+    assert reports.ready(20) and reports.before(30) == (10, [2.0])
+    assert not reports.ready(30)  # the next step waits again
+
+
 def test_real_time_takes_the_latest_report_before_the_step_and_never_waits():
     reports = AppliedReports(exact=False, keep=3)
     assert reports.ready(10)

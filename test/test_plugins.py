@@ -465,6 +465,42 @@ def test_an_answer_ready_too_late_is_not_sent_and_is_reported(ros, tmp_path, wit
     sub_cmd.destroy(), sub_states.destroy(), sub_diag.destroy()
 
 
+def test_a_lock_step_pid_whose_actuator_report_was_lost_steps_when_the_state_comes_again(
+    ros, tmp_path
+):
+    """The PID's node waits, in lock-step, for the actuator's report of the interval before each
+    step. No plant here sends one: the second state waits, unanswered, until it is published
+    again (as the plant does after a second without commands); then the node steps with what it
+    has and says so, rather than never answering."""
+    commands, sub_cmd = _sub(ros, Float64, JOINT_TOPIC)
+    pub_state = ros.create_publisher(JointState, JOINT_STATES, DATA_QOS)
+    pub_ref = ros.create_publisher(Reference, REFERENCE, DATA_QOS)
+    h = 10_000_000
+
+    def publish(k):
+        r = Reference(name=['joint1'], position=[1.3], velocity=[0.0], acceleration=[0.0])
+        r.header.stamp = time_from_ns(k * h)
+        pub_ref.publish(r)
+        pub_state.publish(joint_state(time_from_ns(k * h), ['joint1'], [1.2], [0.0]))
+
+    args = ros_args(SINGLE_LINK, node='pid_controller', sim_time=True, kind='pid')
+    with nodes(tmp_path, ('controller', args)) as procs:
+        wait_counts(ros, {JOINT_TOPIC: (1, 1), JOINT_STATES: (1, 1)}, processes=procs)
+        wait_matched(ros, [sub_cmd, pub_state, pub_ref], processes=procs)
+        until_answered(ros, lambda: publish(0), lambda: len(commands) == 1, procs)
+        publish(1)
+        waited = time.monotonic() + 1.0  # answered now, it would not have waited
+        while time.monotonic() < waited:
+            rclpy.spin_once(ros, timeout_sec=0.05)
+        assert len(commands) == 1
+        until_answered(ros, lambda: publish(1), lambda: len(commands) == 2, procs)
+        log = procs[0].log_path.read_text()
+    assert 'no actuator report of t = 0 s came before the plant published t = 0.01 s again' in log
+    # kp e, then kp e plus the integral over the 10 ms between (no report: no clamp)
+    assert [c.data for c in commands] == pytest.approx([15.0, 15.0 + 0.01 * 150.0 * 0.1])
+    sub_cmd.destroy()
+
+
 class _Step:
     """A controller whose step does what it is told, for the guard."""
 

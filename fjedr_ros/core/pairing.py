@@ -86,6 +86,7 @@ class AppliedReports:
         self.exact = exact
         self.keep = keep
         self.reports: Dict[int, List[float]] = {}
+        self.waived: Optional[int] = None  # the stepped sample whose report is waited for no more
 
     def add(self, stamp: int, applied: List[float]) -> None:
         self.reports[stamp] = applied
@@ -95,9 +96,19 @@ class AppliedReports:
     def ready(self, last_stepped: Optional[int]) -> bool:
         """Whether the next step may be taken: exact, the report of the last stepped sample (or a
         later one) is in; always, otherwise."""
-        if not self.exact or last_stepped is None:
+        if not self.exact or last_stepped is None or self.waived == last_stepped:
             return True
         return any(s >= last_stepped for s in self.reports)
+
+    def state_again(self, last_stepped: int) -> bool:
+        """The plant published a waiting state again (it does after a second without commands):
+        if the step still waits for the report of `last_stepped`, that report was lost (a reader
+        that matched after it went out), and the step takes the latest it has rather than never
+        coming; True then (only that run's exactness is lost: the node says so)."""
+        if self.ready(last_stepped):
+            return False
+        self.waived = last_stepped
+        return True
 
     def before(self, stamp: int) -> Optional[Tuple[int, List[float]]]:
         """The latest report of a sample before `stamp`: (its stamp, the volts); None if none."""

@@ -26,7 +26,7 @@ import sys
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from fjedr_msgs.msg import ActuatorState, ControllerState, Reference
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock, ClockType
@@ -45,6 +45,7 @@ from ..core.pairing import AppliedReports, StampPairer
 from ..core.sensing import Measurement
 from ..core.stamps import StampGate, Verdict, resync_reason
 from ..core.trajectory import Reference as CoreReference
+from .controller_diagnostics import controller_status
 from .convert import finite_vector, time_from_ns
 from .parameter_bridge import load_parameters
 from .process import run_node
@@ -177,6 +178,14 @@ class ControllerNode(Node):
             )
         if arrival.late:
             self.late_stamps.add(stamp)
+        last = self.last_stamp
+        if self.applied is not None and stamp in self.pairer.states and last is not None:
+            if self.applied.state_again(last):  # published again, its step still waiting
+                self.get_logger().warn(
+                    f'no actuator report of t = {last * 1e-9:g} s came before the plant '
+                    f'published t = {stamp * 1e-9:g} s again: stepping with an older one '
+                    "(this run is no longer the batch simulator's)"
+                )
         self.pairer.add_state(stamp, msg)
         self.try_steps()
 
@@ -323,34 +332,8 @@ class ControllerNode(Node):
         )
 
     def publish_diagnostics(self):
-        status = DiagnosticStatus(name=f'{self.get_name()}: controller', hardware_id=self.kind)
-        if self.fault_since_report is not None:
-            t, problem = self.fault_since_report
-            status.level = DiagnosticStatus.ERROR
-            status.message = f'{self.kind}: {problem} (t = {t:g} s); no command sent for it'
-        else:
-            status.level = DiagnosticStatus.OK
-            status.message = (
-                f'{self.kind}: stepping'
-                if self.last_stamp is not None
-                else f'{self.kind}: waiting'
-            )
-        if self.last_gap is not None and status.level == DiagnosticStatus.OK:
-            status.level = DiagnosticStatus.WARN
-            status.message = f'{self.kind}: {self.last_gap.describe()}'
+        status = controller_status(self)
         self.last_gap = None
-        status.values = [
-            KeyValue(key='kind', value=self.kind),
-            KeyValue(key='faulted samples', value=str(sum(self.faults.values()))),
-            KeyValue(key='late samples not answered', value=str(self.arrivals.late_samples)),
-            KeyValue(key='answers ready too late', value=str(self.arrivals.late_answers)),
-            KeyValue(key='gaps between samples', value=str(self.arrivals.gaps)),
-            KeyValue(key='longest gap (s)', value=f'{self.arrivals.longest_gap_s:.3f}'),
-            KeyValue(key='held intervals not adapted over', value=str(self.holds.held_intervals)),
-        ]
-        status.values += [
-            KeyValue(key=f'fault: {k}', value=str(v)) for k, v in sorted(self.faults.items())
-        ]
         self.fault_since_report = None
         self.pub_diagnostics.publish(DiagnosticArray(status=[status]))
 

@@ -323,6 +323,37 @@ def _sub(ros, msg_type, topic, qos=DATA_QOS):
     return received, ros.create_subscription(msg_type, topic, received.append, qos)
 
 
+class _Samples:
+    """A stand-in plant's side of the loop: sample k's reference (q_d = 1.3 rad) and joint state
+    (q = 1.2 rad, at rest), stamped k h."""
+
+    def __init__(self, ros, h):
+        self.h = h
+        self.state = ros.create_publisher(JointState, JOINT_STATES, DATA_QOS)
+        self.reference = ros.create_publisher(Reference, REFERENCE, DATA_QOS)
+
+    def publish(self, k):
+        stamp = time_from_ns(k * self.h)
+        r = Reference(name=['joint1'], position=[1.3], velocity=[0.0], acceleration=[0.0])
+        r.header.stamp = stamp
+        self.reference.publish(r)
+        self.state.publish(joint_state(stamp, ['joint1'], [1.2], [0.0]))
+
+
+def _faulty_node(fault, fault_from, **more):
+    """The generic controller node running the faulty plug-in with the PD's gains."""
+    extra = {
+        'fault': fault,
+        'fault_from': fault_from,
+        'step_deadline': 0.1,
+        'kind': 'faulty',
+        'gamma_p': '[150.0]',
+        'gamma_d': '[24.45]',
+        **more,
+    }
+    return ('controller', ros_args(SINGLE_LINK, node='faulty_controller', sim_time=True, **extra))
+
+
 @pytest.mark.parametrize(
     'fault, says',
     [
@@ -349,32 +380,14 @@ def test_a_faulting_plugin_sends_no_command_and_reports_it(
     fault; the samples before are answered as the PD would."""
     commands, sub_cmd = _sub(ros, Float64, JOINT_TOPIC)
     diagnostics, sub_diag = _sub(ros, DiagnosticArray, '/diagnostics', 10)
-    pub_state = ros.create_publisher(JointState, JOINT_STATES, DATA_QOS)
-    pub_ref = ros.create_publisher(Reference, REFERENCE, DATA_QOS)
-    h = 100_000_000  # 0.1 s between samples: the good steps are far within the deadline
-
-    def publish(k):
-        r = Reference(name=['joint1'], position=[1.3], velocity=[0.0], acceleration=[0.0])
-        r.header.stamp = time_from_ns(k * h)
-        pub_ref.publish(r)
-        pub_state.publish(joint_state(time_from_ns(k * h), ['joint1'], [1.2], [0.0]))
-
-    extra = {
-        'fault': fault,
-        'fault_from': 0.5,
-        'step_deadline': 0.1,
-        'kind': 'faulty',
-        'gamma_p': '[150.0]',
-        'gamma_d': '[24.45]',
-    }
-    args = ros_args(SINGLE_LINK, node='faulty_controller', sim_time=True, **extra)
-    with nodes(tmp_path, ('controller', args)) as procs:
+    samples = _Samples(ros, 100_000_000)  # 0.1 s apart: the good steps far within the deadline
+    with nodes(tmp_path, _faulty_node(fault, 0.5)) as procs:
         wait_counts(ros, {JOINT_TOPIC: (1, 1), JOINT_STATES: (1, 1)}, processes=procs)
-        wait_matched(ros, [sub_cmd, pub_state, pub_ref], processes=procs)
+        wait_matched(ros, [sub_cmd, samples.state, samples.reference], processes=procs)
         for k in range(5):  # t = 0 to 0.4 s: answered
-            until_answered(ros, lambda: publish(k), lambda: len(commands) == k + 1, procs)
+            until_answered(ros, lambda: samples.publish(k), lambda: len(commands) == k + 1, procs)
         for k in range(5, 8):  # t = 0.5 s on: every step faults
-            publish(k)
+            samples.publish(k)
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and not any(
             s.level == DiagnosticStatus.ERROR and says in s.message
@@ -413,30 +426,16 @@ def test_an_answer_ready_too_late_is_not_sent_and_is_reported(ros, tmp_path, wit
     commands, sub_cmd = _sub(ros, Float64, JOINT_TOPIC)
     states, sub_states = _sub(ros, ControllerStateMsg, '/faulty_controller/state', DURABLE_QOS)
     diagnostics, sub_diag = _sub(ros, DiagnosticArray, '/diagnostics', 10)
-    pub_state = ros.create_publisher(JointState, JOINT_STATES, DATA_QOS)
-    pub_ref = ros.create_publisher(Reference, REFERENCE, DATA_QOS)
     h, samples = 100_000_000, 14  # ns; within the 2 s a stamp may run ahead of a node's clock
-    extra = {
-        'fault': 'sluggish',
-        'fault_from': 0.6,
-        'step_deadline': 0.1,
-        'arrival_limit': 0.03,
-        'kind': 'faulty',
-        'gamma_p': '[150.0]',
-        'gamma_d': '[24.45]',
-    }
-    args = ros_args(SINGLE_LINK, node='faulty_controller', sim_time=True, **extra)
-    with nodes(tmp_path, ('controller', args)) as procs:
+    loop = _Samples(ros, h)
+    with nodes(tmp_path, _faulty_node('sluggish', 0.6, arrival_limit=0.03)) as procs:
         wait_counts(ros, {JOINT_TOPIC: (1, 1), JOINT_STATES: (1, 1)}, processes=procs)
-        wait_matched(ros, [sub_cmd, sub_states, pub_state, pub_ref], processes=procs)
+        wait_matched(ros, [sub_cmd, sub_states, loop.state, loop.reference], processes=procs)
         start = time.monotonic()
         for k in range(samples):  # each at its stamp's instant of this process's clock
             while time.monotonic() < start + k * h * 1e-9:
                 rclpy.spin_once(ros, timeout_sec=0.005)
-            r = Reference(name=['joint1'], position=[1.3], velocity=[0.0], acceleration=[0.0])
-            r.header.stamp = time_from_ns(k * h)
-            pub_ref.publish(r)
-            pub_state.publish(joint_state(time_from_ns(k * h), ['joint1'], [1.2], [0.0]))
+            loop.publish(k)
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and (
             len(states) < samples or len(commands) < sum(m.command_sent for m in states)
@@ -473,27 +472,18 @@ def test_a_lock_step_pid_whose_actuator_report_was_lost_steps_when_the_state_com
     again (as the plant does after a second without commands); then the node steps with what it
     has and says so, rather than never answering."""
     commands, sub_cmd = _sub(ros, Float64, JOINT_TOPIC)
-    pub_state = ros.create_publisher(JointState, JOINT_STATES, DATA_QOS)
-    pub_ref = ros.create_publisher(Reference, REFERENCE, DATA_QOS)
-    h = 10_000_000
-
-    def publish(k):
-        r = Reference(name=['joint1'], position=[1.3], velocity=[0.0], acceleration=[0.0])
-        r.header.stamp = time_from_ns(k * h)
-        pub_ref.publish(r)
-        pub_state.publish(joint_state(time_from_ns(k * h), ['joint1'], [1.2], [0.0]))
-
+    samples = _Samples(ros, 10_000_000)
     args = ros_args(SINGLE_LINK, node='pid_controller', sim_time=True, kind='pid')
     with nodes(tmp_path, ('controller', args)) as procs:
         wait_counts(ros, {JOINT_TOPIC: (1, 1), JOINT_STATES: (1, 1)}, processes=procs)
-        wait_matched(ros, [sub_cmd, pub_state, pub_ref], processes=procs)
-        until_answered(ros, lambda: publish(0), lambda: len(commands) == 1, procs)
-        publish(1)
+        wait_matched(ros, [sub_cmd, samples.state, samples.reference], processes=procs)
+        until_answered(ros, lambda: samples.publish(0), lambda: len(commands) == 1, procs)
+        samples.publish(1)
         waited = time.monotonic() + 1.0  # answered now, it would not have waited
         while time.monotonic() < waited:
             rclpy.spin_once(ros, timeout_sec=0.05)
         assert len(commands) == 1
-        until_answered(ros, lambda: publish(1), lambda: len(commands) == 2, procs)
+        until_answered(ros, lambda: samples.publish(1), lambda: len(commands) == 2, procs)
         log = procs[0].log_path.read_text()
     assert 'no actuator report of t = 0 s came before the plant published t = 0.01 s again' in log
     # kp e, then kp e plus the integral over the 10 ms between (no report: no clamp)

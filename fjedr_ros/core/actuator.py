@@ -7,10 +7,14 @@ from .disturbance import Disturbance
 from .types import FloatArray, Vector
 
 __all__ = [
+    'SATURATION_TOLERANCE',
     'saturate',
+    'at_limit',
     'dead_zone',
     'Actuator',
 ]
+
+SATURATION_TOLERANCE = 1e-9  # V: an applied voltage this close to u_max counts as saturated
 
 
 def saturate(u: Vector, u_max: float) -> FloatArray:
@@ -21,6 +25,13 @@ def saturate(u: Vector, u_max: float) -> FloatArray:
     if math.isfinite(u.sum()):
         return np.minimum(np.maximum(u, -u_max), u_max)
     return np.where(np.isfinite(u), np.minimum(np.maximum(u, -u_max), u_max), 0.0)
+
+
+def at_limit(v: Vector, u_max: Vector) -> np.ndarray:
+    """Per joint, whether an applied voltage sat at the limit (within SATURATION_TOLERANCE: a
+    rig's duty, turned back into volts, may round below u_max): what ActuatorState.saturated
+    reports and the PID's anti-windup reads."""
+    return np.abs(np.asarray(v, dtype=float)) >= np.asarray(u_max) - SATURATION_TOLERANCE
 
 
 def dead_zone(u: Vector, u_max: float) -> FloatArray:

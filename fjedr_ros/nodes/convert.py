@@ -6,6 +6,7 @@ import numpy as np
 from fjedr_msgs.msg import ActuatorState
 from sensor_msgs.msg import JointState
 
+from ..core.actuator import at_limit
 from ..core.stamps import fits_time
 
 
@@ -30,8 +31,8 @@ def joint_state(stamp, names, position, velocity, effort=()):
 
 
 def actuator_state(stamp, names, u, v, phi, u_max):
-    """What the actuator did at a sample: the commands, the voltages applied (saturated at u_max:
-    a sample counts as saturated within 1e-9 V of it) and the disturbance (per joint)."""
+    """What the actuator did at a sample: the commands, the voltages applied (saturated at u_max,
+    as core/actuator.at_limit judges it) and the disturbance (per joint)."""
     msg = ActuatorState()
     msg.header.stamp = stamp
     msg.name = list(names)
@@ -39,7 +40,7 @@ def actuator_state(stamp, names, u, v, phi, u_max):
     msg.command = [float(x) for x in u]
     msg.applied = [float(x) for x in v]
     msg.disturbance = [float(x) for x in np.broadcast_to(phi, (len(names),))]
-    msg.saturated = [bool(abs(x) >= u_max - 1e-9) for x in v]
+    msg.saturated = [bool(x) for x in at_limit(v, u_max)]
     return msg
 
 

@@ -10,7 +10,7 @@ applied over that interval at +-u_limit, on the side I grows to: Measurement.app
 report) or the PID's own output limit. Only the applied voltage tells the actuator's saturation:
 the paper's disturbance enters the command before the limiter (v = sat(u - phi)), so a PID that
 judged it by its own command would see none while the actuator sat at -12 V, and one clipped at
-u_max could never command the 72 V that rejecting the 60 V step takes. output_limit stays within
+u_max could never command the ~65 V that rejecting the 60 V step takes. output_limit stays within
 the plant's command_limit, beyond which a command is a fault.
 """
 
@@ -18,6 +18,7 @@ from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
+from ..actuator import at_limit
 from ..sensing import Measurement
 from ..shared_params import (
     COMMAND_CEILING,
@@ -157,7 +158,6 @@ class PIDController(FixedGainController):
         self.integral = np.zeros(self.n)
         self._integral_rate = np.zeros(self.n)
         self._command = np.zeros(self.n)
-        self.clamped = np.zeros(self.n, dtype=bool)  # the last interval was not integrated
 
     def _clamps(self, applied: Optional[FloatArray]) -> np.ndarray:
         """Per joint: the interval just passed is not integrated, because the integral would have
@@ -166,8 +166,8 @@ class PIDController(FixedGainController):
         clamped = (np.abs(self._command) >= self.output_limit) & (
             np.sign(self._command) == towards
         )
-        if applied is not None:  # saturated as ActuatorState.saturated judges it (convert.py)
-            clamped |= (np.abs(applied) >= self.u_limit - 1e-9) & (np.sign(applied) == towards)
+        if applied is not None:  # saturated as ActuatorState.saturated reports it
+            clamped |= at_limit(applied, self.u_limit) & (np.sign(applied) == towards)
         return clamped & (towards != 0)
 
     def step(
@@ -175,8 +175,8 @@ class PIDController(FixedGainController):
     ) -> FloatArray:
         # forward Euler over the interval just passed, as the adaptive laws
         if self._carry_over(dt):
-            self.clamped = self._clamps(measurement.applied)
-            self.integral = self.integral + dt * np.where(self.clamped, 0.0, self._integral_rate)
+            clamped = self._clamps(measurement.applied)
+            self.integral = self.integral + dt * np.where(clamped, 0.0, self._integral_rate)
         e = reference.q - measurement.q
         edot = reference.qd - measurement.qdot
         v = self.kp * e + self.kd * edot + self.integral

@@ -1,8 +1,11 @@
 """The real-time loop survives a hiccup: the controller's process stopped (SIGSTOP) for 0.3 s at
 t = 10 s of the paper's disturbed 30 s FAT run, then let go on (SIGCONT). The plant holds 0 V for
 the stale command, the FAT does not adapt over the hold, and 10 s later the model's run tracks as
-one without the pause would (the real run, its replay, by its last 5 s: a loaded machine adds
-hiccups of its own); the run says it was degraded (docs/hiccups.md measures 0.1, 0.3 and 1 s)."""
+one without the pause would (the real run against its replay without the pause: a loaded machine
+adds hiccups of its own to both); the run says it was degraded (docs/hiccups.md measures 0.1, 0.3
+and 1 s)."""
+
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -13,7 +16,12 @@ from hiccup import max_abs_error, paused_run
 from fjedr_ros.core.config import PLANT_NODE, ExperimentConfig
 from fjedr_ros.core.hiccup import paused_loop
 from fjedr_ros.core.simulation import run_experiment
-from fjedr_ros.studies.replay import difference_from_replay
+from fjedr_ros.studies.replay import (
+    CommandChoices,
+    difference_from_replay,
+    on_time_over,
+    replay_simulation,
+)
 
 PAUSE = 0.3  # s
 AT = 10.0  # s of the plant's clock
@@ -52,6 +60,24 @@ def test_in_the_core_model_learning_from_the_recovery_transient_costs_the_nomina
     assert _max_error_after(t, e) < 1.7 * clean
 
 
+def test_the_run_without_a_pause_has_the_pauses_samples_on_time_and_the_rest_as_it_was():
+    run = CommandChoices(
+        received=set(range(10)),
+        stepped={0, 1, 2, 6, 7, 8, 9},  # the controller stopped over 3-5
+        adaptation_held={7, 8, 9},
+        source={0: 0, 1: 0, 2: 2, 6: 2, 7: 7, 8: 7, 9: 9},  # late at 1, at 8; 6 the queue's
+        held={3, 4, 5},
+        applied_from={k: k - 1 for k in (1, 2, 6, 7, 8, 9)},
+    )
+    without = on_time_over(run, range(3, 8))
+    assert without.stepped == set(range(10)) and without.held == set()
+    assert without.source == {0: 0, 1: 0, 2: 2, 3: 3, 4: 4, 5: 5, 6: 6, 7: 7, 8: 7, 9: 9}
+    assert without.adaptation_held == {8, 9}  # the machine's, beyond the window, kept
+    assert without.applied_from == {k: k - 1 for k in range(1, 10)}
+    assert on_time_over(replace(run, applied_from={}), range(3, 8)).applied_from == {}
+    assert on_time_over(run, range(0)) == run
+
+
 @pytest.mark.realtime
 @pytest.mark.slow
 def test_a_paused_controller_recovers_and_the_run_says_it_was_held(tmp_path):
@@ -85,22 +111,37 @@ def test_a_paused_controller_recovers_and_the_run_says_it_was_held(tmp_path):
     logs = tmp_path / 'run' / 'logs' / 'disturbance_fat'
     controller_log = (logs / 'fat_controller.log').read_text()
     assert 'adaptation during a hold: frozen' in controller_log
-    # recovered: over the run's last 5 s, within 2x of the run without the pause (measured: 1.0x
-    # on an idle machine, already from 20 s). Not from 20 s here: a loaded machine holds the loop
-    # again now and then, and holds and late commands during the 60 V step's transient slow its
-    # decay (fresh-clone run 23: held at 17.6 and 19.4 s, a quarter of 18-20 s's commands late,
-    # 0.27 rad at 20 s, 0.04 rad from 25 s). That the pause itself recovers by 20 s is the core
-    # model's (above), and this run is that model's replay (below), hiccups and all
-    after = max_abs_error(run, 25.0, 30.0)
-    assert after <= 2.0 * reference, (after, reference, run.health, r.paused_at, r.paused_for)
     assert np.all(np.abs(run.v) <= 12.0 + 1e-9)
-    # and the run is its replay: the hold, the late states and the freeze are the core's
+    # the run is its replay: the hold, the late states and the freeze are the core's
     assert _difference_from_replay(tmp_path / 'run', r, 'disturbance', 3001) <= 1e-9
+    # and it recovered: 10 s after the pause, within 2x of the same run without it. That run is
+    # this one's replay with the pause's samples on time (on_time_over: from the stop to 1 s after
+    # the hold, hold_recovery 0.5 s and a margin), the machine's own late commands and holds
+    # everywhere else kept: a loaded machine adds those to both (CI at 1e53d0a: 620 of 3001
+    # commands late, 0.25 rad over 25-30 s against the lock-step run's 0.057 rad). Measured: 1.0x
+    # on an idle machine, as the core model's above
+    first = int(round((r.paused_at - 2 * H) / H))
+    last = int(round((episode[-1] + 1.0) / H))
+    k, q = replay_simulation(
+        r.bag, _param_files(tmp_path / 'run', 'disturbance'), 'fat', 3001, range(first, last)
+    )
+    at = np.round(run.t / H).astype(int)  # the run's complete samples
+    assert np.array_equal(k[at], at)
+    after, without = max_abs_error(run, 20.0), _max_error_after(run.t, run.q_d - q[at])
+    worst = float(run.t[np.argmax(np.where(run.t >= 20.0 - 1e-9, np.abs(run.e[:, 0]), 0.0))])
+    assert after <= 2.0 * without, (
+        f'max |e| from 20 s {after} (at {worst} s), without the pause {without}, lock-step '
+        f'{reference}; {run.health}; held from 15 s at {run.held_at[run.held_at >= 15.0]}'
+    )
+
+
+def _param_files(out, scenario, controller='fat', params=()):
+    override = out / 'logs' / f'{scenario}_{controller}' / 'launcher_overrides.yaml'
+    return [SINGLE_LINK, *params, override]
 
 
 def _difference_from_replay(out, r, scenario, samples, controller='fat', params=()):
-    override = out / 'logs' / f'{scenario}_{controller}' / 'launcher_overrides.yaml'
-    files = [SINGLE_LINK, *params, override]
+    files = _param_files(out, scenario, controller, params)
     return difference_from_replay(r.bag, files, controller, samples)
 
 

@@ -122,6 +122,29 @@ def read_choices(bag: Path, h: float, joint_states: str) -> CommandChoices:
     return choices
 
 
+def on_time_over(choices: CommandChoices, samples: range) -> CommandChoices:
+    """`choices` with `samples` decided as by a loop that nothing disturbed: every state stepped
+    on, its own command applied at its own sample, no hold, no freeze of the adaptation and, for a
+    controller that reads the reports, each step given the report of the sample before. Replayed,
+    it is the run as it would have gone without what happened over `samples` (a pause, say), the
+    machine's timing everywhere else kept: what that event cost, judged on the run's own machine.
+    """
+    inside = set(samples)
+    source = {k: j for k, j in choices.source.items() if k not in inside}
+    source.update({k: k for k in inside})
+    applied_from = {k: j for k, j in choices.applied_from.items() if k not in inside}
+    if choices.applied_from:
+        applied_from.update({k: k - 1 for k in inside if k > 0})
+    return CommandChoices(
+        received=choices.received | inside,
+        stepped=choices.stepped | inside,
+        adaptation_held=choices.adaptation_held - inside,
+        source=source,
+        held=choices.held - inside,
+        applied_from=applied_from,
+    )
+
+
 class ControllerReplay:
     """The controller node of a run, replayed: the same steps (dt from its own last step), the
     same freezes of its adaptation, and the command the actuator applied for each sample."""
@@ -178,11 +201,16 @@ class ControllerReplay:
 
 
 def replay_simulation(
-    bag: Path, param_files: Sequence[Path], kind: str, samples: int
+    bag: Path,
+    param_files: Sequence[Path],
+    kind: str,
+    samples: int,
+    on_time: range = range(0),
 ) -> Tuple[np.ndarray, np.ndarray]:
     """A real-time run of plant_simulator replayed over `samples` samples from `param_files` (the
     run's own, the launcher's override file last): (k, the true q at each k), to compare with the
-    run's /fjedr/ground_truth/joint_states.
+    run's /fjedr/ground_truth/joint_states; with the samples `on_time` as if nothing had
+    disturbed them (`on_time_over`).
 
     As the node: each sample's measurement from the plant's sensor (one draw a sample), the
     voltage taken at the tick and held to the next one, exactly 0 V while held."""
@@ -194,7 +222,8 @@ def replay_simulation(
     plant, sensor = build_plant(p), build_sensor(p)
     x = initial_state(plant, p)
     sensor.reset()
-    replayed = ControllerReplay(config, kind, read_choices(bag, h, JOINT_STATES), h)
+    choices = on_time_over(read_choices(bag, h, JOINT_STATES), on_time)
+    replayed = ControllerReplay(config, kind, choices, h)
     q_true: List[np.ndarray] = []
     for k in range(samples):
         m = sensor.measure(x, h if k else 0.0)

@@ -22,8 +22,13 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from fjedr_ros.core.config import ExperimentConfig  # noqa: E402
-from fjedr_ros.core.tuning import HELD_OUT, TUNING_SCENARIO, Budget, held_out, tune  # noqa: E402
-from fjedr_ros.reports.tuning import held_out_markdown, tuning_markdown, write_outputs  # noqa: E402
+from fjedr_ros.core.tuning import HELD_OUT, Budget, held_out, jitter_limit, tune  # noqa: E402
+from fjedr_ros.reports.tuning import (  # noqa: E402
+    held_out_markdown,
+    tuning_markdown,
+    tuning_set_markdown,
+    write_outputs,
+)
 
 KINDS = ('dafc', 'fat', 'pd', 'pid')
 
@@ -42,18 +47,19 @@ def main():
     wall = time.perf_counter() - started
     rate = sum(r.simulations for r in results) / sum(r.seconds for r in results)
     out = Path('/tmp/fjedr_bench_tuning')
-    files = write_outputs(out, results, rows, budget, base.n)
+    limit = jitter_limit(base)
+    files = write_outputs(out, results, rows, budget, base.n, limit)
     lines = [
         f'{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python '
         f'{platform.python_version()}. The command: `fjedr-tune` (its defaults are this run\'s).',
         '',
-        f'Tuning scenario: {TUNING_SCENARIO.name}, RMS e over {TUNING_SCENARIO.window[0]:g} ≤ t ≤ '
-        f'{TUNING_SCENARIO.window[1]:g} s. Held out: ' + '; '.join(s.name for s in HELD_OUT) + '.',
+        tuning_set_markdown(limit),
+        '',
+        'Held out (through the same sensor): ' + '; '.join(s.name for s in HELD_OUT) + '.',
         '',
         f'**The four controllers in {wall:.0f} s** ({wall / 60:.1f} min, including the held-out '
-        f'runs), {len(KINDS) * budget.simulations} tuning simulations of '
-        f'{TUNING_SCENARIO.duration:g} s, {rate:.0f} simulations per second in batches of one '
-        'generation.',
+        f'runs), {len(KINDS) * budget.simulations()} tuning simulations, {rate:.0f} simulations '
+        'per second in batches of one generation and scenario.',
         '',
         tuning_markdown(results, budget),
         '',

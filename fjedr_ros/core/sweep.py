@@ -6,7 +6,7 @@ linear part is then block-diagonal, one 5x5 block per run, and the integrator wo
 of blocks (one batched matrix exponential), so the cost per run falls as the batch grows.
 """
 
-from typing import Any, Dict, Optional, Sequence, Set, Tuple, Union
+from typing import Any, Callable, Dict, Optional, Sequence, Set, Tuple, Union
 
 import numpy as np
 
@@ -214,6 +214,9 @@ def run_sweep(
     return {k: np.asarray(v) for k, v in indexes.items()}, window, result
 
 
+Measure = Callable[[Dict[str, FloatArray], SimulationResult], Dict[str, FloatArray]]
+
+
 def run_batch(
     config: ExperimentConfig,
     kind: str,
@@ -221,16 +224,25 @@ def run_batch(
     variations: Dict[str, Dict[str, FloatArray]],
     duration: float,
     noise_seeds: Optional[Union[Sequence[int], np.ndarray]] = None,
+    measure: Optional[Measure] = None,
+    names: Sequence[str] = INDEX_NAMES,
 ) -> Tuple[Dict[str, FloatArray], FloatArray]:
     """run_sweep's indexes, and which runs failed: a batch whose plant went non-finite is run
     again run by run, so that one diverging run costs only itself; a failed run's indexes are NaN.
+    measure: what to keep of a batch instead of its indexes (given them and the simulation
+    result), one value per run under each of `names`.
     """
     try:
-        indexes, _, _ = run_sweep(config, kind, runs, variations, duration, False, noise_seeds)
-        return indexes, np.zeros(runs, dtype=bool)
+        indexes, _, result = run_sweep(
+            config, kind, runs, variations, duration, False, noise_seeds
+        )
+        return (
+            indexes if measure is None else measure(indexes, result),
+            np.zeros(runs, dtype=bool),
+        )
     except SimulationError:
         if runs == 1:
-            return {k: np.array([np.nan]) for k in INDEX_NAMES}, np.ones(1, dtype=bool)
+            return {k: np.array([np.nan]) for k in names}, np.ones(1, dtype=bool)
     single = [
         run_batch(
             config,
@@ -239,10 +251,12 @@ def run_batch(
             {node: {k: v[i : i + 1] for k, v in vs.items()} for node, vs in variations.items()},
             duration,
             None if noise_seeds is None else noise_seeds[i : i + 1],
+            measure,
+            names,
         )
         for i in range(runs)
     ]
     return (
-        {k: np.concatenate([one[0][k] for one in single]) for k in INDEX_NAMES},
+        {k: np.concatenate([one[0][k] for one in single]) for k in names},
         np.concatenate([one[1] for one in single]),
     )

@@ -1,86 +1,73 @@
-"""Tuning controllers alike: one optimizer, one budget, one scenario for every controller, and
-held-out scenarios to judge the outcome (fjedr-tune's library).
+"""Tuning controllers alike: one optimizer, one budget, one set of scenarios for every
+controller, and held-out scenarios to judge the outcome (fjedr-tune's library).
 
 Each controller's free parameters are the `tunables` of its plug-in (name, bounds, log scale).
 scipy's differential evolution searches them with a fixed seed, a Latin-hypercube start of the
 same size for every controller and a fixed number of generations (no early stop, no polishing:
-the budget, population x (generations + 1) simulations, is the same whatever the controller).
-A generation is one vectorized batch of the single-link simulator (sweep.py), every member one
-run; given a distributed.Client, a batch per worker through chunks.completed, as a sweep's chunks.
-The objective is the RMS error over the tuning scenario's window.
+the budget, population x (generations + 1) evaluations, is the same whatever the controller).
+A generation is one vectorized batch of the single-link simulator per scenario (sweep.py), every
+member and plant one run; given a distributed.Client, a batch per worker through
+chunks.completed, as a sweep's chunks.
+
+Every scenario, tuned on or held out, is seen through the rig's sensor (RIG_SENSOR: the
+potentiometer's counts, their noise, the bridge's 20 Hz filtered differentiation), with the same
+noise for every member (common random numbers: members differ by their gains only). The cost is
+the mean over TUNING_SET of each scenario's RMS error (a scenario of several plants: their
+mean), and a member whose applied voltage jitters (`jitter`) over the quiet
+interval before the first scenario's step is out (cost infinite) when it exceeds JITTER_SHARE of
+u_max: gains that turn the sensor's noise into voltage are not gains a rig can use.
 """
 
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any, Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 from scipy.optimize import differential_evolution
 from scipy.stats import qmc
 
-from .config import METRICS_NODE, PLANT_NODE, ExperimentConfig, controller_node
+from .config import PLANT_NODE, ExperimentConfig, controller_node
 from .controllers.plugin import Tunable, controller_plugin
 from .errors import ParameterError
 from .chunks import completed
 from .metrics import INDEX_NAMES
 from .sweep import check_decoupled, run_batch
+from .tuning_scenarios import (
+    HELD_OUT,
+    JITTER,
+    JITTER_SHARE,
+    PLANT_SPREAD,
+    RIG_SENSOR,
+    TUNING_SET,
+    Scenario,
+    jitter,
+    plant_draws,
+    scenario_config,
+)
 from .types import FloatArray
 
 __all__ = [
     'AT_BOUND',
     'at_bounds',
     'Scenario',
-    'TUNING_SCENARIO',
+    'TUNING_SET',
+    'RIG_SENSOR',
+    'JITTER_SHARE',
     'PLANT_SPREAD',
     'HELD_OUT',
     'Budget',
     'TuningResult',
     'tunables',
     'evaluate',
+    'costs',
+    'Costs',
+    'jitter_limit',
+    'jitter',
     'plant_draws',
     'tune',
     'held_out',
     'tuned_parameter_file',
 ]
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """A disturbance and a window: `volts` 0 is none. `plants`: that many plants with their
-    parameters drawn (relative spread `spread` per varied parameter) from `seed`; 0: the file's."""
-
-    name: str
-    volts: float
-    time: float
-    duration: float
-    window: Tuple[float, float]
-    plants: int = 0
-    spread: Tuple[Tuple[str, float], ...] = ()
-    seed: int = 0
-
-
-# tuned on a smaller step at another time than the paper's, so that the paper's is held out
-TUNING_SCENARIO = Scenario('40 V step at 10 s', 40.0, 10.0, 25.0, (10.0, 25.0))
-PLANT_SPREAD = (
-    ('motor.resistance', 0.2),
-    ('robot.link_inertia', 0.2),
-    ('robot.link_mgl', 0.2),
-    ('motor.stiffness', 0.3),
-)
-HELD_OUT = (
-    Scenario("the paper's 60 V step at 15 s", 60.0, 15.0, 30.0, (15.0, 30.0)),
-    Scenario('no disturbance', 0.0, 15.0, 30.0, (15.0, 30.0)),
-    Scenario('80 V step at 20 s', 80.0, 20.0, 30.0, (20.0, 30.0)),
-    Scenario(
-        '60 V step, 100 plants (R, J_l, mgl +-20 %, K +-30 %)',
-        60.0,
-        15.0,
-        30.0,
-        (15.0, 30.0),
-        plants=100,
-        spread=PLANT_SPREAD,
-        seed=1,
-    ),
-)
 
 
 @dataclass(frozen=True)
@@ -96,8 +83,13 @@ class Budget:
             raise ParameterError('--generations', f'must be >= 0, not {self.generations}')
 
     @property
-    def simulations(self) -> int:
+    def evaluations(self) -> int:
+        """Members whose cost is computed: the first population and one per generation."""
         return self.population * (self.generations + 1)
+
+    def simulations(self, scenarios: Sequence[Scenario] = TUNING_SET) -> int:
+        """Runs of the simulator: a member's cost is one run per scenario and plant."""
+        return self.evaluations * sum(s.runs for s in scenarios)
 
 
 @dataclass
@@ -111,6 +103,9 @@ class TuningResult:
     history: List[float] = field(default_factory=list)  # the best cost after each evaluation
     simulations: int = 0
     seconds: float = 0.0
+    # V: the applied voltage's jitter over the quiet interval (`jitter`), tuned and shipped
+    tuned_jitter: float = float('nan')
+    shipped_jitter: float = float('nan')
 
     def best_by_generation(self, population: int) -> List[float]:
         """The best cost after the first population and after each generation: the same seed and
@@ -119,14 +114,11 @@ class TuningResult:
         return self.history[population - 1 :: population]
 
 
-def _scenario_config(base: ExperimentConfig, scenario: Scenario) -> ExperimentConfig:
-    plant = {
-        'disturbance.kind': 'step' if scenario.volts else 'none',
-        'disturbance.amplitude': [float(scenario.volts)],
-        'disturbance.time': [float(scenario.time)],
-    }
-    window = {'window_start': scenario.window[0], 'window_end': scenario.window[1]}
-    return base.with_overrides({PLANT_NODE: plant, METRICS_NODE: window}, scenario.name)
+def _with_jitter(
+    interval: Tuple[float, float], indexes: Dict[str, FloatArray], result: Any
+) -> Dict[str, FloatArray]:
+    """A batch's indexes and its runs' jitter over `interval` (sweep.run_batch's measure)."""
+    return {**indexes, JITTER: jitter(result.v, result.t, interval)}
 
 
 def tunables(kind: str) -> Tuple[Tunable, ...]:
@@ -176,14 +168,26 @@ def _first_joint_values(config: ExperimentConfig, kind: str) -> Dict[str, float]
 
 
 def _batch_of(
-    shared: Tuple[ExperimentConfig, str, Dict[str, Dict[str, FloatArray]], float],
+    shared: Tuple[ExperimentConfig, str, Dict[str, Dict[str, FloatArray]], Any, Scenario],
     runs: Tuple[int, int],
 ) -> Dict[str, FloatArray]:
     """Runs [start, stop) of an evaluation, as one batch (a chunk for chunks.completed)."""
-    config, kind, variations, duration = shared
+    config, kind, variations, seeds, scenario = shared
     start, stop = runs
     part = {n: {k: v[start:stop] for k, v in vs.items()} for n, vs in variations.items()}
-    return run_batch(config, kind, stop - start, part, duration)[0]
+    measure = names = None
+    if scenario.quiet is not None:
+        measure, names = partial(_with_jitter, scenario.quiet), (*INDEX_NAMES, JITTER)
+    return run_batch(
+        config,
+        kind,
+        stop - start,
+        part,
+        scenario.duration,
+        seeds[start:stop],
+        measure,
+        names or INDEX_NAMES,
+    )[0]
 
 
 def evaluate(
@@ -194,50 +198,83 @@ def evaluate(
     plants: Optional[Dict[str, FloatArray]] = None,
     client: Optional[Any] = None,
 ) -> Dict[str, FloatArray]:
-    """Every index of each member (rows of `values`, the tunables' values) on a scenario, as one
-    batch (run_batch: a failed member's indexes infinite). `plants`: per-run plant parameters,
-    the batch's runs (values is then one row, used for every run). client: a distributed.Client
-    to split the batch over, a chunk per worker (chunks.completed, as a sweep's)."""
-    config = _scenario_config(base, scenario)
+    """Every index of each member (rows of `values`, the tunables' values) on a scenario and each
+    of its plants, as one batch (run_batch: a failed run's indexes infinite): run r is member
+    r // P on plant r % P, for `plants` of P runs each (per-run plant parameters; none: one run
+    a member, the file's plant). A scenario with a quiet interval also gives each run's JITTER.
+    Every member sees the same sensor noise on the same plant (its seed: the file's sensor.seed
+    plus the plant's number). client: a distributed.Client to split the batch over, a chunk per
+    worker (chunks.completed, as a sweep's)."""
+    config = scenario_config(base, scenario)
     names = [t.name for t in tunables(kind)]
     values = np.atleast_2d(np.asarray(values, dtype=float))
-    runs = len(next(iter(plants.values()))) if plants else len(values)
-    rows = np.broadcast_to(values, (runs, len(names)))
+    per_member = len(next(iter(plants.values()))) if plants else 1
+    runs = len(values) * per_member
+    rows = np.repeat(values, per_member, axis=0)
     variations = {controller_node(kind): {n: rows[:, j].copy() for j, n in enumerate(names)}}
     if plants:
-        variations[PLANT_NODE] = dict(plants)
+        variations[PLANT_NODE] = {k: np.tile(v, len(values)) for k, v in plants.items()}
+    seed = int(config.nodes[PLANT_NODE]['sensor.seed'])
+    seeds = seed + np.tile(np.arange(per_member), len(values))
     parts = 1 if client is None else max(1, len(client.scheduler_info()['workers']))
     edges = np.linspace(0, runs, min(parts, runs) + 1).round().astype(int)
-    shared = (config, kind, variations, scenario.duration)
-    indexes = {k: np.empty(runs) for k in INDEX_NAMES}
+    shared = (config, kind, variations, seeds, scenario)
+    keys = (*INDEX_NAMES, JITTER) if scenario.quiet is not None else INDEX_NAMES
+    indexes = {k: np.empty(runs) for k in keys}
     for (start, stop), got in completed(_batch_of, shared, zip(edges[:-1], edges[1:]), client):
-        for k in INDEX_NAMES:
+        for k in keys:
             indexes[k][start:stop] = got[k]
-    # a failed member costs infinity: the optimizer must never prefer it
+    # a failed run costs infinity: the optimizer must never prefer it
     return {k: np.where(np.isnan(v), np.inf, v) for k, v in indexes.items()}
 
 
-def plant_draws(base: ExperimentConfig, scenario: Scenario) -> Dict[str, FloatArray]:
-    """The scenario's plants: each varied parameter uniform within +-spread of the file's."""
-    rng = np.random.default_rng(scenario.seed)
-    plant = base.nodes[PLANT_NODE]
-    return {
-        name: float(np.asarray(plant[name], dtype=float)[0])
-        * rng.uniform(1.0 - spread, 1.0 + spread, scenario.plants)
-        for name, spread in scenario.spread
-    }
+@dataclass
+class Costs:
+    """Of each member: `cost`, the tuning's (the mean over the scenarios of each one's RMS e, over
+    its plants their mean; infinite beyond the jitter limit); `rms_e`, that mean whatever the
+    jitter; `jitter` (V), the largest over the scenarios with a quiet interval (0 without one)."""
+
+    cost: FloatArray
+    rms_e: FloatArray
+    jitter: FloatArray
+
+
+def jitter_limit(base: ExperimentConfig) -> float:
+    """V: JITTER_SHARE of the plant's u_max."""
+    return JITTER_SHARE * float(base.nodes[PLANT_NODE]['u_max'])
+
+
+def costs(
+    base: ExperimentConfig,
+    kind: str,
+    values: FloatArray,
+    scenarios: Sequence[Scenario] = TUNING_SET,
+    client: Optional[Any] = None,
+) -> Costs:
+    """The tuning's cost of each member (rows of `values`) on the scenarios."""
+    values = np.atleast_2d(np.asarray(values, dtype=float))
+    total, worst = np.zeros(len(values)), np.zeros(len(values))
+    for scenario in scenarios:
+        plants = plant_draws(base, scenario) if scenario.plants else None
+        got = evaluate(base, kind, values, scenario, plants, client)
+        total += got['rms_e'].reshape(len(values), scenario.runs).mean(axis=1)
+        if JITTER in got:
+            worst = np.maximum(worst, got[JITTER].reshape(len(values), scenario.runs).max(axis=1))
+    rms_e = total / len(scenarios)
+    feasible = np.isfinite(rms_e) & (worst <= jitter_limit(base))
+    return Costs(np.where(feasible, rms_e, np.inf), rms_e, worst)
 
 
 def tune(
     base: ExperimentConfig,
     kind: str,
     budget: Budget,
-    scenario: Scenario = TUNING_SCENARIO,
+    scenarios: Sequence[Scenario] = TUNING_SET,
     clock: Callable[[], float] = lambda: 0.0,
     client: Optional[Any] = None,
 ) -> TuningResult:
-    """Differential evolution on the scenario's RMS error, within the budget; client: a
-    distributed.Client that computes each generation (evaluate)."""
+    """Differential evolution on the cost over the scenarios (`costs`), within the budget;
+    client: a distributed.Client that computes each generation (evaluate)."""
     started = clock()
     check_decoupled(kind)
     names = tuple(t.name for t in tunables(kind))
@@ -249,11 +286,10 @@ def tune(
     history: List[float] = []
 
     def cost(z: FloatArray) -> FloatArray:  # z: (names, members), as vectorized DE passes it
-        rms = evaluate(base, kind, _decode(kind, z.T), scenario, client=client)['rms_e']
-        rms = np.where(np.isfinite(rms), rms, np.inf)
-        for r in rms:
-            history.append(min(r, history[-1]) if history else r)
-        return rms
+        member_costs = costs(base, kind, _decode(kind, z.T), scenarios, client).cost
+        for c in member_costs:
+            history.append(min(c, history[-1]) if history else c)
+        return member_costs
 
     found = differential_evolution(
         cost,
@@ -268,20 +304,20 @@ def tune(
         atol=0.0,
     )
     shipped = _first_joint_values(base, kind)
-    shipped_cost = float(
-        evaluate(base, kind, np.array([list(shipped.values())]), scenario)['rms_e'][0]
-    )
     tuned = dict(zip(names, (float(x) for x in _decode(kind, found.x[None, :])[0])))
+    judged = costs(base, kind, np.array([list(tuned.values()), list(shipped.values())]), scenarios)
     return TuningResult(
         kind,
         names,
         tuned,
         shipped,
         float(found.fun),
-        shipped_cost,
+        float(judged.rms_e[1]),  # what the shipped values cost, even beyond the jitter limit
         history,
-        len(history),
+        len(history) * sum(s.runs for s in scenarios),
         clock() - started,
+        float(judged.jitter[0]),
+        float(judged.jitter[1]),
     )
 
 

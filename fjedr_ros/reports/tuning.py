@@ -8,27 +8,55 @@ from typing import Dict, List, Sequence, Union
 import yaml
 
 from ..core.tuning import Budget, TuningResult, at_bounds, tunables, tuned_parameter_file
+from ..core.tuning_scenarios import JITTER_SHARE, RIG_SENSOR, TUNING_SET
 from .tables import controller_label
 
 PathLike = Union[str, Path]
 COLUMNS = ('max_abs_e_worst', 'max_abs_e_median', 'rms_e_worst', 'rms_e_median')
 
 
+def tuning_set_markdown(limit: float) -> str:
+    """The protocol: the scenarios tuned on, the sensor, the cost and its jitter limit (V)."""
+    sensor = (
+        f'{RIG_SENSOR["sensor.position_resolution"]:g} rad a count, noise '
+        f'{RIG_SENSOR["sensor.position_noise"]:.3g} rad (standard deviation), velocity '
+        f'{RIG_SENSOR["sensor.velocity"]} at {RIG_SENSOR["sensor.velocity_cutoff"]:g} Hz'
+    )
+    quiet = next(s for s in TUNING_SET if s.quiet is not None)
+    start, end = quiet.quiet or (0.0, 0.0)
+    scenarios = '; '.join(
+        f'{s.name} (RMS e over {s.window[0]:g} ≤ t ≤ {s.window[1]:g} s)' for s in TUNING_SET
+    )
+    return ' '.join(
+        (
+            f'Tuned on: {scenarios}.',
+            f"Every scenario, tuned on and held out, through the rig's sensor ({sensor}), each",
+            'member with the same noise. The cost is the mean over these scenarios of their RMS e',
+            "(a scenario's plants: their mean); a member is out (cost infinite) when its applied",
+            "voltage's sample-to-sample change has an RMS above",
+            f'{limit:g} V ({JITTER_SHARE:g} of u_max) over {start:g} ≤ t ≤ {end:g} s of the',
+            f'{quiet.name}, before the step: its *jitter*.',
+        )
+    )
+
+
 def tuning_markdown(results: Sequence[TuningResult], budget: Budget) -> str:
     lines = [
         f'Differential evolution, seed {budget.seed}: population {budget.population}, '
-        f'{budget.generations} generations, {budget.simulations} simulations per controller.',
+        f'{budget.generations} generations, {budget.evaluations} members evaluated, '
+        f'{budget.simulations()} simulations per controller.',
         '',
-        '| controller | tuned | shipped | tuning RMS e, tuned (rad) | shipped (rad) | simulations '
-        '| seconds |',
-        '|---|---|---|---:|---:|---:|---:|',
+        '| controller | tuned | shipped | tuning cost, tuned (rad) | shipped (rad) | jitter, '
+        'tuned (V) | shipped (V) | simulations | seconds |',
+        '|---|---|---|---:|---:|---:|---:|---:|---:|',
     ]
     for r in results:
         tuned = ', '.join(f'{k} = {v:.4g}' for k, v in r.tuned.items())
         shipped = ', '.join(f'{k} = {v:.4g}' for k, v in r.shipped.items())
         lines.append(
             f'| {controller_label(r.kind)} | {tuned} | {shipped} | {r.best_cost:.4f} | '
-            f'{r.shipped_cost:.4f} | {r.simulations} | {r.seconds:.1f} |'
+            f'{r.shipped_cost:.4f} | {r.tuned_jitter:.2f} | {r.shipped_jitter:.2f} | '
+            f'{r.simulations} | {r.seconds:.1f} |'
         )
     left = [
         f'{controller_label(r.kind)} {name} = {r.tuned[name]:.4g} (its {side} bound, '
@@ -86,8 +114,8 @@ def convergence_figure(results: Sequence[TuningResult], path: PathLike) -> None:
         )
         ax.axhline(r.shipped_cost, color=colour, ls=':', lw=1.0)
     ax.set_yscale('log')
-    ax.set_xlabel('simulations')
-    ax.set_ylabel('best RMS e on the tuning scenario (rad)')
+    ax.set_xlabel('members evaluated')
+    ax.set_ylabel('best tuning cost (rad)')
     ax.set_title('Convergence (dotted: the shipped gains)', fontsize=10)
     ax.grid(alpha=0.3, which='both')
     ax.legend(fontsize=8)
@@ -101,8 +129,9 @@ def write_outputs(
     rows: List[Dict[str, object]],
     budget: Budget,
     n: int,
+    limit: float,
 ) -> Dict[str, str]:
-    """Every file of a tuning run into `out`; returns {what: path}."""
+    """Every file of a tuning run into `out` (limit: the jitter limit, V); returns {what: path}."""
     folder = Path(out)
     folder.mkdir(parents=True, exist_ok=True)
     files = {
@@ -121,7 +150,12 @@ def write_outputs(
         encoding='utf-8',
     )
     files['table'].write_text(
-        tuning_markdown(results, budget) + '\n\nHeld out:\n\n' + held_out_markdown(rows) + '\n',
+        tuning_set_markdown(limit)
+        + '\n\n'
+        + tuning_markdown(results, budget)
+        + '\n\nHeld out:\n\n'
+        + held_out_markdown(rows)
+        + '\n',
         encoding='utf-8',
     )
     csv = [','.join(('scenario', 'controller', 'gains', 'runs') + COLUMNS)]
@@ -136,6 +170,7 @@ def write_outputs(
     convergence_figure(results, files['figure'])
     record = {
         'budget': vars(budget),
+        'jitter_limit': limit,
         'results': [
             {k: v for k, v in vars(r).items() if k not in ('history', 'names')}
             | {'best_by_generation': r.best_by_generation(budget.population)}

@@ -632,7 +632,7 @@ def test_fjedr_tune_on_two_workers_finds_what_it_finds_here(tmp_path):
     assert p.returncode == 0, p.stderr
     got = json.loads(p.stdout.strip().splitlines()[-1])
     here = tune(ExperimentConfig.from_files([SINGLE_LINK]), 'pd', Budget(6, 2, 0))
-    assert got['simulations']['pd'] == here.simulations == 18
+    assert got['simulations']['pd'] == here.simulations == 6 * 3 * 5  # 5 runs a member
     assert got['cost']['pd']['tuned'] == pytest.approx(here.best_cost, rel=1e-12)
     for name, value in here.tuned.items():
         assert got['tuned']['pd'][name] == pytest.approx(value, rel=1e-12)

@@ -2,6 +2,7 @@
 controller, a seed reproduces its result, and the documented run is what the command gives."""
 
 import json
+from dataclasses import replace
 import shutil
 import subprocess
 import sys
@@ -15,7 +16,7 @@ from conftest import REPO, SINGLE_LINK
 from fjedr_ros.core.config import ExperimentConfig
 from fjedr_ros.core.errors import ParameterError
 from fjedr_ros.core.simulation import run_experiment
-from fjedr_ros.core.tuning import HELD_OUT, TUNING_SCENARIO, Budget, evaluate, tune
+from fjedr_ros.core.tuning import HELD_OUT, TUNING_SET, Budget, costs, evaluate, tune
 
 BIN = Path(sys.executable).parent
 DOCUMENTED = json.loads((REPO / 'docs' / 'tuning.json').read_text())
@@ -28,38 +29,101 @@ def base():
 
 @pytest.mark.parametrize('kind', ['dafc', 'fat', 'pd', 'pid'])
 def test_a_population_in_one_batch_equals_its_members_run_one_by_one(base, kind):
-    """The known result the tuner rests on: member i of the vectorized batch is the single run
-    with member i's gains (the tuning scenario, each index to 1e-9)."""
-    from fjedr_ros.core.tuning import _scenario_config, tunables
+    """The known result the tuner rests on: run r of the vectorized batch is the single run with
+    member r // P's gains on plant r % P, its sensor noise seeded sensor.seed + r % P (every
+    member sees the same noise: the scenarios with one plant and with three, each index to
+    1e-9)."""
+    from fjedr_ros.core.config import PLANT_NODE
+    from fjedr_ros.core.tuning import plant_draws, scenario_config, tunables
 
     names = [t.name for t in tunables(kind)]
     # near the shipped values, where the runs track: a run that saturates and falls away
     # amplifies round-off (the batch sums in another order) far beyond 1e-9
     shipped = np.array([base.controller_params(kind)[n][0] for n in names])
-    values = shipped * np.random.default_rng(3).uniform(0.8, 1.25, (3, len(names)))
-    batch = evaluate(base, kind, values, TUNING_SCENARIO)
-    scenario = _scenario_config(base, TUNING_SCENARIO)
-    for i, row in enumerate(values):
-        node = f'{kind}_controller'
-        config = scenario.with_overrides({node: {n: [float(v)] for n, v in zip(names, row)}})
-        _, single, _ = run_experiment(config, kind, TUNING_SCENARIO.duration)
-        for index in ('rms_e', 'max_abs_e'):
-            assert batch[index][i] == pytest.approx(single[index][0], rel=1e-9), (i, index)
+    values = shipped * np.random.default_rng(3).uniform(0.8, 1.25, (2, len(names)))
+    seed = base.nodes[PLANT_NODE]['sensor.seed']
+    for scenario in (TUNING_SET[0], TUNING_SET[2]):
+        plants = plant_draws(base, scenario) if scenario.plants else {}
+        batch = evaluate(base, kind, values, scenario, plants or None)
+        config = scenario_config(base, scenario)
+        assert config.nodes[PLANT_NODE]['sensor.position_noise'] > 0
+        for r in range(len(values) * scenario.runs):
+            member, plant = divmod(r, scenario.runs)
+            node = f'{kind}_controller'
+            own = {k: [float(v[plant])] for k, v in plants.items()}
+            one = config.with_overrides(
+                {
+                    node: {n: [float(v)] for n, v in zip(names, values[member])},
+                    PLANT_NODE: {**own, 'sensor.seed': seed + plant},
+                }
+            )
+            _, single, _ = run_experiment(one, kind, scenario.duration)
+            for index in ('rms_e', 'max_abs_e'):
+                assert batch[index][r] == pytest.approx(single[index][0], rel=1e-9), (r, index)
+
+
+def test_jitter_is_the_rms_change_from_sample_to_sample_over_its_interval():
+    from fjedr_ros.core.tuning import jitter
+
+    t = np.arange(0, 1001) * 0.01
+    v = np.column_stack([np.where(np.arange(1001) % 2 == 0, 1.0, -1.0), 0.3 * t])
+    v[1000] = 100.0  # a step at the interval's end is not in it
+    got = jitter(v, t, (2.0, 10.0))
+    assert got == pytest.approx([2.0, 0.003], rel=1e-12)  # +-1 V alternating; a 0.3 V/s ramp
+
+
+def test_gains_that_turn_the_sensors_noise_into_volts_are_out(base):
+    """The shipped FAT gains (gamma_d = 24.45 on a velocity differentiated from half a count of
+    noise at 100 Hz) put more than a tenth of u_max of jitter on the motor through the rig's
+    sensor: their cost is infinite, their RMS e is not. Through an ideal sensor the same gains
+    jitter by what tracking the sine needs (under 0.05 V), and a tenth of their gamma_d by less
+    than the limit."""
+    from fjedr_ros.core.tuning import jitter_limit
+
+    assert jitter_limit(base) == pytest.approx(1.2)
+    shipped = np.array([base.controller_params('fat')[n][0] for n in ('gamma_p', 'gamma_d')])
+    values = np.array([[*shipped, 50.0], [shipped[0], shipped[1] / 10, 50.0]])
+    got = costs(base, 'fat', values, TUNING_SET[:1])
+    assert got.jitter[0] > 2 * jitter_limit(base) and got.cost[0] == np.inf
+    assert np.isfinite(got.rms_e[0])
+    assert got.jitter[1] < jitter_limit(base) and got.cost[1] == got.rms_e[1]
+    ideal = replace(TUNING_SET[0], sensor=())  # the file's: no noise, no counts
+    assert costs(base, 'fat', values[:1], [ideal]).jitter[0] < 0.05
+
+
+def test_the_tuning_sensor_is_the_emulated_rigs():
+    """RIG_SENSOR is the rig's calibration (params/rig.yaml) and the emulated board's ADC noise
+    (params/rig_emulator.yaml), in rad."""
+    import yaml
+
+    from fjedr_ros.core.tuning import RIG_SENSOR
+
+    rig = yaml.safe_load((REPO / 'params' / 'rig.yaml').read_text())['hardware_bridge']
+    board = yaml.safe_load((REPO / 'params' / 'rig_emulator.yaml').read_text())
+    count = rig['ros__parameters']['calibration']['joint_gain'][0]
+    noise = next(iter(board.values()))['ros__parameters']['adc_noise']
+    assert RIG_SENSOR['sensor.position_resolution'] == count
+    assert RIG_SENSOR['sensor.position_noise'] == pytest.approx(noise * count, rel=1e-12)
+    assert (
+        RIG_SENSOR['sensor.velocity_cutoff'] == rig['ros__parameters']['sensor']['velocity_cutoff']
+    )
 
 
 @pytest.mark.slow
 def test_every_controller_gets_the_same_budget_and_a_seed_reproduces_its_result(base):
     budget = Budget(population=8, generations=2, seed=5)
     first = {k: tune(base, k, budget) for k in ('fat', 'pd')}
-    assert {r.simulations for r in first.values()} == {budget.simulations} == {8 * 3}
+    runs = sum(s.runs for s in TUNING_SET)  # a member: one run a scenario and plant
+    assert {r.simulations for r in first.values()} == {budget.simulations()} == {8 * 3 * runs}
     again = tune(base, 'pd', budget)
     assert again.tuned == first['pd'].tuned and again.history == first['pd'].history
     other = tune(base, 'pd', Budget(population=8, generations=2, seed=6))
     assert other.tuned != first['pd'].tuned
     for r in first.values():
         # the tuned values, run again by name, give the cost the search reported for them
-        again_cost = evaluate(base, r.kind, np.array([list(r.tuned.values())]), TUNING_SCENARIO)
-        assert again_cost['rms_e'][0] == pytest.approx(r.best_cost, rel=1e-12)
+        again = costs(base, r.kind, np.array([list(r.tuned.values())]))
+        assert again.cost[0] == pytest.approx(r.best_cost, rel=1e-12)
+        assert again.jitter[0] == pytest.approx(r.tuned_jitter, rel=1e-12)
         assert r.best_cost == min(r.history)  # scipy keeps the best it evaluated
 
 
@@ -123,11 +187,12 @@ def test_the_documented_gains_give_the_documented_costs_and_held_out_table(base)
     assert len(documented_rows) == 4 * 2 * len(HELD_OUT)
     for doc in DOCUMENTED['results']:
         kind = doc['kind']
-        for label in ('tuned', 'shipped'):
-            values = np.array([list(doc[label].values())])
-            cost = evaluate(base, kind, values, TUNING_SCENARIO)['rms_e'][0]
-            documented_cost = doc['best_cost' if label == 'tuned' else 'shipped_cost']
-            assert cost == pytest.approx(documented_cost, rel=1e-9), (kind, label)
+        both = np.array([list(doc['tuned'].values()), list(doc['shipped'].values())])
+        got = costs(base, kind, both)
+        assert got.cost[0] == pytest.approx(doc['best_cost'], rel=1e-9), kind
+        assert got.rms_e[1] == pytest.approx(doc['shipped_cost'], rel=1e-9), kind
+        assert got.jitter[0] == pytest.approx(doc['tuned_jitter'], rel=1e-9), kind
+        assert got.jitter[1] == pytest.approx(doc['shipped_jitter'], rel=1e-9), kind
         assert doc['best_cost'] == min(doc['best_by_generation']) == doc['best_by_generation'][-1]
         names = tuple(doc['tuned'])
         result = TuningResult(kind, names, doc['tuned'], doc['shipped'], 0.0, 0.0)
@@ -152,7 +217,8 @@ def test_fjedr_tune_begins_the_documented_search_as_documented(short_run):
     population = DOCUMENTED['budget']['population']
     for got in record['results']:
         doc = documented[got['kind']]
-        assert got['simulations'] == population * (SHORT_GENERATIONS + 1)
+        runs = sum(s.runs for s in TUNING_SET)
+        assert got['simulations'] == population * (SHORT_GENERATIONS + 1) * runs
         assert len(got['best_by_generation']) == SHORT_GENERATIONS + 1
         np.testing.assert_allclose(
             got['best_by_generation'],

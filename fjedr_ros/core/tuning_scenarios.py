@@ -3,7 +3,7 @@
 """
 
 from dataclasses import dataclass
-from typing import Dict, Optional, Tuple
+from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
 
@@ -25,13 +25,26 @@ __all__ = [
 ]
 
 
+# The emulated rig's sensor (params/rig.yaml's calibration, params/rig_emulator.yaml's ADC): a
+# 340-degree potentiometer on a 12-bit ADC (0.0014487 rad a count), noise of half a count
+# (standard deviation), and the bridge's filtered differentiation at 20 Hz
+COUNT = 0.0014487  # rad
+RIG_SENSOR = {
+    'sensor.position_resolution': COUNT,
+    'sensor.position_noise': 0.5 * COUNT,
+    'sensor.velocity': 'filtered',
+    'sensor.velocity_cutoff': 20.0,
+}
+
+
 @dataclass(frozen=True)
 class Scenario:
     """A step disturbance (`volts` 0: none) at `entry` ('command': added to the command before the
     limiter, the paper's; 'armature': after it) and a window. `plants`: that many plants with
     their parameters drawn (relative spread `spread` per varied parameter) from `seed`; 0: the
-    file's. `quiet`: an interval with no disturbance yet over which the applied voltage's jitter
-    is measured."""
+    file's. `quiet`: an interval [start, end) with no disturbance yet over which the applied
+    voltage's jitter is measured. `sensor`: the plant's sensor parameters the scenario is seen through (empty:
+    the file's)."""
 
     name: str
     volts: float
@@ -43,6 +56,7 @@ class Scenario:
     seed: int = 0
     entry: str = 'command'
     quiet: Optional[Tuple[float, float]] = None
+    sensor: Tuple[Tuple[str, Any], ...] = tuple(RIG_SENSOR.items())
 
     @property
     def runs(self) -> int:
@@ -50,16 +64,6 @@ class Scenario:
         return max(1, self.plants)
 
 
-# The emulated rig's sensor (params/rig.yaml's calibration, params/rig_emulator.yaml's ADC): a
-# 340-degree potentiometer on a 12-bit ADC (0.0014487 rad a count), noise of half a count
-# (standard deviation), and the bridge's filtered differentiation at 20 Hz
-COUNT = 0.0014487  # rad
-RIG_SENSOR = {
-    'sensor.position_resolution': COUNT,
-    'sensor.position_noise': 0.5 * COUNT,
-    'sensor.velocity': 'filtered',
-    'sensor.velocity_cutoff': 20.0,
-}
 # The most a member's applied voltage may change from sample to sample over a quiet interval (RMS),
 # as a share of the actuator's u_max: a tenth, so that the sensor's noise, amplified by the gains,
 # takes a small part of the +-u_max range and leaves the rest to tracking and to rejecting
@@ -106,7 +110,7 @@ HELD_OUT = (
 
 def scenario_config(base: ExperimentConfig, scenario: Scenario) -> ExperimentConfig:
     plant = {
-        **RIG_SENSOR,
+        **dict(scenario.sensor),
         'disturbance.kind': 'step' if scenario.volts else 'none',
         'disturbance.entry': scenario.entry,
         'disturbance.amplitude': [float(scenario.volts)],
@@ -118,9 +122,10 @@ def scenario_config(base: ExperimentConfig, scenario: Scenario) -> ExperimentCon
 
 def jitter(v: FloatArray, t: FloatArray, interval: Tuple[float, float]) -> FloatArray:
     """Per joint (a batch's run): the RMS of the applied voltage's change from sample to sample
-    over `interval` (V): what the sensor's noise, amplified by the gains, puts on the motor. v
-    is (samples, joints), sampled at t."""
-    inside = (t >= interval[0] - 1e-9) & (t <= interval[1] + 1e-9)
+    over `interval`, start <= t < end (V): what the sensor's noise, amplified by the gains, puts
+    on the motor; the end is left out, so that a step that comes then is not in it. v is
+    (samples, joints), sampled at t."""
+    inside = (t >= interval[0] - 1e-9) & (t < interval[1] - 1e-9)
     return np.sqrt(np.mean(np.diff(v[inside], axis=0) ** 2, axis=0))
 
 

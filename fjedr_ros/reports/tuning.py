@@ -34,7 +34,7 @@ def tuning_set_markdown(limit: float) -> str:
             'member with the same noise. The cost is the mean over these scenarios of their RMS e',
             "(a scenario's plants: their mean); a member is out (cost infinite) when its applied",
             "voltage's sample-to-sample change has an RMS above",
-            f'{limit:g} V ({JITTER_SHARE:g} of u_max) over {start:g} ≤ t ≤ {end:g} s of the',
+            f'{limit:g} V ({JITTER_SHARE:g} of u_max) over {start:g} ≤ t < {end:g} s of the',
             f'{quiet.name}, before the step: its *jitter*.',
         )
     )

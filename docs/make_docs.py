@@ -190,19 +190,28 @@ def baselines_section():
     ]
 
 
+LABELS = (('dafc', 'DAFC'), ('fat', 'FAT'), ('pd', 'PD'), ('pid', 'PID'))
+
+
 def tuned_alike_section():
     """The outcome of bench/tuning.py (docs/tuning.json): does the FAT still win when both are
-    tuned alike?"""
+    tuned alike, through the rig's sensor?"""
+    from fjedr_ros.core.tuning import TuningResult, at_bounds
+    from fjedr_ros.reports.tables import controller_label
+
     record = json.loads((DOCS / 'tuning.json').read_text())
     rows = {(r['controller'], r['gains'], r['scenario']): r for r in record['held_out']}
     scenarios = list(dict.fromkeys(r['scenario'] for r in record['held_out']))
     paper = scenarios[0]
     b = record['budget']
-    sims = b['population'] * (b['generations'] + 1)
+    results = {r['kind']: r for r in record['results']}
 
     def cell(kind, gains, scenario=paper):
         r = rows[(kind, gains, scenario)]
         return f"{r['max_abs_e_worst']:.4f} | {r['rms_e_worst']:.4f}"
+
+    def jitter(kind, gains):
+        return f"{results[kind][gains + '_jitter']:.2f}"
 
     lines = [
         '## Tuned alike (`fjedr-tune`)',
@@ -211,20 +220,26 @@ def tuned_alike_section():
             (
                 "Every controller's free parameters tuned by the same differential evolution",
                 f"(seed {b['seed']}, population {b['population']}, {b['generations']} "
-                "generations:",
-                f'{sims} simulations each) on a 40 V step at 10 s, then run on the paper\'s 60 V '
-                'step,',
-                'which the tuning never saw ([tuning.md](tuning.md) has every held-out scenario, '
-                'the',
-                'tuned values and the time, from `bench/tuning.py`).',
+                'generations,',
+                f"{results['fat']['simulations']} simulations each) on a set of scenarios",
+                "seen through the rig's sensor (its counts, their noise, the 20 Hz velocity",
+                'filter), a member whose applied voltage jitters by more than',
+                f"{record['jitter_limit']:g} V out; then run, through the same sensor, on the",
+                "paper's 60 V step, which the tuning never saw ([tuning.md](tuning.md) has the",
+                'protocol, every held-out scenario, the tuned values and the time, from',
+                '`bench/tuning.py`).',
             )
         ),
         '',
-        '| controller | shipped: max \\|e\\| (rad) | RMS e | tuned: max \\|e\\| | RMS e |',
-        '|---|---:|---:|---:|---:|',
+        '| controller | shipped: max \\|e\\| (rad) | RMS e | jitter (V) | tuned: max \\|e\\| '
+        '| RMS e | jitter (V) |',
+        '|---|---:|---:|---:|---:|---:|---:|',
     ]
-    for kind, label in (('dafc', 'DAFC'), ('fat', 'FAT'), ('pd', 'PD'), ('pid', 'PID')):
-        lines.append(f'| {label} | {cell(kind, "shipped")} | {cell(kind, "tuned")} |')
+    for kind, label in LABELS:
+        lines.append(
+            f'| {label} | {cell(kind, "shipped")} | {jitter(kind, "shipped")} | '
+            f'{cell(kind, "tuned")} | {jitter(kind, "tuned")} |'
+        )
     worst = {
         k: max(rows[(k, 'tuned', s)]['max_abs_e_worst'] for s in scenarios)
         for k in ('dafc', 'fat', 'pd', 'pid')
@@ -236,14 +251,26 @@ def tuned_alike_section():
             "tracks the paper's step better than the tuned FAT"
         )
     else:
-        verdict = "With both tuned alike the FAT still tracks the paper's step better"
-    if worst['fat'] > worst['dafc']:
-        robust = (
-            'the FAT tuned on one step is fragile on others, while the tuned DAFC holds '
-            '(tuning.md: the FAT\'s adaptation gain at its bound, the 80 V step)'
+        verdict = (
+            "With both tuned alike the FAT still tracks the paper's step better than the DAFC"
         )
-    else:
-        robust = 'the tuned FAT is the more robust'
+    robust = (
+        'the tuned FAT is the more robust'
+        if worst['fat'] <= worst['dafc']
+        else 'the tuned DAFC is the more robust'
+    )
+    best = min(
+        ((label, rows[(k, 'tuned', paper)]['rms_e_worst']) for k, label in LABELS),
+        key=lambda pair: pair[1],
+    )
+    beyond = [
+        label for kind, label in LABELS if results[kind]['shipped_jitter'] > record['jitter_limit']
+    ]
+    bound = [
+        f"{controller_label(k)} {name}"
+        for k, r in results.items()
+        for name in at_bounds(TuningResult(k, tuple(r['tuned']), r['tuned'], r['shipped'], 0, 0))
+    ]
     lines += [
         '',
         ' '.join(
@@ -252,15 +279,18 @@ def tuned_alike_section():
                 f"{worst['dafc']:.3f} rad and the tuned FAT's {worst['fat']:.3f} rad: {robust};",
                 f"the tuned baselines' are {worst['pd']:.3f} rad (PD) and {worst['pid']:.3f} rad",
                 '(PID, whose anti-windup reads the applied voltage).',
-                "What the paper shows is then a comparison of gains as much as of controllers: "
-                "the",
-                'shipped DAFC gains, which the paper does not give (parameters.md), are far from '
-                'the',
-                'best ones. Several tuned values lie at their bounds (k_d ≤ 1/h = 100 s⁻¹,',
-                'k_p ≤ 1000 s⁻², the adaptation gains at theirs): the simulated sensor has no '
-                'noise, so',
-                'nothing but the bounds stops high gains, and on a rig they would amplify its '
-                'noise.',
+                f"The lowest RMS e on the paper's step is the tuned {best[0]}'s",
+                f'({best[1]:.4f} rad):',
+                'a baseline that can reject the step, tuned alike, is a rival to reckon with.'
+                if best[0] in ('PD', 'PID')
+                else 'no baseline, tuned alike, matches the adaptive laws.',
+                'Through the rig\'s sensor the shipped gains of '
+                + (', '.join(beyond) if beyond else 'no controller')
+                + ' jitter beyond the limit: what the paper runs would put that noise on a motor.',
+                'At a bound of its search range: '
+                + (', '.join(bound) if bound else 'no tuned value')
+                + '. One seed and one draw of plants: the spread of these numbers over seeds is',
+                "issue 35's next step, and the ranking above is no more than this one draw's.",
             )
         ),
         '',

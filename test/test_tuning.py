@@ -93,9 +93,10 @@ def test_gains_that_turn_the_sensors_noise_into_volts_are_out(base):
 
 def test_the_tuning_sensor_is_the_emulated_rigs():
     """RIG_SENSOR is the rig's calibration (params/rig.yaml) and the emulated board's ADC noise
-    (params/rig_emulator.yaml), in rad."""
+    (params/rig_emulator.yaml), in rad, and params/rig_sensor.yaml gives it to any command."""
     import yaml
 
+    from fjedr_ros.core.config import PLANT_NODE
     from fjedr_ros.core.tuning import RIG_SENSOR
 
     rig = yaml.safe_load((REPO / 'params' / 'rig.yaml').read_text())['hardware_bridge']
@@ -107,6 +108,8 @@ def test_the_tuning_sensor_is_the_emulated_rigs():
     assert (
         RIG_SENSOR['sensor.velocity_cutoff'] == rig['ros__parameters']['sensor']['velocity_cutoff']
     )
+    files = ExperimentConfig.from_files([SINGLE_LINK, REPO / 'params' / 'rig_sensor.yaml'])
+    assert {k: files.nodes[PLANT_NODE][k] for k in RIG_SENSOR} == pytest.approx(RIG_SENSOR)
 
 
 @pytest.mark.slow
@@ -233,8 +236,8 @@ def test_fjedr_tune_begins_the_documented_search_as_documented(short_run):
 
 @pytest.mark.slow
 def test_the_tuned_parameter_file_is_accepted_and_gives_the_held_out_indexes(short_run):
-    """tuned.yaml after the robot's file: fjedr-sim on the paper's 60 V step gives the held-out
-    row of the tuned FAT."""
+    """tuned.yaml after the robot's file and the rig's sensor: fjedr-sim on the paper's 60 V step
+    gives the held-out row of the tuned FAT."""
     out, _ = short_run
     record = json.loads((out / 'tuning.json').read_text())
     paper = HELD_OUT[0]
@@ -250,6 +253,8 @@ def test_the_tuned_parameter_file_is_accepted_and_gives_the_held_out_indexes(sho
             'fat',
             '--params',
             str(SINGLE_LINK),
+            '--params',
+            str(REPO / 'params' / 'rig_sensor.yaml'),
             '--params',
             str(out / 'tuned.yaml'),
             '--disturbance',

@@ -43,8 +43,8 @@ class Scenario:
     limiter, the paper's; 'armature': after it) and a window. `plants`: that many plants with
     their parameters drawn (relative spread `spread` per varied parameter) from `seed`; 0: the
     file's. `quiet`: an interval [start, end) with no disturbance yet over which the applied
-    voltage's jitter is measured. `sensor`: the plant's sensor parameters the scenario is seen through (empty:
-    the file's)."""
+    voltage's jitter is measured. `sensor`: the plant's sensor parameters the scenario is seen
+    through (empty: the file's)."""
 
     name: str
     volts: float

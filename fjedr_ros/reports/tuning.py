@@ -35,7 +35,12 @@ def tuning_set_markdown(limit: float) -> str:
             "(a scenario's plants: their mean); a member is out (cost infinite) when its applied",
             "voltage's sample-to-sample change has an RMS above",
             f'{limit:g} V ({JITTER_SHARE:g} of u_max) over {start:g} ≤ t < {end:g} s of the',
-            f'{quiet.name}, before the step: its *jitter*.',
+            f'{quiet.name}, before the step: its *jitter*. Why a share of u_max: the noise the',
+            'gains turn into voltage then takes a small part of the ±u_max range and leaves the',
+            'rest to tracking and rejecting; why the change from sample to sample: tracking the',
+            "sine needs a few hundredths of a volt of it (test_tuning: under 0.05 V through an",
+            'ideal sensor), the noise volts. The sensor is params/rig_sensor.yaml: pass it after',
+            "the robot's file to run a row below with fjedr-sim.",
         )
     )
 

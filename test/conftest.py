@@ -130,6 +130,7 @@ def core_replay(plant, x0, voltages, h):
 LAYER_OF_FILE = {
     'core': (
         'test_actuator',
+        'test_benchmark',
         'test_bounds',
         'test_command_path',
         'test_controllers',

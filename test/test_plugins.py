@@ -24,6 +24,7 @@ from std_msgs.msg import Float64
 from fjedr_ros.core.config import ExperimentConfig
 from fjedr_ros.core.controllers.base import ControllerState
 from fjedr_ros.core.controllers.baselines import PIDController
+from fjedr_ros.core.tuning import TUNING_SET
 from fjedr_ros.core.controllers.plugin import known_kinds
 from fjedr_ros.core.errors import ParameterError
 from fjedr_ros.core.sensing import Measurement
@@ -270,7 +271,8 @@ def test_the_example_plugin_runs_through_fjedr_sweep_and_fjedr_tune(with_plugins
     assert p.returncode == 0, p.stderr
     summary = json.loads(p.stdout.strip().splitlines()[-1])
     assert set(summary['tuned']['smc']) == {'lambda', 'k', 'eta'}
-    assert summary['simulations']['smc'] == 10
+    # 5 members x 2 (the first population, one generation), each one run a scenario and plant
+    assert summary['simulations']['smc'] == 10 * sum(s.runs for s in TUNING_SET) == 50
     assert 'smc_controller' in (tmp_path / 'tune' / 'tuned.yaml').read_text()
 
 

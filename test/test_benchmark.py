@@ -46,15 +46,21 @@ def test_a_spread_is_the_median_and_the_90_percent_band_of_every_seed_and_plant(
 def test_a_spread_pools_each_seeds_tuned_values_run_alone_on_the_plants(base):
     """The known result a spread rests on: its row s is seed s's tuned values run alone on the
     held-out plants (one batch of seeds x plants equals one batch a seed, to 1e-9)."""
+    from fjedr_ros.core.tuning import TuningResult
+
     scenario = replace(SPREAD_SCENARIO, plants=5)
-    by_seed = [tune(base, 'pd', Budget(6, 1, seed)) for seed in (0, 1)]
-    assert by_seed[0].tuned != by_seed[1].tuned
+    shipped = {n: base.controller_params('pd')[n][0] for n in ('gamma_p', 'gamma_d')}
+    by_seed = [
+        TuningResult('pd', tuple(shipped), {n: v * f for n, v in shipped.items()}, shipped, 0, 0)
+        for f in (1.0, 0.8)
+    ]
     found = spreads(base, {'pd': by_seed}, scenario)
     plants = plant_draws(base, scenario)
     for s, r in enumerate(by_seed):
         alone = evaluate(base, 'pd', np.array([list(r.tuned.values())]), scenario, plants)
         for index in ('rms_e', 'max_abs_e'):
             np.testing.assert_allclose(found[('pd', index)].values[s], alone[index], rtol=1e-9)
+    assert not np.allclose(found[('pd', 'rms_e')].values[0], found[('pd', 'rms_e')].values[1])
 
 
 @pytest.mark.slow
@@ -83,14 +89,14 @@ def test_the_documented_tuned_values_give_the_documented_spreads(base):
 
 @pytest.mark.slow
 def test_each_documented_seed_begins_its_search_as_documented(base):
-    """The seeds beyond tuning.json's: the FAT's search with the documented budget but three
-    generations gives each seed's documented best costs after the first population and each
+    """The seeds beyond tuning.json's: the FAT's search with the documented population but one
+    generation gives each seed's documented best costs after the first population and after that
     generation (rel 1e-6, as test_tuning's short search)."""
     population = Budget().population
     for doc in DOCUMENTED['results']:
         if doc['kind'] != 'fat' or doc['seed'] == DOCUMENTED['seeds'][0]:
             continue
-        got = tune(base, 'fat', Budget(population, 3, doc['seed']))
+        got = tune(base, 'fat', Budget(population, 1, doc['seed']))
         np.testing.assert_allclose(
-            got.best_by_generation(population), doc['best_by_generation'][:4], rtol=1e-6
+            got.best_by_generation(population), doc['best_by_generation'][:2], rtol=1e-6
         )

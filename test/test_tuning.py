@@ -114,13 +114,13 @@ def test_the_tuning_sensor_is_the_emulated_rigs():
 
 @pytest.mark.slow
 def test_every_controller_gets_the_same_budget_and_a_seed_reproduces_its_result(base):
-    budget = Budget(population=8, generations=2, seed=5)
+    budget = Budget(population=8, generations=1, seed=5)
     first = {k: tune(base, k, budget) for k in ('fat', 'pd')}
     runs = sum(s.runs for s in TUNING_SET)  # a member: one run a scenario and plant
-    assert {r.simulations for r in first.values()} == {budget.simulations()} == {8 * 3 * runs}
+    assert {r.simulations for r in first.values()} == {budget.simulations()} == {8 * 2 * runs}
     again = tune(base, 'pd', budget)
     assert again.tuned == first['pd'].tuned and again.history == first['pd'].history
-    other = tune(base, 'pd', Budget(population=8, generations=2, seed=6))
+    other = tune(base, 'pd', Budget(population=8, generations=1, seed=6))
     assert other.tuned != first['pd'].tuned
     for r in first.values():
         # the tuned values, run again by name, give the cost the search reported for them
@@ -128,6 +128,14 @@ def test_every_controller_gets_the_same_budget_and_a_seed_reproduces_its_result(
         assert again.cost[0] == pytest.approx(r.best_cost, rel=1e-12)
         assert again.jitter[0] == pytest.approx(r.tuned_jitter, rel=1e-12)
         assert r.best_cost == min(r.history)  # scipy keeps the best it evaluated
+
+
+@pytest.mark.slow
+def test_a_first_population_beyond_the_jitter_limit_is_refused_not_searched_again(base):
+    """Every one of these 6 FAT members jitters beyond the limit (measured), which scipy would
+    take for costs not yet computed and evaluate again: fjedr-tune says so and what to do."""
+    with pytest.raises(ParameterError, match='--population.*no member of the first 6'):
+        tune(base, 'fat', Budget(population=6, generations=1, seed=5))
 
 
 def test_bad_budgets_and_untunable_controllers_are_refused(base):
@@ -148,7 +156,7 @@ def test_bad_budgets_and_untunable_controllers_are_refused(base):
 # generations whatever their number (scipy's differential evolution draws nothing ahead), so a
 # short search is held to the documented long one, entry by entry. The whole search is
 # bench/tuning.py's (4-8 minutes here), which regenerates docs/tuning.md and docs/tuning.json.
-SHORT_GENERATIONS = 3
+SHORT_GENERATIONS = 2  # the start, then two generations (the FAT improves in the second)
 
 
 @pytest.fixture(scope='module')

@@ -265,6 +265,18 @@ def costs(
     return Costs(np.where(feasible, rms_e, np.inf), rms_e, worst)
 
 
+def _check_budget_kept(base: ExperimentConfig, kind: str, budget: Budget, evaluated: int) -> None:
+    """scipy takes an infinite energy for one not computed yet: a first population of none but
+    infinite costs is evaluated again, and the budget is no longer every controller's."""
+    if evaluated != budget.evaluations:
+        raise ParameterError(
+            '--population',
+            f'{kind}: no member of the first {budget.population} was within the jitter limit '
+            f'({jitter_limit(base):g} V) and ran to its end, so the search did not start as '
+            'budgeted: give a larger population',
+        )
+
+
 def tune(
     base: ExperimentConfig,
     kind: str,
@@ -303,6 +315,7 @@ def tune(
         tol=0.0,
         atol=0.0,
     )
+    _check_budget_kept(base, kind, budget, len(history))
     shipped = _first_joint_values(base, kind)
     tuned = dict(zip(names, (float(x) for x in _decode(kind, found.x[None, :])[0])))
     judged = costs(base, kind, np.array([list(tuned.values()), list(shipped.values())]), scenarios)

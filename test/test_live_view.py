@@ -128,7 +128,7 @@ def test_a_foxglove_client_decodes_the_arm_and_its_signals_while_the_run_goes(
     connected while it runs, is advertised each topic as cdr with its ros2msg schema and decodes
     every message it gets: the URDF on /robot_description (latched: it comes however late the
     client is), the joint states, the applied voltage within +-u_max, the controller's state.
-    Whether the run kept time is measured by bench/live_view.py, not judged here."""
+    Whether the run kept time is measured by bench/realtime_loop.py, not judged here."""
     params = single_link_from_urdf(tmp_path, URDF.read_text())
     port = _free_port()
     run = _experiment(tmp_path, params, port, '--timing', 'realtime', '--duration', '8')

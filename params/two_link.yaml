@@ -26,7 +26,7 @@ plant_simulator:
       resistance: [2.0, 2.0]
       inductance: [0.002, 0.002]
     u_max: 12.0
-    integration_substeps: 2        # within 1e-6 rad of LSODA over 3 s of sine voltages (test_plant.py)
+    integration_substeps: 3        # the 30 s FAT closed loop within 1e-6 rad of LSODA's (2: 2.2e-6; docs/scaling.md)
     initial:
       positions: [0.8, 0.4]
       hold_current: false

@@ -75,6 +75,53 @@ def test_the_firmware_builds_without_a_warning_within_its_flash_and_ram(firmware
 
 
 # -- the protocol --------------------------------------------------------------------------------
+# the first 12-bit reading of every input: 16 conversions of each of the 2 at 13 ADC clocks of 8 us
+# (the first 25), from the reset
+FIRST_READING_US = (25 + (2 * 16 - 1) * 13) * 8
+
+
+def test_a_sample_asked_for_at_the_reset_reports_a_reading_made(tmp_path, firmware_dir):
+    """A SAMPLE_REQUEST sent the moment the chip starts, before its first reading of every input
+    is made, is answered once it is, with the rig's angle: never with the 0 counts of no reading.
+    (A loaded machine once let the first request come that early; the board said -1.48 rad for
+    1.26.)"""
+    import os
+    import threading
+    import time
+
+    import serial
+
+    port, asked = str(tmp_path / 'rig.pty'), {}
+
+    def ask_at_once():
+        deadline = time.monotonic() + 30
+        while not os.path.islink(port) and time.monotonic() < deadline:
+            time.sleep(0.0002)
+        asked['port'] = serial.Serial(port, 115200, timeout=0)
+        asked['port'].write(proto.encode(proto.SAMPLE_REQUEST, 7))
+
+    asker = threading.Thread(target=ask_at_once, daemon=True)
+    asker.start()
+    chip = Chip(tmp_path, firmware_dir[0])
+    try:
+        asker.join(30)
+        reader, frames = proto.FrameReader(proto.device_frames(1)), []
+        until = chip.chip_time() + 0.5  # of the chip's time: it trails a busy machine's clock
+        while not frames and chip.chip_time() < until:
+            frames += [f for f in reader.feed(asked['port'].read(64)) if f.kind == proto.SAMPLE]
+            chip.wait_chip(0.001)
+        assert frames, 'no SAMPLE within 0.5 s of the chip\'s time'
+        first = proto.parse_sample(frames[0], 1)
+    finally:
+        asked['port'].close()
+        chip.stop()
+    assert first.seq == 7 and first.device_time_us >= FIRST_READING_US, first
+    rest = ExperimentConfig.from_files(RIG_FILES).nodes['plant_simulator']['initial.positions']
+    cal = Calibration.from_parameters(ExperimentConfig.from_files(RIG_FILES).nodes[BRIDGE_NODE])
+    _, q = cal.positions(first.motor_counts, first.joint_counts)
+    assert abs(q[0] - rest[0]) < 3 * cal.joint_gain[0], (first, q, rest)
+
+
 def test_hello_sample_and_duty_round_trip_and_the_pins_give_the_duty_reported(chip):
     link = _link(chip)
     assert link.info == proto.DeviceInfo(

@@ -12,7 +12,9 @@
  * Timing: Timer1 makes 16 kHz PWM (fast PWM, TOP 999: duty full scale 1000, 12 mV steps at 12 V);
  * Timer0 counts microseconds (4 us ticks); the ADC converts without pause, its interrupt summing 16
  * conversions per channel, so a SAMPLE_REQUEST is answered at once with the last 12-bit value
- * (oversampling by 4^2 and decimation, Atmel AVR121). The UART is interrupt-driven into bounded ring
+ * (oversampling by 4^2 and decimation, Atmel AVR121); a frame that comes before the first such
+ * value is made (3.4 ms after a reset) waits for it, so that no SAMPLE reports a reading never
+ * made. The UART is interrupt-driven into bounded ring
  * buffers; the main loop parses, acts, keeps the protocol's watchdog and sleeps until the next
  * interrupt. Integer arithmetic, no heap. The chip's own watchdog (60 ms) resets a hung loop, and
  * a reset leaves every driver pin low: the bridge's HELLO starts a new session. */
@@ -112,6 +114,9 @@ static uint32_t micros(void)
 static volatile uint16_t adc_latest[ADC_INPUTS];
 static uint16_t adc_sum[ADC_INPUTS];
 static uint8_t adc_count, adc_input;
+/* set once the first 16 conversions of every input are in (3.4 ms after a reset): until then
+ * adc_latest holds no reading, and a SAMPLE would report 0 counts, an angle the rig is not at */
+static volatile uint8_t adc_ready;
 
 ISR(ADC_vect)
 {
@@ -122,6 +127,7 @@ ISR(ADC_vect)
             adc_sum[i] = 0;
         }
         adc_count = 0;
+        adc_ready = 1;
     }
     adc_input = adc_input + 1 == ADC_INPUTS ? 0 : adc_input + 1;
     ADMUX = _BV(REFS0) | adc_input;                 /* AVcc reference */
@@ -329,14 +335,16 @@ int main(void)
         wdt_reset();
         int16_t byte;
         frame_t frame;
-        while ((byte = rx_pop()) >= 0) {
+        /* nothing is answered before the first reading is made: a frame that came sooner (a
+         * host that did not wait after a reset) waits in the ring buffer until then */
+        while (adc_ready && (byte = rx_pop()) >= 0) {
             reader_push(&reader, (uint8_t)byte);
             while (reader_take(&reader, &frame))
                 handle(&frame);
         }
         keep_watch();
         cli();
-        if (rx_tail == rx_head) {   /* nothing arrived since the check: sleep until an interrupt */
+        if (rx_tail == rx_head || !adc_ready) {   /* nothing to do: sleep until an interrupt */
             sleep_enable();
             sei();
             sleep_cpu();

@@ -43,28 +43,29 @@ SINGLE_LINK = REPO / 'params' / 'single_link.yaml'
 UR5E = REPO / 'params' / 'ur5e.yaml'
 
 
-def run(rate_hz, seconds, executor, container=False, params=SINGLE_LINK):
-    """The plant's timing line, and what a bare loop beside the graph, over the same minute,
-    did."""
-    beside = subprocess.Popen(
+def bare_loop_beside(rate_hz, seconds):
+    """A bare loop in its own process over the same time as a graph run: communicate() gives its
+    line."""
+    return subprocess.Popen(
         [sys.executable, __file__, '--bare', str(rate_hz), '--seconds', str(seconds)],
         stdout=subprocess.PIPE,
         text=True,
     )
-    out = Path(tempfile.mkdtemp(prefix='fjedr-rt-'))
-    override = out / 'rate.yaml'
-    override.write_text(
-        f'plant_simulator:\n  ros__parameters:\n    sample_period: {1.0 / rate_hz!r}\n'
-    )
-    subprocess.run(
+
+
+def experiment(scenario, seconds, out, params, *extra, env=None):
+    """fjedr-experiment's real-time run of the FAT; its JSON line's runs (--json) and whether it
+    said the run was degraded (exit 3: at 1 kHz, more than 5 % of the commands late)."""
+    p = subprocess.run(
         [
             sys.executable,
             '-m',
             'fjedr_ros.cli.experiment',
+            '--json',
             '--controller',
             'fat',
             '--scenario',
-            'nominal',
+            scenario,
             '--timing',
             'realtime',
             '--duration',
@@ -72,16 +73,38 @@ def run(rate_hz, seconds, executor, container=False, params=SINGLE_LINK):
             '--no-record',
             '--out',
             str(out),
-            '--params',
-            str(params),
-            '--params',
-            str(override),
-        ]
-        + (['--container'] if container else []),
+            *(arg for path in params for arg in ('--params', str(path))),
+            *extra,
+        ],
         capture_output=True,
         text=True,
         cwd=REPO,
-        check=True,
+        env=env,
+    )
+    if p.returncode not in (0, 3):
+        sys.exit(f'fjedr-experiment exited {p.returncode}: {p.stderr[-2000:]}')
+    return json.loads(p.stdout.strip().splitlines()[-1])['runs'], p.returncode == 3
+
+
+def degraded_note(degraded):
+    return '; the run was marked degraded (exit 3)' if degraded else ''
+
+
+def run(rate_hz, seconds, executor, container=False, params=SINGLE_LINK):
+    """The plant's timing line, and what a bare loop beside the graph, over the same minute,
+    did."""
+    beside = bare_loop_beside(rate_hz, seconds)
+    out = Path(tempfile.mkdtemp(prefix='fjedr-rt-'))
+    override = out / 'rate.yaml'
+    override.write_text(
+        f'plant_simulator:\n  ros__parameters:\n    sample_period: {1.0 / rate_hz!r}\n'
+    )
+    _, degraded = experiment(
+        'nominal',
+        seconds,
+        out,
+        [params, override],
+        *(['--container'] if container else []),
         env={**os.environ, 'FJEDR_EXECUTOR': executor},
     )
     log = (
@@ -89,7 +112,7 @@ def run(rate_hz, seconds, executor, container=False, params=SINGLE_LINK):
     ).read_text()
     bare = beside.communicate()[0].strip()
     timing = re.search(r'timing: (.*)', log).group(1)
-    return f"{timing}; beside it, a bare loop: {bare.rsplit('; ', 1)[-1]}"
+    return f"{timing}; beside it, a bare loop: {bare.rsplit('; ', 1)[-1]}{degraded_note(degraded)}"
 
 
 def bare_loop(rate_hz, seconds):
@@ -138,41 +161,12 @@ def live_run(params, seconds, live, out, dump):
     """One run of the disturbed FAT with or without the live view and its client: the plant's
     timing line, the live view's CPU seconds, the bare loop's missed periods, what the client
     decoded (None without the live view)."""
-    beside = subprocess.Popen(
-        [
-            sys.executable,
-            __file__,
-            '--bare',
-            '100',
-            '--seconds',
-            str(seconds),
-        ],
-        stdout=subprocess.PIPE,
-        text=True,
-    )
-    command = [
-        sys.executable,
-        '-m',
-        'fjedr_ros.cli.experiment',
-        '--json',
-        '--controller',
-        'fat',
-        '--scenario',
-        'disturbance',
-        '--timing',
-        'realtime',
-        '--duration',
-        str(seconds),
-        '--no-record',
-        '--out',
-        str(out),
-        '--params',
-        str(params),
-    ]
+    beside = bare_loop_beside(100, seconds)
+    extra = []
     client = None
     if live:
         port = free_port()
-        command += ['--live', str(port)]
+        extra = ['--live', str(port)]
         client = subprocess.Popen(
             [
                 'node',
@@ -185,17 +179,16 @@ def live_run(params, seconds, live, out, dump):
             text=True,
             env={'PATH': '/usr/bin:/bin', 'FJEDR_LIVE_DUMP': str(dump)},
         )
-    p = subprocess.run(command, capture_output=True, text=True, cwd=REPO)
-    if p.returncode not in (0, 3):
-        sys.exit(f'fjedr-experiment exited {p.returncode}: {p.stderr[-2000:]}')
+    runs, degraded = experiment('disturbance', seconds, out, [params], *extra)
     seen = (
         json.loads(client.communicate(timeout=60)[0].strip().splitlines()[-1]) if client else None
     )
     bare = beside.communicate()[0].strip()
     log = (out / 'logs' / 'disturbance_fat' / 'plant_simulator.log').read_text()
     timing = re.search(r'timing: (latency [^\n]*?missed periods \d+)', log).group(1)
-    cpu = json.loads(p.stdout.strip().splitlines()[-1])['runs'][0]['cpu_seconds']
-    return timing, cpu.get('live_view'), re.search(r'missed periods \d+', bare).group(0), seen
+    cpu = runs[0]['cpu_seconds']
+    bare_missed = re.search(r'missed periods \d+', bare).group(0)
+    return timing + degraded_note(degraded), cpu.get('live_view'), bare_missed, seen
 
 
 def live_picture(dump, path):

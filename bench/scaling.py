@@ -12,9 +12,7 @@ seconds per wall second), the largest difference of q from the same closed loop 
 at rtol 1e-10 (each period's voltage held), and the lock-step graph's cost per step.
 Issue 17's targets: the six-joint arm at >= 20x real time and the twelve-joint chain at >= 10x,
 each within 1e-6 rad of the reference (a closed loop on LSODA); the graph in lock-step at >= 3x for
-the six joints. Issue 34's: the six-joint arm at >= 60x and the chain at >= 30x, each within 1e-6
-rad; the shipped 2-link file within 1e-6 rad; the single link not slower. For an arm, the core's
-cost on the integrator's general path beside its default (low-rank) one.
+the six joints.
 """
 
 import argparse
@@ -152,15 +150,12 @@ def reference_run(config, seconds):
     return run_experiment(config, 'fat', seconds, plant=plant)[0]
 
 
-def core_cost(config, seconds, repeat=3, low_rank=True):
-    """The best of `repeat` FAT closed-loop runs: seconds per step, and the run. low_rank=False:
-    the plant's general integrator path (N = rhs - A x every stage) instead of its default."""
+def core_cost(config, seconds, repeat=3):
+    """The best of `repeat` FAT closed-loop runs: seconds per step, and the run."""
     best, result = np.inf, None
     for _ in range(repeat):
-        plant = build_plant(config.nodes[PLANT_NODE])
-        plant.low_rank = low_rank
         started = time.perf_counter()
-        result, _, _ = run_experiment(config, 'fat', seconds, plant=plant)
+        result, _, _ = run_experiment(config, 'fat', seconds)
         best = min(best, time.perf_counter() - started)
     return best / (seconds / H + 1), result
 
@@ -219,7 +214,6 @@ def main():
         'joints',
         'core per step (us)',
         'core, x real time',
-        'the same, general integrator path (us)',
         'max difference of q from the reference, closed loop (rad)',
         'the same, open loop over 1 s (rad)',
         'integrator remade (share of steps)',
@@ -238,8 +232,6 @@ def main():
     for row, (label, n, path) in enumerate(robots):
         config = ExperimentConfig.from_files([path])
         per_step, result = core_cost(config, args.seconds)
-        arm = not build_plant(config.nodes[PLANT_NODE]).robot.constant_inertia
-        general = core_cost(config, args.seconds, low_rank=False)[0] if arm else None
         closed = reference_run(config, args.seconds)
         gap = float(np.max(np.abs(closed.q - result.q)))
         # the core's voltages replayed open loop: an arm's unstable poses (a raised upper arm) grow
@@ -263,7 +255,6 @@ def main():
             n,
             f'{per_step * 1e6:.0f}',
             f'{H / per_step:.0f}',
-            '—' if general is None else f'{general * 1e6:.0f}',
             f'{gap:.1e}',
             f'{open_gap:.1e}',
             f'{remade:.2f}',
@@ -292,10 +283,7 @@ def main():
         'difference exponentially, so that comparison is shown over the first second only. An '
         "arm's integrator is made anew, from one eigendecomposition of A, when D(q) has moved so "
         'far from the D it was made for that the stiffness left to its explicit stages passes '
-        "the parameter integration_refresh (docs/design.md). An arm's core runs its integrator's "
-        'low-rank path (N where it is not zero: the link rows and the armature input); the '
-        'general path beside it computes N = rhs - A x in full every stage, to the same '
-        "rounding. The 12-joint chain's URDF is written "
+        "the parameter integration_refresh (docs/design.md). The 12-joint chain's URDF is written "
         "by this "
         'script (chain_urdf): links of 0.1 m, 0.5 kg to 0.16 kg, 8 integrator steps per period.',
     ]

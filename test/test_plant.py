@@ -201,30 +201,6 @@ def test_the_low_rank_integrator_is_the_general_one_for_a_constant_inertia(
     np.testing.assert_allclose(x_fast, x_general, rtol=1e-10, atol=1e-10)
 
 
-@pytest.mark.parametrize('armature_sine', [0.0, 2.0])
-def test_an_arms_low_rank_integrator_is_the_general_one(
-    two_link_config, arm_on_sines, armature_sine
-):
-    """The arm's fast path (only the link's accelerations beyond A's and the armature input as
-    ETDRK4's nonlinear part, the same A made again as D(q) moves) is the general scheme (N = rhs
-    - A x every stage): 3 s of sine voltages, with a sine in the armature circuit (a net voltage
-    that varies within a period) or none, agree to rounding and remake A as often."""
-    x0, voltages, _ = arm_on_sines
-    p = {
-        'disturbance.kind': 'sine' if armature_sine else 'none',
-        'disturbance.entry': 'armature',
-        'disturbance.amplitude': [armature_sine, -armature_sine],
-        'disturbance.frequency': 3.0,
-    }
-    fast, general = plant_from(two_link_config, **p), plant_from(two_link_config, **p)
-    general.low_rank = False
-    x_fast = core_replay(fast, x0, voltages, H)
-    x_general = core_replay(general, x0, voltages, H)
-    assert fast.refreshes == general.refreshes > 10
-    np.testing.assert_allclose(x_fast[:, :2], x_general[:, :2], rtol=0, atol=1e-11)
-    np.testing.assert_allclose(x_fast, x_general, rtol=1e-9, atol=1e-9)
-
-
 @pytest.mark.slow
 def test_an_arms_integrator_is_made_again_only_when_its_inertia_has_moved(
     two_link_config, arm_on_sines

@@ -161,16 +161,9 @@ class LowRankETDRK4:
     per stage with coefficients folded in advance (at the end, f1 + 2 f2 + f3 = h phi_1)."""
 
     def __init__(
-        self,
-        a: FloatArray,
-        g: FloatArray,
-        h: float,
-        g_u: Optional[FloatArray] = None,
-        full: Optional[ETDRK4] = None,
+        self, a: FloatArray, g: FloatArray, h: float, g_u: Optional[FloatArray] = None
     ) -> None:
-        """`full`: ETDRK4(a, h) when the caller has made it already (an arm's integrator, remade
-        as D(q) moves, keeps both)."""
-        full = ETDRK4(a, h) if full is None else full
+        full = ETDRK4(a, h)
         self.h = h
         self.e_half, self.e_full = full.e_half, full.e_full
         self.half_phi1 = full.half_phi1 @ g

@@ -11,7 +11,7 @@ import math
 from bisect import bisect_right
 from dataclasses import dataclass, fields
 
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Callable, Dict, List, Optional, Tuple
 
 import numpy as np
 
@@ -19,7 +19,6 @@ from .actuator import Actuator, saturate
 from .disturbance import NO_DISTURBANCE, TIME_TOL, starts_inside
 from .errors import SimulationError
 from .disturbance import Disturbance
-from .arm_integration import general_nonlinear_part, low_rank_arm
 from .integration import ETDRK4, LowRankETDRK4
 from .robot import RigidBody
 from .types import FloatArray, NetVoltage, Vector
@@ -86,7 +85,6 @@ class FJEDRPlant:
         # once D(q) has moved: (relative change of D) * max(K / D_ii) * (h / substeps)^2
         self.stiffness_left = float(stiffness_left)
         self._steppers: Dict[Any, Any] = {}
-        self._arm_steppers: Dict[Any, Any] = {}  # (ETDRK4, its LowRankArm) of an arm's A
         self.refreshes = 0  # how many times the integrator was made (for the benchmarks)
         self._motor_side: Optional[FloatArray] = None  # linear_part's rows without D(q)
         j, coil = motors.rotor_inertia, motors.inductance
@@ -228,26 +226,6 @@ class FJEDRPlant:
             x = stepper.step(t + i * hs, x, w, u)
         return x
 
-    def _advance_arm(self, t, x, net, h):
-        """A piece for an arm (D(q) varies) on the integrator's low-rank path (arm_integration.py),
-        with the A of the general path (_stepper): the two agree to rounding (test_plant)."""
-        stepper, a = self._stepper(x, h)
-        key = (h, callable(net))
-        made = self._arm_steppers.get(key)
-        if made is None or made[0] is not stepper:  # A was made again since
-            low_rank = low_rank_arm(
-                stepper,
-                a,
-                h / self.substeps,
-                self.motors,
-                self.link_friction,
-                self.robot.accelerations,
-                callable(net),
-            )
-            made = (stepper, low_rank)
-            self._arm_steppers[key] = made
-        return made[1].advance(t, x, net, self.substeps)
-
     def _stepper(self, x, h):
         """The ETDRK4 coefficients and the matrix A they were made for.
 
@@ -335,16 +313,48 @@ class FJEDRPlant:
         """advance() over a piece of time that holds no breakpoint."""
         return self._integrate(t, x, self.net_armature_voltage(t, u), h)
 
+    def _nonlinear_part(
+        self, a: FloatArray, net: NetVoltage
+    ) -> Callable[[float, FloatArray], FloatArray]:
+        """N(tau, y) = rhs - A y for the A of linear_part: only the link's accelerations are
+        nonlinear (gravity, Coriolis, D(q) away from the D that A was made at); the other rows of
+        rhs are A's own, so that their N is the armature's input alone, net / L. The same as
+        rhs_net(y, net) - a @ y, in a fraction of its operations (an arm's step is mostly
+        these)."""
+        n, m = self.n, self.motors
+        link = a[n : 2 * n]
+        accelerations = self.robot.accelerations
+        k, r, friction, inv_l = m.stiffness, m.gear_ratio, self.link_friction, 1.0 / m.inductance
+
+        def forcing(voltage: FloatArray) -> FloatArray:
+            out = np.zeros(5 * n)
+            out[4 * n :] = voltage * inv_l
+            return out
+
+        def with_link_rows(out: FloatArray, y: FloatArray) -> FloatArray:
+            q, qd, th = y[:n], y[n : 2 * n], y[2 * n : 3 * n]
+            out[n : 2 * n] = accelerations(q, qd, k * (r * th - q) - friction * qd) - link.dot(y)
+            return out
+
+        if callable(net):
+            voltage_of_time = net
+
+            def nonlinear(tau: float, y: FloatArray) -> FloatArray:
+                return with_link_rows(forcing(voltage_of_time(tau)), y)
+        else:
+            constant = forcing(net)
+
+            def nonlinear(tau: float, y: FloatArray) -> FloatArray:
+                return with_link_rows(constant.copy(), y)
+
+        return nonlinear
+
     def _integrate(self, t: float, x: FloatArray, net: NetVoltage, h: float) -> FloatArray:
         """x after h for the net armature voltage `net` (constant, or a function of time)."""
-        if self.low_rank:
-            if self.robot.constant_inertia:
-                return self._advance_low_rank(t, x, net, h)
-            return self._advance_arm(t, x, net, h)
+        if self.robot.constant_inertia and self.low_rank:
+            return self._advance_low_rank(t, x, net, h)
         stepper, a = self._stepper(x, h)
-        nonlinear = general_nonlinear_part(
-            a, net, self.motors, self.link_friction, self.robot.accelerations
-        )
+        nonlinear = self._nonlinear_part(a, net)
         hs = h / self.substeps
         for i in range(self.substeps):
             x = stepper.step(t + i * hs, x, nonlinear)

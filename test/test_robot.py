@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from fjedr_ros.core.robot import GRAVITY, PlanarArm, SingleLink
+from fjedr_ros.core.robot import GRAVITY, PlanarArm, SingleLink, accelerations_from_terms
 
 ARM = PlanarArm([0.5, 0.4, 0.3], [2.0, 1.0, 0.5], [0.25, 0.2, 0.15], [0.04, 0.015, 0.004])
 RNG = np.random.default_rng(7)
@@ -32,6 +32,15 @@ def test_d_dot_minus_2c_is_skew_symmetric(q):
     d_dot = np.einsum('mkj,m->kj', ARM.inertia_derivatives(q), qdot)
     n = d_dot - 2 * ARM.coriolis(q, qdot)
     np.testing.assert_allclose(n, -n.T, atol=1e-12)
+
+
+@pytest.mark.parametrize('q', CONFIGS)
+def test_the_arms_accelerations_are_those_of_its_inertia_christoffel_symbols_and_gravity(q):
+    """accelerations (complex centre positions, C q_dot from dJ/dt) against D, C and g solved
+    (C from the Christoffel symbols of dD/dq): two forms of one model, equal to round-off."""
+    qdot, torque = RNG.uniform(-3, 3, 3), RNG.uniform(-20, 20, 3)
+    want = accelerations_from_terms(ARM, q, qdot, torque)
+    np.testing.assert_allclose(ARM.accelerations(q, qdot, torque), want, rtol=1e-11, atol=1e-11)
 
 
 @pytest.mark.parametrize('q', CONFIGS[:5])

@@ -95,6 +95,8 @@ class PlanarArm:
             self._lever[i, i] = self.com[i]
         # below[a, k] = 1 when joint k moves link a's absolute angle (k <= a)
         self._below = np.tril(np.ones((n, n)))
+        # the rotational part of D: link i turns with every joint k <= i (constant)
+        self._rotational = np.einsum('i,ik,ij->kj', self.com_inertias, self._below, self._below)
 
     def _jacobians(self, q):
         """Position Jacobians of every centre of mass, Jx[i, k], Jy[i, k], and absolute angles."""
@@ -106,13 +108,8 @@ class PlanarArm:
 
     def inertia(self, q: Vector) -> FloatArray:
         _, jx, jy = self._jacobians(q)
-        m = self.masses[:, None, None]
-        d = np.sum(m * (jx[:, :, None] * jx[:, None, :] + jy[:, :, None] * jy[:, None, :]), axis=0)
-        # rotational part: link i turns with every joint k <= i
-        rot = self.com_inertias[:, None, None] * (
-            self._below[:, :, None] * self._below[:, None, :]
-        )
-        return d + rot.sum(axis=0)
+        # sum_i m_i (Jx_i^T Jx_i + Jy_i^T Jy_i) and the rotational part
+        return (jx.T * self.masses) @ jx + (jy.T * self.masses) @ jy + self._rotational
 
     def inertia_derivatives(self, q: Vector) -> FloatArray:
         """dD/dq_m for every m, as an array [m, k, j]."""
@@ -146,4 +143,17 @@ class PlanarArm:
         return GRAVITY * (self.masses @ jy)
 
     def accelerations(self, q: Vector, qdot: Vector, torque: Vector) -> FloatArray:
-        return accelerations_from_terms(self, q, qdot, torque)
+        """accelerations_from_terms' q_ddot from the same model in another form: with each centre's
+        Jacobian as one complex row, J_i = d(x_i + 1j y_i)/dq = sum_a lever[i, a] exp(1j phi_a)
+        below[a, :], D = sum_i m_i Re(J_i^H J_i) + the rotational part and C(q, q_dot) q_dot =
+        sum_i m_i Re(J_i^H dJ_i/dt q_dot), where dJ_i/dt q_dot = 1j sum_a lever[i, a]
+        exp(1j phi_a) phi_dot_a^2 (the rotational part's Jacobian is constant). Neither C nor
+        dD/dq is made, as the plant calls this at every stage of every integrator step."""
+        turn = np.exp(1j * np.cumsum(q))  # exp(1j phi_a), phi = below @ q
+        levers = self._lever * turn
+        jacobian = levers @ self._below
+        weighted = jacobian.conj().T * self.masses
+        inertia = (weighted @ jacobian).real + self._rotational
+        centripetal = 1j * levers.dot(np.cumsum(qdot) ** 2)
+        bias = (weighted @ centripetal).real + GRAVITY * (self.masses @ jacobian.imag)
+        return np.linalg.solve(inertia, np.asarray(torque, dtype=float) - bias)

@@ -158,7 +158,10 @@ class LowRankETDRK4:
     The same scheme as ETDRK4, with each phi-coefficient multiplied by G once, here: a step then
     costs three m x m products and a few m x r ones, and w is evaluated on what it depends on.
     The scheme is linear in its forcing and exact for a constant one, so u's part is one product
-    per stage with coefficients folded in advance (at the end, f1 + 2 f2 + f3 = h phi_1)."""
+    per stage with coefficients folded in advance (at the end, f1 + 2 f2 + f3 = h phi_1).
+
+    As ETDRK4, A may be a stack of independent systems (systems, m, m), with G (systems, m, r)
+    and x, w and u then (systems, m), (systems, r) and (systems, r_u)."""
 
     def __init__(
         self, a: FloatArray, g: FloatArray, h: float, g_u: Optional[FloatArray] = None
@@ -179,19 +182,19 @@ class LowRankETDRK4:
         w: Callable[[float, FloatArray], FloatArray],
         u: Optional[FloatArray] = None,
     ) -> FloatArray:
-        # ndarray.dot: the same product as @, at half its call overhead on these small operands
         h, e_half, half_phi1 = self.h, self.e_half, self.half_phi1
-        ku = 0.0 if u is None else self.u_stage.dot(u)
+        mv = _matvec if e_half.ndim == 2 else _stacked_matvec
+        ku = 0.0 if u is None else mv(self.u_stage, u)
         wx = w(t, x)
-        ex = e_half.dot(x) + ku
-        a = ex + half_phi1.dot(wx)
+        ex = mv(e_half, x) + ku
+        a = ex + mv(half_phi1, wx)
         wa = w(t + h / 2, a)
-        b = ex + half_phi1.dot(wa)
+        b = ex + mv(half_phi1, wa)
         wb = w(t + h / 2, b)
-        c = e_half.dot(a) + half_phi1.dot(2 * wb - wx) + ku
+        c = mv(e_half, a) + mv(half_phi1, 2 * wb - wx) + ku
         wc = w(t + h, c)
-        out = self.e_full.dot(x) + self.f1.dot(wx) + self.f2.dot(wa + wb) + self.f3.dot(wc)
-        return out if u is None else out + self.u_end.dot(u)
+        out = mv(self.e_full, x) + mv(self.f1, wx) + mv(self.f2, wa + wb) + mv(self.f3, wc)
+        return out if u is None else out + mv(self.u_end, u)
 
 
 def zero_order_hold_reference(

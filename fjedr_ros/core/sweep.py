@@ -27,7 +27,7 @@ from .builders import (
 )
 from .controllers.plugin import controller_plugin
 from .errors import ParameterError, SimulationError
-from .integration import ETDRK4
+from .integration import LowRankETDRK4
 from .metrics import INDEX_NAMES, compute_indexes
 from .plant import MOTOR_FIELDS, FJEDRPlant, MotorParameters
 from .robot import SingleLink
@@ -90,23 +90,44 @@ class SweepPlant(FJEDRPlant):
             ]
         )
 
-    def _integrate(self, t: float, x: FloatArray, net: NetVoltage, h: float) -> FloatArray:
-        if h not in self._steppers:
+    def _block_stepper(self, h: float, constant_input: bool) -> LowRankETDRK4:
+        """Each run's single-link low-rank ETDRK4 (FJEDRPlant._advance_low_rank), on the stack
+        of runs: N of a run is its gravity torque through -1/D, and its net armature voltage
+        through 1/L, a constant input over the step where it is held."""
+        key = ('blocks', h, constant_input)
+        if key not in self._steppers:
             blocks = self.linear_blocks()
-            self._steppers[h] = (ETDRK4(blocks, h / self.substeps), blocks)
-        stepper, blocks = self._steppers[h]
-        n = self.n
+            g = np.zeros((self.n, 5, 2))
+            g[:, 1, 0] = -1.0 / self.robot.inertias
+            g[:, 4, 1] = 1.0 / self.motors.inductance
+            hs = h / self.substeps
+            if constant_input:
+                made = LowRankETDRK4(blocks, g[:, :, :1], hs, g_u=g[:, :, 1:])
+            else:
+                made = LowRankETDRK4(blocks, g, hs)
+            self._steppers[key] = made
+        return self._steppers[key]
 
-        def nonlinear(tau, y):
-            full = (
-                self.rhs_net(y.T.reshape(-1), net(tau) if callable(net) else net).reshape(5, n).T
-            )
-            return full - np.einsum('rij,rj->ri', blocks, y)
+    def _integrate(self, t: float, x: FloatArray, net: NetVoltage, h: float) -> FloatArray:
+        gravity = self.robot.gravity
+        if callable(net):
+            stepper = self._block_stepper(h, False)
 
-        y = np.asarray(x, dtype=float).reshape(5, n).T
+            def w(tau: float, y: FloatArray) -> FloatArray:
+                return np.stack([gravity(y[:, 0]), net(tau)], axis=1)
+
+            u = None
+        else:
+            stepper = self._block_stepper(h, True)
+
+            def w(tau: float, y: FloatArray) -> FloatArray:
+                return gravity(y[:, 0])[:, None]
+
+            u = np.asarray(net, dtype=float)[:, None]
+        y = np.asarray(x, dtype=float).reshape(5, self.n).T
         hs = h / self.substeps
         for i in range(self.substeps):
-            y = stepper.step(t + i * hs, y, nonlinear)
+            y = stepper.step(t + i * hs, y, w, u)
         return y.T.reshape(-1)
 
 

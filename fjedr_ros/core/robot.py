@@ -97,6 +97,9 @@ class PlanarArm:
         self._below = np.tril(np.ones((n, n)))
         # the rotational part of D: link i turns with every joint k <= i (constant)
         self._rotational = np.einsum('i,ik,ij->kj', self.com_inertias, self._below, self._below)
+        # [m, i, k, a] = lever[i, a] below[a, m] below[a, k]: dJ[i, k]/dq_m is this against the
+        # derivative of (cos phi_a, sin phi_a) by phi_a
+        self._lever_below = np.einsum('ia,am,ak->mika', self._lever, self._below, self._below)
 
     def _jacobians(self, q):
         """Position Jacobians of every centre of mass, Jx[i, k], Jy[i, k], and absolute angles."""
@@ -113,19 +116,15 @@ class PlanarArm:
 
     def inertia_derivatives(self, q: Vector) -> FloatArray:
         """dD/dq_m for every m, as an array [m, k, j]."""
-        phi = self._below @ np.asarray(q, dtype=float)
-        n = self.n
-        _, jx, jy = self._jacobians(q)
-        dd = np.zeros((n, n, n))
-        for m in range(n):
-            # d(cos phi_a)/dq_m = -sin(phi_a) * below[a, m]
-            mask = self._below[:, m]
-            djx = (self._lever * (-np.sin(phi) * mask)) @ self._below
-            djy = (self._lever * (np.cos(phi) * mask)) @ self._below
-            w = self.masses[:, None, None]
-            term = djx[:, :, None] * jx[:, None, :] + djy[:, :, None] * jy[:, None, :]
-            dd[m] = np.sum(w * (term + term.transpose(0, 2, 1)), axis=0)
-        return dd
+        phi, jx, jy = self._jacobians(q)
+        # d(cos phi_a)/dq_m = -sin(phi_a) below[a, m], d(sin phi_a)/dq_m = cos(phi_a) below[a, m]
+        djx = self._lever_below.dot(-np.sin(phi))  # [m, i, k]
+        djy = self._lever_below.dot(np.cos(phi))
+        # dD_kj/dq_m = sum_i m_i (dJx[m, i, k] Jx[i, j] + dJy[m, i, k] Jy[i, j]) + its transpose
+        half = np.einsum('mik,i,ij->mkj', djx, self.masses, jx) + np.einsum(
+            'mik,i,ij->mkj', djy, self.masses, jy
+        )
+        return half + half.transpose(0, 2, 1)
 
     def coriolis(self, q: Vector, qdot: Vector) -> FloatArray:
         dd = self.inertia_derivatives(q)  # [m, k, j] = dD_kj/dq_m

@@ -11,7 +11,6 @@ from typing import Callable, List, Optional
 
 import numpy as np
 from .types import FloatArray
-from scipy.linalg import expm
 
 __all__ = [
     'phi_functions',
@@ -27,6 +26,10 @@ def phi_functions(a: FloatArray, h: float, order: int = 3) -> List[FloatArray]:
     """[exp(hA), phi_1(hA), ..., phi_order(hA)] from one exponential of a block matrix.
 
     a may be a stack of matrices (..., m, m): each gets its own functions (independent systems)."""
+    # here, not at the top: most plants take their coefficients from eigenvectors, and scipy.linalg
+    # is a third of a node's start
+    from scipy.linalg import expm
+
     m = a.shape[-1]
     big = np.zeros(a.shape[:-2] + ((order + 1) * m, (order + 1) * m))
     big[..., :m, :m] = a * h

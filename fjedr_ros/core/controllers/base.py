@@ -17,7 +17,6 @@ from dataclasses import dataclass
 from typing import Callable, Dict, Optional, Protocol, Tuple
 
 import numpy as np
-from scipy.linalg import solve_continuous_lyapunov
 
 from ..sensing import Measurement
 from ..trajectory import Reference
@@ -40,6 +39,9 @@ __all__ = [
 
 def lyapunov_solution(kp: float, kd: float, q_diag: Vector) -> FloatArray:
     """P with A^T P + P A = -Q for A = [[0, 1], [-kp, -kd]], Q = diag(q_diag), eqs. (27), (46)."""
+    # here, not at the top: scipy.linalg is a third of a node's start, and only controllers use it
+    from scipy.linalg import solve_continuous_lyapunov
+
     a = np.array([[0.0, 1.0], [-kp, -kd]])
     return solve_continuous_lyapunov(a.T, -np.diag(np.asarray(q_diag, dtype=float)))
 

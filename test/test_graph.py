@@ -92,7 +92,18 @@ def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
         # both of the node's /clock readers matched, not only one: a clock sent before its own
         # reader matched is lost (seen under load: a reference missing, the test timed out)
         wait_matched(ros, [clock], processes=procs, at_least=2)
-        for ns in times_ns + [times_ns[-1]]:
+        # and the first clock sent again until its reference comes back: this writer can match
+        # the node's reader before that reader matches it (discovery is not symmetric), and a
+        # clock sent in between is lost too (seen under load, after the wait above). The node
+        # answers each repeat of a clock, as a plant's re-announced sample, with no look-ahead.
+        first = Clock(clock=time_from_ns(times_ns[0]))
+
+        def answered():
+            clock.publish(first)
+            return len(refs) > 0
+
+        spin_until(ros, answered, processes=procs)
+        for ns in times_ns[1:] + [times_ns[-1]]:
             clock.publish(Clock(clock=time_from_ns(ns)))
         # each clock's own stamp, and one interval ahead as well where the interval can be a
         # sample period (at most 1 s: not after the jumps to 1.23456, 15 and 29.99 s, nor after
@@ -114,10 +125,16 @@ def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
             2**31 * 10**9 - 5_000_000,
             2**31 * 10**9 - 5_000_000,
         ]
-        spin_until(ros, lambda: len(refs) >= len(expected), processes=procs)
+        def stamps():
+            # the first clock's answers, one or more (the repeats above), count as one
+            got = [ns_from_time(m.header.stamp) for m in refs]
+            repeats = next((i for i, ns in enumerate(got) if ns != expected[0]), len(got))
+            return got[max(repeats - 1, 0) :]
+
+        spin_until(ros, lambda: len(stamps()) >= len(expected), processes=procs, heard=stamps)
         time.sleep(0.2)
         rclpy.spin_once(ros, timeout_sec=0.05)
-    assert [ns_from_time(m.header.stamp) for m in refs] == expected  # in order
+    assert stamps() == expected  # in order
     assert 'does not fit builtin_interfaces/Time' in procs[0].log_path.read_text()
     w = 2 * math.pi / 5
     for msg in refs[

@@ -125,6 +125,7 @@ def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
             2**31 * 10**9 - 5_000_000,
             2**31 * 10**9 - 5_000_000,
         ]
+
         def stamps():
             # the first clock's answers, one or more (the repeats above), count as one
             got = [ns_from_time(m.header.stamp) for m in refs]

@@ -177,6 +177,10 @@ class LowRankETDRK4:
         if g_u is not None:
             self.u_stage = full.half_phi1 @ g_u  # in a, b and c alike
             self.u_end = (full.f1 + 2 * full.f2 + full.f3) @ g_u
+        if a.ndim == 3:  # a stack: each coefficient multiplies its own system's vector
+            for name in ('e_half', 'e_full', 'half_phi1', 'f1', 'f2', 'f3', 'u_stage', 'u_end'):
+                if hasattr(self, name):
+                    setattr(self, name, _Stacked(getattr(self, name)))
 
     def step(
         self,
@@ -185,19 +189,31 @@ class LowRankETDRK4:
         w: Callable[[float, FloatArray], FloatArray],
         u: Optional[FloatArray] = None,
     ) -> FloatArray:
+        # ndarray.dot: the same product as @, at half its call overhead on these small operands
+        # (a stack's coefficients are _Stacked, whose dot is the per-system product)
         h, e_half, half_phi1 = self.h, self.e_half, self.half_phi1
-        mv = _matvec if e_half.ndim == 2 else _stacked_matvec
-        ku = 0.0 if u is None else mv(self.u_stage, u)
+        ku = 0.0 if u is None else self.u_stage.dot(u)
         wx = w(t, x)
-        ex = mv(e_half, x) + ku
-        a = ex + mv(half_phi1, wx)
+        ex = e_half.dot(x) + ku
+        a = ex + half_phi1.dot(wx)
         wa = w(t + h / 2, a)
-        b = ex + mv(half_phi1, wa)
+        b = ex + half_phi1.dot(wa)
         wb = w(t + h / 2, b)
-        c = mv(e_half, a) + mv(half_phi1, 2 * wb - wx) + ku
+        c = e_half.dot(a) + half_phi1.dot(2 * wb - wx) + ku
         wc = w(t + h, c)
-        out = mv(self.e_full, x) + mv(self.f1, wx) + mv(self.f2, wa + wb) + mv(self.f3, wc)
-        return out if u is None else out + mv(self.u_end, u)
+        out = self.e_full.dot(x) + self.f1.dot(wx) + self.f2.dot(wa + wb) + self.f3.dot(wc)
+        return out if u is None else out + self.u_end.dot(u)
+
+
+class _Stacked:
+    """A stack of matrices (systems, m, k) whose dot multiplies each system's vector by its own
+    matrix: LowRankETDRK4's step is then the same code for one system and for a stack."""
+
+    def __init__(self, m: FloatArray) -> None:
+        self.m = m
+
+    def dot(self, x: FloatArray) -> FloatArray:
+        return _stacked_matvec(self.m, x)
 
 
 def zero_order_hold_reference(

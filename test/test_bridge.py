@@ -415,18 +415,21 @@ def test_the_papers_experiment_through_the_bridge_equals_its_replay(tmp_path):
     real_time_status(launcher.returncode, stdout + stderr)
     got = json.loads(stdout.strip().splitlines()[-1])['results']['disturbance']
     summaries = {}
+    taken = {}  # the samples the bridge says it took: 3001 less those it missed
     # the FAT's run: the DAFC's is the same controller node and bridge with another core (the
     # graph's lock-step test checks the DAFC node against the core), and it was 40 s of this tier
     for controller in ('fat',):
         log = (out / 'logs' / f'disturbance_{controller}' / 'hardware_bridge.log').read_text()
-        assert 'finished at t = 30 s (3001 samples' in log, log[-2000:]
+        finished = re.search(r'finished at t = 30 s \(3001 samples, (\d+) missed', log)
+        assert finished, log[-2000:]
         assert 'lost the board' not in log, log[-2000:]
+        taken[controller] = 3001 - int(finished.group(1))
         summaries[controller] = '\n'.join(
             line for line in log.splitlines() if 'finished at' in line or 'timing:' in line
         )
     _check_the_report(out)  # the bags agree with the metrics node, however the machine kept time
     for controller in ('fat',):
-        _check_the_measured_angle_is_the_true_one(out, controller)
+        _check_the_measured_angle_is_the_true_one(out, controller, taken[controller])
         run_dir = out / 'logs' / f'disturbance_{controller}'
         replayed, indexes = replay(
             run_dir,
@@ -435,7 +438,8 @@ def test_the_papers_experiment_through_the_bridge_equals_its_replay(tmp_path):
             controller,
         )
         truth = _true_angles(run_dir)
-        assert len(replayed.k) >= 2900, (len(replayed.k), summaries[controller])
+        # every sample the bridge took, and no other (a sample it missed has no joint state)
+        assert len(replayed.k) == taken[controller], (len(replayed.k), summaries[controller])
         # (the replay is the run at its first reply of each sample)
         drift = np.max(np.abs(replayed.q_true[:, 0] - [truth[k][0] for k in replayed.k]))
         assert drift <= 1e-9, (controller, drift, summaries[controller])
@@ -450,11 +454,13 @@ def test_the_papers_experiment_through_the_bridge_equals_its_replay(tmp_path):
 RAD_PER_COUNT = 0.0014487  # params/rig_emulator.yaml's joint potentiometer
 
 
-def _check_the_measured_angle_is_the_true_one(out, controller):
+def _check_the_measured_angle_is_the_true_one(out, controller, taken):
     """The bridge's joint angle of each sample against the emulator's true one at that reply
     (rig_emulator_truth.jsonl): they differ by the ADC's rounding and noise (0.5 count), never by
     a calibration that is off. Indexes computed on the measured angle alone passed with the joint
-    zero 30 counts off; the true angle catches it, and the mean difference catches even 1 count."""
+    zero 30 counts off; the true angle catches it, and the mean difference catches even 1 count.
+    `taken`: the samples the bridge's summary says it took (a loaded machine misses some: their
+    reply came after reply_timeout; CI's run missed 102), each in the bag and replied to."""
     run_dir = out / 'logs' / f'disturbance_{controller}'
     truth = _true_angles(run_dir)
     bag = out / 'bags' / f'disturbance_{controller}'
@@ -463,7 +469,9 @@ def _check_the_measured_angle_is_the_true_one(out, controller):
         for m in topic_messages(bag, '/fjedr/joint_states')
     }
     both = sorted(set(truth) & set(measured))
-    assert len(both) >= 2900, (len(both), len(truth), len(measured))
+    assert len(measured) == taken and len(both) == taken, (taken, len(both), len(truth))
+    # not vacuous: a run that missed most of its samples compares too few to catch an offset
+    assert taken >= 1500, (taken, len(truth))
     # against the reply the bridge took its sample from: the one nearest its angle, where the
     # board replied twice (asked again on a loaded machine, it replies at another instant: once
     # 5.6 counts away from the first reply)

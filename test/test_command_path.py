@@ -10,7 +10,7 @@ from fjedr_ros.core.arrival import ArrivalWatch
 from fjedr_ros.core.command_gate import BeyondLimit, CommandGate, Rejection, check_command
 from fjedr_ros.core.pairing import AppliedReports, StampPairer
 from fjedr_ros.core.stamps import AHEAD_TOLERANCE_NS, StampGate, Verdict
-from fjedr_ros.core.streaming import StreamingHistogram
+from fjedr_ros.core.streaming import StreamingHistogram, periods_skipped
 
 MS = 1_000_000
 
@@ -243,6 +243,15 @@ def test_streaming_quantiles_are_within_a_bin_of_numpy_and_the_memory_is_fixed()
     assert hist.counts.nbytes == size and hist.count == len(values) and hist.max == values.max()
     for q in (0.5, 0.9, 0.99):
         assert hist.quantile(q) == pytest.approx(np.quantile(values, q), rel=0.011)
+
+
+def test_a_timer_late_by_whole_periods_counts_them_skipped_and_jitter_none():
+    """rcl calls a late timer once and keeps its grid: a tick 31 periods after the one before (a
+    0.3 s stall at 10 ms) skipped 30 periods, which a sample clock counting ticks never saw."""
+    h = 10_000_000
+    assert [periods_skipped(p, h) for p in (h, int(1.4 * h), int(1.6 * h), 3 * h)] == [0, 0, 1, 2]
+    assert periods_skipped(31 * h + 2_000_000, h) == 30
+    assert periods_skipped(0, h) == 0  # two ticks at once (a late one, then its grid's): none
 
 
 def test_a_restarted_sim_time_resynchronises_at_once_even_for_a_short_run():

@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 
 __all__ = [
     'StreamingHistogram',
+    'periods_skipped',
     'timing_summary',
 ]
 
@@ -50,11 +51,23 @@ class StreamingHistogram:
         return min(lower * math.sqrt(self.ratio), self.max if self.max is not None else math.inf)
 
 
+def periods_skipped(period_ns: int, h_ns: int) -> int:
+    """The periods a timer skipped between two ticks `period_ns` apart: rcl calls a late timer once
+    and schedules its next call on the period grid, so a tick 3 h after the one before skipped 2
+    (a sample clock counting ticks, k h, falls behind the wall clock by those). Jitter is not a
+    skip: 1.4 h is 0, 1.6 h is 1."""
+    return max(0, round(period_ns / h_ns) - 1)
+
+
 def timing_summary(
-    latencies: StreamingHistogram, period_errors: StreamingHistogram, missed_periods: int
+    latencies: StreamingHistogram,
+    period_errors: StreamingHistogram,
+    missed_periods: int,
+    skipped_periods: int = 0,
 ) -> str:
     """A real-time loop's timing in one line: latency and period error (ns in, microseconds out),
-    their median, p99 and largest, and the periods missed."""
+    their median, p99 and largest, the periods missed (ticks more than 1.5 periods after the one
+    before) and the periods those ticks skipped (a tick 3 periods late skipped 2)."""
     lat, err = latencies, period_errors
     if lat.max is None or err.max is None:
         return 'no samples'
@@ -63,5 +76,6 @@ def timing_summary(
         f'p99 {lat.quantile(0.99) * 1e-3:.0f} us, '
         f'max {lat.max * 1e-3:.0f} us over {lat.count} samples; period error median '
         f'{err.quantile(0.5) * 1e-3:.0f} us, p99 {err.quantile(0.99) * 1e-3:.0f} us, '
-        f'max {err.max * 1e-3:.0f} us; missed periods {missed_periods}'
+        f'max {err.max * 1e-3:.0f} us; missed periods {missed_periods} '
+        f'({skipped_periods} skipped)'
     )

@@ -31,7 +31,7 @@ from std_msgs.msg import Empty, Float64, String
 from ..core.command_gate import BeyondLimit, CommandGate
 from ..core.command_sources import CommandSources, Matched, TopicJudge
 from ..core.start_readers import parse_start_readers
-from ..core.streaming import StreamingHistogram, timing_summary
+from ..core.streaming import StreamingHistogram, periods_skipped, timing_summary
 from .actuator_diagnostics import actuator_diagnostics
 from .actuator_sources import from_strangers, pinned
 from .actuator_start import start_when_matched
@@ -128,6 +128,9 @@ class ActuatorNode(Node):
         # in constant memory, however long a run (duration 0 runs for ever)
         self.latencies, self.period_errors = StreamingHistogram(), StreamingHistogram()
         self.missed_periods = 0
+        # the periods those late ticks skipped: a hold measured in samples is short of the same
+        # hold on the wall clock by these
+        self.skipped_periods = 0
         self._published_at = self._last_tick = None
 
     def _init_command_path(self, p):
@@ -240,6 +243,7 @@ class ActuatorNode(Node):
             period = now - self._last_tick
             self.period_errors.add(period - self.h_ns)
             self.missed_periods += period > 1.5 * self.h_ns
+            self.skipped_periods += periods_skipped(period, self.h_ns)
         self._last_tick = now
 
     def count_incomplete(self):
@@ -359,8 +363,10 @@ class ActuatorNode(Node):
 
     def timing_summary(self):
         """Real time: latency (state published -> every command received) and the timer's period
-        error; a missed period is one longer than 1.5 h."""
-        return timing_summary(self.latencies, self.period_errors, self.missed_periods)
+        error; a missed period is one longer than 1.5 h, and the periods it skipped are counted."""
+        return timing_summary(
+            self.latencies, self.period_errors, self.missed_periods, self.skipped_periods
+        )
 
     def past_duration(self):
         return self.duration > 0 and (self.k + 1) * self.h > self.duration + 1e-9

@@ -5,6 +5,7 @@ one without the pause would (the real run against its replay without the pause: 
 adds hiccups of its own to both); the run says it was degraded (docs/hiccups.md measures 0.1, 0.3
 and 1 s)."""
 
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -103,10 +104,16 @@ def test_a_paused_controller_recovers_and_the_run_says_it_was_held(tmp_path):
     episode = held[: breaks[0] + 1] if len(breaks) else held
     seconds = episode[-1] - episode[0] + H
     assert r.paused_at <= episode[0] <= r.paused_at + 1.0
-    shortest, longest = r.paused_for - COMMAND_TIMEOUT - 3 * H, r.paused_for + 0.25
-    assert shortest <= seconds <= longest, (seconds, r.paused_for)
-    assert run.health.stale_episodes >= 1 and run.health.commands_beyond_limit == 0
     plant_log = (tmp_path / 'run' / 'logs' / 'disturbance_fat' / 'plant_simulator.log').read_text()
+    # in samples, the hold is short of the wall clock's by the periods the plant's own timer
+    # skipped (run 59: the plant stalled 0.3 s during the pause): its log counts them, over the
+    # whole run, so the lower bound allows at most those
+    skipped = re.search(r'missed periods \d+ \((\d+) skipped\)', plant_log)
+    assert skipped, plant_log[-2000:]
+    lost = int(skipped.group(1)) * H
+    shortest, longest = r.paused_for - COMMAND_TIMEOUT - 3 * H - lost, r.paused_for + 0.25
+    assert shortest <= seconds <= longest, (seconds, r.paused_for, lost)
+    assert run.health.stale_episodes >= 1 and run.health.commands_beyond_limit == 0
     assert ', 0 commands rejected)' in plant_log  # nothing refused
     logs = tmp_path / 'run' / 'logs' / 'disturbance_fat'
     controller_log = (logs / 'fat_controller.log').read_text()

@@ -416,9 +416,13 @@ def test_a_killed_controller_leaves_the_plant_at_zero_volts(ros, tmp_path):
     assert (
         zero_from >= killed_at and len(volts) - zero_from >= 20
     )  # the last heard before the kill was not 0 V
-    last_command = volts[zero_from - 1]
-    held = next(i for i, v in enumerate(reversed(volts[:zero_from])) if v != last_command)
-    assert held <= 7, volts[zero_from - 10 : zero_from + 2]
+    # the samples that applied the last command received (ActuatorState.command, u before the
+    # limiter): its own sample and those that held it. Not the applied volts: a controller
+    # saturated before it died sends -12 V several samples running (run 62: 8 of them)
+    commands = [m.command[0] for m in applied]
+    last_command = commands[zero_from - 1]
+    held = next(i for i, u in enumerate(reversed(commands[:zero_from])) if u != last_command)
+    assert held <= 7, (commands[zero_from - 10 : zero_from + 2], volts[zero_from - 10 : zero_from])
 
 
 @pytest.mark.slow

@@ -198,6 +198,17 @@ def test_a_stamp_far_ahead_of_the_clock_is_rejected_and_never_becomes_the_latest
     assert gate.check(2**31 * S, 2**31 * S) is Verdict.AHEAD  # beyond builtin_interfaces/Time
 
 
+def test_the_ahead_tolerance_is_twice_the_longest_sample_period():
+    """The documented tolerance (core/stamps.py): a reference a period ahead, its /clock in
+    flight behind it, for the longest period a file may set. A stamp 3 s ahead is no sample of
+    this run, whatever its period: a tolerance widened to 2000 s took it (bench/mutations.py)."""
+    from fjedr_ros.core.shared_params import SAMPLE_PERIOD
+
+    assert AHEAD_TOLERANCE_NS == round(2 * SAMPLE_PERIOD.validation.le * S)
+    assert StampGate().check(3 * S, 0) is Verdict.AHEAD
+    assert StampGate().check(2 * S, 0) is Verdict.NEW
+
+
 def test_repeats_and_stamps_behind_are_told_apart():
     gate = StampGate()
     for k in range(5):
@@ -266,17 +277,21 @@ def test_a_restarted_sim_time_resynchronises_at_once_even_for_a_short_run():
 
 
 def test_command_sources_name_who_may_drive_and_everyone_else_is_a_stranger():
-    from fjedr_ros.core.command_sources import CommandSources
+    from fjedr_ros.core.command_sources import CommandSources, Matched, TopicJudge, Writer
     from fjedr_ros.core.errors import ParameterError
 
-    anyone = CommandSources()
-    assert not anyone.enforced and anyone.strangers(['/stray', '/fat_controller']) == ()
+    assert not CommandSources().enforced  # not set: any node drives (and is told so)
     sources = CommandSources(['fat_controller', '/lab/dafc_controller'])
-    assert sources.allowed == ('/fat_controller', '/lab/dafc_controller')
-    assert sources.strangers(['/fat_controller']) == ()
-    # a node the graph cannot name yet is a stranger too, as is one in another namespace
-    got = sources.strangers(['/fat_controller', '/_NODE_NAME_UNKNOWN_', '/lab/fat_controller'])
-    assert got == ('/_NODE_NAME_UNKNOWN_', '/lab/fat_controller')
+    assert sources.enforced and sources.allowed == ('/fat_controller', '/lab/dafc_controller')
+    # judged as the actuator judges (TopicJudge): the same name in another namespace, or a node
+    # the graph cannot name yet, is a stranger
+    for other in ('/lab/fat_controller', '/_NODE_NAME_UNKNOWN_'):
+        judge = TopicJudge(sources, 200)
+        fat = Writer('/fat_controller', (1,))
+        judge.pin([fat], Matched(total=1, current=1))
+        assert judge.admits(1000)
+        judge.observe(2000, [fat, Writer(other, (2,))], Matched(total=2, current=2))
+        assert not judge.admits(2000) and judge.holding(2000), other
     for bad in ('fat controller', '/fat_controller/', '', '/9lives'):
         with pytest.raises(ParameterError, match='command_sources'):
             CommandSources([bad])

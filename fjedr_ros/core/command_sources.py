@@ -13,7 +13,7 @@ the node says so at start.
 
 import re
 from dataclasses import dataclass
-from typing import Dict, Iterable, Optional, Sequence, Tuple
+from typing import Dict, Optional, Sequence, Tuple
 
 from .errors import ParameterError
 
@@ -46,12 +46,6 @@ class CommandSources:
     @property
     def enforced(self) -> bool:
         return bool(self.allowed)
-
-    def strangers(self, publishers: Iterable[str]) -> Tuple[str, ...]:
-        """The publishers (full node names) that may not drive; () when any may."""
-        if not self.enforced:
-            return ()
-        return tuple(sorted({p for p in publishers if p not in self.allowed}))
 
     def describe(self) -> str:
         if not self.enforced:

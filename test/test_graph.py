@@ -105,22 +105,26 @@ def test_trajectory_generator_matches_eq_60_at_its_stamped_times(ros, tmp_path):
         spin_until(ros, answered, processes=procs)
         for ns in times_ns[1:] + [times_ns[-1]]:
             clock.publish(Clock(clock=time_from_ns(ns)))
-        # each clock's own stamp, and one interval ahead as well where the interval can be a
-        # sample period (at most 1 s: not after the jumps to 1.23456, 15 and 29.99 s, nor after
-        # the last one, whose look-ahead would not fit builtin_interfaces/Time: once it wrapped
-        # to -4.97 s); the last clock comes twice (a plant re-announcing a sample): its reference
-        # goes out again
+        # each clock's own stamp, and one sample period ahead as well: the shortest interval so
+        # far (10 ms, then 5 ms), also after the jumps to 1.23456, 15 and 29.99 s (a stalled
+        # plant's next sample: the one after it is a period on), but not after the last two,
+        # whose look-ahead would not fit builtin_interfaces/Time (once it wrapped to -4.97 s);
+        # the last clock comes twice (a plant re-announcing a sample): its reference goes out
+        # again, with no look-ahead
         expected = [
             0,
             10_000_000,
             20_000_000,
             1_234_560_000,
+            1_244_560_000,
             1_500_000_000,
-            1_765_440_000,
+            1_510_000_000,
             15_000_000_000,
+            15_010_000_000,
             15_250_000_000,
-            15_500_000_000,
+            15_260_000_000,
             29_990_000_000,
+            30_000_000_000,
             2**31 * 10**9 - 10_000_000,
             2**31 * 10**9 - 5_000_000,
             2**31 * 10**9 - 5_000_000,

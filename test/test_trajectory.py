@@ -47,3 +47,20 @@ def test_bad_sine_lists_are_refused():
         JointReference(0.0, (1.0,), (1.0, 2.0), (0.0,))
     with pytest.raises(ValueError, match='> 0'):
         JointReference(0.0, (1.0,), (0.0,), (0.0,))
+
+
+def test_the_look_ahead_period_is_the_shortest_interval_of_the_run_and_starts_over_with_it():
+    """A plant that missed samples or stalled (a rig stamping its next sample at its own instant)
+    leaves longer intervals: the look-ahead stays one period on. A repeat of a clock has none;
+    a clock gone back is a new run, whose period is its own; a jump past the longest period a
+    file may set is not a period."""
+    from fjedr_ros.core.stamps import SamplePeriod
+
+    ms = 1_000_000
+    period = SamplePeriod(longest_ns=1000 * ms)
+    ticks = [0, 10, 20, 20, 50, 360, 370, 5000, 5010, 0, 20, 60, 70]
+    got = [period.tick(t * ms) for t in ticks]
+    expected = [None, 10, 10, None, 10, 10, 10, 10, 10, None, 20, 20, 10]
+    assert got == [None if e is None else e * ms for e in expected]
+    jump = SamplePeriod(longest_ns=1000 * ms)
+    assert [jump.tick(t * ms) for t in (0, 2000, 2010)] == [None, None, 10 * ms]

@@ -25,6 +25,7 @@ __all__ = [
     'Verdict',
     'StampGate',
     'resync_reason',
+    'SamplePeriod',
 ]
 
 # How far ahead of a node's clock a stamp may be: the trajectory's look-ahead is one sample
@@ -104,3 +105,32 @@ def resync_reason(last: Optional[int], clock_at_last: Optional[int], stamp: int,
             f'({now} ns now): it was not a sample of this run'
         )
     return f"the joint states' stamps went back from {last} ns to {stamp} ns"
+
+
+class SamplePeriod:
+    """A plant's sample period, from its clock's ticks: the shortest interval between two since
+    the clock last went back (a new run). A sample the plant missed, or a plant that stalled
+    and stamps its next sample at its own instant, leaves a longer interval, never a shorter one,
+    so a look-ahead by this period stays one sample on across them (by the last interval, it
+    went to a stamp no sample has, and a reader waiting for the next sample's reference took
+    that one as a sign the reference was lost). An interval longer than `longest_ns` (the
+    schema's longest period: a stray /clock far ahead) is not a period."""
+
+    def __init__(self, longest_ns: int) -> None:
+        self.longest_ns = longest_ns
+        self.period_ns: Optional[int] = None
+        self._last: Optional[int] = None
+
+    def tick(self, now_ns: int) -> Optional[int]:
+        """The period after a tick at now_ns, for a look-ahead from it: None while none is known,
+        and for the same tick again (a sample re-announced: its look-ahead went out)."""
+        last, self._last = self._last, now_ns
+        if last is None or now_ns == last:
+            return None
+        if now_ns < last:  # a new run: its period may be another
+            self.period_ns = None
+            return None
+        interval = now_ns - last
+        if interval <= self.longest_ns:
+            self.period_ns = interval if self.period_ns is None else min(self.period_ns, interval)
+        return self.period_ns

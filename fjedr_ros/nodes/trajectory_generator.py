@@ -2,10 +2,11 @@
 (fjedr_msgs/Reference).
 
 With use_sim_time it publishes the reference for every /clock message (one per sample), and one
-sample ahead: on /clock t_k it also publishes the reference for t_k + (t_k - t_(k-1)) (when that
-interval can be a sample period), so that a
-controller has the reference of a sample before the sample's state comes, and the trajectory is
-off the critical path from a state to its command (in lock-step and in real time alike). A
+sample ahead: on /clock t_k it also publishes the reference for t_k + h, h the shortest interval
+between two clocks of the run (core/stamps.SamplePeriod: a missed sample or a stalled rig leaves
+a longer one), so that a controller has the reference of a sample before the sample's state
+comes, and the trajectory is off the critical path from a state to its command (in lock-step and
+in real time alike). A
 reference is published once per stamp, unless the same clock comes again (a lock-step plant
 re-announcing a sample nobody answered). Without use_sim_time: on a wall-clock timer every
 publish_period.
@@ -22,7 +23,7 @@ from rosgraph_msgs.msg import Clock
 from ..core.config import TRAJECTORY_NODE
 from ..core.shared_params import SAMPLE_PERIOD
 from ..core.builders import build_trajectory
-from ..core.stamps import fits_time
+from ..core.stamps import SamplePeriod, fits_time
 from .convert import time_from_ns
 from .parameter_bridge import load_parameters
 from .process import run_node
@@ -45,6 +46,7 @@ class TrajectoryGenerator(Node):
         self.pub = self.create_publisher(Reference, REFERENCE, DURABLE_QOS)
         self.sent: Deque[int] = deque(maxlen=8)  # the stamps (ns) published lately
         self.last_clock = None
+        self.period = SamplePeriod(LONGEST_PERIOD_NS)
         if self.get_parameter('use_sim_time').value:
             self.create_subscription(Clock, CLOCK, self.on_clock, loop_qos(p['loop_reliability']))
             self.publishers_watch = PublisherWatch(self, {CLOCK: 'the plant'})
@@ -59,12 +61,11 @@ class TrajectoryGenerator(Node):
         # its reference went out before a controller had subscribed, so it goes out again
         if now not in self.sent or now == self.last_clock:
             self.publish(msg.clock)
-        # the look-ahead is one sample period on: only for an interval that can be one (a jump
-        # of the clock is a new run, a paused plant or a stray /clock), and only to a time that
-        # builtin_interfaces/Time can carry
-        interval = None if self.last_clock is None else now - self.last_clock
-        if interval is not None and 0 < interval <= LONGEST_PERIOD_NS:
-            ahead = now + interval
+        # the look-ahead is one sample period on, and only to a time that builtin_interfaces/Time
+        # can carry
+        period = self.period.tick(now)
+        if period is not None:
+            ahead = now + period
             if not fits_time(ahead):
                 self.get_logger().warn(
                     f'no look-ahead reference after t = {now * 1e-9:.9g} s: '

@@ -170,6 +170,13 @@ def test_table1_marks_a_degraded_run_and_says_how_long():
         (RunHealth(3001, commands_beyond_limit=1021), '1021 command(s) beyond the command limit'),
         (RunHealth(3001, late_samples=150), None),  # 5.0 %: at the threshold, not over it
         (RunHealth(3001, late_samples=151), '151 of 3001 samples had their commands late'),
+        # a rig's missed samples held the duty before too: the same share, of all the samples
+        (RunHealth(2951, late_samples=100, missed_samples=50), None),  # 150 of 3001
+        (
+            RunHealth(2950, late_samples=100, missed_samples=51),
+            '151 of 3001 samples had their commands late or were missed (100 late, 51 missed',
+        ),
+        (RunHealth(2850, missed_samples=151), '151 of 3001 samples had their commands late or'),
     ],
 )
 def test_a_run_is_degraded_for_each_of_its_reasons_and_only_those(health, reason):
@@ -183,15 +190,17 @@ def test_run_health_counts_each_hold_by_its_cause_and_takes_the_actuators_totals
 
     acc = RunHealthAccumulator()
     began = [
-        acc.update(0.01, stale, strangers, beyond, late)
-        for stale, strangers, beyond, late in [
-            (False, False, 0, 0),
-            (True, False, 0, 0),
-            (True, False, 0, 1),
-            (False, True, 2, 1),
-            (False, True, 5, 1),
-            (False, False, 5, 3),
+        acc.update(0.01, stale, strangers, beyond, late, missed)
+        for stale, strangers, beyond, late, missed in [
+            (False, False, 0, 0, 0),
+            (True, False, 0, 0, 0),
+            (True, False, 0, 1, 2),
+            (False, True, 2, 1, 2),
+            (False, True, 5, 1, 2),
+            (False, False, 5, 3, 7),
         ]
     ]
     assert began == [False, True, False, True, False, False]
-    assert acc.health() == RunHealth(6, 1, pytest.approx(0.02), 1, pytest.approx(0.02), 5, 3)
+    assert acc.health() == RunHealth(
+        6, 1, pytest.approx(0.02), 1, pytest.approx(0.02), 5, 3, missed_samples=7
+    )

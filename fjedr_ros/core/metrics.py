@@ -72,7 +72,9 @@ class StaleCommandEpisodes:
 # their tick (the actuator held the previous command one period more) did not keep real time: its
 # results are not the controller's at its sample period. 5 %, one sample in twenty: an idle
 # machine here is late at a few samples in 3000, a link losing 1 % of its packets each way at
-# 2.7 % (indexes unchanged to 0.1 %), one losing 10 % at 26 % (docs/network_faults.md).
+# 2.7 % (indexes unchanged to 0.1 %), one losing 10 % at 26 % (docs/network_faults.md). A sample
+# a rig missed (its board's reply did not come in time) held the previous duty one period more
+# too, so it counts in the same share, out of the samples taken and missed.
 LATE_SAMPLE_SHARE = 0.05
 
 
@@ -88,6 +90,7 @@ class RunHealth:
     stranger_seconds: float = 0.0
     commands_beyond_limit: int = 0
     late_samples: int = 0
+    missed_samples: int = 0  # a rig's, not among `samples` (no actuator report went out for them)
     # what a report left out of a bag: messages its recorder did not trust (a stranger's writer
     # was on their topic), one line per topic
     left_out: Tuple[str, ...] = ()
@@ -107,10 +110,17 @@ class RunHealth:
             )
         if self.commands_beyond_limit:
             out.append(f'{self.commands_beyond_limit} command(s) beyond the command limit')
-        if self.late_samples > LATE_SAMPLE_SHARE * self.samples:
+        held, total = self.late_samples + self.missed_samples, self.samples + self.missed_samples
+        if held > LATE_SAMPLE_SHARE * total:
+            how = (
+                f'had their commands late or were missed ({self.late_samples} late, '
+                f'{self.missed_samples} missed: the rig sampled nothing then)'
+                if self.missed_samples
+                else 'had their commands late'
+            )
             out.append(
-                f'{self.late_samples} of {self.samples} samples had their commands late '
-                f'(more than {LATE_SAMPLE_SHARE:.0%}): the loop did not keep real time'
+                f'{held} of {total} samples {how} (more than {LATE_SAMPLE_SHARE:.0%}): the loop '
+                'did not keep real time'
             )
         return out + list(self.left_out)
 
@@ -129,6 +139,7 @@ class RunHealthAccumulator:
         self.samples = 0
         self.beyond_limit = 0
         self.late = 0
+        self.missed = 0
 
     def update(
         self,
@@ -137,15 +148,17 @@ class RunHealthAccumulator:
         strangers: bool = False,
         beyond_limit: int = 0,
         late: int = 0,
+        missed: int = 0,
     ) -> bool:
-        """One sample; `beyond_limit` and `late` are the actuator's counts over the run so far.
-        True if a hold episode began at this sample."""
+        """One sample; `beyond_limit`, `late` and `missed` are the actuator's counts over the run
+        so far. True if a hold episode began at this sample."""
         episodes = self.stale.episodes + self.strangers.episodes
         self.samples += 1
         self.stale.update(stale, interval)
         self.strangers.update(strangers, interval)
         self.beyond_limit = max(self.beyond_limit, int(beyond_limit))
         self.late = max(self.late, int(late))
+        self.missed = max(self.missed, int(missed))
         return self.stale.episodes + self.strangers.episodes > episodes
 
     def health(self) -> RunHealth:
@@ -157,6 +170,7 @@ class RunHealthAccumulator:
             stranger_seconds=self.strangers.seconds,
             commands_beyond_limit=self.beyond_limit,
             late_samples=self.late,
+            missed_samples=self.missed,
         )
 
 

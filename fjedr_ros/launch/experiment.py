@@ -159,6 +159,9 @@ def run_summaries(plans: Sequence[RunPlan], degraded: Degraded) -> List[Dict[str
             'cpu_seconds': run.cpu_seconds,
             'stale_command_episodes': degraded.get(key, RunHealth()).stale_episodes,
             'stale_command_seconds': degraded.get(key, RunHealth()).stale_seconds,
+            'samples': degraded.get(key, RunHealth()).samples,
+            'late_samples': degraded.get(key, RunHealth()).late_samples,
+            'missed_samples': degraded.get(key, RunHealth()).missed_samples,
             'degraded': degraded.get(key, RunHealth()).reasons(),
         }
         for run in plans

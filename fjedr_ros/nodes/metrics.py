@@ -154,7 +154,12 @@ class Metrics(Node):
         self.acc.update(t, e, v, saturated, interval)
         stale, strangers = bool(act.command_stale), bool(act.held_for_strangers)
         if self.health.update(
-            interval, stale, strangers, act.commands_beyond_limit, act.late_samples
+            interval,
+            stale,
+            strangers,
+            act.commands_beyond_limit,
+            act.late_samples,
+            act.missed_samples,
         ):
             episodes = self.health.stale if stale else self.health.strangers
             self.get_logger().warn(
@@ -186,6 +191,7 @@ class Metrics(Node):
         msg.stranger_seconds = health.stranger_seconds
         msg.commands_beyond_limit = health.commands_beyond_limit
         msg.late_samples = health.late_samples
+        msg.missed_samples = health.missed_samples
         if self.acc.count:
             for key, values in self.acc.result().items():
                 setattr(msg, key, [float(x) for x in values])

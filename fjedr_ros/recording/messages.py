@@ -26,4 +26,5 @@ def health_from_msg(msg: Any) -> RunHealth:
         stranger_seconds=float(msg.stranger_seconds),
         commands_beyond_limit=int(msg.commands_beyond_limit),
         late_samples=int(msg.late_samples),
+        missed_samples=int(getattr(msg, 'missed_samples', 0)),
     )

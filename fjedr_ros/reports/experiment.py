@@ -214,6 +214,7 @@ def run_health(actuator_states: Sequence[Any]) -> RunHealth:
             bool(getattr(msg, 'held_for_strangers', False)),
             int(getattr(msg, 'commands_beyond_limit', 0)),
             int(getattr(msg, 'late_samples', 0)),
+            int(getattr(msg, 'missed_samples', 0)),
         )
     return health.health()
 

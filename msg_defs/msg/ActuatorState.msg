@@ -10,3 +10,4 @@ bool command_stale       # the command had gone stale (no valid one for command_
 bool held_for_strangers  # nodes not among command_sources published on a command topic: the actuator held 0 V
 uint32 commands_beyond_limit  # over the run so far: finite commands beyond command_limit (saturated, or cut to 0 V)
 uint32 late_samples      # over the run so far (real time): samples whose commands came after their tick (the previous was held)
+uint32 missed_samples    # over the run so far (a rig): samples not taken (no reply from the board in time, or the bridge stalled): no state went out for them, and the duty before was held

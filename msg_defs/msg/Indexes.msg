@@ -22,3 +22,4 @@ uint32 stranger_episodes        # episodes in which it held 0 V for nodes not am
 float64 stranger_seconds        # s
 uint32 commands_beyond_limit    # finite commands beyond command_limit
 uint32 late_samples             # real time: samples whose commands came after their tick
+uint32 missed_samples           # a rig: samples not taken (no reply in time, or the bridge stalled); none of them is in `samples`

@@ -202,8 +202,8 @@ FAULTS = (
         'skipped_periods_off_by_one',
         "a real-time node counts a tick's skipped periods one too many",
         'fjedr_ros/core/streaming.py',
-        'return max(0, round(period_ns / h_ns) - 1)',
-        'return max(0, round(period_ns / h_ns))',
+        'return max(0, round((due_ns - previous_due_ns) / h_ns) - 1)',
+        'return max(0, round((due_ns - previous_due_ns) / h_ns))',
         ('test/test_command_path.py',),
     ),
 )

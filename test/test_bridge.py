@@ -84,6 +84,10 @@ def _bridge_args(emulator, **params):
     return ros_args(*RIG_FILES, node=BRIDGE, **params)
 
 
+def _ns(msg):
+    return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+
+
 def _duty(volts):
     return round(volts / AMPLIFIER_VOLTS * FULL_SCALE)
 
@@ -236,6 +240,61 @@ def test_board_faults_are_counted_and_reported(ros, tmp_path):
     assert set(map(tuple, commanded[commanded.index([_duty(3.0)]) :])) == {
         (_duty(3.0),)
     }  # nothing else sent
+
+
+def test_a_stalled_bridge_counts_the_samples_it_missed_and_stamps_each_at_its_instant(
+    ros, tmp_path
+):
+    """The bridge stopped for 0.3 s mid-run (SIGSTOP): the board ran on with its duty held (then
+    its watchdog's zero), so those samples were missed, and the samples after the stall are
+    stamped with their own instants on the timer's grid, not 0.3 s early. Judged by the board's
+    own clock: every sample reply's device time minus its stamp stays within three periods of the
+    first sample's, before and after the stall; the stamps skip the stall's periods, and the
+    summary, the actuator's reports and the stamps missing from the joint states agree on how
+    many were missed."""
+    truth = tmp_path / 'truth.jsonl'
+    emulator = Emulator(tmp_path, '--truth', str(truth))
+    a = Answerer(ros, 3.0)
+    h, pause = 0.01, 0.3
+    try:
+        # command timeout and reply timeout as in the fault tests: only the stall may count
+        args = _bridge_args(
+            emulator,
+            duration=3.0,
+            autostart='false',
+            command_timeout=LONGER_THAN_A_TEST,
+            reply_timeout=0.05,
+        )
+        with nodes(tmp_path, ('hardware_bridge', args)) as procs:
+            a.start(ros, procs)
+            spin_until(ros, lambda: len(a.states) > 50, processes=procs)
+            procs[0].process.send_signal(signal.SIGSTOP)
+            time.sleep(pause)
+            procs[0].process.send_signal(signal.SIGCONT)
+            log = procs[0].log_path
+            spin_until(
+                ros, lambda: 'finished at t = 3 s' in log.read_text(), timeout=30, processes=procs
+            )
+            # the last sample taken answered (its actuator report out)
+            spin_until(ros, lambda: _ns(a.actuator[-1]) >= _ns(a.states[-1]), processes=procs)
+            text = log.read_text()
+    finally:
+        emulator.stop()
+    summary = re.search(r'finished at t = 3 s \(301 samples, (\d+) missed', text)
+    assert summary, text[-2000:]
+    missed = int(summary.group(1))
+    k = sorted({round(_ns(m) * 1e-9 / h) for m in a.states})
+    assert missed == 301 - len(k), (missed, len(k), k[-1])
+    gaps = np.diff(k)
+    assert gaps.max() >= pause / h - 5, gaps.max()  # the stall's samples: missed, not renumbered
+    # what the metrics node counts the run by: every miss up to the last sample taken
+    assert a.actuator[-1].missed_samples == missed - (300 - k[-1]) >= pause / h - 5
+    replies = {}
+    for line in truth.read_text().splitlines():
+        event = json.loads(line)
+        replies.setdefault(event['seq'], event['t'])  # the reply the bridge took: the first
+    offset = np.array([replies[s] - s * h for s in k])
+    assert np.ptp(offset) <= 3 * h, (np.ptp(offset), offset.min(), offset.max())
 
 
 @pytest.mark.parametrize(
@@ -413,7 +472,9 @@ def test_the_papers_experiment_through_the_bridge_equals_its_replay(tmp_path):
         launcher.communicate(timeout=60)
         raise
     real_time_status(launcher.returncode, stdout + stderr)
-    got = json.loads(stdout.strip().splitlines()[-1])['results']['disturbance']
+    summary = json.loads(stdout.strip().splitlines()[-1])
+    got = summary['results']['disturbance']
+    health = {r['controller']: r for r in summary['runs'] if r['scenario'] == 'disturbance'}
     summaries = {}
     taken = {}  # the samples the bridge says it took: 3001 less those it missed
     # the FAT's run: the DAFC's is the same controller node and bridge with another core (the
@@ -430,6 +491,12 @@ def test_the_papers_experiment_through_the_bridge_equals_its_replay(tmp_path):
     _check_the_report(out)  # the bags agree with the metrics node, however the machine kept time
     for controller in ('fat',):
         _check_the_measured_angle_is_the_true_one(out, controller, taken[controller])
+        # the run's health counts the samples the bridge missed (up to its last one taken: the
+        # metrics node hears of a miss in the next sample's actuator report)
+        bag = out / 'bags' / f'disturbance_{controller}'
+        last = max(_ns(m) for m in topic_messages(bag, '/fjedr/joint_states')) // 10**7
+        missed = 3001 - taken[controller] - (3000 - last)
+        assert health[controller]['missed_samples'] == missed, (health, summaries[controller])
         run_dir = out / 'logs' / f'disturbance_{controller}'
         replayed, indexes = replay(
             run_dir,

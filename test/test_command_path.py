@@ -257,12 +257,17 @@ def test_streaming_quantiles_are_within_a_bin_of_numpy_and_the_memory_is_fixed()
 
 
 def test_a_timer_late_by_whole_periods_counts_them_skipped_and_jitter_none():
-    """rcl calls a late timer once and keeps its grid: a tick 31 periods after the one before (a
-    0.3 s stall at 10 ms) skipped 30 periods, which a sample clock counting ticks never saw."""
-    h = 10_000_000
-    assert [periods_skipped(p, h) for p in (h, int(1.4 * h), int(1.6 * h), 3 * h)] == [0, 0, 1, 2]
-    assert periods_skipped(31 * h + 2_000_000, h) == 30
-    assert periods_skipped(0, h) == 0  # two ticks at once (a late one, then its grid's): none
+    """rcl calls a late timer once and schedules its next call on its grid: after a 0.3 s stall at
+    10 ms the next call is 31 periods past the one scheduled before, 30 skipped, which a sample
+    clock counting ticks never saw. A tick late by most of a period still leaves the next call one
+    period on: none skipped (counted from the ticks' own times, a tick 1.6 h after the one before
+    would have been one). The instants are read beside rcl's, microseconds off the grid."""
+    h, start = 10_000_000, 1_734_000_000_123_456_789
+    due = [start + k * h for k in (1, 2, 3, 5, 36)]
+    read = [d + off for d, off in zip(due, (3_000, -2_000, 40_000, 0, 1_000))]
+    skipped = [periods_skipped(a, b, h) for a, b in zip(read, read[1:])]
+    assert skipped == [0, 0, 1, 30]
+    assert periods_skipped(read[0], read[0], h) == 0  # the same call read twice: none
 
 
 def test_a_restarted_sim_time_resynchronises_at_once_even_for_a_short_run():

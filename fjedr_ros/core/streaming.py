@@ -51,12 +51,14 @@ class StreamingHistogram:
         return min(lower * math.sqrt(self.ratio), self.max if self.max is not None else math.inf)
 
 
-def periods_skipped(period_ns: int, h_ns: int) -> int:
-    """The periods a timer skipped between two ticks `period_ns` apart: rcl calls a late timer once
-    and schedules its next call on the period grid, so a tick 3 h after the one before skipped 2
-    (a sample clock counting ticks, k h, falls behind the wall clock by those). Jitter is not a
-    skip: 1.4 h is 0, 1.6 h is 1."""
-    return max(0, round(period_ns / h_ns) - 1)
+def periods_skipped(previous_due_ns: int, due_ns: int, h_ns: int) -> int:
+    """The periods a timer skipped between two of its ticks, from the next call each tick left
+    scheduled (`due`): rcl calls a late timer once and schedules its next call on the period
+    grid, past the present, so both instants are on the grid and a whole number of periods apart
+    (a sample clock counting ticks, k h, falls behind the wall clock by the ones skipped). One
+    period apart is none skipped, however late the tick came: jitter is not a skip. The instants
+    are read beside the timer's own, so they are rounded to the grid."""
+    return max(0, round((due_ns - previous_due_ns) / h_ns) - 1)
 
 
 def timing_summary(

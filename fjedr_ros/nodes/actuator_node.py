@@ -16,7 +16,7 @@ zero volts.
 """
 
 import functools
-import time
+import math
 from typing import Optional
 
 import numpy as np
@@ -31,10 +31,10 @@ from std_msgs.msg import Empty, Float64, String
 from ..core.command_gate import BeyondLimit, CommandGate
 from ..core.command_sources import CommandSources, Matched, TopicJudge
 from ..core.start_readers import parse_start_readers
-from ..core.streaming import StreamingHistogram, periods_skipped, timing_summary
 from .actuator_diagnostics import actuator_diagnostics
 from .actuator_sources import from_strangers, pinned
 from .actuator_start import start_when_matched
+from .actuator_timing import LoopTiming
 from ..core.errors import ParameterError
 from .convert import actuator_state, time_from_ns, topic_writers
 from .parameter_bridge import load_parameters, params_files
@@ -94,6 +94,7 @@ class ActuatorNode(Node):
         self.start_after = set(p.get('start_after', ()))
         self.ready_nodes = set()
         self.get_logger().info(self.sources.describe())
+        self.timer: Optional[Timer] = None  # the sample timer, in real time
         self._init_counters()
         self._init_command_path(p)
         self.pub_diagnostics = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -122,16 +123,11 @@ class ActuatorNode(Node):
         self.finished = False
         self.warn = WarnEvery(self.get_logger())
         self.late_steps = 0  # ticks whose commands came too late (the previous was held)
+        # a rig's samples with no valid reply from its board (a simulated sample always exists)
+        self.missed_samples = 0
         self.stale_episodes = 0  # times valid commands stopped and 0 V was held
         self.no_command_steps = 0  # ticks with no valid command at all (none yet, or stale)
-        # real time: state published -> every command in (ns), and the timer's period (ns)
-        # in constant memory, however long a run (duration 0 runs for ever)
-        self.latencies, self.period_errors = StreamingHistogram(), StreamingHistogram()
-        self.missed_periods = 0
-        # the periods those late ticks skipped: a hold measured in samples is short of the same
-        # hold on the wall clock by these
-        self.skipped_periods = 0
-        self._published_at = self._last_tick = None
+        self.loop = LoopTiming(self.h_ns)  # real time
 
     def _init_command_path(self, p):
         """The samples' publishers and the command readers, each judged at its arrival."""
@@ -234,17 +230,15 @@ class ActuatorNode(Node):
         """A sample's messages are about to go out: its commands are awaited from now."""
         self.awaiting = True
         self.received = [False] * self.n
-        self._published_at = time.perf_counter_ns()
+        self.loop.published()
 
-    def tick_period(self):
-        """Record the timer's period (real time)."""
-        now = time.perf_counter_ns()
-        if self._last_tick is not None:
-            period = now - self._last_tick
-            self.period_errors.add(period - self.h_ns)
-            self.missed_periods += period > 1.5 * self.h_ns
-            self.skipped_periods += periods_skipped(period, self.h_ns)
-        self._last_tick = now
+    def start_timer(self, callback):
+        """The sample timer (real time)."""
+        self.timer = self.loop.start(self, callback)
+
+    def tick_period(self) -> int:
+        """Record the timer's tick; returns how many periods it skipped before this one."""
+        return self.loop.tick()
 
     def count_incomplete(self):
         """A tick found this sample's commands incomplete: late, if valid commands are coming
@@ -301,9 +295,8 @@ class ActuatorNode(Node):
         for i in joints:
             self.received[i] = True
         complete = self.awaiting and all(self.received) and not complete_before
-        if complete and self._published_at is not None:
-            self.latencies.add(time.perf_counter_ns() - self._published_at)
         if complete:
+            self.loop.answered()
             self.commands_complete()
 
     @property
@@ -343,6 +336,7 @@ class ActuatorNode(Node):
         msg.held_for_strangers = bool(self.foreign)
         msg.commands_beyond_limit = self.gate.beyond_limit_count
         msg.late_samples = self.late_steps
+        msg.missed_samples = self.missed_samples
         for pub, x in zip(self.pub_applied, v):
             pub.publish(Float64(data=float(x)))
         self.pub_actuator.publish(msg)
@@ -362,14 +356,16 @@ class ActuatorNode(Node):
         self.pub_diagnostics.publish(msg)
 
     def timing_summary(self):
-        """Real time: latency (state published -> every command received) and the timer's period
-        error; a missed period is one longer than 1.5 h, and the periods it skipped are counted."""
-        return timing_summary(
-            self.latencies, self.period_errors, self.missed_periods, self.skipped_periods
-        )
+        """Real time: latency (state published -> every command received), the timer's period
+        error and the periods it missed and skipped."""
+        return self.loop.summary()
 
     def past_duration(self):
         return self.duration > 0 and (self.k + 1) * self.h > self.duration + 1e-9
+
+    def last_sample_index(self) -> Optional[int]:
+        """k of the run's last sample (the one at its duration), None for a run without end."""
+        return None if self.duration <= 0 else int(math.floor(self.duration / self.h + 1e-9))
 
     def on_shutdown(self):
         """Zero volts on the way out: what an amplifier is told when its driver stops."""

@@ -22,7 +22,6 @@ from typing import Optional
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticStatus
-from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 
 from ..core.actuator import Actuator
@@ -51,14 +50,12 @@ class HardwareBridge(ActuatorNode):
         self.counters: Counter[str] = Counter()
         self.device_flags: Counter[str] = Counter()
         self.reconnects = 0
-        self.missed_samples = 0
         self.duty_mismatches = 0
         self.sent_duty = None  # the last duty sent, which the next sample should echo
         self.fresh_needed = False  # after a reconnect: zero volts until a fresh answer
         self.last_sampled_k = None
         self.deferred = None  # this sample's clock and motor state, sent after the duty
         self._next_connect = 0.0
-        self.timer: Optional[Timer] = None
         self.connect()
         self.create_timer(p['reconnect_period'], self.reconnect_when_idle)
         if p['autostart']:
@@ -129,20 +126,26 @@ class HardwareBridge(ActuatorNode):
 
     # -- the sample cycle -------------------------------------------------------------------------
     def start_sampling(self):
-        self.timer = self.create_timer(self.h, self.on_tick)
+        self.start_timer(self.on_tick)
         self.sample()
 
     def on_tick(self):
         if self.finished:
             return
-        self.tick_period()
+        skipped = self.tick_period()
         self.publish_deferred()
         if self.awaiting:  # no complete answer this period: hold (or zero) the duty
             self.count_incomplete()
             self.apply()
         if self.past_duration():
             return self.finish()
-        self.k += 1
+        # the rig went on through the periods the timer skipped (the bridge stalled), its duty
+        # held: those samples were missed, and this one is stamped with its own instant on the
+        # wall clock's grid, so that each sample stands for the time it held (eq. (62)'s h)
+        last = self.last_sample_index()
+        missed = skipped if last is None else min(skipped, last - self.k - 1)
+        self.missed_samples += missed
+        self.k += 1 + missed
         self.sample()
 
     def sample(self):

@@ -18,7 +18,6 @@ import time
 from typing import NamedTuple, Optional
 
 import numpy as np
-from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -66,7 +65,6 @@ class PlantSimulator(ActuatorNode):
 
             assert isinstance(self.plant.robot, UrdfRobot)  # robot.model urdf builds one
             self.pub_description.publish(String(data=self.plant.robot.urdf))
-        self.timer: Optional[Timer] = None
         self.held = False  # the actuator holds 0 V over this period (no command drives)
         self.pending: Optional[PendingSample] = (
             None  # the messages of the sample awaiting its commands
@@ -111,7 +109,7 @@ class PlantSimulator(ActuatorNode):
 
     def _start_clock(self):
         if self.timer is None:
-            self.timer = self.create_timer(self.h, self.on_tick)
+            self.start_timer(self.on_tick)
 
     def _await_first_answer(self):
         now = time.monotonic()

@@ -312,11 +312,17 @@ def test_the_papers_experiment_runs_through_the_bridge_and_the_firmware(tmp_path
     bridge = (run_dir / 'hardware_bridge.log').read_text()
     assert 'finished at t = 30 s (3001 samples' in bridge, bridge[-2000:]
     assert 'harness status 0' in (run_dir / 'rig_firmware.log').read_text()
-    truth = {
-        e['sample'] - 1: e['q'][0]  # the n-th SAMPLE the chip sent answers request n - 1
-        for e in map(json.loads, (run_dir / 'rig_firmware_truth.jsonl').read_text().splitlines())
-    }
-    assert sorted(truth) == list(range(len(truth))) and len(truth) >= 3001  # one per request
+    truth_log = (run_dir / 'rig_firmware_truth.jsonl').read_text()
+    replies = [json.loads(line) for line in truth_log.splitlines()]
+    # every SAMPLE the chip sent, in order, each with the seq of the sample k it answers (a
+    # bridge that stalled skipped the ks of the periods its timer skipped: missed, never
+    # renumbered); the angle of a sample's first reply
+    assert [e['sample'] for e in replies] == list(range(1, len(replies) + 1))
+    seqs = [e['seq'] for e in replies]
+    assert seqs[0] == 0 and seqs == sorted(seqs), seqs[:5]
+    truth = {}
+    for e in replies:
+        truth.setdefault(e['seq'], e['q'][0])
     measured = {
         (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec) // 10**7: m.position[0]
         for m in topic_messages(out / 'bags' / 'disturbance_fat', '/fjedr/joint_states')

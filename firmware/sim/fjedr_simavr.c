@@ -55,6 +55,8 @@ typedef struct __attribute__((packed)) {
     uint8_t enabled;                /* the driver enable pin at the step's end */
     uint8_t state;                  /* simavr's cpu state */
     uint16_t samples;               /* SAMPLE frames the chip has begun to send, in all */
+    uint16_t sample_seq;            /* the seq of SAMPLE frame number seq_of (the request's) */
+    uint16_t seq_of;                /* 0 until the first SAMPLE's seq is out */
 } report_t;
 
 static avr_t *avr;
@@ -178,18 +180,32 @@ static void on_xoff(avr_irq_t *irq, uint32_t value, void *param)
     uart_off = 1;
 }
 
-/* the chip's output is watched for one thing only, the start of its first SAMPLE frame (sync pair
- * and type): the plant's link leaves its support when the run's first sample is taken */
+/* the chip's output is watched for one thing only, its SAMPLE frames (sync pair and type, then the
+ * seq): the plant's link leaves its support when the run's first sample is taken, and each
+ * frame's seq names the request it answers (the host's sample k; a host that stalled skips ks) */
 static uint16_t samples_sent;
 static uint32_t last_three;
+static int seq_bytes = -1;          /* of the SAMPLE frame begun last, read so far (-1: none) */
+static uint16_t seq_building, sample_seq, seq_of;
 
 static void on_output(avr_irq_t *irq, uint32_t value, void *param)
 {
     (void)irq; (void)param;
     uint8_t byte = (uint8_t)value;
+    if (seq_bytes >= 0) {           /* little-endian, right after the type */
+        seq_building |= (uint16_t)(byte << (8 * seq_bytes));
+        if (++seq_bytes == 2) {
+            sample_seq = seq_building;
+            seq_of = samples_sent;
+            seq_bytes = -1;
+        }
+    }
     last_three = ((last_three << 8) | byte) & 0xFFFFFF;
-    if (last_three == 0xA55A82)
+    if (last_three == 0xA55A82) {
         samples_sent++;
+        seq_bytes = 0;
+        seq_building = 0;
+    }
     if (write(master, &byte, 1) != 1)
         lost_output++;              /* nobody has the port open, or its buffer is full */
 }
@@ -402,6 +418,8 @@ int main(int argc, char **argv)
         r.enabled = driver_enabled();
         r.state = (uint8_t)state;
         r.samples = samples_sent;
+        r.sample_seq = sample_seq;
+        r.seq_of = seq_of;
         write_all(&r, sizeof r);
         if (state == cpu_Done || state == cpu_Crashed) {
             fprintf(stderr, "fjedr-simavr: the chip stopped (simavr state %d)\n", state);

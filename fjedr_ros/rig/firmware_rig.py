@@ -21,7 +21,7 @@ import struct
 import subprocess
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -35,9 +35,9 @@ from ..core.plant import FJEDRPlant
 from . import require_command_entry
 
 ANALOG = struct.Struct('<2IB3x')  # wiper microvolts per ADC input, amplifier fault line
-REPORT = struct.Struct(
-    '<Q4IBBH'
-)  # cycle, step cycles, forward, reverse, awake, enabled, state, samples
+# cycle, step cycles, forward, reverse, awake, enabled, state, samples, the seq of SAMPLE frame
+# number seq_of, seq_of
+REPORT = struct.Struct('<Q4IBBHHH')
 CPU_HZ = 16_000_000  # the ATmega328P's clock, as the harness sets it
 CPU_RUNNING_STATES = (2, 3)  # simavr: cpu_Running, cpu_Sleeping
 ELF = 'fjedr_board.elf'
@@ -172,9 +172,11 @@ class FirmwareRig:
     t: float = 0.0
     steps: List[StepRecord] = field(default_factory=list)
     keep_steps: bool = False
-    # called with {'sample': n, 't': s, 'q': [rad]} in the step the chip began its n-th SAMPLE
+    # called with {'sample': n, 'seq': the request's, 't': s, 'q': [rad]}, q of the step the chip
+    # began its n-th SAMPLE, once the frame's seq is out
     truth: Optional[Callable[[dict], None]] = None
     _samples: int = 0
+    _awaiting_seq: Dict[int, dict] = field(default_factory=dict)  # SAMPLE number -> its truth
 
     def analog(self):
         q, _, theta_m, _, _ = self.plant.split(self.x)
@@ -183,7 +185,7 @@ class FirmwareRig:
         return ANALOG.pack(*(int(round(v * 1e6)) for v in volts), int(self.amplifier_fault))
 
     def advance(self, report):
-        cycle, step_cycles, forward, reverse, awake, enabled, state, samples = report
+        cycle, step_cycles, forward, reverse, awake, enabled, state, samples, seq, seq_of = report
         if state not in CPU_RUNNING_STATES:
             raise FirmwareRigError(f'the chip stopped (simavr state {state}) at {cycle} cycles')
         v = (
@@ -195,7 +197,13 @@ class FirmwareRig:
             self.held = False  # the first sample was sent: the run began
         if self.truth and samples != self._samples:
             q = self.plant.split(self.x)[0]
-            self.truth({'sample': samples, 't': round(self.t, 7), 'q': [float(x) for x in q]})
+            self._awaiting_seq[samples] = {
+                'sample': samples,
+                't': round(self.t, 7),
+                'q': [float(x) for x in q],
+            }
+        if self.truth and seq_of in self._awaiting_seq:
+            self.truth({**self._awaiting_seq.pop(seq_of), 'seq': seq})
         self._samples = samples
         dt = step_cycles / CPU_HZ  # the step's own length: its grid's, to an instruction
         if not self.held:

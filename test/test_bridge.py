@@ -248,10 +248,11 @@ def test_a_stalled_bridge_counts_the_samples_it_missed_and_stamps_each_at_its_in
     """The bridge stopped for 0.3 s mid-run (SIGSTOP): the board ran on with its duty held (then
     its watchdog's zero), so those samples were missed, and the samples after the stall are
     stamped with their own instants on the timer's grid, not 0.3 s early. Judged by the board's
-    own clock: every sample reply's device time minus its stamp stays within three periods of the
-    first sample's, before and after the stall; the stamps skip the stall's periods, and the
-    summary, the actuator's reports and the stamps missing from the joint states agree on how
-    many were missed."""
+    own clock: a sample reply's device time minus its stamp is, in the median, the same after the
+    stall as before it, within a period (unchanged, it would be 0.3 s more); the stamps skip the
+    stall's periods, and the summary, the actuator's reports and the stamps missing from the
+    joint states agree on how many were missed. (Medians: a stop that falls between a tick and
+    its request makes that one sample's request late, whatever its stamp.)"""
     truth = tmp_path / 'truth.jsonl'
     emulator = Emulator(tmp_path, '--truth', str(truth))
     a = Answerer(ros, 3.0)
@@ -287,6 +288,7 @@ def test_a_stalled_bridge_counts_the_samples_it_missed_and_stamps_each_at_its_in
     assert missed == 301 - len(k), (missed, len(k), k[-1])
     gaps = np.diff(k)
     assert gaps.max() >= pause / h - 5, gaps.max()  # the stall's samples: missed, not renumbered
+    stall = int(np.argmax(gaps))
     # what the metrics node counts the run by: every miss up to the last sample taken
     assert a.actuator[-1].missed_samples == missed - (300 - k[-1]) >= pause / h - 5
     replies = {}
@@ -294,7 +296,8 @@ def test_a_stalled_bridge_counts_the_samples_it_missed_and_stamps_each_at_its_in
         event = json.loads(line)
         replies.setdefault(event['seq'], event['t'])  # the reply the bridge took: the first
     offset = np.array([replies[s] - s * h for s in k])
-    assert np.ptp(offset) <= 3 * h, (np.ptp(offset), offset.min(), offset.max())
+    before, after = np.median(offset[: stall + 1]), np.median(offset[stall + 1 :])
+    assert abs(after - before) <= h, (before, after, k[stall], k[stall + 1])
 
 
 @pytest.mark.parametrize(
@@ -409,13 +412,21 @@ def test_the_rigs_safety_limits_can_only_be_tightened_while_it_runs(ros, tmp_pat
     assert all('read-only' in reason for reason in reasons[3:])
     assert log.count('refused command_timeout') == 2 and log.count('refused command_limit') == 1
     assert all(result.successful for result in tightened)
-    # the board: 6 V, then a zero duty frame from the bridge (its timeout, still in force), not the
-    # board's watchdog, and zero from then on (how soon: test_safety's subject, on samples)
+    # the board: 6 V held, then zero duty frames from the bridge (its timeout, still in force),
+    # and zero from then on (how soon: test_safety's subject, on samples). The board's watchdog
+    # only where the bridge sent no frame for its 50 ms (a bridge stalled on a loaded machine:
+    # seen beside the suite), judged by the board's own clock
     events = emulator.events()
     driven = next(i for i, e in enumerate(events) if e['duty'] == [_duty(6.0)])
-    stopped = next(i for i, e in enumerate(events) if i > driven and e['duty'] == [0])
-    assert events[stopped]['cause'] == 'command', events[driven : stopped + 2]
-    assert all(e['duty'] == [0] for e in events[stopped:])
+    after = events[driven:]
+    sent = [e['duty'] for e in after if e['cause'] == 'command']
+    zero = sent.index([0])
+    assert sent[:zero] == [[_duty(6.0)]] * zero and sent[zero:] == [[0]] * (len(sent) - zero)
+    assert after[-1]['duty'] == [0]
+    for i, e in enumerate(after):
+        if e['cause'] == 'watchdog':
+            quiet = e['t'] - max(f['t'] for f in after[:i] if f['cause'] == 'command')
+            assert quiet >= 0.05 - 0.002, (quiet, after[: i + 2])
 
 
 def test_the_bridge_refuses_to_start_on_a_bad_calibration(tmp_path):

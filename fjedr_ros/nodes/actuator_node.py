@@ -127,7 +127,7 @@ class ActuatorNode(Node):
         self.missed_samples = 0
         self.stale_episodes = 0  # times valid commands stopped and 0 V was held
         self.no_command_steps = 0  # ticks with no valid command at all (none yet, or stale)
-        self.loop = LoopTiming(self.h_ns)  # real time
+        self.loop = LoopTiming(self.h)  # real time
 
     def _init_command_path(self, p):
         """The samples' publishers and the command readers, each judged at its arrival."""

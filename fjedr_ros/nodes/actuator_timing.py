@@ -14,8 +14,8 @@ __all__ = ['LoopTiming']
 
 
 class LoopTiming:
-    def __init__(self, h_ns: int) -> None:
-        self.h_ns = h_ns
+    def __init__(self, h: float) -> None:
+        self.h, self.h_ns = h, round(h * 1e9)  # the sample period, s and ns
         # state published -> every command in, and the timer's period (ns)
         self.latencies, self.period_errors = StreamingHistogram(), StreamingHistogram()
         self.missed_periods = 0  # ticks more than 1.5 periods after the one before
@@ -31,7 +31,7 @@ class LoopTiming:
     def start(self, node: Node, callback: Callable[[], None]) -> Timer:
         """The sample timer of `node`, its grid noted for the periods it will skip."""
         self._node = node
-        self._timer = node.create_timer(self.h_ns * 1e-9, callback)
+        self._timer = node.create_timer(self.h, callback)
         self._last_due = self._next_call_ns()
         return self._timer
 

@@ -10,7 +10,7 @@ ifndef RESULTS
 RESULTS := results/$(shell date +%Y%m%d-%H%M%S)
 endif
 
-.PHONY: experiment study test check docs clean venv system-packages firmware
+.PHONY: experiment study test check docs clean venv system-packages firmware native
 
 venv: $(VENV)/.installed
 
@@ -55,19 +55,25 @@ system-packages:
 firmware: system-packages
 	$(MAKE) -C firmware
 
+# An arm's compiled control period (fjedr_ros/core/native), built into the user's cache ahead of
+# the tests (which would otherwise build it in their first arm); where it cannot be built it says
+# why, and arms take the Python path
+native: $(VENV)/.installed system-packages
+	-$(PY) -m fjedr_ros.core.native
+
 # The whole suite (CI's), on three workers: the tests on the wall clock (marked realtime) one after
 # another on one of them, beside the rest, each other file whole on one worker (test/conftest.py
 # groups them); each test process has its own ROS domain (test/graph.py). The real-time tests are
 # judged by what their run did (its samples and stamps, replays), so they hold on a loaded
 # machine: the other two workers load it. -rs: every skip says why. JUNIT=PREFIX writes the report
 # to PREFIX.xml (bench/test_times.py reads it).
-test: $(VENV)/.installed system-packages
+test: $(VENV)/.installed system-packages native
 	$(PY) -m pytest -rs -n 3 --dist loadgroup --no-loadscope-reorder $(if $(JUNIT),--junitxml=$(JUNIT).xml) $(PYTEST_ARGS) test
 
 # The fast tier, for development: everything not marked slow (the core, the pins, one run of each
 # graph path), on both cores test by test (no file's tests are long enough to want one worker, and a
 # file per worker left one idle for half a minute), under 3 minutes
-check: $(VENV)/.installed
+check: $(VENV)/.installed native
 	$(PY) -m pytest -rs -n 2 --dist load -m "not slow" $(if $(JUNIT),--junitxml=$(JUNIT).check.xml) $(PYTEST_ARGS) test
 
 docs: $(VENV)/.installed

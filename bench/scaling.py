@@ -10,12 +10,14 @@ its springs at 30 Hz, where the rule fails). Per robot, side by side in
 one run: the FAT closed loop on the core over the 30 s experiment (cost per step, and simulated
 seconds per wall second), the largest difference of q from the same closed loop on scipy's LSODA
 at rtol 1e-10 (each period's voltage held), and the lock-step graph's cost per step.
-Issue 17's targets: the six-joint arm at >= 20x real time and the twelve-joint chain at >= 10x,
-each within 1e-6 rad of the reference (a closed loop on LSODA); the graph in lock-step at >= 3x for
-the six joints.
+The core's cost is taken on both of an arm's paths, its compiled period (core/native) and the
+Python one, in turn. Issue 34's targets: the UR5e's core at >= 60x real time and the twelve-joint
+chain at >= 30x, each within 1e-6 rad of the reference (a closed loop on LSODA), the single link
+not slower.
 """
 
 import argparse
+import os
 import platform
 import re
 import subprocess
@@ -150,14 +152,22 @@ def reference_run(config, seconds):
     return run_experiment(config, 'fat', seconds, plant=plant)[0]
 
 
-def core_cost(config, seconds, repeat=3):
-    """The best of `repeat` FAT closed-loop runs: seconds per step, and the run."""
-    best, result = np.inf, None
+def core_costs(config, seconds, repeat=3):
+    """The best of `repeat` FAT closed-loop runs on each path, taken in turn (so that a slow
+    spell of the machine falls on both): seconds per step with an arm's compiled period and on
+    the Python path (FJEDR_NATIVE=0), and the compiled path's run."""
+    best = {'1': np.inf, '0': np.inf}
+    result = None
     for _ in range(repeat):
-        started = time.perf_counter()
-        result, _, _ = run_experiment(config, 'fat', seconds)
-        best = min(best, time.perf_counter() - started)
-    return best / (seconds / H + 1), result
+        for path in ('0', '1'):
+            os.environ['FJEDR_NATIVE'] = path
+            started = time.perf_counter()
+            run, _, _ = run_experiment(config, 'fat', seconds)
+            best[path] = min(best[path], time.perf_counter() - started)
+            result = run if path == '1' else result
+    os.environ.pop('FJEDR_NATIVE')
+    steps = seconds / H + 1
+    return best['1'] / steps, best['0'] / steps, result
 
 
 def graph_cost(path, seconds, folder, label):
@@ -214,6 +224,8 @@ def main():
         'joints',
         'core per step (us)',
         'core, x real time',
+        'the same on the Python path (us, x real time)',
+        'integrator',
         'max difference of q from the reference, closed loop (rad)',
         'the same, open loop over 1 s (rad)',
         'integrator remade (share of steps)',
@@ -223,15 +235,15 @@ def main():
         'largest command (V)',
     ]
     lines = [
-        f'{machine}, 2 cores, {args.seconds:g} s FAT runs (the core: best of 3), one lock-step '
-        'graph run each',
+        f'{machine}, 2 cores, {args.seconds:g} s FAT runs (the core: best of 3 on each path, '
+        'taken in turn), one lock-step graph run each',
         '',
         '| ' + ' | '.join(columns) + ' |',
         '|---|' + '---:|' * (len(columns) - 1),
     ]
     for row, (label, n, path) in enumerate(robots):
         config = ExperimentConfig.from_files([path])
-        per_step, result = core_cost(config, args.seconds)
+        per_step, python_per_step, result = core_costs(config, args.seconds)
         closed = reference_run(config, args.seconds)
         gap = float(np.max(np.abs(closed.q - result.q)))
         # the core's voltages replayed open loop: an arm's unstable poses (a raised upper arm) grow
@@ -255,6 +267,8 @@ def main():
             n,
             f'{per_step * 1e6:.0f}',
             f'{H / per_step:.0f}',
+            f'{python_per_step * 1e6:.0f}, {H / python_per_step:.0f}',
+            plant.integrator.split(' (')[0],
             f'{gap:.1e}',
             f'{open_gap:.1e}',
             f'{remade:.2f}',
@@ -285,7 +299,10 @@ def main():
         'far from the D it was made for that the stiffness left to its explicit stages passes '
         "the parameter integration_refresh (docs/design.md). The 12-joint chain's URDF is written "
         "by this "
-        'script (chain_urdf): links of 0.1 m, 0.5 kg to 0.16 kg, 8 integrator steps per period.',
+        'script (chain_urdf): links of 0.1 m, 0.5 kg to 0.16 kg, 8 integrator steps per period, '
+        "and the UR5e file's integration_refresh and integration_refresh_limit. The Python path "
+        "column is the same closed loop with FJEDR_NATIVE=0: the same steps, each stage's ABA "
+        'and products called from Python (docs/design.md, "An arm\'s period, compiled").',
     ]
     publish(lines, args.write, 'Scaling with the number of joints', 'scaling.py')
 

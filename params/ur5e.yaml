@@ -25,8 +25,9 @@ plant_simulator:
       resistance: [0.435954, 0.271975, 0.339298, 2.03107, 8.01137, 954.683]
       inductance: [0.000435954, 0.000271975, 0.000339298, 0.00203107, 0.00801137, 0.954683]
     u_max: 12.0
-    integration_substeps: 8        # within 1e-6 rad of a reference, and the fastest so (docs/scaling.md)
-    integration_refresh: 0.01      # looser than the default 0.001; scaling.md gives its accuracy
+    integration_substeps: 12       # with the two below: within 1e-6 rad of LSODA, the fastest so (docs/scaling.md)
+    integration_refresh: 0.1       # looser than the default 0.001: more, cheaper steps, fewer remakes
+    integration_refresh_limit: 0.3 # D(q) may move 30 % before the integrator is remade (docs/design.md)
     initial:
       positions: [0.0, -1.2, 1.2, -1.57, -1.57, 0.0]
       hold_current: false

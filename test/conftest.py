@@ -31,7 +31,9 @@ def _installed_differs():
     share = Path(sysconfig.get_paths()['data']) / 'share' / 'fjedr_ros'
     pairs = [
         (f, installed / f.relative_to(REPO / 'fjedr_ros'))
-        for f in sorted((REPO / 'fjedr_ros').rglob('*.py'))
+        for f in sorted(
+            [*(REPO / 'fjedr_ros').rglob('*.py'), *(REPO / 'fjedr_ros').rglob('*.cpp')]
+        )
     ]
     pairs += [
         (f, share / 'params' / f.name)
@@ -138,6 +140,7 @@ LAYER_OF_FILE = {
         'test_journal',
         'test_lint',
         'test_metrics',
+        'test_native',
         'test_parameters',
         'test_plant',
         'test_robot',

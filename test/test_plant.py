@@ -205,7 +205,7 @@ def test_the_low_rank_integrator_is_the_general_one_for_a_constant_inertia(
 def test_an_arms_integrator_is_made_again_only_when_its_inertia_has_moved(
     two_link_config, arm_on_sines
 ):
-    """The two-link arm over 3 s of sine voltages: with integration_refresh 0.01 (the UR5e's) the
+    """The two-link arm over 3 s of sine voltages: with integration_refresh 0.01 the
     coefficients are made in fewer than a third of the periods (its light elbow on a stiff spring
     sets the pace), and the motion stays within 1e-6 rad of LSODA and of the arm integrated with
     coefficients made every period (integration_refresh 0)."""
@@ -219,6 +219,31 @@ def test_an_arms_integrator_is_made_again_only_when_its_inertia_has_moved(
     assert frozen.refreshes < 100
     assert np.max(np.abs(reused[:, :2] - every_period[:, :2])) <= 1e-6
     assert np.max(np.abs(reused[:, :2] - reference[:, :2])) <= 1e-6
+
+
+@pytest.mark.slow
+def test_the_refresh_limit_caps_how_far_d_may_move_before_a_remake(two_link_config, arm_on_sines):
+    """With integration_refresh 1 the springs' rule would keep an integrator for any move of
+    D(q): integration_refresh_limit is then what remakes it. A limit of ~0 remakes it every period
+    (the same motion as integration_refresh 0), a looser one less often, and the motion stays
+    within 1e-6 rad of LSODA at 0.01 (measured 3.2e-7; at 0.03 it is 1.04e-6 at the file's three
+    substeps: the limit is what holds the accuracy here)."""
+    x0, voltages, reference = arm_on_sines
+    plants = {
+        limit: plant_from(
+            two_link_config, integration_refresh=1.0, integration_refresh_limit=limit
+        )
+        for limit in (1e-12, 0.003, 0.01)
+    }
+    runs = {limit: core_replay(plant, x0, voltages, H) for limit, plant in plants.items()}
+    counts = [plants[limit].refreshes for limit in (1e-12, 0.003, 0.01)]
+    assert counts[0] == 300 and counts[0] > counts[1] > counts[2] >= 1
+    fresh = plant_from(two_link_config)
+    fresh.stiffness_left = 0.0
+    np.testing.assert_allclose(
+        runs[1e-12], core_replay(fresh, x0, voltages, H), rtol=0, atol=1e-12
+    )
+    assert np.max(np.abs(runs[0.01][:, :2] - reference[:, :2])) <= 1e-6
 
 
 def test_the_coefficients_from_eigenvectors_equal_those_from_the_exponential(two_link_config):

@@ -5,6 +5,7 @@
 #   gcc-avr, avr-libc               the reference firmware (firmware/, `make firmware`)
 #   simavr, libsimavr-dev, libelf-dev, pkg-config   its harness on the simulated ATmega328P
 #   nodejs, npm     the live view's test with the official Foxglove client (test/live_client/)
+#   g++             an arm's compiled control period (fjedr_ros/core/native, test_native.py)
 # Elsewhere it says what is missing; those tests then skip, saying why.
 set -u
 missing=()
@@ -17,6 +18,7 @@ command -v avr-gcc >/dev/null 2>&1 || missing+=(gcc-avr)
 command -v pkg-config >/dev/null 2>&1 || missing+=(pkg-config)
 command -v node >/dev/null 2>&1 || missing+=(nodejs)
 command -v npm >/dev/null 2>&1 || missing+=(npm)
+command -v g++ >/dev/null 2>&1 || missing+=(g++)
 [ ${#missing[@]} -eq 0 ] && exit 0
 if [ "$(id -u)" -eq 0 ] && command -v apt-get >/dev/null 2>&1; then
     echo "system_packages: installing ${missing[*]} (Debian)"

@@ -71,6 +71,7 @@ def build_plant(p: Values) -> FJEDRPlant:
         command_disturbance=build_disturbance(p, 'command'),
         substeps=p['integration_substeps'],
         stiffness_left=p['integration_refresh'],
+        refresh_limit=p['integration_refresh_limit'],
     )
 
 

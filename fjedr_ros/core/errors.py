@@ -6,6 +6,7 @@ __all__ = [
     'ParameterError',
     'SimulationError',
     'ModelError',
+    'NativeBuildError',
 ]
 
 
@@ -35,3 +36,9 @@ class ModelError(ValueError):
         self.source = source
         self.problem = problem
         super().__init__(f'{source}: {problem}')
+
+
+class NativeBuildError(RuntimeError):
+    """The compiled arm period (core/native) cannot be built or loaded here: the message says
+    what is missing (a compiler, Pinocchio's or Eigen's headers) or what the compiler said. The
+    plant then keeps its Python path."""

@@ -129,6 +129,10 @@ class ETDRK4:
         self.f2 = h * 2 * (phi2 - 2 * phi3)
         self.f3 = h * (4 * phi3 - phi2)
 
+    def coefficients(self) -> List[FloatArray]:
+        """The six matrices of a step, in the order step() uses them (core/native takes them)."""
+        return [self.e_half, self.half_phi1, self.e_full, self.f1, self.f2, self.f3]
+
     def step(
         self, t: float, x: FloatArray, nonlinear: Callable[[float, FloatArray], FloatArray]
     ) -> FloatArray:

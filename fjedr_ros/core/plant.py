@@ -5,6 +5,7 @@ over a control period (zero-order hold). The amplifier applies v(t) = sat(u - ph
 every instant (`actuate`: the one limiter); a disturbance that enters the armature circuit,
 eq. (3), is part of `rhs`. Both follow eq. (3)'s sign. A period is integrated in pieces split at
 every start of a disturbance inside it, so that no integration step crosses a discontinuity.
+An arm's held-voltage pieces are stepped in one compiled call where it can be had (core/native).
 """
 
 import math
@@ -20,6 +21,7 @@ from .disturbance import NO_DISTURBANCE, TIME_TOL, starts_inside
 from .errors import SimulationError
 from .disturbance import Disturbance
 from .integration import ETDRK4, LowRankETDRK4
+from .native import CompiledPeriod, compiled_period
 from .robot import RigidBody
 from .types import FloatArray, NetVoltage, Vector
 
@@ -62,6 +64,8 @@ class FJEDRPlant:
         substeps: int = 1,
         low_rank: bool = True,
         stiffness_left: float = 0.001,
+        refresh_limit: float = 0.1,
+        compiled: Optional[bool] = None,
     ) -> None:
         self.robot = robot
         self.n = robot.n
@@ -84,7 +88,12 @@ class FJEDRPlant:
         # how much of the springs' stiffness an arm's integrator may leave to its explicit stages
         # once D(q) has moved: (relative change of D) * max(K / D_ii) * (h / substeps)^2
         self.stiffness_left = float(stiffness_left)
+        self.refresh_limit = float(refresh_limit)  # and D(q) by at most this share
         self._steppers: Dict[Any, Any] = {}
+        # an arm's period in one compiled call (core/native; None: where it can be had)
+        self.compiled = compiled
+        self._compiled: Optional[CompiledPeriod] = None
+        self._integrator: Optional[str] = None
         self.refreshes = 0  # how many times the integrator was made (for the benchmarks)
         self._motor_side: Optional[FloatArray] = None  # linear_part's rows without D(q)
         j, coil = motors.rotor_inertia, motors.inductance
@@ -227,14 +236,10 @@ class FJEDRPlant:
         return x
 
     def _stepper(self, x, h):
-        """The ETDRK4 coefficients and the matrix A they were made for.
-
-        D(q) changes with the configuration: A is frozen at D(q) of the start of a control period
-        and made again only once an entry D_ij has moved from the D it was made for by more than
-        sqrt(D_ii D_jj) times stiffness_left / (max(K / D_ii) (h / substeps)^2) (at most 10 %).
-        N = rhs - A x is exact for any A, so a slightly stale A only leaves a small stiff
-        remainder to the explicit stages. Making the coefficients takes one eigendecomposition of
-        the 5n x 5n A (integration.py)."""
+        """The ETDRK4 coefficients and the A they were made for: A at D(q) of a period's start,
+        made again once an entry D_ij has moved by more than sqrt(D_ii D_jj) stiffness_left /
+        (max(K / D_ii) (h / substeps)^2), at most refresh_limit: N = rhs - A x is exact for any
+        A, so a slightly stale A leaves the explicit stages a small stiff remainder."""
         if self.robot.constant_inertia and h in self._steppers:
             return self._steppers[h][:2]
         q = self.split(x)[0]
@@ -248,7 +253,9 @@ class FJEDRPlant:
         diagonal = np.diag(d)
         hs = h / self.substeps
         stiffness = float(np.max(self.motors.stiffness / diagonal)) * hs * hs
-        allowed = min(self.stiffness_left / stiffness, 0.1) * np.sqrt(np.outer(diagonal, diagonal))
+        allowed = min(self.stiffness_left / stiffness, self.refresh_limit) * np.sqrt(
+            np.outer(diagonal, diagonal)
+        )
         made = (ETDRK4(a, hs), a, d, allowed)
         self._steppers[h] = made
         self.refreshes += 1
@@ -354,11 +361,23 @@ class FJEDRPlant:
         if self.robot.constant_inertia and self.low_rank:
             return self._advance_low_rank(t, x, net, h)
         stepper, a = self._stepper(x, h)
+        if not callable(net) and self.integrator == 'compiled':
+            assert self._compiled is not None
+            return self._compiled.advance(stepper, a, net, self.substeps, x)
         nonlinear = self._nonlinear_part(a, net)
         hs = h / self.substeps
         for i in range(self.substeps):
             x = stepper.step(t + i * hs, x, nonlinear)
         return x
+
+    @property
+    def integrator(self) -> str:
+        """'compiled' where an arm's periods go through core/native, else 'Python' and why."""
+        if self._integrator is None:
+            self._compiled, self._integrator = compiled_period(
+                self.robot, self.motors, self.link_friction, self.compiled
+            )
+        return self._integrator
 
     # -- equilibria and initial states ---------------------------------------------------------
     def rest_state(self, q: Vector, hold_current: bool = True) -> Tuple[FloatArray, FloatArray]:

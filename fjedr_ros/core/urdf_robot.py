@@ -237,6 +237,8 @@ class UrdfRobot:
         ids = [model.getJointId(name) for name in self.joint_names]
         # Pinocchio orders joints depth-first; the package orders them as joint_names does
         self._index = np.array([model.joints[j].idx_v for j in ids])
+        self.velocity_index = self._index  # for core/native: the package's joint i is its [i]
+        self._lower = np.tril_indices(self.n, -1)
         self._identity = bool(np.array_equal(self._index, np.arange(self.n)))
         self._inverse = np.argsort(self._index)
         self._check_masses(ids)
@@ -271,7 +273,7 @@ class UrdfRobot:
 
     def inertia(self, q: Vector) -> FloatArray:
         m = self._pin.crba(self.model, self.data, self._in(q))
-        m = np.triu(m) + np.triu(m, 1).T  # CRBA fills the upper triangle
+        m[self._lower] = m.T[self._lower]  # CRBA fills the upper triangle
         return m if self._identity else m[np.ix_(self._index, self._index)]
 
     def coriolis(self, q: Vector, qdot: Vector) -> FloatArray:

@@ -65,6 +65,8 @@ class PlantSimulator(ActuatorNode):
 
             assert isinstance(self.plant.robot, UrdfRobot)  # robot.model urdf builds one
             self.pub_description.publish(String(data=self.plant.robot.urdf))
+            # chosen (and the compiled period built, on a cold cache) before the first sample
+            self.get_logger().info(f'arm integrator: {self.plant.integrator}')
         self.held = False  # the actuator holds 0 V over this period (no command drives)
         self.pending: Optional[PendingSample] = (
             None  # the messages of the sample awaiting its commands

@@ -133,6 +133,14 @@ PLANT_PARAMS = (
         default=0.001,
     ),
     Param(
+        'integration_refresh_limit',
+        'double',
+        "An arm's integrator is made again, whatever integration_refresh, once an entry of D(q) "
+        'has moved by this share of sqrt(D_ii D_jj) from the D it was made for',
+        validation=Validation(gt=0.0, le=1.0),
+        default=0.1,
+    ),
+    Param(
         'initial.positions',
         'double[]',
         'Initial joint positions (at rest, coupling holding gravity)',

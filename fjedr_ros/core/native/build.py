@@ -54,9 +54,9 @@ def _pinocchio_prefix() -> Tuple[Path, str]:
     return Path(pinocchio.__file__).resolve().parents[4], str(pinocchio.__version__)
 
 
-def compile_flags() -> Tuple[str, List[str]]:
-    """The compiler and its arguments (all but the source and the output), or NativeBuildError
-    naming what is missing."""
+def compile_flags() -> Tuple[str, List[str], List[str]]:
+    """The compiler, its arguments before the source and those after it (the libraries), or
+    NativeBuildError naming what is missing."""
     compiler = shutil.which(os.environ.get('CXX', 'c++'))
     if compiler is None:
         raise NativeBuildError(
@@ -80,10 +80,16 @@ def compile_flags() -> Tuple[str, List[str]]:
             'libeigen3-dev)'
         )
     lib = prefix / 'lib'
-    args = OPTIMISATION + [f'-D{d}' for d in DEFINES]
-    args += ['-I', str(eigen), '-I', str(prefix / 'include')]
-    args += ['-L', str(lib), f'-Wl,-rpath,{lib}', '-lpinocchio_default', '-lboost_serialization']
-    return compiler, args
+    flags = OPTIMISATION + [f'-D{d}' for d in DEFINES]
+    flags += ['-I', str(eigen), '-I', str(prefix / 'include')]
+    libraries = [
+        '-L',
+        str(lib),
+        f'-Wl,-rpath,{lib}',
+        '-lpinocchio_default',
+        '-lboost_serialization',
+    ]
+    return compiler, flags, libraries
 
 
 def _compiler_version(compiler: str) -> str:
@@ -105,8 +111,8 @@ def library_path(compiler: str, args: List[str]) -> Path:
 def build(log: Optional[List[str]] = None) -> Path:
     """The library, built now if no process has built it before (one build at a time: the
     others wait for it on a lock, then load it)."""
-    compiler, args = compile_flags()
-    target = library_path(compiler, args)
+    compiler, flags, libraries = compile_flags()
+    target = library_path(compiler, flags + libraries)
     if target.is_file():
         return target
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -116,7 +122,7 @@ def build(log: Optional[List[str]] = None) -> Path:
             return target
         fd, partial = tempfile.mkstemp(dir=target.parent, suffix='.so.partial')
         os.close(fd)
-        command = [compiler, *args[:4], str(SOURCE), '-o', partial, *args[4:]]
+        command = [compiler, *flags, str(SOURCE), '-o', partial, *libraries]
         try:
             done = subprocess.run(command, capture_output=True, text=True, timeout=BUILD_TIMEOUT)
         except subprocess.TimeoutExpired:

@@ -94,7 +94,7 @@ class NativeArm:
         n = int(model.nv)
         self.n = n
         index = np.ascontiguousarray(velocity_index, dtype=np.int32)
-        # kept alive with the handle: the library copies them, but a test reads them back
+        # per joint, in the package's order; the library copies them into its handle
         self._constants: List[FloatArray] = [
             _doubles(stiffness, n, 'stiffness'),
             _doubles(gear_ratio, n, 'gear_ratio'),

@@ -274,3 +274,31 @@ def test_stopping_a_board_whose_port_is_gone_is_best_effort():
     link.port, link.port_name = GonePort(), '/dev/pts/gone'
     link.stop()
     assert link.port.written == proto.encode(proto.STOP, 0)
+
+
+@pytest.mark.parametrize('start_us', [0, 2**32 - 3000], ids=['from zero', 'across the wrap'])
+def test_calibrations_pulse_lasts_its_seconds_on_the_boards_clock_however_fast_the_wall(start_us):
+    """A board whose clock advances 250 us per sample however fast the host asks (a simulated rig
+    behind real time): a 10 ms pulse is 40 of its samples, each sent the duty, also where its
+    32-bit clock wraps; on the wall's clock (no sleep between samples) it would have been
+    thousands."""
+    from fjedr_ros.rig.calibrate import _collect
+    from fjedr_ros.rig.protocol import Sample
+
+    class SlowBoard:
+        channels = 1
+
+        def __init__(self):
+            self.t, self.duties = start_us, []
+
+        def sample(self, seq):
+            self.t = (self.t + 250) & 0xFFFFFFFF
+            return Sample(seq, (100,), (200,), (0,), 0, self.t)
+
+        def send_duty(self, seq, duty):
+            self.duties.append(list(duty))
+
+    board = SlowBoard()
+    motor, joint, seq = _collect(board, 0.01, 0.0, duty=[250], seq0=7)
+    assert len(motor) == len(joint) == 40 and board.duties == [[250]] * 40
+    assert seq == 7 + 41  # the 41st sample, 10 ms on, ends the pulse unanswered

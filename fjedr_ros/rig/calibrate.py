@@ -20,20 +20,32 @@ class CalibrationError(RuntimeError):
 
 
 def _collect(link, seconds, period, duty=None, seq0=0):
-    """Sample for `seconds` at `period`, sending `duty` each time (None: zero). Returns (counts
-    motor, counts joint) arrays and the next sequence number."""
-    motor, joint = [], []
+    """Sample for `seconds` of the board's own clock (each sample's device_time_us) at `period`,
+    sending `duty` each time (None: zero). Returns (counts motor, counts joint) arrays and the next
+    sequence number. The board's clock, not the wall's: a rig simulated slower than real time (the
+    firmware on simavr on a busy machine) would otherwise be driven for less than `seconds`; a
+    board whose clock stands is given up on after 10 x `seconds` + 10 s of the wall's."""
+    motor: list[tuple] = []
+    joint: list[tuple] = []
     seq = seq0
-    end = time.monotonic() + seconds
-    while time.monotonic() < end:
+    first = None
+    give_up = time.monotonic() + 10.0 * seconds + 10.0
+    while time.monotonic() < give_up:
         s = link.sample(seq)
         if s is not None:
+            first = s.device_time_us if first is None else first
+            if ((s.device_time_us - first) & 0xFFFFFFFF) >= seconds * 1e6:  # a 32-bit clock
+                return _arrays(motor, joint) + (seq + 1,)  # its seq used: the next one's is new
             motor.append(s.motor_counts)
             joint.append(s.joint_counts)
             link.send_duty(seq, duty if duty is not None else [0] * link.channels)
         seq += 1
         time.sleep(period)
-    return np.array(motor, dtype=float), np.array(joint, dtype=float), seq
+    return _arrays(motor, joint) + (seq,)
+
+
+def _arrays(motor, joint):
+    return np.array(motor, dtype=float), np.array(joint, dtype=float)
 
 
 def wait_for_rest(link, period, window, tolerance, timeout, seq):

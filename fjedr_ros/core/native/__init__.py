@@ -5,7 +5,8 @@ The library is built with the system's C++ compiler against the headers Pinocchi
 with, the first time an arm needs it, and kept in a cache keyed by the source, the flags and the
 Pinocchio (build.py). Where it cannot be built (no compiler, no headers), or FJEDR_NATIVE=0, the
 plant keeps the Python path, which gives the same states to rounding (test_native.py);
-`status()` says which and why. `python -m fjedr_ros.core.native` builds it ahead (make venv does).
+`FJEDRPlant.integrator` says which and why. `python -m fjedr_ros.core.native` builds it ahead
+(make test and make check do).
 """
 
 import ctypes
@@ -19,7 +20,7 @@ from ..errors import NativeBuildError
 from ..types import FloatArray, Vector
 from .build import build
 
-__all__ = ['NativeArm', 'CompiledPeriod', 'compiled_period', 'load', 'status', 'wanted']
+__all__ = ['NativeArm', 'CompiledPeriod', 'compiled_period', 'load', 'wanted']
 
 _P = ctypes.c_void_p
 _loaded: Optional[ctypes.CDLL] = None
@@ -56,17 +57,6 @@ def load() -> ctypes.CDLL:
     lib.fjedr_arm_advance.restype = None
     _loaded = lib
     return lib
-
-
-def status() -> str:
-    """Which path an arm's plant takes here, and why."""
-    if not wanted():
-        return 'Python (FJEDR_NATIVE=0)'
-    try:
-        load()
-    except NativeBuildError as exc:
-        return f'Python (the compiled period is unavailable: {exc})'
-    return 'compiled'
 
 
 def _doubles(x: Vector, n: int, name: str) -> FloatArray:

@@ -37,11 +37,12 @@ def test_a_child_that_ignores_sigint_and_sigterm_is_killed_and_reaped(tmp_path, 
     # as a node (run_nodes): its own SIGINT handler, whatever this process inherited (a shell's
     # `cmd &` starts it with SIGINT ignored, and a plain interpreter would keep it so); it exits at
     # once with status 7 (once on a loaded machine an interpreter's way out after KeyboardInterrupt
-    # took longer than the 5 s grace, and SIGTERM ended it)
+    # took longer than the 5 s grace, and SIGTERM ended it); its handler writes with os.write, as
+    # print there can land inside the main line's own print of "ready" and raise (run 80)
     polite_code = (
         'import os, signal, time\n'
         'def stop(*_):\n'
-        '    print("SIGINT", flush=True)\n'
+        '    os.write(1, b"SIGINT\\n")\n'
         '    os._exit(7)\n'
         'signal.signal(signal.SIGINT, stop)\n'
         'print("ready", flush=True)\n'

@@ -51,7 +51,7 @@ class ReadyWhenMatched:
             return
         self.ready = True
         self.node.destroy_timer(self.timer)
-        self.pub.publish(String(data=self.node.get_name()))
+        # logged before it is published: whoever heard it finds it in this node's log already
         self.node.get_logger().info(
             'ready: every reader of the plant\'s samples has matched a writer '
             f'({", ".join(s.topic_name for s in self.subscriptions)})'
@@ -62,3 +62,4 @@ class ReadyWhenMatched:
                 else ''
             )
         )
+        self.pub.publish(String(data=self.node.get_name()))

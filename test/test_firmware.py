@@ -277,10 +277,10 @@ def test_the_papers_experiment_runs_through_the_bridge_and_the_firmware(tmp_path
     """fjedr-experiment --rig firmware: hardware_bridge -> the firmware on simavr -> the core's
     plant, the FAT with the disturbance, 30 s. The bridge's joint angle of every sample against the
     plant's true one in the step the chip began that SAMPLE (rig_firmware_truth.jsonl): the
-    reading is the mean of the last 3.3 ms of conversions, so the two differ by the link's motion
-    over that window (up to 8 counts after the 60 V step) besides the ADC's noise, but on the
-    mean by less than a count, which a calibration off by 2 counts would not be. How far Table 1
-    is from the batch simulation is measured by bench/rig_vs_simulator.py --rig firmware
+    reading is the mean of a block of 3.4 ms of conversions, so the two differ by the link's motion
+    since that block began (up to 8 counts after the 60 V step) besides the ADC's noise, but on
+    the mean by less than a count, which a calibration off by 2 counts would not be. How far
+    Table 1 is from the batch simulation is measured by bench/rig_vs_simulator.py --rig firmware
     (docs/rig_vs_firmware.md), not asserted: it depends on how the machine kept time."""
     import json
     import subprocess
@@ -337,8 +337,23 @@ def test_the_papers_experiment_runs_through_the_bridge_and_the_firmware(tmp_path
     assert len(both) >= 1000, (len(both), missed)  # enough for the mean below to mean much
     count = ExperimentConfig.from_files(RIG_FILES).nodes[BRIDGE_NODE]['calibration.joint_gain'][0]
     off = np.array([measured[k] - truth[k] for k in both]) / count
-    assert np.max(np.abs(off)) <= 12 and abs(np.mean(off)) < 1.0, (
-        np.max(np.abs(off)),
+    # the reading is a block of 16 conversions that ended at most one block before the SAMPLE: its
+    # angles are from up to two blocks (6.8 ms) back, so it is off by the link's motion over
+    # that, at the faster of the speeds of this sample and the one before (bracketing it), and
+    # by the ADC's noise after oversampling (0.5 count rms) and its truncation, 3 counts at most.
+    # A degraded run moves faster (a stale command held), still within this; a reading one sample
+    # old would be off by 10 ms of motion
+    speed = {}
+    for e in replies:
+        speed.setdefault(e['seq'], abs(e['qd'][0]))
+    order = sorted(speed)
+    before = dict(zip(order[1:], order))
+    motion = np.array([max(speed[k], speed[before.get(k, k)]) for k in both]) * 6.8e-3 / abs(count)
+    worst = int(np.argmax(np.abs(off) - motion))
+    assert np.all(np.abs(off) <= motion + 3.0) and abs(np.mean(off)) < 1.0, (
+        both[worst],
+        off[worst],
+        motion[worst],
         np.mean(off),
     )
     got = json.loads(p.stdout.strip().splitlines()[-1])['results']['disturbance']['fat']

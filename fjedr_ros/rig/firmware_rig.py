@@ -172,8 +172,8 @@ class FirmwareRig:
     t: float = 0.0
     steps: List[StepRecord] = field(default_factory=list)
     keep_steps: bool = False
-    # called with {'sample': n, 'seq': the request's, 't': s, 'q': [rad]}, q of the step the chip
-    # began its n-th SAMPLE, once the frame's seq is out
+    # called with {'sample': n, 'seq': the request's, 't': s, 'q': [rad], 'qd': [rad/s]}, the link
+    # at the step the chip began its n-th SAMPLE, once the frame's seq is out
     truth: Optional[Callable[[dict], None]] = None
     _samples: int = 0
     _awaiting_seq: Dict[int, dict] = field(default_factory=dict)  # SAMPLE number -> its truth
@@ -196,11 +196,12 @@ class FirmwareRig:
         if self.held and samples:
             self.held = False  # the first sample was sent: the run began
         if self.truth and samples != self._samples:
-            q = self.plant.split(self.x)[0]
+            q, qd = self.plant.split(self.x)[:2]
             self._awaiting_seq[samples] = {
                 'sample': samples,
                 't': round(self.t, 7),
                 'q': [float(x) for x in q],
+                'qd': [float(x) for x in qd],
             }
         if self.truth and seq_of in self._awaiting_seq:
             self.truth({**self._awaiting_seq.pop(seq_of), 'seq': seq})

@@ -6,7 +6,7 @@ to answer)."""
 import numpy as np
 import pytest
 
-from fjedr_ros.core.arrival import ArrivalWatch
+from fjedr_ros.core.arrival import ArrivalWatch, samples_on_its_way
 from fjedr_ros.core.command_gate import BeyondLimit, CommandGate, Rejection, check_command
 from fjedr_ros.core.pairing import AppliedReports, StampPairer
 from fjedr_ros.core.stamps import AHEAD_TOLERANCE_NS, StampGate, Verdict
@@ -505,6 +505,33 @@ def test_the_first_sample_offered_while_the_plant_waits_makes_nothing_late():
     arrivals = _feed(watch, samples)
     assert not any(a.late or a.gap for a in arrivals)
     assert watch.late_samples == 0 and watch.gaps == 0
+
+
+def test_a_command_that_was_on_its_way_while_samples_went_out_answers_one_the_plant_left():
+    """The plant's way back judged in its own samples (a std_msgs/Float64 command names none):
+    commands sent 1 ms after each sample, on their way 1 ms as usual, on the sender's clock
+    1234 s off the plant's. One held up 80 ms while the plant went on publishing (its queued
+    ticks on a loaded machine): 8 samples went out on its way, more than a 50 ms timeout's 5,
+    so it answers a sample the plant has left. The same 80 ms with the plant's process stopped,
+    publishing nothing meanwhile: none went out, it still answers the plant's latest sample.
+    A command on time: none."""
+    h, offset = 10 * MS, 1234 * 10**9
+    sent = [k * h + MS for k in range(60)]
+    watch = ArrivalWatch(0.05)
+    for k in range(50):  # received on the plant's clock: the offset off, 1 ms on the way
+        assert watch.arrived(offset + sent[k], sent[k] + MS).late_ns == 0
+    published = [k * h for k in range(60)]
+    received = sent[50] + 80 * MS
+    late_ns = watch.arrived(offset + sent[50], received).late_ns
+    assert late_ns == 79 * MS
+    assert samples_on_its_way(published, received, late_ns) == 8
+    stopped = [k * h for k in range(51)] + [received + MS + k * h for k in range(9)]
+    assert samples_on_its_way(stopped, received, late_ns) == 0
+    on_time = sent[51] + MS
+    assert (
+        samples_on_its_way(published, on_time, watch.arrived(offset + sent[51], on_time).late_ns)
+        == 0
+    )
 
 
 def test_a_resynchronisation_says_whether_the_clock_went_back_or_a_stamp_jumped_ahead():

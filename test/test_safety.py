@@ -824,3 +824,46 @@ def test_a_leftover_in_the_given_domain_is_named_and_the_plant_never_starts(ros,
     plant_log = (tmp_path / 'run' / 'logs' / 'nominal_fat' / 'plant_simulator.log').read_text()
     assert 'starting' not in plant_log, plant_log[-2000:]
     assert not (tmp_path / 'run' / 'bags' / 'nominal_fat').exists()
+
+
+def test_the_plant_applies_no_command_that_was_on_its_way_while_its_samples_went_out():
+    """nodes/actuator_sources.late_on_its_way as an actuator node calls it for each command, on
+    a stand-in for the node (its clock is the system's, so the command's source stamps are made
+    from it): commands 1 ms on their way are applied; one sent 80 ms ago while the node published
+    8 samples meanwhile is not, counted and said; one as old whose node published nothing
+    meanwhile (its process stopped, its clock with it) is; lock-step judges nothing."""
+    import collections
+    import types
+
+    from fjedr_ros.core.arrival import ArrivalWatch
+    from fjedr_ros.nodes.actuator_sources import late_on_its_way
+
+    said = []
+
+    def stand_in(limit):
+        return types.SimpleNamespace(
+            command_ways={'/fjedr/joint1/voltage_command': ArrivalWatch(limit)},
+            published_ns=collections.deque(maxlen=256),
+            gate=types.SimpleNamespace(timeout=0.05),
+            h=0.01,
+            late_commands=0,
+            warn=lambda key, text: said.append(text),
+        )
+
+    topic = '/fjedr/joint1/voltage_command'
+    ms = 10**6
+    node = stand_in(0.05)
+    for _ in range(20):  # the usual: sent 1 ms ago
+        assert not late_on_its_way(node, topic, {'source_timestamp': time.time_ns() - ms})
+    now = time.time_ns()
+    node.published_ns.extend(now - k * 10 * ms for k in range(8))  # 8 samples in the last 80 ms
+    assert late_on_its_way(node, topic, {'source_timestamp': now - 85 * ms})
+    assert node.late_commands == 1 and 'not applied (1 so far)' in said[-1], said
+    stopped = stand_in(0.05)
+    for _ in range(20):
+        late_on_its_way(stopped, topic, {'source_timestamp': time.time_ns() - ms})
+    stopped.published_ns.append(time.time_ns() - 200 * ms)  # the last sample before it stopped
+    assert not late_on_its_way(stopped, topic, {'source_timestamp': time.time_ns() - 150 * ms})
+    lock_step = stand_in(0.0)
+    lock_step.published_ns.extend(now - k * ms for k in range(50))
+    assert not late_on_its_way(lock_step, topic, {'source_timestamp': now - 10**9})

@@ -310,7 +310,8 @@ def _lag_parts(command, answered):
     """Per sample applying a command: the sample it answered, the way there (the first sample
     the command was in effect at, minus the one it answers) and the plant's hold of it (the
     sample minus that first one). The gate's timeout bounds the hold, counted from the command's
-    arrival; the controller's arrival_limit bounds the way there (WAY_THERE_LIMIT)."""
+    arrival; the controller's arrival_limit and the plant's check of the way back bound the way
+    there (WAY_THERE_LIMIT)."""
     parts = []
     for k, a in enumerate(answered):
         if a is None:
@@ -329,10 +330,12 @@ def _lag_parts(command, answered):
 HOLD_LIMIT = round(COMMAND_TIMEOUT / H)
 # The way there an applied command may have had, in periods: the controller sends no answer that is
 # ready more than arrival_limit (the launcher makes it command_timeout) beyond its state's usual
-# delay, whether the state came late or the step waited; then the command takes its own way back,
-# which the plant cannot judge (a std_msgs/Float64 has no stamp): one period for that. The answer
-# to a sample held back by a cut would be 10 periods and more.
-WAY_THERE_LIMIT = round(COMMAND_TIMEOUT / H) + 1
+# delay, whether the state came late or the step waited; the plant applies none that took more
+# than command_timeout beyond the usual on its way back (nodes/actuator_sources.late_on_its_way: a
+# std_msgs/Float64 names no sample, so once, on a loaded machine, answers eight periods old were
+# applied); then it waits for the next tick, and each usual delay is a millisecond or two: one
+# period each. The answer to a sample held back by the 0.5 s cut would be 50 periods and more.
+WAY_THERE_LIMIT = 2 * round(COMMAND_TIMEOUT / H) + 2
 
 
 def _answers_to_old_samples(command, answered):
@@ -434,7 +437,8 @@ def test_random_packet_loss_loses_nothing_recorded_and_applies_no_stale_voltage(
     """Real time across the link with each packet dropped at random (nftables numgen) with
     probability 10 % each way: the reliable topics still deliver (the bag has every sample,
     the metrics node the last one), and every voltage applied is 0 V or the answer to a sample no
-    older than command_timeout and a period (WAY_THERE_LIMIT), finite and within the limit."""
+    older than WAY_THERE_LIMIT (twice command_timeout and two periods), finite and within the
+    limit."""
     missing = nft_unavailable()
     if missing:
         pytest.skip(f'random packet loss cannot be made here: {missing}')

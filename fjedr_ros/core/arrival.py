@@ -25,18 +25,26 @@ What reaches the plant is the answer, so the answer is judged too, when it is re
 less than `limit` late, then a step a little less than its deadline (or descheduled on a loaded
 machine), passed both checks before: seen in CI, an answer that reached the plant 60-70 ms after
 its sample and was applied, since the plant's timeout counts from a command's arrival.
+A plant judges the way back the same way (`samples_on_its_way`): a std_msgs/Float64 command names
+no sample, but a command that, beyond its topic's usual delay, was on its way while the plant
+published more than `limit` of its samples answers one of those the plant has left (seen on a
+loaded machine: the plant's queued ticks ran one after another, and answers eight periods old
+were applied). Counted in the plant's samples, not in seconds: a plant whose process was stopped
+published none meanwhile, and its clock stood still with it, so the command that waited for it
+still answers its latest sample.
 Times are integer nanoseconds.
 """
 
 from collections import deque
 from dataclasses import dataclass
-from typing import Deque, Optional, Tuple
+from typing import Deque, Iterable, Optional, Tuple
 
 __all__ = [
     'WINDOW',
     'Gap',
     'Arrival',
     'ArrivalWatch',
+    'samples_on_its_way',
 ]
 
 WINDOW = 200  # samples (2 s at 100 Hz) over which the usual delay is the smallest one
@@ -134,3 +142,13 @@ class ArrivalWatch:
         late = (now_ns - stamp_ns) - self.smallest[0][1] > self.limit_ns
         self.late_answers += late
         return late
+
+
+def samples_on_its_way(published_ns: Iterable[int], received_ns: int, late_ns: int) -> int:
+    """How many of a plant's samples, published at `published_ns` (its clock), went out while a
+    command received at `received_ns` was on its way beyond its usual delay (`late_ns`, an
+    ArrivalWatch's of the command's source timestamps; 0 or less: none)."""
+    if late_ns <= 0:
+        return 0
+    since = received_ns - late_ns
+    return sum(1 for t in published_ns if since < t < received_ns)

@@ -43,6 +43,7 @@ def actuator_diagnostics(node: 'ActuatorNode') -> Tuple[List[str], bytes, Dict[s
         'commands_beyond_limit': node.gate.beyond_limit_count,
         'rejected_malformed': node.rejections['malformed'],
         'commands_from_strangers_not_applied': node.foreign_commands,
+        'commands_late_on_their_way_not_applied': node.late_commands,
         'command_sources': ', '.join(node.sources.allowed) or '(any node)',
     }
     level = (

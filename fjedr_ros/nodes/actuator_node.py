@@ -17,7 +17,9 @@ zero volts.
 
 import functools
 import math
-from typing import Optional
+import time
+from collections import deque
+from typing import Deque, Optional
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -28,11 +30,12 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Empty, Float64, String
 
+from ..core.arrival import ArrivalWatch
 from ..core.command_gate import BeyondLimit, CommandGate
 from ..core.command_sources import CommandSources, Matched, TopicJudge
 from ..core.start_readers import parse_start_readers
 from .actuator_diagnostics import actuator_diagnostics
-from .actuator_sources import from_strangers, pinned
+from .actuator_sources import from_strangers, late_on_its_way, pinned
 from .actuator_start import start_when_matched
 from .actuator_timing import LoopTiming
 from ..core.errors import ParameterError
@@ -52,6 +55,9 @@ from ..recording.topics import (
     applied_voltage_topic,
     voltage_command_topic,
 )
+
+
+PUBLISHED_KEPT = 256  # samples' publish times kept: 2.5 s at 100 Hz, beyond any command_timeout
 
 
 class ActuatorNode(Node):
@@ -116,6 +122,8 @@ class ActuatorNode(Node):
         self.holding = False  # the actuator holds 0 V now (command_or_zero says)
         self.foreign = {}  # command topic -> why its commands are not applied now
         self.foreign_commands = 0  # commands not applied for strangers on their topic
+        self.late_commands = 0  # commands not applied for their way here (late_on_its_way)
+        self.published_ns: Deque[int] = deque(maxlen=PUBLISHED_KEPT)  # the latest samples' times
         self.k = 0
         self.received = [False] * self.n
         self.awaiting = False
@@ -158,6 +166,10 @@ class ActuatorNode(Node):
             for topic in self.command_subs
         }
         self.matched = {topic: MatchedWriters(sub) for topic, sub in self.command_subs.items()}
+        # each command's way here against the topic's usual, in real time (late_on_its_way; a
+        # limit of 0 judges nothing: lock-step waits for its commands)
+        way_limit = 0.0 if p.get('timing') == 'lockstep' else p['command_timeout']
+        self.command_ways = {topic: ArrivalWatch(way_limit) for topic in self.command_subs}
         if self.start_after:
             self.create_subscription(String, READY, self.on_ready, READY_QOS)
 
@@ -172,6 +184,9 @@ class ActuatorNode(Node):
 
     def _set_command_timeout(self, seconds):
         self.gate.set_timeout(seconds)
+        for way in self.command_ways.values():
+            if way.active:
+                way.limit_ns = round(seconds * 1e9)
         for judge in self.judges.values():
             judge.quarantine_ns = int(seconds * 1e9)  # a stranger's quarantine: command_timeout
 
@@ -231,6 +246,7 @@ class ActuatorNode(Node):
         self.awaiting = True
         self.received = [False] * self.n
         self.loop.published()
+        self.published_ns.append(time.time_ns())  # the system clock, a command's source stamp's
 
     def start_timer(self, callback):
         """The sample timer (real time)."""
@@ -259,11 +275,13 @@ class ActuatorNode(Node):
 
     def on_joint_command(self, i, msg, info):
         topic = voltage_command_topic(self.names[i])
-        if not from_strangers(self, topic, [i], info):
+        if not from_strangers(self, topic, [i], info) and not late_on_its_way(self, topic, info):
             self._offer(topic, self.gate.check_joint_command(i, msg.data))
 
     def on_joint_state_command(self, msg, info):
-        if not from_strangers(self, VOLTAGE_COMMANDS, range(self.n), info):
+        if not from_strangers(self, VOLTAGE_COMMANDS, range(self.n), info) and not late_on_its_way(
+            self, VOLTAGE_COMMANDS, info
+        ):
             self._offer(VOLTAGE_COMMANDS, self.gate.check_arm_command(msg.name, msg.effort))
 
     def _offer(self, topic, checked):

@@ -1,15 +1,24 @@
-"""Who drives an actuator node: its command topics' writers judged against command_sources
-(core/command_sources.py) when each command arrives, strangers said when they come and go."""
+"""Who drives an actuator node, and with what: its command topics' writers judged against
+command_sources (core/command_sources.py) when each command arrives, strangers said when they come
+and go; and in real time, each command's way here judged against the usual (core/arrival.py)."""
 
 import time
 from typing import TYPE_CHECKING, Any, Iterable, Mapping
 
+from ..core.arrival import samples_on_its_way
 from ..core.command_sources import TopicJudge
 
 if TYPE_CHECKING:
     from .actuator_node import ActuatorNode
 
-__all__ = ['pinned', 'judge_now', 'from_strangers', 'follow', 'recheck_strangers']
+__all__ = [
+    'pinned',
+    'judge_now',
+    'from_strangers',
+    'late_on_its_way',
+    'follow',
+    'recheck_strangers',
+]
 
 
 def pinned(node: 'ActuatorNode') -> str:
@@ -44,6 +53,31 @@ def from_strangers(
         return False
     node.foreign_commands += 1
     node.count_received(joints)
+    return True
+
+
+def late_on_its_way(node: 'ActuatorNode', topic: str, info: Mapping[str, Any]) -> bool:
+    """True if this command is not applied: in real time, beyond the topic's usual delay (its
+    writer's source timestamp against this node's clock as its callback runs, so that a wait in
+    this node's own queue counts) it was on its way while this node published more than
+    command_timeout of samples (core/arrival.samples_on_its_way): it answers a sample the plant
+    has left, and applied it would act on a state that is gone. The sample it was taken for is
+    then late, as if it had not come: counted, and the run marked."""
+    way = node.command_ways[topic]
+    if not way.active:
+        return False
+    now = time.time_ns()
+    late_ns = way.arrived(info['source_timestamp'], now).late_ns
+    passed = samples_on_its_way(node.published_ns, now, late_ns)
+    if passed <= round(node.gate.timeout / node.h):
+        return False
+    node.late_commands += 1
+    node.warn(
+        ('late on its way', topic),
+        f'a command on {topic} was on its way {late_ns * 1e-6:.1f} ms longer than usual, while '
+        f'{passed} samples went out (more than command_timeout, {node.gate.timeout:g} s): it '
+        f'answers a sample long gone and is not applied ({node.late_commands} so far)',
+    )
     return True
 
 

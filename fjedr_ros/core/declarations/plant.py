@@ -234,7 +234,8 @@ PLANT_PARAMS = (
         'command_timeout',
         'double',
         'Real-time mode: zero volts when no valid command came for this long (0: never, not on '
-        'a rig); while running it may only be shortened',
+        'a rig), and a command not applied that was on its way, beyond the usual, while more '
+        'than this of samples went out; while running it may only be shortened',
         units='s',
         validation=Validation(ge=0.0, le=60.0),
         tighten_only=True,

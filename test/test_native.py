@@ -96,6 +96,38 @@ def test_a_compiled_period_gives_the_python_periods_states(params, robot, q0):
     assert np.ptp(states[:, 0]) > 0.05  # the arm moved: D(q) changed under the comparison
 
 
+def test_the_librarys_test_of_a_moved_inertia_is_the_plants():
+    """advance(..., within=True) steps only where D(q) at the state is still within the plant's
+    allowance of the D its integrator was made at (FJEDRPlant._stepper's test, there taken from
+    Python): over 200 states about the pose, some within and some not, the library says "moved"
+    exactly where the Python side's D(q) says so, and a state within is stepped as without the
+    test. The package's joint order is not Pinocchio's here (reversed), so that D's entries are
+    compared in the right places."""
+    config = ExperimentConfig.from_files([UR5E])
+    robot_order = {'joint_names': UR5E_JOINTS[::-1]}
+    plant = plant_from(config, **robot_order)
+    plant.compiled = True
+    assert plant.integrator == 'compiled'
+    q0 = np.array([0.0, -1.2, 1.0, -1.4, -1.5, 0.0])
+    x0, _ = plant.rest_state(q0)
+    plant._stepper(x0, H)
+    made = plant._steppers[H]
+    compiled = plant._compiled
+    net = np.full(6, 2.0)
+    rng = np.random.default_rng(3)
+    verdicts = []
+    for _ in range(200):
+        x = x0.copy()
+        x[:6] += rng.normal(size=6) * 10 ** rng.uniform(-5, -1)  # from far within to far beyond
+        moved = not (np.abs(plant.robot.inertia(x[:6]) - made[2]) <= made[3]).all()
+        stepped = compiled.advance_within(made, net, plant.substeps, x)
+        assert (stepped is None) == moved
+        if stepped is not None:
+            np.testing.assert_array_equal(stepped, compiled.advance(made, net, plant.substeps, x))
+        verdicts.append(moved)
+    assert 20 <= sum(verdicts) <= 180, sum(verdicts)  # both answers were put to the test
+
+
 def test_a_period_cut_by_a_disturbances_start_is_compiled_piece_by_piece():
     """A 2 V step of the command disturbance at t = 0.505 s, inside a period: the compiled path
     integrates the two pieces with the voltages on each, as the Python path does."""

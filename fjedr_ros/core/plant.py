@@ -310,9 +310,7 @@ class FJEDRPlant:
 
     @staticmethod
     def _finite(x: FloatArray, t: float) -> FloatArray:
-        if (
-            not math.isfinite(x.sum()) and not np.isfinite(x).all()
-        ):  # the first test is the cheap one
+        if not math.isfinite(x.sum()) and not np.isfinite(x).all():  # the cheap test first
             raise SimulationError(f'the plant state became non-finite at t = {t:.6g} s')
         return x
 
@@ -360,10 +358,17 @@ class FJEDRPlant:
         """x after h for the net armature voltage `net` (constant, or a function of time)."""
         if self.robot.constant_inertia and self.low_rank:
             return self._advance_low_rank(t, x, net, h)
-        stepper, a = self._stepper(x, h)
         if not callable(net) and self.integrator == 'compiled':
             assert self._compiled is not None
-            return self._compiled.advance(stepper, a, net, self.substeps, x)
+            made = self._steppers.get(h)
+            if made is not None and not self.robot.constant_inertia:
+                # _stepper's test of D(q) in the library's call: None where D has moved
+                x_next = self._compiled.advance_within(made, net, self.substeps, x)
+                if x_next is not None:
+                    return x_next
+            self._stepper(x, h)
+            return self._compiled.advance(self._steppers[h], net, self.substeps, x)
+        stepper, a = self._stepper(x, h)
         nonlinear = self._nonlinear_part(a, net)
         hs = h / self.substeps
         for i in range(self.substeps):

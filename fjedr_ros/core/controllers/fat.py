@@ -58,6 +58,8 @@ class FATController(AdaptiveController):
         self.gamma_d = per_joint_array(gamma_d, n)
         self.omega = 2 * np.pi / np.broadcast_to(np.asarray(fourier_period, dtype=float), (n,))
         self.harmonics = int(harmonics)
+        # k omega_i of each harmonic k of joint i: Z(t)'s arguments are these times t
+        self._rates = self.omega[:, None] * np.arange(1, self.harmonics + 1)[None, :]
         self.adaptation_gain = np.broadcast_to(
             np.asarray(adaptation_gain, dtype=float), (n,)
         ).copy()
@@ -93,8 +95,7 @@ class FATController(AdaptiveController):
 
     def basis(self, t: float) -> FloatArray:
         """Z(t) per joint: shape (n, 1 + 2*harmonics)."""
-        k = np.arange(1, self.harmonics + 1)
-        arg = self.omega[:, None] * k[None, :] * t
+        arg = self._rates * t
         z = np.empty((self.n, 1 + 2 * self.harmonics))
         z[:, 0] = 1.0
         z[:, 1::2] = np.sin(arg)

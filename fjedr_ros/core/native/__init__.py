@@ -55,6 +55,8 @@ def load() -> ctypes.CDLL:
     lib.fjedr_arm_accelerations.restype = None
     lib.fjedr_arm_advance.argtypes = [_P, _P, _P, _P, ctypes.c_int, _P]
     lib.fjedr_arm_advance.restype = None
+    lib.fjedr_arm_advance_within.argtypes = [_P, _P, _P, _P, ctypes.c_int, _P, _P, _P]
+    lib.fjedr_arm_advance_within.restype = ctypes.c_int
     _loaded = lib
     return lib
 
@@ -120,28 +122,54 @@ class NativeArm:
         return out
 
     @staticmethod
-    def prepare(coefficients: List[FloatArray], a: FloatArray, n: int) -> Tuple[FloatArray, ...]:
+    def prepare(
+        coefficients: List[FloatArray],
+        a: FloatArray,
+        n: int,
+        inertia: Optional[FloatArray] = None,
+        allowed: Optional[FloatArray] = None,
+    ) -> Tuple[FloatArray, ...]:
         """The arrays advance() takes for one integrator: its six ETDRK4 coefficient matrices in
-        one C-ordered block, and A's link rows; made once per integrator (they are large)."""
+        one C-ordered block, and A's link rows; made once per integrator (they are large). With
+        the D(q) it was made at and how far each entry may move before it is made again, also
+        those, for advance(..., within=True)."""
         stack = np.ascontiguousarray(np.stack(coefficients), dtype=float)
-        return stack, np.ascontiguousarray(a[n : 2 * n], dtype=float)
+        prepared = [stack, np.ascontiguousarray(a[n : 2 * n], dtype=float)]
+        if inertia is not None and allowed is not None:
+            prepared += [np.ascontiguousarray(m, dtype=float) for m in (inertia, allowed)]
+        return tuple(prepared)
 
     def advance(
-        self, prepared: Tuple[FloatArray, ...], net: FloatArray, steps: int, x: FloatArray
-    ) -> FloatArray:
+        self,
+        prepared: Tuple[FloatArray, ...],
+        net: FloatArray,
+        steps: int,
+        x: FloatArray,
+        within: bool = False,
+    ) -> Optional[FloatArray]:
         """x after `steps` ETDRK4 steps of the integrator `prepared` with the net armature
-        voltage `net` held: FJEDRPlant._integrate's loop, in one call."""
+        voltage `net` held: FJEDRPlant._integrate's loop, in one call. within=True (`prepared`
+        with its D and allowance): None, not stepped, where D(q) at x has moved beyond it."""
         # through buffers of its own, whose addresses are taken once: a period's call is short
         # enough for numpy's ctypes attributes to be a good part of it
         buffers = self._buffers
         if buffers is None or buffers[0] is not prepared:
             state, voltage = np.empty(5 * self.n), np.empty(self.n)
-            pointers = [a.ctypes.data for a in (*prepared, voltage)]
-            buffers = self._buffers = (prepared, state, voltage, pointers, state.ctypes.data)
-        _, state, voltage, (stack, link_rows, net_at), state_at = buffers
+            pointers = [a.ctypes.data for a in (*prepared[:2], voltage)]
+            limits = [a.ctypes.data for a in prepared[2:]]
+            buffers = (prepared, state, voltage, pointers, state.ctypes.data, limits)
+            self._buffers = buffers
+        _, state, voltage, (stack, link_rows, net_at), state_at, limits = buffers
         state[:] = x
         voltage[:] = net
-        self._lib.fjedr_arm_advance(self._handle, stack, link_rows, net_at, steps, state_at)
+        if within:
+            moved = self._lib.fjedr_arm_advance_within(
+                self._handle, stack, link_rows, net_at, steps, state_at, *limits
+            )
+            if moved:
+                return None
+        else:
+            self._lib.fjedr_arm_advance(self._handle, stack, link_rows, net_at, steps, state_at)
         return state.copy()
 
 
@@ -154,14 +182,29 @@ class CompiledPeriod:
         self._made_for: Any = None
         self._prepared: Tuple[FloatArray, ...] = ()
 
+    def _prepared_for(self, made: Tuple[Any, ...]) -> Tuple[FloatArray, ...]:
+        if self._made_for is not made[0]:
+            self._prepared = NativeArm.prepare(
+                made[0].coefficients(), made[1], self.arm.n, *made[2:4]
+            )
+            self._made_for = made[0]
+        return self._prepared
+
     def advance(
-        self, stepper: Any, a: FloatArray, net: FloatArray, steps: int, x: FloatArray
+        self, made: Tuple[Any, ...], net: FloatArray, steps: int, x: FloatArray
     ) -> FloatArray:
-        """x after `steps` steps of the ETDRK4 `stepper`, made for the matrix `a`."""
-        if self._made_for is not stepper:
-            self._prepared = NativeArm.prepare(stepper.coefficients(), a, self.arm.n)
-            self._made_for = stepper
-        return self.arm.advance(self._prepared, net, steps, x)
+        """x after `steps` steps of a plant's integrator `made` (its ETDRK4, the A it was made
+        for, the D(q) it was made at, how far each entry of D may move)."""
+        out = self.arm.advance(self._prepared_for(made), net, steps, x)
+        assert out is not None  # (None only within=True)
+        return out
+
+    def advance_within(
+        self, made: Tuple[Any, ...], net: FloatArray, steps: int, x: FloatArray
+    ) -> Optional[FloatArray]:
+        """The same, or None where D(q) at x has moved beyond the allowance: FJEDRPlant._stepper's
+        test in the same call (the period's inertia is not taken from Python)."""
+        return self.arm.advance(self._prepared_for(made), net, steps, x, within=True)
 
 
 def compiled_period(

@@ -190,6 +190,8 @@ def test_a_node_started_by_ros2_run_stops_however_it_is_signalled(tmp_path, how)
                 ['pgrep', '-P', str(proc.pid)], capture_output=True, text=True
             ).stdout.split()[0]
         )
+        started = _start_time(node)
+        assert started is not None, log.read_text()
         sig = signal.SIGINT if how.startswith('SIGINT') else signal.SIGTERM
         if how.endswith('group'):
             os.killpg(proc.pid, sig)
@@ -197,15 +199,13 @@ def test_a_node_started_by_ros2_run_stops_however_it_is_signalled(tmp_path, how)
             os.kill(proc.pid, sig)
         else:
             os.kill(node, sig)
-        # within the node's delivery-wait bound (3 s), with room for a loaded machine
+        # within the node's delivery-wait bound (3 s), with room for a loaded machine; the node
+        # known by its start time too, as its pid can be another's a moment after it is gone
+        # (pid_max is 32768 here, and DDS's threads take pids: run 87 found one in use again)
         deadline = time.monotonic() + 15
-        while (
-            os.path.exists(f'/proc/{node}') and _state(node) != 'Z' and time.monotonic() < deadline
-        ):
+        while _alive(node, started) and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert not os.path.exists(f'/proc/{node}') or _state(node) == 'Z', (
-            f'the node outlived {how}'
-        )
+        assert not _alive(node, started), f'the node outlived {how}: {_state(node)}'
         assert 'stopping: 0 V applied' in log.read_text()  # the clean way out
         proc.wait(15)  # and the wrapper is gone too
     finally:
@@ -220,6 +220,21 @@ def _state(pid):
     from fjedr_ros.launch.processes import process_state
 
     return process_state(pid)
+
+
+def _start_time(pid):
+    """When process `pid` started (clock ticks since boot, /proc/<pid>/stat's 22nd field), or
+    None when there is none."""
+    try:
+        with open(f'/proc/{pid}/stat', encoding='utf-8') as f:
+            return int(f.read().rsplit(')', 1)[1].split()[19])
+    except (OSError, IndexError, ValueError):
+        return None
+
+
+def _alive(pid, started):
+    """Whether the process that started at `started` is still `pid` and not a zombie."""
+    return _start_time(pid) == started and _state(pid) != 'Z'
 
 
 def _processes_of(folder):

@@ -37,7 +37,7 @@ Times are integer nanoseconds.
 
 from collections import deque
 from dataclasses import dataclass
-from typing import Deque, Iterable, Optional, Tuple
+from typing import Deque, Optional, Sequence, Tuple
 
 __all__ = [
     'WINDOW',
@@ -144,11 +144,16 @@ class ArrivalWatch:
         return late
 
 
-def samples_on_its_way(published_ns: Iterable[int], received_ns: int, late_ns: int) -> int:
-    """How many of a plant's samples, published at `published_ns` (its clock), went out while a
-    command received at `received_ns` was on its way beyond its usual delay (`late_ns`, an
-    ArrivalWatch's of the command's source timestamps; 0 or less: none)."""
+def samples_on_its_way(published_ns: Sequence[int], received_ns: int, late_ns: int) -> int:
+    """How many of a plant's samples, published at `published_ns` (its clock, oldest first),
+    went out while a command received at `received_ns` was on its way beyond its usual delay
+    (`late_ns`, an ArrivalWatch's of the command's source timestamps; 0 or less: none). Read from
+    the newest back, so that a command on time looks at a sample or two, not the whole record."""
     if late_ns <= 0:
         return 0
-    since = received_ns - late_ns
-    return sum(1 for t in published_ns if since < t < received_ns)
+    since, count = received_ns - late_ns, 0
+    for t in reversed(published_ns):
+        if t <= since:
+            break
+        count += t < received_ns
+    return count

@@ -97,6 +97,24 @@ def test_a_stale_command_times_out_to_zero_volts_once_and_resumes():
     np.testing.assert_array_equal(gate.current(999 * MS, timeout_applies=False)[0], [3.0, 1.0])
 
 
+def test_a_hold_names_the_commands_that_came_and_were_not_applied_since_the_latest_valid_one():
+    """A hold after commands that were refused says so (they came, for a cause); one after
+    commands that stopped says nothing more; a valid command clears the count."""
+    gate = CommandGate(['a'], 12.0, 0.05)
+    gate.accept({0: 1.0}, 0)
+    assert gate.refusals_since_valid() == ''  # the commands just stopped
+    gate.reject(check_command(float('nan')))
+    gate.refuse('late_on_its_way')
+    gate.refuse('late_on_its_way')
+    assert gate.refusals_since_valid() == (
+        ' (since the latest valid one, commands came but were not applied: '
+        '2 late on its way, 1 non finite)'
+    )
+    assert gate.rejections == {'non_finite': 1}  # a refusal of the node's own is not a rejection
+    gate.accept({0: 2.0}, 60 * MS)
+    assert gate.refusals_since_valid() == ''
+
+
 def test_a_zero_timeout_never_times_out():
     gate = CommandGate(['a'], 12.0, 0.0)
     gate.accept({0: 2.0}, 0)

@@ -836,6 +836,7 @@ def test_the_plant_applies_no_command_that_was_on_its_way_while_its_samples_went
     import types
 
     from fjedr_ros.core.arrival import ArrivalWatch
+    from fjedr_ros.core.command_gate import CommandGate
     from fjedr_ros.nodes.actuator_sources import late_on_its_way
 
     said = []
@@ -844,7 +845,7 @@ def test_the_plant_applies_no_command_that_was_on_its_way_while_its_samples_went
         return types.SimpleNamespace(
             command_ways={'/fjedr/joint1/voltage_command': ArrivalWatch(limit)},
             published_ns=collections.deque(maxlen=256),
-            gate=types.SimpleNamespace(timeout=0.05),
+            gate=CommandGate(['joint1'], 12.0, 0.05),
             h=0.01,
             late_commands=0,
             warn=lambda key, text: said.append(text),
@@ -859,6 +860,8 @@ def test_the_plant_applies_no_command_that_was_on_its_way_while_its_samples_went
     node.published_ns.extend(now - k * 10 * ms for k in range(8))  # 8 samples in the last 80 ms
     assert late_on_its_way(node, topic, {'source_timestamp': now - 85 * ms})
     assert node.late_commands == 1 and 'not applied (1 so far)' in said[-1], said
+    # a 0 V hold that follows names it (actuator_node.command_or_zero logs it)
+    assert '1 late on its way' in node.gate.refusals_since_valid()
     stopped = stand_in(0.05)
     for _ in range(20):
         late_on_its_way(stopped, topic, {'source_timestamp': time.time_ns() - ms})

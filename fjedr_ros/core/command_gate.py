@@ -85,6 +85,9 @@ class CommandGate:
         self.last_valid_ns: Optional[int] = None
         self.timed_out = False
         self.rejections: Counter = Counter()  # Rejection value -> count
+        # why commands were not applied since the latest valid one: a hold's cause, when it
+        # begins (a rejection's value, or a cause the node judged: late on its way)
+        self.refused_since_valid: Counter = Counter()
 
     def set_timeout(self, seconds: float) -> None:
         """A new stale-command timeout (a run-time change, already checked against its spec)."""
@@ -127,7 +130,24 @@ class CommandGate:
     def reject(self, rejected: Rejected) -> int:
         """Count a rejection; returns how many there were so far."""
         self.rejections[rejected.reason.value] += 1
+        self.refused_since_valid[rejected.reason.value] += 1
         return sum(self.rejections.values())
+
+    def refuse(self, cause: str) -> None:
+        """Count a command the node did not apply for a cause of its own (its way here), so
+        that a hold that follows names it."""
+        self.refused_since_valid[cause] += 1
+
+    def refusals_since_valid(self) -> str:
+        """What came since the latest valid command and was not applied, for the log of a
+        hold that begins ('' if nothing came: the commands stopped)."""
+        if not self.refused_since_valid:
+            return ''
+        counts = ', '.join(
+            f'{count} {cause.replace("_", " ")}'
+            for cause, count in sorted(self.refused_since_valid.items())
+        )
+        return f' (since the latest valid one, commands came but were not applied: {counts})'
 
     def accept(self, values: Mapping[int, float], now_ns: int) -> bool:
         """Take valid commands; True if they end a timeout (valid commands are back). One beyond
@@ -140,6 +160,7 @@ class CommandGate:
                     value = 0.0
             self.commands[i] = value
         self.last_valid_ns = now_ns
+        self.refused_since_valid.clear()
         ended = self.timed_out
         self.timed_out = False
         return ended

@@ -332,7 +332,10 @@ class ActuatorNode(Node):
         u, began = self.gate.current(self.get_clock().now().nanoseconds, timeout_applies)
         self.holding = bool(self.foreign) or (timeout_applies and self.gate.timed_out)
         if began:
-            self.get_logger().warn(f'no valid command for {self.gate.timeout:g} s: holding 0 V')
+            self.get_logger().warn(
+                f'no valid command for {self.gate.timeout:g} s'
+                f'{self.gate.refusals_since_valid()}: holding 0 V'
+            )
             if self.held_for_stale():
                 # said at once, not at the next 1 Hz report: an episode may be over by then
                 self.stale_episodes += 1

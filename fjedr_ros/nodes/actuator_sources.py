@@ -11,6 +11,8 @@ from ..core.command_sources import TopicJudge
 if TYPE_CHECKING:
     from .actuator_node import ActuatorNode
 
+LATE_ON_ITS_WAY = 'late_on_its_way'  # a refusal's cause, as a hold that follows names it
+
 __all__ = [
     'pinned',
     'judge_now',
@@ -72,6 +74,7 @@ def late_on_its_way(node: 'ActuatorNode', topic: str, info: Mapping[str, Any]) -
     if passed <= round(node.gate.timeout / node.h):
         return False
     node.late_commands += 1
+    node.gate.refuse(LATE_ON_ITS_WAY)
     node.warn(
         ('late on its way', topic),
         f'a command on {topic} was on its way {late_ns * 1e-6:.1f} ms longer than usual, while '

@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from benchlib import publish  # noqa: E402
-from fjedr_ros.nodes.convert import actuator_state, joint_state
+from fjedr_ros.nodes.convert import actuator_state, joint_state, reference
 
 CALLS = 5000
 ROUNDS = 5
@@ -42,17 +42,6 @@ def cpu_us(make):
             make()
         best = min(best, time.process_time() - started)
     return best / CALLS * 1e6
-
-
-def reference(stamp, names, q):
-    """As trajectory_generator.publish builds it."""
-    msg = Reference()
-    msg.header.stamp = stamp
-    msg.name = list(names)
-    msg.position = [float(x) for x in q]
-    msg.velocity = [float(x) for x in q]
-    msg.acceleration = [float(x) for x in q]
-    return msg
 
 
 def joint_state_from_arrays(stamp, names, q, qd, ia):
@@ -77,7 +66,7 @@ def builders(n):
          lambda: joint_state_from_arrays(stamp, names, q, q, q)),
         ('ActuatorState', type(actuator_state(stamp, names, q, q, q, 12.0)),
          lambda: actuator_state(stamp, names, q, q, q, 12.0)),
-        ('Reference', Reference, lambda: reference(stamp, names, q)),
+        ('Reference', Reference, lambda: reference(stamp, names, q, q, q)),
         ('Clock', Clock, lambda: Clock(clock=stamp)),
         ('Float64 (a command, an applied voltage)', Float64, lambda: Float64(data=1.5)),
     ]  # fmt: skip

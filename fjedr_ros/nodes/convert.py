@@ -3,7 +3,7 @@
 import math
 
 import numpy as np
-from fjedr_msgs.msg import ActuatorState
+from fjedr_msgs.msg import ActuatorState, Reference
 from sensor_msgs.msg import JointState
 
 from ..core.actuator import at_limit
@@ -20,14 +20,24 @@ def time_from_ns(ns):
     return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
 
 
-def joint_state(stamp, names, position, velocity, effort=()):
-    msg = JointState()
+def _per_joint(msg, stamp, names, **vectors):
+    """A stamped message with one value per joint in each of its vector fields."""
     msg.header.stamp = stamp
     msg.name = list(names)
-    msg.position = [float(x) for x in position]
-    msg.velocity = [float(x) for x in velocity]
-    msg.effort = [float(x) for x in effort]
+    for field, values in vectors.items():
+        setattr(msg, field, [float(x) for x in values])
     return msg
+
+
+def joint_state(stamp, names, position, velocity, effort=()):
+    return _per_joint(
+        JointState(), stamp, names, position=position, velocity=velocity, effort=effort
+    )
+
+
+def reference(stamp, names, q, qd, qdd):
+    """fjedr_msgs/Reference of one sample's q_d, q_d_dot and q_d_ddot per joint."""
+    return _per_joint(Reference(), stamp, names, position=q, velocity=qd, acceleration=qdd)
 
 
 def actuator_state(stamp, names, u, v, phi, u_max):

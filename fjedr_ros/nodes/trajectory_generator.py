@@ -24,7 +24,7 @@ from ..core.config import TRAJECTORY_NODE
 from ..core.shared_params import SAMPLE_PERIOD
 from ..core.builders import build_trajectory
 from ..core.stamps import SamplePeriod, fits_time
-from .convert import time_from_ns
+from .convert import reference, time_from_ns
 from .parameter_bridge import load_parameters
 from .process import run_node
 from .qos import DURABLE_QOS, loop_qos
@@ -79,13 +79,7 @@ class TrajectoryGenerator(Node):
     def publish(self, stamp):
         self.sent.append(ns_from_time(stamp))
         r = self.trajectory(ns_from_time(stamp) * 1e-9)
-        msg = Reference()
-        msg.header.stamp = stamp
-        msg.name = list(self.names)
-        msg.position = [float(x) for x in r.q]
-        msg.velocity = [float(x) for x in r.qd]
-        msg.acceleration = [float(x) for x in r.qdd]
-        self.pub.publish(msg)
+        self.pub.publish(reference(stamp, self.names, r.q, r.qd, r.qdd))
 
 
 def main(args=None):

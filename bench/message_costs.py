@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from fjedr_msgs.msg import Reference
+from fjedr_msgs.msg import ActuatorState, Reference
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -64,7 +64,7 @@ def builders(n):
          lambda: joint_state(stamp, names, q, q, q)),
         ('JointState from array.array', JointState,
          lambda: joint_state_from_arrays(stamp, names, q, q, q)),
-        ('ActuatorState', type(actuator_state(stamp, names, q, q, q, 12.0)),
+        ('ActuatorState', ActuatorState,
          lambda: actuator_state(stamp, names, q, q, q, 12.0)),
         ('Reference', Reference, lambda: reference(stamp, names, q, q, q)),
         ('Clock', Clock, lambda: Clock(clock=stamp)),

@@ -313,6 +313,7 @@ def test_only_the_named_command_source_drives_the_actuator(ros, tmp_path):
     assert 'only /fjedr_test_probe drive the actuator' in log
     assert '/stray_publisher publish on /fjedr/joint1/voltage_command' in log
     assert 'no stranger on /fjedr/joint1/voltage_command any more' in log
+    assert 'not applied: ' in log and ' from strangers' in log  # the 0 V hold names its cause
     # held at 0 V from the stranger's detection until the probe's commands drove again
     first_third = next(i for i, x in enumerate(v) if x in third)
     held = v[max(i for i, x in enumerate(v[:first_third]) if x != 0.0) + 1 : first_third]

@@ -11,7 +11,9 @@ from ..core.command_sources import TopicJudge
 if TYPE_CHECKING:
     from .actuator_node import ActuatorNode
 
-LATE_ON_ITS_WAY = 'late_on_its_way'  # a refusal's cause, as a hold that follows names it
+# a refusal's cause, as a 0 V hold that follows names it (CommandGate.refusals_since_valid)
+FROM_STRANGERS = 'from_strangers'
+LATE_ON_ITS_WAY = 'late_on_its_way'
 
 __all__ = [
     'pinned',
@@ -54,6 +56,7 @@ def from_strangers(
     if judge.admits(info['received_timestamp']):
         return False
     node.foreign_commands += 1
+    node.gate.refuse(FROM_STRANGERS)
     node.count_received(joints)
     return True
 
